@@ -1,0 +1,60 @@
+# Build helpers shared by every folder.
+
+# Warnings are errors on our own code only (generated IDL code is built without -Werror).
+set(FOVEA_WARNINGS -Wall -Wextra -Werror)
+if(FOVEA_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+# fovea_add_core(NAME SOURCES ... [LIBS ...]): a component's or HAL's pure core, a static library
+# named fovea_<NAME>_core that knows nothing of DDS.
+function(fovea_add_core name)
+  cmake_parse_arguments(A "" "" "SOURCES;LIBS" ${ARGN})
+  add_library(fovea_${name}_core STATIC ${A_SOURCES})
+  target_compile_options(fovea_${name}_core PRIVATE ${FOVEA_WARNINGS})
+  target_include_directories(fovea_${name}_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/..)
+  target_link_libraries(fovea_${name}_core PUBLIC ${A_LIBS})
+endfunction()
+
+# fovea_add_plugin(NAME SOURCES ... [LIBS ...]): a component plug-in, a MODULE library
+# lib<NAME>.so in lib/fovea/plugins, loaded with dlopen by the runtime.
+function(fovea_add_plugin name)
+  cmake_parse_arguments(A "" "" "SOURCES;LIBS" ${ARGN})
+  add_library(${name} MODULE ${A_SOURCES})
+  target_compile_options(${name} PRIVATE ${FOVEA_WARNINGS})
+  target_link_libraries(${name} PRIVATE fovea_runtime ${A_LIBS})
+  set_target_properties(${name} PROPERTIES
+    LIBRARY_OUTPUT_DIRECTORY ${FOVEA_PLUGIN_DIR}
+    PREFIX "lib"
+    CXX_VISIBILITY_PRESET hidden)
+  set_property(GLOBAL APPEND PROPERTY FOVEA_PLUGINS ${name})
+endfunction()
+
+# fovea_add_gtest(NAME SOURCES ... [LIBS ...] [LABELS ...]): a GoogleTest executable run by ctest.
+function(fovea_add_gtest name)
+  cmake_parse_arguments(A "" "TIMEOUT" "SOURCES;LIBS;LABELS" ${ARGN})
+  add_executable(${name} ${A_SOURCES})
+  target_compile_options(${name} PRIVATE ${FOVEA_WARNINGS})
+  target_link_libraries(${name} PRIVATE GTest::gtest GTest::gtest_main ${A_LIBS})
+  target_compile_definitions(${name} PRIVATE
+    FOVEA_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+    FOVEA_BINARY_DIR="${PROJECT_BINARY_DIR}"
+    FOVEA_OPENCV_DATA="/usr/share/doc/opencv-doc/examples/data")
+  if(NOT A_TIMEOUT)
+    set(A_TIMEOUT 300)
+  endif()
+  add_test(NAME ${name} COMMAND ${name})
+  set_tests_properties(${name} PROPERTIES TIMEOUT ${A_TIMEOUT} LABELS "${A_LABELS}")
+endfunction()
+
+# fovea_add_bench(NAME SOURCES ... [LIBS ...]): a Google Benchmark executable in bin/.
+function(fovea_add_bench name)
+  cmake_parse_arguments(A "" "" "SOURCES;LIBS" ${ARGN})
+  add_executable(${name} ${A_SOURCES})
+  target_compile_options(${name} PRIVATE ${FOVEA_WARNINGS})
+  target_link_libraries(${name} PRIVATE benchmark::benchmark ${A_LIBS})
+  target_compile_definitions(${name} PRIVATE
+    FOVEA_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+    FOVEA_OPENCV_DATA="/usr/share/doc/opencv-doc/examples/data")
+endfunction()
