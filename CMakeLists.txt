@@ -44,3 +44,9 @@ add_subdirectory(tests)
 if(FOVEA_BUILD_BENCH)
   add_subdirectory(bench)
 endif()
+
+# Plug-ins are loaded at run time, so building the CLI builds them too.
+get_property(fovea_plugins GLOBAL PROPERTY FOVEA_PLUGINS)
+if(fovea_plugins)
+  add_dependencies(fovea ${fovea_plugins})
+endif()

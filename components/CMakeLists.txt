@@ -1,1 +1,1 @@
-# components
+# One folder per component: a pure core, a thin component adapter, tests, benchmark and README.

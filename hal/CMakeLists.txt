@@ -1,1 +1,1 @@
-# hal
+# Hardware abstraction: simulated and real stereo cameras and head motor boards.

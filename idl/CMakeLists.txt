@@ -1,1 +1,35 @@
-# idl
+# IDL message types. C++ is generated at build time by fastddsgen (with -typeobject, so DDS tools
+# can discover the types at run time) into one shared library, fovea_msgs. Nothing generated is committed.
+find_program(FASTDDSGEN fastddsgen REQUIRED)
+
+set(FOVEA_IDL_FILES common image vision control system)
+set(gen_dir ${CMAKE_CURRENT_BINARY_DIR}/gen/fovea/msg)
+set(idl_dir ${CMAKE_CURRENT_SOURCE_DIR}/fovea/msg)
+file(MAKE_DIRECTORY ${gen_dir})
+
+set(generated)
+set(idl_paths)
+foreach(f ${FOVEA_IDL_FILES})
+  list(APPEND idl_paths ${idl_dir}/${f}.idl)
+endforeach()
+foreach(f ${FOVEA_IDL_FILES})
+  set(outs ${gen_dir}/${f}.h ${gen_dir}/${f}.cxx
+           ${gen_dir}/${f}PubSubTypes.h ${gen_dir}/${f}PubSubTypes.cxx
+           ${gen_dir}/${f}TypeObject.h ${gen_dir}/${f}TypeObject.cxx)
+  add_custom_command(
+    OUTPUT ${outs}
+    COMMAND ${FASTDDSGEN} -typeobject -replace -d ${gen_dir} -I ${idl_dir} ${idl_dir}/${f}.idl
+    # fastddsgen exits 0 on some parse errors; the missing outputs then fail the build.
+    DEPENDS ${idl_paths}
+    COMMENT "fastddsgen ${f}.idl"
+    VERBATIM)
+  list(APPEND generated ${outs})
+endforeach()
+
+add_library(fovea_msgs SHARED ${generated} registry.cpp)
+target_include_directories(fovea_msgs PUBLIC
+  ${CMAKE_CURRENT_BINARY_DIR}/gen
+  ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(fovea_msgs PUBLIC fastrtps fastcdr)
+# registry.cpp is ours and warning-clean; the generated files are not ours to fix.
+set_source_files_properties(registry.cpp PROPERTIES COMPILE_OPTIONS "${FOVEA_WARNINGS}")

@@ -1,1 +1,19 @@
-# runtime
+# The fovea runtime: the only place that knows Fast DDS. Components link it for the API headers.
+add_library(fovea_runtime SHARED
+  src/params.cpp
+  src/graph.cpp
+  src/validate.cpp
+  src/loader.cpp
+  src/clock.cpp
+  src/dds.cpp
+  src/runner.cpp)
+target_compile_options(fovea_runtime PRIVATE ${FOVEA_WARNINGS})
+target_include_directories(fovea_runtime PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(fovea_runtime
+  PUBLIC fovea_msgs nlohmann_json::nlohmann_json
+  PRIVATE tinyxml2::tinyxml2 fastrtps fastcdr ${CMAKE_DL_LIBS})
+
+add_executable(fovea cli/main.cpp cli/commands.cpp)
+target_compile_options(fovea PRIVATE ${FOVEA_WARNINGS})
+target_include_directories(fovea PRIVATE ${CLI11_INCLUDE_DIR} ${CMAKE_CURRENT_SOURCE_DIR}/cli)
+target_link_libraries(fovea PRIVATE fovea_runtime)

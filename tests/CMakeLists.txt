@@ -1,1 +1,24 @@
-# tests
+# Test plug-ins: real shared libraries in the plug-in folder, loaded by the real loader. They also
+# make up the demo graph until the simulator exists.
+foreach(p test_pattern_camera test_image_sink test_faulty test_clock_source test_periodic_probe)
+  fovea_add_plugin(${p} SOURCES plugins/${p}.cpp)
+endforeach()
+
+# Libraries the loader must refuse, kept out of the plug-in folder.
+set(bad_dir ${CMAKE_BINARY_DIR}/lib/fovea/bad-plugins)
+foreach(p bad_abi not_a_plugin)
+  add_library(${p} MODULE bad_plugins/${p}.cpp)
+  set_target_properties(${p} PROPERTIES LIBRARY_OUTPUT_DIRECTORY ${bad_dir})
+endforeach()
+
+set(test_libs fovea_runtime)
+fovea_add_gtest(params_test SOURCES params_test.cpp LIBS ${test_libs})
+fovea_add_gtest(graph_test SOURCES graph_test.cpp LIBS ${test_libs})
+fovea_add_gtest(loader_test SOURCES loader_test.cpp LIBS ${test_libs})
+fovea_add_gtest(pipeline_test SOURCES pipeline_test.cpp LIBS ${test_libs})
+fovea_add_gtest(cli_test SOURCES cli_test.cpp LIBS ${test_libs})
+foreach(t loader_test pipeline_test graph_test cli_test)
+  add_dependencies(${t} fovea bad_abi not_a_plugin)
+endforeach()
+# cli_test checks /dev/shm before and after runs: nothing else may run DDS meanwhile.
+set_tests_properties(cli_test PROPERTIES RUN_SERIAL TRUE)

@@ -1,0 +1,209 @@
+#include "commands.hpp"
+
+#include <signal.h>
+
+#include <cerrno>
+#include <chrono>
+#include <cstdio>
+#include <ctime>
+#include <filesystem>
+#include <fstream>
+#include <iomanip>
+#include <iostream>
+#include <sstream>
+
+#include "fovea/graph.hpp"
+#include "fovea/loader.hpp"
+#include "fovea/runtime.hpp"
+#include "fovea/validate.hpp"
+
+namespace fovea::cli {
+namespace {
+
+namespace fs = std::filesystem;
+
+void load_plugins(const CommonOptions& common, PluginRegistry& registry) {
+  registry.load_dir(PluginRegistry::default_dir());
+  for (const auto& dir : common.plugin_dirs) registry.load_dir(dir);
+}
+
+void print_diagnostics(const std::vector<Diagnostic>& diagnostics) {
+  for (const auto& d : diagnostics) std::cerr << d.str() << "\n";
+}
+
+// Reads and validates a graph; prints every problem. Returns false if there was any.
+bool load_graph(const PluginRegistry& registry, const std::string& file, const std::string& process,
+                const std::map<std::string, std::string>& args, GraphSpec& graph,
+                std::vector<ResolvedComponent>& components) {
+  std::vector<Diagnostic> diagnostics;
+  graph = read_graph(file, args, diagnostics);
+  if (diagnostics.empty()) {
+    const QosCatalog qos = read_qos_catalog(graph.dds.profiles_file, diagnostics);
+    components = validate_graph(graph, registry, qos, process, diagnostics);
+  }
+  if (diagnostics.empty()) return true;
+  print_diagnostics(diagnostics);
+  bool unknown_plugin = false;
+  for (const auto& d : diagnostics) unknown_plugin |= d.message.find("unknown plug-in") != std::string::npos;
+  if (unknown_plugin) {
+    for (const auto& e : registry.load_errors()) std::cerr << "note: plug-in not loaded: " << e << "\n";
+  }
+  std::cerr << diagnostics.size() << (diagnostics.size() == 1 ? " error" : " errors") << " in " << file
+            << "; nothing was started\n";
+  return false;
+}
+
+void print_plugin(const Plugin& p) {
+  const Declaration& d = p.declaration;
+  std::cout << p.name << " — " << d.doc() << "\n  library: " << p.path << "\n";
+  if (d.rate_param()) std::cout << "  runs: periodically, at parameter '" << *d.rate_param() << "' Hz\n";
+  else std::cout << "  runs: when a triggering input arrives\n";
+  auto ports = [](const char* title, const std::vector<PortSpec>& list, bool input) {
+    std::cout << "  " << title << ":" << (list.empty() ? " (none)" : "") << "\n";
+    for (const auto& port : list) {
+      std::cout << "    " << std::left << std::setw(16) << port.name << std::setw(34) << port.type_name << port.doc
+                << (input && !port.triggers ? " (does not trigger)" : "") << "\n";
+    }
+  };
+  ports("inputs", d.inputs(), true);
+  ports("outputs", d.outputs(), false);
+  std::cout << "  parameters:" << (d.params().empty() ? " (none)" : "") << "\n";
+  if (!d.params().empty()) {
+    std::cout << "    " << std::left << std::setw(22) << "name" << std::setw(8) << "type" << std::setw(12)
+              << "default" << std::setw(8) << "unit" << std::setw(26) << "valid" << "doc\n";
+  }
+  for (const auto& spec : d.params()) {
+    std::cout << "    " << std::left << std::setw(22) << spec.name << std::setw(8) << to_string(spec.type)
+              << std::setw(12) << (spec.default_value ? format_param(*spec.default_value) : "(required)")
+              << std::setw(8) << (spec.unit.empty() ? "-" : spec.unit) << std::setw(26)
+              << (spec.constraint_text().empty() ? "any" : spec.constraint_text()) << spec.doc << "\n";
+  }
+}
+
+std::string default_output_dir(const RunArgs& run) {
+  if (!run.output_dir.empty()) return run.output_dir;
+  if (!run.report.empty()) {
+    const fs::path parent = fs::path(run.report).parent_path();
+    return parent.empty() ? "." : parent.string();
+  }
+  return "out";
+}
+
+}  // namespace
+
+bool parse_args(const std::vector<std::string>& pairs, std::map<std::string, std::string>& out) {
+  for (const auto& p : pairs) {
+    const auto eq = p.find('=');
+    if (eq == std::string::npos || eq == 0) {
+      std::cerr << "--arg '" << p << "': expected name=value\n";
+      return false;
+    }
+    out[p.substr(0, eq)] = p.substr(eq + 1);
+  }
+  return true;
+}
+
+int check_graph(const CommonOptions& common, const std::string& file, const std::string& process,
+                const std::map<std::string, std::string>& args) {
+  PluginRegistry registry;
+  load_plugins(common, registry);
+  GraphSpec graph;
+  std::vector<ResolvedComponent> components;
+  if (!load_graph(registry, file, process, args, graph, components)) return 1;
+  std::size_t n = 0;
+  for (const auto& p : graph.processes) n += p.components.size();
+  std::cout << file << ": graph '" << graph.name << "' is valid: " << graph.processes.size()
+            << (graph.processes.size() == 1 ? " process, " : " processes, ") << n
+            << (n == 1 ? " component" : " components") << "\n";
+  return 0;
+}
+
+int list_plugins(const CommonOptions& common, const std::string& name) {
+  PluginRegistry registry;
+  load_plugins(common, registry);
+  if (!name.empty()) {
+    const Plugin* p = registry.find(name);
+    if (p == nullptr) {
+      std::cerr << "no plug-in named '" << name << "'; plug-ins:";
+      for (const auto& n : registry.names()) std::cerr << " " << n;
+      std::cerr << "\n";
+      return 1;
+    }
+    print_plugin(*p);
+    return 0;
+  }
+  for (const auto& n : registry.names()) {
+    const Plugin* p = registry.find(n);
+    std::cout << std::left << std::setw(24) << n << p->declaration.doc() << "\n";
+  }
+  for (const auto& e : registry.load_errors()) std::cerr << "not loaded: " << e << "\n";
+  return 0;
+}
+
+int run_graph(const CommonOptions& common, const RunArgs& run) {
+  // SIGINT and SIGTERM are taken synchronously by this thread (sigtimedwait below). They are blocked
+  // before any thread exists, so every DDS and component thread inherits the mask and a signal can
+  // only end the wait here, which then shuts down in order and leaves nothing in /dev/shm.
+  sigset_t signals;
+  sigemptyset(&signals);
+  sigaddset(&signals, SIGINT);
+  sigaddset(&signals, SIGTERM);
+  pthread_sigmask(SIG_BLOCK, &signals, nullptr);
+
+  PluginRegistry registry;
+  load_plugins(common, registry);
+  GraphSpec graph;
+  std::vector<ResolvedComponent> components;
+  if (!load_graph(registry, run.graph, run.process, run.args, graph, components)) return 1;
+
+  RunOptions options;
+  options.domain = run.domain;
+  options.output_dir = default_output_dir(run);
+  GraphRunner runner(graph, std::move(components), run.process, options);
+  try {
+    runner.start();
+  } catch (const StartError& e) {
+    print_diagnostics(e.diagnostics());
+    std::cerr << "graph '" << graph.name << "' did not start; everything that had started was stopped\n";
+    return 1;
+  }
+  std::cerr << "fovea: running graph '" << graph.name << "'"
+            << (run.process.empty() ? "" : " process '" + run.process + "'") << " on DDS domain " << run.domain
+            << (run.for_s > 0 ? " for " + std::to_string(run.for_s) + " s" : " until SIGINT/SIGTERM") << "\n";
+
+  int signal_number = 0;
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(run.for_s);
+  for (;;) {
+    timespec wait{1, 0};
+    if (run.for_s > 0) {
+      const auto left = deadline - std::chrono::steady_clock::now();
+      if (left <= std::chrono::nanoseconds(0)) break;
+      const auto ns = std::chrono::duration_cast<std::chrono::nanoseconds>(left).count();
+      wait.tv_sec = static_cast<time_t>(std::min<long long>(ns / 1'000'000'000, 1));
+      wait.tv_nsec = ns >= 1'000'000'000 ? 0 : static_cast<long>(ns % 1'000'000'000);
+    }
+    const int s = sigtimedwait(&signals, nullptr, &wait);
+    if (s > 0) {
+      signal_number = s;
+      break;
+    }
+  }
+  if (signal_number != 0) std::cerr << "fovea: " << strsignal(signal_number) << ": shutting down\n";
+  runner.stop();
+
+  if (!run.report.empty()) {
+    const fs::path report(run.report);
+    std::error_code ec;
+    if (report.has_parent_path()) fs::create_directories(report.parent_path(), ec);
+    std::ofstream out(report);
+    out << std::setw(2) << runner.report() << "\n";
+    if (!out) {
+      std::cerr << "fovea: cannot write the report to " << run.report << "\n";
+      return 1;
+    }
+    std::cerr << "fovea: report written to " << run.report << "\n";
+  }
+  return 0;
+}
+
+}  // namespace fovea::cli

@@ -1,0 +1,32 @@
+#pragma once
+// The fovea CLI's subcommands. Each returns the process exit code.
+
+#include <map>
+#include <string>
+#include <vector>
+
+namespace fovea::cli {
+
+struct CommonOptions {
+  std::vector<std::string> plugin_dirs;  ///< extra plug-in folders, searched after the default one
+};
+
+struct RunArgs {
+  std::string graph;
+  std::string process;
+  std::map<std::string, std::string> args;
+  double for_s = -1;  ///< < 0: until SIGINT or SIGTERM
+  std::string report;
+  std::string output_dir;
+  int domain = 0;
+};
+
+int run_graph(const CommonOptions& common, const RunArgs& run);
+int check_graph(const CommonOptions& common, const std::string& graph, const std::string& process,
+                const std::map<std::string, std::string>& args);
+int list_plugins(const CommonOptions& common, const std::string& name);
+
+/// Parses "k=v" strings; on a malformed one prints an error and returns false.
+bool parse_args(const std::vector<std::string>& pairs, std::map<std::string, std::string>& out);
+
+}  // namespace fovea::cli

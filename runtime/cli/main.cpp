@@ -1,0 +1,47 @@
+// fovea: run, check and inspect component graphs.
+#include <CLI/CLI.hpp>
+
+#include "commands.hpp"
+
+int main(int argc, char** argv) {
+  CLI::App app{"fovea: active vision for robotic stereo heads, built from plug-in components on DDS"};
+  app.require_subcommand(1);
+  fovea::cli::CommonOptions common;
+  app.add_option("--plugin-path", common.plugin_dirs, "extra folder of plug-in libraries (repeatable)");
+
+  fovea::cli::RunArgs run;
+  std::vector<std::string> run_args;
+  auto* run_cmd = app.add_subcommand("run", "run a graph (all its processes in this OS process, or one)");
+  run_cmd->add_option("graph", run.graph, "graph XML file")->required();
+  run_cmd->add_option("--process", run.process, "run only this process of the graph");
+  run_cmd->add_option("--arg", run_args, "set a graph arg: name=value (repeatable)");
+  run_cmd->add_option("--for", run.for_s, "stop after this many seconds (default: until SIGINT/SIGTERM)")
+      ->check(CLI::PositiveNumber);
+  run_cmd->add_option("--report", run.report, "write a JSON report of counts, latencies and metrics");
+  run_cmd->add_option("--output", run.output_dir, "folder for files components write (default: the report's folder, or ./out)");
+  run_cmd->add_option("--domain", run.domain, "DDS domain id")->check(CLI::Range(0, 232));
+
+  std::string check_graph, check_process;
+  std::vector<std::string> check_args;
+  auto* check_cmd = app.add_subcommand("check", "validate a graph: exit 0, or print every error and exit 1");
+  check_cmd->add_option("graph", check_graph, "graph XML file")->required();
+  check_cmd->add_option("--arg", check_args, "set a graph arg: name=value (repeatable)");
+  check_cmd->add_option("--process", check_process, "also check that this process exists");
+
+  std::string plugin_name;
+  auto* plugins_cmd = app.add_subcommand("plugins", "list the plug-ins, or one plug-in's ports and parameters");
+  plugins_cmd->add_option("name", plugin_name, "plug-in name");
+
+  CLI11_PARSE(app, argc, argv);
+
+  if (*run_cmd) {
+    if (!fovea::cli::parse_args(run_args, run.args)) return 2;
+    return fovea::cli::run_graph(common, run);
+  }
+  if (*check_cmd) {
+    std::map<std::string, std::string> args;
+    if (!fovea::cli::parse_args(check_args, args)) return 2;
+    return fovea::cli::check_graph(common, check_graph, check_process, args);
+  }
+  return fovea::cli::list_plugins(common, plugin_name);
+}

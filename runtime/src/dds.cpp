@@ -1,0 +1,350 @@
+#include "dds.hpp"
+
+#include <fastdds/dds/core/LoanableCollection.hpp>
+#include <fastdds/dds/domain/DomainParticipantFactory.hpp>
+#include <fastdds/dds/subscriber/DataReaderListener.hpp>
+#include <fastdds/dds/subscriber/SampleInfo.hpp>
+#include <fastrtps/xmlparser/XMLProfileManager.h>
+
+#include <stdexcept>
+
+#include "fovea/msg/type_support.hpp"
+
+namespace fovea::dds {
+
+namespace fdds = eprosima::fastdds::dds;
+using eprosima::fastrtps::types::ReturnCode_t;
+
+namespace {
+
+// Images and other large plain samples: a deep writer pool, so that a reader holding a loan while
+// it processes never sees the writer reuse that memory (fastdds.md: slots were overwritten at full
+// speed with a pool no larger than the history).
+constexpr std::uint32_t kLargeSampleBytes = 64 * 1024;
+constexpr int kLargeWriterDepth = 4;
+constexpr int kLargeWriterExtra = 12;
+constexpr int kLargeReaderDepth = 4;
+constexpr int kSmallDepth = 32;
+
+// ReturnCode_t's comparison operators are ambiguous under C++20's rewritten-operator rules.
+bool ok(const ReturnCode_t& rc) { return rc() == static_cast<std::uint32_t>(ReturnCode_t::RETCODE_OK); }
+
+bool is_status_type(const std::string& type) { return type == "fovea::msg::ComponentStatus"; }
+
+// A collection whose buffer is always loaned by the reader: take() loans when the collection owns
+// no buffer (maximum 0), so resize() is never asked to allocate.
+class LoanedCollection final : public fdds::LoanableCollection {
+ protected:
+  void resize(size_type) override {}
+};
+
+}  // namespace
+
+struct ReaderPort::Slot {
+  LoanedCollection data;
+  fdds::SampleInfoSeq infos;
+  const void* sample = nullptr;
+  const fdds::SampleInfo* info = nullptr;
+  bool in_use = false;
+};
+
+class ReaderPort::Listener final : public fdds::DataReaderListener {
+ public:
+  explicit Listener(ReaderPort& port) : port_(port) {}
+  void on_data_available(fdds::DataReader*) override {
+    if (port_.active_.load()) port_.on_data_(port_.index_);
+  }
+  void on_sample_lost(fdds::DataReader*, const fdds::SampleLostStatus& status) override {
+    port_.counters_.dropped.fetch_add(static_cast<std::uint64_t>(status.total_count_change));
+  }
+
+ private:
+  ReaderPort& port_;
+};
+
+// ---------------------------------------------------------------------------------------------
+Session::Session(const SessionOptions& options) {
+  auto* factory = fdds::DomainParticipantFactory::get_instance();
+  // Same-process readers take samples from the writer's data-sharing pool instead of a copy made
+  // by intra-process delivery: no copy of an image between components of one process.
+  eprosima::fastrtps::LibrarySettingsAttributes library;
+  library.intraprocess_delivery = eprosima::fastrtps::INTRAPROCESS_OFF;
+  eprosima::fastrtps::xmlparser::XMLProfileManager::library_settings(library);
+  // fastdds.md: default QoS read before the profiles are loaded are the built-in ones.
+  factory->load_profiles();
+  if (!options.profiles_file.empty() &&
+      !ok(factory->load_XML_profiles_file(options.profiles_file))) {
+    throw std::runtime_error("cannot load Fast DDS profiles from " + options.profiles_file);
+  }
+  if (!options.participant_profile.empty()) {
+    participant_ = factory->create_participant_with_profile(options.domain, options.participant_profile);
+  } else {
+    fdds::DomainParticipantQos qos = factory->get_default_participant_qos();
+    qos.name(options.participant_name);
+    participant_ = factory->create_participant(options.domain, qos);
+  }
+  if (participant_ == nullptr) {
+    throw std::runtime_error("cannot create the DDS participant on domain " + std::to_string(options.domain) +
+                             (options.participant_profile.empty() ? "" : " with profile '" +
+                                                                             options.participant_profile + "'"));
+  }
+  publisher_ = participant_->create_publisher(fdds::PUBLISHER_QOS_DEFAULT);
+  subscriber_ = participant_->create_subscriber(fdds::SUBSCRIBER_QOS_DEFAULT);
+  if (publisher_ == nullptr || subscriber_ == nullptr) {
+    throw std::runtime_error("cannot create the DDS publisher and subscriber");
+  }
+}
+
+Session::~Session() {
+  if (participant_ == nullptr) return;
+  participant_->delete_contained_entities();
+  fdds::DomainParticipantFactory::get_instance()->delete_participant(participant_);
+}
+
+fdds::TypeSupport Session::type(const std::string& name) {
+  std::lock_guard lock(mutex_);
+  if (auto it = types_.find(name); it != types_.end()) return it->second;
+  auto support = msg::make_type_support(name);
+  if (!support) throw std::runtime_error("unknown message type '" + name + "'");
+  fdds::TypeSupport ts(support.release());
+  if (!ok(ts.register_type(participant_))) {
+    throw std::runtime_error("cannot register type '" + name + "'");
+  }
+  types_.emplace(name, ts);
+  return ts;
+}
+
+fdds::Topic* Session::topic(const std::string& name, const std::string& type_name) {
+  type(type_name);
+  std::lock_guard lock(mutex_);
+  if (auto it = topics_.find(name); it != topics_.end()) return it->second;
+  fdds::Topic* t = participant_->create_topic(name, type_name, fdds::TOPIC_QOS_DEFAULT);
+  if (t == nullptr) throw std::runtime_error("cannot create topic '" + name + "' of type " + type_name);
+  topics_.emplace(name, t);
+  return t;
+}
+
+fdds::DataWriterQos Session::writer_qos(const std::string& type_name, const std::string& profile) {
+  fdds::DataWriterQos qos = publisher_->get_default_datawriter_qos();
+  if (!profile.empty()) {
+    if (!ok(publisher_->get_datawriter_qos_from_profile(profile, qos))) {
+      throw std::runtime_error("no data_writer profile '" + profile + "'");
+    }
+    return qos;
+  }
+  const auto ts = type(type_name);
+  qos.reliability().kind = fdds::RELIABLE_RELIABILITY_QOS;
+  qos.history().kind = fdds::KEEP_LAST_HISTORY_QOS;
+  if (is_status_type(type_name)) {
+    // Monitors that join late still see every component's latest status.
+    qos.durability().kind = fdds::TRANSIENT_LOCAL_DURABILITY_QOS;
+    qos.history().depth = 1;
+  } else if (ts->m_typeSize > kLargeSampleBytes) {
+    qos.history().depth = kLargeWriterDepth;
+    qos.resource_limits().max_samples = kLargeWriterDepth;
+    qos.resource_limits().max_instances = 1;
+    qos.resource_limits().max_samples_per_instance = kLargeWriterDepth;
+    qos.resource_limits().allocated_samples = kLargeWriterDepth;
+    qos.resource_limits().extra_samples = kLargeWriterExtra;
+  } else {
+    qos.history().depth = kSmallDepth;
+  }
+  return qos;
+}
+
+fdds::DataReaderQos Session::reader_qos(const std::string& type_name, const std::string& profile) {
+  fdds::DataReaderQos qos = subscriber_->get_default_datareader_qos();
+  if (!profile.empty()) {
+    if (!ok(subscriber_->get_datareader_qos_from_profile(profile, qos))) {
+      throw std::runtime_error("no data_reader profile '" + profile + "'");
+    }
+    return qos;
+  }
+  const auto ts = type(type_name);
+  qos.reliability().kind = fdds::RELIABLE_RELIABILITY_QOS;
+  qos.history().kind = fdds::KEEP_LAST_HISTORY_QOS;
+  if (is_status_type(type_name)) {
+    qos.durability().kind = fdds::TRANSIENT_LOCAL_DURABILITY_QOS;
+    qos.history().depth = 1;
+  } else if (ts->m_typeSize > kLargeSampleBytes) {
+    qos.history().depth = kLargeReaderDepth;
+    qos.resource_limits().max_samples = kLargeReaderDepth;
+    qos.resource_limits().max_instances = 1;
+    qos.resource_limits().max_samples_per_instance = kLargeReaderDepth;
+    qos.resource_limits().allocated_samples = kLargeReaderDepth;
+  } else {
+    qos.history().depth = kSmallDepth;
+  }
+  return qos;
+}
+
+// ---------------------------------------------------------------------------------------------
+WriterPort::WriterPort(Session& session, const std::string& topic, const std::string& type,
+                       const std::string& qos, const Clock& clock)
+    : session_(session), clock_(clock), type_(session.type(type)) {
+  plain_ = type_->is_plain();
+  writer_ = session.publisher()->create_datawriter(session.topic(topic, type), session.writer_qos(type, qos));
+  if (writer_ == nullptr) throw std::runtime_error("cannot create a writer on topic '" + topic + "'");
+  if (!plain_) scratch_ = type_->createData();
+}
+
+WriterPort::~WriterPort() {
+  if (scratch_ != nullptr) type_->deleteData(scratch_);
+  if (writer_ != nullptr) session_.publisher()->delete_datawriter(writer_);
+}
+
+void* WriterPort::loan() noexcept {
+  if (!plain_) {
+    if (scratch_in_use_) return nullptr;
+    scratch_in_use_ = true;
+    return scratch_;
+  }
+  void* sample = nullptr;
+  if (writer_->loan_sample(sample, fdds::DataWriter::LoanInitializationKind::NO_LOAN_INITIALIZATION) !=
+      ReturnCode_t::RETCODE_OK) {
+    counters_.dropped.fetch_add(1);
+    return nullptr;
+  }
+  return sample;
+}
+
+bool WriterPort::publish_loan(void* sample) noexcept {
+  if (!plain_) scratch_in_use_ = false;
+  if (!writer_->write(sample)) {  // write(void*) returns bool in Fast DDS 2.9
+    // A loan the writer refused is still ours to give back.
+    if (plain_) writer_->discard_loan(sample);
+    counters_.dropped.fetch_add(1);
+    return false;
+  }
+  counters_.samples.fetch_add(1);
+  return true;
+}
+
+void WriterPort::discard_loan(void* sample) noexcept {
+  if (!plain_) {
+    scratch_in_use_ = false;
+    return;
+  }
+  writer_->discard_loan(sample);
+}
+
+bool WriterPort::publish_copy(const void* sample) noexcept {
+  if (!writer_->write(const_cast<void*>(sample))) {
+    counters_.dropped.fetch_add(1);
+    return false;
+  }
+  counters_.samples.fetch_add(1);
+  return true;
+}
+
+std::size_t WriterPort::matched_readers() const {
+  std::vector<eprosima::fastrtps::rtps::InstanceHandle_t> handles;
+  writer_->get_matched_subscriptions(handles);
+  return handles.size();
+}
+
+// ---------------------------------------------------------------------------------------------
+ReaderPort::ReaderPort(Session& session, const std::string& topic, const std::string& type,
+                       const std::string& qos, int index, std::function<void(int)> on_data)
+    : session_(session),
+      index_(index),
+      on_data_(std::move(on_data)),
+      listener_(std::make_unique<Listener>(*this)),
+      slots_(std::make_unique<Slot[]>(kSlots)) {
+  fdds::StatusMask mask = fdds::StatusMask::data_available() << fdds::StatusMask::sample_lost();
+  reader_ = session.subscriber()->create_datareader(session.topic(topic, type), session.reader_qos(type, qos),
+                                                    listener_.get(), mask);
+  if (reader_ == nullptr) throw std::runtime_error("cannot create a reader on topic '" + topic + "'");
+}
+
+ReaderPort::~ReaderPort() {
+  active_.store(false);
+  if (reader_ != nullptr) {
+    for (int i = 0; i < kSlots; ++i) release(i);
+    reader_->set_listener(nullptr);
+    session_.subscriber()->delete_datareader(reader_);
+  }
+}
+
+void ReaderPort::note_sequence(const fdds::SampleInfo& info) noexcept {
+  const auto& id = info.sample_identity;
+  const std::int64_t seq = static_cast<std::int64_t>(id.sequence_number().to64long());
+  WriterSeq* entry = nullptr;
+  for (auto& w : writers_) {
+    if (w.last >= 0 && w.guid == id.writer_guid()) {
+      entry = &w;
+      break;
+    }
+  }
+  if (entry == nullptr) {
+    for (auto& w : writers_) {
+      if (w.last < 0) {
+        entry = &w;
+        entry->guid = id.writer_guid();
+        break;
+      }
+    }
+  }
+  if (entry == nullptr) return;  // more writers than tracked: gaps go uncounted
+  if (entry->last >= 0 && seq > entry->last + 1) {
+    counters_.dropped.fetch_add(static_cast<std::uint64_t>(seq - entry->last - 1));
+  }
+  if (seq > entry->last) entry->last = seq;
+}
+
+const void* ReaderPort::take(bool latest, detail::SampleMeta& meta, int& slot_index) noexcept {
+  int free_slot = -1;
+  for (int i = 0; i < kSlots; ++i) {
+    if (!slots_[i].in_use) {
+      free_slot = i;
+      break;
+    }
+  }
+  if (free_slot < 0) return nullptr;  // every slot holds a loan: the component must release some
+  Slot& slot = slots_[free_slot];
+  for (;;) {
+    const std::int32_t max = latest ? fdds::LENGTH_UNLIMITED : 1;
+    if (!ok(reader_->take(slot.data, slot.infos, max))) return nullptr;
+    int chosen = -1;
+    for (fdds::LoanableCollection::size_type i = 0; i < slot.infos.length(); ++i) {
+      if (!slot.infos[i].valid_data) continue;
+      note_sequence(slot.infos[i]);
+      if (chosen >= 0) counters_.dropped.fetch_add(1);  // an older sample skipped by take_latest
+      chosen = i;
+    }
+    if (chosen < 0) {  // only state changes (a writer left): nothing to hand out
+      reader_->return_loan(slot.data, slot.infos);
+      continue;
+    }
+    slot.sample = slot.data.buffer()[chosen];
+    slot.info = &slot.infos[chosen];
+    slot.in_use = true;
+    counters_.samples.fetch_add(1);
+    const auto& ts = slot.info->source_timestamp;
+    meta.source_stamp_ns = static_cast<std::int64_t>(ts.seconds()) * 1'000'000'000 + ts.nanosec();
+    meta.writer_seq = static_cast<std::uint64_t>(slot.info->sample_identity.sequence_number().to64long());
+    slot_index = free_slot;
+    return slot.sample;
+  }
+}
+
+bool ReaderPort::still_valid(int slot_index) noexcept {
+  if (slot_index < 0 || slot_index >= kSlots || !slots_[slot_index].in_use) return false;
+  const Slot& slot = slots_[slot_index];
+  return reader_->is_sample_valid(slot.sample, slot.info);
+}
+
+void ReaderPort::release(int slot_index) noexcept {
+  if (slot_index < 0 || slot_index >= kSlots) return;
+  Slot& slot = slots_[slot_index];
+  if (!slot.in_use) return;
+  if (!reader_->is_sample_valid(slot.sample, slot.info)) counters_.dropped.fetch_add(1);
+  reader_->return_loan(slot.data, slot.infos);
+  slot.in_use = false;
+  slot.sample = nullptr;
+  slot.info = nullptr;
+}
+
+bool ReaderPort::has_unread() const { return reader_->get_unread_count() > 0; }
+
+}  // namespace fovea::dds

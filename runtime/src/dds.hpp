@@ -1,0 +1,133 @@
+#pragma once
+// The runtime's only contact with Fast DDS: one participant per OS process, topics, and the
+// writer and reader ports behind the component API's typed ports.
+
+#include <atomic>
+#include <cstdint>
+#include <functional>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <string>
+
+#include <fastdds/dds/domain/DomainParticipant.hpp>
+#include <fastdds/dds/publisher/DataWriter.hpp>
+#include <fastdds/dds/publisher/Publisher.hpp>
+#include <fastdds/dds/subscriber/DataReader.hpp>
+#include <fastdds/dds/subscriber/Subscriber.hpp>
+#include <fastdds/dds/topic/Topic.hpp>
+#include <fastdds/dds/topic/TypeSupport.hpp>
+
+#include "fovea/clock.hpp"
+#include "fovea/detail/ports.hpp"
+
+namespace fovea::dds {
+
+/// Counters of one port, read by the status publisher while the port's thread updates them.
+struct PortCounters {
+  std::atomic<std::uint64_t> samples{0};  ///< received (inputs) or published (outputs)
+  std::atomic<std::uint64_t> dropped{0};  ///< lost, skipped, overwritten while held, or failed writes
+};
+
+struct SessionOptions {
+  int domain = 0;
+  std::string profiles_file;        ///< Fast DDS XML profiles; empty: none
+  std::string participant_profile;  ///< empty: fovea's default participant QoS
+  std::string participant_name = "fovea";
+};
+
+class Session;
+
+class WriterPort final : public detail::WriterPort {
+ public:
+  WriterPort(Session& session, const std::string& topic, const std::string& type, const std::string& qos,
+             const Clock& clock);
+  ~WriterPort() override;
+  void* loan() noexcept override;
+  bool publish_loan(void* sample) noexcept override;
+  void discard_loan(void* sample) noexcept override;
+  bool publish_copy(const void* sample) noexcept override;
+  std::uint64_t next_seq() noexcept override { return seq_++; }
+  std::int64_t now_ns() const noexcept override { return clock_.now_ns(); }
+  bool connected() const noexcept override { return true; }
+  const PortCounters& counters() const { return counters_; }
+  bool plain() const { return plain_; }
+  /// Number of readers currently matched (for tests and tools).
+  std::size_t matched_readers() const;
+
+ private:
+  Session& session_;
+  const Clock& clock_;
+  eprosima::fastdds::dds::DataWriter* writer_ = nullptr;
+  eprosima::fastdds::dds::TypeSupport type_;
+  bool plain_ = false;
+  void* scratch_ = nullptr;  // non-plain types: the sample handed out by loan()
+  bool scratch_in_use_ = false;
+  std::uint64_t seq_ = 0;
+  PortCounters counters_;
+};
+
+class ReaderPort final : public detail::ReaderPort {
+ public:
+  /// `on_data` runs on a Fast DDS thread each time samples arrive (once armed with set_active).
+  ReaderPort(Session& session, const std::string& topic, const std::string& type, const std::string& qos,
+             int index, std::function<void(int)> on_data);
+  ~ReaderPort() override;
+  int index() const noexcept override { return index_; }
+  const void* take(bool latest, detail::SampleMeta& meta, int& slot) noexcept override;
+  bool still_valid(int slot) noexcept override;
+  void release(int slot) noexcept override;
+  bool connected() const noexcept override { return true; }
+  void set_active(bool active) { active_.store(active); }
+  bool has_unread() const;
+  const PortCounters& counters() const { return counters_; }
+
+ private:
+  class Listener;
+  struct Slot;
+  void note_sequence(const eprosima::fastdds::dds::SampleInfo& info) noexcept;
+
+  Session& session_;
+  int index_;
+  std::function<void(int)> on_data_;
+  std::atomic<bool> active_{false};
+  std::unique_ptr<Listener> listener_;
+  eprosima::fastdds::dds::DataReader* reader_ = nullptr;
+  std::unique_ptr<Slot[]> slots_;
+  static constexpr int kSlots = 4;
+  // Last sequence number seen per writer, to count samples lost between them (gaps).
+  struct WriterSeq {
+    eprosima::fastrtps::rtps::GUID_t guid;
+    std::int64_t last = -1;
+  };
+  WriterSeq writers_[8];
+  PortCounters counters_;
+};
+
+/// A DDS participant and its topics for one OS process.
+class Session {
+ public:
+  explicit Session(const SessionOptions& options);  // throws std::runtime_error
+  ~Session();
+  Session(const Session&) = delete;
+  Session& operator=(const Session&) = delete;
+
+  eprosima::fastdds::dds::Topic* topic(const std::string& name, const std::string& type);
+  eprosima::fastdds::dds::TypeSupport type(const std::string& name);
+  eprosima::fastdds::dds::DomainParticipant* participant() { return participant_; }
+  eprosima::fastdds::dds::Publisher* publisher() { return publisher_; }
+  eprosima::fastdds::dds::Subscriber* subscriber() { return subscriber_; }
+  /// fovea's default writer / reader QoS for a type, or the named profile's.
+  eprosima::fastdds::dds::DataWriterQos writer_qos(const std::string& type, const std::string& profile);
+  eprosima::fastdds::dds::DataReaderQos reader_qos(const std::string& type, const std::string& profile);
+
+ private:
+  std::mutex mutex_;
+  eprosima::fastdds::dds::DomainParticipant* participant_ = nullptr;
+  eprosima::fastdds::dds::Publisher* publisher_ = nullptr;
+  eprosima::fastdds::dds::Subscriber* subscriber_ = nullptr;
+  std::map<std::string, eprosima::fastdds::dds::TypeSupport> types_;
+  std::map<std::string, eprosima::fastdds::dds::Topic*> topics_;
+};
+
+}  // namespace fovea::dds

@@ -1,0 +1,418 @@
+#include "fovea/graph.hpp"
+
+#include <tinyxml2.h>
+
+#include <algorithm>
+#include <filesystem>
+#include <set>
+#include <string_view>
+
+namespace fovea {
+namespace {
+
+namespace fs = std::filesystem;
+
+std::string join(const std::vector<std::string>& names) {
+  std::string out;
+  for (const auto& n : names) {
+    if (!out.empty()) out += ", ";
+    out += n;
+  }
+  return out;
+}
+
+// One file being read: its path, its args' values, and where diagnostics go.
+struct FileScope {
+  std::string file;
+  int instance = 0;  // which reading of a file (one file may be included twice)
+  std::map<std::string, std::string> args;
+  std::vector<Diagnostic>* diagnostics;
+
+  SourceLocation at(const tinyxml2::XMLElement* e) const { return {file, e->GetLineNum()}; }
+  void error(const tinyxml2::XMLElement* e, std::string message) const {
+    diagnostics->push_back({at(e), std::move(message)});
+  }
+};
+
+// tinyxml2's error text repeats its enum name and the line; keep what a user needs.
+std::string syntax_error_text(const tinyxml2::XMLDocument& doc) {
+  std::string what;
+  switch (doc.ErrorID()) {
+    case tinyxml2::XML_ERROR_MISMATCHED_ELEMENT:
+      what = "an element is not closed (or closed by the wrong tag)";
+      break;
+    case tinyxml2::XML_ERROR_PARSING_ATTRIBUTE:
+      what = "malformed attribute (values need quotes)";
+      break;
+    case tinyxml2::XML_ERROR_PARSING_ELEMENT:
+      what = "malformed element";
+      break;
+    case tinyxml2::XML_ERROR_EMPTY_DOCUMENT:
+      what = "the file is empty";
+      break;
+    default:
+      what = doc.ErrorName();
+  }
+  const std::string detail = doc.ErrorStr() ? doc.ErrorStr() : "";
+  if (const auto at = detail.find("XMLElement name="); at != std::string::npos) {
+    what += ": <" + detail.substr(at + 16) + ">";
+  }
+  return "XML syntax error: " + what;
+}
+
+class Reader {
+ public:
+  Reader(GraphSpec& graph, std::vector<Diagnostic>& diagnostics)
+      : graph_(graph), diagnostics_(diagnostics) {}
+
+  void read_top(const std::string& file, const std::map<std::string, std::string>& cli_args) {
+    tinyxml2::XMLDocument doc;
+    const tinyxml2::XMLElement* root = load(file, doc, SourceLocation{});
+    if (root == nullptr) return;
+    FileScope scope{file, ++instances_, {}, &diagnostics_};
+    resolve_args(scope, root, cli_args, /*from_cli=*/true, SourceLocation{});
+    graph_.name = required(scope, root, "name");
+    check_attributes(scope, root, {"name"});
+    for (const auto& a : declared_args_) graph_.args.push_back(a);
+    graph_.arg_values = scope.args;
+    stack_.push_back(fs::weakly_canonical(file).string());
+    read_body(scope, root, /*top=*/true);
+  }
+
+ private:
+  const tinyxml2::XMLElement* load(const std::string& file, tinyxml2::XMLDocument& doc,
+                                   const SourceLocation& from) {
+    if (!fs::exists(file)) {
+      diagnostics_.push_back({from, "graph file '" + file + "' does not exist"});
+      return nullptr;
+    }
+    if (doc.LoadFile(file.c_str()) != tinyxml2::XML_SUCCESS) {
+      diagnostics_.push_back({{file, doc.ErrorLineNum()}, syntax_error_text(doc)});
+      return nullptr;
+    }
+    const tinyxml2::XMLElement* root = doc.RootElement();
+    if (root == nullptr || std::string_view(root->Name()) != "graph") {
+      diagnostics_.push_back({{file, root ? root->GetLineNum() : 1},
+                              std::string("the root element must be <graph>, not <") +
+                                  (root ? root->Name() : "") + ">"});
+      return nullptr;
+    }
+    return root;
+  }
+
+  // Collects the file's <arg> declarations and resolves their values: from the command line (top
+  // file) or from <include><arg/></include> (included files), else the default.
+  void resolve_args(FileScope& scope, const tinyxml2::XMLElement* root,
+                    const std::map<std::string, std::string>& given, bool from_cli,
+                    const SourceLocation& given_at) {
+    std::vector<std::string> declared;
+    for (auto* e = root->FirstChildElement("arg"); e; e = e->NextSiblingElement("arg")) {
+      check_attributes(scope, e, {"name", "default", "doc"});
+      const char* name = e->Attribute("name");
+      if (name == nullptr) {
+        scope.error(e, "<arg> needs a name attribute");
+        continue;
+      }
+      if (std::find(declared.begin(), declared.end(), name) != declared.end()) {
+        scope.error(e, std::string("arg '") + name + "' is declared twice");
+        continue;
+      }
+      declared.push_back(name);
+      ArgSpec spec{name, std::nullopt, e->Attribute("doc") ? e->Attribute("doc") : "", scope.at(e)};
+      if (const char* d = e->Attribute("default")) spec.default_value = d;
+      if (auto it = given.find(name); it != given.end()) {
+        scope.args[name] = it->second;
+      } else if (spec.default_value) {
+        scope.args[name] = *spec.default_value;
+      } else {
+        scope.error(e, std::string("arg '") + name + "' has no default and was not given" +
+                           (from_cli ? std::string("; pass --arg ") + name + "=VALUE"
+                                     : std::string(" by the <include> at ") + given_at.str()));
+      }
+      if (from_cli) declared_args_.push_back(spec);
+    }
+    for (const auto& [name, value] : given) {
+      if (std::find(declared.begin(), declared.end(), name) == declared.end()) {
+        std::string msg = "unknown arg '" + name + "'";
+        msg += declared.empty() ? "; the graph declares no args"
+                                : "; declared args: " + join(declared);
+        diagnostics_.push_back({from_cli ? SourceLocation{scope.file, root->GetLineNum()} : given_at,
+                                (from_cli ? "--arg: " : "") + msg});
+      }
+    }
+  }
+
+  void read_body(FileScope& scope, const tinyxml2::XMLElement* root, bool top) {
+    for (auto* e = root->FirstChildElement(); e; e = e->NextSiblingElement()) {
+      const std::string_view tag = e->Name();
+      if (tag == "arg") continue;
+      if (!enabled(scope, e)) continue;
+      if (tag == "process") {
+        read_process(scope, e);
+      } else if (tag == "include") {
+        read_include(scope, e);
+      } else if (tag == "clock" || tag == "dds") {
+        if (!top) {
+          scope.error(e, "<" + std::string(tag) + "> may only appear in the top-level graph file");
+        } else if (tag == "clock") {
+          read_clock(scope, e);
+        } else {
+          read_dds(scope, e);
+        }
+      } else {
+        scope.error(e, "unknown element <" + std::string(tag) +
+                           "> in <graph>; valid elements: arg, clock, dds, include, process");
+      }
+    }
+  }
+
+  void read_clock(FileScope& scope, const tinyxml2::XMLElement* e) {
+    check_attributes(scope, e, {"source", "topic", "if", "unless"});
+    graph_.clock.where = scope.at(e);
+    graph_.clock.source = optional(scope, e, "source").value_or("system");
+    graph_.clock.topic = optional(scope, e, "topic").value_or("fovea/clock");
+    if (graph_.clock.source != "system" && graph_.clock.source != "topic") {
+      scope.error(e, "<clock> source '" + graph_.clock.source + "' is not one of: system, topic");
+    }
+  }
+
+  void read_dds(FileScope& scope, const tinyxml2::XMLElement* e) {
+    check_attributes(scope, e, {"profiles", "participant", "if", "unless"});
+    graph_.dds.where = scope.at(e);
+    if (auto p = optional(scope, e, "profiles")) {
+      fs::path path(*p);
+      if (path.is_relative()) path = fs::path(scope.file).parent_path() / path;
+      graph_.dds.profiles_file = path.lexically_normal().string();
+      if (!fs::exists(path)) {
+        scope.error(e, "<dds> profiles file '" + graph_.dds.profiles_file + "' does not exist");
+      }
+    }
+    graph_.dds.participant_profile = optional(scope, e, "participant").value_or("");
+  }
+
+  void read_include(FileScope& scope, const tinyxml2::XMLElement* e) {
+    check_attributes(scope, e, {"file", "if", "unless"});
+    const std::string rel = required(scope, e, "file");
+    if (rel.empty()) return;
+    fs::path path(rel);
+    if (path.is_relative()) path = fs::path(scope.file).parent_path() / path;
+    const std::string file = path.lexically_normal().string();
+    const std::string canonical = fs::weakly_canonical(path).string();
+    if (std::find(stack_.begin(), stack_.end(), canonical) != stack_.end()) {
+      scope.error(e, "include cycle: '" + file + "' is already being read");
+      return;
+    }
+    std::map<std::string, std::string> given;
+    for (auto* a = e->FirstChildElement(); a; a = a->NextSiblingElement()) {
+      if (std::string_view(a->Name()) != "arg") {
+        scope.error(a, std::string("unknown element <") + a->Name() + "> in <include>; valid elements: arg");
+        continue;
+      }
+      check_attributes(scope, a, {"name", "value"});
+      std::string name = required(scope, a, "name");
+      std::string value = required(scope, a, "value");
+      if (!name.empty()) given[name] = value;
+    }
+    tinyxml2::XMLDocument doc;
+    const tinyxml2::XMLElement* root = load(file, doc, scope.at(e));
+    if (root == nullptr) return;
+    FileScope inner{file, ++instances_, {}, &diagnostics_};
+    resolve_args(inner, root, given, /*from_cli=*/false, scope.at(e));
+    stack_.push_back(canonical);
+    read_body(inner, root, /*top=*/false);
+    stack_.pop_back();
+  }
+
+  void read_process(FileScope& scope, const tinyxml2::XMLElement* e) {
+    check_attributes(scope, e, {"name", "if", "unless"});
+    const std::string name = required(scope, e, "name");
+    ProcessSpec* process = nullptr;
+    for (auto& p : graph_.processes) {
+      if (p.name == name) process = &p;
+    }
+    if (process != nullptr && declared_in_.at(name) == scope.instance) {
+      scope.error(e, "process '" + name + "' is declared twice (first at " + process->where.str() +
+                         "); an included file may add components to a process, one file may not");
+      return;
+    }
+    if (process == nullptr) {
+      process = &graph_.processes.emplace_back();
+      process->name = name;
+      process->where = scope.at(e);
+    }
+    declared_in_[name] = scope.instance;
+    for (auto* c = e->FirstChildElement(); c; c = c->NextSiblingElement()) {
+      if (std::string_view(c->Name()) != "component") {
+        scope.error(c, std::string("unknown element <") + c->Name() +
+                           "> in <process>; valid elements: component");
+        continue;
+      }
+      if (!enabled(scope, c)) continue;
+      read_component(scope, c, *process);
+    }
+  }
+
+  void read_component(FileScope& scope, const tinyxml2::XMLElement* e, ProcessSpec& process) {
+    check_attributes(scope, e, {"name", "plugin", "if", "unless"});
+    ComponentSpec spec;
+    spec.name = required(scope, e, "name");
+    spec.plugin = required(scope, e, "plugin");
+    spec.where = scope.at(e);
+    if (auto it = component_at_.find(spec.name); it != component_at_.end() && !spec.name.empty()) {
+      scope.error(e, "component name '" + spec.name + "' is already used at " + it->second.str() +
+                         "; names are unique in a graph");
+      return;
+    }
+    component_at_[spec.name] = spec.where;
+    std::set<std::string> seen_params, seen_inputs, seen_outputs;
+    for (auto* c = e->FirstChildElement(); c; c = c->NextSiblingElement()) {
+      const std::string_view tag = c->Name();
+      if (tag == "param") {
+        check_attributes(scope, c, {"name", "value"});
+        ParamBinding p{required(scope, c, "name"), required(scope, c, "value"), scope.at(c)};
+        if (!seen_params.insert(p.name).second) {
+          scope.error(c, "component '" + spec.name + "': parameter '" + p.name + "' is set twice");
+          continue;
+        }
+        spec.params.push_back(std::move(p));
+      } else if (tag == "input" || tag == "output") {
+        const bool input = tag == "input";
+        if (input) {
+          check_attributes(scope, c, {"port", "topic", "qos", "external"});
+        } else {
+          check_attributes(scope, c, {"port", "topic", "qos"});
+        }
+        PortBinding b;
+        b.port = required(scope, c, "port");
+        b.topic = required(scope, c, "topic");
+        b.qos = optional(scope, c, "qos").value_or("");
+        b.where = scope.at(c);
+        if (input) {
+          auto ext = optional(scope, c, "external").value_or("false");
+          auto flag = parse_bool(ext);
+          if (!flag) scope.error(c, "external = '" + ext + "' is not a boolean (true or false)");
+          b.external = flag.value_or(false);
+        }
+        if (!(input ? seen_inputs : seen_outputs).insert(b.port).second) {
+          scope.error(c, "component '" + spec.name + "': " + std::string(tag) + " port '" + b.port +
+                             "' is bound twice");
+          continue;
+        }
+        (input ? spec.inputs : spec.outputs).push_back(std::move(b));
+      } else {
+        scope.error(c, "unknown element <" + std::string(tag) +
+                           "> in <component>; valid elements: input, output, param");
+      }
+    }
+    process.components.push_back(std::move(spec));
+  }
+
+  static std::optional<bool> parse_bool(const std::string& s) {
+    if (s == "true" || s == "1") return true;
+    if (s == "false" || s == "0") return false;
+    return std::nullopt;
+  }
+
+  // if="..." / unless="..." keep or drop an element; values are booleans after substitution.
+  bool enabled(FileScope& scope, const tinyxml2::XMLElement* e) {
+    bool keep = true;
+    for (const char* attr : {"if", "unless"}) {
+      if (auto v = optional(scope, e, attr)) {
+        auto b = parse_bool(*v);
+        if (!b) {
+          scope.error(e, std::string(attr) + " = '" + *v + "' is not a boolean (true or false)");
+          return false;
+        }
+        keep = keep && (std::string_view(attr) == "if" ? *b : !*b);
+      }
+    }
+    return keep;
+  }
+
+  static void check_attributes(FileScope& scope, const tinyxml2::XMLElement* e,
+                               const std::vector<std::string>& valid) {
+    for (auto* a = e->FirstAttribute(); a; a = a->Next()) {
+      if (std::find(valid.begin(), valid.end(), a->Name()) == valid.end()) {
+        scope.error(e, std::string("unknown attribute '") + a->Name() + "' on <" + e->Name() +
+                           ">; valid attributes: " + join(valid));
+      }
+    }
+  }
+
+  std::string required(FileScope& scope, const tinyxml2::XMLElement* e, const char* attr) {
+    auto v = optional(scope, e, attr);
+    if (!v) {
+      scope.error(e, std::string("<") + e->Name() + "> needs a '" + attr + "' attribute");
+      return {};
+    }
+    return *v;
+  }
+
+  // The attribute's value after $(arg name) and $(dir) substitution.
+  std::optional<std::string> optional(FileScope& scope, const tinyxml2::XMLElement* e, const char* attr) {
+    const char* raw = e->Attribute(attr);
+    if (raw == nullptr) return std::nullopt;
+    std::string in(raw), out;
+    std::size_t i = 0;
+    while (i < in.size()) {
+      const std::size_t open = in.find("$(", i);
+      if (open == std::string::npos) {
+        out += in.substr(i);
+        break;
+      }
+      out += in.substr(i, open - i);
+      const std::size_t close = in.find(')', open);
+      if (close == std::string::npos) {
+        scope.error(e, std::string("attribute '") + attr + "': unterminated '$(' in '" + in + "'");
+        return out;
+      }
+      const std::string expr = in.substr(open + 2, close - open - 2);
+      if (expr == "dir") {
+        out += fs::absolute(fs::path(scope.file)).parent_path().string();
+      } else if (expr.rfind("arg ", 0) == 0) {
+        const std::string name = expr.substr(4);
+        if (auto it = scope.args.find(name); it != scope.args.end()) {
+          out += it->second;
+        } else {
+          std::vector<std::string> names;
+          for (const auto& [k, v] : scope.args) names.push_back(k);
+          scope.error(e, std::string("attribute '") + attr + "': unknown arg '" + name + "'" +
+                             (names.empty() ? "; this file declares no args"
+                                            : "; declared args: " + join(names)));
+        }
+      } else {
+        scope.error(e, std::string("attribute '") + attr + "': unknown substitution '$(" + expr +
+                           ")'; valid: $(arg NAME), $(dir)");
+      }
+      i = close + 1;
+    }
+    return out;
+  }
+
+  GraphSpec& graph_;
+  std::vector<Diagnostic>& diagnostics_;
+  std::vector<ArgSpec> declared_args_;
+  std::vector<std::string> stack_;
+  std::map<std::string, SourceLocation> component_at_;
+  std::map<std::string, int> declared_in_;  // process name -> file instance that last declared it
+  int instances_ = 0;
+};
+
+}  // namespace
+
+const ProcessSpec* GraphSpec::find_process(const std::string& name) const {
+  for (const auto& p : processes) {
+    if (p.name == name) return &p;
+  }
+  return nullptr;
+}
+
+GraphSpec read_graph(const std::string& file, const std::map<std::string, std::string>& args,
+                     std::vector<Diagnostic>& diagnostics) {
+  GraphSpec graph;
+  graph.file = file;
+  Reader(graph, diagnostics).read_top(file, args);
+  return graph;
+}
+
+}  // namespace fovea

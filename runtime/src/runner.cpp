@@ -1,0 +1,564 @@
+#include <algorithm>
+#include <chrono>
+#include <cstring>
+#include <deque>
+#include <filesystem>
+#include <iostream>
+#include <mutex>
+#include <thread>
+
+#include "clocks.hpp"
+#include "dds.hpp"
+#include "fovea/enforce.hpp"
+#include "fovea/runtime.hpp"
+
+namespace fovea {
+namespace {
+
+using Steady = std::chrono::steady_clock;
+
+// Processing latency of the last kWindow steps, kept without allocation on the per-frame path.
+class LatencyWindow {
+ public:
+  static constexpr std::size_t kWindow = 8192;
+  void add(double us) noexcept {
+    samples_[next_ % kWindow] = static_cast<float>(us);
+    ++next_;
+  }
+  std::uint64_t count() const { return next_; }
+  // Quantile q in [0, 1] over the window, or 0 with no samples.
+  double quantile(double q) const {
+    const std::size_t n = std::min<std::uint64_t>(next_, kWindow);
+    if (n == 0) return 0;
+    std::vector<float> v(samples_.begin(), samples_.begin() + static_cast<std::ptrdiff_t>(n));
+    const std::size_t k = std::min(n - 1, static_cast<std::size_t>(q * static_cast<double>(n)));
+    std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(k), v.end());
+    return v[k];
+  }
+
+ private:
+  std::vector<float> samples_ = std::vector<float>(kWindow);
+  std::uint64_t next_ = 0;
+};
+
+// An output declared by the plug-in but bound to no topic: it accepts samples and drops them.
+class UnboundWriter final : public detail::WriterPort {
+ public:
+  UnboundWriter(dds::Session& session, const std::string& type, const Clock& clock)
+      : type_(session.type(type)), clock_(clock), scratch_(type_->createData()) {}
+  ~UnboundWriter() override { type_->deleteData(scratch_); }
+  void* loan() noexcept override { return scratch_; }
+  bool publish_loan(void*) noexcept override { return true; }
+  void discard_loan(void*) noexcept override {}
+  bool publish_copy(const void*) noexcept override { return true; }
+  std::uint64_t next_seq() noexcept override { return seq_++; }
+  std::int64_t now_ns() const noexcept override { return clock_.now_ns(); }
+  bool connected() const noexcept override { return false; }
+
+ private:
+  eprosima::fastdds::dds::TypeSupport type_;
+  const Clock& clock_;
+  void* scratch_;
+  std::uint64_t seq_ = 0;
+};
+
+void copy_name(char* dst, std::size_t size, const std::string& src) {
+  const std::size_t n = std::min(size - 1, src.size());
+  std::memcpy(dst, src.data(), n);
+  dst[n] = '\0';
+}
+
+template <std::size_t N>
+void copy_name(std::array<char, N>& dst, const std::string& src) {
+  copy_name(dst.data(), N, src);
+}
+
+}  // namespace
+
+// One component, its ports and its threads. It is the component's Context while it configures.
+class ComponentHost final : public Context {
+ public:
+  ComponentHost(ResolvedComponent rc, dds::Session& session, const Clock& clock, std::string output_dir)
+      : rc_(std::move(rc)), session_(session), clock_(clock), output_dir_(std::move(output_dir)) {}
+
+  ~ComponentHost() override { destroy(); }
+
+  const ResolvedComponent& spec() const { return rc_; }
+
+  void create_ports() {
+    const Declaration& decl = rc_.plugin->declaration;
+    for (const auto& in : rc_.inputs) {
+      if (in.topic.empty()) {
+        readers_.push_back(nullptr);
+        continue;
+      }
+      const bool triggers = in.spec->triggers && !decl.rate_param();
+      auto on_data = triggers ? std::function<void(int)>([this](int index) { on_input(index); })
+                              : std::function<void(int)>([](int) {});
+      readers_.push_back(std::make_unique<dds::ReaderPort>(session_, in.topic, in.spec->type_name, in.qos,
+                                                           in.index, std::move(on_data)));
+    }
+    for (const auto& out : rc_.outputs) {
+      if (out.topic.empty()) {
+        unbound_writers_.push_back(std::make_unique<UnboundWriter>(session_, out.spec->type_name, clock_));
+        writers_.push_back(nullptr);
+      } else {
+        writers_.push_back(std::make_unique<dds::WriterPort>(session_, out.topic, out.spec->type_name, out.qos, clock_));
+        unbound_writers_.push_back(nullptr);
+      }
+    }
+  }
+
+  void configure() {
+    component_ = rc_.plugin->info->create();
+    state_ = msg::STATE_UNCONFIGURED;
+    component_->configure(*this);
+    state_ = msg::STATE_INACTIVE;
+  }
+
+  void activate() {
+    component_->activate();
+    active_ = true;
+    state_ = msg::STATE_ACTIVE;
+    for (auto& r : readers_) {
+      if (r) r->set_active(true);
+    }
+    if (rc_.rate_hz > 0) {
+      periodic_ = std::jthread([this](std::stop_token stop) { run_periodic(stop); });
+    }
+    // Samples that arrived between port creation and activation are not lost: process them now.
+    for (auto& r : readers_) {
+      if (r && r->has_unread() && rc_.inputs[static_cast<std::size_t>(r->index())].spec->triggers &&
+          rc_.rate_hz <= 0) {
+        on_input(r->index());
+      }
+    }
+  }
+
+  void deactivate() {
+    if (!active_) return;
+    for (auto& r : readers_) {
+      if (r) r->set_active(false);
+    }
+    if (periodic_.joinable()) {
+      periodic_.request_stop();
+      periodic_.join();
+    }
+    std::lock_guard lock(step_mutex_);  // waits for a step running on a DDS thread
+    active_ = false;
+    guarded("deactivate", [&] { component_->deactivate(); });
+    state_ = msg::STATE_INACTIVE;
+  }
+
+  void cleanup() {
+    if (component_ == nullptr) return;
+    if (state_ != msg::STATE_UNCONFIGURED) guarded("cleanup", [&] { component_->cleanup(); });
+    state_ = msg::STATE_FINALIZED;
+  }
+
+  void destroy() {
+    deactivate();
+    readers_.clear();
+    writers_.clear();
+    unbound_writers_.clear();
+    if (component_ != nullptr) {
+      rc_.plugin->info->destroy(component_);
+      component_ = nullptr;
+    }
+  }
+
+  void fill_status(msg::ComponentStatus& s, const std::string& graph, std::int64_t now_ns) const {
+    s.hdr().stamp_ns(now_ns);
+    copy_name(s.graph_name(), graph);
+    copy_name(s.process_name(), rc_.process);
+    copy_name(s.component_name(), rc_.name);
+    copy_name(s.plugin_name(), rc_.plugin->name);
+    s.state(state_.load());
+    const auto c = counts();
+    s.received(c.received);
+    s.published(c.published);
+    s.dropped(c.dropped);
+    s.errors(errors_.load());
+    std::lock_guard lock(stats_mutex_);
+    s.latency_median_us(static_cast<float>(latency_.quantile(0.5)));
+    s.latency_p99_us(static_cast<float>(latency_.quantile(0.99)));
+    copy_name(s.last_error(), last_error_);
+  }
+
+  nlohmann::json report() const {
+    const auto c = counts();
+    nlohmann::json j;
+    j["plugin"] = rc_.plugin->name;
+    j["process"] = rc_.process;
+    j["received"] = c.received;
+    j["published"] = c.published;
+    j["dropped"] = c.dropped;
+    j["errors"] = errors_.load();
+    std::lock_guard lock(stats_mutex_);
+    j["steps"] = latency_.count();
+    j["latency_us"] = {{"median", latency_.quantile(0.5)}, {"p99", latency_.quantile(0.99)}};
+    if (!last_error_.empty()) j["last_error"] = last_error_;
+    return j;
+  }
+
+  const std::deque<std::pair<std::string, double>>& metrics() const { return metrics_; }
+
+  // --- Context -------------------------------------------------------------------------------
+  const Clock& clock() const override { return clock_; }
+  std::string_view name() const override { return rc_.name; }
+  std::string output_dir() const override { return output_dir_; }
+  void log(std::string_view message) override {
+    std::lock_guard lock(log_mutex());
+    std::cerr << "[" << rc_.name << "] " << message << "\n";
+  }
+  Metric metric(std::string_view name) override {
+    for (auto& [k, v] : metrics_) {
+      if (k == name) return Metric(&v);
+    }
+    auto& entry = metrics_.emplace_back(std::string(name), 0.0);
+    return Metric(&entry.second);
+  }
+
+ protected:
+  const ParamValue& param_value(std::string_view name, ParamType type) const override {
+    const ParamSpec* spec = rc_.plugin->declaration.find_param(name);
+    if (spec == nullptr) {
+      throw std::logic_error("plug-in '" + rc_.plugin->name + "' asked for undeclared parameter '" +
+                             std::string(name) + "'");
+    }
+    if (spec->type != type) {
+      throw std::logic_error("plug-in '" + rc_.plugin->name + "' reads parameter '" + std::string(name) +
+                             "' as " + std::string(to_string(type)) + ", but declared it " +
+                             std::string(to_string(spec->type)));
+    }
+    return rc_.params.at(std::string(name));
+  }
+
+  detail::ReaderPort* reader_port(std::string_view name, std::string_view type) override {
+    for (std::size_t i = 0; i < rc_.inputs.size(); ++i) {
+      if (rc_.inputs[i].spec->name == name) {
+        check_type("input", name, rc_.inputs[i].spec->type_name, type);
+        return readers_[i].get();
+      }
+    }
+    throw std::logic_error("plug-in '" + rc_.plugin->name + "' asked for undeclared input '" + std::string(name) + "'");
+  }
+
+  detail::WriterPort* writer_port(std::string_view name, std::string_view type) override {
+    for (std::size_t i = 0; i < rc_.outputs.size(); ++i) {
+      if (rc_.outputs[i].spec->name == name) {
+        check_type("output", name, rc_.outputs[i].spec->type_name, type);
+        if (writers_[i]) return writers_[i].get();
+        return unbound_writers_[i].get();
+      }
+    }
+    throw std::logic_error("plug-in '" + rc_.plugin->name + "' asked for undeclared output '" + std::string(name) + "'");
+  }
+
+ private:
+  struct Counts {
+    std::uint64_t received = 0, published = 0, dropped = 0;
+  };
+
+  Counts counts() const {
+    Counts c;
+    for (const auto& r : readers_) {
+      if (!r) continue;
+      c.received += r->counters().samples.load();
+      c.dropped += r->counters().dropped.load();
+    }
+    for (const auto& w : writers_) {
+      if (!w) continue;
+      c.published += w->counters().samples.load();
+      c.dropped += w->counters().dropped.load();
+    }
+    return c;
+  }
+
+  void check_type(const char* kind, std::string_view name, const std::string& declared, std::string_view asked) const {
+    if (declared != asked) {
+      throw std::logic_error("plug-in '" + rc_.plugin->name + "' asked for " + kind + " '" + std::string(name) +
+                             "' as " + std::string(asked) + ", but declared it " + declared);
+    }
+  }
+
+  static std::mutex& log_mutex() {
+    static std::mutex m;
+    return m;
+  }
+
+  template <class F>
+  void guarded(const char* what, F&& f) noexcept {
+    try {
+      f();
+    } catch (const std::exception& e) {
+      record_error(std::string(what) + ": " + e.what());
+    } catch (...) {
+      record_error(std::string(what) + ": unknown exception");
+    }
+  }
+
+  void record_error(const std::string& message) noexcept {
+    const auto n = errors_.fetch_add(1) + 1;
+    {
+      std::lock_guard lock(stats_mutex_);
+      last_error_ = message;
+    }
+    // The first errors are logged; after that only the count grows, so a failing component
+    // cannot flood the log at frame rate.
+    if (n <= 3) log("error: " + message + (n == 3 ? " (further errors are only counted)" : ""));
+  }
+
+  void run_step(const Trigger& trigger) noexcept {
+    const auto t0 = Steady::now();
+    guarded("step", [&] { component_->step(trigger); });
+    const double us = std::chrono::duration<double, std::micro>(Steady::now() - t0).count();
+    std::lock_guard lock(stats_mutex_);
+    latency_.add(us);
+  }
+
+  // Runs on the reader's DDS thread. Steps are serialised per component.
+  void on_input(int index) noexcept {
+    std::lock_guard lock(step_mutex_);
+    if (!active_) return;
+    auto& reader = readers_[static_cast<std::size_t>(index)];
+    // One step per arrival; if samples are still unread after a step that took one, step again
+    // (a notification may cover several samples). A component that takes nothing ends the loop.
+    for (;;) {
+      const auto before = reader->counters().samples.load();
+      run_step(Trigger{Trigger::Kind::kInput, index, clock_.now_ns()});
+      if (reader->counters().samples.load() == before || !reader->has_unread()) break;
+    }
+  }
+
+  void run_periodic(std::stop_token stop) noexcept {
+    const auto period_ns = static_cast<std::int64_t>(1e9 / rc_.rate_hz);
+    static const SystemClock wall;
+    const Clock& pace = rc_.plugin->declaration.pacing() == Declaration::Pacing::kWallClock
+                            ? static_cast<const Clock&>(wall)
+                            : clock_;
+    std::int64_t next = pace.now_ns();
+    while (!stop.stop_requested()) {
+      next += period_ns;
+      if (!pace.sleep_until(next, stop)) break;
+      {
+        std::lock_guard lock(step_mutex_);
+        if (!active_) break;
+        run_step(Trigger{Trigger::Kind::kPeriod, -1, clock_.now_ns()});
+      }
+      // Behind by more than a period (a slow step, a paused simulator): skip the missed ticks
+      // instead of bursting to catch up.
+      if (const auto now = pace.now_ns(); now > next + period_ns) next = now;
+    }
+  }
+
+  ResolvedComponent rc_;
+  dds::Session& session_;
+  const Clock& clock_;
+  std::string output_dir_;
+  Component* component_ = nullptr;
+  std::vector<std::unique_ptr<dds::ReaderPort>> readers_;
+  std::vector<std::unique_ptr<dds::WriterPort>> writers_;
+  std::vector<std::unique_ptr<UnboundWriter>> unbound_writers_;
+  std::mutex step_mutex_;
+  bool active_ = false;
+  std::atomic<std::uint8_t> state_{msg::STATE_UNCONFIGURED};
+  std::jthread periodic_;
+  std::atomic<std::uint64_t> errors_{0};
+  mutable std::mutex stats_mutex_;
+  LatencyWindow latency_;
+  std::string last_error_;
+  std::deque<std::pair<std::string, double>> metrics_;
+};
+
+StartError::StartError(std::vector<Diagnostic> diagnostics)
+    : std::runtime_error(diagnostics.empty() ? "start failed" : diagnostics.front().str()),
+      diagnostics_(std::move(diagnostics)) {}
+
+struct GraphRunner::Impl {
+  GraphSpec graph;
+  std::vector<ResolvedComponent> components;
+  std::string process;
+  RunOptions options;
+  std::unique_ptr<Clock> clock;
+  SimClock* sim_clock = nullptr;
+  std::unique_ptr<dds::Session> session;
+  std::unique_ptr<dds::ReaderPort> clock_reader;
+  std::vector<std::unique_ptr<ComponentHost>> hosts;
+  std::unique_ptr<dds::WriterPort> status_writer;
+  std::jthread status_thread;
+  bool running = false;
+  Steady::time_point started;
+  double ran_s = 0;
+
+  void publish_status() {
+    SystemClock wall;
+    auto* sample = static_cast<msg::ComponentStatus*>(status_writer->loan());
+    for (const auto& h : hosts) {
+      if (sample == nullptr) return;
+      *sample = msg::ComponentStatus();
+      h->fill_status(*sample, graph.name, wall.now_ns());
+      Loan<msg::ComponentStatus>::stamp(*sample, *status_writer);
+      status_writer->publish_loan(sample);
+      sample = static_cast<msg::ComponentStatus*>(status_writer->loan());
+    }
+    if (sample != nullptr) status_writer->discard_loan(sample);
+  }
+
+  nlohmann::json final_report;
+
+  nlohmann::json build_report() const {
+    nlohmann::json j;
+    j["graph"] = graph.name;
+    j["process"] = process.empty() ? "all" : process;
+    j["clock"] = graph.clock.source;
+    j["wall_time_s"] = running ? std::chrono::duration<double>(Steady::now() - started).count() : ran_s;
+    if (clock) j["graph_time_ns"] = clock->now_ns();
+    nlohmann::json comps = nlohmann::json::object();
+    nlohmann::json metrics = nlohmann::json::object();
+    for (const auto& h : hosts) {
+      comps[h->spec().name] = h->report();
+      for (const auto& [key, value] : h->metrics()) {
+        // Metric names are the components' own; two components using one name keep both.
+        const std::string k = metrics.contains(key) ? h->spec().name + "." + key : key;
+        metrics[k] = value;
+      }
+    }
+    j["components"] = comps;
+    j["metrics"] = metrics;
+    return j;
+  }
+
+  // Stops every component; they stay alive so their counters and metrics can still be read.
+  void quiesce() {
+    if (status_thread.joinable()) {
+      status_thread.request_stop();
+      status_thread.join();
+    }
+    for (auto& h : hosts) h->deactivate();
+    if (status_writer && options.status_period_s > 0) publish_status();  // final counts
+    for (auto& h : hosts) h->cleanup();
+  }
+
+  void release() {
+    hosts.clear();
+    status_writer.reset();
+    clock_reader.reset();
+    session.reset();
+  }
+};
+
+GraphRunner::GraphRunner(const GraphSpec& graph, std::vector<ResolvedComponent> components, std::string process,
+                         RunOptions options)
+    : impl_(std::make_unique<Impl>()) {
+  impl_->graph = graph;
+  impl_->components = std::move(components);
+  impl_->process = std::move(process);
+  impl_->options = std::move(options);
+}
+
+GraphRunner::~GraphRunner() { stop(); }
+
+void GraphRunner::start() {
+  Impl& m = *impl_;
+  FOVEA_ENFORCE(!m.running, "GraphRunner::start called twice");
+  std::vector<Diagnostic> errors;
+  try {
+    dds::SessionOptions so;
+    so.domain = m.options.domain;
+    so.profiles_file = m.graph.dds.profiles_file;
+    so.participant_profile = m.graph.dds.participant_profile;
+    so.participant_name = "fovea/" + m.graph.name + (m.process.empty() ? "" : "/" + m.process);
+    m.session = std::make_unique<dds::Session>(so);
+    if (m.graph.clock.source == "topic") {
+      auto sim = std::make_unique<SimClock>();
+      m.sim_clock = sim.get();
+      m.clock = std::move(sim);
+      m.clock_reader = std::make_unique<dds::ReaderPort>(
+          *m.session, m.graph.clock.topic, std::string(msg::MessageTraits<msg::ClockTick>::name), "", 0,
+          [&m](int) {
+            detail::SampleMeta meta;
+            int slot = -1;
+            while (const void* s = m.clock_reader->take(false, meta, slot)) {
+              m.sim_clock->advance_to(static_cast<const msg::ClockTick*>(s)->now_ns());
+              m.clock_reader->release(slot);
+            }
+          });
+      m.clock_reader->set_active(true);
+    } else {
+      m.clock = std::make_unique<SystemClock>();
+    }
+    if (m.options.status_period_s > 0) {
+      m.status_writer = std::make_unique<dds::WriterPort>(
+          *m.session, "fovea/status", std::string(msg::MessageTraits<msg::ComponentStatus>::name), "", *m.clock);
+    }
+  } catch (const std::exception& e) {
+    errors.push_back({m.graph.dds.where, std::string("DDS: ") + e.what()});
+    m.quiesce();
+    m.release();
+    throw StartError(std::move(errors));
+  }
+  std::error_code ec;
+  std::filesystem::create_directories(m.options.output_dir, ec);
+
+  // Configure everything, then activate everything: a graph with any failure starts nothing.
+  for (auto& rc : m.components) {
+    auto host = std::make_unique<ComponentHost>(rc, *m.session, *m.clock, m.options.output_dir);
+    const std::string who = "component '" + rc.name + "' (plug-in '" + rc.plugin->name + "')";
+    try {
+      host->create_ports();
+      host->configure();
+    } catch (const std::exception& e) {
+      errors.push_back({rc.where, who + ": configure failed: " + e.what()});
+    }
+    m.hosts.push_back(std::move(host));
+  }
+  if (errors.empty()) {
+    for (auto& h : m.hosts) {
+      try {
+        h->activate();
+      } catch (const std::exception& e) {
+        errors.push_back({h->spec().where, "component '" + h->spec().name + "': activate failed: " + e.what()});
+        break;
+      }
+    }
+  }
+  if (!errors.empty()) {
+    m.quiesce();
+    m.release();
+    throw StartError(std::move(errors));
+  }
+  m.running = true;
+  m.started = Steady::now();
+  if (m.status_writer) {
+    m.status_thread = std::jthread([&m](std::stop_token stop) {
+      SystemClock wall;
+      const auto period_ns = static_cast<std::int64_t>(m.options.status_period_s * 1e9);
+      std::int64_t next = wall.now_ns();
+      for (;;) {
+        m.publish_status();
+        next += period_ns;
+        if (!wall.sleep_until(next, stop)) break;
+      }
+    });
+  }
+}
+
+void GraphRunner::stop() {
+  Impl& m = *impl_;
+  if (!m.running) return;
+  m.running = false;
+  m.ran_s = std::chrono::duration<double>(Steady::now() - m.started).count();
+  m.quiesce();
+  // Components may set their final metrics when deactivated: the report is taken after that,
+  // and before the hosts go.
+  m.final_report = m.build_report();
+  m.release();
+}
+
+nlohmann::json GraphRunner::report() const {
+  if (impl_->running) return impl_->build_report();
+  return impl_->final_report;
+}
+
+}  // namespace fovea

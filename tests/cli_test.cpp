@@ -1,0 +1,112 @@
+// The fovea CLI as a user runs it: plugins, check, run in one and in two OS processes, signals.
+#include <gtest/gtest.h>
+
+#include <nlohmann/json.hpp>
+
+#include "test_util.hpp"
+
+namespace fovea {
+namespace {
+
+nlohmann::json read_json(const std::string& path) {
+  std::ifstream in(path);
+  EXPECT_TRUE(in.good()) << "no report at " << path;
+  return in.good() ? nlohmann::json::parse(in) : nlohmann::json();
+}
+
+TEST(Cli, PluginsListsEveryPluginAndDocumentsOne) {
+  auto r = test::run_command(test::fovea_cli() + " plugins");
+  EXPECT_EQ(r.exit_code, 0) << r.output;
+  for (const char* name : {"test_pattern_camera", "test_image_sink", "test_faulty", "test_clock_source"}) {
+    EXPECT_NE(r.output.find(name), std::string::npos) << r.output;
+  }
+  r = test::run_command(test::fovea_cli() + " plugins test_pattern_camera");
+  EXPECT_EQ(r.exit_code, 0);
+  EXPECT_NE(r.output.find("stereo          fovea::msg::StereoImage"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("fps                   double  30          Hz      [0.1, 2000]"), std::string::npos)
+      << r.output;
+  r = test::run_command(test::fovea_cli() + " plugins no_such_plugin");
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.output.find("no plug-in named 'no_such_plugin'"), std::string::npos);
+}
+
+TEST(Cli, CheckExitsZeroOnAValidGraphAndOneWithEveryError) {
+  auto r = test::run_command(test::fovea_cli() + " check " + test::graphs_dir() + "/pipeline.xml --arg fps=10");
+  EXPECT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("graph 'pipeline' is valid: 2 processes, 2 components"), std::string::npos) << r.output;
+
+  const std::string broken = test::graphs_dir() + "/broken/params.xml";
+  r = test::run_command(test::fovea_cli() + " check " + broken);
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.output.find(broken + ":4: component 'camera': parameter 'fps' = 'fast' is not a finite number"),
+            std::string::npos)
+      << r.output;
+  EXPECT_NE(r.output.find(broken + ":10: component 'sink': parameter 'check'"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("4 errors in " + broken + "; nothing was started"), std::string::npos) << r.output;
+
+  r = test::run_command(test::fovea_cli() + " check " + test::graphs_dir() + "/pipeline.xml --arg fsp=10");
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.output.find("unknown arg 'fsp'; declared args: fps, frames"), std::string::npos) << r.output;
+}
+
+TEST(Cli, RunsAGraphSplitAcrossTwoOsProcesses) {
+  test::TempDir dir;
+  const std::string graph = test::graphs_dir() + "/pipeline.xml";
+  const std::string cli = test::fovea_cli();
+  // The sink process starts first and outlives the camera process, which publishes 40 frames.
+  const std::string script = cli + " run " + graph + " --process sink --domain 45 --for 8 --report " + dir.path() +
+                             "/sink.json & sleep 1; " + cli + " run " + graph +
+                             " --process cam --domain 45 --arg fps=20 --arg frames=40 --for 4 --report " +
+                             dir.path() + "/cam.json; wait";
+  auto r = test::run_command("bash -c '" + script + "'");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const auto sink = read_json(dir.path() + "/sink.json");
+  const auto cam = read_json(dir.path() + "/cam.json");
+  EXPECT_EQ(sink["process"], "sink");
+  EXPECT_EQ(cam["process"], "cam");
+  EXPECT_EQ(cam["components"]["camera"]["published"].get<int>(), 40);
+  EXPECT_FALSE(sink["components"].contains("camera"));
+  // Discovery across processes may miss the very first frames; everything after arrives whole.
+  EXPECT_GE(sink["metrics"]["sink_frames"].get<double>(), 30) << sink.dump(2);
+  EXPECT_EQ(sink["metrics"]["sink_corrupt"].get<double>(), 0);
+}
+
+TEST(Cli, SigtermAndSigintShutDownCleanlyLeavingNothingInDevShm) {
+  for (const char* sig : {"TERM", "INT"}) {
+    test::TempDir dir;
+    const auto before = test::dds_shm_files();
+    const std::string report = dir.path() + "/report.json";
+    const std::string script = test::fovea_cli() + " run " + test::graphs_dir() +
+                               "/pipeline.xml --domain 46 --report " + report + " & pid=$!; sleep 2; kill -" +
+                               sig + " $pid; wait $pid";
+    auto r = test::run_command("bash -c '" + script + "'");
+    EXPECT_EQ(r.exit_code, 0) << sig << "\n" << r.output;
+    EXPECT_NE(r.output.find("shutting down"), std::string::npos) << r.output;
+    const auto j = read_json(report);
+    EXPECT_GT(j["metrics"]["sink_frames"].get<double>(), 0) << sig;
+    for (const auto& f : test::dds_shm_files()) {
+      if (!before.contains(f)) ADD_FAILURE() << sig << ": left in /dev/shm: " << f;
+    }
+  }
+}
+
+TEST(Cli, AGraphThatFailsToStartExitsOneAndSaysWhy) {
+  test::TempDir dir;
+  const std::string file = dir.write("g.xml", R"(<graph name="fails">
+  <process name="p">
+    <component name="faulty" plugin="test_faulty">
+      <param name="fail_configure" value="true"/>
+      <input port="stereo" topic="x" external="true"/>
+    </component>
+  </process>
+</graph>
+)");
+  auto r = test::run_command(test::fovea_cli() + " run " + file + " --domain 47 --for 1");
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.output.find(file + ":3: component 'faulty' (plug-in 'test_faulty'): configure failed: configured to fail"),
+            std::string::npos)
+      << r.output;
+}
+
+}  // namespace
+}  // namespace fovea

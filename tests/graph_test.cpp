@@ -1,0 +1,173 @@
+// Every class of graph error is reported at its line, all of them at once.
+#include <gtest/gtest.h>
+
+#include <fstream>
+#include <regex>
+
+#include "test_util.hpp"
+
+namespace fovea {
+namespace {
+
+struct Expectation {
+  int line;
+  std::string text;
+};
+
+// Each broken graph marks the errors it must produce with <!-- expect: TEXT --> on the line the
+// error must be reported at.
+std::vector<Expectation> expectations(const std::string& file) {
+  std::vector<Expectation> out;
+  std::ifstream in(file);
+  std::string line;
+  const std::regex marker(R"(<!-- expect: (.*) -->)");
+  for (int n = 1; std::getline(in, line); ++n) {
+    std::smatch m;
+    if (std::regex_search(line, m, marker)) out.push_back({n, m[1]});
+  }
+  return out;
+}
+
+class BrokenGraph : public ::testing::TestWithParam<std::string> {
+ protected:
+  static void SetUpTestSuite() {
+    registry_ = new PluginRegistry();
+    registry_->load_dir(test::plugin_dir());
+  }
+  static void TearDownTestSuite() { delete registry_; }
+  static PluginRegistry* registry_;
+};
+PluginRegistry* BrokenGraph::registry_ = nullptr;
+
+TEST_P(BrokenGraph, ReportsEveryErrorAtItsLine) {
+  const std::string file = test::graphs_dir() + "/broken/" + GetParam();
+  std::vector<Diagnostic> diagnostics;
+  GraphSpec graph = read_graph(file, {}, diagnostics);
+  if (diagnostics.empty()) validate_graph(graph, *registry_, {}, "", diagnostics);
+  const auto expected = expectations(file);
+  ASSERT_FALSE(expected.empty()) << file << " has no expect markers";
+  std::string all;
+  for (const auto& d : diagnostics) all += "  " + d.str() + "\n";
+  EXPECT_EQ(diagnostics.size(), expected.size()) << "diagnostics:\n" << all;
+  for (const auto& e : expected) {
+    const std::string prefix = file + ":" + std::to_string(e.line) + ": ";
+    const bool found = std::any_of(diagnostics.begin(), diagnostics.end(), [&](const Diagnostic& d) {
+      const std::string s = d.str();
+      return s.rfind(prefix, 0) == 0 && s.find(e.text) != std::string::npos;
+    });
+    EXPECT_TRUE(found) << "expected at line " << e.line << ": " << e.text << "\ngot:\n" << all;
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(Graphs, BrokenGraph,
+                         ::testing::Values("syntax.xml", "params.xml", "missing_param.xml", "plugins_ports.xml",
+                                           "topics.xml", "structure.xml"),
+                         [](const auto& info) {
+                           std::string n = info.param;
+                           return n.substr(0, n.find('.'));
+                         });
+
+TEST(Graph, ArgsSubstituteAndIncludesMerge) {
+  std::vector<Diagnostic> diagnostics;
+  GraphSpec g = read_graph(test::graphs_dir() + "/with_include.xml", {{"use_second", "true"}}, diagnostics);
+  ASSERT_TRUE(diagnostics.empty()) << diagnostics.front().str();
+  ASSERT_EQ(g.processes.size(), 2u);
+  const ProcessSpec* sink = g.find_process("sink");
+  ASSERT_NE(sink, nullptr);
+  ASSERT_EQ(sink->components.size(), 2u);
+  EXPECT_EQ(sink->components[0].name, "sink_inc");
+  EXPECT_EQ(sink->components[1].name, "sink_second");
+  EXPECT_EQ(sink->components[1].inputs[0].topic, "fovea/test/stereo");
+  EXPECT_NE(sink->components[1].where.file.find("included_sink.xml"), std::string::npos);
+
+  diagnostics.clear();
+  g = read_graph(test::graphs_dir() + "/with_include.xml", {{"use_second", "false"}}, diagnostics);
+  ASSERT_TRUE(diagnostics.empty());
+  EXPECT_EQ(g.find_process("sink")->components.size(), 1u);
+}
+
+TEST(Graph, UnknownAndMissingArgsAreErrors) {
+  test::TempDir dir;
+  const std::string file = dir.write("g.xml", R"(<graph name="g">
+  <arg name="hal"/>
+  <process name="p"/>
+</graph>
+)");
+  std::vector<Diagnostic> diagnostics;
+  read_graph(file, {}, diagnostics);
+  ASSERT_EQ(diagnostics.size(), 1u);
+  EXPECT_EQ(diagnostics[0].str(), file + ":2: arg 'hal' has no default and was not given; pass --arg hal=VALUE");
+
+  diagnostics.clear();
+  read_graph(file, {{"hal", "sim"}, {"hall", "real"}}, diagnostics);
+  ASSERT_EQ(diagnostics.size(), 1u);
+  EXPECT_EQ(diagnostics[0].str(), file + ":1: --arg: unknown arg 'hall'; declared args: hal");
+}
+
+TEST(Graph, IncludeCyclesAreErrors) {
+  test::TempDir dir;
+  dir.write("a.xml", "<graph name=\"a\">\n  <include file=\"b.xml\"/>\n</graph>\n");
+  const std::string b = dir.write("b.xml", "<graph name=\"b\">\n  <include file=\"a.xml\"/>\n</graph>\n");
+  std::vector<Diagnostic> diagnostics;
+  read_graph(dir.path() + "/a.xml", {}, diagnostics);
+  ASSERT_EQ(diagnostics.size(), 1u);
+  EXPECT_EQ(diagnostics[0].where.file, b);
+  EXPECT_EQ(diagnostics[0].where.line, 2);
+  EXPECT_NE(diagnostics[0].message.find("include cycle"), std::string::npos);
+}
+
+TEST(Graph, ValidGraphResolvesDefaultsAndSelectsAProcess) {
+  PluginRegistry registry;
+  registry.load_dir(test::plugin_dir());
+  std::vector<Diagnostic> diagnostics;
+  GraphSpec g = read_graph(test::graphs_dir() + "/pipeline.xml", {{"fps", "60"}}, diagnostics);
+  auto all = validate_graph(g, registry, {}, "", diagnostics);
+  ASSERT_TRUE(diagnostics.empty()) << diagnostics.front().str();
+  ASSERT_EQ(all.size(), 2u);
+  EXPECT_DOUBLE_EQ(all[0].rate_hz, 60);
+  EXPECT_EQ(std::get<std::int64_t>(all[0].params.at("width")), 640);  // the default
+  EXPECT_EQ(all[1].inputs[0].topic, "fovea/test/stereo");
+
+  auto sink_only = validate_graph(g, registry, {}, "sink", diagnostics);
+  ASSERT_EQ(sink_only.size(), 1u);
+  EXPECT_EQ(sink_only[0].name, "sink");
+
+  validate_graph(g, registry, {}, "vision", diagnostics);
+  ASSERT_EQ(diagnostics.size(), 1u);
+  EXPECT_NE(diagnostics[0].message.find("--process 'vision' is not in graph 'pipeline'; its processes: cam, sink"),
+            std::string::npos);
+}
+
+TEST(Graph, QosProfilesAreCheckedByName) {
+  test::TempDir dir;
+  const std::string profiles = dir.write("qos.xml", R"(<?xml version="1.0" encoding="UTF-8"?>
+<dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
+  <profiles>
+    <data_writer profile_name="fast_images"><qos><reliability><kind>BEST_EFFORT</kind></reliability></qos></data_writer>
+  </profiles>
+</dds>
+)");
+  const std::string file = dir.write("g.xml", R"(<graph name="g">
+  <dds profiles="qos.xml"/>
+  <process name="p">
+    <component name="camera" plugin="test_pattern_camera">
+      <output port="stereo" topic="t" qos="fast_image"/>
+    </component>
+  </process>
+</graph>
+)");
+  PluginRegistry registry;
+  registry.load_dir(test::plugin_dir());
+  std::vector<Diagnostic> diagnostics;
+  GraphSpec g = read_graph(file, {}, diagnostics);
+  ASSERT_TRUE(diagnostics.empty());
+  EXPECT_EQ(g.dds.profiles_file, profiles);
+  const QosCatalog qos = read_qos_catalog(g.dds.profiles_file, diagnostics);
+  validate_graph(g, registry, qos, "", diagnostics);
+  ASSERT_EQ(diagnostics.size(), 1u);
+  EXPECT_EQ(diagnostics[0].str(), file + ":5: component 'camera': QoS profile 'fast_image' is not a data_writer profile in " +
+                                      profiles + "; data_writer profiles: fast_images");
+}
+
+}  // namespace
+}  // namespace fovea

@@ -1,0 +1,13 @@
+<graph name="structure">
+  <arg name="rate" default="10"/>
+  <proces name="typo"/> <!-- expect: unknown element <proces> in <graph>; valid elements: arg, clock, dds, include, process -->
+  <process name="p" colour="red"> <!-- expect: unknown attribute 'colour' on <process>; valid attributes: name, if, unless -->
+    <component name="probe" plugin="test_periodic_probe">
+      <param name="rate_hz" value="$(arg rat)"/> <!-- expect: unknown arg 'rat'; declared args: rate -->
+    </component>
+    <component name="probe" plugin="test_periodic_probe"/> <!-- expect: component name 'probe' is already used at -->
+    <component plugin="test_periodic_probe"/> <!-- expect: <component> needs a 'name' attribute -->
+  </process>
+  <include file="does_not_exist.xml"/> <!-- expect: graph file -->
+  <clock source="gps"/> <!-- expect: <clock> source 'gps' is not one of: system, topic -->
+</graph>

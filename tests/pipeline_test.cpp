@@ -1,0 +1,148 @@
+// Components over real Fast DDS in one process: data flow, zero-copy integrity, errors, lifecycle.
+#include <gtest/gtest.h>
+
+#include <thread>
+
+#include "fovea/runtime.hpp"
+#include "test_util.hpp"
+
+namespace fovea {
+namespace {
+
+using namespace std::chrono_literals;
+
+class Pipeline : public ::testing::Test {
+ protected:
+  void SetUp() override { registry_.load_dir(test::plugin_dir()); }
+
+  // Validates `file` (from tests/graphs or a path) and returns its components, failing on errors.
+  std::vector<ResolvedComponent> resolve(const std::string& file, const std::map<std::string, std::string>& args,
+                                         GraphSpec& graph) {
+    std::vector<Diagnostic> diagnostics;
+    graph = read_graph(file, args, diagnostics);
+    auto rc = validate_graph(graph, registry_, {}, "", diagnostics);
+    for (const auto& d : diagnostics) ADD_FAILURE() << d.str();
+    return rc;
+  }
+
+  // Domain ids are unique per test so concurrent ctest runs do not see each other.
+  static RunOptions options(int domain, const std::string& out) {
+    RunOptions o;
+    o.domain = domain;
+    o.output_dir = out;
+    o.status_period_s = 0.2;
+    return o;
+  }
+
+  PluginRegistry registry_;
+};
+
+TEST_F(Pipeline, ImagesFlowWholeBetweenTwoComponentsOfOneProcess) {
+  GraphSpec graph;
+  auto rc = resolve(test::graphs_dir() + "/pipeline.xml", {{"fps", "100"}, {"frames", "60"}}, graph);
+  test::TempDir out;
+  GraphRunner runner(graph, rc, "", options(41, out.path()));
+  runner.start();
+  // 60 frames at 100 Hz take 0.6 s; allow a loaded machine several times that.
+  for (int i = 0; i < 100; ++i) {
+    if (runner.report()["metrics"].value("sink_frames", 0.0) >= 60) break;
+    std::this_thread::sleep_for(50ms);
+  }
+  runner.stop();
+  const auto report = runner.report();
+  EXPECT_EQ(report["metrics"]["sink_frames"].get<double>(), 60) << report.dump(2);
+  EXPECT_EQ(report["metrics"]["sink_corrupt"].get<double>(), 0);
+  EXPECT_EQ(report["components"]["camera"]["published"].get<int>(), 60) << report.dump(2);
+  EXPECT_EQ(report["components"]["sink"]["received"].get<int>(), 60);
+  EXPECT_EQ(report["components"]["sink"]["dropped"].get<int>(), 0);
+  EXPECT_EQ(report["components"]["sink"]["errors"].get<int>(), 0);
+  EXPECT_GT(report["components"]["sink"]["latency_us"]["median"].get<double>(), 0);
+}
+
+TEST_F(Pipeline, AnExceptionInAStepIsCountedAndTheGraphKeepsRunning) {
+  test::TempDir dir;
+  const std::string file = dir.write("g.xml", R"(<graph name="faulty">
+  <process name="p">
+    <component name="camera" plugin="test_pattern_camera">
+      <param name="fps" value="100"/>
+      <param name="frames" value="20"/>
+      <output port="stereo" topic="fovea/t/stereo"/>
+    </component>
+    <component name="faulty" plugin="test_faulty">
+      <param name="throw_every" value="2"/>
+      <input port="stereo" topic="fovea/t/stereo"/>
+    </component>
+    <component name="sink" plugin="test_image_sink">
+      <input port="stereo" topic="fovea/t/stereo"/>
+    </component>
+  </process>
+</graph>
+)");
+  GraphSpec graph;
+  auto rc = resolve(file, {}, graph);
+  GraphRunner runner(graph, rc, "", options(42, dir.path()));
+  runner.start();
+  for (int i = 0; i < 100 && runner.report()["metrics"].value("faulty_steps", 0.0) < 20; ++i) {
+    std::this_thread::sleep_for(50ms);
+  }
+  runner.stop();
+  const auto report = runner.report();
+  EXPECT_EQ(report["metrics"]["faulty_steps"].get<double>(), 20);
+  EXPECT_EQ(report["components"]["faulty"]["errors"].get<int>(), 10);
+  EXPECT_EQ(report["components"]["faulty"]["last_error"].get<std::string>(), "step: step 20 failed on purpose");
+  EXPECT_EQ(report["metrics"]["sink_frames"].get<double>(), 20);  // the neighbour is unaffected
+}
+
+TEST_F(Pipeline, AConfigureFailureStartsNothing) {
+  test::TempDir dir;
+  const std::string file = dir.write("g.xml", R"(<graph name="fails">
+  <process name="p">
+    <component name="camera" plugin="test_pattern_camera">
+      <output port="stereo" topic="fovea/t/stereo"/>
+    </component>
+    <component name="faulty" plugin="test_faulty">
+      <param name="fail_configure" value="true"/>
+      <input port="stereo" topic="fovea/t/stereo"/>
+    </component>
+  </process>
+</graph>
+)");
+  GraphSpec graph;
+  auto rc = resolve(file, {}, graph);
+  const auto shm_before = test::dds_shm_files();
+  GraphRunner runner(graph, rc, "", options(43, dir.path()));
+  try {
+    runner.start();
+    FAIL() << "start() should have thrown";
+  } catch (const StartError& e) {
+    ASSERT_EQ(e.diagnostics().size(), 1u);
+    EXPECT_EQ(e.diagnostics()[0].str(),
+              file + ":6: component 'faulty' (plug-in 'test_faulty'): configure failed: configured to fail");
+  }
+  // Everything was torn down: the DDS participant and its shared memory are gone.
+  for (const auto& f : test::dds_shm_files()) {
+    if (!shm_before.contains(f)) ADD_FAILURE() << "left in /dev/shm: " << f;
+  }
+}
+
+TEST_F(Pipeline, ASimulatedClockPacesPeriodicComponents) {
+  GraphSpec graph;
+  auto rc = resolve(test::graphs_dir() + "/sim_clock.xml", {}, graph);
+  test::TempDir out;
+  GraphRunner runner(graph, rc, "", options(44, out.path()));
+  runner.start();
+  // 200 ticks per wall second of 50 ms each: graph time runs 10x faster than wall time, so the
+  // 2 Hz probe steps about 20 times per wall second.
+  std::this_thread::sleep_for(1500ms);
+  runner.stop();
+  const auto report = runner.report();
+  const double steps = report["metrics"]["probe_steps"].get<double>();
+  const double graph_s = report["metrics"]["probe_last_graph_time_s"].get<double>();
+  EXPECT_GT(steps, 6);  // at least 2x faster than real time even on a loaded machine
+  // Each step ran at a period boundary of graph time (0.5 s apart), whatever the wall time.
+  EXPECT_NEAR(graph_s / steps, 0.5, 0.5 / steps + 0.05) << "steps " << steps << ", graph time " << graph_s;
+  EXPECT_EQ(report["clock"], "topic");
+}
+
+}  // namespace
+}  // namespace fovea

@@ -1,0 +1,37 @@
+// A component that fails on purpose: in configure, or by throwing from every n-th step.
+#include <stdexcept>
+
+#include "fovea/component.hpp"
+
+namespace fovea::test {
+
+class Faulty : public Component {
+ public:
+  static void declare(Declaration& d) {
+    d.doc("Test component that throws: from configure, or from every n-th step");
+    d.input<msg::StereoImage>("stereo", "each arrival runs one step");
+    d.param<bool>("fail_configure").default_value(false).doc("throw from configure()");
+    d.param<int>("throw_every").default_value(1).range(1, 1000000).doc("throw from every n-th step");
+  }
+  void configure(Context& ctx) override {
+    if (ctx.param<bool>("fail_configure")) throw std::runtime_error("configured to fail");
+    in_ = ctx.input<msg::StereoImage>("stereo");
+    every_ = ctx.param<int>("throw_every");
+    steps_ = ctx.metric("faulty_steps");
+  }
+  void step(const Trigger&) override {
+    auto s = in_.take();
+    steps_.set(static_cast<double>(++n_));
+    if (n_ % every_ == 0) throw std::runtime_error("step " + std::to_string(n_) + " failed on purpose");
+  }
+
+ private:
+  Input<msg::StereoImage> in_;
+  int every_ = 1;
+  long n_ = 0;
+  Metric steps_;
+};
+
+}  // namespace fovea::test
+
+FOVEA_COMPONENT(fovea::test::Faulty, "test_faulty")

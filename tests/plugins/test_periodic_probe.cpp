@@ -1,0 +1,29 @@
+// A periodic component that counts its steps and records graph time, to check pacing.
+#include "fovea/component.hpp"
+
+namespace fovea::test {
+
+class PeriodicProbe : public Component {
+ public:
+  static void declare(Declaration& d) {
+    d.doc("Test probe: counts periodic steps and records graph time");
+    d.param<double>("rate_hz").default_value(10).unit("Hz").range(0.1, 10000).doc("step rate in graph time");
+    d.periodic("rate_hz");
+  }
+  void configure(Context& ctx) override {
+    steps_ = ctx.metric("probe_steps");
+    last_ = ctx.metric("probe_last_graph_time_s");
+  }
+  void step(const Trigger& t) override {
+    steps_.set(static_cast<double>(++n_));
+    last_.set(static_cast<double>(t.now_ns) / 1e9);
+  }
+
+ private:
+  Metric steps_, last_;
+  long n_ = 0;
+};
+
+}  // namespace fovea::test
+
+FOVEA_COMPONENT(fovea::test::PeriodicProbe, "test_periodic_probe")
