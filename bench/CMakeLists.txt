@@ -1,1 +1,15 @@
-# bench
+# Benchmarks: commands that print their figures (not timed tests).
+set(bench_plugin_dir ${CMAKE_BINARY_DIR}/lib/fovea/bench-plugins)
+foreach(p bench_image_source bench_image_sink)
+  add_library(${p} MODULE plugins/${p}.cpp)
+  target_compile_options(${p} PRIVATE ${FOVEA_WARNINGS})
+  target_link_libraries(${p} PRIVATE fovea_runtime)
+  set_target_properties(${p} PROPERTIES LIBRARY_OUTPUT_DIRECTORY ${bench_plugin_dir} CXX_VISIBILITY_PRESET hidden)
+endforeach()
+
+add_executable(transport_bench transport_bench.cpp)
+target_compile_options(transport_bench PRIVATE ${FOVEA_WARNINGS})
+target_compile_definitions(transport_bench PRIVATE FOVEA_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+target_include_directories(transport_bench PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(transport_bench PRIVATE fovea_msgs fastrtps fastcdr nlohmann_json::nlohmann_json)
+add_dependencies(transport_bench fovea bench_image_source bench_image_sink)

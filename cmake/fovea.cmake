@@ -3,6 +3,9 @@
 # Warnings are errors on our own code only (generated IDL code is built without -Werror).
 set(FOVEA_WARNINGS -Wall -Wextra -Werror)
 if(FOVEA_SANITIZE)
+  # GCC 12 reports maybe-uninitialized false positives inside libstdc++ (std::regex, std::function)
+  # when instrumenting; the release build keeps the warning.
+  list(APPEND FOVEA_WARNINGS -Wno-maybe-uninitialized)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)
 endif()

@@ -53,10 +53,10 @@ TEST(Cli, RunsAGraphSplitAcrossTwoOsProcesses) {
   test::TempDir dir;
   const std::string graph = test::graphs_dir() + "/pipeline.xml";
   const std::string cli = test::fovea_cli();
-  // The sink process starts first and outlives the camera process, which publishes 40 frames.
-  const std::string script = cli + " run " + graph + " --process sink --domain 45 --for 8 --report " + dir.path() +
+  // The sink process starts first and outlives the camera process, which publishes 60 frames.
+  const std::string script = cli + " run " + graph + " --process sink --domain 45 --for 9 --report " + dir.path() +
                              "/sink.json & sleep 1; " + cli + " run " + graph +
-                             " --process cam --domain 45 --arg fps=20 --arg frames=40 --for 4 --report " +
+                             " --process cam --domain 45 --arg fps=20 --arg frames=60 --for 5 --report " +
                              dir.path() + "/cam.json; wait";
   auto r = test::run_command("bash -c '" + script + "'");
   ASSERT_EQ(r.exit_code, 0) << r.output;
@@ -64,11 +64,13 @@ TEST(Cli, RunsAGraphSplitAcrossTwoOsProcesses) {
   const auto cam = read_json(dir.path() + "/cam.json");
   EXPECT_EQ(sink["process"], "sink");
   EXPECT_EQ(cam["process"], "cam");
-  EXPECT_EQ(cam["components"]["camera"]["published"].get<int>(), 40);
+  EXPECT_EQ(cam["components"]["camera"]["published"].get<int>(), 60);
   EXPECT_FALSE(sink["components"].contains("camera"));
-  // Discovery across processes may miss the very first frames; everything after arrives whole.
-  EXPECT_GE(sink["metrics"]["sink_frames"].get<double>(), 30) << sink.dump(2);
+  // Discovery across processes may miss the first frames (up to about a second of them);
+  // everything after arrives whole.
+  EXPECT_GE(sink["metrics"]["sink_frames"].get<double>(), 40) << sink.dump(2);
   EXPECT_EQ(sink["metrics"]["sink_corrupt"].get<double>(), 0);
+  EXPECT_EQ(sink["metrics"]["sink_zero_copy"].get<double>(), 1);  // read in the other process's pool
 }
 
 TEST(Cli, SigtermAndSigintShutDownCleanlyLeavingNothingInDevShm) {

@@ -52,6 +52,8 @@ TEST_F(Pipeline, ImagesFlowWholeBetweenTwoComponentsOfOneProcess) {
   const auto report = runner.report();
   EXPECT_EQ(report["metrics"]["sink_frames"].get<double>(), 60) << report.dump(2);
   EXPECT_EQ(report["metrics"]["sink_corrupt"].get<double>(), 0);
+  // The sink read the image in place, inside the camera's data-sharing pool: no copy.
+  EXPECT_EQ(report["metrics"]["sink_zero_copy"].get<double>(), 1);
   EXPECT_EQ(report["components"]["camera"]["published"].get<int>(), 60) << report.dump(2);
   EXPECT_EQ(report["components"]["sink"]["received"].get<int>(), 60);
   EXPECT_EQ(report["components"]["sink"]["dropped"].get<int>(), 0);

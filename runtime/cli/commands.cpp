@@ -169,7 +169,7 @@ int run_graph(const CommonOptions& common, const RunArgs& run) {
   }
   std::cerr << "fovea: running graph '" << graph.name << "'"
             << (run.process.empty() ? "" : " process '" + run.process + "'") << " on DDS domain " << run.domain
-            << (run.for_s > 0 ? " for " + std::to_string(run.for_s) + " s" : " until SIGINT/SIGTERM") << "\n";
+            << (run.for_s > 0 ? " for " + format_param(ParamValue(run.for_s)) + " s" : " until SIGINT/SIGTERM") << "\n";
 
   int signal_number = 0;
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(run.for_s);

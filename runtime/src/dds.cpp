@@ -81,6 +81,13 @@ Session::Session(const SessionOptions& options) {
   } else {
     fdds::DomainParticipantQos qos = factory->get_default_participant_qos();
     qos.name(options.participant_name);
+    // Processes of one graph find each other within about a second: a participant whose first
+    // announcements crossed a peer's start-up is otherwise only found at the next periodic
+    // announcement (3 s by default; measured here: 1 start in 3 took 2.5 s).
+    auto& discovery = qos.wire_protocol().builtin.discovery_config;
+    discovery.leaseDuration_announcementperiod = eprosima::fastrtps::Duration_t(0, 500'000'000);
+    discovery.initial_announcements.count = 10;
+    discovery.initial_announcements.period = eprosima::fastrtps::Duration_t(0, 100'000'000);
     participant_ = factory->create_participant(options.domain, qos);
   }
   if (participant_ == nullptr) {

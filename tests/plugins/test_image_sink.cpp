@@ -1,11 +1,28 @@
 // Receives stereo images, checks the test pattern and reports what it saw as metrics.
 #include <algorithm>
+#include <cstdio>
+#include <fstream>
+#include <sstream>
 #include <vector>
 
 #include "fovea/component.hpp"
 #include "pattern.hpp"
 
 namespace fovea::test {
+
+// True when `p` lies in a mapping of a Fast DDS data-sharing segment, that is, when the sample is
+// read in place from the writer's pool (zero copy) rather than from a copy on the reader's heap.
+inline bool in_data_sharing_segment(const void* p) {
+  const auto addr = reinterpret_cast<std::uintptr_t>(p);
+  std::ifstream maps("/proc/self/maps");
+  std::string line;
+  while (std::getline(maps, line)) {
+    if (line.find("fast_datasharing") == std::string::npos) continue;
+    std::uintptr_t lo = 0, hi = 0;
+    if (std::sscanf(line.c_str(), "%lx-%lx", &lo, &hi) == 2 && addr >= lo && addr < hi) return true;
+  }
+  return false;
+}
 
 class ImageSink : public Component {
  public:
@@ -22,12 +39,14 @@ class ImageSink : public Component {
     frames_metric_ = ctx.metric(prefix + "_frames");
     corrupt_metric_ = ctx.metric(prefix + "_corrupt");
     latency_metric_ = ctx.metric(prefix + "_latency_us_median");
+    zero_copy_metric_ = ctx.metric(prefix + "_zero_copy");
     clock_ = &ctx.clock();
     latencies_.reserve(1 << 16);
   }
   void step(const Trigger&) override {
     while (auto s = in_.take()) {
       const std::int64_t now = clock_->now_ns();
+      if (frames_ == 0) zero_copy_metric_.set(in_data_sharing_segment(&*s) ? 1 : 0);
       const bool whole = !check_ || check_pattern(*s, s->hdr().seq());
       if (!whole || !s.still_valid()) ++corrupt_;
       ++frames_;
@@ -51,7 +70,7 @@ class ImageSink : public Component {
   const Clock* clock_ = nullptr;
   std::uint64_t frames_ = 0, corrupt_ = 0;
   std::vector<double> latencies_;
-  Metric frames_metric_, corrupt_metric_, latency_metric_;
+  Metric frames_metric_, corrupt_metric_, latency_metric_, zero_copy_metric_;
 };
 
 }  // namespace fovea::test
