@@ -1,6 +1,7 @@
 # Test plug-ins: real shared libraries in the plug-in folder, loaded by the real loader. They also
 # make up the demo graph until the simulator exists.
-foreach(p test_pattern_camera test_image_sink test_faulty test_clock_source test_periodic_probe)
+foreach(p test_pattern_camera test_image_sink test_faulty test_clock_source test_periodic_probe
+          test_status_monitor)
   fovea_add_plugin(${p} SOURCES plugins/${p}.cpp)
 endforeach()
 

@@ -146,5 +146,42 @@ TEST_F(Pipeline, ASimulatedClockPacesPeriodicComponents) {
   EXPECT_EQ(report["clock"], "topic");
 }
 
+TEST_F(Pipeline, ProfilesSetTransportsAndQosAndStatusIsPublished) {
+  test::TempDir dir;
+  const std::string file = dir.write("g.xml", std::string(R"(<graph name="profiles">
+  <dds profiles=")") + FOVEA_SOURCE_DIR + R"(/config/dds/profiles.xml" participant="loopback"/>
+  <process name="p">
+    <component name="camera" plugin="test_pattern_camera">
+      <param name="fps" value="50"/>
+      <output port="stereo" topic="fovea/t/stereo" qos="image_best_effort"/>
+    </component>
+    <component name="sink" plugin="test_image_sink">
+      <input port="stereo" topic="fovea/t/stereo" qos="image_best_effort"/>
+    </component>
+    <component name="monitor" plugin="test_status_monitor">
+      <input port="status" topic="fovea/status" external="true"/>
+    </component>
+  </process>
+</graph>
+)");
+  GraphSpec graph;
+  std::vector<Diagnostic> diagnostics;
+  graph = read_graph(file, {}, diagnostics);
+  const QosCatalog qos = read_qos_catalog(graph.dds.profiles_file, diagnostics);
+  auto rc = validate_graph(graph, registry_, qos, "", diagnostics);
+  for (const auto& d : diagnostics) ADD_FAILURE() << d.str();
+  GraphRunner runner(graph, rc, "", options(48, dir.path()));
+  runner.start();
+  std::this_thread::sleep_for(1500ms);
+  runner.stop();
+  const auto report = runner.report();
+  EXPECT_GT(report["metrics"]["sink_frames"].get<double>(), 20);
+  EXPECT_EQ(report["metrics"]["sink_corrupt"].get<double>(), 0);
+  // The runtime published the status of all three components, at 5 Hz in this test.
+  EXPECT_GE(report["metrics"]["monitor_samples"].get<double>(), 9);
+  EXPECT_EQ(report["metrics"]["monitor_components"].get<double>(), 3);
+  EXPECT_GT(report["metrics"]["monitor_camera_published"].get<double>(), 0);
+}
+
 }  // namespace
 }  // namespace fovea
