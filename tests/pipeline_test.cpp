@@ -146,6 +146,35 @@ TEST_F(Pipeline, ASimulatedClockPacesPeriodicComponents) {
   EXPECT_EQ(report["clock"], "topic");
 }
 
+TEST_F(Pipeline, ASlowReaderNeverSeesAnOverwrittenSample) {
+  test::TempDir dir;
+  const std::string file = dir.write("g.xml", R"(<graph name="slow">
+  <process name="p">
+    <component name="camera" plugin="test_pattern_camera">
+      <param name="fps" value="200"/>
+      <output port="stereo" topic="fovea/t/stereo"/>
+    </component>
+    <component name="sink" plugin="test_image_sink">
+      <param name="work_ms" value="40"/>
+      <input port="stereo" topic="fovea/t/stereo"/>
+    </component>
+  </process>
+</graph>
+)");
+  GraphSpec graph;
+  auto rc = resolve(file, {}, graph);
+  GraphRunner runner(graph, rc, "", options(49, dir.path()));
+  runner.start();
+  std::this_thread::sleep_for(1500ms);
+  runner.stop();
+  const auto report = runner.report();
+  // The reader keeps up with a fifth of the frames; the rest are dropped (and counted) while it
+  // works, but the frames it holds are never reused by the writer under it.
+  EXPECT_GT(report["metrics"]["sink_frames"].get<double>(), 10);
+  EXPECT_EQ(report["metrics"]["sink_corrupt"].get<double>(), 0) << report.dump(2);
+  EXPECT_GT(report["components"]["sink"]["dropped"].get<int>(), 0);
+}
+
 TEST_F(Pipeline, ProfilesSetTransportsAndQosAndStatusIsPublished) {
   test::TempDir dir;
   const std::string file = dir.write("g.xml", std::string(R"(<graph name="profiles">

@@ -17,12 +17,15 @@ using eprosima::fastrtps::types::ReturnCode_t;
 
 namespace {
 
-// Images and other large plain samples: a deep writer pool, so that a reader holding a loan while
-// it processes never sees the writer reuse that memory (fastdds.md: slots were overwritten at full
-// speed with a pool no larger than the history).
+// Images and other large plain samples. With data sharing a reader reads the writer's pool in
+// place; the writer frees a slot when its sample leaves the writer's history and reuses free slots
+// oldest first, whatever readers still hold. With history 16 and 4 extra slots a sample stays
+// intact for about 20 writes after it was published: 660 ms at 30 Hz, 100 ms at 200 Hz (measured:
+// tests/pipeline_test ASlowReaderNeverSeesAnOverwrittenSample holds frames 40 ms at 200 Hz).
+// Sample::still_valid() tells a reader that held one longer.
 constexpr std::uint32_t kLargeSampleBytes = 64 * 1024;
-constexpr int kLargeWriterDepth = 4;
-constexpr int kLargeWriterExtra = 12;
+constexpr int kLargeWriterDepth = 16;
+constexpr int kLargeWriterExtra = 4;
 constexpr int kLargeReaderDepth = 4;
 constexpr int kSmallDepth = 32;
 

@@ -1,5 +1,6 @@
 #include <algorithm>
 #include <chrono>
+#include <condition_variable>
 #include <cstring>
 #include <deque>
 #include <filesystem>
@@ -93,7 +94,7 @@ class ComponentHost final : public Context {
         continue;
       }
       const bool triggers = in.spec->triggers && !decl.rate_param();
-      auto on_data = triggers ? std::function<void(int)>([this](int index) { on_input(index); })
+      auto on_data = triggers ? std::function<void(int)>([this](int index) { notify(index); })
                               : std::function<void(int)>([](int) {});
       readers_.push_back(std::make_unique<dds::ReaderPort>(session_, in.topic, in.spec->type_name, in.qos,
                                                            in.index, std::move(on_data)));
@@ -125,12 +126,13 @@ class ComponentHost final : public Context {
     }
     if (rc_.rate_hz > 0) {
       periodic_ = std::jthread([this](std::stop_token stop) { run_periodic(stop); });
-    }
-    // Samples that arrived between port creation and activation are not lost: process them now.
-    for (auto& r : readers_) {
-      if (r && r->has_unread() && rc_.inputs[static_cast<std::size_t>(r->index())].spec->triggers &&
-          rc_.rate_hz <= 0) {
-        on_input(r->index());
+    } else {
+      dispatcher_ = std::jthread([this](std::stop_token stop) { run_dispatch(stop); });
+      // Samples that arrived between port creation and activation are not lost.
+      for (auto& r : readers_) {
+        if (r && r->has_unread() && rc_.inputs[static_cast<std::size_t>(r->index())].spec->triggers) {
+          notify(r->index());
+        }
       }
     }
   }
@@ -140,9 +142,11 @@ class ComponentHost final : public Context {
     for (auto& r : readers_) {
       if (r) r->set_active(false);
     }
-    if (periodic_.joinable()) {
-      periodic_.request_stop();
-      periodic_.join();
+    for (auto* t : {&periodic_, &dispatcher_}) {
+      if (t->joinable()) {
+        t->request_stop();
+        t->join();
+      }
     }
     std::lock_guard lock(step_mutex_);  // waits for a step running on a DDS thread
     active_ = false;
@@ -317,7 +321,34 @@ class ComponentHost final : public Context {
     latency_.add(us);
   }
 
-  // Runs on the reader's DDS thread. Steps are serialised per component.
+  // Runs on a Fast DDS thread: only records which input has data. Steps run on the component's
+  // own dispatcher thread, because a step that blocks the data-sharing listener thread delays the
+  // reader's view of the writer's pool and held samples were then found overwritten (measured:
+  // most frames held 10 ms at 200 Hz).
+  void notify(int index) noexcept {
+    {
+      std::lock_guard lock(wake_mutex_);
+      pending_ |= std::uint64_t{1} << index;
+    }
+    wake_cv_.notify_one();
+  }
+
+  void run_dispatch(std::stop_token stop) noexcept {
+    for (;;) {
+      std::uint64_t pending = 0;
+      {
+        std::unique_lock lock(wake_mutex_);
+        wake_cv_.wait(lock, stop, [&] { return pending_ != 0; });
+        if (stop.stop_requested()) return;
+        pending = std::exchange(pending_, 0);
+      }
+      for (int i = 0; pending != 0; ++i, pending >>= 1) {
+        if (pending & 1) on_input(i);
+      }
+    }
+  }
+
+  // Steps are serialised per component.
   void on_input(int index) noexcept {
     std::lock_guard lock(step_mutex_);
     if (!active_) return;
@@ -364,6 +395,10 @@ class ComponentHost final : public Context {
   bool active_ = false;
   std::atomic<std::uint8_t> state_{msg::STATE_UNCONFIGURED};
   std::jthread periodic_;
+  std::jthread dispatcher_;
+  std::mutex wake_mutex_;
+  std::condition_variable_any wake_cv_;
+  std::uint64_t pending_ = 0;  // bit i: input i has data
   std::atomic<std::uint64_t> errors_{0};
   mutable std::mutex stats_mutex_;
   LatencyWindow latency_;

@@ -3,6 +3,7 @@
 #include <cstdio>
 #include <fstream>
 #include <sstream>
+#include <thread>
 #include <vector>
 
 #include "fovea/component.hpp"
@@ -31,15 +32,19 @@ class ImageSink : public Component {
     d.input<msg::StereoImage>("stereo", "images to check");
     d.param<bool>("check").default_value(true).doc("verify the test pattern of every frame");
     d.param<std::string>("prefix").default_value("sink").doc("prefix of this sink's metric names");
+    d.param<double>("work_ms").default_value(0).unit("ms").range(0, 1000).doc("time spent on each frame (a slow reader)");
   }
   void configure(Context& ctx) override {
     in_ = ctx.input<msg::StereoImage>("stereo");
     check_ = ctx.param<bool>("check");
+    work_ = std::chrono::microseconds(static_cast<long>(ctx.param<double>("work_ms") * 1000));
     const std::string prefix = ctx.param<std::string>("prefix");
     frames_metric_ = ctx.metric(prefix + "_frames");
     corrupt_metric_ = ctx.metric(prefix + "_corrupt");
     latency_metric_ = ctx.metric(prefix + "_latency_us_median");
     zero_copy_metric_ = ctx.metric(prefix + "_zero_copy");
+    overwritten_metric_ = ctx.metric(prefix + "_overwritten");
+    bad_pattern_metric_ = ctx.metric(prefix + "_bad_pattern");
     clock_ = &ctx.clock();
     latencies_.reserve(1 << 16);
   }
@@ -47,8 +52,16 @@ class ImageSink : public Component {
     while (auto s = in_.take()) {
       const std::int64_t now = clock_->now_ns();
       if (frames_ == 0) zero_copy_metric_.set(in_data_sharing_segment(&*s) ? 1 : 0);
-      const bool whole = !check_ || check_pattern(*s, s->hdr().seq());
-      if (!whole || !s.still_valid()) ++corrupt_;
+      // A slow reader holds the loan while it works; the pattern is checked after the work, when an
+      // overwritten sample would show.
+      const std::uint64_t seq_at_take = s->hdr().seq();
+      if (work_.count() > 0) std::this_thread::sleep_for(work_);
+      // The pattern must still be the one of the sequence number seen at take time.
+      const bool whole = !check_ || (s->hdr().seq() == seq_at_take && check_pattern(*s, seq_at_take));
+      const bool valid = s.still_valid();
+      if (!whole || !valid) ++corrupt_;
+      if (!valid) ++overwritten_;
+      if (!whole) ++bad_pattern_;
       ++frames_;
       if (latencies_.size() < latencies_.capacity()) {
         latencies_.push_back(static_cast<double>(now - s->hdr().stamp_ns()) / 1e3);
@@ -56,6 +69,8 @@ class ImageSink : public Component {
     }
     frames_metric_.set(static_cast<double>(frames_));
     corrupt_metric_.set(static_cast<double>(corrupt_));
+    overwritten_metric_.set(static_cast<double>(overwritten_));
+    bad_pattern_metric_.set(static_cast<double>(bad_pattern_));
   }
   void deactivate() override {
     if (latencies_.empty()) return;
@@ -67,10 +82,13 @@ class ImageSink : public Component {
  private:
   Input<msg::StereoImage> in_;
   bool check_ = true;
+  std::chrono::microseconds work_{0};
   const Clock* clock_ = nullptr;
   std::uint64_t frames_ = 0, corrupt_ = 0;
   std::vector<double> latencies_;
-  Metric frames_metric_, corrupt_metric_, latency_metric_, zero_copy_metric_;
+  Metric frames_metric_, corrupt_metric_, latency_metric_, zero_copy_metric_, overwritten_metric_,
+      bad_pattern_metric_;
+  std::uint64_t overwritten_ = 0, bad_pattern_ = 0;
 };
 
 }  // namespace fovea::test
