@@ -6,7 +6,12 @@ if(FOVEA_SANITIZE)
   # GCC 12 reports maybe-uninitialized false positives inside libstdc++ (std::regex, std::function)
   # when instrumenting; the release build keeps the warning.
   list(APPEND FOVEA_WARNINGS -Wno-maybe-uninitialized)
-  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  # Fast DDS hands out loans of plain samples at a 4-byte offset inside its data-sharing payloads
+  # (after the CDR encapsulation header), so 8-byte-aligned message types are read and written at
+  # 4-byte alignment: fine on x86-64 and ARMv8 for plain loads and stores, but UBSan's alignment
+  # check flags every access. It is left out; every other UBSan check stays.
+  add_compile_options(-fsanitize=address,undefined -fno-sanitize=alignment -fno-omit-frame-pointer
+                      -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)
 endif()
 
