@@ -1,1 +1,14 @@
-# hal
+# hal: the head's hardware abstraction (issue #4). Pure C++ cores, no DDS:
+#   fovea_hal_core  interfaces, safety layer, stereo calibration and undistortion
+#   fovea_hal_sim_core  simulated head (kinematics, renderer, scenarios, servo)
+#   fovea_hal_real_core  OpenCV cameras, file cameras, GPIO stepper board
+
+fovea_add_core(hal
+  SOURCES core/strings.cpp core/safety.cpp
+  LIBS ${OpenCV_LIBS})
+target_include_directories(fovea_hal_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+
+fovea_add_gtest(hal_core_test
+  SOURCES core/safety_test.cpp
+  LIBS fovea_hal_core
+  LABELS hal TIMEOUT 60)
