@@ -1,0 +1,77 @@
+#pragma once
+// Target motion scripts for the simulated head, read from XML (format in hal/README.md).
+// Loading throws ScenarioError "FILE:LINE: message"; evaluating is noexcept and
+// deterministic given the scenario's seed.
+
+#include <cstdint>
+#include <stdexcept>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include <opencv2/core.hpp>
+
+#include "hal/sim/head_kinematics.hpp"
+
+namespace fovea::hal::sim {
+
+class ScenarioError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+enum class TargetField { azimuth_deg = 0, elevation_deg = 1, depth_m = 2 };
+
+/// One scripted change of one field of the target's direction.
+struct Motion {
+  enum class Kind { step, ramp, sinusoid, random_walk };
+  Kind kind = Kind::step;
+  TargetField field = TargetField::azimuth_deg;
+  double start_s = 0.0;  ///< step: the time of the step
+  double end_s = 0.0;    ///< ramp, sinusoid, random walk: end of the motion
+  double value = 0.0;    ///< step, ramp: new value; sinusoid: amplitude (field's unit)
+  double period_s = 0.0;      ///< sinusoid
+  double phase_deg = 0.0;     ///< sinusoid
+  double interval_s = 0.0;    ///< random walk: time between increments
+  std::vector<double> walk;   ///< random walk: offset at each interval, drawn at load time
+  int line = 0;               ///< where it was declared
+};
+
+struct PlaneConfig {
+  std::string texture;  ///< as written in the file
+  cv::Mat image;        ///< the decoded texture (BGR)
+  double width_m = 1.0;
+  double height_m = 1.0;
+};
+
+struct Scenario {
+  std::string name;
+  std::string source;        ///< file it came from, for messages
+  double duration_s = 0.0;   ///< 0 = unbounded
+  std::uint64_t seed = 1;
+  PlaneConfig background;    ///< fronto-parallel to the head at rest, centred on +z
+  double background_distance_m = 5.0;
+  PlaneConfig target;        ///< faces the head's base origin
+  Direction start;           ///< the target at t = 0
+  std::vector<Motion> motions;  ///< sorted by start time
+
+  /// The target's direction from the base origin at time t (ns since the scenario start).
+  Direction target_at(std::int64_t t_ns) const noexcept;
+};
+
+struct ScenarioOptions {
+  /// Where relative texture names are looked up after the scenario file's own directory.
+  std::vector<std::string> texture_dirs{"/usr/share/doc/opencv-doc/examples/data"};
+};
+
+/// Reads and validates a scenario file, decoding its textures.
+Scenario load_scenario(const std::string& path, const ScenarioOptions& options = {});
+/// Same, from text; `source` names it in messages, `base_dir` resolves relative textures.
+Scenario parse_scenario(std::string_view xml, const std::string& source,
+                        const std::string& base_dir, const ScenarioOptions& options = {});
+
+/// A generated chessboard texture with `cols` x `rows` inner corners, `square_px` squares
+/// and a one-square white margin (the texture name "checkerboard:COLSxROWS").
+cv::Mat make_checkerboard(int cols, int rows, int square_px);
+
+}  // namespace fovea::hal::sim
