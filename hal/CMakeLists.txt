@@ -4,7 +4,7 @@
 #   fovea_hal_real_core  OpenCV cameras, file cameras, GPIO stepper board
 
 fovea_add_core(hal
-  SOURCES core/strings.cpp core/safety.cpp
+  SOURCES core/strings.cpp core/safety.cpp calibration/calibration.cpp
   LIBS ${OpenCV_LIBS})
 target_include_directories(fovea_hal_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 
@@ -22,4 +22,9 @@ fovea_add_gtest(hal_sim_test
   SOURCES sim/head_kinematics_test.cpp sim/eye_renderer_test.cpp sim/scenario_test.cpp
           sim/sim_head_motors_test.cpp sim/sim_head_test.cpp
   LIBS fovea_hal_sim_core
+  LABELS hal TIMEOUT 120)
+
+fovea_add_gtest(hal_calibration_test
+  SOURCES calibration/calibration_test.cpp
+  LIBS fovea_hal_core fovea_hal_sim_core
   LABELS hal TIMEOUT 120)
