@@ -3,6 +3,8 @@
 #   fovea_hal_sim_core  simulated head (kinematics, renderer, scenarios, servo)
 #   fovea_hal_real_core  OpenCV cameras, file cameras, GPIO stepper board
 
+find_package(Threads REQUIRED)
+
 fovea_add_core(hal
   SOURCES core/strings.cpp core/safety.cpp calibration/calibration.cpp
   LIBS ${OpenCV_LIBS})
@@ -27,4 +29,14 @@ fovea_add_gtest(hal_sim_test
 fovea_add_gtest(hal_calibration_test
   SOURCES calibration/calibration_test.cpp
   LIBS fovea_hal_core fovea_hal_sim_core
+  LABELS hal TIMEOUT 120)
+
+fovea_add_core(hal_real
+  SOURCES real/step_planner.cpp real/gpiod_lines.cpp real/fake_gpio_lines.cpp
+          real/gpio_head_motors.cpp
+  LIBS fovea_hal_core PkgConfig::GPIOD Threads::Threads ${OpenCV_LIBS})
+
+fovea_add_gtest(hal_real_test
+  SOURCES real/step_planner_test.cpp real/gpio_head_motors_test.cpp
+  LIBS fovea_hal_real_core
   LABELS hal TIMEOUT 120)
