@@ -33,10 +33,11 @@ fovea_add_gtest(hal_calibration_test
 
 fovea_add_core(hal_real
   SOURCES real/step_planner.cpp real/gpiod_lines.cpp real/fake_gpio_lines.cpp
-          real/gpio_head_motors.cpp
+          real/gpio_head_motors.cpp real/capture_stereo_camera.cpp
   LIBS fovea_hal_core PkgConfig::GPIOD Threads::Threads ${OpenCV_LIBS})
 
 fovea_add_gtest(hal_real_test
   SOURCES real/step_planner_test.cpp real/gpio_head_motors_test.cpp
+          real/capture_stereo_camera_test.cpp
   LIBS fovea_hal_real_core
   LABELS hal TIMEOUT 120)
