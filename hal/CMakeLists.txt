@@ -41,3 +41,8 @@ fovea_add_gtest(hal_real_test
           real/capture_stereo_camera_test.cpp
   LIBS fovea_hal_real_core
   LABELS hal TIMEOUT 120)
+
+fovea_add_gtest(hal_conformance_test
+  SOURCES conformance/stereo_camera_conformance_test.cpp conformance/head_motors_conformance_test.cpp
+  LIBS fovea_hal_sim_core fovea_hal_real_core
+  LABELS hal TIMEOUT 120)

@@ -139,6 +139,12 @@ void SimHeadMotors::integrate(double dt) noexcept {
 
     a.velocity_deg_s += std::clamp(v_want - a.velocity_deg_s, -acc * dt, acc * dt);
     a.position_deg += a.velocity_deg_s * dt;
+    // Settle exactly: the braking profile lands within round-off of the target.
+    if ((a.mode == ControlMode::position || a.mode == ControlMode::homing) &&
+        std::abs(a.setpoint - a.position_deg) < 1e-9 && std::abs(a.velocity_deg_s) <= acc * dt) {
+      a.position_deg = a.setpoint;
+      a.velocity_deg_s = 0.0;
+    }
     if (a.position_deg > l.max_deg || a.position_deg < l.min_deg) {
       a.position_deg = std::clamp(a.position_deg, l.min_deg, l.max_deg);
       a.velocity_deg_s = 0.0;
