@@ -46,3 +46,9 @@ fovea_add_gtest(hal_conformance_test
   SOURCES conformance/stereo_camera_conformance_test.cpp conformance/head_motors_conformance_test.cpp
   LIBS fovea_hal_sim_core fovea_hal_real_core
   LABELS hal TIMEOUT 120)
+
+if(FOVEA_BUILD_BENCH)
+  fovea_add_bench(hal_render_bench
+    SOURCES sim/eye_renderer_bench.cpp
+    LIBS fovea_hal_sim_core)
+endif()
