@@ -10,6 +10,15 @@
 #include "fovea/hal/detail/validate.hpp"
 
 namespace fovea::hal::sim {
+namespace {
+
+// Only BGR textures: cv::remap would otherwise reallocate the output with the texture's type.
+bool usable(const TexturedPlane& plane) {
+  return plane.texture != nullptr && !plane.texture->levels.empty() &&
+         plane.texture->levels.front().type() == CV_8UC3;
+}
+
+}  // namespace
 
 TexturePyramid TexturePyramid::build(const cv::Mat& bgr) {
   TexturePyramid pyramid;
@@ -73,7 +82,7 @@ void EyeRenderer::render(std::span<const TexturedPlane> planes,
 
   for (std::size_t i = 0; i < count; ++i) {
     const TexturedPlane& plane = planes[i];
-    if (plane.texture == nullptr || plane.texture->levels.empty()) continue;
+    if (!usable(plane)) continue;
     // A plane point is top_left + a W right - b H up, (a, b) in [0, 1]^2; in the camera
     // frame X_c = M (a, b, 1). A pixel's ray r = (x_n, y_n, 1) hits it where X_c = r / h_2
     // with h = M^-1 r: h_2 > 0 means in front, and 1 / h_2 is the depth.
@@ -129,7 +138,7 @@ void EyeRenderer::render(std::span<const TexturedPlane> planes,
   // that BORDER_TRANSPARENT leaves the pixel alone.
   for (std::size_t i = 0; i < count; ++i) {
     const TexturedPlane& plane = planes[i];
-    if (plane.texture == nullptr || plane.texture->levels.empty()) continue;
+    if (!usable(plane)) continue;
     for (int v = 0; v < rows; ++v) {
       const std::uint8_t* owner = owner_.ptr<std::uint8_t>(v);
       float* mx = map_x_[i].ptr<float>(v);

@@ -23,7 +23,7 @@ struct TexturePyramid {
 };
 
 struct TexturedPlane {
-  const TexturePyramid* texture = nullptr;
+  const TexturePyramid* texture = nullptr;  ///< BGR (CV_8UC3); other types are not drawn
   Eigen::Vector3d center_m = Eigen::Vector3d::Zero();
   Eigen::Vector3d right_unit = Eigen::Vector3d::UnitX();  ///< texture +x in the world
   Eigen::Vector3d up_unit = Eigen::Vector3d::UnitY();     ///< texture -y (rows go down)

@@ -144,6 +144,15 @@ TEST(EyeRenderer, BlurSoftensEdges) {
   EXPECT_LT(cv::norm(gb), 0.5 * cv::norm(gs));
 }
 
+TEST(EyeRenderer, NonBgrTextureIsSkippedAndOutputStaysBgr) {
+  const TexturePyramid grey = TexturePyramid::build(cv::Mat(8, 8, CV_8UC1, cv::Scalar(200)));
+  TexturedPlane wall{&grey, Eigen::Vector3d(0, 0, 2), Eigen::Vector3d::UnitX(), -Eigen::Vector3d::UnitY(), 20, 20};
+  cv::Mat image;
+  EyeRenderer(CameraIntrinsics{}, {}, 1).render(std::span(&wall, 1), Eigen::Isometry3d::Identity(), image);
+  EXPECT_EQ(image.type(), CV_8UC3);
+  EXPECT_EQ(cv::countNonZero(image.reshape(1)), 0);
+}
+
 TEST(EyeRenderer, RejectsBadIntrinsics) {
   CameraIntrinsics k;
   k.fx_px = -1.0;
