@@ -326,4 +326,10 @@ HeadState GpioHeadMotors::state() const noexcept {
   return s;
 }
 
+std::unique_ptr<GpioHeadMotors> open_gpio_head_motors(const GpioBoardConfig& config) {
+  std::vector<LineRequest> outputs, inputs;
+  line_requests(config, outputs, inputs);
+  return std::make_unique<GpioHeadMotors>(config, std::make_unique<GpiodLines>(config.chip, outputs, inputs, config.consumer));
+}
+
 }  // namespace fovea::hal::real

@@ -113,4 +113,9 @@ class GpioHeadMotors final : public HeadMotors {
   std::thread thread_;
 };
 
+/// Requests the lines of `config` on `config.chip` through libgpiod and builds the board.
+/// Throws std::runtime_error when the chip or a line cannot be had, std::invalid_argument
+/// for bad parameters.
+std::unique_ptr<GpioHeadMotors> open_gpio_head_motors(const GpioBoardConfig& config);
+
 }  // namespace fovea::hal::real

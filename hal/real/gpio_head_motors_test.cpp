@@ -214,6 +214,12 @@ TEST(GpiodLines, MissingChipIsReportedWithItsName) {
   }
 }
 
+TEST(GpiodLines, OpeningTheBoardOnAMissingChipThrows) {
+  GpioBoardConfig c = default_gpio_board_config();
+  c.chip = "gpiochip-fovea-none";
+  EXPECT_THROW(open_gpio_head_motors(c), std::runtime_error);
+}
+
 TEST(GpiodLines, HardwareChipOpens) {
   std::string chip;
   std::error_code ignored;
