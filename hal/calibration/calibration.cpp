@@ -1,11 +1,10 @@
 #include "hal/calibration/calibration.hpp"
 
-#include <sstream>
-#include <stdexcept>
-
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include <sstream>
+#include <stdexcept>
 
 #include "fovea/hal/detail/validate.hpp"
 
@@ -36,14 +35,19 @@ bool find_corners(const cv::Mat& grey, cv::Size board, std::vector<cv::Point2f>&
 
 cv::Mat read_grey(const std::string& file) {
   cv::Mat grey = cv::imread(file, cv::IMREAD_GRAYSCALE);
-  if (grey.empty()) throw std::invalid_argument("calibration image '" + file + "' could not be read");
+  if (grey.empty())
+    throw std::invalid_argument("calibration image '" + file + "' could not be read");
   return grey;
 }
 
 }  // namespace
 
-CameraIntrinsics StereoCalibration::left_intrinsics() const { return intrinsics_of(K1, D1, image_size); }
-CameraIntrinsics StereoCalibration::right_intrinsics() const { return intrinsics_of(K2, D2, image_size); }
+CameraIntrinsics StereoCalibration::left_intrinsics() const {
+  return intrinsics_of(K1, D1, image_size);
+}
+CameraIntrinsics StereoCalibration::right_intrinsics() const {
+  return intrinsics_of(K2, D2, image_size);
+}
 
 StereoCalibration stereo_calibrate(const std::vector<std::string>& left_files,
                                    const std::vector<std::string>& right_files, int board_cols,
@@ -90,8 +94,10 @@ StereoCalibration stereo_calibrate(const std::vector<std::string>& left_files,
 
   // Each camera alone first: stereoCalibrate converges far better from good intrinsics.
   std::vector<cv::Mat> rvecs, tvecs;
-  cv::calibrateCamera(object_points, left_points, result.image_size, result.K1, result.D1, rvecs, tvecs);
-  cv::calibrateCamera(object_points, right_points, result.image_size, result.K2, result.D2, rvecs, tvecs);
+  cv::calibrateCamera(object_points, left_points, result.image_size, result.K1, result.D1, rvecs,
+                      tvecs);
+  cv::calibrateCamera(object_points, right_points, result.image_size, result.K2, result.D2, rvecs,
+                      tvecs);
   cv::Mat essential, fundamental;
   result.rms_px = cv::stereoCalibrate(
       object_points, left_points, right_points, result.K1, result.D1, result.K2, result.D2,
@@ -102,7 +108,8 @@ StereoCalibration stereo_calibrate(const std::vector<std::string>& left_files,
 
 void write_calibration(const std::string& path, const StereoCalibration& c) {
   cv::FileStorage fs(path, cv::FileStorage::WRITE);
-  if (!fs.isOpened()) throw std::runtime_error(path + ": cannot open the calibration file for writing");
+  if (!fs.isOpened())
+    throw std::runtime_error(path + ": cannot open the calibration file for writing");
   fs << "image_width" << c.image_size.width << "image_height" << c.image_size.height;
   fs << "K1" << c.K1 << "D1" << c.D1 << "K2" << c.K2 << "D2" << c.D2;
   fs << "R" << c.R << "T" << c.T << "rms" << c.rms_px << "pairs_used" << c.pairs_used;
@@ -117,7 +124,8 @@ StereoCalibration read_calibration(const std::string& path) {
     fs[key] >> m;
     if (m.empty() || m.rows * m.cols != rows * cols) {
       std::ostringstream msg;
-      msg << path << ": key '" << key << "' is missing or not a " << rows << "x" << cols << " matrix";
+      msg << path << ": key '" << key << "' is missing or not a " << rows << "x" << cols
+          << " matrix";
       throw std::runtime_error(msg.str());
     }
     m.convertTo(m, CV_64F);

@@ -2,10 +2,9 @@
 // Stereo calibration from chessboard image pairs, its YAML file, and undistortion.
 
 #include <array>
+#include <opencv2/core.hpp>
 #include <string>
 #include <vector>
-
-#include <opencv2/core.hpp>
 
 #include "fovea/hal/stereo_camera.hpp"
 
@@ -17,7 +16,7 @@ struct StereoCalibration {
   cv::Mat R, T;            ///< rotation (3x3) and translation (3x1, metres) left -> right
   double rms_px = 0.0;     ///< stereo reprojection error
   cv::Size image_size;
-  int pairs_used = 0;      ///< pairs where the board was found in both images
+  int pairs_used = 0;  ///< pairs where the board was found in both images
 
   CameraIntrinsics left_intrinsics() const;
   CameraIntrinsics right_intrinsics() const;

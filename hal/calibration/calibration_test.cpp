@@ -1,13 +1,11 @@
 #include "hal/calibration/calibration.hpp"
 
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
-
-#include <unistd.h>
-
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -28,7 +26,9 @@ std::vector<std::string> chessboard_files(const char* side) {
 }
 
 std::string temp_path(const std::string& name) {
-  return (std::filesystem::temp_directory_path() / ("fovea_hal_" + std::to_string(::getpid()) + "_" + name)).string();
+  return (std::filesystem::temp_directory_path() /
+          ("fovea_hal_" + std::to_string(::getpid()) + "_" + name))
+      .string();
 }
 
 const StereoCalibration& opencv_doc_calibration() {
@@ -110,7 +110,8 @@ double row_curvature_px(const cv::Mat& image, int cols, int rows) {
     cv::Vec4f line;
     cv::fitLine(row, line, cv::DIST_L2, 0, 0.01, 0.01);
     for (const cv::Point2f& p : row)
-      worst = std::max(worst, static_cast<double>(std::abs((p.x - line[2]) * line[1] - (p.y - line[3]) * line[0])));
+      worst = std::max(worst, static_cast<double>(
+                                  std::abs((p.x - line[2]) * line[1] - (p.y - line[3]) * line[0])));
   }
   return worst;
 }
@@ -119,9 +120,14 @@ TEST(Undistorter, StraightensASyntheticallyDistortedGrid) {
   constexpr int kCols = 11, kRows = 8;
   CameraIntrinsics k;
   k.distortion = {-0.3, 0.1, 0.0, 0.0, 0.0};
-  const sim::TexturePyramid board = sim::TexturePyramid::build(sim::make_checkerboard(kCols, kRows, 40));
-  sim::TexturedPlane plane{&board, Eigen::Vector3d(0, 0, 0.75), Eigen::Vector3d::UnitX(),
-                           -Eigen::Vector3d::UnitY(), 1.0, 1.0 * board.levels[0].rows / board.levels[0].cols};
+  const sim::TexturePyramid board =
+      sim::TexturePyramid::build(sim::make_checkerboard(kCols, kRows, 40));
+  sim::TexturedPlane plane{&board,
+                           Eigen::Vector3d(0, 0, 0.75),
+                           Eigen::Vector3d::UnitX(),
+                           -Eigen::Vector3d::UnitY(),
+                           1.0,
+                           1.0 * board.levels[0].rows / board.levels[0].cols};
   cv::Mat distorted;
   sim::EyeRenderer(k, {}, 1).render(std::span(&plane, 1), Eigen::Isometry3d::Identity(), distorted);
 

@@ -51,7 +51,8 @@ std::vector<MotorsCase> motors() {
            f.switch_at_steps = std::llround(a.home_switch_deg * a.steps_per_deg);
            axes.push_back(f);
          }
-         return std::make_unique<real::GpioHeadMotors>(c, std::make_unique<real::FakeGpioLines>(axes));
+         return std::make_unique<real::GpioHeadMotors>(c,
+                                                       std::make_unique<real::FakeGpioLines>(axes));
        }},
   };
 }
@@ -159,7 +160,8 @@ TEST_P(HeadMotorsConformance, VelocityModeHoldsTheCommandedSpeed) {
 TEST_P(HeadMotorsConformance, VelocityIsClampedAndSoftLimitsHold) {
   home();
   const JointLimits l = m_->limits()[index(Joint::left_eye)];
-  EXPECT_EQ(m_->command_velocity(Joint::left_eye, 10.0 * l.max_velocity_deg_s, t_), CommandResult::clamped);
+  EXPECT_EQ(m_->command_velocity(Joint::left_eye, 10.0 * l.max_velocity_deg_s, t_),
+            CommandResult::clamped);
   double highest = -1e9;
   for (int i = 0; i < 2000; ++i) {
     run(kMs, [&] { m_->command_velocity(Joint::left_eye, 10.0 * l.max_velocity_deg_s, t_); });
@@ -224,12 +226,15 @@ TEST_P(HeadMotorsConformance, TimeGoingBackwardsIsIgnored) {
   run(100 * kMs, [&] { m_->command_velocity(Joint::pan, 20.0, t_); });
   const HeadState before = m_->state();
   m_->update(t_ - 50 * kMs);
-  EXPECT_EQ(m_->state().joints[index(Joint::pan)].position_deg, before.joints[index(Joint::pan)].position_deg);
+  EXPECT_EQ(m_->state().joints[index(Joint::pan)].position_deg,
+            before.joints[index(Joint::pan)].position_deg);
   EXPECT_EQ(m_->state().stamp_ns, before.stamp_ns);
 }
 
 INSTANTIATE_TEST_SUITE_P(Hal, HeadMotorsConformance, testing::ValuesIn(motors()),
-                         [](const testing::TestParamInfo<MotorsCase>& info) { return info.param.name; });
+                         [](const testing::TestParamInfo<MotorsCase>& info) {
+                           return info.param.name;
+                         });
 
 }  // namespace
 }  // namespace fovea::hal

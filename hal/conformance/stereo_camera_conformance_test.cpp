@@ -4,7 +4,6 @@
 
 #include <functional>
 #include <memory>
-
 #include <opencv2/core.hpp>
 
 #include "fovea/hal/stereo_camera.hpp"
@@ -74,11 +73,13 @@ std::vector<CameraCase> cameras() {
        }},
       {"file_image_sequences",
        [] {
-         return std::make_unique<CaptureRig>(capture_config("glob:" + kData + "/left*.jpg", "glob:" + kData + "/right*.jpg"));
+         return std::make_unique<CaptureRig>(
+             capture_config("glob:" + kData + "/left*.jpg", "glob:" + kData + "/right*.jpg"));
        }},
       {"file_videos",
        [] {
-         return std::make_unique<CaptureRig>(capture_config("file:" + kData + "/vtest.avi", "file:" + kData + "/vtest.avi"));
+         return std::make_unique<CaptureRig>(
+             capture_config("file:" + kData + "/vtest.avi", "file:" + kData + "/vtest.avi"));
        }},
   };
 }
@@ -159,7 +160,9 @@ TEST_P(StereoCameraConformance, ConsecutiveFramesChange) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Hal, StereoCameraConformance, testing::ValuesIn(cameras()),
-                         [](const testing::TestParamInfo<CameraCase>& info) { return info.param.name; });
+                         [](const testing::TestParamInfo<CameraCase>& info) {
+                           return info.param.name;
+                         });
 
 }  // namespace
 }  // namespace fovea::hal

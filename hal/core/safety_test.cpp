@@ -91,8 +91,8 @@ TEST(SafetyGuard, ConstructorNamesBadParameter) {
     SafetyGuard guard(limits, {});
     FAIL() << "expected std::invalid_argument";
   } catch (const std::invalid_argument& e) {
-    EXPECT_NE(std::string(e.what()).find("limits.right_eye.max_velocity_deg_s"),
-              std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("limits.right_eye.max_velocity_deg_s"), std::string::npos)
+        << e.what();
     EXPECT_NE(std::string(e.what()).find("-3"), std::string::npos) << e.what();
   }
   limits = test_limits();

@@ -5,12 +5,11 @@
 #include <chrono>
 #include <filesystem>
 #include <limits>
-#include <stdexcept>
-
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
 #include <opencv2/videoio/registry.hpp>
+#include <stdexcept>
 
 #include "fovea/hal/detail/validate.hpp"
 
@@ -23,11 +22,16 @@ bool is_file(CaptureSource::Kind kind) {
 
 std::string describe(const CaptureSource& s) {
   switch (s.kind) {
-    case CaptureSource::Kind::v4l2: return "v4l2:" + (s.location.empty() ? std::to_string(s.index) : s.location);
-    case CaptureSource::Kind::gstreamer: return "gst:" + s.location;
-    case CaptureSource::Kind::firewire: return "firewire:" + std::to_string(s.index);
-    case CaptureSource::Kind::video_file: return "file:" + s.location;
-    case CaptureSource::Kind::image_glob: return "glob:" + s.location;
+    case CaptureSource::Kind::v4l2:
+      return "v4l2:" + (s.location.empty() ? std::to_string(s.index) : s.location);
+    case CaptureSource::Kind::gstreamer:
+      return "gst:" + s.location;
+    case CaptureSource::Kind::firewire:
+      return "firewire:" + std::to_string(s.index);
+    case CaptureSource::Kind::video_file:
+      return "file:" + s.location;
+    case CaptureSource::Kind::image_glob:
+      return "glob:" + s.location;
   }
   return "?";
 }
@@ -54,7 +58,8 @@ CaptureSource parse_capture_source(const std::string& uri) {
   } else if (prefix == "firewire") {
     number_or_path(CaptureSource::Kind::firewire);
     if (!s.location.empty())
-      throw std::invalid_argument("capture source '" + uri + "': firewire takes a camera number, e.g. firewire:0");
+      throw std::invalid_argument("capture source '" + uri +
+                                  "': firewire takes a camera number, e.g. firewire:0");
   } else if (prefix == "gst") {
     s.kind = CaptureSource::Kind::gstreamer;
     s.location = rest;
@@ -65,11 +70,13 @@ CaptureSource parse_capture_source(const std::string& uri) {
     s.kind = CaptureSource::Kind::image_glob;
     s.location = rest;
   } else {
-    throw std::invalid_argument("capture source '" + uri +
-                                "' has no valid prefix; valid prefixes: v4l2:, gst:, firewire:, file:, glob:");
+    throw std::invalid_argument(
+        "capture source '" + uri +
+        "' has no valid prefix; valid prefixes: v4l2:, gst:, firewire:, file:, glob:");
   }
   if (colon == std::string::npos || (rest.empty() && s.kind != CaptureSource::Kind::v4l2))
-    throw std::invalid_argument("capture source '" + uri + "' names no device, pipeline or file after '" + prefix + ":'");
+    throw std::invalid_argument("capture source '" + uri +
+                                "' names no device, pipeline or file after '" + prefix + ":'");
   return s;
 }
 
@@ -99,18 +106,28 @@ class CaptureStereoCamera::Source {
     }
     int api = cv::CAP_ANY;
     switch (spec_.kind) {
-      case CaptureSource::Kind::v4l2: api = cv::CAP_V4L2; break;
-      case CaptureSource::Kind::gstreamer: api = cv::CAP_GSTREAMER; break;
-      case CaptureSource::Kind::firewire: api = cv::CAP_FIREWIRE; break;
-      default: break;
+      case CaptureSource::Kind::v4l2:
+        api = cv::CAP_V4L2;
+        break;
+      case CaptureSource::Kind::gstreamer:
+        api = cv::CAP_GSTREAMER;
+        break;
+      case CaptureSource::Kind::firewire:
+        api = cv::CAP_FIREWIRE;
+        break;
+      default:
+        break;
     }
-    if (api != cv::CAP_ANY && !cv::videoio_registry::hasBackend(static_cast<cv::VideoCaptureAPIs>(api))) {
+    if (api != cv::CAP_ANY &&
+        !cv::videoio_registry::hasBackend(static_cast<cv::VideoCaptureAPIs>(api))) {
       why = describe(spec_) + ": this OpenCV build has no " +
-            cv::videoio_registry::getBackendName(static_cast<cv::VideoCaptureAPIs>(api)) + " backend";
+            cv::videoio_registry::getBackendName(static_cast<cv::VideoCaptureAPIs>(api)) +
+            " backend";
       return false;
     }
     std::error_code ignored;
-    if (spec_.kind == CaptureSource::Kind::video_file && !std::filesystem::is_regular_file(spec_.location, ignored)) {
+    if (spec_.kind == CaptureSource::Kind::video_file &&
+        !std::filesystem::is_regular_file(spec_.location, ignored)) {
       why = describe(spec_) + ": no such file";
       return false;
     }
@@ -146,7 +163,8 @@ class CaptureStereoCamera::Source {
   cv::Size native_size() {
     if (spec_.kind == CaptureSource::Kind::image_glob)
       return files_.empty() ? cv::Size() : cv::imread(files_.front()).size();
-    return {static_cast<int>(cap_.get(cv::CAP_PROP_FRAME_WIDTH)), static_cast<int>(cap_.get(cv::CAP_PROP_FRAME_HEIGHT))};
+    return {static_cast<int>(cap_.get(cv::CAP_PROP_FRAME_WIDTH)),
+            static_cast<int>(cap_.get(cv::CAP_PROP_FRAME_HEIGHT))};
   }
 
   double fps() const {
@@ -215,23 +233,28 @@ CaptureStereoCamera::CaptureStereoCamera(const CaptureCameraConfig& config) : co
   detail::require_in<std::int64_t>("max_pair_skew_ns", config.max_pair_skew_ns, 0, 1'000'000'000);
   detail::require_in("max_pair_attempts", config.max_pair_attempts, 1, 100);
   detail::require_non_negative("frame_period_ns", config.frame_period_ns);
-  detail::require_in<std::int64_t>("initial_backoff_ns", config.initial_backoff_ns, 1'000'000, 60'000'000'000);
-  detail::require_in<std::int64_t>("max_backoff_ns", config.max_backoff_ns, config.initial_backoff_ns, 600'000'000'000);
+  detail::require_in<std::int64_t>("initial_backoff_ns", config.initial_backoff_ns, 1'000'000,
+                                   60'000'000'000);
+  detail::require_in<std::int64_t>("max_backoff_ns", config.max_backoff_ns,
+                                   config.initial_backoff_ns, 600'000'000'000);
   if (!config_.clock) {
     config_.clock = [] {
-      return std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now().time_since_epoch())
+      return std::chrono::duration_cast<std::chrono::nanoseconds>(
+                 std::chrono::steady_clock::now().time_since_epoch())
           .count();
     };
   }
-  synthetic_stamps_ = config.stamps == CaptureCameraConfig::Stamps::automatic
-                          ? is_file(config.left.kind) && (side_by_side || is_file(config.right.kind))
-                          : config.stamps == CaptureCameraConfig::Stamps::frame_period;
+  synthetic_stamps_ =
+      config.stamps == CaptureCameraConfig::Stamps::automatic
+          ? is_file(config.left.kind) && (side_by_side || is_file(config.right.kind))
+          : config.stamps == CaptureCameraConfig::Stamps::frame_period;
 
   cv::Size size(config.width_px, config.height_px);
   if (!config.calibration_file.empty()) {
     const StereoCalibration calibration = read_calibration(config.calibration_file);
     if (!size.empty() && size != calibration.image_size)
-      detail::throw_out_of_range("width_px x height_px", std::to_string(size.width) + "x" + std::to_string(size.height),
+      detail::throw_out_of_range("width_px x height_px",
+                                 std::to_string(size.width) + "x" + std::to_string(size.height),
                                  "(must match the calibration's image size)");
     size = calibration.image_size;
     undistorter_.emplace(calibration);
@@ -249,11 +272,14 @@ CaptureStereoCamera::CaptureStereoCamera(const CaptureCameraConfig& config) : co
 
   const bool opened = open_sources();
   if (size.empty()) {
-    if (!opened) throw std::runtime_error("stereo camera: " + status_.message + " (and width_px/height_px are not set)");
+    if (!opened)
+      throw std::runtime_error("stereo camera: " + status_.message +
+                               " (and width_px/height_px are not set)");
     size = left_->native_size();
     if (side_by_side) size.width /= 2;
     if (size.width < 16 || size.height < 16)
-      throw std::runtime_error("stereo camera: " + describe(config.left) + " reports no usable frame size");
+      throw std::runtime_error("stereo camera: " + describe(config.left) +
+                               " reports no usable frame size");
   }
   info_.width_px = size.width;
   info_.height_px = size.height;
@@ -351,8 +377,9 @@ bool CaptureStereoCamera::read_pair(StereoFrame& frame) noexcept {
     std::int64_t tl = config_.clock();
     Read rr = rl == Read::ok ? right_->grab(why) : rl;
     std::int64_t tr = config_.clock();
-    for (int attempt = 1; !synthetic_stamps_ && rl == Read::ok && rr == Read::ok &&
-                          std::abs(tl - tr) > config_.max_pair_skew_ns && attempt < config_.max_pair_attempts;
+    for (int attempt = 1;
+         !synthetic_stamps_ && rl == Read::ok && rr == Read::ok &&
+         std::abs(tl - tr) > config_.max_pair_skew_ns && attempt < config_.max_pair_attempts;
          ++attempt) {
       ++skew_regrabs_;
       if (tl < tr) {
@@ -412,7 +439,8 @@ bool CaptureStereoCamera::grab(std::int64_t now_ns, StereoFrame& frame) noexcept
       const double fps = left_->fps();
       period = fps > 0.0 && fps < 1000.0 ? static_cast<std::int64_t>(1e9 / fps) : 33'333'333;
     }
-    frame.left_stamp_ns = frame.right_stamp_ns = first_stamp_ns_ + static_cast<std::int64_t>(status_.frames) * period;
+    frame.left_stamp_ns = frame.right_stamp_ns =
+        first_stamp_ns_ + static_cast<std::int64_t>(status_.frames) * period;
   }
   frame.sequence = status_.frames++;
   return true;

@@ -7,10 +7,9 @@
 #include <cstdint>
 #include <functional>
 #include <memory>
+#include <opencv2/core.hpp>
 #include <optional>
 #include <string>
-
-#include <opencv2/core.hpp>
 
 #include "fovea/hal/stereo_camera.hpp"
 #include "hal/calibration/calibration.hpp"
@@ -33,19 +32,19 @@ struct CaptureCameraConfig {
   enum class Layout { pair, side_by_side };
   Layout layout = Layout::pair;
   CaptureSource left;
-  CaptureSource right;          ///< unused for side_by_side
-  int width_px = 0;             ///< per eye; 0 = take the source's size at construction
+  CaptureSource right;  ///< unused for side_by_side
+  int width_px = 0;     ///< per eye; 0 = take the source's size at construction
   int height_px = 0;
-  double fps = 0.0;             ///< requested from devices; 0 = their default
+  double fps = 0.0;  ///< requested from devices; 0 = their default
   /// Device pairs: the two images of a pair may be at most this far apart; otherwise the
   /// older side is grabbed again (up to max_pair_attempts).
   std::int64_t max_pair_skew_ns = 10'000'000;
   int max_pair_attempts = 3;
-  bool loop = true;                     ///< files: start again at the end
-  std::int64_t frame_period_ns = 0;     ///< files: 0 = from the file's fps, else 1/30 s
+  bool loop = true;                  ///< files: start again at the end
+  std::int64_t frame_period_ns = 0;  ///< files: 0 = from the file's fps, else 1/30 s
   std::int64_t initial_backoff_ns = 100'000'000;
   std::int64_t max_backoff_ns = 5'000'000'000;
-  std::string calibration_file;         ///< YAML from write_calibration; empty = none
+  std::string calibration_file;  ///< YAML from write_calibration; empty = none
   /// How frames are stamped. automatic: files by frame period, devices by the clock.
   /// frame_period: first grab's now_ns + n * period, so replays are deterministic.
   /// clock: `clock` read right after each grab (and pairs are checked for skew).

@@ -1,14 +1,12 @@
 #include "hal/real/capture_stereo_camera.hpp"
 
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <filesystem>
-
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
-
-#include <unistd.h>
 
 namespace fovea::hal::real {
 namespace {
@@ -18,7 +16,9 @@ const std::string kData = FOVEA_OPENCV_DATA;
 
 class TempDir {
  public:
-  TempDir() : path_(std::filesystem::temp_directory_path() / ("fovea_cam_" + std::to_string(::getpid()))) {
+  TempDir()
+      : path_(std::filesystem::temp_directory_path() /
+              ("fovea_cam_" + std::to_string(::getpid()))) {
     std::filesystem::create_directories(path_);
   }
   ~TempDir() { std::filesystem::remove_all(path_); }
@@ -29,11 +29,13 @@ class TempDir {
 };
 
 // Frame i is a flat grey of level 30 i with a white bar: decoded values show the order.
-std::string write_numbered_video(const TempDir& dir, const std::string& name, int frames, cv::Size size) {
+std::string write_numbered_video(const TempDir& dir, const std::string& name, int frames,
+                                 cv::Size size) {
   const std::string path = dir / name;
   cv::VideoWriter writer(path, cv::VideoWriter::fourcc('M', 'J', 'P', 'G'), 25.0, size);
   EXPECT_TRUE(writer.isOpened()) << path;
-  for (int i = 0; i < frames; ++i) writer.write(cv::Mat(size, CV_8UC3, cv::Scalar::all(30 * i + 20)));
+  for (int i = 0; i < frames; ++i)
+    writer.write(cv::Mat(size, CV_8UC3, cv::Scalar::all(30 * i + 20)));
   return path;
 }
 
@@ -49,7 +51,8 @@ CaptureCameraConfig files(const std::string& left, const std::string& right) {
 TEST(ParseCaptureSource, KnownPrefixes) {
   EXPECT_EQ(parse_capture_source("v4l2:2").index, 2);
   EXPECT_EQ(parse_capture_source("v4l2:/dev/video1").location, "/dev/video1");
-  EXPECT_EQ(parse_capture_source("gst:videotestsrc ! appsink").kind, CaptureSource::Kind::gstreamer);
+  EXPECT_EQ(parse_capture_source("gst:videotestsrc ! appsink").kind,
+            CaptureSource::Kind::gstreamer);
   EXPECT_EQ(parse_capture_source("firewire:0").kind, CaptureSource::Kind::firewire);
   EXPECT_EQ(parse_capture_source("file:/a.avi").kind, CaptureSource::Kind::video_file);
   EXPECT_EQ(parse_capture_source("glob:/d/*.png").kind, CaptureSource::Kind::image_glob);
@@ -57,13 +60,15 @@ TEST(ParseCaptureSource, KnownPrefixes) {
     parse_capture_source("usb:0");
     FAIL();
   } catch (const std::invalid_argument& e) {
-    EXPECT_NE(std::string(e.what()).find("valid prefixes: v4l2:, gst:, firewire:, file:, glob:"), std::string::npos);
+    EXPECT_NE(std::string(e.what()).find("valid prefixes: v4l2:, gst:, firewire:, file:, glob:"),
+              std::string::npos);
   }
   EXPECT_THROW(parse_capture_source("file:"), std::invalid_argument);
 }
 
 TEST(CaptureStereoCamera, ImageSequencesDecodeInOrderAndLoop) {
-  CaptureStereoCamera camera(files("glob:" + kData + "/left0*.jpg", "glob:" + kData + "/right0*.jpg"));
+  CaptureStereoCamera camera(
+      files("glob:" + kData + "/left0*.jpg", "glob:" + kData + "/right0*.jpg"));
   EXPECT_EQ(camera.info().width_px, 640);
   EXPECT_EQ(camera.info().height_px, 480);
   EXPECT_EQ(camera.info().cv_type, CV_8UC3);
@@ -149,7 +154,8 @@ TEST(CaptureStereoCamera, MissingDeviceIsLostAndRetriedWithBackoff) {
   }
   EXPECT_EQ(attempts, (std::vector<std::int64_t>{0, 200, 600, 1000}));
   EXPECT_EQ(camera.status().health, CameraHealth::retrying);
-  EXPECT_NE(camera.status().message.find("video-fovea-none0"), std::string::npos) << camera.status().message;
+  EXPECT_NE(camera.status().message.find("video-fovea-none0"), std::string::npos)
+      << camera.status().message;
   // Without a size to declare, a camera that cannot open is a configuration error.
   c.width_px = c.height_px = 0;
   EXPECT_THROW(CaptureStereoCamera{c}, std::runtime_error);
@@ -171,7 +177,8 @@ TEST(CaptureStereoCamera, LostSequenceRecoversWhenFilesReturn) {
   EXPECT_EQ(camera.status().health, CameraHealth::retrying);
   cv::imwrite(dir / "l_0.png", image);
   bool recovered = false;
-  for (std::int64_t t = 80 * kMs; t < 2000 * kMs && !recovered; t += 10 * kMs) recovered = camera.grab(t, frame);
+  for (std::int64_t t = 80 * kMs; t < 2000 * kMs && !recovered; t += 10 * kMs)
+    recovered = camera.grab(t, frame);
   EXPECT_TRUE(recovered);
   EXPECT_EQ(camera.status().health, CameraHealth::ok);
   EXPECT_EQ(camera.status().failed_reads, 1u);
@@ -194,7 +201,7 @@ TEST(CaptureStereoCamera, PairsTooFarApartAreRegrabbed) {
   EXPECT_EQ(camera.skew_regrabs(), 1u);
   EXPECT_EQ(frame.left_stamp_ns, 21 * kMs);
   EXPECT_EQ(frame.right_stamp_ns, 20 * kMs);
-  EXPECT_NEAR(mean_grey(frame.left), 50.0, 3.0);   // the left stream moved on one frame
+  EXPECT_NEAR(mean_grey(frame.left), 50.0, 3.0);  // the left stream moved on one frame
   EXPECT_NEAR(mean_grey(frame.right), 20.0, 3.0);
   ASSERT_TRUE(camera.grab(1, frame));
   EXPECT_EQ(camera.skew_regrabs(), 1u);  // 60 and 61 ms: close enough
@@ -224,7 +231,8 @@ TEST(CaptureStereoCamera, CalibrationFileUndistortsFrames) {
 }
 
 TEST(CaptureStereoCamera, SteadyStateGrabReusesTheFrameBuffers) {
-  CaptureStereoCamera camera(files("glob:" + kData + "/left0*.jpg", "glob:" + kData + "/right0*.jpg"));
+  CaptureStereoCamera camera(
+      files("glob:" + kData + "/left0*.jpg", "glob:" + kData + "/right0*.jpg"));
   StereoFrame frame;
   ASSERT_TRUE(camera.grab(0, frame));
   const uchar* left = frame.left.data;

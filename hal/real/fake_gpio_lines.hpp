@@ -12,7 +12,7 @@ namespace fovea::hal::real {
 
 struct FakeAxis {
   unsigned step = 0, dir = 1, enable = 2, home = 3;
-  std::int64_t position_steps = 0;         ///< true mechanical position
+  std::int64_t position_steps = 0;            ///< true mechanical position
   std::int64_t switch_at_steps = -1'000'000;  ///< home switch active at or below this
 };
 

@@ -53,8 +53,12 @@ void line_requests(const GpioBoardConfig& c, std::vector<LineRequest>& outputs,
 }
 
 GpioHeadMotors::GpioHeadMotors(const GpioBoardConfig& config, std::unique_ptr<GpioLines> lines)
-    : config_(config), limits_(config.limits), lines_(std::move(lines)), guard_(config.limits, config.safety) {
-  if (lines_ == nullptr) throw std::invalid_argument("parameter 'lines' = null; a GpioLines is required");
+    : config_(config),
+      limits_(config.limits),
+      lines_(std::move(lines)),
+      guard_(config.limits, config.safety) {
+  if (lines_ == nullptr)
+    throw std::invalid_argument("parameter 'lines' = null; a GpioLines is required");
   detail::require_in<std::int64_t>("step_pulse_ns", config.step_pulse_ns, 100, 1'000'000);
   std::set<unsigned> used;
   for (Joint j : kAllJoints) {
@@ -64,7 +68,8 @@ GpioHeadMotors::GpioHeadMotors(const GpioBoardConfig& config, std::unique_ptr<Gp
     detail::require_in(axis_parameter(j, "steps_per_deg x max_velocity_deg_s"),
                        a.steps_per_deg * l.max_velocity_deg_s, 1.0, kMaxStepRateHz);
     if (a.homing_direction != 1 && a.homing_direction != -1)
-      detail::throw_out_of_range(axis_parameter(j, "homing_direction"), a.homing_direction, "{-1, +1}");
+      detail::throw_out_of_range(axis_parameter(j, "homing_direction"), a.homing_direction,
+                                 "{-1, +1}");
     detail::require_in(axis_parameter(j, "homing_velocity_deg_s"), a.homing_velocity_deg_s, 1e-3,
                        l.max_velocity_deg_s);
     detail::require_positive(axis_parameter(j, "homing_max_travel_deg"), a.homing_max_travel_deg);
@@ -129,7 +134,8 @@ void GpioHeadMotors::disable(std::int64_t now_ns) noexcept {
 CommandResult GpioHeadMotors::command_position(Joint j, double position_deg,
                                                std::int64_t now_ns) noexcept {
   std::lock_guard lock(mutex_);
-  const CommandResult r = guard_.check_position(j, position_deg, enabled_, homing_ == HomingState::homed, now_ns);
+  const CommandResult r =
+      guard_.check_position(j, position_deg, enabled_, homing_ == HomingState::homed, now_ns);
   if (r != CommandResult::accepted && r != CommandResult::clamped) return r;
   Axis& a = axes_[index(j)];
   a.mode = ControlMode::position;
@@ -142,7 +148,8 @@ CommandResult GpioHeadMotors::command_position(Joint j, double position_deg,
 CommandResult GpioHeadMotors::command_velocity(Joint j, double velocity_deg_s,
                                                std::int64_t now_ns) noexcept {
   std::lock_guard lock(mutex_);
-  const CommandResult r = guard_.check_velocity(j, velocity_deg_s, enabled_, homing_ == HomingState::homed, now_ns);
+  const CommandResult r =
+      guard_.check_velocity(j, velocity_deg_s, enabled_, homing_ == HomingState::homed, now_ns);
   if (r != CommandResult::accepted && r != CommandResult::clamped) return r;
   Axis& a = axes_[index(j)];
   const std::int64_t t = config_.threaded ? clock_ns() : now_ns;
@@ -153,7 +160,8 @@ CommandResult GpioHeadMotors::command_velocity(Joint j, double velocity_deg_s,
   if (velocity_deg_s == 0.0) {
     a.planner.stop(t);
   } else {
-    a.planner.move_to(steps(j, velocity_deg_s > 0.0 ? l.max_deg : l.min_deg), rate(j, velocity_deg_s), t);
+    a.planner.move_to(steps(j, velocity_deg_s > 0.0 ? l.max_deg : l.min_deg),
+                      rate(j, velocity_deg_s), t);
   }
   wake_.notify_all();
   return r;
@@ -191,7 +199,8 @@ void GpioHeadMotors::start_homing(std::int64_t now_ns) noexcept {
     const bool on_switch = lines_->get(c.home_line, t);
     a.homing = on_switch ? Phase::back_off : Phase::seek;
     const int direction = on_switch ? -c.homing_direction : c.homing_direction;
-    a.planner.move_to(a.planner.position_steps() + direction * travel, rate(j, c.homing_velocity_deg_s), t);
+    a.planner.move_to(a.planner.position_steps() + direction * travel,
+                      rate(j, c.homing_velocity_deg_s), t);
   }
   wake_.notify_all();
 }
@@ -206,7 +215,8 @@ void GpioHeadMotors::emit_step(std::size_t i, std::int64_t t_ns) noexcept {
   }
   lines_->set(c.step_line, true, t_ns);
   if (config_.threaded) {
-    const auto until = std::chrono::steady_clock::now() + std::chrono::nanoseconds(config_.step_pulse_ns);
+    const auto until =
+        std::chrono::steady_clock::now() + std::chrono::nanoseconds(config_.step_pulse_ns);
     while (std::chrono::steady_clock::now() < until) {
     }
   }
@@ -224,8 +234,9 @@ void GpioHeadMotors::after_step(std::size_t i, std::int64_t t_ns) noexcept {
       if (!lines_->get(c.home_line, t_ns)) {
         a.homing = Phase::seek;
         a.homing_start_steps = a.planner.position_steps();
-        a.planner.move_to(a.planner.position_steps() + c.homing_direction * steps(j, c.homing_max_travel_deg),
-                          rate(j, c.homing_velocity_deg_s), t_ns);
+        a.planner.move_to(
+            a.planner.position_steps() + c.homing_direction * steps(j, c.homing_max_travel_deg),
+            rate(j, c.homing_velocity_deg_s), t_ns);
       } else if (travelled > steps(j, c.homing_max_travel_deg)) {
         a.planner.stop(t_ns);
         a.homing = Phase::failed;
@@ -242,7 +253,8 @@ void GpioHeadMotors::after_step(std::size_t i, std::int64_t t_ns) noexcept {
         a.homing = Phase::failed;
       }
       break;
-    default: break;
+    default:
+      break;
   }
 }
 
@@ -266,7 +278,8 @@ void GpioHeadMotors::advance(std::int64_t until_ns) noexcept {
   for (Axis& a : axes_) {
     if (a.homing == Phase::park && a.planner.at_rest()) a.homing = Phase::done;
     // A seek or back-off that stopped without meeting its edge (stop(), limits) failed.
-    if ((a.homing == Phase::seek || a.homing == Phase::back_off) && a.planner.at_rest()) a.homing = Phase::failed;
+    if ((a.homing == Phase::seek || a.homing == Phase::back_off) && a.planner.at_rest())
+      a.homing = Phase::failed;
     if (a.homing == Phase::failed) {
       homing_ = HomingState::failed;
       for (Axis& other : axes_) {
@@ -317,7 +330,8 @@ HeadState GpioHeadMotors::state() const noexcept {
   for (Joint j : kAllJoints) {
     const Axis& a = axes_[index(j)];
     const double spd = config_.axes[index(j)].steps_per_deg;
-    s.joints[index(j)] = {static_cast<double>(a.planner.position_steps()) / spd, a.planner.rate_steps_s() / spd};
+    s.joints[index(j)] = {static_cast<double>(a.planner.position_steps()) / spd,
+                          a.planner.rate_steps_s() / spd};
     s.modes[index(j)] = a.mode;
   }
   s.enabled = enabled_;
@@ -329,7 +343,8 @@ HeadState GpioHeadMotors::state() const noexcept {
 std::unique_ptr<GpioHeadMotors> open_gpio_head_motors(const GpioBoardConfig& config) {
   std::vector<LineRequest> outputs, inputs;
   line_requests(config, outputs, inputs);
-  return std::make_unique<GpioHeadMotors>(config, std::make_unique<GpiodLines>(config.chip, outputs, inputs, config.consumer));
+  return std::make_unique<GpioHeadMotors>(
+      config, std::make_unique<GpiodLines>(config.chip, outputs, inputs, config.consumer));
 }
 
 }  // namespace fovea::hal::real

@@ -34,7 +34,7 @@ struct GpioAxisConfig {
   int homing_direction = -1;       ///< toward the switch: -1 or +1
   double homing_velocity_deg_s = 10.0;
   double homing_max_travel_deg = 400.0;  ///< give up (HomingState::failed) beyond this
-  double park_deg = 0.0;           ///< where homing leaves the joint
+  double park_deg = 0.0;                 ///< where homing leaves the joint
 };
 
 struct GpioBoardConfig {
@@ -91,9 +91,9 @@ class GpioHeadMotors final : public HeadMotors {
 
   std::int64_t steps(Joint j, double deg) const noexcept;
   double rate(Joint j, double deg_s) const noexcept;
-  void advance(std::int64_t until_ns) noexcept;  // lock held
-  void emit_step(std::size_t i, std::int64_t t_ns) noexcept;               // lock held
-  void after_step(std::size_t i, std::int64_t t_ns) noexcept;              // lock held
+  void advance(std::int64_t until_ns) noexcept;                // lock held
+  void emit_step(std::size_t i, std::int64_t t_ns) noexcept;   // lock held
+  void after_step(std::size_t i, std::int64_t t_ns) noexcept;  // lock held
   void stop_locked(std::int64_t t_ns) noexcept;
   void run();
   std::int64_t clock_ns() const noexcept;

@@ -4,8 +4,8 @@
 
 #include <chrono>
 #include <cmath>
-#include <limits>
 #include <filesystem>
+#include <limits>
 #include <thread>
 
 #include "hal/real/fake_gpio_lines.hpp"
@@ -22,7 +22,8 @@ struct Rig {
   std::unique_ptr<GpioHeadMotors> motors;
   std::int64_t t = 0;
 
-  explicit Rig(PerJoint<std::int64_t> physical_steps = {}, GpioBoardConfig config = manual_config()) {
+  explicit Rig(PerJoint<std::int64_t> physical_steps = {},
+               GpioBoardConfig config = manual_config()) {
     std::vector<FakeAxis> axes;
     for (Joint j : kAllJoints) {
       const GpioAxisConfig& a = config.axes[index(j)];
@@ -49,11 +50,13 @@ struct Rig {
   void home() {
     motors->enable(t);
     motors->start_homing(t);
-    while (motors->state().homing == HomingState::homing && t < 60'000 * kMs) motors->update(t += kMs);
+    while (motors->state().homing == HomingState::homing && t < 60'000 * kMs)
+      motors->update(t += kMs);
     ASSERT_EQ(motors->state().homing, HomingState::homed);
   }
 
-  void run_for(std::int64_t duration_ns, Joint feed = Joint::pan, double feed_deg = std::numeric_limits<double>::quiet_NaN(), bool velocity = false) {
+  void run_for(std::int64_t duration_ns, Joint feed = Joint::pan,
+               double feed_deg = std::numeric_limits<double>::quiet_NaN(), bool velocity = false) {
     const std::int64_t end = t + duration_ns;
     while (t < end) {
       t += kMs;
@@ -79,7 +82,8 @@ TEST(GpioHeadMotors, HomingFindsTheSwitchFromAnUnknownPosition) {
   for (Joint j : kAllJoints) {
     // Parked at 0°: the reported and the true (fake) positions agree to the step.
     EXPECT_NEAR(rig.motors->state().joints[index(j)].position_deg, 0.0, 1e-9) << to_string(j);
-    EXPECT_NEAR(static_cast<double>(rig.fake->axes()[index(j)].position_steps), 0.0, 1.0) << to_string(j);
+    EXPECT_NEAR(static_cast<double>(rig.fake->axes()[index(j)].position_steps), 0.0, 1.0)
+        << to_string(j);
   }
 }
 
@@ -97,7 +101,8 @@ TEST(GpioHeadMotors, HomingFailsWhenTheSwitchIsNeverMet) {
   Rig rig({}, c);  // switches at -62° and -32° are beyond 20° of travel
   rig.motors->enable(0);
   rig.motors->start_homing(0);
-  while (rig.motors->state().homing == HomingState::homing && rig.t < 10'000 * kMs) rig.motors->update(rig.t += kMs);
+  while (rig.motors->state().homing == HomingState::homing && rig.t < 10'000 * kMs)
+    rig.motors->update(rig.t += kMs);
   EXPECT_EQ(rig.motors->state().homing, HomingState::failed);
   EXPECT_LT(std::abs(rig.fake->axes()[0].position_steps), 2100);
 }
@@ -147,7 +152,8 @@ TEST(GpioHeadMotors, DisableDropsEnableAndStopsStepping) {
   rig.run_for(100 * kMs);
   EXPECT_EQ(rig.fake->step_times(index(Joint::pan)).size(), steps);
   EXPECT_FALSE(rig.fake->level(default_gpio_board_config().axes[index(Joint::pan)].enable_line));
-  EXPECT_EQ(rig.motors->command_velocity(Joint::pan, 50.0, rig.t), CommandResult::rejected_disabled);
+  EXPECT_EQ(rig.motors->command_velocity(Joint::pan, 50.0, rig.t),
+            CommandResult::rejected_disabled);
 }
 
 TEST(GpioHeadMotors, WatchdogStopsWhenCommandsCease) {
@@ -172,12 +178,15 @@ TEST(GpioHeadMotors, ThreadedStepLoopReachesTheTarget) {
   }
   Rig rig({}, c);
   const auto now = [] {
-    return std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now().time_since_epoch()).count();
+    return std::chrono::duration_cast<std::chrono::nanoseconds>(
+               std::chrono::steady_clock::now().time_since_epoch())
+        .count();
   };
   rig.motors->enable(now());
   rig.motors->start_homing(now());
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(30);
-  while (rig.motors->state().homing == HomingState::homing && std::chrono::steady_clock::now() < deadline)
+  while (rig.motors->state().homing == HomingState::homing &&
+         std::chrono::steady_clock::now() < deadline)
     std::this_thread::sleep_for(std::chrono::milliseconds(5));
   ASSERT_EQ(rig.motors->state().homing, HomingState::homed);
   rig.motors->command_position(Joint::right_eye, 5.0, now());
@@ -201,7 +210,8 @@ TEST(GpioHeadMotors, ConfigErrorsNameTheParameter) {
   }
   c = Rig::manual_config();
   c.axes[index(Joint::pan)].steps_per_deg = 5000.0;  // 1 MHz at 200 °/s
-  EXPECT_THROW(GpioHeadMotors(c, std::make_unique<FakeGpioLines>(std::vector<FakeAxis>{})), std::invalid_argument);
+  EXPECT_THROW(GpioHeadMotors(c, std::make_unique<FakeGpioLines>(std::vector<FakeAxis>{})),
+               std::invalid_argument);
 }
 
 TEST(GpiodLines, MissingChipIsReportedWithItsName) {
@@ -209,7 +219,8 @@ TEST(GpiodLines, MissingChipIsReportedWithItsName) {
     GpiodLines lines("gpiochip-fovea-none", {{0, false}}, {}, "fovea-test");
     FAIL();
   } catch (const std::runtime_error& e) {
-    EXPECT_NE(std::string(e.what()).find("GPIO chip 'gpiochip-fovea-none' cannot be opened"), std::string::npos)
+    EXPECT_NE(std::string(e.what()).find("GPIO chip 'gpiochip-fovea-none' cannot be opened"),
+              std::string::npos)
         << e.what();
   }
 }

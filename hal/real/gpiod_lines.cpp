@@ -42,12 +42,13 @@ GpiodLines::GpiodLines(const std::string& chip, const std::vector<LineRequest>& 
     // Polarity is applied here in software rather than with the ACTIVE_LOW request flag,
     // so the fake and the hardware see the same logical levels.
     const int rc = line == nullptr ? -1
-                   : output        ? gpiod_line_request_output(line, consumer.c_str(), r.active_low ? 1 : 0)
-                                   : gpiod_line_request_input(line, consumer.c_str());
+                   : output
+                       ? gpiod_line_request_output(line, consumer.c_str(), r.active_low ? 1 : 0)
+                       : gpiod_line_request_input(line, consumer.c_str());
     if (rc != 0)
       throw std::runtime_error("GPIO chip '" + chip + "' line " + std::to_string(r.offset) +
-                               " cannot be requested as " + (output ? "output" : "input") +
-                               ": " + std::strerror(errno));
+                               " cannot be requested as " + (output ? "output" : "input") + ": " +
+                               std::strerror(errno));
     lines_.push_back({r.offset, r.active_low, output, line});
   };
   for (const LineRequest& r : outputs) request(r, true);
@@ -64,7 +65,8 @@ GpiodLines::Line* GpiodLines::find(unsigned offset) noexcept {
 
 void GpiodLines::set(unsigned offset, bool active, std::int64_t) noexcept {
   Line* l = find(offset);
-  if (l == nullptr || !l->output || gpiod_line_set_value(l->handle, active != l->active_low ? 1 : 0) != 0)
+  if (l == nullptr || !l->output ||
+      gpiod_line_set_value(l->handle, active != l->active_low ? 1 : 0) != 0)
     ++io_errors_;
 }
 

@@ -45,11 +45,11 @@ class StepPlanner {
   double max_rate_ = 1.0;
   std::int64_t position_ = 0;
   std::int64_t target_ = 0;
-  double velocity_ = 0.0;           // signed, steps/s, after the last step
-  std::int64_t last_ns_ = 0;        // time of the last step (or of the start from rest)
+  double velocity_ = 0.0;     // signed, steps/s, after the last step
+  std::int64_t last_ns_ = 0;  // time of the last step (or of the start from rest)
   std::int64_t next_ns_ = kNever;
   int next_direction_ = 1;
-  double next_velocity_ = 0.0;      // signed speed once the planned step is taken
+  double next_velocity_ = 0.0;  // signed speed once the planned step is taken
 };
 
 }  // namespace fovea::hal::real

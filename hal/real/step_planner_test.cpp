@@ -41,7 +41,8 @@ TEST(StepPlanner, TrapezoidalProfile) {
   ASSERT_EQ(trace.position.size(), 10'000u);
   EXPECT_EQ(p.position_steps(), 10'000);
   EXPECT_TRUE(p.at_rest());
-  for (std::size_t i = 0; i < trace.position.size(); ++i) ASSERT_EQ(trace.position[i], static_cast<std::int64_t>(i) + 1);
+  for (std::size_t i = 0; i < trace.position.size(); ++i)
+    ASSERT_EQ(trace.position[i], static_cast<std::int64_t>(i) + 1);
 
   // Ideal: 0.1 s ramp up (1000 steps), 0.4 s at 20 kHz (8000 steps), 0.1 s ramp down.
   const double total_s = static_cast<double>(trace.t_ns.back()) * 1e-9;
@@ -69,7 +70,8 @@ TEST(StepPlanner, ShortMoveIsTriangular) {
   for (const auto& [t, v] : speeds(trace)) peak = std::max(peak, v);
   // Peak sqrt(a d) = sqrt(2e5 * 400) ~ 8944 steps/s, reached half way; total 2 sqrt(d / a).
   EXPECT_NEAR(peak, 8944.0, 150.0);
-  EXPECT_NEAR(static_cast<double>(trace.t_ns.back() - 1'000'000) * 1e-9, 2.0 * std::sqrt(400.0 / 2e5), 0.002);
+  EXPECT_NEAR(static_cast<double>(trace.t_ns.back() - 1'000'000) * 1e-9,
+              2.0 * std::sqrt(400.0 / 2e5), 0.002);
 }
 
 TEST(StepPlanner, RetargetMidMoveBrakesAndReverses) {

@@ -3,7 +3,6 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
-
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -31,8 +30,7 @@ TexturePyramid TexturePyramid::build(const cv::Mat& bgr) {
   return pyramid;
 }
 
-EyeRenderer::EyeRenderer(const CameraIntrinsics& k, const ImageEffects& effects,
-                         std::uint64_t seed)
+EyeRenderer::EyeRenderer(const CameraIntrinsics& k, const ImageEffects& effects, std::uint64_t seed)
     : intrinsics_(k), effects_(effects), rng_(seed == 0 ? 0x9e3779b97f4a7c15ULL : seed) {
   // cv::RNG treats state 0 specially (it would reseed to a constant), hence the substitute.
   detail::require_in("width_px", k.width_px, 16, 8192);
@@ -50,7 +48,8 @@ EyeRenderer::EyeRenderer(const CameraIntrinsics& k, const ImageEffects& effects,
   std::vector<cv::Point2f> pixels;
   pixels.reserve(static_cast<std::size_t>(k.width_px) * k.height_px);
   for (int v = 0; v < k.height_px; ++v)
-    for (int u = 0; u < k.width_px; ++u) pixels.emplace_back(static_cast<float>(u), static_cast<float>(v));
+    for (int u = 0; u < k.width_px; ++u)
+      pixels.emplace_back(static_cast<float>(u), static_cast<float>(v));
   std::vector<cv::Point2f> normalised;
   cv::undistortPoints(pixels, normalised, cv::Mat(k.camera_matrix()),
                       cv::Mat(1, 5, CV_64F, const_cast<double*>(k.distortion.data())));
@@ -99,7 +98,8 @@ void EyeRenderer::render(std::span<const TexturedPlane> planes,
     const cv::Mat& base = plane.texture->levels.front();
     const double distance_m = (plane.center_m - origin).norm();
     const double texels_per_pixel = distance_m / intrinsics_.fx_px * base.cols / plane.width_m;
-    int level = texels_per_pixel > 1.0 ? static_cast<int>(std::floor(std::log2(texels_per_pixel))) : 0;
+    int level =
+        texels_per_pixel > 1.0 ? static_cast<int>(std::floor(std::log2(texels_per_pixel))) : 0;
     level = std::clamp(level, 0, static_cast<int>(plane.texture->levels.size()) - 1);
     level_of[i] = level;
     const cv::Mat& tex = plane.texture->levels[static_cast<std::size_t>(level)];

@@ -4,13 +4,12 @@
 // nearest hit wins, and its texture is sampled with cv::remap. Exact for planes, with no
 // ghost images from planes behind the camera.
 
+#include <Eigen/Geometry>
 #include <array>
 #include <cstdint>
+#include <opencv2/core.hpp>
 #include <span>
 #include <vector>
-
-#include <Eigen/Geometry>
-#include <opencv2/core.hpp>
 
 #include "fovea/hal/stereo_camera.hpp"
 
@@ -34,8 +33,8 @@ struct TexturedPlane {
 /// Camera imperfections applied after rendering, in this order: blur (optics), then noise
 /// (sensor). Radial distortion is part of the ray model (CameraIntrinsics::distortion).
 struct ImageEffects {
-  double blur_sigma_px = 0.0;   ///< Gaussian blur, 0 = off
-  double noise_sigma = 0.0;     ///< Gaussian noise std-dev in grey levels, 0 = off
+  double blur_sigma_px = 0.0;     ///< Gaussian blur, 0 = off
+  double noise_sigma = 0.0;       ///< Gaussian noise std-dev in grey levels, 0 = off
   cv::Scalar empty_bgr{0, 0, 0};  ///< colour of rays that hit no plane
 };
 
@@ -45,8 +44,7 @@ class EyeRenderer {
 
   /// Throws std::invalid_argument for an image size outside [16, 8192] px, a focal length
   /// <= 0, or negative blur or noise.
-  EyeRenderer(const CameraIntrinsics& intrinsics, const ImageEffects& effects,
-              std::uint64_t seed);
+  EyeRenderer(const CameraIntrinsics& intrinsics, const ImageEffects& effects, std::uint64_t seed);
 
   /// Renders `planes` (at most kMaxPlanes) seen from `world_from_camera` into `out`, which
   /// is (re)allocated to the camera size as CV_8UC3. Deterministic given the seed and the

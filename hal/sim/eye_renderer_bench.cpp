@@ -17,12 +17,17 @@ void BM_RenderEye(benchmark::State& state) {
   k.cx_px = (k.width_px - 1) / 2.0;
   k.cy_px = (k.height_px - 1) / 2.0;
   k.distortion = {-0.1, 0.0, 0.0, 0.0, 0.0};
-  const TexturePyramid wall = TexturePyramid::build(cv::imread(std::string(FOVEA_OPENCV_DATA) + "/building.jpg"));
-  const TexturePyramid target = TexturePyramid::build(cv::imread(std::string(FOVEA_OPENCV_DATA) + "/baboon.jpg"));
+  const TexturePyramid wall =
+      TexturePyramid::build(cv::imread(std::string(FOVEA_OPENCV_DATA) + "/building.jpg"));
+  const TexturePyramid target =
+      TexturePyramid::build(cv::imread(std::string(FOVEA_OPENCV_DATA) + "/baboon.jpg"));
   const std::array<TexturedPlane, 2> planes{
-      TexturedPlane{&wall, Eigen::Vector3d(0, 0, 5), Eigen::Vector3d::UnitX(), -Eigen::Vector3d::UnitY(), 12, 9},
-      TexturedPlane{&target, Eigen::Vector3d(0.05, 0, 1), Eigen::Vector3d::UnitX(), -Eigen::Vector3d::UnitY(), 0.3, 0.3}};
-  EyeRenderer renderer(k, {.blur_sigma_px = 0.0, .noise_sigma = static_cast<double>(state.range(2))}, 1);
+      TexturedPlane{&wall, Eigen::Vector3d(0, 0, 5), Eigen::Vector3d::UnitX(),
+                    -Eigen::Vector3d::UnitY(), 12, 9},
+      TexturedPlane{&target, Eigen::Vector3d(0.05, 0, 1), Eigen::Vector3d::UnitX(),
+                    -Eigen::Vector3d::UnitY(), 0.3, 0.3}};
+  EyeRenderer renderer(
+      k, {.blur_sigma_px = 0.0, .noise_sigma = static_cast<double>(state.range(2))}, 1);
   cv::Mat out;
   for (auto _ : state) {
     renderer.render(planes, Eigen::Isometry3d::Identity(), out);

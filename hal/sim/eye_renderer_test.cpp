@@ -34,7 +34,8 @@ struct Board {
         const double x = (c + 2) * kSquarePx * m_per_px - plane.width_m / 2;
         const double y = (r + 2) * kSquarePx * m_per_px - plane.height_m / 2;
         const Eigen::Vector3d p = plane.center_m + x * plane.right_unit - y * plane.up_unit;
-        corners.emplace_back(static_cast<float>(p.x()), static_cast<float>(p.y()), static_cast<float>(p.z()));
+        corners.emplace_back(static_cast<float>(p.x()), static_cast<float>(p.y()),
+                             static_cast<float>(p.z()));
       }
   }
 };
@@ -51,7 +52,8 @@ double max_corner_error(const cv::Mat& image, const std::vector<cv::Point3f>& co
   cv::projectPoints(corners, cv::Vec3d(0, 0, 0), cv::Vec3d(0, 0, 0), cv::Mat(k.camera_matrix()),
                     cv::Mat(1, 5, CV_64F, const_cast<double*>(k.distortion.data())), expected);
   double worst = 0.0;
-  for (std::size_t i = 0; i < found.size(); ++i) worst = std::max(worst, cv::norm(found[i] - expected[i]));
+  for (std::size_t i = 0; i < found.size(); ++i)
+    worst = std::max(worst, cv::norm(found[i] - expected[i]));
   return worst;
 }
 
@@ -93,10 +95,12 @@ TEST(EyeRenderer, PlaneBehindTheCameraIsInvisible) {
 TEST(EyeRenderer, NearerPlaneOccludesWhateverTheOrder) {
   const TexturePyramid white = TexturePyramid::build(cv::Mat(8, 8, CV_8UC3, cv::Scalar::all(255)));
   const TexturePyramid black = TexturePyramid::build(cv::Mat(8, 8, CV_8UC3, cv::Scalar::all(0)));
-  TexturedPlane near_plane{&black, Eigen::Vector3d(0, 0, 1), Eigen::Vector3d::UnitX(),
-                           -Eigen::Vector3d::UnitY(), 0.2, 0.2};
-  TexturedPlane far_plane{&white, Eigen::Vector3d(0, 0, 3), Eigen::Vector3d::UnitX(),
-                          -Eigen::Vector3d::UnitY(), 10, 10};
+  TexturedPlane near_plane{
+      &black, Eigen::Vector3d(0, 0, 1), Eigen::Vector3d::UnitX(), -Eigen::Vector3d::UnitY(), 0.2,
+      0.2};
+  TexturedPlane far_plane{
+      &white, Eigen::Vector3d(0, 0, 3), Eigen::Vector3d::UnitX(), -Eigen::Vector3d::UnitY(), 10,
+      10};
   CameraIntrinsics k;
   EyeRenderer renderer(k, {}, 1);
   for (bool near_first : {true, false}) {
@@ -115,8 +119,8 @@ TEST(EyeRenderer, NearerPlaneOccludesWhateverTheOrder) {
 
 TEST(EyeRenderer, NoiseIsSeededAndHasTheRequestedSpread) {
   const TexturePyramid grey = TexturePyramid::build(cv::Mat(8, 8, CV_8UC3, cv::Scalar::all(128)));
-  TexturedPlane wall{&grey, Eigen::Vector3d(0, 0, 2), Eigen::Vector3d::UnitX(),
-                     -Eigen::Vector3d::UnitY(), 20, 20};
+  TexturedPlane wall{
+      &grey, Eigen::Vector3d(0, 0, 2), Eigen::Vector3d::UnitX(), -Eigen::Vector3d::UnitY(), 20, 20};
   CameraIntrinsics k;
   const ImageEffects effects{.noise_sigma = 5.0};
   cv::Mat a, b, c;
@@ -146,9 +150,11 @@ TEST(EyeRenderer, BlurSoftensEdges) {
 
 TEST(EyeRenderer, NonBgrTextureIsSkippedAndOutputStaysBgr) {
   const TexturePyramid grey = TexturePyramid::build(cv::Mat(8, 8, CV_8UC1, cv::Scalar(200)));
-  TexturedPlane wall{&grey, Eigen::Vector3d(0, 0, 2), Eigen::Vector3d::UnitX(), -Eigen::Vector3d::UnitY(), 20, 20};
+  TexturedPlane wall{
+      &grey, Eigen::Vector3d(0, 0, 2), Eigen::Vector3d::UnitX(), -Eigen::Vector3d::UnitY(), 20, 20};
   cv::Mat image;
-  EyeRenderer(CameraIntrinsics{}, {}, 1).render(std::span(&wall, 1), Eigen::Isometry3d::Identity(), image);
+  EyeRenderer(CameraIntrinsics{}, {}, 1)
+      .render(std::span(&wall, 1), Eigen::Isometry3d::Identity(), image);
   EXPECT_EQ(image.type(), CV_8UC3);
   EXPECT_EQ(cv::countNonZero(image.reshape(1)), 0);
 }

@@ -44,8 +44,7 @@ HeadKinematics::HeadKinematics(const HeadGeometry& g) : geometry_(g) {
   detail::require_in("camera_forward_m", g.camera_forward_m, -1.0, 1.0);
 }
 
-Eigen::Isometry3d HeadKinematics::camera_pose(const PerJoint<double>& q_deg,
-                                              bool left_eye) const {
+Eigen::Isometry3d HeadKinematics::camera_pose(const PerJoint<double>& q_deg, bool left_eye) const {
   const HeadGeometry& g = geometry_;
   Eigen::Isometry3d base_from_pan = Eigen::Isometry3d::Identity();
   base_from_pan.linear() = rotation_about_vertical(q_deg[index(Joint::pan)]);
@@ -56,7 +55,8 @@ Eigen::Isometry3d HeadKinematics::camera_pose(const PerJoint<double>& q_deg,
 
   const double side = left_eye ? -0.5 : 0.5;  // x points right, so the left eye is at -b/2
   Eigen::Isometry3d tilt_from_eye = Eigen::Isometry3d::Identity();
-  tilt_from_eye.translation() = Eigen::Vector3d(side * g.baseline_m, g.eye_height_m, g.eye_forward_m);
+  tilt_from_eye.translation() =
+      Eigen::Vector3d(side * g.baseline_m, g.eye_height_m, g.eye_forward_m);
   tilt_from_eye.linear() =
       rotation_about_vertical(q_deg[index(left_eye ? Joint::left_eye : Joint::right_eye)]);
 

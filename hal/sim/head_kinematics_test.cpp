@@ -27,9 +27,9 @@ TEST(HeadKinematics, RestPoseLooksAlongZWithOpenCvAxes) {
 
 TEST(HeadKinematics, SignConventions) {
   HeadKinematics k(HeadGeometry{});
-  EXPECT_GT(k.camera_pose(joints(10, 0, 0, 0), true).linear().col(2).x(), 0.1);   // pan right
-  EXPECT_GT(k.camera_pose(joints(0, 10, 0, 0), true).linear().col(2).y(), 0.1);   // tilt up
-  EXPECT_GT(k.camera_pose(joints(0, 0, 10, 0), true).linear().col(2).x(), 0.1);   // eye right
+  EXPECT_GT(k.camera_pose(joints(10, 0, 0, 0), true).linear().col(2).x(), 0.1);  // pan right
+  EXPECT_GT(k.camera_pose(joints(0, 10, 0, 0), true).linear().col(2).y(), 0.1);  // tilt up
+  EXPECT_GT(k.camera_pose(joints(0, 0, 10, 0), true).linear().col(2).x(), 0.1);  // eye right
   EXPECT_LT(k.camera_pose(joints(0, 0, 0, -10), false).linear().col(2).x(), -0.1);
 }
 
@@ -58,7 +58,8 @@ TEST(HeadKinematics, VergenceGrowsAsTheTargetComesCloser) {
   double previous = 0.0;
   for (double depth : {4.0, 2.0, 1.0, 0.5, 0.3}) {
     const Fixation f = k.fixation(point_from_direction({0.0, 0.0, depth}));
-    EXPECT_NEAR(f.joints_deg[index(Joint::left_eye)], -f.joints_deg[index(Joint::right_eye)], 1e-12);
+    EXPECT_NEAR(f.joints_deg[index(Joint::left_eye)], -f.joints_deg[index(Joint::right_eye)],
+                1e-12);
     EXPECT_GT(f.vergence_deg, previous);
     previous = f.vergence_deg;
   }

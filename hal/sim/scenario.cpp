@@ -1,16 +1,16 @@
 #include "hal/sim/scenario.hpp"
 
+#include <tinyxml2.h>
+
 #include <algorithm>
 #include <array>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <numbers>
+#include <opencv2/imgcodecs.hpp>
 #include <random>
 #include <sstream>
-
-#include <opencv2/imgcodecs.hpp>
-#include <tinyxml2.h>
 
 namespace fovea::hal::sim {
 namespace {
@@ -44,8 +44,8 @@ class Reader {
   void only(const tinyxml2::XMLElement* e, std::initializer_list<std::string_view> allowed) const {
     for (const tinyxml2::XMLAttribute* a = e->FirstAttribute(); a != nullptr; a = a->Next()) {
       if (std::find(allowed.begin(), allowed.end(), std::string_view(a->Name())) == allowed.end())
-        fail(e, "unknown attribute '" + std::string(a->Name()) + "'; valid attributes: " +
-                    join(allowed));
+        fail(e, "unknown attribute '" + std::string(a->Name()) +
+                    "'; valid attributes: " + join(allowed));
     }
   }
 
@@ -88,9 +88,12 @@ class Reader {
   // Checks a field's value (azimuth, elevation, depth) is physically meaningful.
   double field_value(const tinyxml2::XMLElement* e, TargetField f, double value) const {
     switch (f) {
-      case TargetField::azimuth_deg: return in_range(e, "azimuth_deg", value, -180.0, 180.0);
-      case TargetField::elevation_deg: return in_range(e, "elevation_deg", value, -89.0, 89.0);
-      case TargetField::depth_m: return in_range(e, "depth_m", value, 0.05, 1000.0);
+      case TargetField::azimuth_deg:
+        return in_range(e, "azimuth_deg", value, -180.0, 180.0);
+      case TargetField::elevation_deg:
+        return in_range(e, "elevation_deg", value, -89.0, 89.0);
+      case TargetField::depth_m:
+        return in_range(e, "depth_m", value, 0.05, 1000.0);
     }
     return value;
   }
@@ -108,7 +111,8 @@ class Reader {
   PlaneConfig plane(const tinyxml2::XMLElement* e) const {
     PlaneConfig p;
     const char* texture = e->Attribute("texture");
-    if (texture == nullptr) fail(e, "missing attribute 'texture' (an image file or checkerboard:COLSxROWS)");
+    if (texture == nullptr)
+      fail(e, "missing attribute 'texture' (an image file or checkerboard:COLSxROWS)");
     p.texture = texture;
     p.width_m = positive(e, "width_m");
     p.height_m = positive(e, "height_m");
@@ -134,7 +138,8 @@ class Reader {
       candidates.push_back(path);
     } else {
       candidates.push_back(std::filesystem::path(base_dir_) / path);
-      for (const std::string& dir : options_.texture_dirs) candidates.push_back(std::filesystem::path(dir) / path);
+      for (const std::string& dir : options_.texture_dirs)
+        candidates.push_back(std::filesystem::path(dir) / path);
     }
     std::string looked;
     for (const auto& candidate : candidates) {
@@ -215,12 +220,13 @@ void parse_motion(const Reader& r, const tinyxml2::XMLElement* e, std::mt19937_6
     // Drawn here, once, so evaluation is a pure function of time.
     std::normal_distribution<double> increment(0.0, step_std);
     m.walk.assign(1, 0.0);
-    for (int i = 0; i < static_cast<int>(steps); ++i) m.walk.push_back(m.walk.back() + increment(rng));
+    for (int i = 0; i < static_cast<int>(steps); ++i)
+      m.walk.push_back(m.walk.back() + increment(rng));
     out.push_back(m);
     return;
   }
-  r.fail(e->GetLineNum(), "unknown element <" + std::string(kind) + "> in <target>; valid elements: " +
-                              std::string(kMotionElements));
+  r.fail(e->GetLineNum(), "unknown element <" + std::string(kind) +
+                              "> in <target>; valid elements: " + std::string(kMotionElements));
 }
 
 }  // namespace
@@ -255,7 +261,8 @@ Scenario parse_scenario(std::string_view xml, const std::string& source,
     if (slot == nullptr)
       r.fail(e->GetLineNum(), "unknown element <" + std::string(name) +
                                   "> in <scenario>; valid elements: background, target");
-    if (*slot != nullptr) r.fail(e, "given twice (first on line " + std::to_string((*slot)->GetLineNum()) + ")");
+    if (*slot != nullptr)
+      r.fail(e, "given twice (first on line " + std::to_string((*slot)->GetLineNum()) + ")");
     *slot = e;
   }
   if (background == nullptr) r.fail(root, "missing element <background>");
@@ -267,8 +274,10 @@ Scenario parse_scenario(std::string_view xml, const std::string& source,
 
   r.only(target, {"texture", "width_m", "height_m", "azimuth_deg", "elevation_deg", "depth_m"});
   s.target = r.plane(target);
-  s.start.azimuth_deg = r.field_value(target, TargetField::azimuth_deg, r.number(target, "azimuth_deg", 0.0));
-  s.start.elevation_deg = r.field_value(target, TargetField::elevation_deg, r.number(target, "elevation_deg", 0.0));
+  s.start.azimuth_deg =
+      r.field_value(target, TargetField::azimuth_deg, r.number(target, "azimuth_deg", 0.0));
+  s.start.elevation_deg =
+      r.field_value(target, TargetField::elevation_deg, r.number(target, "elevation_deg", 0.0));
   s.start.range_m = r.field_value(target, TargetField::depth_m, r.number(target, "depth_m"));
 
   std::mt19937_64 rng(s.seed);
@@ -311,7 +320,9 @@ Direction Scenario::target_at(std::int64_t t_ns) const noexcept {
     double& b = base[static_cast<std::size_t>(m.field)];
     double& o = offset[static_cast<std::size_t>(m.field)];
     switch (m.kind) {
-      case Motion::Kind::step: b = m.value; break;
+      case Motion::Kind::step:
+        b = m.value;
+        break;
       case Motion::Kind::ramp:
         // Earlier steps and ramps on this field have ended (checked at load), so b is the
         // value the ramp starts from.

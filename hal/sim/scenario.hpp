@@ -4,12 +4,11 @@
 // deterministic given the scenario's seed.
 
 #include <cstdint>
+#include <opencv2/core.hpp>
 #include <stdexcept>
 #include <string>
 #include <string_view>
 #include <vector>
-
-#include <opencv2/core.hpp>
 
 #include "hal/sim/head_kinematics.hpp"
 
@@ -27,14 +26,14 @@ struct Motion {
   enum class Kind { step, ramp, sinusoid, random_walk };
   Kind kind = Kind::step;
   TargetField field = TargetField::azimuth_deg;
-  double start_s = 0.0;  ///< step: the time of the step
-  double end_s = 0.0;    ///< ramp, sinusoid, random walk: end of the motion
-  double value = 0.0;    ///< step, ramp: new value; sinusoid: amplitude (field's unit)
-  double period_s = 0.0;      ///< sinusoid
-  double phase_deg = 0.0;     ///< sinusoid
-  double interval_s = 0.0;    ///< random walk: time between increments
-  std::vector<double> walk;   ///< random walk: offset at each interval, drawn at load time
-  int line = 0;               ///< where it was declared
+  double start_s = 0.0;      ///< step: the time of the step
+  double end_s = 0.0;        ///< ramp, sinusoid, random walk: end of the motion
+  double value = 0.0;        ///< step, ramp: new value; sinusoid: amplitude (field's unit)
+  double period_s = 0.0;     ///< sinusoid
+  double phase_deg = 0.0;    ///< sinusoid
+  double interval_s = 0.0;   ///< random walk: time between increments
+  std::vector<double> walk;  ///< random walk: offset at each interval, drawn at load time
+  int line = 0;              ///< where it was declared
 };
 
 struct PlaneConfig {
@@ -46,13 +45,13 @@ struct PlaneConfig {
 
 struct Scenario {
   std::string name;
-  std::string source;        ///< file it came from, for messages
-  double duration_s = 0.0;   ///< 0 = unbounded
+  std::string source;       ///< file it came from, for messages
+  double duration_s = 0.0;  ///< 0 = unbounded
   std::uint64_t seed = 1;
-  PlaneConfig background;    ///< fronto-parallel to the head at rest, centred on +z
+  PlaneConfig background;  ///< fronto-parallel to the head at rest, centred on +z
   double background_distance_m = 5.0;
-  PlaneConfig target;        ///< faces the head's base origin
-  Direction start;           ///< the target at t = 0
+  PlaneConfig target;           ///< faces the head's base origin
+  Direction start;              ///< the target at t = 0
   std::vector<Motion> motions;  ///< sorted by start time
 
   /// The target's direction from the base origin at time t (ns since the scenario start).

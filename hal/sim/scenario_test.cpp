@@ -11,11 +11,12 @@ constexpr std::int64_t kS = 1'000'000'000;
 
 Scenario parse(const std::string& xml) { return parse_scenario(xml, "test.xml", "."); }
 
-std::string with_target(const std::string& motions, const std::string& target_attrs = "depth_m=\"1.0\"") {
+std::string with_target(const std::string& motions,
+                        const std::string& target_attrs = "depth_m=\"1.0\"") {
   return "<scenario name=\"t\" seed=\"5\">\n"
          "  <background texture=\"building.jpg\" distance_m=\"5\" width_m=\"10\" height_m=\"7\"/>\n"
-         "  <target texture=\"baboon.jpg\" width_m=\"0.3\" height_m=\"0.3\" " + target_attrs + ">\n" +
-         motions + "  </target>\n</scenario>\n";
+         "  <target texture=\"baboon.jpg\" width_m=\"0.3\" height_m=\"0.3\" " +
+         target_attrs + ">\n" + motions + "  </target>\n</scenario>\n";
 }
 
 std::string error_of(const std::string& xml) {
@@ -28,7 +29,8 @@ std::string error_of(const std::string& xml) {
 }
 
 TEST(Scenario, StaticTargetStaysPut) {
-  const Scenario s = parse(with_target("", "azimuth_deg=\"5\" elevation_deg=\"-2\" depth_m=\"1.5\""));
+  const Scenario s =
+      parse(with_target("", "azimuth_deg=\"5\" elevation_deg=\"-2\" depth_m=\"1.5\""));
   EXPECT_FALSE(s.target.image.empty());
   EXPECT_FALSE(s.background.image.empty());
   for (std::int64_t t : {std::int64_t{0}, 3 * kS, 100 * kS}) {
@@ -39,11 +41,12 @@ TEST(Scenario, StaticTargetStaysPut) {
 }
 
 TEST(Scenario, StepsRampsSinusoidsCompose) {
-  const Scenario s = parse(with_target(
-      "    <step at_s=\"1\" depth_m=\"0.5\"/>\n"
-      "    <step at_s=\"2\" azimuth_deg=\"10\" elevation_deg=\"4\"/>\n"
-      "    <ramp start_s=\"3\" end_s=\"5\" azimuth_deg=\"-10\"/>\n"
-      "    <sinusoid field=\"elevation_deg\" start_s=\"6\" end_s=\"10\" amplitude=\"2\" period_s=\"4\"/>\n"));
+  const Scenario s =
+      parse(with_target("    <step at_s=\"1\" depth_m=\"0.5\"/>\n"
+                        "    <step at_s=\"2\" azimuth_deg=\"10\" elevation_deg=\"4\"/>\n"
+                        "    <ramp start_s=\"3\" end_s=\"5\" azimuth_deg=\"-10\"/>\n"
+                        "    <sinusoid field=\"elevation_deg\" start_s=\"6\" end_s=\"10\" "
+                        "amplitude=\"2\" period_s=\"4\"/>\n"));
   EXPECT_DOUBLE_EQ(s.target_at(kS / 2).range_m, 1.0);
   EXPECT_DOUBLE_EQ(s.target_at(kS).range_m, 0.5);
   EXPECT_DOUBLE_EQ(s.target_at(2 * kS - 1).azimuth_deg, 0.0);
@@ -58,7 +61,8 @@ TEST(Scenario, StepsRampsSinusoidsCompose) {
 
 TEST(Scenario, RandomWalkIsDeterministicGivenTheSeed) {
   const std::string walk =
-      "    <random_walk field=\"azimuth_deg\" start_s=\"0\" end_s=\"2\" step_std=\"0.5\" interval_s=\"0.1\"/>\n";
+      "    <random_walk field=\"azimuth_deg\" start_s=\"0\" end_s=\"2\" step_std=\"0.5\" "
+      "interval_s=\"0.1\"/>\n";
   const Scenario a = parse(with_target(walk));
   const Scenario b = parse(with_target(walk));
   std::string other = with_target(walk);
@@ -78,15 +82,16 @@ TEST(Scenario, RandomWalkIsDeterministicGivenTheSeed) {
 }
 
 TEST(Scenario, CheckerboardTextureIsGenerated) {
-  const Scenario s = parse(with_target("", "depth_m=\"1\"").replace(
-      with_target("").find("baboon.jpg"), 10, "checkerboard:9x6"));
+  const Scenario s =
+      parse(with_target("", "depth_m=\"1\"")
+                .replace(with_target("").find("baboon.jpg"), 10, "checkerboard:9x6"));
   EXPECT_EQ(s.target.image.cols, (9 + 3) * 40);
   EXPECT_EQ(s.target.image.rows, (6 + 3) * 40);
 }
 
 TEST(Scenario, BadFieldNamesLineAndValidValues) {
-  const std::string e = error_of(with_target(
-      "    <sinusoid field=\"azimth\" amplitude=\"2\" period_s=\"1\"/>\n"));
+  const std::string e =
+      error_of(with_target("    <sinusoid field=\"azimth\" amplitude=\"2\" period_s=\"1\"/>\n"));
   EXPECT_NE(e.find("test.xml:4:"), std::string::npos) << e;
   EXPECT_NE(e.find("'field' = 'azimth'"), std::string::npos) << e;
   EXPECT_NE(e.find("valid values: azimuth_deg, elevation_deg, depth_m"), std::string::npos) << e;
@@ -103,19 +108,22 @@ TEST(Scenario, ErrorsNameTheProblem) {
        "unknown attribute 'depth'; valid attributes: at_s, azimuth_deg, elevation_deg, depth_m"},
       {with_target("    <spin at_s=\"1\"/>\n"), "test.xml:4:",
        "unknown element <spin> in <target>; valid elements: step, ramp, sinusoid, random_walk"},
-      {with_target("    <ramp start_s=\"3\" end_s=\"2\" depth_m=\"2\"/>\n"), "test.xml:4:",
-       "'end_s' = 2 must be greater than start_s = 3"},
-      {with_target("    <step at_s=\"x1\" depth_m=\"2\"/>\n"), "test.xml:4:",
-       "'at_s' = 'x1' is not a finite number"},
-      {with_target("    <step at_s=\"1\" depth_m=\"-2\"/>\n"), "test.xml:4:",
-       "'depth_m' = -2 is out of range [0.05, 1000]"},
+      {with_target("    <ramp start_s=\"3\" end_s=\"2\" depth_m=\"2\"/>\n"),
+       "test.xml:4:", "'end_s' = 2 must be greater than start_s = 3"},
+      {with_target("    <step at_s=\"x1\" depth_m=\"2\"/>\n"),
+       "test.xml:4:", "'at_s' = 'x1' is not a finite number"},
+      {with_target("    <step at_s=\"1\" depth_m=\"-2\"/>\n"),
+       "test.xml:4:", "'depth_m' = -2 is out of range [0.05, 1000]"},
       {with_target("    <step at_s=\"1\"/>\n"), "test.xml:4:", "needs at least one of"},
-      {with_target("    <ramp start_s=\"1\" end_s=\"3\" depth_m=\"2\"/>\n    <step at_s=\"2\" depth_m=\"1\"/>\n"),
+      {with_target("    <ramp start_s=\"1\" end_s=\"3\" depth_m=\"2\"/>\n    <step at_s=\"2\" "
+                   "depth_m=\"1\"/>\n"),
        "test.xml:5:", "starts before the ramp of line 4 ends"},
-      {with_target("", "depth_m=\"1\" texture_scale=\"2\""), "test.xml:3:", "unknown attribute 'texture_scale'"},
-      {with_target("").replace(with_target("").find("baboon.jpg"), 10, "nosuch.jpg"), "test.xml:3:",
-       "'texture' = 'nosuch.jpg' could not be read; looked in:"},
-      {"<scenario>\n  <background texture=\"building.jpg\"\n</scenario>\n", "test.xml:", "XML syntax error"},
+      {with_target("", "depth_m=\"1\" texture_scale=\"2\""),
+       "test.xml:3:", "unknown attribute 'texture_scale'"},
+      {with_target("").replace(with_target("").find("baboon.jpg"), 10, "nosuch.jpg"),
+       "test.xml:3:", "'texture' = 'nosuch.jpg' could not be read; looked in:"},
+      {"<scenario>\n  <background texture=\"building.jpg\"\n</scenario>\n",
+       "test.xml:", "XML syntax error"},
       {"<scene/>", "test.xml:1:", "the root element must be <scenario>"},
   };
   for (const Case& c : cases) {

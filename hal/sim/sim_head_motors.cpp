@@ -27,8 +27,8 @@ SimHeadMotors::SimHeadMotors(const ServoConfig& config)
     const std::string name(to_string(j));
     detail::require_in("initial_position_deg." + name, config.initial_position_deg[index(j)],
                        l.min_deg, l.max_deg);
-    detail::require_in("home_position_deg." + name, config.home_position_deg[index(j)],
-                       l.min_deg, l.max_deg);
+    detail::require_in("home_position_deg." + name, config.home_position_deg[index(j)], l.min_deg,
+                       l.max_deg);
     axes_[index(j)].position_deg = config.initial_position_deg[index(j)];
   }
   enabled_ = config.start_enabled;
@@ -69,8 +69,8 @@ void SimHeadMotors::apply(const Pending& command) noexcept {
 
 CommandResult SimHeadMotors::command_position(Joint joint, double position_deg,
                                               std::int64_t now_ns) noexcept {
-  const CommandResult r = guard_.check_position(joint, position_deg, enabled_,
-                                                homing_ == HomingState::homed, now_ns);
+  const CommandResult r =
+      guard_.check_position(joint, position_deg, enabled_, homing_ == HomingState::homed, now_ns);
   if (r == CommandResult::accepted || r == CommandResult::clamped)
     enqueue({now_ns + config_.latency_ns, joint, ControlMode::position, position_deg});
   return r;
@@ -78,8 +78,8 @@ CommandResult SimHeadMotors::command_position(Joint joint, double position_deg,
 
 CommandResult SimHeadMotors::command_velocity(Joint joint, double velocity_deg_s,
                                               std::int64_t now_ns) noexcept {
-  const CommandResult r = guard_.check_velocity(joint, velocity_deg_s, enabled_,
-                                                homing_ == HomingState::homed, now_ns);
+  const CommandResult r =
+      guard_.check_velocity(joint, velocity_deg_s, enabled_, homing_ == HomingState::homed, now_ns);
   if (r == CommandResult::accepted || r == CommandResult::clamped)
     enqueue({now_ns + config_.latency_ns, joint, ControlMode::velocity, velocity_deg_s});
   return r;
@@ -120,14 +120,20 @@ void SimHeadMotors::integrate(double dt) noexcept {
     double v_max = l.max_velocity_deg_s;
     double v_want = 0.0;
     switch (a.mode) {
-      case ControlMode::idle: break;
-      case ControlMode::velocity: v_want = a.setpoint; break;
-      case ControlMode::homing: v_max = std::min(v_max, config_.homing_velocity_deg_s); [[fallthrough]];
+      case ControlMode::idle:
+        break;
+      case ControlMode::velocity:
+        v_want = a.setpoint;
+        break;
+      case ControlMode::homing:
+        v_max = std::min(v_max, config_.homing_velocity_deg_s);
+        [[fallthrough]];
       case ControlMode::position: {
         // Fastest approach that can still brake in time, and no faster than reaching the
         // target within this step, so the servo settles instead of chattering.
         const double error = a.setpoint - a.position_deg;
-        const double speed = std::min({v_max, braking_speed(std::abs(error)), std::abs(error) / dt});
+        const double speed =
+            std::min({v_max, braking_speed(std::abs(error)), std::abs(error) / dt});
         v_want = std::copysign(speed, error);
         break;
       }

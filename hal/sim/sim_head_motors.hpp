@@ -16,12 +16,12 @@ PerJoint<JointLimits> default_head_limits();
 
 struct ServoConfig {
   PerJoint<JointLimits> limits = default_head_limits();
-  std::int64_t latency_ns = 10'000'000;           ///< command to motion onset
-  std::int64_t integration_step_ns = 1'000'000;   ///< largest integration step
-  PerJoint<double> initial_position_deg{};        ///< where the joints are at power-on
-  PerJoint<double> home_position_deg{};           ///< where homing leaves them
+  std::int64_t latency_ns = 10'000'000;          ///< command to motion onset
+  std::int64_t integration_step_ns = 1'000'000;  ///< largest integration step
+  PerJoint<double> initial_position_deg{};       ///< where the joints are at power-on
+  PerJoint<double> home_position_deg{};          ///< where homing leaves them
   double homing_velocity_deg_s = 50.0;
-  bool start_homed = true;    ///< a simulation usually starts ready to move
+  bool start_homed = true;  ///< a simulation usually starts ready to move
   bool start_enabled = true;
   SafetyConfig safety{};
 };

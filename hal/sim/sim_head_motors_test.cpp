@@ -25,7 +25,8 @@ TEST(SimHeadMotors, PositionMoveRespectsLatencyVelocityAndAcceleration) {
       EXPECT_EQ(s.position_deg, 0.0) << "moved before the latency, t=" << t;
     }
     peak_velocity = std::max(peak_velocity, std::abs(s.velocity_deg_s));
-    peak_acceleration = std::max(peak_acceleration, std::abs(s.velocity_deg_s - previous_velocity) / 1e-3);
+    peak_acceleration =
+        std::max(peak_acceleration, std::abs(s.velocity_deg_s - previous_velocity) / 1e-3);
     previous_velocity = s.velocity_deg_s;
     if (arrived_ns < 0 && std::abs(s.position_deg - 40.0) < 1e-3) arrived_ns = t;
   }
@@ -120,8 +121,10 @@ TEST(SimHeadMotors, RejectsBadConfig) {
     SimHeadMotors motors(config);
     FAIL();
   } catch (const std::invalid_argument& e) {
-    EXPECT_NE(std::string(e.what()).find("initial_position_deg.tilt' = 90 is out of range [-30, 30]"),
-              std::string::npos) << e.what();
+    EXPECT_NE(
+        std::string(e.what()).find("initial_position_deg.tilt' = 90 is out of range [-30, 30]"),
+        std::string::npos)
+        << e.what();
   }
 }
 

@@ -21,7 +21,8 @@ void fixate(SimHead& head, std::int64_t from_ns, std::int64_t until_ns) {
   for (std::int64_t t = from_ns; t <= until_ns; t += kMs) {
     if (t % (10 * kMs) == 0) {
       const GroundTruth truth = head.ground_truth(t);
-      for (Joint j : kAllJoints) head.motors().command_position(j, truth.fixation.joints_deg[index(j)], t);
+      for (Joint j : kAllJoints)
+        head.motors().command_position(j, truth.fixation.joints_deg[index(j)], t);
     }
     head.motors().update(t);
   }
@@ -46,7 +47,8 @@ TEST(SimHead, FixatingTheGroundTruthGivesZeroDisparityAtTheCentre) {
   // The target (fruits) is at the centre of both eyes: the centres match each other...
   EXPECT_GT(centre_match(frame.left, frame.right, 0), 0.95);
   // ...and not when the head verges on the background instead.
-  for (Joint j : {Joint::left_eye, Joint::right_eye}) head.motors().command_position(j, 0.0, 1500 * kMs);
+  for (Joint j : {Joint::left_eye, Joint::right_eye})
+    head.motors().command_position(j, 0.0, 1500 * kMs);
   for (std::int64_t t = 1501 * kMs; t <= 1800 * kMs; t += kMs) head.motors().update(t);
   ASSERT_TRUE(head.camera().grab(1800 * kMs, frame));
   EXPECT_LT(centre_match(frame.left, frame.right, 0), 0.6);

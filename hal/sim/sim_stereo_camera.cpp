@@ -50,10 +50,13 @@ bool SimStereoCamera::grab(std::int64_t now_ns, StereoFrame& frame) noexcept {
 
   const HeadGeometry& g = kinematics_.geometry();
   std::array<TexturedPlane, 2> planes;
-  planes[0] = {&background_,
-               Eigen::Vector3d(0.0, g.tilt_height_m + g.eye_height_m, scenario_.background_distance_m),
-               Eigen::Vector3d::UnitX(), Eigen::Vector3d::UnitY(), scenario_.background.width_m,
-               scenario_.background.height_m};
+  planes[0] = {
+      &background_,
+      Eigen::Vector3d(0.0, g.tilt_height_m + g.eye_height_m, scenario_.background_distance_m),
+      Eigen::Vector3d::UnitX(),
+      Eigen::Vector3d::UnitY(),
+      scenario_.background.width_m,
+      scenario_.background.height_m};
   planes[1] = {&target_, centre, right, up, scenario_.target.width_m, scenario_.target.height_m};
 
   const HeadState state = motors_.state();

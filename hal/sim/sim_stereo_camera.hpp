@@ -13,19 +13,19 @@
 namespace fovea::hal::sim {
 
 struct SimCameraConfig {
-  CameraIntrinsics left{};   ///< 640x480, f = 534 px (the opencv-doc stereo rig) by default
+  CameraIntrinsics left{};  ///< 640x480, f = 534 px (the opencv-doc stereo rig) by default
   CameraIntrinsics right{};
   ImageEffects effects{};
-  std::uint64_t seed = 1;    ///< noise; the two eyes draw from differently seeded streams
+  std::uint64_t seed = 1;     ///< noise; the two eyes draw from differently seeded streams
   std::int64_t start_ns = 0;  ///< caller's time of the scenario's t = 0
 };
 
 /// Where the target is and how the head would fixate it, at one time.
 struct GroundTruth {
   std::int64_t stamp_ns = 0;
-  Direction target;                ///< azimuth, elevation (deg) and depth (m) from the base origin
+  Direction target;  ///< azimuth, elevation (deg) and depth (m) from the base origin
   Eigen::Vector3d target_m = Eigen::Vector3d::Zero();  ///< in the base frame
-  Fixation fixation;               ///< pan, tilt, eyes and vergence that fixate it (deg)
+  Fixation fixation;  ///< pan, tilt, eyes and vergence that fixate it (deg)
 };
 
 GroundTruth ground_truth(const Scenario& scenario, const HeadKinematics& kinematics,

@@ -15,8 +15,8 @@ namespace fovea::hal {
 /// left_eye - right_eye (report eq. 3.5, V = θL − θR): positive when the eyes converge.
 enum class Joint : std::size_t { pan = 0, tilt = 1, left_eye = 2, right_eye = 3 };
 inline constexpr std::size_t kJointCount = 4;
-inline constexpr std::array<Joint, kJointCount> kAllJoints{Joint::pan, Joint::tilt,
-                                                           Joint::left_eye, Joint::right_eye};
+inline constexpr std::array<Joint, kJointCount> kAllJoints{Joint::pan, Joint::tilt, Joint::left_eye,
+                                                           Joint::right_eye};
 
 constexpr std::size_t index(Joint joint) noexcept { return static_cast<std::size_t>(joint); }
 std::string_view to_string(Joint joint) noexcept;
@@ -60,7 +60,7 @@ struct HeadState {
 
 enum class CommandResult {
   accepted,
-  clamped,           ///< accepted after clamping into the limits
+  clamped,  ///< accepted after clamping into the limits
   rejected_non_finite,
   rejected_disabled,
   rejected_not_homed,

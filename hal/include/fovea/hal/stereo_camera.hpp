@@ -4,9 +4,8 @@
 
 #include <array>
 #include <cstdint>
-#include <string>
-
 #include <opencv2/core.hpp>
+#include <string>
 
 namespace fovea::hal {
 
@@ -65,8 +64,8 @@ const char* to_string(CameraHealth health) noexcept;
 
 struct CameraStatus {
   CameraHealth health = CameraHealth::ok;
-  std::string message;  ///< why the camera is not ok (empty when ok); set on changes only
-  std::uint64_t frames = 0;           ///< pairs delivered
+  std::string message;       ///< why the camera is not ok (empty when ok); set on changes only
+  std::uint64_t frames = 0;  ///< pairs delivered
   std::uint64_t failed_reads = 0;     ///< reads that returned no image
   std::uint64_t reopen_attempts = 0;  ///< attempts to reopen a lost camera
   std::int64_t next_retry_ns = 0;     ///< when the next reopen is due (lost/retrying only)
