@@ -2,7 +2,7 @@
 # can discover the types at run time) into one shared library, fovea_msgs. Nothing generated is committed.
 find_program(FASTDDSGEN fastddsgen REQUIRED)
 
-set(FOVEA_IDL_FILES common image vision control system)
+set(FOVEA_IDL_FILES common image vision control system sim)
 set(gen_dir ${CMAKE_CURRENT_BINARY_DIR}/gen/fovea/msg)
 set(idl_dir ${CMAKE_CURRENT_SOURCE_DIR}/fovea/msg)
 file(MAKE_DIRECTORY ${gen_dir})

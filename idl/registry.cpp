@@ -4,6 +4,7 @@
 #include "fovea/msg/controlPubSubTypes.h"
 #include "fovea/msg/imagePubSubTypes.h"
 #include "fovea/msg/messages.hpp"
+#include "fovea/msg/simPubSubTypes.h"
 #include "fovea/msg/systemPubSubTypes.h"
 #include "fovea/msg/visionPubSubTypes.h"
 

@@ -86,6 +86,40 @@ TEST(Graph, ArgsSubstituteAndIncludesMerge) {
   EXPECT_EQ(g.find_process("sink")->components.size(), 1u);
 }
 
+TEST(Graph, ConditionsSelectComponentsParamsAndPorts) {
+  test::TempDir dir;
+  const std::string file = dir.write("g.xml", R"(<graph name="g">
+  <arg name="hal" default="sim"/>
+  <process name="p">
+    <component name="head" plugin="test_pattern_camera" if="$(arg hal)==sim">
+      <param name="fps" value="60" unless="$(arg hal)!=sim"/>
+      <output port="stereo" topic="sim/stereo" if="$(arg hal)==sim"/>
+    </component>
+    <component name="head" plugin="test_image_sink" if="$(arg hal)==real">
+      <input port="stereo" topic="real/stereo" external="true"/>
+    </component>
+    <component name="x" plugin="test_image_sink" if="maybe"/>
+  </process>
+</graph>
+)");
+  for (const char* hal : {"sim", "real"}) {
+    std::vector<Diagnostic> diagnostics;
+    GraphSpec g = read_graph(file, {{"hal", hal}}, diagnostics);
+    ASSERT_EQ(diagnostics.size(), 1u);
+    EXPECT_EQ(diagnostics[0].str(), file + ":11: if = 'maybe' is not a condition (true, false, A==B or A!=B)");
+    const auto& comps = g.processes.at(0).components;
+    ASSERT_EQ(comps.size(), 1u) << hal;
+    EXPECT_EQ(comps[0].name, "head");
+    if (std::string(hal) == "sim") {
+      EXPECT_EQ(comps[0].plugin, "test_pattern_camera");
+      ASSERT_EQ(comps[0].params.size(), 1u);
+      EXPECT_EQ(comps[0].outputs.at(0).topic, "sim/stereo");
+    } else {
+      EXPECT_EQ(comps[0].plugin, "test_image_sink");
+    }
+  }
+}
+
 TEST(Graph, UnknownAndMissingArgsAreErrors) {
   test::TempDir dir;
   const std::string file = dir.write("g.xml", R"(<graph name="g">

@@ -267,8 +267,9 @@ class Reader {
     std::set<std::string> seen_params, seen_inputs, seen_outputs;
     for (auto* c = e->FirstChildElement(); c; c = c->NextSiblingElement()) {
       const std::string_view tag = c->Name();
+      if (!enabled(scope, c)) continue;
       if (tag == "param") {
-        check_attributes(scope, c, {"name", "value"});
+        check_attributes(scope, c, {"name", "value", "if", "unless"});
         ParamBinding p{required(scope, c, "name"), required(scope, c, "value"), scope.at(c)};
         if (!seen_params.insert(p.name).second) {
           scope.error(c, "component '" + spec.name + "': parameter '" + p.name + "' is set twice");
@@ -278,9 +279,9 @@ class Reader {
       } else if (tag == "input" || tag == "output") {
         const bool input = tag == "input";
         if (input) {
-          check_attributes(scope, c, {"port", "topic", "qos", "external"});
+          check_attributes(scope, c, {"port", "topic", "qos", "external", "if", "unless"});
         } else {
-          check_attributes(scope, c, {"port", "topic", "qos"});
+          check_attributes(scope, c, {"port", "topic", "qos", "if", "unless"});
         }
         PortBinding b;
         b.port = required(scope, c, "port");
@@ -313,14 +314,22 @@ class Reader {
     return std::nullopt;
   }
 
-  // if="..." / unless="..." keep or drop an element; values are booleans after substitution.
+  // "true"/"false"/"1"/"0", or a comparison "A==B" / "A!=B" of the substituted text.
+  static std::optional<bool> parse_condition(const std::string& s) {
+    if (auto eq = s.find("=="); eq != std::string::npos) return s.substr(0, eq) == s.substr(eq + 2);
+    if (auto ne = s.find("!="); ne != std::string::npos) return s.substr(0, ne) != s.substr(ne + 2);
+    return parse_bool(s);
+  }
+
+  // if="..." / unless="..." keep or drop an element.
   bool enabled(FileScope& scope, const tinyxml2::XMLElement* e) {
     bool keep = true;
     for (const char* attr : {"if", "unless"}) {
       if (auto v = optional(scope, e, attr)) {
-        auto b = parse_bool(*v);
+        auto b = parse_condition(*v);
         if (!b) {
-          scope.error(e, std::string(attr) + " = '" + *v + "' is not a boolean (true or false)");
+          scope.error(e, std::string(attr) + " = '" + *v +
+                             "' is not a condition (true, false, A==B or A!=B)");
           return false;
         }
         keep = keep && (std::string_view(attr) == "if" ? *b : !*b);

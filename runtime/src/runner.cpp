@@ -87,13 +87,12 @@ class ComponentHost final : public Context {
   const ResolvedComponent& spec() const { return rc_; }
 
   void create_ports() {
-    const Declaration& decl = rc_.plugin->declaration;
     for (const auto& in : rc_.inputs) {
       if (in.topic.empty()) {
         readers_.push_back(nullptr);
         continue;
       }
-      const bool triggers = in.spec->triggers && !decl.rate_param();
+      const bool triggers = in.spec->triggers;
       auto on_data = triggers ? std::function<void(int)>([this](int index) { notify(index); })
                               : std::function<void(int)>([](int) {});
       readers_.push_back(std::make_unique<dds::ReaderPort>(session_, in.topic, in.spec->type_name, in.qos,
@@ -126,7 +125,12 @@ class ComponentHost final : public Context {
     }
     if (rc_.rate_hz > 0) {
       periodic_ = std::jthread([this](std::stop_token stop) { run_periodic(stop); });
-    } else {
+    }
+    bool triggered = false;
+    for (const auto& r : readers_) {
+      triggered |= r && rc_.inputs[static_cast<std::size_t>(r->index())].spec->triggers;
+    }
+    if (triggered) {
       dispatcher_ = std::jthread([this](std::stop_token stop) { run_dispatch(stop); });
       // Samples that arrived between port creation and activation are not lost.
       for (auto& r : readers_) {

@@ -151,8 +151,8 @@ std::vector<ResolvedComponent> validate_graph(const GraphSpec& graph, const Plug
       if (decl.rate_param()) {
         if (auto it = rc.params.find(*decl.rate_param()); it != rc.params.end()) {
           rc.rate_hz = std::get<double>(it->second);
-          if (!(rc.rate_hz > 0)) {
-            diagnostics.push_back({c.where, who + ": rate parameter '" + *decl.rate_param() + "' must be > 0"});
+          if (!(rc.rate_hz >= 0)) {
+            diagnostics.push_back({c.where, who + ": rate parameter '" + *decl.rate_param() + "' must be >= 0"});
           }
         }
       }

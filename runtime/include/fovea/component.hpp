@@ -41,7 +41,7 @@ struct PortSpec {
   std::string name;
   std::string type_name;  ///< IDL name, "fovea::msg::StereoImage"
   std::string doc;
-  bool triggers = true;  ///< inputs: an arriving sample runs step() (ignored for periodic components)
+  bool triggers = true;  ///< inputs: an arriving sample runs step()
 };
 
 /// What a plug-in declares about itself: doc, ports, parameters and how it is triggered.
@@ -73,7 +73,8 @@ class Declaration {
     kGraphClock,  ///< graph time: under a simulated clock the component steps in lockstep with it
     kWallClock,   ///< the system clock, always: for the simulator that drives graph time
   };
-  /// The component runs step() periodically, at the rate (Hz) of the named double parameter.
+  /// The component runs step() periodically, at the rate (Hz) of the named double parameter; a
+  /// rate of 0 turns the period off. Inputs declared with triggers = true still run step() too.
   Declaration& periodic(std::string rate_param_hz, Pacing pacing = Pacing::kGraphClock) {
     rate_param_ = std::move(rate_param_hz);
     pacing_ = pacing;

@@ -7,6 +7,7 @@
 #include "fovea/msg/common.h"
 #include "fovea/msg/control.h"
 #include "fovea/msg/image.h"
+#include "fovea/msg/sim.h"
 #include "fovea/msg/system.h"
 #include "fovea/msg/vision.h"
 
