@@ -1,1 +1,3 @@
 # components
+add_subdirectory(logpolar)
+add_subdirectory(disparity)

@@ -1,0 +1,304 @@
+#include "logpolar/logpolar.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <numbers>
+#include <sstream>
+#include <stdexcept>
+#include <string>
+
+namespace fovea::logpolar {
+namespace {
+
+constexpr double kTwoPi = 2.0 * std::numbers::pi;
+
+template <typename T>
+std::string range_error(const char* name, T value, const char* range) {
+  std::ostringstream s;
+  s << "logpolar::Retina: parameter '" << name << "' = " << value << " is out of range " << range;
+  return s.str();
+}
+
+}  // namespace
+
+Retina::Retina(int width_px, int height_px, const Geometry& geometry, double centre_x_px,
+               double centre_y_px)
+    : width_px_(width_px), height_px_(height_px), sectors_(geometry.sectors),
+      log_rings_(geometry.rings) {
+  if (width_px < 1 || width_px > 16384) {
+    throw std::invalid_argument(range_error("width_px", width_px, "[1, 16384]"));
+  }
+  if (height_px < 1 || height_px > 16384) {
+    throw std::invalid_argument(range_error("height_px", height_px, "[1, 16384]"));
+  }
+  if (sectors_ < 4 || sectors_ > 4096) {
+    throw std::invalid_argument(range_error("sectors", sectors_, "[4, 4096]"));
+  }
+  if (log_rings_ < 1 || log_rings_ > 1024) {
+    throw std::invalid_argument(range_error("rings", log_rings_, "[1, 1024]"));
+  }
+  // Defaults of anchors.md (Bernardino's CLogPolarCam): the ideal rho_min makes a sector 1 px wide
+  // at the fovea border; the ideal factor makes cells square.
+  rho_min_px_ = geometry.rho_min_px == 0.0 ? 1.0 / (2.0 * std::tan(std::numbers::pi / sectors_))
+                                           : geometry.rho_min_px;
+  log_factor_ = geometry.log_factor == 0.0 ? 1.0 + kTwoPi / sectors_ : geometry.log_factor;
+  if (!(rho_min_px_ >= 0.5 && rho_min_px_ <= 4096.0)) {
+    throw std::invalid_argument(range_error("rho_min_px", rho_min_px_, "[0.5, 4096] (0 = default)"));
+  }
+  if (!(log_factor_ > 1.0 && log_factor_ <= 4.0)) {
+    throw std::invalid_argument(range_error("log_factor", log_factor_, "(1, 4] (0 = default)"));
+  }
+  centre_x_px_ = centre_x_px < 0.0 ? (width_px - 1) / 2.0 : centre_x_px;
+  centre_y_px_ = centre_y_px < 0.0 ? (height_px - 1) / 2.0 : centre_y_px;
+  if (!(centre_x_px_ <= width_px - 1.0)) {
+    throw std::invalid_argument(
+        range_error("centre_x_px", centre_x_px_, "[0, width_px - 1] (negative = image centre)"));
+  }
+  if (!(centre_y_px_ <= height_px - 1.0)) {
+    throw std::invalid_argument(
+        range_error("centre_y_px", centre_y_px_, "[0, height_px - 1] (negative = image centre)"));
+  }
+  // Linear foveal rings about 1 px wide (iCub: the first lambda / (lambda - 1) rings are linear),
+  // so the fovea keeps full resolution radially and meets the first logarithmic ring, whose width
+  // rho_min (k - 1) is also about 1 px with the defaults.
+  fovea_rings_ = std::max(1, static_cast<int>(std::lround(rho_min_px_)));
+  fovea_ring_width_px_ = rho_min_px_ / fovea_rings_;
+  inv_log_k_ = 1.0 / std::log(log_factor_);
+
+  const int n_cells = cells();
+  const std::size_t n_pixels = static_cast<std::size_t>(width_px_) * height_px_;
+  cell_of_pixel_.resize(n_pixels);
+  pixel_count_.assign(n_cells, 0);
+  std::vector<double> sum_x(n_cells, 0.0);
+  std::vector<double> sum_y(n_cells, 0.0);
+  row_first_run_.resize(height_px_ + 1);
+  runs_.clear();
+  for (int y = 0; y < height_px_; ++y) {
+    row_first_run_[y] = static_cast<std::int32_t>(runs_.size());
+    for (int x = 0; x < width_px_; ++x) {
+      const int cell = cell_at(x, y);
+      cell_of_pixel_[static_cast<std::size_t>(y) * width_px_ + x] = cell;
+      ++pixel_count_[cell];
+      sum_x[cell] += x;
+      sum_y[cell] += y;
+      if (!runs_.empty() && runs_.back().cell == cell && x > 0) {
+        runs_.back().end_x = x + 1;
+      } else {
+        runs_.push_back({x + 1, cell});
+      }
+    }
+  }
+  row_first_run_[height_px_] = static_cast<std::int32_t>(runs_.size());
+
+  inv_count_.resize(n_cells);
+  cell_centre_px_.resize(n_cells);
+  empty_cells_.clear();
+  empty_source_.clear();
+  for (int cell = 0; cell < n_cells; ++cell) {
+    const int ring = cell / sectors_;
+    const int sector = cell % sectors_;
+    if (pixel_count_[cell] > 0) {
+      inv_count_[cell] = 1.0f / static_cast<float>(pixel_count_[cell]);
+      cell_centre_px_[cell] = {sum_x[cell] / pixel_count_[cell], sum_y[cell] / pixel_count_[cell]};
+      continue;
+    }
+    inv_count_[cell] = 0.0f;
+    const double theta = (sector + 0.5) * kTwoPi / sectors_;
+    const double rho = ring_centre_rho_px(ring);
+    const double x = centre_x_px_ + rho * std::cos(theta);
+    const double y = centre_y_px_ + rho * std::sin(theta);
+    cell_centre_px_[cell] = {x, y};
+    const int xi = std::clamp(static_cast<int>(std::lround(x)), 0, width_px_ - 1);
+    const int yi = std::clamp(static_cast<int>(std::lround(y)), 0, height_px_ - 1);
+    empty_cells_.push_back(cell);
+    empty_source_.push_back(yi * width_px_ + xi);
+  }
+}
+
+double Retina::rho_max_px() const noexcept {
+  return rho_min_px_ * std::pow(log_factor_, log_rings_);
+}
+
+double Retina::ring_centre_rho_px(int ring) const noexcept {
+  if (ring < fovea_rings_) return (ring + 0.5) * fovea_ring_width_px_;
+  return rho_min_px_ * std::pow(log_factor_, ring - fovea_rings_ + 0.5);
+}
+
+double Retina::drho_dxi_px(int ring) const noexcept {
+  if (ring < fovea_rings_) return fovea_ring_width_px_;
+  return ring_centre_rho_px(ring) / inv_log_k_;
+}
+
+int Retina::cell_at(double x_px, double y_px) const noexcept {
+  const double dx = x_px - centre_x_px_;
+  const double dy = y_px - centre_y_px_;
+  const double rho = std::hypot(dx, dy);
+  double theta = std::atan2(dy, dx);
+  if (theta < 0.0) theta += kTwoPi;
+  int sector = static_cast<int>(theta * (sectors_ / kTwoPi));
+  if (sector >= sectors_) sector = 0;  // theta rounded up to 2 pi
+  int ring;
+  if (rho < rho_min_px_) {
+    ring = std::min(fovea_rings_ - 1, static_cast<int>(rho / fovea_ring_width_px_));
+  } else {
+    // eq. 2.1: xi = log_k(rho / rho_min); the last ring is open-ended.
+    const double xi = std::log(rho / rho_min_px_) * inv_log_k_;
+    ring = fovea_rings_ + std::min(log_rings_ - 1, static_cast<int>(xi));
+  }
+  return ring * sectors_ + sector;
+}
+
+bool Retina::map(const cv::Mat& image, cv::Mat& out) const noexcept {
+  const int cn = image.channels();
+  if (image.cols != width_px_ || image.rows != height_px_ || image.depth() != CV_8U ||
+      (cn != 1 && cn != 3)) {
+    return false;
+  }
+  const int type = cn == 1 ? CV_32FC1 : CV_32FC3;
+  if (out.rows != rings_total() || out.cols != sectors_ || out.type() != type ||
+      !out.isContinuous()) {
+    out.create(rings_total(), sectors_, type);
+  }
+  float* const o = out.ptr<float>();
+  std::fill(o, o + static_cast<std::size_t>(cells()) * cn, 0.0f);
+  const Run* const runs = runs_.data();
+  // Sums are exact in float up to 2^24 / 255 = 65793 pixels per cell and row run; a run is one row.
+  if (cn == 1) {
+    for (int y = 0; y < height_px_; ++y) {
+      const std::uint8_t* p = image.ptr<std::uint8_t>(y);
+      int x = 0;
+      for (int r = row_first_run_[y]; r < row_first_run_[y + 1]; ++r) {
+        const int end = runs[r].end_x;
+        std::uint32_t s = 0;
+        for (; x < end; ++x) s += p[x];
+        o[runs[r].cell] += static_cast<float>(s);
+      }
+    }
+    for (int c = 0; c < cells(); ++c) o[c] *= inv_count_[c];
+    const std::uint8_t* base = image.ptr<std::uint8_t>(0);
+    for (std::size_t i = 0; i < empty_cells_.size(); ++i) {
+      const int src = empty_source_[i];
+      o[empty_cells_[i]] = base[(src / width_px_) * image.step[0] + src % width_px_];
+    }
+  } else {
+    for (int y = 0; y < height_px_; ++y) {
+      const std::uint8_t* p = image.ptr<std::uint8_t>(y);
+      int x = 0;
+      for (int r = row_first_run_[y]; r < row_first_run_[y + 1]; ++r) {
+        const int end = runs[r].end_x;
+        std::uint32_t s0 = 0, s1 = 0, s2 = 0;
+        for (; x < end; ++x) {
+          s0 += p[3 * x];
+          s1 += p[3 * x + 1];
+          s2 += p[3 * x + 2];
+        }
+        float* oc = o + 3 * runs[r].cell;
+        oc[0] += static_cast<float>(s0);
+        oc[1] += static_cast<float>(s1);
+        oc[2] += static_cast<float>(s2);
+      }
+    }
+    for (int c = 0; c < cells(); ++c) {
+      o[3 * c] *= inv_count_[c];
+      o[3 * c + 1] *= inv_count_[c];
+      o[3 * c + 2] *= inv_count_[c];
+    }
+    const std::uint8_t* base = image.ptr<std::uint8_t>(0);
+    for (std::size_t i = 0; i < empty_cells_.size(); ++i) {
+      const int src = empty_source_[i];
+      const std::uint8_t* px = base + (src / width_px_) * image.step[0] + 3 * (src % width_px_);
+      float* oc = o + 3 * empty_cells_[i];
+      oc[0] = px[0];
+      oc[1] = px[1];
+      oc[2] = px[2];
+    }
+  }
+  return true;
+}
+
+bool Retina::inverse(const cv::Mat& map, cv::Mat& out) const noexcept {
+  const int cn = map.channels();
+  if (map.rows != rings_total() || map.cols != sectors_ || (cn != 1 && cn != 3) ||
+      (map.depth() != CV_32F && map.depth() != CV_8U) || !map.isContinuous()) {
+    return false;
+  }
+  out.create(height_px_, width_px_, map.type());
+  const std::size_t n = static_cast<std::size_t>(width_px_) * height_px_;
+  if (map.depth() == CV_32F) {
+    const float* m = map.ptr<float>();
+    float* o = out.ptr<float>();
+    for (std::size_t i = 0; i < n; ++i) {
+      for (int k = 0; k < cn; ++k) o[cn * i + k] = m[cn * cell_of_pixel_[i] + k];
+    }
+  } else {
+    const std::uint8_t* m = map.ptr<std::uint8_t>();
+    std::uint8_t* o = out.ptr<std::uint8_t>();
+    for (std::size_t i = 0; i < n; ++i) {
+      for (int k = 0; k < cn; ++k) o[cn * i + k] = m[cn * cell_of_pixel_[i] + k];
+    }
+  }
+  return true;
+}
+
+void derivative_xi(const cv::Mat& map, cv::Mat& d_xi) {
+  CV_Assert(map.type() == CV_32FC1);
+  d_xi.create(map.size(), CV_32FC1);
+  const int rings = map.rows;
+  for (int r = 0; r < rings; ++r) {
+    const int lo = std::max(0, r - 1);
+    const int hi = std::min(rings - 1, r + 1);
+    const float scale = hi > lo ? 1.0f / static_cast<float>(hi - lo) : 0.0f;
+    const float* a = map.ptr<float>(lo);
+    const float* b = map.ptr<float>(hi);
+    float* o = d_xi.ptr<float>(r);
+    for (int s = 0; s < map.cols; ++s) o[s] = (b[s] - a[s]) * scale;
+  }
+}
+
+void derivative_eta(const cv::Mat& map, cv::Mat& d_eta) {
+  CV_Assert(map.type() == CV_32FC1);
+  d_eta.create(map.size(), CV_32FC1);
+  const int sectors = map.cols;
+  for (int r = 0; r < map.rows; ++r) {
+    const float* m = map.ptr<float>(r);
+    float* o = d_eta.ptr<float>(r);
+    for (int s = 0; s < sectors; ++s) {
+      // eta is periodic: sector S-1 neighbours sector 0.
+      o[s] = 0.5f * (m[(s + 1) % sectors] - m[(s + sectors - 1) % sectors]);
+    }
+  }
+}
+
+void gradient_xy(const Retina& retina, const cv::Mat& map, cv::Mat& d_x, cv::Mat& d_y) {
+  CV_Assert(map.type() == CV_32FC1 && map.size() == retina.map_size());
+  d_x.create(map.size(), CV_32FC1);
+  d_y.create(map.size(), CV_32FC1);
+  const int rings = map.rows;
+  const int sectors = map.cols;
+  const double alpha = sectors / kTwoPi;  // eq. 4.1: alpha = eta_max / (2 pi)
+  for (int r = 0; r < rings; ++r) {
+    // dI/drho by central differences between ring centres. For logarithmic rings
+    // rho_{r+1} - rho_{r-1} = rho (k - 1/k) ~ 2 rho ln k, i.e. eq. 4.13's rho_min k^xi ln k per
+    // unit xi; differencing in rho also stays exact across the fovea / periphery seam.
+    const int lo = std::max(0, r - 1);
+    const int hi = std::min(rings - 1, r + 1);
+    const double drho = retina.ring_centre_rho_px(hi) - retina.ring_centre_rho_px(lo);
+    const double rho = retina.ring_centre_rho_px(r);
+    const float* a = map.ptr<float>(lo);
+    const float* b = map.ptr<float>(hi);
+    const float* m = map.ptr<float>(r);
+    float* ox = d_x.ptr<float>(r);
+    float* oy = d_y.ptr<float>(r);
+    for (int s = 0; s < sectors; ++s) {
+      const double theta = (s + 0.5) / alpha;
+      const double di_drho = (b[s] - a[s]) / drho;
+      const double di_deta = 0.5 * (m[(s + 1) % sectors] - m[(s + sectors - 1) % sectors]);
+      const double di_dtheta = alpha * di_deta;
+      ox[s] = static_cast<float>(std::cos(theta) * di_drho - std::sin(theta) / rho * di_dtheta);
+      oy[s] = static_cast<float>(std::sin(theta) * di_drho + std::cos(theta) / rho * di_dtheta);
+    }
+  }
+}
+
+}  // namespace fovea::logpolar

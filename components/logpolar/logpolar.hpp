@@ -1,0 +1,130 @@
+// Log-polar retina: Cartesian image -> space-variant log-polar map (report section 2.2).
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include <opencv2/core.hpp>
+
+namespace fovea::logpolar {
+
+/// Retina geometry. A value of 0 asks for the derived default given below.
+///
+/// Rings are counted from the centre outwards: `fovea_rings()` linear rings cover rho < rho_min,
+/// then `rings` logarithmic rings cover rho_min * k^i <= rho < rho_min * k^(i+1).
+struct Geometry {
+  /// Angular cells per ring (eta). Default 128 (anchors.md: works for +-100 px disparity).
+  int sectors = 128;
+  /// Logarithmic rings outside the fovea (xi). Default 52: rho_max = rho_min * k^52 = 246 px,
+  /// half the height of a VGA image.
+  int rings = 52;
+  /// Fovea radius in px. 0 -> 1 / (2 tan(pi / sectors)) (20.4 px for 128 sectors): the radius at
+  /// which a sector is 1 px wide, so the first logarithmic cells are about 1 px x 1 px.
+  double rho_min_px = 0.0;
+  /// Ratio of consecutive ring radii. 0 -> 1 + 2 pi / sectors (1.049 for 128): cells as long
+  /// (radially) as they are wide (tangentially).
+  double log_factor = 0.0;
+};
+
+/// A log-polar retina over a fixed W x H image with precomputed receptive-field tables.
+///
+/// Every Cartesian pixel belongs to exactly one cell; a cell's value is the mean of its pixels.
+/// Pixels beyond rho_max belong to the outermost ring (it is open-ended), so the outermost ring is
+/// flagged `open` and excluded from disparity matching. Cells without pixels (the innermost
+/// foveal sectors, cells beyond the image border) take the pixel nearest to their centre.
+///
+/// Output maps are `rings_total() x sectors()` (row = ring xi, column = sector eta), float:
+/// CV_32FC1 for MONO8 input, CV_32FC3 (B, G, R) for BGR8 input. Float because cell means are
+/// fractional and sub-pixel disparity and the derivatives of eq. 4.13 need the fraction.
+class Retina {
+ public:
+  /// Builds the lookup tables. `centre_x_px`, `centre_y_px` < 0 -> image centre ((W-1)/2,(H-1)/2).
+  /// Throws std::invalid_argument naming the parameter, its value and the valid range.
+  Retina(int width_px, int height_px, const Geometry& geometry = {}, double centre_x_px = -1.0,
+         double centre_y_px = -1.0);
+
+  int width_px() const noexcept { return width_px_; }
+  int height_px() const noexcept { return height_px_; }
+  int sectors() const noexcept { return sectors_; }
+  int fovea_rings() const noexcept { return fovea_rings_; }
+  int log_rings() const noexcept { return log_rings_; }
+  int rings_total() const noexcept { return fovea_rings_ + log_rings_; }
+  int cells() const noexcept { return rings_total() * sectors_; }
+  double rho_min_px() const noexcept { return rho_min_px_; }
+  double log_factor() const noexcept { return log_factor_; }
+  double rho_max_px() const noexcept;
+  double centre_x_px() const noexcept { return centre_x_px_; }
+  double centre_y_px() const noexcept { return centre_y_px_; }
+  /// cv::Size(sectors, rings_total) of the output map.
+  cv::Size map_size() const noexcept { return {sectors_, rings_total()}; }
+
+  /// Maps a CV_8UC1 or CV_8UC3 image of W x H to `out` (allocated only if its size or type differ,
+  /// so a reused `out` makes this allocation-free). Returns false, leaving `out` alone, if the
+  /// image has another size or type.
+  bool map(const cv::Mat& image, cv::Mat& out) const noexcept;
+
+  /// Inverse map for display: each pixel takes its cell's value. `map` is CV_32FC1/C3 or
+  /// CV_8UC1/C3 of map_size(); `out` gets W x H and the same type. Returns false on a bad map.
+  bool inverse(const cv::Mat& map, cv::Mat& out) const noexcept;
+
+  /// Ring (xi) and sector (eta) of the continuous point (x, y), pixel centres at integers.
+  /// Returns the cell index ring * sectors + sector.
+  int cell_at(double x_px, double y_px) const noexcept;
+  /// Cell index of pixel (x, y).
+  int cell_of_pixel(int x_px, int y_px) const noexcept {
+    return cell_of_pixel_[static_cast<std::size_t>(y_px) * width_px_ + x_px];
+  }
+  /// Number of image pixels in `cell`.
+  int pixel_count(int cell) const noexcept { return pixel_count_[cell]; }
+  /// True for the cells of the open outermost ring (they also collect pixels beyond rho_max).
+  bool is_open(int cell) const noexcept { return cell / sectors_ == rings_total() - 1; }
+  /// Centre of a cell in image px: centroid of its pixels, or the nominal log-polar centre for a
+  /// cell without pixels.
+  cv::Point2d cell_centre_px(int cell) const noexcept { return cell_centre_px_[cell]; }
+  /// Nominal radius of the centre of ring `ring` in px.
+  double ring_centre_rho_px(int ring) const noexcept;
+  /// d rho / d xi at ring `ring` in px per ring: rho * ln k for logarithmic rings, the ring width
+  /// in the fovea.
+  double drho_dxi_px(int ring) const noexcept;
+
+ private:
+  struct Run {
+    std::int32_t end_x;  // exclusive
+    std::int32_t cell;
+  };
+
+  int width_px_;
+  int height_px_;
+  int sectors_;
+  int fovea_rings_;
+  int log_rings_;
+  double rho_min_px_;
+  double log_factor_;
+  double centre_x_px_;
+  double centre_y_px_;
+  double fovea_ring_width_px_;
+  double inv_log_k_;
+
+  std::vector<std::int32_t> cell_of_pixel_;  // W*H
+  std::vector<Run> runs_;                    // row-major runs of equal cell
+  std::vector<std::int32_t> row_first_run_;  // H+1 offsets into runs_
+  std::vector<std::int32_t> pixel_count_;    // per cell
+  std::vector<float> inv_count_;             // per cell, 0 for empty cells
+  std::vector<std::int32_t> empty_cells_;    // cells without pixels
+  std::vector<std::int32_t> empty_source_;   // nearest pixel index for each empty cell
+  std::vector<cv::Point2d> cell_centre_px_;
+};
+
+/// Derivatives on the log-polar grid in index units (central differences; eta wraps around,
+/// xi is one-sided at the first and last ring). `map` is CV_32FC1; outputs are CV_32FC1.
+void derivative_xi(const cv::Mat& map, cv::Mat& d_xi);
+void derivative_eta(const cv::Mat& map, cv::Mat& d_eta);
+
+/// Cartesian gradient from the log-polar derivatives, eq. 4.1 / 4.13:
+///   dI/dx = cos(theta) / (rho ln k) dI/dxi - alpha sin(theta) / rho dI/deta
+///   dI/dy = sin(theta) / (rho ln k) dI/dxi + alpha cos(theta) / rho dI/deta
+/// with theta = eta / alpha, alpha = sectors / (2 pi) and rho = rho_min k^xi; in the fovea
+/// rho ln k is replaced by the linear ring width (drho_dxi_px). Image axes: x right, y down.
+void gradient_xy(const Retina& retina, const cv::Mat& map, cv::Mat& d_x, cv::Mat& d_y);
+
+}  // namespace fovea::logpolar

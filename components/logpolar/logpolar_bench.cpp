@@ -1,0 +1,87 @@
+// Log-polar mapping of a VGA photograph against cv::warpPolar (same output size) and against one
+// cv::sum pass over the same image, all in one run so the ratios are on the same machine state.
+#include <benchmark/benchmark.h>
+
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "logpolar/logpolar.hpp"
+
+namespace {
+
+cv::Mat vga(int channels) {
+  cv::Mat image = cv::imread(FOVEA_OPENCV_DATA "/baboon.jpg", cv::IMREAD_COLOR);
+  if (image.empty()) return {};
+  cv::resize(image, image, {640, 480}, 0, 0, cv::INTER_AREA);
+  if (channels == 1) cv::cvtColor(image, image, cv::COLOR_BGR2GRAY);
+  return image;
+}
+
+void BM_RetinaMap(benchmark::State& state) {
+  const cv::Mat image = vga(static_cast<int>(state.range(0)));
+  if (image.empty()) {
+    state.SkipWithError("baboon.jpg not found");
+    return;
+  }
+  fovea::logpolar::Geometry geometry;
+  if (state.range(1) != 0) {
+    geometry.sectors = 252;
+    geometry.rings = 112;  // + 40 linear foveal rings = 152 rings in all, as iCub's default
+  }
+  const fovea::logpolar::Retina retina(640, 480, geometry);
+  cv::Mat out;
+  for (auto _ : state) {
+    retina.map(image, out);
+    benchmark::DoNotOptimize(out.data);
+    benchmark::ClobberMemory();
+  }
+  state.counters["cells"] = retina.cells();
+}
+
+void BM_WarpPolarLog(benchmark::State& state) {
+  const cv::Mat image = vga(static_cast<int>(state.range(0)));
+  if (image.empty()) {
+    state.SkipWithError("baboon.jpg not found");
+    return;
+  }
+  fovea::logpolar::Geometry geometry;
+  if (state.range(1) != 0) {
+    geometry.sectors = 252;
+    geometry.rings = 112;
+  }
+  const fovea::logpolar::Retina retina(640, 480, geometry);
+  // warpPolar's layout is angles x radii; same number of output samples as the retina.
+  const cv::Size dsize(retina.rings_total(), retina.sectors());
+  const cv::Point2f centre(319.5f, 239.5f);
+  cv::Mat out;
+  for (auto _ : state) {
+    cv::warpPolar(image, out, dsize, centre, retina.rho_max_px(),
+                  static_cast<int>(cv::INTER_LINEAR) | static_cast<int>(cv::WARP_POLAR_LOG));
+    benchmark::DoNotOptimize(out.data);
+    benchmark::ClobberMemory();
+  }
+}
+
+void BM_CvSum(benchmark::State& state) {
+  const cv::Mat image = vga(static_cast<int>(state.range(0)));
+  if (image.empty()) {
+    state.SkipWithError("baboon.jpg not found");
+    return;
+  }
+  for (auto _ : state) {
+    cv::Scalar s = cv::sum(image);
+    benchmark::DoNotOptimize(s);
+  }
+}
+
+}  // namespace
+
+// Arguments: {channels, geometry}: channels 3 = BGR8, 1 = MONO8; geometry 0 = default
+// (128 sectors x 72 rings), 1 = 252 sectors x 152 rings.
+BENCHMARK(BM_CvSum)->Args({3, 0})->Args({1, 0})->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_RetinaMap)->Args({3, 0})->Args({1, 0})->Args({3, 1})->Args({1, 1})
+    ->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_WarpPolarLog)->Args({3, 0})->Args({1, 0})->Args({3, 1})->Args({1, 1})
+    ->Unit(benchmark::kMicrosecond);
+
+BENCHMARK_MAIN();
