@@ -1,0 +1,139 @@
+// Horizontal disparity by disparity channels on log-polar maps (report section 3.1).
+#pragma once
+
+#include <cstdint>
+#include <span>
+#include <string_view>
+#include <vector>
+
+#include <opencv2/core.hpp>
+
+#include "logpolar/logpolar.hpp"
+
+namespace fovea::disparity {
+
+/// Matching measure. All three are computed over a channel's matching cells only and normalised
+/// by their number (or weight sum).
+enum class Method {
+  kNcc,   ///< eq. 3.3 in the running-sum form of eq. 3.4, grey; higher is better, in [-1, 1].
+  kSsd1,  ///< eq. 3.1, grey, mean-subtracted; lower is better, grey levels^2 per cell.
+  kSsd3,  ///< eq. 3.2, B, G, R as a vector, mean-subtracted; lower is better. MONO8 input -> kSsd1.
+};
+
+std::string_view to_string(Method method) noexcept;
+
+/// Estimator parameters. Units are in the names.
+struct Config {
+  Method method = Method::kNcc;
+  /// Number of disparity channels, spread evenly over [min_disparity_px, max_disparity_px].
+  int channels = 60;
+  double min_disparity_px = -100.0;
+  double max_disparity_px = 100.0;
+  /// Coarse-to-fine refinement: every integer disparity within this radius of the coarse peak is
+  /// scored, then a parabola through the best and its neighbours. 0 -> parabola on the channels.
+  int refine_radius_px = 4;
+  /// A channel is scored only if its matched weight is at least this fraction of the best
+  /// channel's (few matches make noisy scores at extreme disparities).
+  double min_match_fraction = 0.5;
+  /// Match only left cells whose centre is nearer than this to the retina centre; 0 = all.
+  double fovea_window_px = 0.0;
+  /// Weight left cells by exp(-rho^2 / (2 sigma^2)); 0 = uniform weights.
+  double eccentricity_sigma_px = 0.0;
+  logpolar::Geometry geometry{};
+};
+
+/// One estimate. The spans point into the Estimator and are valid until its next estimate.
+struct Result {
+  bool valid = false;
+  /// Positive when the content sits further left in the right image: x_right = x_left - d.
+  float disparity_px = 0.0f;
+  /// disparity_px / image width (report section 3.3): in [-1, 1] for |d| <= width.
+  float disparity_norm = 0.0f;
+  /// clamp(s_best, 0, 1) * uniqueness, s = similarity below; uniqueness = (s_best - s2) / (1 - s2)
+  /// with s2 the best other local peak (>= 3 channels away) clamped at 0, 1 if there is none.
+  float confidence = 0.0f;
+  int best_channel = -1;
+  /// Matched left cells at the best channel.
+  int matches = 0;
+  /// Per channel: the method's own score (NCC, or SSD); NaN where the channel was not scored.
+  std::span<const float> scores;
+  /// Per channel, for every method: NCC, or 2 cov / (var_L + var_R) = 1 - SSD / (var_L + var_R)
+  /// for the SSDs; in [-1, 1], higher is better; NaN where not scored.
+  std::span<const float> similarity;
+  /// Disparity of each channel in px.
+  std::span<const float> channel_disparity_px;
+};
+
+/// Disparity channels over a log-polar retina shared by both views.
+///
+/// Per channel (and per integer disparity for the refinement) a table built once says which
+/// right cell each left cell meets: the left cell's centre moved by -d in x, re-indexed in the
+/// right retina; cells that leave the image or land in the open outermost ring are skipped and
+/// the match count (weight) is kept. estimate() allocates nothing.
+class Estimator {
+ public:
+  /// Throws std::invalid_argument naming the parameter, its value and the valid range.
+  Estimator(int width_px, int height_px, const Config& config = {}, double centre_x_px = -1.0,
+            double centre_y_px = -1.0);
+  // Result's spans point into this object's buffers: moving keeps them, copying would not.
+  Estimator(const Estimator&) = delete;
+  Estimator& operator=(const Estimator&) = delete;
+  Estimator(Estimator&&) noexcept = default;
+  Estimator& operator=(Estimator&&) noexcept = default;
+
+  /// Left and right W x H images, both CV_8UC3 (BGR) or both CV_8UC1. Invalid result if not.
+  const Result& estimate(const cv::Mat& left, const cv::Mat& right) noexcept;
+  /// Same on retina maps (Retina::map output, CV_32FC3 or CV_32FC1 of retina().map_size()).
+  const Result& estimate_maps(const cv::Mat& left_map, const cv::Mat& right_map) noexcept;
+
+  const logpolar::Retina& retina() const noexcept { return retina_; }
+  const Config& config() const noexcept { return config_; }
+  int channels() const noexcept { return config_.channels; }
+  /// Left cells taking part in matching (non-empty, inside the window, not in the open ring).
+  int matchable_cells() const noexcept { return static_cast<int>(left_cells_.size()); }
+  /// Matched left cells of channel c.
+  int channel_matches(int channel) const noexcept { return table_matches_[channel]; }
+
+ private:
+  struct Sums {
+    double n, sl, sr, sll, srr, slr;
+  };
+  void build_table(int table, double disparity_px);
+  void load_maps(const cv::Mat& left_map, const cv::Mat& right_map) noexcept;
+  bool score_table(int table, float& score, float& similarity) const noexcept;
+  template <bool kWeighted>
+  Sums sums(int table, int plane) const noexcept;
+
+  Config config_;
+  logpolar::Retina retina_;
+  int planes_ = 1;  // 1 grey, 3 for SSD3 on colour input
+  int coarse_tables_ = 0;
+  int fine_first_px_ = 0;  // integer disparity of the first refinement table
+  int fine_tables_ = 0;
+  bool weighted_ = false;
+
+  std::vector<std::int32_t> left_cells_;      // M matchable left cells
+  std::vector<float> weight_;                 // M, per left cell
+  std::vector<std::uint16_t> right_index_;    // tables x M; invalid -> dummy slot
+  std::vector<std::int32_t> invalid_offset_;  // tables + 1 offsets into invalid_
+  std::vector<std::int32_t> invalid_;         // left positions without a match, per table
+  std::vector<double> table_weight_;          // matched weight per table
+  std::vector<std::int32_t> table_matches_;   // matched count per table
+
+  // Per-frame buffers, allocated in the constructor.
+  cv::Mat left_map_grey_, right_map_grey_, left_map_bgr_, right_map_bgr_;
+  std::vector<float> left_value_;   // planes x M, centred, times weight
+  std::vector<float> right_value_;  // planes x (cells + 1), centred; last slot = 0 (dummy)
+  std::vector<double> left_total_;  // planes x {sum w L, sum w L^2}
+  std::vector<float> scores_, similarity_, channel_disparity_px_, fine_scores_, fine_similarity_;
+  Result result_;
+};
+
+/// Plain scalar reference (the tests' oracle): scores one disparity straight from the maps with
+/// the two-pass formulas of eq. 3.1-3.3, no tables. Returns NaN if nothing matches.
+double reference_score(const logpolar::Retina& retina, const cv::Mat& left_map,
+                       const cv::Mat& right_map, double disparity_px, Method method,
+                       double fovea_window_px = 0.0, double eccentricity_sigma_px = 0.0,
+                       int* matches = nullptr);
+
+}  // namespace fovea::disparity

@@ -1,0 +1,313 @@
+#include "disparity/disparity.hpp"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <atomic>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <new>
+#include <string>
+#include <vector>
+
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "disparity/experiments.hpp"
+
+// The replaced operator new below is malloc-based, so free() in operator delete is the matching
+// release; GCC inlines both and cannot see that.
+#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
+
+// Counting global allocator: the steady-state estimate must not allocate (STYLE.md, Drake's
+// LimitMalloc). Every operator new of this test binary goes through here.
+namespace {
+std::atomic<long> g_allocations{0};
+}  // namespace
+
+void* operator new(std::size_t size) {
+  g_allocations.fetch_add(1, std::memory_order_relaxed);
+  if (void* p = std::malloc(size == 0 ? 1 : size)) return p;
+  throw std::bad_alloc();
+}
+void* operator new[](std::size_t size) { return operator new(size); }
+void* operator new(std::size_t size, const std::nothrow_t&) noexcept {
+  g_allocations.fetch_add(1, std::memory_order_relaxed);
+  return std::malloc(size == 0 ? 1 : size);
+}
+void* operator new[](std::size_t size, const std::nothrow_t& t) noexcept {
+  return operator new(size, t);
+}
+void operator delete(void* p) noexcept { std::free(p); }
+void operator delete[](void* p) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
+
+namespace fovea::disparity {
+namespace {
+
+cv::Mat photo(const std::string& name, cv::Size size) {
+  cv::Mat image = cv::imread(std::string(FOVEA_OPENCV_DATA) + "/" + name, cv::IMREAD_COLOR);
+  EXPECT_FALSE(image.empty()) << name;
+  cv::resize(image, image, size, 0, 0, cv::INTER_AREA);
+  return image;
+}
+
+cv::Mat shifted(const cv::Mat& left, double d) {
+  const cv::Mat m = (cv::Mat_<double>(2, 3) << 1, 0, -d, 0, 1, 0);
+  cv::Mat right;
+  cv::warpAffine(left, right, m, left.size(), cv::INTER_LINEAR, cv::BORDER_REPLICATE);
+  return right;
+}
+
+TEST(Estimator, RejectsBadParametersNamingThem) {
+  const auto message = [](const Config& c) {
+    try {
+      Estimator e(640, 480, c);
+    } catch (const std::invalid_argument& e) {
+      return std::string(e.what());
+    }
+    return std::string("no exception");
+  };
+  Config c;
+  c.channels = 1;
+  EXPECT_NE(message(c).find("'channels' = 1 is out of range [2, 1024]"), std::string::npos);
+  c = {};
+  c.max_disparity_px = -200;
+  EXPECT_NE(message(c).find("'max_disparity_px' = -200"), std::string::npos);
+  c = {};
+  c.min_match_fraction = 1.5;
+  EXPECT_NE(message(c).find("'min_match_fraction' = 1.5"), std::string::npos);
+  c = {};
+  c.geometry.sectors = 3;
+  EXPECT_NE(message(c).find("'sectors' = 3"), std::string::npos);
+}
+
+TEST(Estimator, SignConventionFollowsMiddlebury) {
+  // Content further left in the right image (x_right = x_left - d) -> positive disparity.
+  const cv::Mat left = photo("baboon.jpg", {640, 480});
+  Estimator estimator(640, 480);
+  EXPECT_NEAR(estimator.estimate(left, shifted(left, 30)).disparity_px, 30.0, 0.5);
+  EXPECT_NEAR(estimator.estimate(left, shifted(left, -30)).disparity_px, -30.0, 0.5);
+  const Result& r = estimator.estimate(left, shifted(left, 64));
+  EXPECT_NEAR(r.disparity_norm, 64.0 / 640.0, 1e-3);
+  EXPECT_GT(r.confidence, 0.8f);
+  EXPECT_LE(r.confidence, 1.0f);
+  ASSERT_EQ(r.scores.size(), 60u);
+  ASSERT_EQ(r.channel_disparity_px.size(), 60u);
+  EXPECT_FLOAT_EQ(r.channel_disparity_px.front(), -100.0f);
+  EXPECT_FLOAT_EQ(r.channel_disparity_px.back(), 100.0f);
+}
+
+TEST(Estimator, InvalidInputGivesAnInvalidResult) {
+  Estimator estimator(640, 480);
+  const cv::Mat bgr(480, 640, CV_8UC3, cv::Scalar(1, 2, 3));
+  const cv::Mat grey(480, 640, CV_8UC1, cv::Scalar(1));
+  EXPECT_FALSE(estimator.estimate(bgr, grey).valid);
+  EXPECT_FALSE(estimator.estimate(cv::Mat(10, 10, CV_8UC1), cv::Mat(10, 10, CV_8UC1)).valid);
+  // A flat image has no variance: nothing to match.
+  EXPECT_FALSE(estimator.estimate(grey, grey).valid);
+}
+
+// The fast tabled running-sum path against the plain two-pass reference, channel by channel.
+void expect_matches_reference(const Config& config) {
+  const cv::Mat left = photo("fruits.jpg", {640, 480});
+  const cv::Mat right = shifted(left, 23.0);
+  Estimator estimator(640, 480, config);
+  const Result& r = estimator.estimate(left, right);
+  ASSERT_TRUE(r.valid);
+  cv::Mat lm;
+  cv::Mat rm;
+  estimator.retina().map(left, lm);
+  estimator.retina().map(right, rm);
+  int compared = 0;
+  for (int c = 0; c < estimator.channels(); ++c) {
+    if (std::isnan(r.scores[c])) continue;
+    int matches = 0;
+    const double ref =
+        reference_score(estimator.retina(), lm, rm, r.channel_disparity_px[c], config.method,
+                        config.fovea_window_px, config.eccentricity_sigma_px, &matches);
+    EXPECT_EQ(matches, estimator.channel_matches(c)) << "channel " << c;
+    if (config.method == Method::kNcc) {
+      EXPECT_NEAR(r.scores[c], ref, 1e-4) << "channel " << c;
+    } else {
+      EXPECT_NEAR(r.scores[c], ref, 1e-4 * ref + 1e-3) << "channel " << c;
+    }
+    ++compared;
+  }
+  EXPECT_GT(compared, 50);
+}
+
+TEST(Estimator, NccMatchesTheScalarReference) { expect_matches_reference({}); }
+TEST(Estimator, Ssd1MatchesTheScalarReference) {
+  Config c;
+  c.method = Method::kSsd1;
+  expect_matches_reference(c);
+}
+TEST(Estimator, Ssd3MatchesTheScalarReference) {
+  Config c;
+  c.method = Method::kSsd3;
+  expect_matches_reference(c);
+}
+TEST(Estimator, WeightedAndWindowedPathsMatchTheScalarReference) {
+  Config c;
+  c.eccentricity_sigma_px = 60.0;
+  expect_matches_reference(c);
+  c.method = Method::kSsd3;
+  expect_matches_reference(c);
+  Config w;
+  w.fovea_window_px = 80.0;
+  expect_matches_reference(w);
+}
+
+TEST(Estimator, SteadyStateEstimateAllocatesNothing) {
+  const cv::Mat left = photo("baboon.jpg", {640, 480});
+  const cv::Mat right = shifted(left, 12.0);
+  cv::Mat left_grey;
+  cv::Mat right_grey;
+  cv::cvtColor(left, left_grey, cv::COLOR_BGR2GRAY);
+  cv::cvtColor(right, right_grey, cv::COLOR_BGR2GRAY);
+  for (Method m : {Method::kNcc, Method::kSsd1, Method::kSsd3}) {
+    Config c;
+    c.method = m;
+    c.eccentricity_sigma_px = m == Method::kSsd1 ? 80.0 : 0.0;
+    Estimator estimator(640, 480, c);
+    const long before = g_allocations.load();
+    float sum = 0.0f;
+    for (int i = 0; i < 5; ++i) {
+      sum += estimator.estimate(left, right).disparity_px;
+      sum += estimator.estimate(left_grey, right_grey).disparity_px;
+    }
+    EXPECT_EQ(g_allocations.load() - before, 0) << to_string(m);
+    EXPECT_NEAR(sum / 10.0f, 12.0f, 0.5f);
+  }
+  // The counter does count: a vector allocates.
+  const long before = g_allocations.load();
+  std::vector<int> v(100);
+  EXPECT_GT(g_allocations.load() - before, 0);
+  EXPECT_EQ(v.size(), 100u);
+}
+
+struct SweepStats {
+  double max_err[3] = {0, 0, 0};
+  double mean_err[3] = {0, 0, 0};
+};
+
+SweepStats stats_of(const std::vector<SweepRow>& rows) {
+  SweepStats s;
+  for (const SweepRow& r : rows) {
+    const double v[3] = {r.ncc_px, r.ssd1_px, r.ssd3_px};
+    for (int k = 0; k < 3; ++k) {
+      const double e = std::isnan(v[k]) ? 1e9 : std::abs(v[k] - r.true_px);
+      s.max_err[k] = std::max(s.max_err[k], e);
+      s.mean_err[k] += e / rows.size();
+    }
+  }
+  return s;
+}
+
+// Report Test 1 / 2 on real photographs: -100 ... 100 px in 1 px steps.
+class Sweep : public testing::TestWithParam<const char*> {};
+
+TEST_P(Sweep, EveryMethodWithinOnePxMeanBelowHalfPx) {
+  const cv::Mat image = cv::imread(std::string(FOVEA_OPENCV_DATA) + "/" + GetParam());
+  ASSERT_FALSE(image.empty());
+  const std::vector<SweepRow> rows = disparity_sweep(image, -100.0, 100.0, 1.0, {640, 480});
+  ASSERT_EQ(rows.size(), 201u);
+  const SweepStats s = stats_of(rows);
+  const char* names[3] = {"ncc", "ssd1", "ssd3"};
+  for (int k = 0; k < 3; ++k) {
+    std::printf("[ sweep    ] %-12s %-4s max %.3f px  mean %.3f px\n", GetParam(), names[k],
+                s.max_err[k], s.mean_err[k]);
+    EXPECT_LE(s.max_err[k], 1.0) << names[k];
+    EXPECT_LE(s.mean_err[k], 0.5) << names[k];
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(Photographs, Sweep,
+                         testing::Values("baboon.jpg", "fruits.jpg", "starry_night.jpg", "building.jpg",
+                                         "stuff.jpg"));
+
+// Middlebury Aloe at half size: the retina centred at many points with valid, locally
+// consistent ground truth; the foveal estimate must agree with the truth around the point.
+TEST(Aloe, DisparityAtAgreesWithGroundTruth) {
+  const std::string dir = std::string(FOVEA_OPENCV_DATA) + "/";
+  cv::Mat left = cv::imread(dir + "aloeL.jpg", cv::IMREAD_COLOR);
+  cv::Mat right = cv::imread(dir + "aloeR.jpg", cv::IMREAD_COLOR);
+  cv::Mat gt = cv::imread(dir + "aloeGT.png", cv::IMREAD_GRAYSCALE);
+  ASSERT_FALSE(left.empty() || right.empty() || gt.empty());
+  const cv::Size half(left.cols / 2, left.rows / 2);
+  cv::resize(left, left, half, 0, 0, cv::INTER_AREA);
+  cv::resize(right, right, half, 0, 0, cv::INTER_AREA);
+  // Ground truth at half size: nearest sample (0 = unknown must not be blended), value / 2.
+  cv::Mat gt_half;
+  cv::resize(gt, gt_half, half, 0, 0, cv::INTER_NEAREST);
+  int tested = 0;
+  int hits = 0;
+  const int r = 7;  // consistency window half-size, px
+  for (int y = 40; y < half.height - 40; y += 24) {
+    for (int x = 40; x < half.width - 40; x += 24) {
+      double lo = 1e9;
+      double hi = -1e9;
+      bool known = true;
+      for (int v = y - r; v <= y + r && known; ++v) {
+        for (int u = x - r; u <= x + r; ++u) {
+          const int g = gt_half.at<std::uint8_t>(v, u);
+          if (g == 0) {
+            known = false;
+            break;
+          }
+          lo = std::min(lo, g / 2.0);
+          hi = std::max(hi, g / 2.0);
+        }
+      }
+      if (!known || hi - lo > 3.0) continue;
+      const PointDisparity p = disparity_at(left, right, x, y, Method::kNcc);
+      ++tested;
+      // "Around the point": within 2 px of the truth range of the 15 x 15 window.
+      if (p.valid && p.disparity_px >= lo - 2.0 && p.disparity_px <= hi + 2.0) ++hits;
+    }
+  }
+  const double rate = static_cast<double>(hits) / tested;
+  std::printf("[ aloe     ] %d of %d points within 2 px of the ground truth (%.1f %%)\n", hits,
+              tested, 100.0 * rate);
+  EXPECT_GE(tested, 100);
+  EXPECT_GE(rate, 0.85);
+}
+
+TEST(Experiments, CsvHeadersAreExact) {
+  const cv::Mat image = cv::imread(std::string(FOVEA_OPENCV_DATA) + "/fruits.jpg");
+  ASSERT_FALSE(image.empty());
+  const std::string sweep_csv = std::string(FOVEA_BINARY_DIR) + "/sweep_test.csv";
+  const std::vector<SweepRow> rows = disparity_sweep(image, -10.0, 10.0, 5.0, {320, 240});
+  ASSERT_EQ(rows.size(), 5u);
+  write_sweep_csv(rows, sweep_csv);
+  std::ifstream in(sweep_csv);
+  std::string header;
+  std::getline(in, header);
+  EXPECT_EQ(header, "true_px,ncc_px,ssd1_px,ssd3_px");
+  int lines = 0;
+  for (std::string line; std::getline(in, line);) ++lines;
+  EXPECT_EQ(lines, 5);
+
+  const std::vector<TimingRow> timing = disparity_timing(image, 3, {320, 240});
+  ASSERT_EQ(timing.size(), 3u);
+  EXPECT_EQ(timing[0].method, "ncc");
+  EXPECT_GT(timing[0].total_s, 0.0);
+  const std::string timing_csv = std::string(FOVEA_BINARY_DIR) + "/timing_test.csv";
+  write_timing_csv(timing, timing_csv);
+  std::ifstream tin(timing_csv);
+  std::getline(tin, header);
+  EXPECT_EQ(header, "method,repeat,total_s,per_estimate_us");
+
+  const cv::Mat plot = plot_sweep(rows, "fruits");
+  EXPECT_EQ(plot.type(), CV_8UC3);
+  EXPECT_GT(cv::norm(plot, cv::Mat(plot.size(), CV_8UC3, cv::Scalar::all(255)), cv::NORM_L1), 0.0);
+  EXPECT_THROW(disparity_sweep(image, 10.0, -10.0, 1.0), std::invalid_argument);
+  EXPECT_THROW(disparity_at(image, image, -1, 5, Method::kNcc), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace fovea::disparity
