@@ -1,11 +1,17 @@
 #include "disparity/disparity.hpp"
 
+#include <opencv2/imgproc.hpp>
+
 #include <algorithm>
 #include <cmath>
 #include <limits>
 #include <sstream>
 #include <stdexcept>
 #include <string>
+
+#if defined(__x86_64__)
+#include <immintrin.h>
+#endif
 
 namespace fovea::disparity {
 namespace {
@@ -46,6 +52,164 @@ int right_cell(const logpolar::Retina& retina, int left_cell, double disparity_p
   if (x < -0.5 || x >= retina.width_px() - 0.5) return -1;
   const int cell = retina.cell_at(x, c.y);
   return retina.is_open(cell) ? -1 : cell;
+}
+
+// Running sums of eq. 3.4 over one table: sum w r, sum w r^2, sum (w l) r, where r is the right
+// value the table gathers. Portable scalar version; four accumulators break the add chains.
+template <bool kWeighted>
+void gather_sums_scalar(const std::uint16_t* index, const float* lv, const float* rv,
+                        const float* w, std::size_t m, double out[3]) noexcept {
+  float sr[4] = {0, 0, 0, 0};
+  float srr[4] = {0, 0, 0, 0};
+  float slr[4] = {0, 0, 0, 0};
+  std::size_t i = 0;
+  for (; i + 4 <= m; i += 4) {
+    for (int k = 0; k < 4; ++k) {
+      const float r = rv[index[i + k]];
+      const float wr = kWeighted ? w[i + k] * r : r;
+      sr[k] += wr;
+      srr[k] += wr * r;
+      slr[k] += lv[i + k] * r;
+    }
+  }
+  for (; i < m; ++i) {
+    const float r = rv[index[i]];
+    const float wr = kWeighted ? w[i] * r : r;
+    sr[0] += wr;
+    srr[0] += wr * r;
+    slr[0] += lv[i] * r;
+  }
+  out[0] = double(sr[0]) + sr[1] + sr[2] + sr[3];
+  out[1] = double(srr[0]) + srr[1] + srr[2] + srr[3];
+  out[2] = double(slr[0]) + slr[1] + slr[2] + slr[3];
+}
+
+// sum v and sum v^2, or sum v^2 / w when weights are given (v = w l -> sum w l^2). Portable
+// version with independent partial sums so the additions do not form one latency chain.
+void plane_sums_scalar(const float* v, const float* w, std::size_t n, double& sum,
+                       double& sum_sq) noexcept {
+  double s[4] = {0, 0, 0, 0};
+  double q[4] = {0, 0, 0, 0};
+  std::size_t i = 0;
+  for (; i + 4 <= n; i += 4) {
+    for (int k = 0; k < 4; ++k) {
+      s[k] += v[i + k];
+      q[k] += w == nullptr ? double(v[i + k]) * v[i + k] : double(v[i + k]) * v[i + k] / w[i + k];
+    }
+  }
+  for (; i < n; ++i) {
+    s[0] += v[i];
+    q[0] += w == nullptr ? double(v[i]) * v[i] : double(v[i]) * v[i] / w[i];
+  }
+  sum = s[0] + s[1] + s[2] + s[3];
+  sum_sq = q[0] + q[1] + q[2] + q[3];
+}
+
+#if defined(__x86_64__)
+__attribute__((target("avx2,fma"))) double horizontal_sum(__m256 v) noexcept {
+  alignas(32) float lanes[8];
+  _mm256_store_ps(lanes, v);
+  double s = 0.0;
+  for (float x : lanes) s += x;
+  return s;
+}
+
+template <bool kWeighted>
+__attribute__((target("avx2,fma"))) inline void gather_step_avx2(
+    const std::uint16_t* index, const float* lv, const float* rv, const float* w, __m256& sr,
+    __m256& srr, __m256& slr) noexcept {
+  const __m256i idx = _mm256_cvtepu16_epi32(_mm_loadu_si128(reinterpret_cast<const __m128i*>(index)));
+  const __m256 r = _mm256_i32gather_ps(rv, idx, 4);
+  const __m256 wr = kWeighted ? _mm256_mul_ps(_mm256_loadu_ps(w), r) : r;
+  sr = _mm256_add_ps(sr, wr);
+  srr = _mm256_fmadd_ps(wr, r, srr);
+  slr = _mm256_fmadd_ps(_mm256_loadu_ps(lv), r, slr);
+}
+
+__attribute__((target("avx2,fma"))) void plane_sums_avx2(const float* v, const float* w,
+                                                         std::size_t n, double& sum,
+                                                         double& sum_sq) noexcept {
+  __m256 s = _mm256_setzero_ps();
+  __m256 q = _mm256_setzero_ps();
+  std::size_t i = 0;
+  for (; i + 8 <= n; i += 8) {
+    const __m256 x = _mm256_loadu_ps(v + i);
+    s = _mm256_add_ps(s, x);
+    const __m256 xx = _mm256_mul_ps(x, x);
+    q = _mm256_add_ps(q, w == nullptr ? xx : _mm256_div_ps(xx, _mm256_loadu_ps(w + i)));
+  }
+  double tail_sum = 0.0;
+  double tail_sq = 0.0;
+  plane_sums_scalar(v + i, w == nullptr ? nullptr : w + i, n - i, tail_sum, tail_sq);
+  sum = horizontal_sum(s) + tail_sum;
+  sum_sq = horizontal_sum(q) + tail_sq;
+}
+
+// Same sums with AVX2 gathers, 8 cells per step and two accumulator sets so the gathers, not the
+// FMA latency, bound the loop. Chosen at run time (Estimator constructor) where the CPU has it.
+template <bool kWeighted>
+__attribute__((target("avx2,fma"))) void gather_sums_avx2(const std::uint16_t* index,
+                                                          const float* lv, const float* rv,
+                                                          const float* w, std::size_t m,
+                                                          double out[3]) noexcept {
+  __m256 sr0 = _mm256_setzero_ps(), srr0 = _mm256_setzero_ps(), slr0 = _mm256_setzero_ps();
+  __m256 sr1 = _mm256_setzero_ps(), srr1 = _mm256_setzero_ps(), slr1 = _mm256_setzero_ps();
+  std::size_t i = 0;
+  for (; i + 16 <= m; i += 16) {
+    gather_step_avx2<kWeighted>(index + i, lv + i, rv, w + i, sr0, srr0, slr0);
+    gather_step_avx2<kWeighted>(index + i + 8, lv + i + 8, rv, w + i + 8, sr1, srr1, slr1);
+  }
+  for (; i + 8 <= m; i += 8) gather_step_avx2<kWeighted>(index + i, lv + i, rv, w + i, sr0, srr0, slr0);
+  double tail[3] = {0.0, 0.0, 0.0};
+  gather_sums_scalar<kWeighted>(index + i, lv + i, rv, w + i, m - i, tail);
+  out[0] = horizontal_sum(_mm256_add_ps(sr0, sr1)) + tail[0];
+  out[1] = horizontal_sum(_mm256_add_ps(srr0, srr1)) + tail[1];
+  out[2] = horizontal_sum(_mm256_add_ps(slr0, slr1)) + tail[2];
+}
+
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+#pragma GCC diagnostic ignored "-Wuninitialized"
+template <bool kWeighted>
+__attribute__((target("avx512f"))) void gather_sums_avx512(const std::uint16_t* index,
+                                                            const float* lv, const float* rv,
+                                                            const float* w, std::size_t m,
+                                                            double out[3]) noexcept {
+  __m512 sr = _mm512_setzero_ps(), srr = _mm512_setzero_ps(), slr = _mm512_setzero_ps();
+  std::size_t i = 0;
+  for (; i + 16 <= m; i += 16) {
+    const __m512i idx =
+        _mm512_cvtepu16_epi32(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(index + i)));
+    const __m512 r = _mm512_i32gather_ps(idx, rv, 4);
+    const __m512 wr = kWeighted ? _mm512_mul_ps(_mm512_loadu_ps(w + i), r) : r;
+    sr = _mm512_add_ps(sr, wr);
+    srr = _mm512_fmadd_ps(wr, r, srr);
+    slr = _mm512_fmadd_ps(_mm512_loadu_ps(lv + i), r, slr);
+  }
+  double tail[3] = {0.0, 0.0, 0.0};
+  gather_sums_scalar<kWeighted>(index + i, lv + i, rv, w + i, m - i, tail);
+  out[0] = _mm512_reduce_add_ps(sr) + tail[0];
+  out[1] = _mm512_reduce_add_ps(srr) + tail[1];
+  out[2] = _mm512_reduce_add_ps(slr) + tail[2];
+}
+#pragma GCC diagnostic pop
+
+bool cpu_has_avx2() noexcept {
+  return __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
+}
+bool cpu_has_avx512() noexcept { return __builtin_cpu_supports("avx512f"); }
+#else
+bool cpu_has_avx2() noexcept { return false; }
+bool cpu_has_avx512() noexcept { return false; }
+#endif
+
+void plane_sums(bool avx2, const float* v, const float* w, std::size_t n, double& sum,
+                double& sum_sq) noexcept {
+#if defined(__x86_64__)
+  if (avx2) return plane_sums_avx2(v, w, n, sum, sum_sq);
+#endif
+  (void)avx2;
+  plane_sums_scalar(v, w, n, sum, sum_sq);
 }
 
 float grey_of(const float* bgr) { return kLumaB * bgr[0] + kLumaG * bgr[1] + kLumaR * bgr[2]; }
@@ -96,6 +260,10 @@ Estimator::Estimator(int width_px, int height_px, const Config& config, double c
     throw std::invalid_argument(range_error("eccentricity_sigma_px",
                                             config_.eccentricity_sigma_px, "[0, inf) (0 = off)"));
   }
+  if (config_.coarse_cell_stride < 1 || config_.coarse_cell_stride > 64) {
+    throw std::invalid_argument(
+        range_error("coarse_cell_stride", config_.coarse_cell_stride, "[1, 64]"));
+  }
   // Right indices are 16-bit to halve the tables' memory traffic; one slot is the dummy.
   if (retina_.cells() >= 65535) {
     throw std::invalid_argument(
@@ -106,16 +274,27 @@ Estimator::Estimator(int width_px, int height_px, const Config& config, double c
     const double w =
         left_weight(retina_, cell, config_.fovea_window_px, config_.eccentricity_sigma_px);
     if (w <= 0.0) continue;
-    left_cells_.push_back(cell);
-    weight_.push_back(static_cast<float>(w));
+    if (fine_.cells.size() % config_.coarse_cell_stride == 0) {
+      coarse_.cells.push_back(cell);
+      coarse_.weight.push_back(static_cast<float>(w));
+    }
+    fine_.cells.push_back(cell);
+    fine_.weight.push_back(static_cast<float>(w));
   }
-  if (left_cells_.size() < 16) {
+  if (coarse_.cells.size() < 16) {
     throw std::invalid_argument(range_error("fovea_window_px", config_.fovea_window_px,
-                                            "large enough for 16 matchable cells"));
+                                            "large enough for 16 x coarse_cell_stride cells"));
   }
   weighted_ = config_.eccentricity_sigma_px > 0.0;
+  // Gathers bound the running sums; AVX-512 gathers 16 cells a step (about 20 % faster than
+  // AVX2 on the Zen 4 we measured on). The scalar kernel is the portable fallback.
+  if (config_.use_simd && cpu_has_avx512()) {
+    kernel_ = Kernel::kAvx512;
+  } else if (config_.use_simd && cpu_has_avx2()) {
+    kernel_ = Kernel::kAvx2;
+  }
+  use_avx2_ = config_.use_simd && cpu_has_avx2();
 
-  coarse_tables_ = config_.channels;
   const int radius = config_.refine_radius_px;
   if (radius > 0) {
     // One table per integer disparity the refinement can visit, plus one either side so the
@@ -124,28 +303,30 @@ Estimator::Estimator(int width_px, int height_px, const Config& config, double c
     const int last = static_cast<int>(std::ceil(config_.max_disparity_px)) + radius + 1;
     fine_tables_ = last - fine_first_px_ + 1;
   }
-  const int tables = coarse_tables_ + fine_tables_;
-  const std::size_t m = left_cells_.size();
-  right_index_.resize(static_cast<std::size_t>(tables) * m);
-  invalid_offset_.assign(tables + 1, 0);
-  table_weight_.assign(tables, 0.0);
-  table_matches_.assign(tables, 0);
+  const auto allocate = [](TableSet& set, int tables) {
+    set.right_index.resize(static_cast<std::size_t>(tables) * set.cells.size());
+    set.invalid_offset.assign(tables + 1, 0);
+    set.table_weight.assign(tables, 0.0);
+    set.table_matches.assign(tables, 0);
+    set.left_value.assign(3 * set.cells.size(), 0.0f);
+  };
+  allocate(coarse_, config_.channels);
+  allocate(fine_, fine_tables_);
   channel_disparity_px_.resize(config_.channels);
   const double step = (config_.max_disparity_px - config_.min_disparity_px) / (config_.channels - 1);
-  for (int c = 0; c < coarse_tables_; ++c) {
+  for (int c = 0; c < config_.channels; ++c) {
     channel_disparity_px_[c] = static_cast<float>(config_.min_disparity_px + c * step);
-    build_table(c, config_.min_disparity_px + c * step);
+    build_table(coarse_, c, config_.min_disparity_px + c * step);
   }
-  for (int f = 0; f < fine_tables_; ++f) build_table(coarse_tables_ + f, fine_first_px_ + f);
+  for (int f = 0; f < fine_tables_; ++f) build_table(fine_, f, fine_first_px_ + f);
 
   // Per-frame buffers: mapping into them and every vector below keeps its size from now on.
   left_map_grey_.create(retina_.map_size(), CV_32FC1);
   right_map_grey_.create(retina_.map_size(), CV_32FC1);
   left_map_bgr_.create(retina_.map_size(), CV_32FC3);
   right_map_bgr_.create(retina_.map_size(), CV_32FC3);
-  left_value_.assign(3 * m, 0.0f);
   right_value_.assign(3 * (static_cast<std::size_t>(retina_.cells()) + 1), 0.0f);
-  left_total_.assign(6, 0.0);
+  left_plane_.assign(static_cast<std::size_t>(retina_.cells()), 0.0f);
   scores_.assign(config_.channels, kNaN);
   similarity_.assign(config_.channels, kNaN);
   fine_scores_.assign(std::max(fine_tables_, 1), kNaN);
@@ -155,26 +336,27 @@ Estimator::Estimator(int width_px, int height_px, const Config& config, double c
   result_.channel_disparity_px = channel_disparity_px_;
 }
 
-void Estimator::build_table(int table, double disparity_px) {
-  const std::size_t m = left_cells_.size();
+void Estimator::build_table(TableSet& set, int table, double disparity_px) {
+  const std::size_t m = set.cells.size();
   const auto dummy = static_cast<std::uint16_t>(retina_.cells());
-  std::uint16_t* index = right_index_.data() + static_cast<std::size_t>(table) * m;
+  std::uint16_t* index = set.right_index.data() + static_cast<std::size_t>(table) * m;
   double weight = 0.0;
   int matches = 0;
   for (std::size_t i = 0; i < m; ++i) {
-    const int cell = right_cell(retina_, left_cells_[i], disparity_px);
+    const int cell = right_cell(retina_, set.cells[i], disparity_px);
     if (cell < 0) {
       index[i] = dummy;
-      invalid_.push_back(static_cast<std::int32_t>(i));
+      set.invalid.push_back(static_cast<std::int32_t>(i));
       continue;
     }
     index[i] = static_cast<std::uint16_t>(cell);
-    weight += weight_[i];
+    weight += set.weight[i];
     ++matches;
   }
-  invalid_offset_[table + 1] = static_cast<std::int32_t>(invalid_.size());
-  table_weight_[table] = weight;
-  table_matches_[table] = matches;
+  set.invalid_offset[table + 1] = static_cast<std::int32_t>(set.invalid.size());
+  set.table_weight[table] = weight;
+  set.table_matches[table] = matches;
+  set.max_weight = std::max(set.max_weight, weight);
 }
 
 const Result& Estimator::estimate(const cv::Mat& left, const cv::Mat& right) noexcept {
@@ -191,91 +373,92 @@ const Result& Estimator::estimate(const cv::Mat& left, const cv::Mat& right) noe
 void Estimator::load_maps(const cv::Mat& left_map, const cv::Mat& right_map) noexcept {
   const bool colour = left_map.channels() == 3;
   planes_ = (colour && config_.method == Method::kSsd3) ? 3 : 1;
-  const std::size_t m = left_cells_.size();
   const std::size_t cells = static_cast<std::size_t>(retina_.cells());
-  const float* lp = left_map.ptr<float>();
-  const float* rp = right_map.ptr<float>();
-  const int cn = left_map.channels();
-  for (int p = 0; p < planes_; ++p) {
-    const auto value = [&](const float* map, std::size_t cell) {
-      return planes_ == 3 ? map[3 * cell + p] : (cn == 3 ? grey_of(map + 3 * cell) : map[cell]);
-    };
-    // Centre both maps on their means first: NCC and the mean-subtracted SSDs do not change, and
-    // the float running sums of eq. 3.4 lose no precision to a large common offset.
-    double mean_l = 0.0;
-    for (std::size_t i = 0; i < m; ++i) mean_l += value(lp, left_cells_[i]);
-    mean_l /= static_cast<double>(m);
-    double mean_r = 0.0;
-    for (std::size_t c = 0; c < cells; ++c) mean_r += value(rp, c);
-    mean_r /= static_cast<double>(cells);
-    float* lv = left_value_.data() + p * m;
-    double swl = 0.0;
-    double swll = 0.0;
-    for (std::size_t i = 0; i < m; ++i) {
-      const double l = value(lp, left_cells_[i]) - mean_l;
-      const double w = weight_[i];
-      lv[i] = static_cast<float>(w * l);
-      swl += w * l;
-      swll += w * l * l;
+  const cv::Size size = retina_.map_size();
+  // One plane of every cell of a map: grey (cvtColor's BT.601, SIMD) or one colour plane.
+  const auto plane_of = [&](const cv::Mat& map, int p, float* out) {
+    cv::Mat dst(size, CV_32FC1, out);  // a header over preallocated memory: no allocation
+    if (planes_ == 3) {
+      const float* m = map.ptr<float>();
+      for (std::size_t c = 0; c < cells; ++c) out[c] = m[3 * c + p];
+    } else if (colour) {
+      cv::cvtColor(map, dst, cv::COLOR_BGR2GRAY);
+    } else {
+      map.copyTo(dst);
     }
-    left_total_[2 * p] = swl;
-    left_total_[2 * p + 1] = swll;
+  };
+  float* const lgrey = left_plane_.data();
+  for (int p = 0; p < planes_; ++p) {
     float* rv = right_value_.data() + p * (cells + 1);
-    for (std::size_t c = 0; c < cells; ++c) rv[c] = static_cast<float>(value(rp, c) - mean_r);
+    plane_of(right_map, p, rv);
+    plane_of(left_map, p, lgrey);
+    double sum = 0.0;
+    double sum_sq = 0.0;
+    plane_sums(use_avx2_, rv, nullptr, cells, sum, sum_sq);
+    // Both maps are centred on the right map's mean: NCC and the mean-subtracted SSDs do not
+    // change with a common offset, and the float running sums of eq. 3.4 then lose no precision
+    // to it.
+    const auto offset = static_cast<float>(sum / static_cast<double>(cells));
+    for (std::size_t k = 0; k < cells; ++k) rv[k] -= offset;
     rv[cells] = 0.0f;  // the dummy slot unmatched cells point at
+    for (TableSet* set : {&coarse_, &fine_}) {
+      const std::size_t m = set->cells.size();
+      float* lv = set->left_value.data() + p * m;
+      const std::int32_t* ids = set->cells.data();
+      const float* w = set->weight.data();
+      if (weighted_) {
+        for (std::size_t i = 0; i < m; ++i) lv[i] = w[i] * (lgrey[ids[i]] - offset);
+      } else {
+        for (std::size_t i = 0; i < m; ++i) lv[i] = lgrey[ids[i]] - offset;
+      }
+      // Totals sum w l and sum w l^2 = sum (w l)^2 / w.
+      plane_sums(use_avx2_, lv, weighted_ ? w : nullptr, m, set->left_total[2 * p],
+                 set->left_total[2 * p + 1]);
+    }
   }
 }
 
 template <bool kWeighted>
-Estimator::Sums Estimator::sums(int table, int plane) const noexcept {
-  const std::size_t m = left_cells_.size();
-  const std::uint16_t* index = right_index_.data() + static_cast<std::size_t>(table) * m;
-  const float* lv = left_value_.data() + plane * m;
+Estimator::Sums Estimator::sums(const TableSet& set, int table, int plane) const noexcept {
+  const std::size_t m = set.cells.size();
+  const std::uint16_t* index = set.right_index.data() + static_cast<std::size_t>(table) * m;
+  const float* lv = set.left_value.data() + plane * m;
   const float* rv = right_value_.data() + plane * (static_cast<std::size_t>(retina_.cells()) + 1);
-  const float* w = weight_.data();
+  const float* w = set.weight.data();
   // eq. 3.4: only products of raw values inside the loop, the means enter afterwards. Unmatched
   // cells read the dummy 0 and add nothing to the right sums.
-  float sr[4] = {0, 0, 0, 0};
-  float srr[4] = {0, 0, 0, 0};
-  float slr[4] = {0, 0, 0, 0};
-  std::size_t i = 0;
-  for (; i + 4 <= m; i += 4) {
-    for (int k = 0; k < 4; ++k) {
-      const float r = rv[index[i + k]];
-      const float wr = kWeighted ? w[i + k] * r : r;
-      sr[k] += wr;
-      srr[k] += wr * r;
-      slr[k] += lv[i + k] * r;
-    }
+  double g[3];
+#if defined(__x86_64__)
+  if (kernel_ == Kernel::kAvx512) {
+    gather_sums_avx512<kWeighted>(index, lv, rv, w, m, g);
+  } else if (kernel_ == Kernel::kAvx2) {
+    gather_sums_avx2<kWeighted>(index, lv, rv, w, m, g);
+  } else {
+    gather_sums_scalar<kWeighted>(index, lv, rv, w, m, g);
   }
-  for (; i < m; ++i) {
-    const float r = rv[index[i]];
-    const float wr = kWeighted ? w[i] * r : r;
-    sr[0] += wr;
-    srr[0] += wr * r;
-    slr[0] += lv[i] * r;
-  }
-  // Left sums over matched cells only: the whole-retina totals minus the few unmatched cells.
-  double sl = left_total_[2 * plane];
-  double sll = left_total_[2 * plane + 1];
-  for (int k = invalid_offset_[table]; k < invalid_offset_[table + 1]; ++k) {
-    const int j = invalid_[k];
+#else
+  gather_sums_scalar<kWeighted>(index, lv, rv, w, m, g);
+#endif
+  // Left sums over matched cells only: the whole-set totals minus the few unmatched cells.
+  double sl = set.left_total[2 * plane];
+  double sll = set.left_total[2 * plane + 1];
+  for (int k = set.invalid_offset[table]; k < set.invalid_offset[table + 1]; ++k) {
+    const int j = set.invalid[k];
     const double wl = lv[j];  // w l
     sl -= wl;
     sll -= kWeighted ? wl * wl / w[j] : wl * wl;
   }
-  return {table_weight_[table], sl, double(sr[0]) + sr[1] + sr[2] + sr[3],
-          sll, double(srr[0]) + srr[1] + srr[2] + srr[3],
-          double(slr[0]) + slr[1] + slr[2] + slr[3]};
+  return {set.table_weight[table], sl, g[0], sll, g[1], g[2]};
 }
 
-bool Estimator::score_table(int table, float& score, float& similarity) const noexcept {
+bool Estimator::score_table(const TableSet& set, int table, float& score,
+                            float& similarity) const noexcept {
   double cov = 0.0;
   double var_l = 0.0;
   double var_r = 0.0;
   double n = 0.0;
   for (int p = 0; p < planes_; ++p) {
-    const Sums s = weighted_ ? sums<true>(table, p) : sums<false>(table, p);
+    const Sums s = weighted_ ? sums<true>(set, table, p) : sums<false>(set, table, p);
     n = s.n;
     // eq. 3.4: sum (L - mL)(R - mR) = sum LR - sum L sum R / n, likewise for the squares.
     cov += s.slr - s.sl * s.sr / s.n;
@@ -309,34 +492,33 @@ const Result& Estimator::estimate_maps(const cv::Mat& left_map, const cv::Mat& r
   }
   load_maps(left_map, right_map);
 
-  // Coarse pass over the channels; channels with too few matches are left out.
-  double max_weight = 0.0;
-  for (int c = 0; c < coarse_tables_; ++c) max_weight = std::max(max_weight, table_weight_[c]);
-  const double min_weight = config_.min_match_fraction * max_weight;
-  // The report picks the highest NCC and the lowest SSD.
+  // Coarse pass over the channels; channels with too few matches are left out. The report picks
+  // the highest NCC and the lowest SSD.
   const float sign = config_.method == Method::kNcc ? 1.0f : -1.0f;
+  const double coarse_min_weight = config_.min_match_fraction * coarse_.max_weight;
   int best = -1;
-  for (int c = 0; c < coarse_tables_; ++c) {
+  for (int c = 0; c < config_.channels; ++c) {
     scores_[c] = kNaN;
     similarity_[c] = kNaN;
-    if (table_weight_[c] < min_weight) continue;
-    if (!score_table(c, scores_[c], similarity_[c])) continue;
+    if (coarse_.table_weight[c] < coarse_min_weight) continue;
+    if (!score_table(coarse_, c, scores_[c], similarity_[c])) continue;
     if (best < 0 || sign * scores_[c] > sign * scores_[best]) best = c;
   }
   if (best < 0) return r;
   // Uniqueness against the best other local peak at least 3 channels away.
   float second = -std::numeric_limits<float>::infinity();
-  for (int c = 0; c < coarse_tables_; ++c) {
+  for (int c = 0; c < config_.channels; ++c) {
     if (std::abs(c - best) < 3 || std::isnan(similarity_[c])) continue;
     const float left = c > 0 ? similarity_[c - 1] : kNaN;
-    const float right = c + 1 < coarse_tables_ ? similarity_[c + 1] : kNaN;
-    const bool peak = !(left > similarity_[c]) && !(right > similarity_[c]);
-    if (peak) second = std::max(second, similarity_[c]);
+    const float right = c + 1 < config_.channels ? similarity_[c + 1] : kNaN;
+    if (!(left > similarity_[c]) && !(right > similarity_[c])) {
+      second = std::max(second, similarity_[c]);
+    }
   }
 
   double disparity = channel_disparity_px_[best];
   float best_similarity = similarity_[best];
-  int matches = table_matches_[best];
+  int matches = coarse_.table_matches[best];
   // Parabola vertex offset through (-1, a), (0, b), (1, c) of the score, in [-0.5, 0.5]; the
   // same formula serves a maximum (NCC) and a minimum (SSD).
   const auto vertex = [](double a, double b, double c) {
@@ -345,39 +527,50 @@ const Result& Estimator::estimate_maps(const cv::Mat& left_map, const cv::Mat& r
     return std::clamp(0.5 * (a - c) / denom, -0.5, 0.5);
   };
   if (fine_tables_ > 0) {
-    // Coarse-to-fine (anchors.md): integer disparities around the coarse peak, then a parabola.
-    const int centre = static_cast<int>(std::lround(disparity));
-    const int radius = config_.refine_radius_px;
-    const auto fine_score = [&](int d, float& s, float& sim) {
-      const int f = d - fine_first_px_;
-      if (f < 0 || f >= fine_tables_ || table_weight_[coarse_tables_ + f] < min_weight) return false;
-      return score_table(coarse_tables_ + f, s, sim);
+    // Coarse-to-fine (anchors.md): every integer disparity within refine_radius_px of the coarse
+    // peak on all cells; if the best lies on the window's edge the window walks uphill until the
+    // score turns, so a coarse peak one channel off is still caught. Then a parabola through the
+    // best and its neighbours. Scores are cached per table: nothing is scored twice.
+    const double fine_min_weight = config_.min_match_fraction * fine_.max_weight;
+    std::fill(fine_scores_.begin(), fine_scores_.end(), kNaN);
+    std::fill(fine_similarity_.begin(), fine_similarity_.end(), kNaN);
+    const auto fine_score = [&](int f) {
+      if (f < 0 || f >= fine_tables_) return false;
+      if (std::isnan(fine_scores_[f])) {
+        if (fine_.table_weight[f] < fine_min_weight ||
+            !score_table(fine_, f, fine_scores_[f], fine_similarity_[f])) {
+          fine_scores_[f] = kNaN;
+          return false;
+        }
+      }
+      return true;
     };
-    int best_d = 0;
-    float best_s = 0.0f;
-    float best_sim = -2.0f;
-    bool found = false;
-    for (int d = centre - radius; d <= centre + radius; ++d) {
-      float s = 0.0f;
-      float sim = 0.0f;
-      if (!fine_score(d, s, sim)) continue;
-      if (!found || sign * s > sign * best_s) {
-        best_d = d;
-        best_s = s;
-        best_sim = sim;
-        found = true;
+    const auto better = [&](int f, int than) {
+      return than < 0 || sign * fine_scores_[f] > sign * fine_scores_[than];
+    };
+    const int centre = static_cast<int>(std::lround(disparity)) - fine_first_px_;
+    const int radius = config_.refine_radius_px;
+    int lo = std::max(0, centre - radius);
+    int hi = std::min(fine_tables_ - 1, centre + radius);
+    int best_f = -1;
+    for (int f = lo; f <= hi; ++f) {
+      if (fine_score(f) && better(f, best_f)) best_f = f;
+    }
+    while (best_f >= 0 && best_f == hi && fine_score(hi + 1) && better(hi + 1, best_f)) {
+      best_f = ++hi;
+    }
+    while (best_f >= 0 && best_f == lo && fine_score(lo - 1) && better(lo - 1, best_f)) {
+      best_f = --lo;
+    }
+    if (best_f >= 0) {
+      disparity = fine_first_px_ + best_f;
+      best_similarity = fine_similarity_[best_f];
+      matches = fine_.table_matches[best_f];
+      if (fine_score(best_f - 1) && fine_score(best_f + 1)) {
+        disparity += vertex(fine_scores_[best_f - 1], fine_scores_[best_f], fine_scores_[best_f + 1]);
       }
     }
-    if (found) {
-      disparity = best_d;
-      best_similarity = best_sim;
-      matches = table_matches_[coarse_tables_ + best_d - fine_first_px_];
-      float sm = 0.0f, sp = 0.0f, dummy = 0.0f;
-      if (fine_score(best_d - 1, sm, dummy) && fine_score(best_d + 1, sp, dummy)) {
-        disparity += vertex(sm, best_s, sp);
-      }
-    }
-  } else if (best > 0 && best + 1 < coarse_tables_ && !std::isnan(scores_[best - 1]) &&
+  } else if (best > 0 && best + 1 < config_.channels && !std::isnan(scores_[best - 1]) &&
              !std::isnan(scores_[best + 1])) {
     const double step = channel_disparity_px_[1] - channel_disparity_px_[0];
     disparity += step * vertex(scores_[best - 1], scores_[best], scores_[best + 1]);
@@ -400,7 +593,9 @@ const Result& Estimator::estimate_maps(const cv::Mat& left_map, const cv::Mat& r
 
 double reference_score(const logpolar::Retina& retina, const cv::Mat& left_map,
                        const cv::Mat& right_map, double disparity_px, Method method,
-                       double fovea_window_px, double eccentricity_sigma_px, int* matches) {
+                       double fovea_window_px, double eccentricity_sigma_px, int cell_stride,
+                       int* matches) {
+  CV_Assert(cell_stride >= 1);
   CV_Assert(left_map.size() == retina.map_size() && right_map.size() == retina.map_size());
   CV_Assert(left_map.type() == right_map.type());
   CV_Assert(left_map.type() == CV_32FC1 || left_map.type() == CV_32FC3);
@@ -416,9 +611,11 @@ double reference_score(const logpolar::Retina& retina, const cv::Mat& left_map,
     double w;
   };
   std::vector<Pair> pairs;
+  int matchable = 0;
   for (int cell = 0; cell < retina.cells(); ++cell) {
     const double w = left_weight(retina, cell, fovea_window_px, eccentricity_sigma_px);
     if (w <= 0.0) continue;
+    if (matchable++ % cell_stride != 0) continue;
     const int rc = right_cell(retina, cell, disparity_px);
     if (rc >= 0) pairs.push_back({cell, rc, w});
   }

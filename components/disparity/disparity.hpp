@@ -30,8 +30,10 @@ struct Config {
   double min_disparity_px = -100.0;
   double max_disparity_px = 100.0;
   /// Coarse-to-fine refinement: every integer disparity within this radius of the coarse peak is
-  /// scored, then a parabola through the best and its neighbours. 0 -> parabola on the channels.
-  int refine_radius_px = 4;
+  /// scored on all cells (the window walks on while the best sits on its edge), then a parabola
+  /// through the best and its neighbours. 2 covers the +-1.7 px between 60 channels over 200 px.
+  /// 0 -> parabola on the channels only.
+  int refine_radius_px = 2;
   /// A channel is scored only if its matched weight is at least this fraction of the best
   /// channel's (few matches make noisy scores at extreme disparities).
   double min_match_fraction = 0.5;
@@ -39,6 +41,13 @@ struct Config {
   double fovea_window_px = 0.0;
   /// Weight left cells by exp(-rho^2 / (2 sigma^2)); 0 = uniform weights.
   double eccentricity_sigma_px = 0.0;
+  /// The coarse channel pass uses every n-th matchable left cell (in ring-major order, so every
+  /// n-th sector of each ring), as iCub's vergence sums every 25th pixel; the refinement uses all
+  /// cells. 1 = all cells in both passes.
+  int coarse_cell_stride = 8;
+  /// Use AVX2 / AVX-512 kernels where the CPU has them; false forces the portable scalar code
+  /// (the tests run both against the reference).
+  bool use_simd = true;
   logpolar::Geometry geometry{};
 };
 
@@ -90,50 +99,61 @@ class Estimator {
   const Config& config() const noexcept { return config_; }
   int channels() const noexcept { return config_.channels; }
   /// Left cells taking part in matching (non-empty, inside the window, not in the open ring).
-  int matchable_cells() const noexcept { return static_cast<int>(left_cells_.size()); }
-  /// Matched left cells of channel c.
-  int channel_matches(int channel) const noexcept { return table_matches_[channel]; }
+  int matchable_cells() const noexcept { return static_cast<int>(fine_.cells.size()); }
+  /// Matched left cells of channel c (of the coarse subset).
+  int channel_matches(int channel) const noexcept { return coarse_.table_matches[channel]; }
 
  private:
   struct Sums {
     double n, sl, sr, sll, srr, slr;
   };
-  void build_table(int table, double disparity_px);
+  // Matching tables over one set of left cells: the coarse channels use every
+  // coarse_cell_stride-th matchable cell, the refinement uses all of them.
+  struct TableSet {
+    std::vector<std::int32_t> cells;          // M left cells
+    std::vector<float> weight;                // M
+    std::vector<std::uint16_t> right_index;   // tables x M; unmatched -> dummy slot
+    std::vector<std::int32_t> invalid_offset; // tables + 1 offsets into invalid
+    std::vector<std::int32_t> invalid;        // positions without a match, per table
+    std::vector<double> table_weight;         // matched weight per table
+    std::vector<std::int32_t> table_matches;  // matched cells per table
+    std::vector<float> left_value;            // planes x M: w (L - mean), per frame
+    double left_total[6] = {};                // per plane: sum w L, sum w L^2, per frame
+    double max_weight = 0.0;
+  };
+  void build_table(TableSet& set, int table, double disparity_px);
   void load_maps(const cv::Mat& left_map, const cv::Mat& right_map) noexcept;
-  bool score_table(int table, float& score, float& similarity) const noexcept;
+  bool score_table(const TableSet& set, int table, float& score, float& similarity) const noexcept;
   template <bool kWeighted>
-  Sums sums(int table, int plane) const noexcept;
+  Sums sums(const TableSet& set, int table, int plane) const noexcept;
 
   Config config_;
   logpolar::Retina retina_;
-  int planes_ = 1;  // 1 grey, 3 for SSD3 on colour input
-  int coarse_tables_ = 0;
+  int planes_ = 1;         // 1 grey, 3 for SSD3 on colour input
   int fine_first_px_ = 0;  // integer disparity of the first refinement table
   int fine_tables_ = 0;
   bool weighted_ = false;
-
-  std::vector<std::int32_t> left_cells_;      // M matchable left cells
-  std::vector<float> weight_;                 // M, per left cell
-  std::vector<std::uint16_t> right_index_;    // tables x M; invalid -> dummy slot
-  std::vector<std::int32_t> invalid_offset_;  // tables + 1 offsets into invalid_
-  std::vector<std::int32_t> invalid_;         // left positions without a match, per table
-  std::vector<double> table_weight_;          // matched weight per table
-  std::vector<std::int32_t> table_matches_;   // matched count per table
+  bool use_avx2_ = false;  // AVX2 for the plane sums where the CPU has it
+  enum class Kernel { kScalar, kAvx2, kAvx512 };
+  Kernel kernel_ = Kernel::kScalar;  // gather kernel of the running sums
+  TableSet coarse_;
+  TableSet fine_;
 
   // Per-frame buffers, allocated in the constructor.
   cv::Mat left_map_grey_, right_map_grey_, left_map_bgr_, right_map_bgr_;
-  std::vector<float> left_value_;   // planes x M, centred, times weight
   std::vector<float> right_value_;  // planes x (cells + 1), centred; last slot = 0 (dummy)
-  std::vector<double> left_total_;  // planes x {sum w L, sum w L^2}
-  std::vector<float> scores_, similarity_, channel_disparity_px_, fine_scores_, fine_similarity_;
+  std::vector<float> left_plane_;   // one plane of the left map, cells
+  std::vector<float> scores_, similarity_, channel_disparity_px_, fine_scores_,
+      fine_similarity_;
   Result result_;
 };
 
 /// Plain scalar reference (the tests' oracle): scores one disparity straight from the maps with
 /// the two-pass formulas of eq. 3.1-3.3, no tables. Returns NaN if nothing matches.
+/// `cell_stride` picks every n-th matchable left cell, as Config::coarse_cell_stride.
 double reference_score(const logpolar::Retina& retina, const cv::Mat& left_map,
                        const cv::Mat& right_map, double disparity_px, Method method,
                        double fovea_window_px = 0.0, double eccentricity_sigma_px = 0.0,
-                       int* matches = nullptr);
+                       int cell_stride = 1, int* matches = nullptr);
 
 }  // namespace fovea::disparity

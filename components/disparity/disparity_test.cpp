@@ -128,7 +128,8 @@ void expect_matches_reference(const Config& config) {
     int matches = 0;
     const double ref =
         reference_score(estimator.retina(), lm, rm, r.channel_disparity_px[c], config.method,
-                        config.fovea_window_px, config.eccentricity_sigma_px, &matches);
+                        config.fovea_window_px, config.eccentricity_sigma_px,
+                        config.coarse_cell_stride, &matches);
     EXPECT_EQ(matches, estimator.channel_matches(c)) << "channel " << c;
     if (config.method == Method::kNcc) {
       EXPECT_NEAR(r.scores[c], ref, 1e-4) << "channel " << c;
@@ -140,7 +141,12 @@ void expect_matches_reference(const Config& config) {
   EXPECT_GT(compared, 50);
 }
 
-TEST(Estimator, NccMatchesTheScalarReference) { expect_matches_reference({}); }
+TEST(Estimator, NccMatchesTheScalarReference) {
+  expect_matches_reference({});
+  Config all_cells;
+  all_cells.coarse_cell_stride = 1;
+  expect_matches_reference(all_cells);
+}
 TEST(Estimator, Ssd1MatchesTheScalarReference) {
   Config c;
   c.method = Method::kSsd1;
