@@ -13,3 +13,8 @@ if(FOVEA_BUILD_BENCH)
     SOURCES disparity_bench.cpp
     LIBS fovea_disparity_core)
 endif()
+
+# Writes the pictures of docs/: fovea_vision_figures /usr/share/doc/opencv-doc/examples/data docs
+add_executable(fovea_vision_figures figures.cpp)
+target_compile_options(fovea_vision_figures PRIVATE ${FOVEA_WARNINGS})
+target_link_libraries(fovea_vision_figures PRIVATE fovea_disparity_core)

@@ -303,12 +303,17 @@ Estimator::Estimator(int width_px, int height_px, const Config& config, double c
     const int last = static_cast<int>(std::ceil(config_.max_disparity_px)) + radius + 1;
     fine_tables_ = last - fine_first_px_ + 1;
   }
-  const auto allocate = [](TableSet& set, int tables) {
-    set.right_index.resize(static_cast<std::size_t>(tables) * set.cells.size());
+  const auto dummy = static_cast<std::uint16_t>(retina_.cells());
+  const auto allocate = [dummy](TableSet& set, int tables) {
+    // Rows padded to 16 cells with dummy entries (right value 0, left value 0, weight 0) so the
+    // SIMD kernels need no scalar tail.
+    set.padded = (set.cells.size() + 15) / 16 * 16;
+    set.weight.resize(set.padded, 0.0f);
+    set.right_index.assign(static_cast<std::size_t>(tables) * set.padded, dummy);
     set.invalid_offset.assign(tables + 1, 0);
     set.table_weight.assign(tables, 0.0);
     set.table_matches.assign(tables, 0);
-    set.left_value.assign(3 * set.cells.size(), 0.0f);
+    set.left_value.assign(3 * set.padded, 0.0f);
   };
   allocate(coarse_, config_.channels);
   allocate(fine_, fine_tables_);
@@ -339,7 +344,7 @@ Estimator::Estimator(int width_px, int height_px, const Config& config, double c
 void Estimator::build_table(TableSet& set, int table, double disparity_px) {
   const std::size_t m = set.cells.size();
   const auto dummy = static_cast<std::uint16_t>(retina_.cells());
-  std::uint16_t* index = set.right_index.data() + static_cast<std::size_t>(table) * m;
+  std::uint16_t* index = set.right_index.data() + static_cast<std::size_t>(table) * set.padded;
   double weight = 0.0;
   int matches = 0;
   for (std::size_t i = 0; i < m; ++i) {
@@ -403,7 +408,7 @@ void Estimator::load_maps(const cv::Mat& left_map, const cv::Mat& right_map) noe
     rv[cells] = 0.0f;  // the dummy slot unmatched cells point at
     for (TableSet* set : {&coarse_, &fine_}) {
       const std::size_t m = set->cells.size();
-      float* lv = set->left_value.data() + p * m;
+      float* lv = set->left_value.data() + p * set->padded;
       const std::int32_t* ids = set->cells.data();
       const float* w = set->weight.data();
       if (weighted_) {
@@ -420,7 +425,7 @@ void Estimator::load_maps(const cv::Mat& left_map, const cv::Mat& right_map) noe
 
 template <bool kWeighted>
 Estimator::Sums Estimator::sums(const TableSet& set, int table, int plane) const noexcept {
-  const std::size_t m = set.cells.size();
+  const std::size_t m = set.padded;
   const std::uint16_t* index = set.right_index.data() + static_cast<std::size_t>(table) * m;
   const float* lv = set.left_value.data() + plane * m;
   const float* rv = right_value_.data() + plane * (static_cast<std::size_t>(retina_.cells()) + 1);

@@ -111,13 +111,14 @@ class Estimator {
   // coarse_cell_stride-th matchable cell, the refinement uses all of them.
   struct TableSet {
     std::vector<std::int32_t> cells;          // M left cells
-    std::vector<float> weight;                // M
-    std::vector<std::uint16_t> right_index;   // tables x M; unmatched -> dummy slot
+    std::size_t padded = 0;                   // M rounded up to 16: the row length below
+    std::vector<float> weight;                // padded
+    std::vector<std::uint16_t> right_index;   // tables x padded; unmatched -> dummy slot
     std::vector<std::int32_t> invalid_offset; // tables + 1 offsets into invalid
     std::vector<std::int32_t> invalid;        // positions without a match, per table
     std::vector<double> table_weight;         // matched weight per table
     std::vector<std::int32_t> table_matches;  // matched cells per table
-    std::vector<float> left_value;            // planes x M: w (L - mean), per frame
+    std::vector<float> left_value;            // planes x padded: w (L - offset), per frame
     double left_total[6] = {};                // per plane: sum w L, sum w L^2, per frame
     double max_weight = 0.0;
   };

@@ -42,7 +42,7 @@ std::string number(double v, int decimals) {
 
 // "Nice" tick step for a span: 1, 2 or 5 times a power of ten, about `count` ticks.
 double tick_step(double span, int count) {
-  const double raw = span / count;
+  const double raw = span / std::max(count, 1);
   const double p = std::pow(10.0, std::floor(std::log10(raw)));
   for (double m : {1.0, 2.0, 5.0, 10.0}) {
     if (m * p >= raw) return m * p;
@@ -66,7 +66,7 @@ struct Panel {
     const cv::Scalar ink(40, 40, 40);
     const int font = cv::FONT_HERSHEY_SIMPLEX;
     const double xs = tick_step(x1 - x0, x_ticks);
-    for (double x = std::ceil(x0 / xs) * xs; x <= x1 + 1e-9; x += xs) {
+    for (double x = std::ceil(x0 / xs) * xs; x_ticks > 0 && x <= x1 + 1e-9; x += xs) {
       const cv::Point p = at(x, y0);
       cv::line(canvas, {p.x, box.y}, {p.x, box.y + box.height}, grid, 1);
       cv::line(canvas, p, {p.x, p.y + 5}, ink, 1);
@@ -108,7 +108,8 @@ void legend(cv::Mat& canvas, cv::Point origin, const std::vector<std::string>& n
   cv::rectangle(canvas, cv::Rect(origin.x, origin.y, 150, h), cv::Scalar(120, 120, 120), 1);
   for (std::size_t i = 0; i < names.size(); ++i) {
     const int y = origin.y + 16 + 20 * static_cast<int>(i);
-    cv::line(canvas, {origin.x + 8, y - 4}, {origin.x + 38, y - 4}, kColours[i % 3], 2, cv::LINE_AA);
+    cv::line(canvas, {origin.x + 8, y - 4}, {origin.x + 38, y - 4}, kColours[i % 3],
+             5 - 2 * static_cast<int>(i % 3), cv::LINE_AA);
     cv::putText(canvas, names[i], {origin.x + 46, y}, font, 0.45, cv::Scalar(40, 40, 40), 1,
                 cv::LINE_AA);
   }
@@ -189,9 +190,10 @@ cv::Mat plot_sweep(const std::vector<SweepRow>& rows, const std::string& title) 
       line.push_back(main.at(r.true_px, std::clamp(v, lo, hi)));
       err.push_back(error.at(r.true_px, std::clamp(v - r.true_px, -max_err, max_err)));
     }
-    cv::polylines(canvas, line, false, kColours[k], 1, cv::LINE_AA);
-    cv::polylines(canvas, err, false, kColours[k], 1, cv::LINE_AA);
-    for (const cv::Point& p : line) cv::circle(canvas, p, 2, kColours[k], cv::FILLED, cv::LINE_AA);
+    // Thick to thin so that coinciding curves all stay visible.
+    const int thickness = 5 - 2 * k;
+    cv::polylines(canvas, line, false, kColours[k], thickness, cv::LINE_AA);
+    cv::polylines(canvas, err, false, kColours[k], thickness, cv::LINE_AA);
   }
   legend(canvas, {main.box.x + 12, main.box.y + 12}, {"NCC", "SSD1", "SSD3"});
   cv::putText(canvas, title, {90, 32}, cv::FONT_HERSHEY_SIMPLEX, 0.6, cv::Scalar(20, 20, 20), 1,
@@ -236,7 +238,7 @@ cv::Mat plot_timing(const std::vector<TimingRow>& rows, const std::string& title
   for (const TimingRow& r : rows) top = std::max(top, r.per_estimate_us);
   top = std::max(1.0, top * 1.15);
   const Panel panel{{100, 50, 500, 380}, 0.0, static_cast<double>(rows.size()), 0.0, top};
-  panel.draw(canvas, "", "time per estimate [us]", 1, 8, 0);
+  panel.draw(canvas, "", "time per estimate [us]", 0, 8, 0);
   const int font = cv::FONT_HERSHEY_SIMPLEX;
   for (std::size_t i = 0; i < rows.size(); ++i) {
     const cv::Point a = panel.at(i + 0.2, 0.0);

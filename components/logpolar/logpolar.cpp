@@ -8,6 +8,10 @@
 #include <stdexcept>
 #include <string>
 
+#if defined(__x86_64__)
+#include <immintrin.h>
+#endif
+
 namespace fovea::logpolar {
 namespace {
 
@@ -19,6 +23,83 @@ std::string range_error(const char* name, T value, const char* range) {
   s << "logpolar::Retina: parameter '" << name << "' = " << value << " is out of range " << range;
   return s.str();
 }
+
+#if defined(__x86_64__)
+// Byte masks: kFirstBytes[n] keeps the first n of 16 bytes.
+struct ByteMasks {
+  alignas(16) std::uint8_t m[17][16];
+  constexpr ByteMasks() : m{} {
+    for (int n = 0; n <= 16; ++n) {
+      for (int i = 0; i < 16; ++i) m[n][i] = i < n ? 0xFF : 0x00;
+    }
+  }
+};
+constexpr ByteMasks kFirstBytes;
+
+// pshufb controls gathering the B and G (one register) or R bytes of the first n of 5 BGR pixels
+// into the low and high 8 bytes, so one psadbw sums a channel per half. 0x80 clears a byte.
+struct BgrShuffles {
+  alignas(16) std::uint8_t bg[6][16];
+  alignas(16) std::uint8_t r[6][16];
+  constexpr BgrShuffles() : bg{}, r{} {
+    for (int n = 0; n <= 5; ++n) {
+      for (int i = 0; i < 16; ++i) {
+        bg[n][i] = 0x80;
+        r[n][i] = 0x80;
+      }
+      for (int k = 0; k < n; ++k) {
+        bg[n][k] = static_cast<std::uint8_t>(3 * k);
+        bg[n][8 + k] = static_cast<std::uint8_t>(3 * k + 1);
+        r[n][k] = static_cast<std::uint8_t>(3 * k + 2);
+      }
+    }
+  }
+};
+constexpr BgrShuffles kBgrShuffles;
+
+// Sum of `len` bytes at p with 16-byte SAD steps (SSE2, in every x86-64). Runs of up to 16 px
+// take no loop iteration, so run ends cost no mispredicted branch. Reads up to 15 bytes past the
+// run: the caller guarantees they are inside the image buffer.
+inline std::uint32_t sum_bytes_sse2(const std::uint8_t* p, int len) noexcept {
+  const __m128i zero = _mm_setzero_si128();
+  __m128i acc = zero;
+  for (; len > 16; len -= 16, p += 16) {
+    acc = _mm_add_epi64(acc, _mm_sad_epu8(_mm_loadu_si128(reinterpret_cast<const __m128i*>(p)), zero));
+  }
+  const __m128i last = _mm_and_si128(_mm_loadu_si128(reinterpret_cast<const __m128i*>(p)),
+                                     _mm_load_si128(reinterpret_cast<const __m128i*>(kFirstBytes.m[len])));
+  acc = _mm_add_epi64(acc, _mm_sad_epu8(last, zero));
+  return static_cast<std::uint32_t>(_mm_cvtsi128_si32(acc) +
+                                    _mm_cvtsi128_si32(_mm_unpackhi_epi64(acc, acc)));
+}
+
+// Sums of B, G, R over `len` BGR pixels at p, 5 pixels (15 bytes) per step, two steps unrolled
+// so that runs of up to 10 px take no loop iteration. Reads up to 32 bytes past the run start of
+// the last step: the caller guarantees they are inside the image buffer.
+__attribute__((target("ssse3"))) inline void sum_bgr_ssse3(const std::uint8_t* p, int len,
+                                                           std::uint32_t out[3]) noexcept {
+  const __m128i zero = _mm_setzero_si128();
+  __m128i bg = zero;
+  __m128i r = zero;
+  const auto step = [&](const std::uint8_t* q, int n) __attribute__((target("ssse3"))) {
+    const __m128i v = _mm_loadu_si128(reinterpret_cast<const __m128i*>(q));
+    const __m128i cbg = _mm_load_si128(reinterpret_cast<const __m128i*>(kBgrShuffles.bg[n]));
+    const __m128i cr = _mm_load_si128(reinterpret_cast<const __m128i*>(kBgrShuffles.r[n]));
+    bg = _mm_add_epi64(bg, _mm_sad_epu8(_mm_shuffle_epi8(v, cbg), zero));
+    r = _mm_add_epi64(r, _mm_sad_epu8(_mm_shuffle_epi8(v, cr), zero));
+  };
+  for (; len > 10; len -= 10, p += 30) {
+    step(p, 5);
+    step(p + 15, 5);
+  }
+  const int first = std::min(len, 5);
+  step(p, first);
+  step(p + 15, len - first);
+  out[0] = static_cast<std::uint32_t>(_mm_cvtsi128_si32(bg));
+  out[1] = static_cast<std::uint32_t>(_mm_cvtsi128_si32(_mm_unpackhi_epi64(bg, bg)));
+  out[2] = static_cast<std::uint32_t>(_mm_cvtsi128_si32(r));
+}
+#endif
 
 }  // namespace
 
@@ -65,6 +146,9 @@ Retina::Retina(int width_px, int height_px, const Geometry& geometry, double cen
   fovea_rings_ = std::max(1, static_cast<int>(std::lround(rho_min_px_)));
   fovea_ring_width_px_ = rho_min_px_ / fovea_rings_;
   inv_log_k_ = 1.0 / std::log(log_factor_);
+#if defined(__x86_64__)
+  has_ssse3_ = __builtin_cpu_supports("ssse3");
+#endif
 
   const int n_cells = cells();
   const std::size_t n_pixels = static_cast<std::size_t>(width_px_) * height_px_;
@@ -167,10 +251,18 @@ bool Retina::map(const cv::Mat& image, cv::Mat& out) const noexcept {
   if (cn == 1) {
     for (int y = 0; y < height_px_; ++y) {
       const std::uint8_t* p = image.ptr<std::uint8_t>(y);
+      // The SIMD sums read up to 15 bytes past a run; only the last row has no memory after it.
+      const int simd_end = y + 1 < height_px_ ? width_px_ : width_px_ - 16;
       int x = 0;
       for (int r = row_first_run_[y]; r < row_first_run_[y + 1]; ++r) {
         const int end = runs[r].end_x;
         std::uint32_t s = 0;
+#if defined(__x86_64__)
+        if (end <= simd_end) {
+          s = sum_bytes_sse2(p + x, end - x);
+          x = end;
+        }
+#endif
         for (; x < end; ++x) s += p[x];
         o[runs[r].cell] += static_cast<float>(s);
       }
@@ -184,10 +276,23 @@ bool Retina::map(const cv::Mat& image, cv::Mat& out) const noexcept {
   } else {
     for (int y = 0; y < height_px_; ++y) {
       const std::uint8_t* p = image.ptr<std::uint8_t>(y);
+      // The SIMD sums read up to 32 bytes past a run start; only the last row has no memory
+      // after it.
+      const int simd_end = y + 1 < height_px_ ? width_px_ : width_px_ - 11;
       int x = 0;
       for (int r = row_first_run_[y]; r < row_first_run_[y + 1]; ++r) {
         const int end = runs[r].end_x;
         std::uint32_t s0 = 0, s1 = 0, s2 = 0;
+#if defined(__x86_64__)
+        if (has_ssse3_ && end <= simd_end) {
+          std::uint32_t sums[3];
+          sum_bgr_ssse3(p + 3 * x, end - x, sums);
+          s0 = sums[0];
+          s1 = sums[1];
+          s2 = sums[2];
+          x = end;
+        }
+#endif
         for (; x < end; ++x) {
           s0 += p[3 * x];
           s1 += p[3 * x + 1];

@@ -104,6 +104,7 @@ class Retina {
   double centre_y_px_;
   double fovea_ring_width_px_;
   double inv_log_k_;
+  bool has_ssse3_ = false;  // SIMD run sums for BGR8
 
   std::vector<std::int32_t> cell_of_pixel_;  // W*H
   std::vector<Run> runs_;                    // row-major runs of equal cell
