@@ -143,6 +143,9 @@ void expect_matches_reference(const Config& config) {
 
 TEST(Estimator, NccMatchesTheScalarReference) {
   expect_matches_reference({});
+  Config portable;
+  portable.use_simd = false;
+  expect_matches_reference(portable);
   Config all_cells;
   all_cells.coarse_cell_stride = 1;
   expect_matches_reference(all_cells);
@@ -162,6 +165,8 @@ TEST(Estimator, WeightedAndWindowedPathsMatchTheScalarReference) {
   c.eccentricity_sigma_px = 60.0;
   expect_matches_reference(c);
   c.method = Method::kSsd3;
+  expect_matches_reference(c);
+  c.use_simd = false;
   expect_matches_reference(c);
   Config w;
   w.fovea_window_px = 80.0;
@@ -238,49 +243,111 @@ INSTANTIATE_TEST_SUITE_P(Photographs, Sweep,
 
 // Middlebury Aloe at half size: the retina centred at many points with valid, locally
 // consistent ground truth; the foveal estimate must agree with the truth around the point.
-TEST(Aloe, DisparityAtAgreesWithGroundTruth) {
-  const std::string dir = std::string(FOVEA_OPENCV_DATA) + "/";
-  cv::Mat left = cv::imread(dir + "aloeL.jpg", cv::IMREAD_COLOR);
-  cv::Mat right = cv::imread(dir + "aloeR.jpg", cv::IMREAD_COLOR);
-  cv::Mat gt = cv::imread(dir + "aloeGT.png", cv::IMREAD_GRAYSCALE);
-  ASSERT_FALSE(left.empty() || right.empty() || gt.empty());
-  const cv::Size half(left.cols / 2, left.rows / 2);
-  cv::resize(left, left, half, 0, 0, cv::INTER_AREA);
-  cv::resize(right, right, half, 0, 0, cv::INTER_AREA);
-  // Ground truth at half size: nearest sample (0 = unknown must not be blended), value / 2.
-  cv::Mat gt_half;
-  cv::resize(gt, gt_half, half, 0, 0, cv::INTER_NEAREST);
-  int tested = 0;
-  int hits = 0;
-  const int r = 7;  // consistency window half-size, px
-  for (int y = 40; y < half.height - 40; y += 24) {
-    for (int x = 40; x < half.width - 40; x += 24) {
-      double lo = 1e9;
-      double hi = -1e9;
-      bool known = true;
-      for (int v = y - r; v <= y + r && known; ++v) {
-        for (int u = x - r; u <= x + r; ++u) {
-          const int g = gt_half.at<std::uint8_t>(v, u);
-          if (g == 0) {
-            known = false;
-            break;
+struct AloePoint {
+  int x, y;
+  double lo, hi;      // ground-truth range of the 15 x 15 window, px at half size
+  bool mixed_depth;   // the surrounding 81 x 81 px hold depths more than 15 px of disparity apart
+};
+
+struct Aloe {
+  cv::Mat left, right;
+  std::vector<AloePoint> points;
+};
+
+const Aloe& aloe() {
+  static const Aloe data = [] {
+    Aloe a;
+    const std::string dir = std::string(FOVEA_OPENCV_DATA) + "/";
+    cv::Mat left = cv::imread(dir + "aloeL.jpg", cv::IMREAD_COLOR);
+    cv::Mat right = cv::imread(dir + "aloeR.jpg", cv::IMREAD_COLOR);
+    cv::Mat gt = cv::imread(dir + "aloeGT.png", cv::IMREAD_GRAYSCALE);
+    if (left.empty() || right.empty() || gt.empty()) return a;
+    const cv::Size half(left.cols / 2, left.rows / 2);
+    cv::resize(left, a.left, half, 0, 0, cv::INTER_AREA);
+    cv::resize(right, a.right, half, 0, 0, cv::INTER_AREA);
+    // Ground truth at half size: nearest sample (0 = unknown must not be blended), value / 2.
+    cv::Mat gt_half;
+    cv::resize(gt, gt_half, half, 0, 0, cv::INTER_NEAREST);
+    const int r = 7;  // consistency window half-size, px
+    for (int y = 40; y < half.height - 40; y += 24) {
+      for (int x = 40; x < half.width - 40; x += 24) {
+        double lo = 1e9;
+        double hi = -1e9;
+        bool known = true;
+        for (int v = y - r; v <= y + r && known; ++v) {
+          for (int u = x - r; u <= x + r; ++u) {
+            const int g = gt_half.at<std::uint8_t>(v, u);
+            if (g == 0) {
+              known = false;
+              break;
+            }
+            lo = std::min(lo, g / 2.0);
+            hi = std::max(hi, g / 2.0);
           }
-          lo = std::min(lo, g / 2.0);
-          hi = std::max(hi, g / 2.0);
         }
+        // Locally consistent: the truth varies by at most 3 px across the window.
+        if (!known || hi - lo > 3.0) continue;
+        double around_lo = 1e9;
+        double around_hi = -1e9;
+        for (int v = std::max(0, y - 40); v <= std::min(half.height - 1, y + 40); ++v) {
+          for (int u = std::max(0, x - 40); u <= std::min(half.width - 1, x + 40); ++u) {
+            const int g = gt_half.at<std::uint8_t>(v, u);
+            if (g == 0) continue;
+            around_lo = std::min(around_lo, g / 2.0);
+            around_hi = std::max(around_hi, g / 2.0);
+          }
+        }
+        a.points.push_back({x, y, lo, hi, around_hi - around_lo > 15.0});
       }
-      if (!known || hi - lo > 3.0) continue;
-      const PointDisparity p = disparity_at(left, right, x, y, Method::kNcc);
-      ++tested;
-      // "Around the point": within 2 px of the truth range of the 15 x 15 window.
-      if (p.valid && p.disparity_px >= lo - 2.0 && p.disparity_px <= hi + 2.0) ++hits;
     }
+    return a;
+  }();
+  return data;
+}
+
+// Fraction of the points whose estimate lies within 2 px of the window's ground-truth range.
+double aloe_hit_rate(const Config& config, const char* label, bool mixed_only = false) {
+  const Aloe& a = aloe();
+  int hits = 0;
+  int tested = 0;
+  for (const AloePoint& p : a.points) {
+    if (mixed_only && !p.mixed_depth) continue;
+    ++tested;
+    const PointDisparity d = disparity_at(a.left, a.right, p.x, p.y, config);
+    if (d.valid && d.disparity_px >= p.lo - 2.0 && d.disparity_px <= p.hi + 2.0) ++hits;
   }
   const double rate = static_cast<double>(hits) / tested;
-  std::printf("[ aloe     ] %d of %d points within 2 px of the ground truth (%.1f %%)\n", hits,
-              tested, 100.0 * rate);
-  EXPECT_GE(tested, 100);
-  EXPECT_GE(rate, 0.85);
+  std::printf("[ aloe     ] %-46s %d of %d points within 2 px (%.1f %%)\n", label, hits, tested,
+              100.0 * rate);
+  return rate;
+}
+
+TEST(Aloe, FovealWindowAgreesWithGroundTruth) {
+  ASSERT_FALSE(aloe().left.empty());
+  ASSERT_GE(aloe().points.size(), 100u);
+  EXPECT_GE(aloe_hit_rate(point_config(Method::kNcc), "NCC, point_config (sigma 20 px)"), 0.85);
+  EXPECT_GE(aloe_hit_rate(point_config(Method::kSsd3), "SSD3, point_config (sigma 20 px)"), 0.80);
+}
+
+// anchors.md: over the whole retina the periphery at other depths outvotes the centre. Where
+// the surroundings hold other depths, a foveal window or eccentricity weighting must do better.
+TEST(Aloe, FovealWeightingBeatsTheWholeRetinaAmongMixedDepths) {
+  int mixed = 0;
+  for (const AloePoint& p : aloe().points) mixed += p.mixed_depth ? 1 : 0;
+  ASSERT_GE(mixed, 40);
+  Config whole = point_config(Method::kNcc);
+  whole.eccentricity_sigma_px = 0.0;
+  whole.fovea_window_px = 0.0;
+  Config window = whole;
+  window.fovea_window_px = 30.0;
+  const Config weighted = point_config(Method::kNcc);
+  const double whole_rate = aloe_hit_rate(whole, "NCC, whole retina, mixed depths", true);
+  const double weighted_rate =
+      aloe_hit_rate(weighted, "NCC, eccentricity sigma 20 px, mixed depths", true);
+  const double window_rate =
+      aloe_hit_rate(window, "NCC, 30 px foveal window, mixed depths", true);
+  EXPECT_GT(window_rate, whole_rate);
+  EXPECT_GT(weighted_rate, whole_rate);
 }
 
 TEST(Experiments, CsvHeadersAreExact) {

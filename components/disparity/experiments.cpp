@@ -258,7 +258,7 @@ cv::Mat plot_timing(const std::vector<TimingRow>& rows, const std::string& title
 Config point_config(Method method) {
   Config c;
   c.method = method;
-  c.fovea_window_px = 30.0;
+  c.eccentricity_sigma_px = 20.0;
   return c;
 }
 

@@ -53,8 +53,9 @@ struct PointDisparity {
   double disparity_px = 0.0;
   double confidence = 0.0;
 };
-/// Config for disparity_at: a 30 px foveal window, which anchors.md found keeps the periphery at
-/// other depths from outvoting the centre on real stereo.
+/// Config for disparity_at: left cells weighted by exp(-rho^2 / (2 (20 px)^2)), so the periphery
+/// at other depths does not outvote the centre on real stereo (anchors.md). On Middlebury Aloe at
+/// half size this beat both the whole retina and a hard 30 px window (disparity/README.md).
 Config point_config(Method method);
 /// Builds an Estimator centred at (x_px, y_px) (tables are rebuilt: a configure-time cost,
 /// not a per-frame one) and estimates once. Both images BGR8 or both MONO8, same size.
