@@ -98,4 +98,13 @@ BENCHMARK(BM_EstimateMaps)->FOVEA_DISPARITY_ARGS->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_Estimate)->FOVEA_DISPARITY_ARGS->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_Reference)->FOVEA_DISPARITY_ARGS->Unit(benchmark::kMicrosecond);
 
-BENCHMARK_MAIN();
+// One core: OpenCV's own thread pool would spread warpPolar / cvtColor over both cores and hide
+// their cost from the CPU-time column.
+int main(int argc, char** argv) {
+  cv::setNumThreads(1);
+  benchmark::Initialize(&argc, argv);
+  if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
+  benchmark::RunSpecifiedBenchmarks();
+  benchmark::Shutdown();
+  return 0;
+}

@@ -84,4 +84,13 @@ BENCHMARK(BM_RetinaMap)->Args({3, 0})->Args({1, 0})->Args({3, 1})->Args({1, 1})
 BENCHMARK(BM_WarpPolarLog)->Args({3, 0})->Args({1, 0})->Args({3, 1})->Args({1, 1})
     ->Unit(benchmark::kMicrosecond);
 
-BENCHMARK_MAIN();
+// One core: OpenCV's own thread pool would spread warpPolar / cvtColor over both cores and hide
+// their cost from the CPU-time column.
+int main(int argc, char** argv) {
+  cv::setNumThreads(1);
+  benchmark::Initialize(&argc, argv);
+  if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
+  benchmark::RunSpecifiedBenchmarks();
+  benchmark::Shutdown();
+  return 0;
+}
