@@ -101,6 +101,32 @@ TEST(Estimator, SignConventionFollowsMiddlebury) {
   EXPECT_FLOAT_EQ(r.channel_disparity_px.back(), 100.0f);
 }
 
+// A retina centred near the left edge (x = 40) loses most cells at the large positive disparities
+// that push them out of the image; those starved channels are left out instead of winning on a
+// handful of cells. Only disparities that keep the fixation point inside the right image
+// (x_right = 40 - d >= 0) are observable, so those are tested.
+TEST(Estimator, ChannelsWithFewMatchesDoNotWin) {
+  const cv::Mat left = photo("building.jpg", {640, 480});
+  Estimator estimator(640, 480, {}, 40.0, 240.0);
+  int fewest = estimator.channel_matches(0);
+  int most = fewest;
+  for (int c = 0; c < estimator.channels(); ++c) {
+    fewest = std::min(fewest, estimator.channel_matches(c));
+    most = std::max(most, estimator.channel_matches(c));
+  }
+  EXPECT_LT(fewest, most / 2);  // the geometry does starve some channels
+  for (double d : {-95.0, -60.0, -20.0, 0.0, 20.0, 35.0}) {
+    const Result& r = estimator.estimate(left, shifted(left, d));
+    ASSERT_TRUE(r.valid) << d;
+    EXPECT_NEAR(r.disparity_px, d, 1.0) << d;
+    for (int c = 0; c < estimator.channels(); ++c) {
+      if (estimator.channel_matches(c) < 0.4 * most) {
+        EXPECT_TRUE(std::isnan(r.scores[c])) << c;
+      }
+    }
+  }
+}
+
 TEST(Estimator, InvalidInputGivesAnInvalidResult) {
   Estimator estimator(640, 480);
   const cv::Mat bgr(480, 640, CV_8UC3, cv::Scalar(1, 2, 3));
@@ -371,6 +397,9 @@ TEST(Experiments, CsvHeadersAreExact) {
   EXPECT_GT(timing[0].total_s, 0.0);
   const std::string timing_csv = std::string(FOVEA_BINARY_DIR) + "/timing_test.csv";
   write_timing_csv(timing, timing_csv);
+  write_timing_png(timing, "timing", std::string(FOVEA_BINARY_DIR) + "/timing_test.png");
+  EXPECT_FALSE(cv::imread(std::string(FOVEA_BINARY_DIR) + "/timing_test.png").empty());
+  EXPECT_THROW(write_sweep_png(rows, "x", "/nonexistent-dir/x.png"), std::runtime_error);
   std::ifstream tin(timing_csv);
   std::getline(tin, header);
   EXPECT_EQ(header, "method,repeat,total_s,per_estimate_us");

@@ -8,6 +8,7 @@
 #include <sstream>
 #include <stdexcept>
 
+#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
 namespace fovea::disparity {
@@ -115,6 +116,12 @@ void legend(cv::Mat& canvas, cv::Point origin, const std::vector<std::string>& n
   }
 }
 
+void write_png(const cv::Mat& image, const std::string& path) {
+  if (!cv::imwrite(path, image)) {
+    throw std::runtime_error("disparity experiments: cannot write '" + path + "'");
+  }
+}
+
 std::ofstream open_csv(const std::string& path) {
   std::ofstream out(path);
   if (!out) throw std::runtime_error("disparity experiments: cannot write '" + path + "'");
@@ -201,6 +208,11 @@ cv::Mat plot_sweep(const std::vector<SweepRow>& rows, const std::string& title) 
   return canvas;
 }
 
+void write_sweep_png(const std::vector<SweepRow>& rows, const std::string& title,
+                     const std::string& path) {
+  write_png(plot_sweep(rows, title), path);
+}
+
 std::vector<TimingRow> disparity_timing(const cv::Mat& image, int repeat, cv::Size size,
                                         const Config& base) {
   if (repeat < 1) {
@@ -253,6 +265,11 @@ cv::Mat plot_timing(const std::vector<TimingRow>& rows, const std::string& title
   }
   cv::putText(canvas, title, {100, 32}, font, 0.6, cv::Scalar(20, 20, 20), 1, cv::LINE_AA);
   return canvas;
+}
+
+void write_timing_png(const std::vector<TimingRow>& rows, const std::string& title,
+                      const std::string& path) {
+  write_png(plot_timing(rows, title), path);
 }
 
 Config point_config(Method method) {

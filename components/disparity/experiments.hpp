@@ -31,6 +31,9 @@ std::vector<SweepRow> disparity_sweep(const cv::Mat& image, double from_px, doub
 void write_sweep_csv(const std::vector<SweepRow>& rows, const std::string& path);
 /// True vs computed disparity, one colour per method, with an error panel below; BGR8.
 cv::Mat plot_sweep(const std::vector<SweepRow>& rows, const std::string& title);
+/// plot_sweep written as PNG. Throws std::runtime_error if the file cannot be written.
+void write_sweep_png(const std::vector<SweepRow>& rows, const std::string& title,
+                     const std::string& path);
 
 /// Report Test 3 (Fig. 3.7): time of `repeat` estimates per method on `image` scaled to `size`,
 /// translated by 10 px.
@@ -46,6 +49,9 @@ std::vector<TimingRow> disparity_timing(const cv::Mat& image, int repeat,
 void write_timing_csv(const std::vector<TimingRow>& rows, const std::string& path);
 /// Bar chart of per_estimate_us per method; BGR8.
 cv::Mat plot_timing(const std::vector<TimingRow>& rows, const std::string& title);
+/// plot_timing written as PNG. Throws std::runtime_error if the file cannot be written.
+void write_timing_png(const std::vector<TimingRow>& rows, const std::string& title,
+                      const std::string& path);
 
 /// Disparity of what a retina centred at pixel (x_px, y_px) of the left image looks at.
 struct PointDisparity {

@@ -69,6 +69,7 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "usage: %s <opencv data dir> <output dir>\n", argv[0]);
     return 2;
   }
+  cv::setNumThreads(1);  // timings on one core, as the benchmarks
   try {
     const std::string data = argv[1];
     const std::string out = argv[2];
@@ -77,14 +78,16 @@ int main(int argc, char** argv) {
       const std::string stem = std::string(name).substr(0, std::string(name).find('.'));
       const auto rows = fovea::disparity::disparity_sweep(load(data, name), -100, 100, 1);
       fovea::disparity::write_sweep_csv(rows, out + "/sweep_" + stem + ".csv");
-      write(out + "/sweep_" + stem + ".png",
-            fovea::disparity::plot_sweep(rows, std::string(name) + ", 640 x 480, right = left "
-                                                                   "shifted by d, 60 channels"));
+      fovea::disparity::write_sweep_png(
+          rows, std::string(name) + ", 640 x 480, right = left shifted by d, 60 channels",
+          out + "/sweep_" + stem + ".png");
+      std::printf("wrote %s/sweep_%s.png\n", out.c_str(), stem.c_str());
     }
-    const auto timing = fovea::disparity::disparity_timing(load(data, "fruits.jpg"), 200);
+    const auto timing = fovea::disparity::disparity_timing(load(data, "fruits.jpg"), 500);
     fovea::disparity::write_timing_csv(timing, out + "/timing.csv");
-    write(out + "/timing.png",
-          fovea::disparity::plot_timing(timing, "fruits.jpg 640 x 480: map both views + match"));
+    fovea::disparity::write_timing_png(timing, "fruits.jpg 640 x 480: map both views + match",
+                                       out + "/timing.png");
+    std::printf("wrote %s/timing.png\n", out.c_str());
   } catch (const std::exception& e) {
     std::fprintf(stderr, "error: %s\n", e.what());
     return 1;
