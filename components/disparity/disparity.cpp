@@ -1,10 +1,9 @@
 #include "disparity/disparity.hpp"
 
-#include <opencv2/imgproc.hpp>
-
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <opencv2/imgproc.hpp>
 #include <sstream>
 #include <stdexcept>
 #include <string>
@@ -22,7 +21,8 @@ constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
 constexpr float kLumaB = 0.114f;
 constexpr float kLumaG = 0.587f;
 constexpr float kLumaR = 0.299f;
-// Cells lighter than this weight do not take part (exp(-rho^2 / 2 sigma^2) < 1e-3: rho > 3.7 sigma).
+// Cells lighter than this weight do not take part (exp(-rho^2 / 2 sigma^2) < 1e-3: rho > 3.7
+// sigma).
 constexpr double kMinWeight = 1e-3;
 
 template <typename T>
@@ -115,10 +115,13 @@ __attribute__((target("avx2,fma"))) double horizontal_sum(__m256 v) noexcept {
 }
 
 template <bool kWeighted>
-__attribute__((target("avx2,fma"))) inline void gather_step_avx2(
-    const std::uint16_t* index, const float* lv, const float* rv, const float* w, __m256& sr,
-    __m256& srr, __m256& slr) noexcept {
-  const __m256i idx = _mm256_cvtepu16_epi32(_mm_loadu_si128(reinterpret_cast<const __m128i*>(index)));
+__attribute__((target("avx2,fma"))) inline void gather_step_avx2(const std::uint16_t* index,
+                                                                 const float* lv, const float* rv,
+                                                                 const float* w, __m256& sr,
+                                                                 __m256& srr,
+                                                                 __m256& slr) noexcept {
+  const __m256i idx =
+      _mm256_cvtepu16_epi32(_mm_loadu_si128(reinterpret_cast<const __m128i*>(index)));
   const __m256 r = _mm256_i32gather_ps(rv, idx, 4);
   const __m256 wr = kWeighted ? _mm256_mul_ps(_mm256_loadu_ps(w), r) : r;
   sr = _mm256_add_ps(sr, wr);
@@ -159,7 +162,8 @@ __attribute__((target("avx2,fma"))) void gather_sums_avx2(const std::uint16_t* i
     gather_step_avx2<kWeighted>(index + i, lv + i, rv, w + i, sr0, srr0, slr0);
     gather_step_avx2<kWeighted>(index + i + 8, lv + i + 8, rv, w + i + 8, sr1, srr1, slr1);
   }
-  for (; i + 8 <= m; i += 8) gather_step_avx2<kWeighted>(index + i, lv + i, rv, w + i, sr0, srr0, slr0);
+  for (; i + 8 <= m; i += 8)
+    gather_step_avx2<kWeighted>(index + i, lv + i, rv, w + i, sr0, srr0, slr0);
   double tail[3] = {0.0, 0.0, 0.0};
   gather_sums_scalar<kWeighted>(index + i, lv + i, rv, w + i, m - i, tail);
   out[0] = horizontal_sum(_mm256_add_ps(sr0, sr1)) + tail[0];
@@ -172,9 +176,9 @@ __attribute__((target("avx2,fma"))) void gather_sums_avx2(const std::uint16_t* i
 #pragma GCC diagnostic ignored "-Wuninitialized"
 template <bool kWeighted>
 __attribute__((target("avx512f"))) void gather_sums_avx512(const std::uint16_t* index,
-                                                            const float* lv, const float* rv,
-                                                            const float* w, std::size_t m,
-                                                            double out[3]) noexcept {
+                                                           const float* lv, const float* rv,
+                                                           const float* w, std::size_t m,
+                                                           double out[3]) noexcept {
   __m512 sr = _mm512_setzero_ps(), srr = _mm512_setzero_ps(), slr = _mm512_setzero_ps();
   std::size_t i = 0;
   for (; i + 16 <= m; i += 16) {
@@ -230,8 +234,7 @@ std::string_view to_string(Method method) noexcept {
 
 Estimator::Estimator(int width_px, int height_px, const Config& config, double centre_x_px,
                      double centre_y_px)
-    : config_(config),
-      retina_(width_px, height_px, config.geometry, centre_x_px, centre_y_px) {
+    : config_(config), retina_(width_px, height_px, config.geometry, centre_x_px, centre_y_px) {
   if (config_.channels < 2 || config_.channels > 1024) {
     throw std::invalid_argument(range_error("channels", config_.channels, "[2, 1024]"));
   }
@@ -257,8 +260,8 @@ Estimator::Estimator(int width_px, int height_px, const Config& config, double c
         range_error("fovea_window_px", config_.fovea_window_px, "[0, inf) (0 = whole retina)"));
   }
   if (!(config_.eccentricity_sigma_px >= 0.0)) {
-    throw std::invalid_argument(range_error("eccentricity_sigma_px",
-                                            config_.eccentricity_sigma_px, "[0, inf) (0 = off)"));
+    throw std::invalid_argument(
+        range_error("eccentricity_sigma_px", config_.eccentricity_sigma_px, "[0, inf) (0 = off)"));
   }
   if (config_.coarse_cell_stride < 1 || config_.coarse_cell_stride > 64) {
     throw std::invalid_argument(
@@ -318,7 +321,8 @@ Estimator::Estimator(int width_px, int height_px, const Config& config, double c
   allocate(coarse_, config_.channels);
   allocate(fine_, fine_tables_);
   channel_disparity_px_.resize(config_.channels);
-  const double step = (config_.max_disparity_px - config_.min_disparity_px) / (config_.channels - 1);
+  const double step =
+      (config_.max_disparity_px - config_.min_disparity_px) / (config_.channels - 1);
   for (int c = 0; c < config_.channels; ++c) {
     channel_disparity_px_[c] = static_cast<float>(config_.min_disparity_px + c * step);
     build_table(coarse_, c, config_.min_disparity_px + c * step);
@@ -572,7 +576,8 @@ const Result& Estimator::estimate_maps(const cv::Mat& left_map, const cv::Mat& r
       best_similarity = fine_similarity_[best_f];
       matches = fine_.table_matches[best_f];
       if (fine_score(best_f - 1) && fine_score(best_f + 1)) {
-        disparity += vertex(fine_scores_[best_f - 1], fine_scores_[best_f], fine_scores_[best_f + 1]);
+        disparity +=
+            vertex(fine_scores_[best_f - 1], fine_scores_[best_f], fine_scores_[best_f + 1]);
       }
     }
   } else if (best > 0 && best + 1 < config_.channels && !std::isnan(scores_[best - 1]) &&

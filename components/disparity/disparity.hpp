@@ -2,11 +2,10 @@
 #pragma once
 
 #include <cstdint>
+#include <opencv2/core.hpp>
 #include <span>
 #include <string_view>
 #include <vector>
-
-#include <opencv2/core.hpp>
 
 #include "logpolar/logpolar.hpp"
 
@@ -110,16 +109,16 @@ class Estimator {
   // Matching tables over one set of left cells: the coarse channels use every
   // coarse_cell_stride-th matchable cell, the refinement uses all of them.
   struct TableSet {
-    std::vector<std::int32_t> cells;          // M left cells
-    std::size_t padded = 0;                   // M rounded up to 16: the row length below
-    std::vector<float> weight;                // padded
-    std::vector<std::uint16_t> right_index;   // tables x padded; unmatched -> dummy slot
-    std::vector<std::int32_t> invalid_offset; // tables + 1 offsets into invalid
-    std::vector<std::int32_t> invalid;        // positions without a match, per table
-    std::vector<double> table_weight;         // matched weight per table
-    std::vector<std::int32_t> table_matches;  // matched cells per table
-    std::vector<float> left_value;            // planes x padded: w (L - offset), per frame
-    double left_total[6] = {};                // per plane: sum w L, sum w L^2, per frame
+    std::vector<std::int32_t> cells;           // M left cells
+    std::size_t padded = 0;                    // M rounded up to 16: the row length below
+    std::vector<float> weight;                 // padded
+    std::vector<std::uint16_t> right_index;    // tables x padded; unmatched -> dummy slot
+    std::vector<std::int32_t> invalid_offset;  // tables + 1 offsets into invalid
+    std::vector<std::int32_t> invalid;         // positions without a match, per table
+    std::vector<double> table_weight;          // matched weight per table
+    std::vector<std::int32_t> table_matches;   // matched cells per table
+    std::vector<float> left_value;             // planes x padded: w (L - offset), per frame
+    double left_total[6] = {};                 // per plane: sum w L, sum w L^2, per frame
     double max_weight = 0.0;
   };
   void build_table(TableSet& set, int table, double disparity_px);
@@ -144,8 +143,7 @@ class Estimator {
   cv::Mat left_map_grey_, right_map_grey_, left_map_bgr_, right_map_bgr_;
   std::vector<float> right_value_;  // planes x (cells + 1), centred; last slot = 0 (dummy)
   std::vector<float> left_plane_;   // one plane of the left map, cells
-  std::vector<float> scores_, similarity_, channel_disparity_px_, fine_scores_,
-      fine_similarity_;
+  std::vector<float> scores_, similarity_, channel_disparity_px_, fine_scores_, fine_similarity_;
   Result result_;
 };
 

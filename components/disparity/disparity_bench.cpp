@@ -81,8 +81,8 @@ void BM_Reference(benchmark::State& state) {
   for (auto _ : state) {
     double best = 0.0;
     for (int ch = 0; ch < c.channels; ++ch) {
-      const double d = c.min_disparity_px +
-                       ch * (c.max_disparity_px - c.min_disparity_px) / (c.channels - 1);
+      const double d =
+          c.min_disparity_px + ch * (c.max_disparity_px - c.min_disparity_px) / (c.channels - 1);
       best += fovea::disparity::reference_score(estimator.retina(), lm, rm, d, c.method);
     }
     benchmark::DoNotOptimize(best);

@@ -9,11 +9,10 @@
 #include <cstdlib>
 #include <fstream>
 #include <new>
-#include <string>
-#include <vector>
-
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include <string>
+#include <vector>
 
 #include "disparity/experiments.hpp"
 
@@ -152,10 +151,9 @@ void expect_matches_reference(const Config& config) {
   for (int c = 0; c < estimator.channels(); ++c) {
     if (std::isnan(r.scores[c])) continue;
     int matches = 0;
-    const double ref =
-        reference_score(estimator.retina(), lm, rm, r.channel_disparity_px[c], config.method,
-                        config.fovea_window_px, config.eccentricity_sigma_px,
-                        config.coarse_cell_stride, &matches);
+    const double ref = reference_score(
+        estimator.retina(), lm, rm, r.channel_disparity_px[c], config.method,
+        config.fovea_window_px, config.eccentricity_sigma_px, config.coarse_cell_stride, &matches);
     EXPECT_EQ(matches, estimator.channel_matches(c)) << "channel " << c;
     if (config.method == Method::kNcc) {
       EXPECT_NEAR(r.scores[c], ref, 1e-4) << "channel " << c;
@@ -264,15 +262,15 @@ TEST_P(Sweep, EveryMethodWithinOnePxMeanBelowHalfPx) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Photographs, Sweep,
-                         testing::Values("baboon.jpg", "fruits.jpg", "starry_night.jpg", "building.jpg",
-                                         "stuff.jpg"));
+                         testing::Values("baboon.jpg", "fruits.jpg", "starry_night.jpg",
+                                         "building.jpg", "stuff.jpg"));
 
 // Middlebury Aloe at half size: the retina centred at many points with valid, locally
 // consistent ground truth; the foveal estimate must agree with the truth around the point.
 struct AloePoint {
   int x, y;
-  double lo, hi;      // ground-truth range of the 15 x 15 window, px at half size
-  bool mixed_depth;   // the surrounding 81 x 81 px hold depths more than 15 px of disparity apart
+  double lo, hi;     // ground-truth range of the 15 x 15 window, px at half size
+  bool mixed_depth;  // the surrounding 81 x 81 px hold depths more than 15 px of disparity apart
 };
 
 struct Aloe {
@@ -370,8 +368,7 @@ TEST(Aloe, FovealWeightingBeatsTheWholeRetinaAmongMixedDepths) {
   const double whole_rate = aloe_hit_rate(whole, "NCC, whole retina, mixed depths", true);
   const double weighted_rate =
       aloe_hit_rate(weighted, "NCC, eccentricity sigma 20 px, mixed depths", true);
-  const double window_rate =
-      aloe_hit_rate(window, "NCC, 30 px foveal window, mixed depths", true);
+  const double window_rate = aloe_hit_rate(window, "NCC, 30 px foveal window, mixed depths", true);
   EXPECT_GT(window_rate, whole_rate);
   EXPECT_GT(weighted_rate, whole_rate);
 }

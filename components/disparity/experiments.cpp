@@ -5,11 +5,10 @@
 #include <cmath>
 #include <cstdio>
 #include <fstream>
-#include <sstream>
-#include <stdexcept>
-
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include <sstream>
+#include <stdexcept>
 
 namespace fovea::disparity {
 namespace {
@@ -105,7 +104,8 @@ struct Panel {
 void legend(cv::Mat& canvas, cv::Point origin, const std::vector<std::string>& names) {
   const int font = cv::FONT_HERSHEY_SIMPLEX;
   const int h = 20 * static_cast<int>(names.size()) + 8;
-  cv::rectangle(canvas, cv::Rect(origin.x, origin.y, 150, h), cv::Scalar(255, 255, 255), cv::FILLED);
+  cv::rectangle(canvas, cv::Rect(origin.x, origin.y, 150, h), cv::Scalar(255, 255, 255),
+                cv::FILLED);
   cv::rectangle(canvas, cv::Rect(origin.x, origin.y, 150, h), cv::Scalar(120, 120, 120), 1);
   for (std::size_t i = 0; i < names.size(); ++i) {
     const int y = origin.y + 16 + 20 * static_cast<int>(i);
@@ -133,9 +133,9 @@ std::ofstream open_csv(const std::string& path) {
 std::vector<SweepRow> disparity_sweep(const cv::Mat& image, double from_px, double to_px,
                                       double step_px, cv::Size size, const Config& base) {
   if (!(step_px > 0.0) || !(to_px >= from_px)) {
-    throw std::invalid_argument("disparity_sweep: need step_px > 0 and to_px >= from_px, got from " +
-                                number(from_px, 3) + " to " + number(to_px, 3) + " step " +
-                                number(step_px, 3));
+    throw std::invalid_argument(
+        "disparity_sweep: need step_px > 0 and to_px >= from_px, got from " + number(from_px, 3) +
+        " to " + number(to_px, 3) + " step " + number(step_px, 3));
   }
   const cv::Mat left = scaled_bgr(image, size);
   std::vector<Estimator> estimators;

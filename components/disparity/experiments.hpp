@@ -1,10 +1,9 @@
 // The report's section 3.2 experiments as pure library functions (the CLI calls them later).
 #pragma once
 
+#include <opencv2/core.hpp>
 #include <string>
 #include <vector>
-
-#include <opencv2/core.hpp>
 
 #include "disparity/disparity.hpp"
 

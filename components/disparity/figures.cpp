@@ -4,12 +4,11 @@
 // Fig. 3.4 / 3.6), timing.png/.csv (Fig. 3.7).
 #include <cstdio>
 #include <exception>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 #include <stdexcept>
 #include <string>
 #include <vector>
-
-#include <opencv2/imgcodecs.hpp>
-#include <opencv2/imgproc.hpp>
 
 #include "disparity/experiments.hpp"
 #include "logpolar/logpolar.hpp"
@@ -56,8 +55,7 @@ void retina_figure(const std::string& data, const std::string& out_dir) {
                               std::to_string(retina.sectors()) + " sectors (x4)";
   cv::Mat row;
   cv::hconcat(std::vector<cv::Mat>{labelled(image, "Cartesian 640 x 480"),
-                                   labelled(map_panel, caption),
-                                   labelled(back8, "inverse-mapped")},
+                                   labelled(map_panel, caption), labelled(back8, "inverse-mapped")},
               row);
   write(out_dir + "/logpolar_baboon.png", row);
 }

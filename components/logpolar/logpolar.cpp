@@ -64,10 +64,12 @@ inline std::uint32_t sum_bytes_sse2(const std::uint8_t* p, int len) noexcept {
   const __m128i zero = _mm_setzero_si128();
   __m128i acc = zero;
   for (; len > 16; len -= 16, p += 16) {
-    acc = _mm_add_epi64(acc, _mm_sad_epu8(_mm_loadu_si128(reinterpret_cast<const __m128i*>(p)), zero));
+    acc = _mm_add_epi64(acc,
+                        _mm_sad_epu8(_mm_loadu_si128(reinterpret_cast<const __m128i*>(p)), zero));
   }
-  const __m128i last = _mm_and_si128(_mm_loadu_si128(reinterpret_cast<const __m128i*>(p)),
-                                     _mm_load_si128(reinterpret_cast<const __m128i*>(kFirstBytes.m[len])));
+  const __m128i last =
+      _mm_and_si128(_mm_loadu_si128(reinterpret_cast<const __m128i*>(p)),
+                    _mm_load_si128(reinterpret_cast<const __m128i*>(kFirstBytes.m[len])));
   acc = _mm_add_epi64(acc, _mm_sad_epu8(last, zero));
   return static_cast<std::uint32_t>(_mm_cvtsi128_si32(acc) +
                                     _mm_cvtsi128_si32(_mm_unpackhi_epi64(acc, acc)));
@@ -105,7 +107,9 @@ __attribute__((target("ssse3"))) inline void sum_bgr_ssse3(const std::uint8_t* p
 
 Retina::Retina(int width_px, int height_px, const Geometry& geometry, double centre_x_px,
                double centre_y_px)
-    : width_px_(width_px), height_px_(height_px), sectors_(geometry.sectors),
+    : width_px_(width_px),
+      height_px_(height_px),
+      sectors_(geometry.sectors),
       log_rings_(geometry.rings) {
   if (width_px < 1 || width_px > 16384) {
     throw std::invalid_argument(range_error("width_px", width_px, "[1, 16384]"));
@@ -125,7 +129,8 @@ Retina::Retina(int width_px, int height_px, const Geometry& geometry, double cen
                                            : geometry.rho_min_px;
   log_factor_ = geometry.log_factor == 0.0 ? 1.0 + kTwoPi / sectors_ : geometry.log_factor;
   if (!(rho_min_px_ >= 0.5 && rho_min_px_ <= 4096.0)) {
-    throw std::invalid_argument(range_error("rho_min_px", rho_min_px_, "[0.5, 4096] (0 = default)"));
+    throw std::invalid_argument(
+        range_error("rho_min_px", rho_min_px_, "[0.5, 4096] (0 = default)"));
   }
   if (!(log_factor_ > 1.0 && log_factor_ <= 4.0)) {
     throw std::invalid_argument(range_error("log_factor", log_factor_, "(1, 4] (0 = default)"));

@@ -79,9 +79,17 @@ void BM_CvSum(benchmark::State& state) {
 // Arguments: {channels, geometry}: channels 3 = BGR8, 1 = MONO8; geometry 0 = default
 // (128 sectors x 72 rings), 1 = 252 sectors x 152 rings.
 BENCHMARK(BM_CvSum)->Args({3, 0})->Args({1, 0})->Unit(benchmark::kMicrosecond);
-BENCHMARK(BM_RetinaMap)->Args({3, 0})->Args({1, 0})->Args({3, 1})->Args({1, 1})
+BENCHMARK(BM_RetinaMap)
+    ->Args({3, 0})
+    ->Args({1, 0})
+    ->Args({3, 1})
+    ->Args({1, 1})
     ->Unit(benchmark::kMicrosecond);
-BENCHMARK(BM_WarpPolarLog)->Args({3, 0})->Args({1, 0})->Args({3, 1})->Args({1, 1})
+BENCHMARK(BM_WarpPolarLog)
+    ->Args({3, 0})
+    ->Args({1, 0})
+    ->Args({3, 1})
+    ->Args({1, 1})
     ->Unit(benchmark::kMicrosecond);
 
 // One core: OpenCV's own thread pool would spread warpPolar / cvtColor over both cores and hide

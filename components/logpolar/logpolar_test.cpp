@@ -5,12 +5,11 @@
 #include <algorithm>
 #include <cmath>
 #include <numbers>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 #include <stdexcept>
 #include <string>
 #include <vector>
-
-#include <opencv2/imgcodecs.hpp>
-#include <opencv2/imgproc.hpp>
 
 namespace fovea::logpolar {
 namespace {
@@ -43,11 +42,17 @@ TEST(Retina, RejectsBadParametersNamingThem) {
     return std::string("no exception");
   };
   EXPECT_NE(message([] { Retina(0, 480); }).find("'width_px' = 0"), std::string::npos);
-  EXPECT_NE(message([] { Retina(640, 480, Geometry{2, 52, 0, 0}); }).find("'sectors' = 2"),
+  EXPECT_NE(message([] {
+              Retina(640, 480, Geometry{2, 52, 0, 0});
+            }).find("'sectors' = 2"),
             std::string::npos);
-  EXPECT_NE(message([] { Retina(640, 480, Geometry{128, 0, 0, 0}); }).find("'rings' = 0"),
+  EXPECT_NE(message([] {
+              Retina(640, 480, Geometry{128, 0, 0, 0});
+            }).find("'rings' = 0"),
             std::string::npos);
-  EXPECT_NE(message([] { Retina(640, 480, Geometry{128, 52, 0, 0.9}); }).find("'log_factor'"),
+  EXPECT_NE(message([] {
+              Retina(640, 480, Geometry{128, 52, 0, 0.9});
+            }).find("'log_factor'"),
             std::string::npos);
   EXPECT_NE(message([] { Retina(640, 480, {}, 700.0, 10.0); }).find("'centre_x_px' = 700"),
             std::string::npos);
@@ -115,6 +120,18 @@ TEST(Retina, CellIsTheMeanOfItsPixelsAndEmptyCellsTakeTheNearestPixel) {
   EXPECT_GT(empty, 0);
 }
 
+TEST(Retina, MapsARegionOfInterestLikeItsCopy) {
+  const cv::Mat big = photo("building.jpg", {700, 500});
+  const cv::Mat roi = big(cv::Rect(30, 20, 640, 480));  // not continuous: rows are 700 px apart
+  ASSERT_FALSE(roi.isContinuous());
+  const Retina retina(640, 480);
+  cv::Mat from_roi;
+  cv::Mat from_copy;
+  ASSERT_TRUE(retina.map(roi, from_roi));
+  ASSERT_TRUE(retina.map(roi.clone(), from_copy));
+  EXPECT_EQ(cv::norm(from_roi, from_copy, cv::NORM_INF), 0.0);
+}
+
 TEST(Retina, RejectsImagesOfTheWrongSizeOrType) {
   const Retina retina(640, 480);
   cv::Mat out;
@@ -150,8 +167,8 @@ TEST(Retina, AveragingDoesNotAliasAFineGratingUnlikeWarpPolar) {
   for (int ring = retina.fovea_rings(); ring < retina.rings_total() - 1; ++ring) {
     const double rho = retina.ring_centre_rho_px(ring);
     if (rho < 100.0 || rho > 240.0) continue;
-    const int col = static_cast<int>(std::log(rho) / std::log(retina.rho_max_px()) *
-                                     warp_size.width);
+    const int col =
+        static_cast<int>(std::log(rho) / std::log(retina.rho_max_px()) * warp_size.width);
     for (int s = 0; s < retina.sectors(); ++s) {
       ours.push_back(map.at<float>(ring, s));
       theirs.push_back(warped.at<std::uint8_t>(s, std::min(col, warp_size.width - 1)));
