@@ -73,6 +73,9 @@ class Retina {
   int cell_of_pixel(int x_px, int y_px) const noexcept {
     return cell_of_pixel_[static_cast<std::size_t>(y_px) * width_px_ + x_px];
   }
+  /// Number of row runs (maximal horizontal spans of pixels of one cell): map() does one
+  /// scatter per run, so this, not the pixel count, drives its cost.
+  int row_runs() const noexcept { return static_cast<int>(runs_.size()); }
   /// Number of image pixels in `cell`.
   int pixel_count(int cell) const noexcept { return pixel_count_[cell]; }
   /// True for the cells of the open outermost ring (they also collect pixels beyond rho_max).

@@ -36,6 +36,7 @@ void BM_RetinaMap(benchmark::State& state) {
     benchmark::ClobberMemory();
   }
   state.counters["cells"] = retina.cells();
+  state.counters["runs"] = retina.row_runs();
 }
 
 void BM_WarpPolarLog(benchmark::State& state) {

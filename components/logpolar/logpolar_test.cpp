@@ -76,6 +76,14 @@ TEST(Retina, EveryPixelBelongsToExactlyOneCell) {
     total += retina.pixel_count(c);
   }
   EXPECT_EQ(total, 640L * 480L);
+  // Each row has at least one run, and a run never spans two cells.
+  EXPECT_GE(retina.row_runs(), 480);
+  int changes = 0;
+  for (int y = 0; y < 480; ++y) {
+    for (int x = 1; x < 640; ++x)
+      changes += retina.cell_of_pixel(x, y) != retina.cell_of_pixel(x - 1, y);
+  }
+  EXPECT_EQ(retina.row_runs(), 480 + changes);
 }
 
 TEST(Retina, CellIsTheMeanOfItsPixelsAndEmptyCellsTakeTheNearestPixel) {
