@@ -77,7 +77,8 @@ struct Result {
 /// Per channel (and per integer disparity for the refinement) a table built once says which
 /// right cell each left cell meets: the left cell's centre moved by -d in x, re-indexed in the
 /// right retina; cells that leave the image or land in the open outermost ring are skipped and
-/// the match count (weight) is kept. estimate() allocates nothing.
+/// the match count (weight) is kept. estimate() allocates nothing. Not thread-safe (per-frame
+/// buffers are members): one Estimator per thread; logpolar::Retina::map is const and safe.
 class Estimator {
  public:
   /// Throws std::invalid_argument naming the parameter, its value and the valid range.
