@@ -586,12 +586,13 @@ const Result& Estimator::estimate_maps(const cv::Mat& left_map, const cv::Mat& r
     disparity += step * vertex(scores_[best - 1], scores_[best], scores_[best + 1]);
   }
 
+  // Uniqueness compares the coarse peak with the best other coarse peak, both on the same
+  // channel sampling: full once the other peak is kConfidenceMargin lower (twice the 0.05 margin
+  // by which iCub's vergence lets another peak win), 0 if it is as high.
+  constexpr float kConfidenceMargin = 0.1f;
   const float s_best = std::clamp(best_similarity, 0.0f, 1.0f);
-  const float s2 = std::max(0.0f, second);
   const float uniqueness =
-      second == -std::numeric_limits<float>::infinity()
-          ? 1.0f
-          : std::clamp((best_similarity - s2) / std::max(1e-6f, 1.0f - s2), 0.0f, 1.0f);
+      std::clamp((similarity_[best] - second) / kConfidenceMargin, 0.0f, 1.0f);
   r.valid = true;
   r.best_channel = best;
   r.disparity_px = static_cast<float>(disparity);

@@ -57,8 +57,9 @@ struct Result {
   float disparity_px = 0.0f;
   /// disparity_px / image width (report section 3.3): in [-1, 1] for |d| <= width.
   float disparity_norm = 0.0f;
-  /// clamp(s_best, 0, 1) * uniqueness, s = similarity below; uniqueness = (s_best - s2) / (1 - s2)
-  /// with s2 the best other local peak (>= 3 channels away) clamped at 0, 1 if there is none.
+  /// clamp(s_best, 0, 1) * uniqueness, s = similarity below (s_best after refinement);
+  /// uniqueness = clamp((s_c - s2) / 0.1, 0, 1), s_c the coarse peak, s2 the best other local
+  /// peak of the coarse curve >= 3 channels away (uniqueness 1 if there is none).
   float confidence = 0.0f;
   int best_channel = -1;
   /// Matched left cells at the best channel.

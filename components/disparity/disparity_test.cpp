@@ -126,6 +126,25 @@ TEST(Estimator, ChannelsWithFewMatchesDoNotWin) {
   }
 }
 
+// Confidence = similarity x uniqueness: a vertical grating with a 20 px period matches equally
+// well every 20 px, so the estimate is ambiguous and the confidence low; a photograph is not.
+TEST(Estimator, ConfidenceIsLowForARepetitivePattern) {
+  cv::Mat grating(480, 640, CV_8UC1);
+  for (int x = 0; x < 640; ++x) {
+    grating.col(x).setTo(cv::saturate_cast<std::uint8_t>(128 + 100 * std::sin(2 * CV_PI * x / 20)));
+  }
+  Estimator estimator(640, 480);
+  const Result& ambiguous = estimator.estimate(grating, shifted(grating, 10.0));
+  ASSERT_TRUE(ambiguous.valid);
+  const float ambiguous_confidence = ambiguous.confidence;
+  cv::Mat photo_grey;
+  cv::cvtColor(photo("baboon.jpg", {640, 480}), photo_grey, cv::COLOR_BGR2GRAY);
+  const Result& clear = estimator.estimate(photo_grey, shifted(photo_grey, 10.0));
+  ASSERT_TRUE(clear.valid);
+  EXPECT_LT(ambiguous_confidence, 0.2f);
+  EXPECT_GT(clear.confidence, 0.8f);
+}
+
 TEST(Estimator, InvalidInputGivesAnInvalidResult) {
   Estimator estimator(640, 480);
   const cv::Mat bgr(480, 640, CV_8UC3, cv::Scalar(1, 2, 3));
