@@ -1,1 +1,3 @@
 # One folder per component: a pure core, a thin component adapter, tests, benchmark and README.
+add_subdirectory(logpolar)
+add_subdirectory(disparity)

@@ -1,0 +1,20 @@
+fovea_add_core(disparity
+  SOURCES disparity.cpp experiments.cpp
+  LIBS fovea_logpolar_core ${OpenCV_LIBS} Eigen3::Eigen)
+
+fovea_add_gtest(disparity_test
+  SOURCES disparity_test.cpp
+  LIBS fovea_disparity_core
+  LABELS vision
+  TIMEOUT 600)
+
+if(FOVEA_BUILD_BENCH)
+  fovea_add_bench(disparity_bench
+    SOURCES disparity_bench.cpp
+    LIBS fovea_disparity_core)
+endif()
+
+# Writes the pictures of docs/: fovea_vision_figures /usr/share/doc/opencv-doc/examples/data docs
+add_executable(fovea_vision_figures figures.cpp)
+target_compile_options(fovea_vision_figures PRIVATE ${FOVEA_WARNINGS})
+target_link_libraries(fovea_vision_figures PRIVATE fovea_disparity_core)
