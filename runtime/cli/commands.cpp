@@ -174,21 +174,25 @@ int run_graph(const CommonOptions& common, const RunArgs& run) {
   int signal_number = 0;
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(run.for_s);
   for (;;) {
-    timespec wait{1, 0};
+    // Wake at least every 100 ms to see whether a component asked the run to end.
+    auto wait_ns = std::chrono::nanoseconds(100'000'000).count();
     if (run.for_s > 0) {
-      const auto left = deadline - std::chrono::steady_clock::now();
-      if (left <= std::chrono::nanoseconds(0)) break;
-      const auto ns = std::chrono::duration_cast<std::chrono::nanoseconds>(left).count();
-      wait.tv_sec = static_cast<time_t>(std::min<long long>(ns / 1'000'000'000, 1));
-      wait.tv_nsec = ns >= 1'000'000'000 ? 0 : static_cast<long>(ns % 1'000'000'000);
+      const auto left = std::chrono::duration_cast<std::chrono::nanoseconds>(deadline - std::chrono::steady_clock::now());
+      if (left.count() <= 0) break;
+      wait_ns = std::min<long long>(wait_ns, left.count());
     }
+    const timespec wait{0, static_cast<long>(wait_ns)};
     const int s = sigtimedwait(&signals, nullptr, &wait);
     if (s > 0) {
       signal_number = s;
       break;
     }
+    if (!runner.shutdown_requested().empty()) break;
   }
   if (signal_number != 0) std::cerr << "fovea: " << strsignal(signal_number) << ": shutting down\n";
+  if (const std::string why = runner.shutdown_requested(); !why.empty()) {
+    std::cerr << "fovea: " << why << ": shutting down\n";
+  }
   runner.stop();
 
   if (!run.report.empty()) {

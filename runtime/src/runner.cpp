@@ -76,11 +76,19 @@ void copy_name(std::array<char, N>& dst, const std::string& src) {
 
 }  // namespace
 
+// Set by the first component that asks the run to end.
+struct ShutdownRequest {
+  std::mutex mutex;
+  std::string reason;
+};
+
 // One component, its ports and its threads. It is the component's Context while it configures.
 class ComponentHost final : public Context {
  public:
-  ComponentHost(ResolvedComponent rc, dds::Session& session, const Clock& clock, std::string output_dir)
-      : rc_(std::move(rc)), session_(session), clock_(clock), output_dir_(std::move(output_dir)) {}
+  ComponentHost(ResolvedComponent rc, dds::Session& session, const Clock& clock, std::string output_dir,
+                ShutdownRequest& shutdown)
+      : rc_(std::move(rc)), session_(session), clock_(clock), output_dir_(std::move(output_dir)),
+        shutdown_(&shutdown) {}
 
   ~ComponentHost() override { destroy(); }
 
@@ -215,6 +223,10 @@ class ComponentHost final : public Context {
   const Clock& clock() const override { return clock_; }
   std::string_view name() const override { return rc_.name; }
   std::string output_dir() const override { return output_dir_; }
+  void request_shutdown(std::string_view reason) override {
+    std::lock_guard lock(shutdown_->mutex);
+    if (shutdown_->reason.empty()) shutdown_->reason = rc_.name + ": " + std::string(reason);
+  }
   void log(std::string_view message) override {
     std::lock_guard lock(log_mutex());
     std::cerr << "[" << rc_.name << "] " << message << "\n";
@@ -391,6 +403,7 @@ class ComponentHost final : public Context {
   dds::Session& session_;
   const Clock& clock_;
   std::string output_dir_;
+  ShutdownRequest* shutdown_;
   Component* component_ = nullptr;
   std::vector<std::unique_ptr<dds::ReaderPort>> readers_;
   std::vector<std::unique_ptr<dds::WriterPort>> writers_;
@@ -427,6 +440,7 @@ struct GraphRunner::Impl {
   std::unique_ptr<dds::WriterPort> status_writer;
   std::jthread status_thread;
   bool running = false;
+  ShutdownRequest shutdown;
   Steady::time_point started;
   double ran_s = 0;
 
@@ -542,7 +556,7 @@ void GraphRunner::start() {
 
   // Configure everything, then activate everything: a graph with any failure starts nothing.
   for (auto& rc : m.components) {
-    auto host = std::make_unique<ComponentHost>(rc, *m.session, *m.clock, m.options.output_dir);
+    auto host = std::make_unique<ComponentHost>(rc, *m.session, *m.clock, m.options.output_dir, m.shutdown);
     const std::string who = "component '" + rc.name + "' (plug-in '" + rc.plugin->name + "')";
     try {
       host->create_ports();
@@ -598,6 +612,11 @@ void GraphRunner::stop() {
 nlohmann::json GraphRunner::report() const {
   if (impl_->running) return impl_->build_report();
   return impl_->final_report;
+}
+
+std::string GraphRunner::shutdown_requested() const {
+  std::lock_guard lock(impl_->shutdown.mutex);
+  return impl_->shutdown.reason;
 }
 
 }  // namespace fovea

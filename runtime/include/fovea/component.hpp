@@ -33,7 +33,7 @@
 #include "fovea/params.hpp"
 
 /// Bumped whenever this header changes in a way that breaks built plug-ins.
-#define FOVEA_PLUGIN_ABI 1u
+#define FOVEA_PLUGIN_ABI 2u
 
 namespace fovea {
 
@@ -318,6 +318,9 @@ class Context {
   /// The folder for files the component writes (plots, recordings): the run's output folder.
   virtual std::string output_dir() const = 0;
   virtual void log(std::string_view message) = 0;
+  /// Asks for the whole run to end (a simulator whose scenario is over): `fovea run` then stops
+  /// every component in order, as on SIGTERM. May be called from step().
+  virtual void request_shutdown(std::string_view reason) = 0;
 
  protected:
   /// Throws std::logic_error when the component asks for an undeclared name or another type.

@@ -46,6 +46,8 @@ class GraphRunner {
   /// Per component: received, published, dropped, errors, steps, latency median and p99 (µs); and
   /// the "metrics" components set.
   nlohmann::json report() const;
+  /// Why a component asked the run to end, or empty while none has.
+  std::string shutdown_requested() const;
 
  private:
   struct Impl;
