@@ -52,3 +52,7 @@ if(FOVEA_BUILD_BENCH)
     SOURCES sim/eye_renderer_bench.cpp
     LIBS fovea_hal_sim_core)
 endif()
+
+# Component plug-ins: the simulated and the real head behind the same ports.
+fovea_add_plugin(sim_head SOURCES plugins/sim_head_component.cpp LIBS fovea_hal_sim_core)
+fovea_add_plugin(real_head SOURCES plugins/real_head_component.cpp LIBS fovea_hal_real_core)

@@ -1,7 +1,7 @@
 # Test plug-ins: real shared libraries in the plug-in folder, loaded by the real loader. They also
 # make up the demo graph until the simulator exists.
 foreach(p test_pattern_camera test_image_sink test_faulty test_clock_source test_periodic_probe
-          test_status_monitor)
+          test_status_monitor test_head_commander)
   fovea_add_plugin(${p} SOURCES plugins/${p}.cpp)
 endforeach()
 
@@ -23,3 +23,5 @@ foreach(t loader_test pipeline_test graph_test cli_test)
 endforeach()
 # cli_test checks /dev/shm before and after runs: nothing else may run DDS meanwhile.
 set_tests_properties(cli_test PROPERTIES RUN_SERIAL TRUE)
+fovea_add_gtest(head_test SOURCES head_test.cpp LIBS ${test_libs})
+add_dependencies(head_test fovea)

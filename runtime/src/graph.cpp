@@ -119,7 +119,8 @@ class Reader {
       }
       declared.push_back(name);
       ArgSpec spec{name, std::nullopt, e->Attribute("doc") ? e->Attribute("doc") : "", scope.at(e)};
-      if (const char* d = e->Attribute("default")) spec.default_value = d;
+      // A default may use $(dir) and the args declared before it.
+      if (auto d = optional(scope, e, "default")) spec.default_value = *d;
       if (auto it = given.find(name); it != given.end()) {
         scope.args[name] = it->second;
       } else if (spec.default_value) {

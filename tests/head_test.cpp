@@ -1,0 +1,132 @@
+// The head plug-ins (sim_head, real_head) through the real loader and real DDS.
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <thread>
+
+#include "fovea/runtime.hpp"
+#include "test_util.hpp"
+
+namespace fovea {
+namespace {
+
+using namespace std::chrono_literals;
+
+class Head : public ::testing::Test {
+ protected:
+  void SetUp() override { registry_.load_dir(test::plugin_dir()); }
+
+  std::vector<ResolvedComponent> resolve(const std::string& file, const std::map<std::string, std::string>& args,
+                                         GraphSpec& graph, std::vector<Diagnostic>& diagnostics) {
+    graph = read_graph(file, args, diagnostics);
+    if (!diagnostics.empty()) return {};
+    return validate_graph(graph, registry_, {}, "", diagnostics);
+  }
+
+  // Runs until a component asks the run to end (or `limit`); returns the report.
+  nlohmann::json run(const std::string& file, const std::map<std::string, std::string>& args, int domain,
+                     std::chrono::milliseconds limit, double* wall_s = nullptr) {
+    GraphSpec graph;
+    std::vector<Diagnostic> diagnostics;
+    auto rc = resolve(file, args, graph, diagnostics);
+    for (const auto& d : diagnostics) ADD_FAILURE() << d.str();
+    test::TempDir out;
+    RunOptions o;
+    o.domain = domain;
+    o.output_dir = out.path();
+    GraphRunner runner(graph, rc, "", o);
+    const auto t0 = std::chrono::steady_clock::now();
+    runner.start();
+    while (runner.shutdown_requested().empty() && std::chrono::steady_clock::now() - t0 < limit) {
+      std::this_thread::sleep_for(20ms);
+    }
+    if (wall_s) *wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    runner.stop();
+    return runner.report();
+  }
+
+  PluginRegistry registry_;
+};
+
+TEST_F(Head, LockstepRunsAScenarioFasterThanRealTimeAndRepeatsExactly) {
+  const std::string graph = test::graphs_dir() + "/sim_head_lockstep.xml";
+  double wall_s = 0;
+  const auto a = run(graph, {}, 51, 60s, &wall_s);
+  // static.xml lasts 5 s at 30 Hz: frames at t = 0, 1/30, ..., 5 s, each answered before the next.
+  EXPECT_EQ(a["metrics"]["sim_frames"].get<double>(), 151) << a.dump(2);
+  EXPECT_EQ(a["metrics"]["commander_frames"].get<double>(), 151);
+  EXPECT_EQ(a["metrics"]["lockstep_timeouts"].get<double>(), 0);
+  EXPECT_NEAR(a["metrics"]["commander_last_stamp_s"].get<double>(), 5.0, 1e-6);
+  EXPECT_NEAR(a["metrics"]["commander_pan_deg"].get<double>(), 5.0, 0.01);  // the head went where told
+  EXPECT_NEAR(a["metrics"]["commander_vergence_deg"].get<double>(), 4.0, 0.01);
+  EXPECT_EQ(a["clock"], "topic");
+  // How fast lockstep runs is a figure for bench/, not a timed test; it is printed for the log.
+  std::cout << "lockstep: 5 s of simulated time in " << wall_s << " s of wall time\n";
+
+  const auto b = run(graph, {}, 52, 60s);
+  EXPECT_EQ(a["metrics"]["commander_image_checksum"], b["metrics"]["commander_image_checksum"]);
+  const auto c = run(graph, {{"seed", "2"}}, 53, 60s);
+  EXPECT_NE(a["metrics"]["commander_image_checksum"], c["metrics"]["commander_image_checksum"]);
+}
+
+TEST_F(Head, OneArgumentSwapsTheSimulatedHeadForTheRealOne) {
+  const std::string graph = test::graphs_dir() + "/head_swap.xml";
+  // Simulated, real time: about 30 frames a second.
+  auto sim = run(graph, {{"hal", "sim"}}, 54, 1500ms);
+  EXPECT_GT(sim["metrics"]["sink_frames"].get<double>(), 15) << sim.dump(2);
+  EXPECT_NEAR(sim["metrics"]["commander_pan_deg"].get<double>(), 3.0, 0.5);
+  // Real, from the opencv-doc image sequences, without a motor board.
+  auto real = run(graph, {{"hal", "real"}, {"motors", "none"}}, 55, 1500ms);
+  EXPECT_GT(real["metrics"]["camera_frames"].get<double>(), 15) << real.dump(2);
+  EXPECT_GT(real["metrics"]["sink_frames"].get<double>(), 15);
+}
+
+TEST_F(Head, TheRealMotorBoardWithoutAGpioChipFailsToStartAndSaysWhy) {
+  GraphSpec graph;
+  std::vector<Diagnostic> diagnostics;
+  auto rc = resolve(test::graphs_dir() + "/head_swap.xml", {{"hal", "real"}}, graph, diagnostics);
+  ASSERT_TRUE(diagnostics.empty());
+  RunOptions o;
+  o.domain = 56;
+  test::TempDir out;
+  o.output_dir = out.path();
+  GraphRunner runner(graph, rc, "", o);
+  if (std::filesystem::exists("/dev/gpiochip0")) GTEST_SKIP() << "this machine has a GPIO chip";
+  try {
+    runner.start();
+    FAIL() << "started without a GPIO chip";
+  } catch (const StartError& e) {
+    ASSERT_EQ(e.diagnostics().size(), 1u);
+    const std::string m = e.diagnostics()[0].str();
+    EXPECT_NE(m.find("component 'head' (plug-in 'real_head'): configure failed"), std::string::npos) << m;
+    EXPECT_NE(m.find("gpiochip0"), std::string::npos) << m;
+    EXPECT_NE(m.find("motors = none"), std::string::npos) << m;
+  }
+}
+
+TEST_F(Head, BadScenarioFilesAreReportedWithTheirLine) {
+  test::TempDir dir;
+  const std::string scenario = dir.write("bad.xml", R"(<scenario name="bad" duration_s="2">
+  <background texture="building.jpg" distance_m="5" width_m="12" height_m="9"/>
+  <target texture="baboon.jpg" width_m="0.3" height_m="0.3" depth_m="-1"/>
+</scenario>
+)");
+  GraphSpec graph;
+  std::vector<Diagnostic> diagnostics;
+  auto rc = resolve(test::graphs_dir() + "/sim_head_lockstep.xml", {{"scenario", scenario}}, graph, diagnostics);
+  ASSERT_TRUE(diagnostics.empty());
+  RunOptions o;
+  o.domain = 57;
+  o.output_dir = dir.path();
+  GraphRunner runner(graph, rc, "", o);
+  try {
+    runner.start();
+    FAIL() << "started with a bad scenario";
+  } catch (const StartError& e) {
+    const std::string m = e.diagnostics().at(0).str();
+    EXPECT_NE(m.find(scenario + ":3:"), std::string::npos) << m;
+  }
+}
+
+}  // namespace
+}  // namespace fovea
