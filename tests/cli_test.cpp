@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 
 #include <nlohmann/json.hpp>
+#include <opencv2/core.hpp>
 
 #include "test_util.hpp"
 
@@ -108,6 +109,36 @@ TEST(Cli, AGraphThatFailsToStartExitsOneAndSaysWhy) {
   EXPECT_NE(r.output.find(file + ":3: component 'faulty' (plug-in 'test_faulty'): configure failed: configured to fail"),
             std::string::npos)
       << r.output;
+}
+
+TEST(Cli, CalibrateWritesTheStereoCalibrationOfTheChessboardPairs) {
+  test::TempDir dir;
+  const std::string data = FOVEA_OPENCV_DATA;
+  const std::string out = dir.path() + "/stereo.yml";
+  const std::string pairs = " --left '" + data + "/left[0-9][0-9].jpg' --right '" + data + "/right[0-9][0-9].jpg'";
+  auto r = test::run_command(test::fovea_cli() + " calibrate" + pairs + " --board 9x6 --square 0.025 --out " + out);
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("pairs used: 13 of 13"), std::string::npos) << r.output;
+  const auto at = r.output.find("RMS reprojection error: ");
+  ASSERT_NE(at, std::string::npos);
+  const double rms = std::stod(r.output.substr(at + 24));
+  EXPECT_GT(rms, 0.1);
+  EXPECT_LT(rms, 1.0);
+  cv::FileStorage fs(out, cv::FileStorage::READ);
+  ASSERT_TRUE(fs.isOpened());
+  for (const char* key : {"K1", "D1", "K2", "D2", "R", "T", "rms"}) EXPECT_FALSE(fs[key].empty()) << key;
+  cv::Mat k1;
+  fs["K1"] >> k1;
+  EXPECT_NEAR(k1.at<double>(0, 0), 534, 20);  // anchors.md: f about 534 px
+
+  r = test::run_command(test::fovea_cli() + " calibrate" + pairs + " --board 9by6 --square 0.025 --out " + out);
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.output.find("--board '9by6': expected COLSxROWS"), std::string::npos) << r.output;
+  r = test::run_command(test::fovea_cli() + " calibrate --left '" + data + "/left0[1-3].jpg' --right '" + data +
+                        "/right0*.jpg' --board 9x6 --square 0.025 --out " + dir.path() + "/x.yml");
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.output.find("--left matches 3 files but --right matches 9"), std::string::npos) << r.output;
+  EXPECT_FALSE(std::filesystem::exists(dir.path() + "/x.yml"));
 }
 
 }  // namespace

@@ -26,6 +26,18 @@ int check_graph(const CommonOptions& common, const std::string& graph, const std
                 const std::map<std::string, std::string>& args);
 int list_plugins(const CommonOptions& common, const std::string& name);
 
+struct CalibrateArgs {
+  std::string left, right;  ///< glob patterns of the chessboard images
+  std::string board;        ///< "COLSxROWS" inner corners
+  double square_m = 0;
+  std::string out;
+};
+
+/// fovea calibrate: stereo calibration from chessboard pairs to OpenCV YAML.
+int calibrate(const CalibrateArgs& args);
+/// Parses "COLSxROWS" (each >= 2).
+bool parse_board(const std::string& text, int& cols, int& rows);
+
 /// Parses "k=v" strings; on a malformed one prints an error and returns false.
 bool parse_args(const std::vector<std::string>& pairs, std::map<std::string, std::string>& out);
 

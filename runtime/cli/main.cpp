@@ -32,6 +32,14 @@ int main(int argc, char** argv) {
   auto* plugins_cmd = app.add_subcommand("plugins", "list the plug-ins, or one plug-in's ports and parameters");
   plugins_cmd->add_option("name", plugin_name, "plug-in name");
 
+  fovea::cli::CalibrateArgs cal;
+  auto* cal_cmd = app.add_subcommand("calibrate", "stereo calibration from chessboard pairs, to OpenCV YAML");
+  cal_cmd->add_option("--left", cal.left, "glob of the left images, e.g. 'data/left*.jpg'")->required();
+  cal_cmd->add_option("--right", cal.right, "glob of the right images")->required();
+  cal_cmd->add_option("--board", cal.board, "inner corners, COLSxROWS, e.g. 9x6")->required();
+  cal_cmd->add_option("--square", cal.square_m, "square size in metres")->required();
+  cal_cmd->add_option("--out", cal.out, "YAML file to write (K1 D1 K2 D2 R T rms)")->required();
+
   // --plugin-path may also follow the subcommand.
   for (auto* sub : {run_cmd, check_cmd, plugins_cmd}) sub->fallthrough();
   CLI11_PARSE(app, argc, argv);
@@ -45,5 +53,6 @@ int main(int argc, char** argv) {
     if (!fovea::cli::parse_args(check_args, args)) return 2;
     return fovea::cli::check_graph(common, check_graph, check_process, args);
   }
+  if (*cal_cmd) return fovea::cli::calibrate(cal);
   return fovea::cli::list_plugins(common, plugin_name);
 }
