@@ -1,3 +1,5 @@
 # One folder per component: a pure core, a thin component adapter, tests, benchmark and README.
+add_subdirectory(plot)
 add_subdirectory(logpolar)
 add_subdirectory(disparity)
+add_subdirectory(evaluator)

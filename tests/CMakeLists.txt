@@ -1,7 +1,7 @@
 # Test plug-ins: real shared libraries in the plug-in folder, loaded by the real loader. They also
 # make up the demo graph until the simulator exists.
 foreach(p test_pattern_camera test_image_sink test_faulty test_clock_source test_periodic_probe
-          test_status_monitor test_head_commander)
+          test_status_monitor test_head_commander test_truth_peeker)
   fovea_add_plugin(${p} SOURCES plugins/${p}.cpp)
 endforeach()
 
@@ -21,7 +21,7 @@ fovea_add_gtest(cli_test SOURCES cli_test.cpp LIBS ${test_libs} ${OpenCV_LIBS})
 foreach(t loader_test pipeline_test graph_test cli_test)
   add_dependencies(${t} fovea bad_abi not_a_plugin)
 endforeach()
-# cli_test checks /dev/shm before and after runs: nothing else may run DDS meanwhile.
+# cli_test runs several DDS processes at once; run alone it is not slowed by the rest.
 set_tests_properties(cli_test PROPERTIES RUN_SERIAL TRUE)
-fovea_add_gtest(head_test SOURCES head_test.cpp LIBS ${test_libs})
+fovea_add_gtest(head_test SOURCES head_test.cpp LIBS ${test_libs} fovea_hal_sim_core)
 add_dependencies(head_test fovea)

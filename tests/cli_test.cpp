@@ -77,20 +77,46 @@ TEST(Cli, RunsAGraphSplitAcrossTwoOsProcesses) {
 TEST(Cli, SigtermAndSigintShutDownCleanlyLeavingNothingInDevShm) {
   for (const char* sig : {"TERM", "INT"}) {
     test::TempDir dir;
-    const auto before = test::dds_shm_files();
     const std::string report = dir.path() + "/report.json";
     const std::string script = test::fovea_cli() + " run " + test::graphs_dir() +
-                               "/pipeline.xml --domain 46 --report " + report + " & pid=$!; sleep 2; kill -" +
-                               sig + " $pid; wait $pid";
-    auto r = test::run_command("bash -c '" + script + "'");
+                               "/pipeline.xml --domain 46 --report " + report + " & pid=$!; sleep 2; kill -" + sig +
+                               " $pid; wait $pid";
+    test::CommandResult r;
+    std::vector<std::string> leftover;
+    if (!test::run_with_private_shm(script, r, leftover)) {
+      GTEST_SKIP() << "cannot make a mount namespace here (unshare --mount): /dev/shm is shared with "
+                      "whatever else runs, so what fovea leaves in it cannot be told apart";
+    }
     EXPECT_EQ(r.exit_code, 0) << sig << "\n" << r.output;
     EXPECT_NE(r.output.find("shutting down"), std::string::npos) << r.output;
     const auto j = read_json(report);
     EXPECT_GT(j["metrics"]["sink_frames"].get<double>(), 0) << sig;
-    for (const auto& f : test::dds_shm_files()) {
-      if (!before.contains(f)) ADD_FAILURE() << sig << ": left in /dev/shm: " << f;
-    }
+    for (const auto& f : leftover) ADD_FAILURE() << sig << ": left in /dev/shm: " << f;
   }
+}
+
+TEST(Cli, AGraphThatFailsToStartLeavesNothingInDevShm) {
+  test::TempDir dir;
+  const std::string file = dir.write("g.xml", R"(<graph name="fails">
+  <process name="p">
+    <component name="camera" plugin="test_pattern_camera">
+      <output port="stereo" topic="fovea/t/stereo"/>
+    </component>
+    <component name="faulty" plugin="test_faulty">
+      <param name="fail_configure" value="true"/>
+      <input port="stereo" topic="fovea/t/stereo"/>
+    </component>
+  </process>
+</graph>
+)");
+  test::CommandResult r;
+  std::vector<std::string> leftover;
+  if (!test::run_with_private_shm(test::fovea_cli() + " run " + file + " --domain 47 --for 1", r, leftover)) {
+    GTEST_SKIP() << "cannot make a mount namespace here (unshare --mount)";
+  }
+  EXPECT_EQ(r.exit_code, 1) << r.output;
+  EXPECT_NE(r.output.find("configure failed: configured to fail"), std::string::npos) << r.output;
+  for (const auto& f : leftover) ADD_FAILURE() << "left in /dev/shm: " << f;
 }
 
 TEST(Cli, AGraphThatFailsToStartExitsOneAndSaysWhy) {

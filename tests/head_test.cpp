@@ -5,6 +5,7 @@
 #include <thread>
 
 #include "fovea/runtime.hpp"
+#include "hal/sim/head_kinematics.hpp"
 #include "test_util.hpp"
 
 namespace fovea {
@@ -25,7 +26,7 @@ class Head : public ::testing::Test {
 
   // Runs until a component asks the run to end (or `limit`); returns the report.
   nlohmann::json run(const std::string& file, const std::map<std::string, std::string>& args, int domain,
-                     std::chrono::milliseconds limit, double* wall_s = nullptr) {
+                     std::chrono::milliseconds limit, double* wall_s = nullptr, const std::string& output_dir = "") {
     GraphSpec graph;
     std::vector<Diagnostic> diagnostics;
     auto rc = resolve(file, args, graph, diagnostics);
@@ -33,7 +34,7 @@ class Head : public ::testing::Test {
     test::TempDir out;
     RunOptions o;
     o.domain = domain;
-    o.output_dir = out.path();
+    o.output_dir = output_dir.empty() ? out.path() : output_dir;
     GraphRunner runner(graph, rc, "", o);
     const auto t0 = std::chrono::steady_clock::now();
     runner.start();
@@ -126,6 +127,46 @@ TEST_F(Head, BadScenarioFilesAreReportedWithTheirLine) {
     const std::string m = e.diagnostics().at(0).str();
     EXPECT_NE(m.find(scenario + ":3:"), std::string::npos) << m;
   }
+}
+
+TEST_F(Head, TheEvaluatorScoresARunAgainstGroundTruthAndPlotsIt) {
+  // The target of static.xml is 1 m straight ahead: the exact fixation vergence from the
+  // kinematics sim_head uses (default geometry, baseline 0.2 m).
+  const auto fix = hal::sim::HeadKinematics(hal::sim::HeadGeometry{}).fixation({0, 0, 1.0});
+  const double fixation = fix.vergence_deg;
+  const std::string tilt = std::to_string(fix.joints_deg[hal::index(hal::Joint::tilt)]);  // the eyes sit above the base
+  const std::string graph = test::graphs_dir() + "/sim_eval_lockstep.xml";
+  test::TempDir out;
+  auto good = run(graph, {{"vergence_deg", std::to_string(fixation)}, {"tilt_deg", tilt}}, 58, 60s, nullptr, out.path());
+  const auto& m = good["metrics"];
+  EXPECT_EQ(m["evaluated_frames"].get<double>(), 151) << good.dump(2);
+  EXPECT_NEAR(m["vergence_error_deg_final"].get<double>(), 0, 0.05);
+  EXPECT_GT(m["target_in_fovea_fraction"].get<double>(), 0.9);  // all but the first frames
+  EXPECT_GE(m["vergence_settle_s"].get<double>(), 0);
+  EXPECT_LT(m["vergence_settle_s"].get<double>(), 0.5);
+  // The head starts at zero, about 9 degrees from the target, and gets there within a few frames.
+  EXPECT_LT(m["gaze_error_deg_rms"].get<double>(), 2.0);
+  EXPECT_GT(m["gaze_error_deg_max"].get<double>(), 5.0);
+  for (const char* f : {"gaze.png", "vergence_error.png", "run.csv", "blended_sequence.png", "blend_000.png"}) {
+    EXPECT_TRUE(std::filesystem::exists(out.path() + "/" + f)) << f;
+  }
+
+  // Two degrees too converged: the error stays, and never settles.
+  auto bad = run(graph, {{"vergence_deg", std::to_string(fixation + 2)}, {"tilt_deg", tilt}, {"blend_every_s", "0"}},
+                 59, 60s);
+  EXPECT_NEAR(bad["metrics"]["vergence_error_deg_final"].get<double>(), 2.0, 0.05);
+  EXPECT_EQ(bad["metrics"]["vergence_settle_s"].get<double>(), -1);
+}
+
+TEST_F(Head, NoControllerMayReadTheGroundTruth) {
+  GraphSpec graph;
+  std::vector<Diagnostic> diagnostics;
+  resolve(test::graphs_dir() + "/sim_eval_lockstep.xml", {{"evaluator", "test_truth_peeker"}}, graph, diagnostics);
+  ASSERT_EQ(diagnostics.size(), 1u);
+  EXPECT_NE(diagnostics[0].str().find("plug-in 'test_truth_peeker' reads ground truth (fovea::msg::HeadGroundTruth) "
+                                      "but is not an evaluation component"),
+            std::string::npos)
+      << diagnostics[0].str();
 }
 
 }  // namespace

@@ -111,7 +111,6 @@ TEST_F(Pipeline, AConfigureFailureStartsNothing) {
 )");
   GraphSpec graph;
   auto rc = resolve(file, {}, graph);
-  const auto shm_before = test::dds_shm_files();
   GraphRunner runner(graph, rc, "", options(43, dir.path()));
   try {
     runner.start();
@@ -121,10 +120,8 @@ TEST_F(Pipeline, AConfigureFailureStartsNothing) {
     EXPECT_EQ(e.diagnostics()[0].str(),
               file + ":6: component 'faulty' (plug-in 'test_faulty'): configure failed: configured to fail");
   }
-  // Everything was torn down: the DDS participant and its shared memory are gone.
-  for (const auto& f : test::dds_shm_files()) {
-    if (!shm_before.contains(f)) ADD_FAILURE() << "left in /dev/shm: " << f;
-  }
+  // That nothing is left in /dev/shm after a failed start is checked by cli_test, in a /dev/shm of
+  // its own.
 }
 
 TEST_F(Pipeline, ASimulatedClockPacesPeriodicComponents) {

@@ -60,14 +60,28 @@ inline CommandResult run_command(const std::string& command) {
   return r;
 }
 
-/// The names of the Fast DDS files in /dev/shm.
-inline std::set<std::string> dds_shm_files() {
-  std::set<std::string> out;
-  for (const auto& e : std::filesystem::directory_iterator("/dev/shm")) {
-    const std::string n = e.path().filename().string();
-    if (n.find("fastrtps") != std::string::npos || n.find("fast_datasharing") != std::string::npos) out.insert(n);
+/// Runs a bash script in a mount namespace of its own with an empty /dev/shm, so that the Fast DDS
+/// files it leaves behind can be told apart from those of anything else running on the machine.
+/// `leftover` gets the names left in that /dev/shm. False when no namespace can be made here.
+inline bool run_with_private_shm(const std::string& script, CommandResult& result, std::vector<std::string>& leftover) {
+  if (run_command("unshare --mount --propagation private true").exit_code != 0) return false;
+  const std::string marker = "@@shm@@";
+  std::string quoted;
+  for (char c : script) quoted += c == '\'' ? std::string("'\\''") : std::string(1, c);
+  result = run_command("unshare --mount --propagation private bash -c 'mount -t tmpfs tmpfs /dev/shm && (" + quoted +
+                       "); rc=$?; echo " + marker + "; ls -A /dev/shm; exit $rc'");
+  const auto at = result.output.find(marker + "\n");
+  if (at == std::string::npos) return true;
+  std::string names = result.output.substr(at + marker.size() + 1);
+  result.output.resize(at);
+  for (std::size_t start = 0; start < names.size();) {
+    const std::size_t end = names.find('\n', start);
+    const std::string n = names.substr(start, end - start);
+    if (!n.empty()) leftover.push_back(n);
+    if (end == std::string::npos) break;
+    start = end + 1;
   }
-  return out;
+  return true;
 }
 
 }  // namespace fovea::test

@@ -171,6 +171,11 @@ std::vector<ResolvedComponent> validate_graph(const GraphSpec& graph, const Plug
                                               "'; valid input ports: " + join_names(port_names(decl.inputs()))});
           continue;
         }
+        if (spec->type_name == msg::MessageTraits<msg::HeadGroundTruth>::name && !decl.is_evaluation_only()) {
+          diagnostics.push_back({b.where, who + ": plug-in '" + c.plugin + "' reads ground truth (" + spec->type_name +
+                                              ") but is not an evaluation component; controllers see images and "
+                                              "joint states only"});
+        }
         auto& port = rc.inputs[static_cast<std::size_t>(spec - decl.inputs().data())];
         port.topic = b.topic;
         port.qos = b.qos;

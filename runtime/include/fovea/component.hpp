@@ -33,7 +33,7 @@
 #include "fovea/params.hpp"
 
 /// Bumped whenever this header changes in a way that breaks built plug-ins.
-#define FOVEA_PLUGIN_ABI 2u
+#define FOVEA_PLUGIN_ABI 3u
 
 namespace fovea {
 
@@ -81,6 +81,15 @@ class Declaration {
     return *this;
   }
 
+  /// Marks a component that scores runs against simulator ground truth. Only such components may
+  /// read fovea::msg::HeadGroundTruth: graph validation refuses it to every other one, so no
+  /// controller can see the ground truth it is scored against.
+  Declaration& evaluation_only() {
+    evaluation_only_ = true;
+    return *this;
+  }
+  bool is_evaluation_only() const { return evaluation_only_; }
+
   const std::string& doc() const { return doc_; }
   const std::vector<PortSpec>& inputs() const { return inputs_; }
   const std::vector<PortSpec>& outputs() const { return outputs_; }
@@ -109,6 +118,7 @@ class Declaration {
   std::deque<ParamSpec> params_;  // deque: ParamBuilder keeps a reference while the chain runs
   std::optional<std::string> rate_param_;
   Pacing pacing_ = Pacing::kGraphClock;
+  bool evaluation_only_ = false;
 };
 
 /// A loaned input sample. Holds the DDS loan until destroyed; no copy is made.

@@ -1,0 +1,3 @@
+fovea_add_core(evaluator SOURCES evaluator.cpp LIBS fovea_hal_sim_core fovea_plot_core)
+fovea_add_plugin(evaluator SOURCES evaluator_component.cpp LIBS fovea_evaluator_core)
+fovea_add_gtest(evaluator_test SOURCES evaluator_test.cpp LIBS fovea_evaluator_core LABELS control)

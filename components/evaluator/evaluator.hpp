@@ -1,0 +1,74 @@
+#pragma once
+// Scores a fixation and tracking run against the simulator's ground truth: vergence error,
+// settling, gaze error, time with the target in the fovea; plots of the run. Simulation only:
+// it is the one reader of ground truth, so no controller's score depends on what it may not see.
+
+#include <limits>
+#include <string>
+#include <vector>
+
+#include "fovea/hal/head_motors.hpp"
+#include "hal/sim/head_kinematics.hpp"
+
+namespace fovea::evaluator {
+
+/// One frame: where the target was (ground truth) and where the head was (joint state).
+struct Sample {
+  double t_s = 0;
+  Eigen::Vector3d target_m = Eigen::Vector3d::Zero();  ///< base frame (x right, y up, z forward)
+  double target_azimuth_deg = 0, target_elevation_deg = 0;
+  double fixation_vergence_deg = 0;  ///< the vergence that fixates the target (left - right)
+  hal::PerJoint<double> joints_deg{};
+};
+
+struct Config {
+  hal::sim::HeadGeometry geometry{};
+  double settle_band_deg = 0.25;    ///< vergence settled: |error| stays below this
+  double fovea_radius_deg = 2.0;    ///< target in the fovea: both optical axes within this of it
+  double step_threshold_deg = 0.5;  ///< a jump of the fixation vergence between frames is a step
+};
+
+struct Metrics {
+  static constexpr double kNever = -1;
+  std::size_t samples = 0;
+  double vergence_error_deg_final = 0;
+  double vergence_error_deg_rms = 0;
+  double vergence_settle_s = kNever;  ///< after the last step (or the start); kNever if not settled
+  double vergence_overshoot_pct = 0;  ///< beyond the last step's target, in % of the step
+  double gaze_error_deg_rms = 0;      ///< mean of the two eyes' angles between optical axis and target
+  double gaze_error_deg_max = 0;
+  double target_in_fovea_fraction = 0;
+};
+
+/// Per frame, what the metrics are made of (for plots and CSV).
+struct Record {
+  double t_s;
+  double vergence_deg, vergence_error_deg;
+  double gaze_error_deg;       ///< mean of the two eyes
+  double worst_eye_error_deg;  ///< the larger of the two eyes
+  double target_azimuth_deg, target_elevation_deg;
+  double gaze_azimuth_deg, gaze_elevation_deg;  ///< cyclopean: pan + version, tilt
+};
+
+class Evaluator {
+ public:
+  /// Throws std::invalid_argument for non-positive bands or radii.
+  explicit Evaluator(const Config& config, std::size_t expected_samples = 4096);
+  void add(const Sample& sample);
+  Metrics metrics() const;
+  const std::vector<Record>& records() const { return records_; }
+  /// Angle between an eye's optical axis and the direction from that eye to the target.
+  double eye_error_deg(const hal::PerJoint<double>& joints_deg, const Eigen::Vector3d& target_m, bool left) const;
+
+  /// gaze.png (target and gaze azimuth and elevation over time), vergence_error.png and run.csv in
+  /// `dir`. Throws std::runtime_error naming a file that cannot be written.
+  void write_outputs(const std::string& dir) const;
+
+ private:
+  Config config_;
+  hal::sim::HeadKinematics kinematics_;
+  std::vector<Record> records_;
+  std::vector<double> fixation_vergence_;
+};
+
+}  // namespace fovea::evaluator

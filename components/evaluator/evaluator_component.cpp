@@ -1,0 +1,156 @@
+// evaluator: scores a simulated run from ground truth and joint states (see evaluator.hpp), fills
+// the run report's "metrics" and writes plots (and, on request, the report's sequence of blended
+// images showing vergence) into the run's output folder.
+#include <opencv2/imgproc.hpp>
+
+#include <array>
+#include <cmath>
+
+#include "evaluator/evaluator.hpp"
+#include "fovea/component.hpp"
+#include "plot/plot.hpp"
+
+namespace fovea::evaluator {
+
+class EvaluatorComponent : public Component {
+ public:
+  static void declare(Declaration& d) {
+    d.doc("Simulation only: vergence, gaze and fovea metrics against ground truth; plots");
+    d.evaluation_only();
+    d.input<msg::HeadGroundTruth>("ground_truth", "sim_head's ground truth (only the evaluator reads it)");
+    d.input<msg::JointState>("joint_state", "the head's joints, stamped like the ground truth");
+    d.input<msg::StereoImage>("stereo", "for the blended image sequence (optional)", /*triggers=*/false);
+    d.param<double>("baseline_m").default_value(0.2).unit("m").range(0.02, 1).doc("as in sim_head");
+    d.param<double>("settle_band_deg").default_value(0.25).unit("deg").range(0.001, 10)
+        .doc("vergence is settled when |error| stays below this");
+    d.param<double>("fovea_radius_deg").default_value(2.0).unit("deg").range(0.01, 30)
+        .doc("target in the fovea: both optical axes within this angle of it");
+    d.param<double>("blend_every_s").default_value(0).unit("s").range(0, 60)
+        .doc("write a blended left/right image this often (0: never)");
+    d.param<bool>("plots").default_value(true).doc("write gaze.png, vergence_error.png and run.csv");
+  }
+
+  void configure(Context& ctx) override {
+    ctx_ = &ctx;
+    truth_in_ = ctx.input<msg::HeadGroundTruth>("ground_truth");
+    joints_in_ = ctx.input<msg::JointState>("joint_state");
+    stereo_in_ = ctx.input<msg::StereoImage>("stereo");
+    Config c;
+    c.geometry.baseline_m = ctx.param<double>("baseline_m");
+    c.settle_band_deg = ctx.param<double>("settle_band_deg");
+    c.fovea_radius_deg = ctx.param<double>("fovea_radius_deg");
+    evaluator_ = std::make_unique<Evaluator>(c, 1 << 16);
+    blend_every_ns_ = static_cast<std::int64_t>(ctx.param<double>("blend_every_s") * 1e9);
+    plots_ = ctx.param<bool>("plots");
+    for (const char* name : {"vergence_error_deg_final", "vergence_error_deg_rms", "vergence_settle_s",
+                             "vergence_overshoot_pct", "gaze_error_deg_rms", "gaze_error_deg_max",
+                             "target_in_fovea_fraction", "evaluated_frames"}) {
+      metrics_.push_back(ctx.metric(name));
+    }
+  }
+
+  void step(const Trigger&) override {
+    while (auto j = joints_in_.take()) {
+      JointsAt& slot = joints_[joints_next_++ % joints_.size()];
+      slot.stamp_ns = j->hdr().stamp_ns();
+      slot.joints = {j->pan_deg(), j->tilt_deg(), j->left_vergence_deg(), j->right_vergence_deg()};
+    }
+    while (auto g = truth_in_.take()) {
+      if (pending_count_ == pending_.size()) ++unmatched_;  // the oldest is given up
+      pending_[(pending_first_ + pending_count_) % pending_.size()] = *g;
+      if (pending_count_ < pending_.size()) ++pending_count_; else pending_first_ = (pending_first_ + 1) % pending_.size();
+    }
+    // Ground truth and joint state of one frame carry one stamp; they arrive on two topics in
+    // either order, so unmatched ground truth waits for its joint state.
+    while (pending_count_ > 0) {
+      const msg::HeadGroundTruth& g = pending_[pending_first_];
+      const JointsAt* match = nullptr;
+      for (const auto& j : joints_) {
+        if (j.stamp_ns == g.hdr().stamp_ns()) match = &j;
+      }
+      if (match == nullptr) break;
+      Sample s;
+      s.t_s = static_cast<double>(g.hdr().stamp_ns()) / 1e9;
+      s.target_m = {g.target_x_m(), g.target_y_m(), g.target_z_m()};
+      s.target_azimuth_deg = g.target_azimuth_deg();
+      s.target_elevation_deg = g.target_elevation_deg();
+      s.fixation_vergence_deg = g.fixation_vergence_deg();
+      s.joints_deg = match->joints;
+      evaluator_->add(s);
+      pending_first_ = (pending_first_ + 1) % pending_.size();
+      --pending_count_;
+    }
+    if (blend_every_ns_ > 0) blend();
+  }
+
+  void deactivate() override {
+    const Metrics m = evaluator_->metrics();
+    const double values[] = {m.vergence_error_deg_final, m.vergence_error_deg_rms, m.vergence_settle_s,
+                             m.vergence_overshoot_pct,   m.gaze_error_deg_rms,     m.gaze_error_deg_max,
+                             m.target_in_fovea_fraction, static_cast<double>(m.samples)};
+    for (std::size_t i = 0; i < metrics_.size(); ++i) metrics_[i].set(values[i]);
+    if (plots_ && m.samples > 0) evaluator_->write_outputs(ctx_->output_dir());
+    if (!blends_.empty()) write_blend_sheet();
+  }
+
+ private:
+  struct JointsAt {
+    std::int64_t stamp_ns = -1;
+    hal::PerJoint<double> joints{};
+  };
+
+  // The report's "sequence of blended images showing vergence": left and right averaged, so a
+  // fixated target shows sharp and everything at another depth shows double.
+  void blend() {
+    auto s = stereo_in_.take_latest();
+    if (!s || s->hdr().stamp_ns() < next_blend_ns_) return;
+    next_blend_ns_ = s->hdr().stamp_ns() + blend_every_ns_;
+    const int w = static_cast<int>(s->width()), h = static_cast<int>(s->height());
+    const cv::Mat left(h, w, CV_8UC3, const_cast<std::uint8_t*>(s->left().data()));
+    const cv::Mat right(h, w, CV_8UC3, const_cast<std::uint8_t*>(s->right().data()));
+    cv::Mat blended;
+    cv::addWeighted(left, 0.5, right, 0.5, 0, blended);
+    if (!s.still_valid()) return;
+    char name[64];
+    std::snprintf(name, sizeof name, "/blend_%03zu.png", blends_.size());
+    plot::write_png(blended, ctx_->output_dir() + name);
+    cv::putText(blended, plot::number(static_cast<double>(s->hdr().stamp_ns()) / 1e9, 2) + " s", {10, 30},
+                cv::FONT_HERSHEY_SIMPLEX, 0.9, cv::Scalar(255, 255, 255), 2, cv::LINE_AA);
+    if (blends_.size() < 12) {
+      cv::Mat small;
+      cv::resize(blended, small, {w / 2, h / 2}, 0, 0, cv::INTER_AREA);
+      blends_.push_back(small);
+    }
+  }
+
+  void write_blend_sheet() const {
+    const int cols = std::min<int>(4, static_cast<int>(blends_.size()));
+    const int rows = (static_cast<int>(blends_.size()) + cols - 1) / cols;
+    const cv::Size cell = blends_.front().size();
+    cv::Mat sheet(rows * cell.height, cols * cell.width, CV_8UC3, cv::Scalar(255, 255, 255));
+    for (std::size_t i = 0; i < blends_.size(); ++i) {
+      const int r = static_cast<int>(i) / cols, c = static_cast<int>(i) % cols;
+      blends_[i].copyTo(sheet(cv::Rect(c * cell.width, r * cell.height, cell.width, cell.height)));
+    }
+    plot::write_png(sheet, ctx_->output_dir() + "/blended_sequence.png");
+  }
+
+  Context* ctx_ = nullptr;
+  Input<msg::HeadGroundTruth> truth_in_;
+  Input<msg::JointState> joints_in_;
+  Input<msg::StereoImage> stereo_in_;
+  std::unique_ptr<Evaluator> evaluator_;
+  std::array<JointsAt, 64> joints_{};
+  std::size_t joints_next_ = 0;
+  std::array<msg::HeadGroundTruth, 64> pending_{};
+  std::size_t pending_first_ = 0, pending_count_ = 0;
+  std::uint64_t unmatched_ = 0;
+  std::int64_t blend_every_ns_ = 0, next_blend_ns_ = 0;
+  bool plots_ = true;
+  std::vector<cv::Mat> blends_;
+  std::vector<Metric> metrics_;
+};
+
+}  // namespace fovea::evaluator
+
+FOVEA_COMPONENT(fovea::evaluator::EvaluatorComponent, "evaluator")
