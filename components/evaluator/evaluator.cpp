@@ -37,10 +37,13 @@ void Evaluator::add(const Sample& s) {
   const double vergence = s.joints_deg[index(Joint::left_eye)] - s.joints_deg[index(Joint::right_eye)];
   const double left = eye_error_deg(s.joints_deg, s.target_m, true);
   const double right = eye_error_deg(s.joints_deg, s.target_m, false);
-  const double version = 0.5 * (s.joints_deg[index(Joint::left_eye)] + s.joints_deg[index(Joint::right_eye)]);
+  auto azimuth = [](const hal::PerJoint<double>& j) {
+    return j[index(Joint::pan)] + 0.5 * (j[index(Joint::left_eye)] + j[index(Joint::right_eye)]);
+  };
   records_.push_back({s.t_s, vergence, vergence - s.fixation_vergence_deg, 0.5 * (left + right),
-                      std::max(left, right), s.target_azimuth_deg, s.target_elevation_deg,
-                      s.joints_deg[index(Joint::pan)] + version, s.joints_deg[index(Joint::tilt)]});
+                      std::max(left, right), s.target_azimuth_deg, s.target_elevation_deg, azimuth(s.joints_deg),
+                      s.joints_deg[index(Joint::tilt)], azimuth(s.fixation_joints_deg),
+                      s.fixation_joints_deg[index(Joint::tilt)]});
   fixation_vergence_.push_back(s.fixation_vergence_deg);
 }
 
@@ -95,19 +98,19 @@ void Evaluator::write_outputs(const std::string& dir) const {
     const std::string path = dir + "/run.csv";
     std::ofstream csv(path);
     csv << "t_s,vergence_deg,vergence_error_deg,gaze_error_deg,target_azimuth_deg,target_elevation_deg,"
-           "gaze_azimuth_deg,gaze_elevation_deg\n";
+           "gaze_azimuth_deg,gaze_elevation_deg,fixation_azimuth_deg,fixation_elevation_deg\n";
     for (const Record& r : records_) {
       csv << r.t_s << ',' << r.vergence_deg << ',' << r.vergence_error_deg << ',' << r.gaze_error_deg << ','
           << r.target_azimuth_deg << ',' << r.target_elevation_deg << ',' << r.gaze_azimuth_deg << ','
-          << r.gaze_elevation_deg << '\n';
+          << r.gaze_elevation_deg << ',' << r.fixation_azimuth_deg << ',' << r.fixation_elevation_deg << '\n';
     }
     if (!csv) throw std::runtime_error("cannot write '" + path + "'");
   }
   std::vector<double> t, taz, tel, gaz, gel, verr, gerr;
   for (const Record& r : records_) {
     t.push_back(r.t_s);
-    taz.push_back(r.target_azimuth_deg);
-    tel.push_back(r.target_elevation_deg);
+    taz.push_back(r.fixation_azimuth_deg);
+    tel.push_back(r.fixation_elevation_deg);
     gaz.push_back(r.gaze_azimuth_deg);
     gel.push_back(r.gaze_elevation_deg);
     verr.push_back(r.vergence_error_deg);
@@ -120,14 +123,14 @@ void Evaluator::write_outputs(const std::string& dir) const {
     const auto [e0, e1] = plot::range_of({&tel, &gel});
     const plot::Panel az{{90, 50, 780, 280}, t0, t1, a0, a1};
     const plot::Panel el{{90, 410, 780, 280}, t0, t1, e0, e1};
-    az.draw(canvas, "time [s]", "azimuth [deg]", 10, 6, 1, 1);
-    el.draw(canvas, "time [s]", "elevation [deg]", 10, 6, 1, 1);
+    az.draw(canvas, "time [s]", "pan + version [deg]", 10, 6, 1, 1);
+    el.draw(canvas, "time [s]", "tilt [deg]", 10, 6, 1, 1);
     az.line(canvas, t, taz, plot::colour(0), 3);
     az.line(canvas, t, gaz, plot::colour(1), 1);
     el.line(canvas, t, tel, plot::colour(0), 3);
     el.line(canvas, t, gel, plot::colour(1), 1);
-    plot::legend(canvas, {az.box.x + 12, az.box.y + 12}, {"target", "gaze (pan + version, tilt)"}, {3, 1});
-    plot::title(canvas, "Target and gaze", {90, 32});
+    plot::legend(canvas, {az.box.x + 12, az.box.y + 12}, {"target (the angles that fixate it)", "gaze"}, {3, 1});
+    plot::title(canvas, "Target and gaze, in joint angles", {90, 32});
     plot::write_png(canvas, dir + "/gaze.png");
   }
   {
@@ -139,7 +142,7 @@ void Evaluator::write_outputs(const std::string& dir) const {
       cv::line(canvas, p.at(t0, band), p.at(t1, band), cv::Scalar(170, 170, 170), 1, cv::LINE_AA);
     }
     p.line(canvas, t, verr, plot::colour(0), 2);
-    p.line(canvas, t, gerr, plot::colour(2), 1);
+    p.line(canvas, t, gerr, plot::colour(1), 1);
     plot::legend(canvas, {p.box.x + 12, p.box.y + 12}, {"vergence error", "gaze error"}, {2, 1});
     plot::title(canvas, "Vergence and gaze error (grey: settling band)", {90, 32});
     plot::write_png(canvas, dir + "/vergence_error.png");

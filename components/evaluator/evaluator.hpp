@@ -18,6 +18,7 @@ struct Sample {
   Eigen::Vector3d target_m = Eigen::Vector3d::Zero();  ///< base frame (x right, y up, z forward)
   double target_azimuth_deg = 0, target_elevation_deg = 0;
   double fixation_vergence_deg = 0;  ///< the vergence that fixates the target (left - right)
+  hal::PerJoint<double> fixation_joints_deg{};  ///< the joint angles that fixate it
   hal::PerJoint<double> joints_deg{};
 };
 
@@ -46,8 +47,11 @@ struct Record {
   double vergence_deg, vergence_error_deg;
   double gaze_error_deg;       ///< mean of the two eyes
   double worst_eye_error_deg;  ///< the larger of the two eyes
-  double target_azimuth_deg, target_elevation_deg;
-  double gaze_azimuth_deg, gaze_elevation_deg;  ///< cyclopean: pan + version, tilt
+  double target_azimuth_deg, target_elevation_deg;  ///< from the base origin
+  /// Gaze and target in joint terms, so that they compare like with like on a plot: azimuth as
+  /// pan + version ((left + right) / 2), elevation as tilt; the target's from its fixation angles.
+  double gaze_azimuth_deg, gaze_elevation_deg;
+  double fixation_azimuth_deg, fixation_elevation_deg;
 };
 
 class Evaluator {

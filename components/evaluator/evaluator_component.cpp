@@ -75,6 +75,8 @@ class EvaluatorComponent : public Component {
       s.target_azimuth_deg = g.target_azimuth_deg();
       s.target_elevation_deg = g.target_elevation_deg();
       s.fixation_vergence_deg = g.fixation_vergence_deg();
+      s.fixation_joints_deg = {g.fixation_pan_deg(), g.fixation_tilt_deg(), g.fixation_left_vergence_deg(),
+                               g.fixation_right_vergence_deg()};
       s.joints_deg = match->joints;
       evaluator_->add(s);
       pending_first_ = (pending_first_ + 1) % pending_.size();
