@@ -167,5 +167,20 @@ TEST(Cli, CalibrateWritesTheStereoCalibrationOfTheChessboardPairs) {
   EXPECT_FALSE(std::filesystem::exists(dir.path() + "/x.yml"));
 }
 
+TEST(Cli, StatusShowsTheComponentsRunningOnADomain) {
+  const std::string script = test::fovea_cli() + " run " + test::graphs_dir() +
+                             "/pipeline.xml --domain 62 --for 5 >/dev/null 2>&1 & sleep 2; " + test::fovea_cli() +
+                             " status --domain 62 --for 1.5; wait";
+  auto r = test::run_command("bash -c '" + script + "'");
+  EXPECT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("pipeline/cam/camera               test_pattern_camera   active"), std::string::npos)
+      << r.output;
+  EXPECT_NE(r.output.find("pipeline/sink/sink                test_image_sink       active"), std::string::npos)
+      << r.output;
+  r = test::run_command(test::fovea_cli() + " status --domain 63 --for 0.5");
+  EXPECT_EQ(r.exit_code, 0);
+  EXPECT_NE(r.output.find("no fovea component published its status on domain 63"), std::string::npos) << r.output;
+}
+
 }  // namespace
 }  // namespace fovea

@@ -38,6 +38,10 @@ int calibrate(const CalibrateArgs& args);
 /// Parses "COLSxROWS" (each >= 2).
 bool parse_board(const std::string& text, int& cols, int& rows);
 
+/// fovea status: listens to fovea/status on `domain` for `for_s` seconds and prints the latest
+/// status of every component seen.
+int show_status(int domain, double for_s);
+
 /// Parses "k=v" strings; on a malformed one prints an error and returns false.
 bool parse_args(const std::vector<std::string>& pairs, std::map<std::string, std::string>& out);
 

@@ -40,6 +40,12 @@ int main(int argc, char** argv) {
   cal_cmd->add_option("--square", cal.square_m, "square size in metres")->required();
   cal_cmd->add_option("--out", cal.out, "YAML file to write (K1 D1 K2 D2 R T rms)")->required();
 
+  int status_domain = 0;
+  double status_for_s = 2.0;
+  auto* status_cmd = app.add_subcommand("status", "the components running on a DDS domain, from fovea/status");
+  status_cmd->add_option("--domain", status_domain, "DDS domain id")->check(CLI::Range(0, 232));
+  status_cmd->add_option("--for", status_for_s, "listen this long before printing (s)")->check(CLI::PositiveNumber);
+
   // --plugin-path may also follow the subcommand.
   for (auto* sub : {run_cmd, check_cmd, plugins_cmd}) sub->fallthrough();
   CLI11_PARSE(app, argc, argv);
@@ -54,5 +60,6 @@ int main(int argc, char** argv) {
     return fovea::cli::check_graph(common, check_graph, check_process, args);
   }
   if (*cal_cmd) return fovea::cli::calibrate(cal);
+  if (*status_cmd) return fovea::cli::show_status(status_domain, status_for_s);
   return fovea::cli::list_plugins(common, plugin_name);
 }
