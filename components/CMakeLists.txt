@@ -1,3 +1,4 @@
 # One folder per component: a pure core, a thin component adapter, tests, benchmark and README.
 add_subdirectory(logpolar)
 add_subdirectory(disparity)
+add_subdirectory(vergence)

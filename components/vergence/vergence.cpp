@@ -1,0 +1,103 @@
+#include "vergence/vergence.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+#include <sstream>
+#include <stdexcept>
+#include <string>
+
+namespace fovea::vergence {
+namespace {
+
+constexpr double kDegPerRad = 180.0 / std::numbers::pi;
+
+void require_in(const char* name, double value, double lo, double hi, const char* range) {
+  if (!(value >= lo && value <= hi)) {  // also rejects NaN
+    std::ostringstream s;
+    s << "vergence::Controller: parameter '" << name << "' = " << value << " is out of range "
+      << range;
+    throw std::invalid_argument(s.str());
+  }
+}
+
+}  // namespace
+
+double vergence_error_deg(double disparity_px, double focal_length_px) noexcept {
+  return 2.0 * std::atan(disparity_px / (2.0 * focal_length_px)) * kDegPerRad;
+}
+
+EyeAngles split_eyes(double version_deg, double vergence_deg) noexcept {
+  return {version_deg + 0.5 * vergence_deg, version_deg - 0.5 * vergence_deg};
+}
+
+Controller::Controller(const Config& c) : config_(c) {
+  require_in("focal_length_px", c.focal_length_px, 1.0, 1e5, "[1, 100000]");
+  require_in("image_width_px", c.image_width_px, 1.0, 16384.0, "[1, 16384]");
+  require_in("kp_per_s", c.kp_per_s, 0.0, 1000.0, "[0, 1000]");
+  require_in("ki_per_s2", c.ki_per_s2, 0.0, 1e4, "[0, 10000]");
+  require_in("integral_limit_deg_s", c.integral_limit_deg_s, 0.0, 1e4, "[0, 10000]");
+  require_in("integration_zone_deg", c.integration_zone_deg, 0.0, 180.0, "[0, 180]");
+  require_in("max_velocity_deg_s", c.max_velocity_deg_s, 1e-3, 1e4, "[0.001, 10000]");
+  require_in("min_vergence_deg", c.min_vergence_deg, -90.0, 90.0, "[-90, 90]");
+  require_in("max_vergence_deg", c.max_vergence_deg, c.min_vergence_deg, 90.0,
+             "[min_vergence_deg, 90]");
+  require_in("max_lead_deg", c.max_lead_deg, 1e-3, 180.0, "[0.001, 180]");
+  require_in("deadband_deg", c.deadband_deg, 0.0, 10.0, "[0, 10]");
+}
+
+void Controller::reset(double vergence_deg) noexcept {
+  setpoint_deg_ = std::clamp(vergence_deg, config_.min_vergence_deg, config_.max_vergence_deg);
+  integral_deg_s_ = 0.0;
+  initialised_ = true;
+}
+
+Command Controller::update(double normalised_disparity, double measured_vergence_deg,
+                           double version_deg, std::int64_t dt_ns) noexcept {
+  if (!initialised_ && std::isfinite(measured_vergence_deg)) reset(measured_vergence_deg);
+  Command out;
+  const double dt_s = static_cast<double>(dt_ns) * 1e-9;
+  if (!std::isfinite(normalised_disparity) || !std::isfinite(measured_vergence_deg) ||
+      dt_s <= 0.0) {
+    out.vergence_deg = setpoint_deg_;
+    out.eyes = split_eyes(version_deg, setpoint_deg_);
+    return out;
+  }
+  // Section 3.3: d_n = d / width; undo it so the focal length gives the angle.
+  const double disparity_px = std::clamp(normalised_disparity, -1.0, 1.0) * config_.image_width_px;
+  double error_deg = vergence_error_deg(disparity_px, config_.focal_length_px);
+  if (std::abs(error_deg) < config_.deadband_deg) error_deg = 0.0;
+
+  const double unclamped = config_.kp_per_s * error_deg + integral_deg_s_;
+  const double velocity =
+      std::clamp(unclamped, -config_.max_velocity_deg_s, config_.max_velocity_deg_s);
+  bool saturated = velocity != unclamped;
+
+  double setpoint = setpoint_deg_ + velocity * dt_s;
+  const double lo =
+      std::max(config_.min_vergence_deg, measured_vergence_deg - config_.max_lead_deg);
+  const double hi =
+      std::min(config_.max_vergence_deg, measured_vergence_deg + config_.max_lead_deg);
+  const double clamped = std::clamp(setpoint, std::min(lo, hi), std::max(lo, hi));
+  saturated = saturated || clamped != setpoint;
+  setpoint = clamped;
+
+  // Anti-windup by conditional integration: only near the target (integration zone), and while
+  // an output limit is active only errors that drive the output back inside it.
+  const bool pushes_out = saturated && ((error_deg > 0.0) == (unclamped > 0.0));
+  if (!pushes_out && std::abs(error_deg) < config_.integration_zone_deg) {
+    integral_deg_s_ = std::clamp(integral_deg_s_ + config_.ki_per_s2 * error_deg * dt_s,
+                                 -config_.integral_limit_deg_s, config_.integral_limit_deg_s);
+  }
+
+  out.vergence_velocity_deg_s = (setpoint - setpoint_deg_) / dt_s;
+  setpoint_deg_ = setpoint;
+  out.vergence_deg = setpoint;
+  out.eyes = split_eyes(version_deg, setpoint);
+  out.error_deg = error_deg;
+  out.saturated = saturated;
+  out.valid = true;
+  return out;
+}
+
+}  // namespace fovea::vergence
