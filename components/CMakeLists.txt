@@ -2,3 +2,4 @@
 add_subdirectory(logpolar)
 add_subdirectory(disparity)
 add_subdirectory(vergence)
+add_subdirectory(zdf)
