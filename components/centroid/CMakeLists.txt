@@ -1,0 +1,9 @@
+fovea_add_core(centroid
+  SOURCES centroid.cpp
+  LIBS fovea_logpolar_core ${OpenCV_LIBS})
+
+fovea_add_gtest(centroid_test
+  SOURCES centroid_test.cpp
+  LIBS fovea_centroid_core
+  LABELS control
+  TIMEOUT 60)
