@@ -1,0 +1,259 @@
+#include "tracker/tracker.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <deque>
+#include <numbers>
+#include <random>
+#include <stdexcept>
+#include <string>
+
+#include "hal/sim/sim_head_motors.hpp"
+
+namespace fovea::tracker {
+namespace {
+
+using hal::index;
+using hal::Joint;
+constexpr double kRad = std::numbers::pi / 180.0;
+constexpr double kFocalPx = 534.0;
+constexpr std::int64_t kMs = 1'000'000;
+constexpr std::int64_t kFrameNs = 33'333'333;
+
+TEST(TrackerConfig, RejectsOutOfRangeParametersByName) {
+  Config c;
+  c.saccade_threshold_deg = -1.0;
+  try {
+    Tracker t(c);
+    FAIL() << "accepted saccade_threshold_deg = -1";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("'saccade_threshold_deg' = -1 is out of range [0, 180]"),
+              std::string::npos)
+        << e.what();
+  }
+  c = Config{};
+  c.tilt_max_deg = -40.0;
+  EXPECT_THROW(Tracker{c}, std::invalid_argument);
+  c = Config{};
+  c.mode = static_cast<Mode>(7);
+  EXPECT_THROW(Tracker{c}, std::invalid_argument);
+}
+
+// Target direction over time, deg and deg/s.
+struct TargetMotion {
+  double az_amplitude_deg = 10.0, el_amplitude_deg = 0.0, frequency_hz = 0.5;
+  double az_offset_deg = 0.0, el_offset_deg = 0.0;
+  double step_s = 1e9, az_step_deg = 0.0;  // a jump in azimuth at step_s
+  double az(double t) const {
+    return az_offset_deg + (t >= step_s ? az_step_deg : 0.0) +
+           az_amplitude_deg * std::sin(2 * std::numbers::pi * frequency_hz * t);
+  }
+  double el(double t) const {
+    return el_offset_deg + el_amplitude_deg * std::cos(2 * std::numbers::pi * frequency_hz * t);
+  }
+  double az_rate(double t) const {
+    const double w = 2 * std::numbers::pi * frequency_hz;
+    return az_amplitude_deg * w * std::cos(w * t);
+  }
+  double el_rate(double t) const {
+    const double w = 2 * std::numbers::pi * frequency_hz;
+    return -el_amplitude_deg * w * std::sin(w * t);
+  }
+};
+
+struct LoopResult {
+  double rms_deg = 0.0;
+  double max_deg = 0.0;
+  int saccades = 0;
+  double first_saccade_s = -1.0;
+  double last_error_deg = 0.0;
+  Phase last_phase = Phase::idle;
+};
+
+// Closed loop on the simulated servo (200 deg/s, 2000 deg/s², 10 ms latency) with the centroid
+// and flow synthesised from the true target direction and the joints at the image time (1 px and
+// 5 px/s noise), delivered `latency_frames` after the image. Images at 30 Hz, commands at 100 Hz
+// and on each observation; pursuit commands velocities, saccades positions. Gaze error
+// |target − gaze| sampled every ms in [from_s, to_s].
+LoopResult run_loop(const Config& config, const TargetMotion& motion, double latency_frames,
+                    double from_s, double to_s, hal::PerJoint<double> start_deg = {}) {
+  hal::sim::ServoConfig servo;
+  servo.initial_position_deg = start_deg;
+  hal::sim::SimHeadMotors motors(servo);
+  Tracker tracker(config);
+  std::mt19937 rng(11);
+  std::normal_distribution<double> centroid_noise(0.0, 1.0), flow_noise(0.0, 5.0);
+  const auto latency_ns = static_cast<std::int64_t>(latency_frames * kFrameNs);
+  std::deque<std::pair<std::int64_t, Observation>> in_flight;
+  auto gaze_of = [&](const hal::HeadState& s) {
+    Gaze g;
+    g.pan_deg = s.joints[index(Joint::pan)].position_deg;
+    g.tilt_deg = s.joints[index(Joint::tilt)].position_deg;
+    g.pan_velocity_deg_s = s.joints[index(Joint::pan)].velocity_deg_s;
+    g.tilt_velocity_deg_s = s.joints[index(Joint::tilt)].velocity_deg_s;
+    return g;
+  };
+  LoopResult r;
+  double sum2 = 0.0;
+  int n = 0;
+  std::int64_t next_frame = 0;
+  const auto end_ns = static_cast<std::int64_t>(to_s * 1e9);
+  for (std::int64_t t = 0; t <= end_ns; t += kMs) {
+    motors.update(t);
+    const double ts = t * 1e-9;
+    const Gaze now = gaze_of(motors.state());
+    if (t >= next_frame) {  // an image: what the centroid and flow will say about it
+      Observation o;
+      o.image_stamp_ns = t;
+      o.gaze = now;
+      o.target_valid = true;
+      o.centroid_x_px =
+          kFocalPx * std::tan((motion.az(ts) - now.pan_deg) * kRad) + centroid_noise(rng);
+      o.centroid_y_px =
+          -kFocalPx * std::tan((motion.el(ts) - now.tilt_deg) * kRad) + centroid_noise(rng);
+      o.flow_valid = true;
+      o.flow_x_px_s =
+          kFocalPx * (motion.az_rate(ts) - now.pan_velocity_deg_s) * kRad + flow_noise(rng);
+      o.flow_y_px_s =
+          -kFocalPx * (motion.el_rate(ts) - now.tilt_velocity_deg_s) * kRad + flow_noise(rng);
+      in_flight.emplace_back(t + latency_ns, o);
+      next_frame += kFrameNs;
+    }
+    bool fresh = false;
+    while (!in_flight.empty() && in_flight.front().first <= t) {
+      tracker.observe(in_flight.front().second);
+      in_flight.pop_front();
+      fresh = true;
+    }
+    if (fresh || t % (10 * kMs) == 0) {
+      const Command c = tracker.command(now, t);
+      r.last_phase = c.phase;
+
+      if (c.saccade_started) {
+        if (r.saccades++ == 0) r.first_saccade_s = ts;
+      }
+      if (c.phase == Phase::saccade) {
+        motors.command_position(Joint::pan, c.pan_deg, t);
+        motors.command_position(Joint::tilt, c.tilt_deg, t);
+      } else if (c.phase == Phase::pursuit) {
+        motors.command_velocity(Joint::pan, c.pan_velocity_deg_s, t);
+        motors.command_velocity(Joint::tilt, c.tilt_velocity_deg_s, t);
+      }
+    }
+    if (ts >= from_s) {
+      const double e = std::hypot(motion.az(ts) - now.pan_deg, motion.el(ts) - now.tilt_deg);
+      sum2 += e * e;
+      ++n;
+      r.max_deg = std::max(r.max_deg, e);
+      r.last_error_deg = e;
+    }
+  }
+  r.rms_deg = std::sqrt(sum2 / n);
+
+  return r;
+}
+
+TEST(Tracker, PredictionHalvesThePursuitErrorOnASinusoid) {
+  const TargetMotion motion;  // ±10° at 0.5 Hz in azimuth: up to 31 deg/s, 99 deg/s²
+  // Error over three periods after a 2 s start-up.
+  for (const double latency_frames : {1.0, 2.0}) {
+    for (const Model model : {Model::constant_acceleration, Model::constant_velocity}) {
+      Config predictive;
+      predictive.model = model;
+      Config reactive = predictive;
+      reactive.mode = Mode::reactive;
+      const LoopResult p = run_loop(predictive, motion, latency_frames, 2.0, 8.0);
+      const LoopResult q = run_loop(reactive, motion, latency_frames, 2.0, 8.0);
+      const char* name =
+          model == Model::constant_velocity ? "constant velocity" : "constant acceleration";
+      std::printf(
+          "latency %.0f frame(s), %s: predictive RMS %.3f deg max %.3f deg; reactive RMS "
+          "%.3f deg max %.3f deg; saccades %d / %d\n",
+          latency_frames, name, p.rms_deg, p.max_deg, q.rms_deg, q.max_deg, p.saccades, q.saccades);
+      EXPECT_LE(p.rms_deg, 0.5 * q.rms_deg) << latency_frames << " " << name;
+      EXPECT_EQ(p.saccades, 0) << latency_frames << " " << name;
+      // The constant-velocity model cannot extrapolate the sinusoid's curvature over two
+      // frames (RMS 0.62 deg there): it is held to the bounds at one frame only.
+      if (model == Model::constant_acceleration || latency_frames == 1.0) {
+        EXPECT_LE(p.rms_deg, 0.5) << latency_frames << " " << name;
+        EXPECT_LE(p.max_deg, 2.0) << latency_frames << " " << name;
+      }
+    }
+  }
+}
+
+TEST(Tracker, PursuesInElevationWithTheRightSign) {
+  TargetMotion motion;
+  motion.az_amplitude_deg = 0.0;
+  motion.el_amplitude_deg = 6.0;
+  motion.el_offset_deg = 3.0;
+  const LoopResult r = run_loop(Config{}, motion, 2.0, 2.0, 6.0);
+  std::printf("elevation ±6 deg at 0.5 Hz: RMS %.3f deg max %.3f deg\n", r.rms_deg, r.max_deg);
+  EXPECT_LE(r.rms_deg, 0.3);
+  EXPECT_LE(r.max_deg, 1.5);
+}
+
+TEST(Tracker, SaccadesToAFarTargetThenPursues) {
+  // A static target that jumps 20° at 1 s; the head starts on it.
+  TargetMotion motion;
+  motion.az_amplitude_deg = 0.0;
+  motion.step_s = 1.0;
+  motion.az_step_deg = 20.0;
+  for (const Mode mode : {Mode::predictive, Mode::reactive}) {
+    Config c;
+    c.mode = mode;
+    const LoopResult r = run_loop(c, motion, 2.0, 1.5, 2.0);
+    std::printf("%s: 20 deg step: %d saccade(s), first at %.3f s; error %.3f deg after 0.5 s\n",
+                mode == Mode::predictive ? "predictive" : "reactive", r.saccades, r.first_saccade_s,
+                r.last_error_deg);
+    EXPECT_EQ(r.saccades, 1);
+    // The jump is seen two frames later, and commanded then.
+    EXPECT_GT(r.first_saccade_s, 1.0);
+    EXPECT_LT(r.first_saccade_s, 1.0 + 3.5 * kFrameNs * 1e-9);
+    EXPECT_LT(r.max_deg, 1.0);  // from 1.5 s on: landed and settled
+    EXPECT_EQ(r.last_phase, Phase::pursuit);
+  }
+  // Saccades switched off: pursuit alone closes the gap, more slowly.
+  Config no_saccades;
+  no_saccades.saccade_threshold_deg = 0.0;
+  const LoopResult r = run_loop(no_saccades, motion, 2.0, 1.5, 2.0);
+  EXPECT_EQ(r.saccades, 0);
+}
+
+TEST(Tracker, IdleWithoutTargetAndDropsALostOne) {
+  Tracker t(Config{});
+  Gaze g;
+  g.pan_deg = 3.0;
+  Command c = t.command(g, 0);
+  EXPECT_EQ(c.phase, Phase::idle);
+  EXPECT_EQ(c.pan_deg, 3.0);
+  EXPECT_EQ(c.pan_velocity_deg_s, 0.0);
+  Observation o;
+  o.image_stamp_ns = 100 * kMs;
+  o.gaze = g;
+  o.target_valid = true;
+  o.centroid_x_px = kFocalPx * std::tan(2.0 * kRad);  // 2° right of the gaze
+  t.observe(o);
+  ASSERT_TRUE(t.has_target());
+  EXPECT_NEAR(t.azimuth_state()(0), 5.0, 1e-9);
+  c = t.command(g, 120 * kMs);
+  EXPECT_EQ(c.phase, Phase::pursuit);
+  EXPECT_GT(c.pan_velocity_deg_s, 0.0);
+  EXPECT_NEAR(c.target_azimuth_deg, 5.0, 1e-9);  // no rate yet: no extrapolation
+  // An invalid centroid is ignored; an older observation too.
+  o.target_valid = false;
+  t.observe(o);
+  o.target_valid = true;
+  o.image_stamp_ns = 50 * kMs;
+  o.centroid_x_px = 100.0;
+  t.observe(o);
+  EXPECT_NEAR(t.azimuth_state()(0), 5.0, 1e-9);
+  // Nothing for longer than lost_timeout_s: idle again.
+  c = t.command(g, 100 * kMs + static_cast<std::int64_t>(0.6e9));
+  EXPECT_EQ(c.phase, Phase::idle);
+  EXPECT_FALSE(t.has_target());
+}
+
+}  // namespace
+}  // namespace fovea::tracker
