@@ -2,12 +2,44 @@
 
 #include <gtest/gtest.h>
 
+#include <atomic>
+#include <cstdlib>
+#include <new>
 #include <opencv2/imgproc.hpp>
 #include <stdexcept>
 #include <string>
 
 #include "hal/sim/sim_head.hpp"
 #include "zdf/zdf.hpp"
+
+// The replaced operator new below is malloc-based, so free() in operator delete is the matching
+// release; GCC inlines both and cannot see that.
+#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
+
+// Counting global allocator: the per-frame calls must not allocate after construction
+// (STYLE.md, Drake's LimitMalloc). cv::Mat allocations go through here too (OpenCV's allocator
+// news a UMatData per buffer).
+namespace {
+std::atomic<long> g_allocations{0};
+}  // namespace
+
+void* operator new(std::size_t size) {
+  g_allocations.fetch_add(1, std::memory_order_relaxed);
+  if (void* p = std::malloc(size == 0 ? 1 : size)) return p;
+  throw std::bad_alloc();
+}
+void* operator new[](std::size_t size) { return operator new(size); }
+void* operator new(std::size_t size, const std::nothrow_t&) noexcept {
+  g_allocations.fetch_add(1, std::memory_order_relaxed);
+  return std::malloc(size == 0 ? 1 : size);
+}
+void* operator new[](std::size_t size, const std::nothrow_t& t) noexcept {
+  return operator new(size, t);
+}
+void operator delete(void* p) noexcept { std::free(p); }
+void operator delete[](void* p) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
 
 namespace fovea::optical_flow {
 namespace {
@@ -184,6 +216,24 @@ void run_sim_motion(const char* field, double from_deg, double to_deg) {
 TEST(OpticalFlow, TargetMovingRightOnTheSimulatedHead) { run_sim_motion("azimuth_deg", -3.0, 3.0); }
 TEST(OpticalFlow, TargetMovingDownOnTheSimulatedHead) {
   run_sim_motion("elevation_deg", 3.0, -3.0);
+}
+
+TEST(OpticalFlow, UpdateAndEstimateDoNotAllocate) {
+  const logpolar::Retina retina(320, 240);
+  cv::Mat noise(240, 320, CV_8UC1), map_a, map_b;
+  cv::RNG(5).fill(noise, cv::RNG::UNIFORM, 0, 256);
+  cv::GaussianBlur(noise, noise, cv::Size(0, 0), 2.0);
+  retina.map(noise, map_a);
+  retina.map(shifted_texture(noise, 100.7, 100.3, {320, 240}), map_b);
+  const cv::Mat full(retina.map_size(), CV_8UC1, cv::Scalar(255));
+  NormalFlow flow(retina, Config{});
+  const long before = g_allocations.load();
+  for (int k = 0; k < 6; ++k) {
+    flow.update(k % 2 ? map_a : map_b, k % 2 ? map_a : map_b, kFrameNs);
+    if (flow.ready()) flow.estimate(full);
+  }
+  EXPECT_TRUE(flow.ready());
+  EXPECT_EQ(g_allocations.load() - before, 0);
 }
 
 }  // namespace
