@@ -12,6 +12,7 @@
 #include <stdexcept>
 #include <string>
 
+#include "hal/sim/head_kinematics.hpp"
 #include "hal/sim/sim_head_motors.hpp"
 
 // The replaced operator new below is malloc-based, so free() in operator delete is the matching
@@ -103,29 +104,40 @@ struct LoopResult {
   Phase last_phase = Phase::idle;
 };
 
-// Closed loop on the simulated servo (200 deg/s, 2000 deg/s², 10 ms latency) with the centroid
-// and flow synthesised from the true target direction and the joints at the image time (1 px and
-// 5 px/s noise), delivered `latency_frames` after the image. Images at 30 Hz, commands at 100 Hz
-// and on each observation; pursuit commands velocities, saccades positions. Gaze error
-// |target − gaze| sampled every ms in [from_s, to_s].
+// Where the target is in the cyclopean image (the mean of both eyes' projections, px from the
+// image centre, x right, y down) for joints q, by the simulated head's exact kinematics.
+Eigen::Vector2d project(const hal::sim::HeadKinematics& kin, const hal::PerJoint<double>& q,
+                        const Eigen::Vector3d& point_m) {
+  Eigen::Vector2d sum = Eigen::Vector2d::Zero();
+  for (bool left : {true, false}) {
+    const Eigen::Vector3d pc = kin.camera_pose(q, left).inverse() * point_m;
+    sum += kFocalPx * Eigen::Vector2d(pc.x() / pc.z(), pc.y() / pc.z());
+  }
+  return sum / 2.0;
+}
+
+// Closed loop on the simulated servo (200 deg/s, 2000 deg/s², 10 ms latency) and the simulated
+// head's kinematics (eyes 0.15 m above and 0.07 m ahead of the pan axis, verged on the target at
+// 1 m). The centroid and the flow are the target's projection and its rate of change for the
+// joints at the image time (1 px, 5 px/s noise), delivered `latency_frames` after the image.
+// Images at 30 Hz, commands at 100 Hz and on each observation; pursuit commands velocities,
+// saccades positions. Gaze error: the target's angle off the cyclopean optical axis, sampled
+// every ms in [from_s, to_s].
 LoopResult run_loop(const Config& config, const TargetMotion& motion, double latency_frames,
-                    double from_s, double to_s, hal::PerJoint<double> start_deg = {}) {
+                    double from_s, double to_s) {
+  const hal::sim::HeadKinematics kin{hal::sim::HeadGeometry{}};
+  const auto target_at = [&](double t) {
+    return hal::sim::point_from_direction({motion.az(t), motion.el(t), 1.0});
+  };
+  // Start fixating the target's first position; the eyes stay verged at 1 m.
   hal::sim::ServoConfig servo;
-  servo.initial_position_deg = start_deg;
+  servo.initial_position_deg = kin.fixation(target_at(0.0)).joints_deg;
   hal::sim::SimHeadMotors motors(servo);
   Tracker tracker(config);
   std::mt19937 rng(11);
   std::normal_distribution<double> centroid_noise(0.0, 1.0), flow_noise(0.0, 5.0);
   const auto latency_ns = static_cast<std::int64_t>(latency_frames * kFrameNs);
   std::deque<std::pair<std::int64_t, Observation>> in_flight;
-  auto gaze_of = [&](const hal::HeadState& s) {
-    Gaze g;
-    g.pan_deg = s.joints[index(Joint::pan)].position_deg;
-    g.tilt_deg = s.joints[index(Joint::tilt)].position_deg;
-    g.pan_velocity_deg_s = s.joints[index(Joint::pan)].velocity_deg_s;
-    g.tilt_velocity_deg_s = s.joints[index(Joint::tilt)].velocity_deg_s;
-    return g;
-  };
   LoopResult r;
   double sum2 = 0.0;
   int n = 0;
@@ -134,21 +146,33 @@ LoopResult run_loop(const Config& config, const TargetMotion& motion, double lat
   for (std::int64_t t = 0; t <= end_ns; t += kMs) {
     motors.update(t);
     const double ts = t * 1e-9;
-    const Gaze now = gaze_of(motors.state());
+    const hal::HeadState state = motors.state();
+    hal::PerJoint<double> q, q_rate;
+    for (Joint j : hal::kAllJoints) {
+      q[index(j)] = state.joints[index(j)].position_deg;
+      q_rate[index(j)] = state.joints[index(j)].velocity_deg_s;
+    }
+    Gaze now;
+    now.pan_deg = q[index(Joint::pan)];
+    now.tilt_deg = q[index(Joint::tilt)];
+    now.version_deg = (q[index(Joint::left_eye)] + q[index(Joint::right_eye)]) / 2.0;
+    now.pan_velocity_deg_s = q_rate[index(Joint::pan)];
+    now.tilt_velocity_deg_s = q_rate[index(Joint::tilt)];
+    const Eigen::Vector2d seen = project(kin, q, target_at(ts));
     if (t >= next_frame) {  // an image: what the centroid and flow will say about it
+      constexpr double kDt = 1e-3;
+      hal::PerJoint<double> q_next = q;
+      for (std::size_t j = 0; j < q.size(); ++j) q_next[j] += q_rate[j] * kDt;
+      const Eigen::Vector2d slip = (project(kin, q_next, target_at(ts + kDt)) - seen) / kDt;
       Observation o;
       o.image_stamp_ns = t;
       o.gaze = now;
       o.target_valid = true;
-      o.centroid_x_px =
-          kFocalPx * std::tan((motion.az(ts) - now.pan_deg) * kRad) + centroid_noise(rng);
-      o.centroid_y_px =
-          -kFocalPx * std::tan((motion.el(ts) - now.tilt_deg) * kRad) + centroid_noise(rng);
+      o.centroid_x_px = seen.x() + centroid_noise(rng);
+      o.centroid_y_px = seen.y() + centroid_noise(rng);
       o.flow_valid = true;
-      o.flow_x_px_s =
-          kFocalPx * (motion.az_rate(ts) - now.pan_velocity_deg_s) * kRad + flow_noise(rng);
-      o.flow_y_px_s =
-          -kFocalPx * (motion.el_rate(ts) - now.tilt_velocity_deg_s) * kRad + flow_noise(rng);
+      o.flow_x_px_s = slip.x() + flow_noise(rng);
+      o.flow_y_px_s = slip.y() + flow_noise(rng);
       in_flight.emplace_back(t + latency_ns, o);
       next_frame += kFrameNs;
     }
@@ -161,7 +185,6 @@ LoopResult run_loop(const Config& config, const TargetMotion& motion, double lat
     if (fresh || t % (10 * kMs) == 0) {
       const Command c = tracker.command(now, t);
       r.last_phase = c.phase;
-
       if (c.saccade_started) {
         if (r.saccades++ == 0) r.first_saccade_s = ts;
       }
@@ -174,7 +197,8 @@ LoopResult run_loop(const Config& config, const TargetMotion& motion, double lat
       }
     }
     if (ts >= from_s) {
-      const double e = std::hypot(motion.az(ts) - now.pan_deg, motion.el(ts) - now.tilt_deg);
+      const double e =
+          std::hypot(std::atan(seen.x() / kFocalPx), std::atan(seen.y() / kFocalPx)) / kRad;
       sum2 += e * e;
       ++n;
       r.max_deg = std::max(r.max_deg, e);
@@ -182,7 +206,6 @@ LoopResult run_loop(const Config& config, const TargetMotion& motion, double lat
     }
   }
   r.rms_deg = std::sqrt(sum2 / n);
-
   return r;
 }
 
