@@ -4,6 +4,6 @@ fovea_add_core(centroid
 
 fovea_add_gtest(centroid_test
   SOURCES centroid_test.cpp
-  LIBS fovea_centroid_core
+  LIBS fovea_centroid_core fovea_zdf_core fovea_hal_sim_core
   LABELS control
   TIMEOUT 60)

@@ -10,6 +10,9 @@
 #include <stdexcept>
 #include <string>
 
+#include "hal/sim/sim_head.hpp"
+#include "zdf/zdf.hpp"
+
 // The replaced operator new below is malloc-based, so free() in operator delete is the matching
 // release; GCC inlines both and cannot see that.
 #pragma GCC diagnostic ignored "-Wmismatched-new-delete"
@@ -124,6 +127,57 @@ TEST(Centroid, ComputeDoesNotAllocate) {
   const Result r = centroid.compute(mask);
   EXPECT_EQ(g_allocations.load() - before, 0);
   EXPECT_TRUE(r.valid);
+}
+
+// The pipeline the tracker sees: SimHead renders, the ZDF marks the target, the centroid says
+// where it is. The head looks away from the target by a few degrees with the eyes still verged at
+// its depth; the centroid must follow the target's projection.
+TEST(Centroid, OfTheZdfMaskFollowsTheTargetOnTheSimulatedHead) {
+  hal::sim::SimHeadConfig config;
+  config.scenario_path = std::string(FOVEA_SOURCE_DIR) + "/hal/sim/scenarios/static.xml";
+  const logpolar::Retina retina(640, 480);
+  zdf::Filter zdf(retina, zdf::Config{.min_neighbours = 1});
+  const Centroid centroid(retina, Config{});
+  for (const auto& [pan_offset_deg, tilt_offset_deg] :
+       {std::pair{0.0, 0.0}, std::pair{4.0, 0.0}, std::pair{-3.0, 2.0}}) {
+    hal::sim::SimHead head(config);
+    const Eigen::Vector3d target_m = head.ground_truth(0).target_m;
+    hal::PerJoint<double> q = head.kinematics().fixation(target_m).joints_deg;
+    q[hal::index(hal::Joint::pan)] += pan_offset_deg;
+    q[hal::index(hal::Joint::tilt)] += tilt_offset_deg;
+    for (hal::Joint j : hal::kAllJoints) head.motors().command_position(j, q[hal::index(j)], 0);
+    for (std::int64_t t = 0; t <= 800'000'000; t += 1'000'000) head.motors().update(t);
+    hal::StereoFrame frame;
+    ASSERT_TRUE(head.camera().grab(800'000'000, frame));
+    cv::Mat grey, left, right, mask;
+    cv::cvtColor(frame.left, grey, cv::COLOR_BGR2GRAY);
+    retina.map(grey, left);
+    cv::cvtColor(frame.right, grey, cv::COLOR_BGR2GRAY);
+    retina.map(grey, right);
+    ASSERT_TRUE(zdf.apply(left, right, mask));
+    const Result r = centroid.compute(mask);
+    // The target centre in the left image (the retina's), px from the image centre.
+    const Eigen::Vector3d pc = head.kinematics().camera_pose(q, true).inverse() * target_m;
+    const double tx = 534.0 * pc.x() / pc.z(), ty = 534.0 * pc.y() / pc.z();
+    std::printf(
+        "pan %+.0f tilt %+.0f deg: centroid (%.1f, %.1f) px, target (%.1f, %.1f) px, area "
+        "%.0f px, confidence %.2f\n",
+        pan_offset_deg, tilt_offset_deg, r.x_px, r.y_px, tx, ty, r.area_px, r.confidence);
+    ASSERT_TRUE(r.valid);
+    // The ZDF marks more of the target near the fovea (small cells keep its fine texture and
+    // S(ξ) is most lenient there), so the centroid lags the target towards the image centre:
+    // measured 36-70 % of the offset (README). Held here: the right direction, at least 30 % of
+    // the way, never beyond the target, and within 10 px (1°) when fixated.
+    const double offset = std::hypot(tx, ty);
+    if (offset < 1.0) {
+      EXPECT_LT(std::hypot(r.x_px, r.y_px), 10.0);
+    } else {
+      const double along = (r.x_px * tx + r.y_px * ty) / offset;
+      EXPECT_GT(along, 0.3 * offset);
+      EXPECT_LT(along, 1.1 * offset);
+    }
+    EXPECT_GT(r.confidence, 0.8);
+  }
 }
 
 }  // namespace
