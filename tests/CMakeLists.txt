@@ -4,6 +4,9 @@ foreach(p test_pattern_camera test_image_sink test_faulty test_clock_source test
           test_status_monitor)
   fovea_add_plugin(${p} SOURCES plugins/${p}.cpp)
 endforeach()
+# For the vision pipeline: a photograph with a known disparity in, the estimate out.
+fovea_add_plugin(test_shifted_image SOURCES plugins/test_shifted_image.cpp LIBS ${OpenCV_LIBS})
+fovea_add_plugin(test_disparity_sink SOURCES plugins/test_disparity_sink.cpp)
 
 # Libraries the loader must refuse, kept out of the plug-in folder.
 set(bad_dir ${CMAKE_BINARY_DIR}/lib/fovea/bad-plugins)

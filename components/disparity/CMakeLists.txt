@@ -18,3 +18,8 @@ endif()
 add_executable(fovea_vision_figures figures.cpp)
 target_compile_options(fovea_vision_figures PRIVATE ${FOVEA_WARNINGS})
 target_link_libraries(fovea_vision_figures PRIVATE fovea_disparity_core)
+
+# The component adapter: plug-in `disparity` (LogPolarStereoImage -> Disparity).
+fovea_add_plugin(fovea_disparity
+  SOURCES disparity_component.cpp
+  LIBS fovea_disparity_core)

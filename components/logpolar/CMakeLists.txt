@@ -12,3 +12,8 @@ if(FOVEA_BUILD_BENCH)
     SOURCES logpolar_bench.cpp
     LIBS fovea_logpolar_core)
 endif()
+
+# The component adapter: plug-in `logpolar` (StereoImage -> LogPolarStereoImage).
+fovea_add_plugin(fovea_logpolar
+  SOURCES logpolar_component.cpp
+  LIBS fovea_logpolar_core)

@@ -1,0 +1,158 @@
+// The `logpolar` component: StereoImage in, LogPolarStereoImage out, both eyes through one
+// logpolar::Retina. The adapter only wraps the samples' arrays in cv::Mat headers (no copies,
+// no allocation) and fills the geometry a reader needs to interpret the cells.
+///
+/// @system
+/// name: logpolar
+/// input_ports:
+/// - stereo (fovea::msg::StereoImage)
+/// output_ports:
+/// - logpolar (fovea::msg::LogPolarStereoImage)
+/// @endsystem
+#include <opencv2/imgproc.hpp>
+#include <optional>
+#include <string>
+
+#include "fovea/component.hpp"
+#include "logpolar/logpolar.hpp"
+
+namespace fovea::logpolar {
+namespace {
+
+// Float cells of one eye in LogPolarStereoImage: 256 sectors x 160 rings x 3 channels.
+constexpr std::size_t kCapacityFloats = 122880;
+
+// The geometry travels as float; the retina is built from the float-rounded values so that a
+// reader rebuilding it from the message (the disparity component does) gets the same tables.
+double as_float(double v) { return static_cast<double>(static_cast<float>(v)); }
+
+}  // namespace
+
+class LogPolarComponent : public Component {
+ public:
+  static void declare(Declaration& d) {
+    d.doc("Log-polar retina: maps both eyes of a stereo pair to float log-polar cell maps");
+    d.input<msg::StereoImage>("stereo", "stereo pair, BGR8 or MONO8");
+    d.output<msg::LogPolarStereoImage>("logpolar", "cell means of both eyes and the retina geometry");
+    d.param<int>("sectors").default_value(128).range(4, 256).doc("angular cells per ring");
+    d.param<int>("rings").default_value(52).range(1, 159).doc(
+        "logarithmic rings outside the fovea");
+    d.param<double>("rho_min_px").default_value(0.0).unit("px").range(0, 4096).doc(
+        "fovea radius; 0 = 1 / (2 tan(pi / sectors))");
+    d.param<double>("log_factor").default_value(0.0).range(0, 4).doc(
+        "ratio of consecutive ring radii; 0 = 1 + 2 pi / sectors");
+    d.param<double>("centre_x_px").default_value(-1.0).unit("px").range(-1, 16383).doc(
+        "retina centre; -1 = image centre");
+    d.param<double>("centre_y_px").default_value(-1.0).unit("px").range(-1, 16383).doc(
+        "retina centre; -1 = image centre");
+    d.param<std::string>("encoding").default_value("same").choices({"same", "mono8"}).doc(
+        "cells as the input (BGR8 or MONO8), or grey");
+  }
+
+  void configure(Context& ctx) override {
+    in_ = ctx.input<msg::StereoImage>("stereo");
+    out_ = ctx.output<msg::LogPolarStereoImage>("logpolar");
+    geometry_.sectors = ctx.param<int>("sectors");
+    geometry_.rings = ctx.param<int>("rings");
+    geometry_.rho_min_px = as_float(ctx.param<double>("rho_min_px"));
+    geometry_.log_factor = as_float(ctx.param<double>("log_factor"));
+    centre_x_px_ = as_float(ctx.param<double>("centre_x_px"));
+    centre_y_px_ = as_float(ctx.param<double>("centre_y_px"));
+    mono_ = ctx.param<std::string>("encoding") == "mono8";
+    // A 1 x 1 retina checks the geometry (throwing with the parameter's name and range) and
+    // resolves the defaults (0 -> derived), which are then rounded to float as they travel.
+    const Retina resolved(1, 1, geometry_, 0.0, 0.0);
+    geometry_.rho_min_px = as_float(resolved.rho_min_px());
+    geometry_.log_factor = as_float(resolved.log_factor());
+    // The cell count does not depend on the image size.
+    const Retina probe(1, 1, geometry_, 0.0, 0.0);
+    const std::size_t worst = static_cast<std::size_t>(probe.cells()) * (mono_ ? 1 : 3);
+    if (worst > kCapacityFloats) {
+      throw std::invalid_argument(
+          "sectors x rings = " + std::to_string(probe.sectors()) + " x " +
+          std::to_string(probe.rings_total()) + " (" + std::to_string(probe.fovea_rings()) +
+          " foveal + " + std::to_string(probe.log_rings()) + " logarithmic) needs " +
+          std::to_string(worst) + " floats per eye, LogPolarStereoImage holds " +
+          std::to_string(kCapacityFloats) + " (256 x 160 x 3); use fewer sectors or rings" +
+          (mono_ ? "" : ", or encoding mono8"));
+    }
+    rejected_ = ctx.metric(std::string(ctx.name()) + "_rejected_frames");
+  }
+
+  void step(const Trigger&) override {
+    auto image = in_.take_latest();
+    if (!image) return;
+    const std::uint32_t w = image->width();
+    const std::uint32_t h = image->height();
+    const int cn = image->encoding() == msg::ENCODING_BGR8 ? 3 : 1;
+    if ((image->encoding() != msg::ENCODING_BGR8 && image->encoding() != msg::ENCODING_MONO8) ||
+        w == 0 || h == 0 || static_cast<std::size_t>(w) * h * cn > image->left().size()) {
+      rejected_.set(static_cast<double>(++rejected_count_));
+      return;
+    }
+    // Tables depend on the image size: built on the first frame and when the size changes (a
+    // configure-time cost; steady state allocates nothing). A centre outside the image throws
+    // here, naming the parameter; the runtime counts it and keeps it as the last error.
+    if (!retina_ || retina_->width_px() != static_cast<int>(w) ||
+        retina_->height_px() != static_cast<int>(h)) {
+      retina_.reset();
+      retina_.emplace(static_cast<int>(w), static_cast<int>(h), geometry_, centre_x_px_,
+                      centre_y_px_);
+      left_bgr_.create(retina_->map_size(), CV_32FC3);
+      right_bgr_.create(retina_->map_size(), CV_32FC3);
+    }
+    auto out = out_.loan();
+    if (!out) return;
+    const Retina& retina = *retina_;
+    const int type = cn == 3 ? CV_8UC3 : CV_8UC1;
+    // Headers over the loaned arrays: no copy. Mat wants non-const data, map() only reads.
+    const cv::Mat left(static_cast<int>(h), static_cast<int>(w), type,
+                       const_cast<std::uint8_t*>(image->left().data()));
+    const cv::Mat right(static_cast<int>(h), static_cast<int>(w), type,
+                        const_cast<std::uint8_t*>(image->right().data()));
+    const bool grey_from_bgr = mono_ && cn == 3;
+    const int out_type = (cn == 3 && !mono_) ? CV_32FC3 : CV_32FC1;
+    cv::Mat left_cells(retina.map_size(), out_type, out->left().data());
+    cv::Mat right_cells(retina.map_size(), out_type, out->right().data());
+    if (grey_from_bgr) {
+      // Grey from the colour cell means (as disparity::Estimator does): the conversion runs
+      // on 9,216 cells instead of 307,200 pixels, and mean and luma commute.
+      retina.map(left, left_bgr_);
+      retina.map(right, right_bgr_);
+      cv::cvtColor(left_bgr_, left_cells, cv::COLOR_BGR2GRAY);
+      cv::cvtColor(right_bgr_, right_cells, cv::COLOR_BGR2GRAY);
+    } else {
+      retina.map(left, left_cells);
+      retina.map(right, right_cells);
+    }
+    out->hdr() = image->hdr();  // the source stamp and frame id: latency is traced end to end
+    out->encoding(out_type == CV_32FC3 ? msg::ENCODING_BGR8 : msg::ENCODING_MONO8);
+    msg::RetinaGeometry& g = out->geometry();
+    g.source_width(w);
+    g.source_height(h);
+    g.center_x(static_cast<float>(retina.centre_x_px()));
+    g.center_y(static_cast<float>(retina.centre_y_px()));
+    g.sectors(static_cast<std::uint32_t>(retina.sectors()));
+    g.rings(static_cast<std::uint32_t>(retina.log_rings()));
+    g.fovea_rings(static_cast<std::uint32_t>(retina.fovea_rings()));
+    g.rho_min_px(static_cast<float>(retina.rho_min_px()));
+    g.log_factor(static_cast<float>(retina.log_factor()));
+    if (image.still_valid()) out.publish();
+  }
+
+ private:
+  Input<msg::StereoImage> in_;
+  Output<msg::LogPolarStereoImage> out_;
+  Geometry geometry_;
+  double centre_x_px_ = -1.0;
+  double centre_y_px_ = -1.0;
+  bool mono_ = false;
+  std::optional<Retina> retina_;
+  cv::Mat left_bgr_, right_bgr_;  // colour maps before the grey conversion (encoding mono8)
+  Metric rejected_;
+  std::uint64_t rejected_count_ = 0;
+};
+
+}  // namespace fovea::logpolar
+
+FOVEA_COMPONENT(fovea::logpolar::LogPolarComponent, "logpolar")
