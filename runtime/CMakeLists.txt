@@ -13,7 +13,7 @@ target_link_libraries(fovea_runtime
   PUBLIC fovea_msgs nlohmann_json::nlohmann_json
   PRIVATE tinyxml2::tinyxml2 fastrtps fastcdr ${CMAKE_DL_LIBS})
 
-add_executable(fovea cli/main.cpp cli/commands.cpp)
+add_executable(fovea cli/main.cpp cli/commands.cpp cli/experiment.cpp)
 target_compile_options(fovea PRIVATE ${FOVEA_WARNINGS})
 target_include_directories(fovea PRIVATE ${CLI11_INCLUDE_DIR} ${CMAKE_CURRENT_SOURCE_DIR}/cli)
-target_link_libraries(fovea PRIVATE fovea_runtime)
+target_link_libraries(fovea PRIVATE fovea_runtime fovea_disparity_core)

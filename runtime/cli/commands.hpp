@@ -5,6 +5,10 @@
 #include <string>
 #include <vector>
 
+namespace CLI {
+class App;
+}
+
 namespace fovea::cli {
 
 struct CommonOptions {
@@ -25,6 +29,11 @@ int run_graph(const CommonOptions& common, const RunArgs& run);
 int check_graph(const CommonOptions& common, const std::string& graph, const std::string& process,
                 const std::map<std::string, std::string>& args);
 int list_plugins(const CommonOptions& common, const std::string& name);
+
+/// Adds `experiment disparity-sweep | disparity-timing | disparity-at` to `app` (experiment.cpp).
+/// They run from CLI11 callbacks during parsing and end it with their exit code: 0, 1 when the
+/// experiment itself fails, 2 for bad input (one line naming the option and value, no files left).
+void add_experiment_commands(CLI::App& app);
 
 /// Parses "k=v" strings; on a malformed one prints an error and returns false.
 bool parse_args(const std::vector<std::string>& pairs, std::map<std::string, std::string>& out);

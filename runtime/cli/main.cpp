@@ -32,6 +32,8 @@ int main(int argc, char** argv) {
   auto* plugins_cmd = app.add_subcommand("plugins", "list the plug-ins, or one plug-in's ports and parameters");
   plugins_cmd->add_option("name", plugin_name, "plug-in name");
 
+  fovea::cli::add_experiment_commands(app);
+
   // --plugin-path may also follow the subcommand.
   for (auto* sub : {run_cmd, check_cmd, plugins_cmd}) sub->fallthrough();
   CLI11_PARSE(app, argc, argv);
