@@ -21,7 +21,12 @@ fovea_add_gtest(graph_test SOURCES graph_test.cpp LIBS ${test_libs})
 fovea_add_gtest(loader_test SOURCES loader_test.cpp LIBS ${test_libs})
 fovea_add_gtest(pipeline_test SOURCES pipeline_test.cpp LIBS ${test_libs})
 fovea_add_gtest(cli_test SOURCES cli_test.cpp LIBS ${test_libs})
-foreach(t loader_test pipeline_test graph_test cli_test)
+# The vision plug-ins (logpolar, disparity) through the loader, DDS and the CLI.
+fovea_add_gtest(vision_pipeline_test SOURCES vision_pipeline_test.cpp LIBS ${test_libs}
+  LABELS vision TIMEOUT 120)
+fovea_add_gtest(vision_cli_test SOURCES vision_cli_test.cpp LIBS ${test_libs} ${OpenCV_LIBS}
+  LABELS vision TIMEOUT 120)
+foreach(t loader_test pipeline_test graph_test cli_test vision_pipeline_test vision_cli_test)
   add_dependencies(${t} fovea bad_abi not_a_plugin)
 endforeach()
 # cli_test checks /dev/shm before and after runs: nothing else may run DDS meanwhile.
