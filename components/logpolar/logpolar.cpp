@@ -254,6 +254,11 @@ bool Retina::map(const cv::Mat& image, cv::Mat& out) const noexcept {
   const Run* const runs = runs_.data();
   // Sums are exact in float up to 2^24 / 255 = 65793 pixels per cell and row run; a run is one row.
   if (cn == 1) {
+    // Integer run sums accumulate in the output's own memory, zeroed above (0.0f is all-zero
+    // bits) and converted in place below; may_alias because the same bytes hold floats before
+    // and after. Exact up to 2^32 / 255 pixels per cell.
+    using AliasingU32 = std::uint32_t __attribute__((may_alias));
+    AliasingU32* const acc = reinterpret_cast<AliasingU32*>(o);
     for (int y = 0; y < height_px_; ++y) {
       const std::uint8_t* p = image.ptr<std::uint8_t>(y);
       // The SIMD sums read up to 15 bytes past a run; only the last row has no memory after it.
@@ -269,10 +274,11 @@ bool Retina::map(const cv::Mat& image, cv::Mat& out) const noexcept {
         }
 #endif
         for (; x < end; ++x) s += p[x];
-        o[runs[r].cell] += static_cast<float>(s);
+        acc[runs[r].cell] += s;
       }
     }
-    for (int c = 0; c < cells(); ++c) o[c] *= inv_count_[c];
+    // An integer add per run instead of a convert and a float add: 62 -> 59 us at VGA.
+    for (int c = 0; c < cells(); ++c) o[c] = static_cast<float>(acc[c]) * inv_count_[c];
     const std::uint8_t* base = image.ptr<std::uint8_t>(0);
     for (std::size_t i = 0; i < empty_cells_.size(); ++i) {
       const int src = empty_source_[i];
