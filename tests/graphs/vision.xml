@@ -5,12 +5,13 @@
   <arg name="encoding" default="bgr8" doc="bgr8 or mono8"/>
   <arg name="method" default="ncc" doc="ncc, ssd1 or ssd3"/>
   <arg name="frames" default="0" doc="frames to publish (0: no limit)"/>
+  <arg name="fps" default="20" doc="camera frame rate"/>
   <process name="vision">
     <component name="camera" plugin="test_shifted_image">
       <param name="image" value="$(arg image)"/>
       <param name="shift_px" value="$(arg shift_px)"/>
       <param name="encoding" value="$(arg encoding)"/>
-      <param name="fps" value="20"/>
+      <param name="fps" value="$(arg fps)"/>
       <param name="frames" value="$(arg frames)"/>
       <param name="stamp_base_ns" value="1000"/>
       <output port="stereo" topic="fovea/test/stereo"/>
