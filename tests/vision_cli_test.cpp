@@ -91,9 +91,9 @@ TEST(VisionCli, DisparitySweepWritesItsCsvAndPlot) {
 
 TEST(VisionCli, DisparityTimingWritesItsCsvAndChart) {
   test::TempDir dir;
-  const auto r = test::run_command(test::fovea_cli() + " experiment disparity-timing --image " +
-                                   kData + "/fruits.jpg --repeat 3 --size 320x240 --out " +
-                                   dir.path());
+  const auto r =
+      test::run_command(test::fovea_cli() + " experiment disparity-timing --image " + kData +
+                        "/fruits.jpg --repeat 3 --size 320x240 --out " + dir.path());
   ASSERT_EQ(r.exit_code, 0) << r.output;
   const auto lines = lines_of(dir.path() + "/timing.csv");
   ASSERT_EQ(lines.size(), 4u) << r.output;
@@ -137,16 +137,15 @@ TEST(VisionCli, BadInputExitsTwoWithOneLineAndLeavesNoFiles) {
   const std::string not_image = dir.write("not_image.jpg", "not an image");
   const std::string fruits = kData + "/fruits.jpg";
   const std::string sweep = " experiment disparity-sweep --out " + out + " ";
-  const std::string at = " experiment disparity-at --left " + kData + "/aloeL.jpg --right " +
-                         kData + "/aloeR.jpg ";
+  const std::string at =
+      " experiment disparity-at --left " + kData + "/aloeL.jpg --right " + kData + "/aloeR.jpg ";
   struct Case {
     std::string args, message;
   };
   const std::vector<Case> cases = {
       {sweep + "--image /no/such.jpg",
        "fovea experiment disparity-sweep: --image '/no/such.jpg': no such file"},
-      {sweep + "--image " + not_image,
-       "--image '" + not_image + "': not an image OpenCV can read"},
+      {sweep + "--image " + not_image, "--image '" + not_image + "': not an image OpenCV can read"},
       {sweep + "--image " + fruits + " --size 640by480",
        "--size '640by480' is not WIDTHxHEIGHT, e.g. 640x480"},
       {sweep + "--image " + fruits + " --from 10 --to -10", "--from 10 is greater than --to -10"},

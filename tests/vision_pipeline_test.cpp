@@ -115,7 +115,8 @@ TEST_F(VisionPipeline, ConfigureErrorsNameTheParameters) {
       <param name="rings" value="150"/>
       <input port="stereo" topic="fovea/t/stereo" external="true"/>
     </component>
-)", 68, file);
+)",
+                                    68, file);
   EXPECT_NE(errors.find(file + ":3: component 'retina' (plug-in 'logpolar'): configure failed: "
                                "sectors x rings = 256 x 191 (41 foveal + 150 logarithmic) needs "
                                "146688 floats per eye, LogPolarStereoImage holds 122880"),
@@ -126,7 +127,8 @@ TEST_F(VisionPipeline, ConfigureErrorsNameTheParameters) {
       <param name="max_disparity_px" value="-10"/>
       <input port="logpolar" topic="fovea/t/logpolar" external="true"/>
     </component>
-)", 69, file);
+)",
+                        69, file);
   EXPECT_NE(errors.find(file + ":3: component 'disparity' (plug-in 'disparity'): configure failed: "
                                "max_disparity_px = -10 must be greater than min_disparity_px = 10"),
             std::string::npos)

@@ -1,14 +1,6 @@
 // The `disparity` component: LogPolarStereoImage in, Disparity out, through
 // disparity::Estimator::estimate_maps on the received cell maps (no re-mapping). The estimator's
 // retina is rebuilt from the message's geometry when it changes, so it meets the sender's cells.
-///
-/// @system
-/// name: disparity
-/// input_ports:
-/// - logpolar (fovea::msg::LogPolarStereoImage)
-/// output_ports:
-/// - disparity (fovea::msg::Disparity)
-/// @endsystem
 #include <algorithm>
 #include <cmath>
 #include <cstring>
@@ -52,30 +44,60 @@ bool same_geometry(const msg::RetinaGeometry& a, const msg::RetinaGeometry& b) {
 
 }  // namespace
 
+/// @system
+/// name: disparity
+/// input_ports:
+/// - logpolar (fovea::msg::LogPolarStereoImage)
+/// output_ports:
+/// - disparity (fovea::msg::Disparity)
+/// @endsystem
 class DisparityComponent : public Component {
  public:
   static void declare(Declaration& d) {
     d.doc("Disparity channels: horizontal disparity of what the eyes fixate, from log-polar maps");
     d.input<msg::LogPolarStereoImage>("logpolar", "log-polar cell maps of both eyes");
     d.output<msg::Disparity>("disparity", "estimate, confidence and the whole channel curve");
-    d.param<std::string>("method").default_value("ncc").choices({"ncc", "ssd1", "ssd3"}).doc(
-        "matching measure (ssd3 needs BGR8 cells, else it runs as ssd1)");
-    d.param<int>("channels").default_value(60).range(2, kMaxChannels).doc(
-        "disparity channels over [min_disparity_px, max_disparity_px]");
-    d.param<double>("min_disparity_px").default_value(-100.0).unit("px").range(-4096, 4096).doc(
-        "first channel");
-    d.param<double>("max_disparity_px").default_value(100.0).unit("px").range(-4096, 4096).doc(
-        "last channel, > min_disparity_px");
-    d.param<int>("refine_radius_px").default_value(2).unit("px").range(0, 64).doc(
-        "integer disparities scored around the coarse peak; 0 = parabola on channels");
-    d.param<double>("min_match_fraction").default_value(0.5).range(0, 1).doc(
-        "skip channels matching less than this fraction of the best one's weight");
-    d.param<double>("fovea_window_px").default_value(0.0).unit("px").at_least(0).doc(
-        "match only cells nearer than this to the centre; 0 = all");
-    d.param<double>("eccentricity_sigma_px").default_value(0.0).unit("px").at_least(0).doc(
-        "weight cells by exp(-rho^2 / 2 sigma^2); 0 = uniform");
-    d.param<int>("coarse_cell_stride").default_value(8).range(1, 64).doc(
-        "coarse pass on every n-th cell; the refinement uses all");
+    d.param<std::string>("method")
+        .default_value("ncc")
+        .choices({"ncc", "ssd1", "ssd3"})
+        .doc("matching measure (ssd3 needs BGR8 cells, else it runs as ssd1)");
+    d.param<int>("channels")
+        .default_value(60)
+        .range(2, kMaxChannels)
+        .doc("disparity channels over [min_disparity_px, max_disparity_px]");
+    d.param<double>("min_disparity_px")
+        .default_value(-100.0)
+        .unit("px")
+        .range(-4096, 4096)
+        .doc("first channel");
+    d.param<double>("max_disparity_px")
+        .default_value(100.0)
+        .unit("px")
+        .range(-4096, 4096)
+        .doc("last channel, > min_disparity_px");
+    d.param<int>("refine_radius_px")
+        .default_value(2)
+        .unit("px")
+        .range(0, 64)
+        .doc("integer disparities scored around the coarse peak; 0 = parabola on channels");
+    d.param<double>("min_match_fraction")
+        .default_value(0.5)
+        .range(0, 1)
+        .doc("skip channels matching less than this fraction of the best one's weight");
+    d.param<double>("fovea_window_px")
+        .default_value(0.0)
+        .unit("px")
+        .at_least(0)
+        .doc("match only cells nearer than this to the centre; 0 = all");
+    d.param<double>("eccentricity_sigma_px")
+        .default_value(0.0)
+        .unit("px")
+        .at_least(0)
+        .doc("weight cells by exp(-rho^2 / 2 sigma^2); 0 = uniform");
+    d.param<int>("coarse_cell_stride")
+        .default_value(8)
+        .range(1, 64)
+        .doc("coarse pass on every n-th cell; the refinement uses all");
   }
 
   void configure(Context& ctx) override {
@@ -91,9 +113,10 @@ class DisparityComponent : public Component {
     config_.eccentricity_sigma_px = ctx.param<double>("eccentricity_sigma_px");
     config_.coarse_cell_stride = ctx.param<int>("coarse_cell_stride");
     if (!(config_.max_disparity_px > config_.min_disparity_px)) {
-      throw std::invalid_argument("max_disparity_px = " + format_param(ParamValue(config_.max_disparity_px)) +
-                                  " must be greater than min_disparity_px = " +
-                                  format_param(ParamValue(config_.min_disparity_px)));
+      throw std::invalid_argument(
+          "max_disparity_px = " + format_param(ParamValue(config_.max_disparity_px)) +
+          " must be greater than min_disparity_px = " +
+          format_param(ParamValue(config_.min_disparity_px)));
     }
     rejected_ = ctx.metric(std::string(ctx.name()) + "_rejected_frames");
   }

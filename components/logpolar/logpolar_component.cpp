@@ -1,14 +1,6 @@
 // The `logpolar` component: StereoImage in, LogPolarStereoImage out, both eyes through one
 // logpolar::Retina. The adapter only wraps the samples' arrays in cv::Mat headers (no copies,
 // no allocation) and fills the geometry a reader needs to interpret the cells.
-///
-/// @system
-/// name: logpolar
-/// input_ports:
-/// - stereo (fovea::msg::StereoImage)
-/// output_ports:
-/// - logpolar (fovea::msg::LogPolarStereoImage)
-/// @endsystem
 #include <opencv2/imgproc.hpp>
 #include <optional>
 #include <string>
@@ -28,25 +20,46 @@ double as_float(double v) { return static_cast<double>(static_cast<float>(v)); }
 
 }  // namespace
 
+/// @system
+/// name: logpolar
+/// input_ports:
+/// - stereo (fovea::msg::StereoImage)
+/// output_ports:
+/// - logpolar (fovea::msg::LogPolarStereoImage)
+/// @endsystem
 class LogPolarComponent : public Component {
  public:
   static void declare(Declaration& d) {
     d.doc("Log-polar retina: maps both eyes of a stereo pair to float log-polar cell maps");
     d.input<msg::StereoImage>("stereo", "stereo pair, BGR8 or MONO8");
-    d.output<msg::LogPolarStereoImage>("logpolar", "cell means of both eyes and the retina geometry");
+    d.output<msg::LogPolarStereoImage>("logpolar",
+                                       "cell means of both eyes and the retina geometry");
     d.param<int>("sectors").default_value(128).range(4, 256).doc("angular cells per ring");
     d.param<int>("rings").default_value(52).range(1, 159).doc(
         "logarithmic rings outside the fovea");
-    d.param<double>("rho_min_px").default_value(0.0).unit("px").range(0, 4096).doc(
-        "fovea radius; 0 = 1 / (2 tan(pi / sectors))");
-    d.param<double>("log_factor").default_value(0.0).range(0, 4).doc(
-        "ratio of consecutive ring radii; 0 = 1 + 2 pi / sectors");
-    d.param<double>("centre_x_px").default_value(-1.0).unit("px").range(-1, 16383).doc(
-        "retina centre; -1 = image centre");
-    d.param<double>("centre_y_px").default_value(-1.0).unit("px").range(-1, 16383).doc(
-        "retina centre; -1 = image centre");
-    d.param<std::string>("encoding").default_value("same").choices({"same", "mono8"}).doc(
-        "cells as the input (BGR8 or MONO8), or grey");
+    d.param<double>("rho_min_px")
+        .default_value(0.0)
+        .unit("px")
+        .range(0, 4096)
+        .doc("fovea radius; 0 = 1 / (2 tan(pi / sectors))");
+    d.param<double>("log_factor")
+        .default_value(0.0)
+        .range(0, 4)
+        .doc("ratio of consecutive ring radii; 0 = 1 + 2 pi / sectors");
+    d.param<double>("centre_x_px")
+        .default_value(-1.0)
+        .unit("px")
+        .range(-1, 16383)
+        .doc("retina centre; -1 = image centre");
+    d.param<double>("centre_y_px")
+        .default_value(-1.0)
+        .unit("px")
+        .range(-1, 16383)
+        .doc("retina centre; -1 = image centre");
+    d.param<std::string>("encoding")
+        .default_value("same")
+        .choices({"same", "mono8"})
+        .doc("cells as the input (BGR8 or MONO8), or grey");
   }
 
   void configure(Context& ctx) override {

@@ -6,14 +6,13 @@
 // before any file is written. Results are computed before the output folder is touched, and files
 // already written are removed if a later one fails: no partial output is left.
 #include <CLI/CLI.hpp>
-
 #include <charconv>
 #include <cmath>
 #include <filesystem>
 #include <functional>
-#include <memory>
 #include <iomanip>
 #include <iostream>
+#include <memory>
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <optional>
@@ -172,9 +171,9 @@ int sweep(const SweepOptions& o) {
       worst[k] = std::max(worst[k], std::isnan(e[k]) ? INFINITY : std::abs(e[k] - r.true_px));
     }
   }
-  std::cout << std::fixed << std::setprecision(3) << "wrote " << o.out << "/sweep.csv and "
-            << o.out << "/sweep.png: " << rows.size() << " disparities; max |error| ncc "
-            << worst[0] << " px, ssd1 " << worst[1] << " px, ssd3 " << worst[2] << " px\n";
+  std::cout << std::fixed << std::setprecision(3) << "wrote " << o.out << "/sweep.csv and " << o.out
+            << "/sweep.png: " << rows.size() << " disparities; max |error| ncc " << worst[0]
+            << " px, ssd1 " << worst[1] << " px, ssd3 " << worst[2] << " px\n";
   return 0;
 }
 
@@ -190,8 +189,8 @@ int timing(const TimingOptions& o) {
   const cv::Mat image = read_image("--image", o.image);
   const auto rows = dsp::disparity_timing(image, repeat, size);
   const std::string title = "Time per estimate: " + fs::path(o.image).filename().string() + ", " +
-                            std::to_string(size.width) + "x" + std::to_string(size.height) +
-                            ", " + std::to_string(repeat) + " repeats";
+                            std::to_string(size.width) + "x" + std::to_string(size.height) + ", " +
+                            std::to_string(repeat) + " repeats";
   write_outputs(o.out, {"timing.csv", "timing.png"}, [&](const std::vector<std::string>& p) {
     dsp::write_timing_csv(rows, p[0]);
     dsp::write_timing_png(rows, title, p[1]);
@@ -271,7 +270,8 @@ void add_experiment_commands(CLI::App& app) {
   s->add_option("--step", sweep_options->step, "disparity step, px (default 1)");
   s->add_option("--size", sweep_options->size, "image size WIDTHxHEIGHT (default 640x480)");
   s->add_option("--out", sweep_options->out, "folder for sweep.csv and sweep.png, required");
-  s->callback([sweep_options] { finish("disparity-sweep", [&] { return sweep(*sweep_options); }); });
+  s->callback(
+      [sweep_options] { finish("disparity-sweep", [&] { return sweep(*sweep_options); }); });
 
   const auto timing_options = std::make_shared<TimingOptions>();
   auto* t = exp->add_subcommand("disparity-timing",
@@ -280,7 +280,8 @@ void add_experiment_commands(CLI::App& app) {
   t->add_option("--repeat", timing_options->repeat, "estimates per method (default 100)");
   t->add_option("--size", timing_options->size, "image size WIDTHxHEIGHT (default 640x480)");
   t->add_option("--out", timing_options->out, "folder for timing.csv and timing.png, required");
-  t->callback([timing_options] { finish("disparity-timing", [&] { return timing(*timing_options); }); });
+  t->callback(
+      [timing_options] { finish("disparity-timing", [&] { return timing(*timing_options); }); });
 
   const auto at_options = std::make_shared<AtOptions>();
   auto* a = exp->add_subcommand(

@@ -1,10 +1,9 @@
 // A stand-in stereo camera with a known disparity: a photograph as the left view and the same
 // photograph translated by shift_px as the right view (x_right = x_left - shift_px, so the true
 // disparity is +shift_px in the Middlebury convention), as disparity::disparity_sweep builds it.
+#include <cstring>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
-
-#include <cstring>
 #include <stdexcept>
 
 #include "fovea/component.hpp"
@@ -17,16 +16,23 @@ class ShiftedImage : public Component {
     d.doc("Test camera: a photograph and the same photograph shifted by shift_px");
     d.output<msg::StereoImage>("stereo", "left = photograph, right = left shifted");
     d.param<std::string>("image").doc("photograph file (any format OpenCV reads)");
-    d.param<double>("shift_px").default_value(0).unit("px").range(-320, 320).doc(
-        "true disparity: x_right = x_left - shift_px");
-    d.param<std::string>("encoding").default_value("bgr8").choices({"bgr8", "mono8"}).doc(
-        "pixel encoding");
+    d.param<double>("shift_px")
+        .default_value(0)
+        .unit("px")
+        .range(-320, 320)
+        .doc("true disparity: x_right = x_left - shift_px");
+    d.param<std::string>("encoding")
+        .default_value("bgr8")
+        .choices({"bgr8", "mono8"})
+        .doc("pixel encoding");
     d.param<int>("width").default_value(640).unit("px").range(16, 640).doc("image width");
     d.param<int>("height").default_value(480).unit("px").range(16, 480).doc("image height");
     d.param<double>("fps").default_value(20).unit("Hz").range(0.1, 1000).doc("frame rate");
     d.param<int>("frames").default_value(0).at_least(0).doc("stop after this many (0: never)");
-    d.param<int>("stamp_base_ns").default_value(0).at_least(0).doc(
-        "frame k is stamped stamp_base_ns + k; 0 = graph time at publish");
+    d.param<int>("stamp_base_ns")
+        .default_value(0)
+        .at_least(0)
+        .doc("frame k is stamped stamp_base_ns + k; 0 = graph time at publish");
     d.periodic("fps");
   }
   void configure(Context& ctx) override {
@@ -54,7 +60,8 @@ class ShiftedImage : public Component {
     const std::size_t bytes = left_.total() * left_.elemSize();
     std::memcpy(loan->left().data(), left_.data, bytes);
     std::memcpy(loan->right().data(), right_.data, bytes);
-    loan->hdr().stamp_ns(stamp_base_ns_ > 0 ? stamp_base_ns_ + static_cast<std::int64_t>(sent_) : 0);
+    loan->hdr().stamp_ns(stamp_base_ns_ > 0 ? stamp_base_ns_ + static_cast<std::int64_t>(sent_)
+                                            : 0);
     loan.publish();
     ++sent_;
   }
