@@ -4,6 +4,9 @@ foreach(p test_pattern_camera test_image_sink test_faulty test_clock_source test
           test_status_monitor test_head_commander test_truth_peeker)
   fovea_add_plugin(${p} SOURCES plugins/${p}.cpp)
 endforeach()
+# For the vision pipeline: a photograph with a known disparity in, the estimate out.
+fovea_add_plugin(test_shifted_image SOURCES plugins/test_shifted_image.cpp LIBS ${OpenCV_LIBS})
+fovea_add_plugin(test_disparity_sink SOURCES plugins/test_disparity_sink.cpp)
 
 # Libraries the loader must refuse, kept out of the plug-in folder.
 set(bad_dir ${CMAKE_BINARY_DIR}/lib/fovea/bad-plugins)
@@ -18,7 +21,12 @@ fovea_add_gtest(graph_test SOURCES graph_test.cpp LIBS ${test_libs})
 fovea_add_gtest(loader_test SOURCES loader_test.cpp LIBS ${test_libs})
 fovea_add_gtest(pipeline_test SOURCES pipeline_test.cpp LIBS ${test_libs})
 fovea_add_gtest(cli_test SOURCES cli_test.cpp LIBS ${test_libs} ${OpenCV_LIBS})
-foreach(t loader_test pipeline_test graph_test cli_test)
+# The vision plug-ins (logpolar, disparity) through the loader, DDS and the CLI.
+fovea_add_gtest(vision_pipeline_test SOURCES vision_pipeline_test.cpp LIBS ${test_libs}
+  LABELS vision TIMEOUT 120)
+fovea_add_gtest(vision_cli_test SOURCES vision_cli_test.cpp LIBS ${test_libs} ${OpenCV_LIBS}
+  LABELS vision TIMEOUT 120)
+foreach(t loader_test pipeline_test graph_test cli_test vision_pipeline_test vision_cli_test)
   add_dependencies(${t} fovea bad_abi not_a_plugin)
 endforeach()
 # cli_test runs several DDS processes at once; run alone it is not slowed by the rest.
