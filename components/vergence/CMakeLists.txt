@@ -6,3 +6,7 @@ fovea_add_gtest(vergence_test
   LIBS fovea_vergence_core fovea_hal_sim_core
   LABELS control
   TIMEOUT 60)
+
+fovea_add_plugin(vergence
+  SOURCES vergence_component.cpp
+  LIBS fovea_vergence_core)
