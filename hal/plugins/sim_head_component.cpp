@@ -37,6 +37,8 @@ class SimHeadComponent : public Component {
     d.param<double>("blur_sigma_px").default_value(0).unit("px").range(0, 10).doc("Gaussian blur");
     d.param<double>("servo_latency_ms").default_value(10).unit("ms").range(0, 500).doc("command to motion onset");
     d.param<int>("seed").default_value(1).range(0, 1e9).doc("image noise seed");
+    d.param<bool>("start_fixated").default_value(false)
+        .doc("start with the joints at the angles that fixate the target at t = 0 (else all at 0)");
     d.periodic("fps", Declaration::Pacing::kWallClock);
   }
 
@@ -72,7 +74,13 @@ class SimHeadComponent : public Component {
     c.camera.effects.blur_sigma_px = ctx.param<double>("blur_sigma_px");
     c.camera.seed = static_cast<std::uint64_t>(ctx.param<int>("seed"));
     c.camera.start_ns = 0;
-    head_ = std::make_unique<sim::SimHead>(c);  // throws ScenarioError "FILE:LINE: ..." on a bad script
+    sim::Scenario scenario = sim::load_scenario(c.scenario_path, c.scenario_options);  // ScenarioError "FILE:LINE: ..."
+    if (ctx.param<bool>("start_fixated")) {
+      const sim::GroundTruth g = sim::ground_truth(scenario, sim::HeadKinematics(c.geometry), 0);
+      if (!g.fixation.reachable) throw std::invalid_argument("start_fixated: the target at t = 0 cannot be fixated");
+      c.servo.initial_position_deg = g.fixation.joints_deg;
+    }
+    head_ = std::make_unique<sim::SimHead>(c, std::move(scenario));
     check_fits(head_->camera().info());
     duration_ns_ = static_cast<std::int64_t>(head_->scenario().duration_s * 1e9);
 
