@@ -7,3 +7,7 @@ fovea_add_gtest(centroid_test
   LIBS fovea_centroid_core fovea_zdf_core fovea_hal_sim_core
   LABELS control
   TIMEOUT 60)
+
+fovea_add_plugin(centroid
+  SOURCES centroid_component.cpp
+  LIBS fovea_centroid_core)

@@ -6,3 +6,7 @@ fovea_add_gtest(lowpass_test
   LIBS fovea_lowpass_core
   LABELS control
   TIMEOUT 60)
+
+fovea_add_plugin(lowpass
+  SOURCES lowpass_component.cpp
+  LIBS fovea_lowpass_core)

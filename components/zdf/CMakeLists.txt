@@ -7,3 +7,7 @@ fovea_add_gtest(zdf_test
   LIBS fovea_zdf_core fovea_hal_sim_core
   LABELS control
   TIMEOUT 120)
+
+fovea_add_plugin(zdf
+  SOURCES zdf_component.cpp
+  LIBS fovea_zdf_core)
