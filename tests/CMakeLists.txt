@@ -4,6 +4,10 @@ foreach(p test_pattern_camera test_image_sink test_faulty test_clock_source test
           test_status_monitor test_head_commander test_truth_peeker)
   fovea_add_plugin(${p} SOURCES plugins/${p}.cpp)
 endforeach()
+# The control tests' head: sim_head's renders as log-polar maps (until the logpolar component is here).
+fovea_add_plugin(test_logpolar_head SOURCES plugins/test_logpolar_head.cpp
+  LIBS fovea_hal_sim_core fovea_logpolar_core)
+target_include_directories(test_logpolar_head PRIVATE ${PROJECT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/components)
 
 # Libraries the loader must refuse, kept out of the plug-in folder.
 set(bad_dir ${CMAKE_BINARY_DIR}/lib/fovea/bad-plugins)
@@ -25,3 +29,5 @@ endforeach()
 set_tests_properties(cli_test PROPERTIES RUN_SERIAL TRUE)
 fovea_add_gtest(head_test SOURCES head_test.cpp LIBS ${test_libs} fovea_hal_sim_core)
 add_dependencies(head_test fovea)
+fovea_add_gtest(control_test SOURCES control_test.cpp LIBS ${test_libs} fovea_hal_sim_core LABELS control TIMEOUT 120)
+add_dependencies(control_test fovea)

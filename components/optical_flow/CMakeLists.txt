@@ -7,3 +7,7 @@ fovea_add_gtest(optical_flow_test
   LIBS fovea_optical_flow_core fovea_zdf_core fovea_hal_sim_core
   LABELS control
   TIMEOUT 120)
+
+fovea_add_plugin(optical_flow
+  SOURCES optical_flow_component.cpp
+  LIBS fovea_optical_flow_core)

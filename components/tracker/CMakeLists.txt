@@ -7,3 +7,7 @@ fovea_add_gtest(tracker_test
   LIBS fovea_tracker_core fovea_hal_sim_core
   LABELS control
   TIMEOUT 120)
+
+fovea_add_plugin(tracker
+  SOURCES tracker_component.cpp
+  LIBS fovea_tracker_core)

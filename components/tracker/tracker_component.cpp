@@ -1,0 +1,235 @@
+// tracker: pan/tilt tracking (tracker.hpp) on ports. Each TargetEstimate is answered with one
+// pan/tilt command stamped with the target's stamp (= its image's stamp), so in lockstep it
+// answers that frame (hal/README.md) even when there is nothing to track: idle (no target yet, or
+// lost) is answered with velocity 0, which keeps pan and tilt where they are. Saccades go out as
+// MODE_POSITION (the landing point), pursuit as MODE_VELOCITY (or, with pursuit_command =
+// position, as the aim point, for position servos).
+//
+// The image's result is combined with the joints at the image's stamp (the Kalman filter works in
+// world angles: gaze at the image + centroid offset) and with the image velocity of the same
+// stamp (else the newest one before it: optical_flow runs beside the zdf -> centroid chain and may
+// be a frame behind it). The flow is relative to the eyes and is the mean over [since_ns, stamp]:
+// the gaze velocity it is combined with is the joints' mean velocity over that same interval
+// (their position difference), not the velocity at the image (tracker README: retinal slip +
+// gaze velocity = target rate; a mismatch feeds the head's own acceleration back as target motion).
+#include <array>
+#include <cmath>
+#include <memory>
+#include <string>
+
+#include "common/joint_history.hpp"
+#include "fovea/component.hpp"
+#include "tracker/tracker.hpp"
+
+namespace fovea::tracker {
+
+class TrackerComponent : public Component {
+ public:
+  static void declare(Declaration& d) {
+    const Config c;
+    d.doc("Pan/tilt tracking of the fixated target (report section 4.2): Kalman prediction, saccades, pursuit");
+    d.input<msg::TargetEstimate>("target", "the ZDF centroid (optionally low-passed); one command per sample");
+    d.input<msg::ImageVelocity>("velocity", "the target's image velocity (optical_flow)", /*triggers=*/false);
+    d.input<msg::JointState>("joint_state", "the head's joints", /*triggers=*/false);
+    d.output<msg::JointCommand>("command",
+                                "joints = JOINT_PAN | JOINT_TILT; saccade MODE_POSITION, pursuit and idle "
+                                "MODE_VELOCITY; stamped with the target's stamp");
+    d.param<std::string>("mode").default_value("predictive").choices({"predictive", "reactive"})
+        .doc("predictive: Kalman filter extrapolated across the latency; reactive: the report's scheme");
+    d.param<std::string>("model").default_value("constant_acceleration")
+        .choices({"constant_velocity", "constant_acceleration"}).doc("Kalman motion model per axis");
+    d.param<double>("focal_length_px").default_value(c.focal_length_px).unit("px").range(1, 100000)
+        .doc("centroid and flow (px, px/s) to angles");
+    d.param<double>("position_gain_per_s").default_value(c.position_gain_per_s).unit("1/s").range(0, 1000)
+        .doc("pursuit: velocity = target rate + gain * (target - gaze)");
+    d.param<double>("max_velocity_deg_s").default_value(c.max_velocity_deg_s).unit("deg/s")
+        .range(0.001, 10000).doc("pursuit velocity limit");
+    d.param<double>("actuation_latency_s").default_value(c.actuation_latency_s).unit("s").range(0, 1)
+        .doc("command-to-motion latency of the motors (predictive aims this far ahead)");
+    d.param<double>("process_noise_deg2_s3").default_value(c.process_noise_deg2_s3).unit("deg^2/s^3")
+        .range(1e-6, 1e8).doc("constant velocity: white-acceleration spectral density");
+    d.param<double>("jerk_noise_deg2_s5").default_value(c.jerk_noise_deg2_s5).unit("deg^2/s^5")
+        .range(1e-6, 1e12).doc("constant acceleration: white-jerk spectral density");
+    d.param<double>("centroid_noise_deg").default_value(c.centroid_noise_deg).unit("deg").range(1e-6, 90)
+        .doc("standard deviation of a centroid direction");
+    d.param<double>("flow_noise_deg_s").default_value(c.flow_noise_deg_s).unit("deg/s").range(1e-6, 10000)
+        .doc("standard deviation of a flow-derived target rate");
+    d.param<double>("initial_rate_sigma_deg_s").default_value(c.initial_rate_sigma_deg_s).unit("deg/s")
+        .range(1e-6, 10000).doc("initial rate uncertainty without flow");
+    d.param<double>("centroid_time_constant_s").default_value(c.centroid_time_constant_s).unit("s")
+        .range(0, 100).doc("reactive: low-pass time constant on the centroid direction (0 = none)");
+    d.param<bool>("flow_feedforward").default_value(c.flow_feedforward)
+        .doc("reactive: add the flow-measured target rate as velocity feed-forward");
+    d.param<double>("saccade_threshold_deg").default_value(c.saccade_threshold_deg).unit("deg").range(0, 180)
+        .doc("saccade when the target is further than this from the gaze (0 = never)");
+    d.param<double>("saccade_inhibition_s").default_value(c.saccade_inhibition_s).unit("s").range(0, 10)
+        .doc("no new saccade this long after one started");
+    d.param<double>("saccade_velocity_deg_s").default_value(c.saccade_velocity_deg_s).unit("deg/s")
+        .range(0.001, 100000).doc("joint speed a saccade's duration is planned with");
+    d.param<double>("saccade_acceleration_deg_s2").default_value(c.saccade_acceleration_deg_s2)
+        .unit("deg/s^2").range(0.001, 1e6).doc("joint acceleration a saccade's duration is planned with");
+    d.param<double>("lost_timeout_s").default_value(c.lost_timeout_s).unit("s").range(0.001, 1000)
+        .doc("the target is dropped after this long without a valid centroid");
+    d.param<double>("pan_min_deg").default_value(c.pan_min_deg).unit("deg").range(-180, 180).doc("pan command limit");
+    d.param<double>("pan_max_deg").default_value(c.pan_max_deg).unit("deg").range(-180, 180).doc("pan command limit");
+    d.param<double>("tilt_min_deg").default_value(c.tilt_min_deg).unit("deg").range(-90, 90).doc("tilt command limit");
+    d.param<double>("tilt_max_deg").default_value(c.tilt_max_deg).unit("deg").range(-90, 90).doc("tilt command limit");
+    d.param<std::string>("pursuit_command").default_value("velocity").choices({"velocity", "position"})
+        .doc("pursuit as MODE_VELOCITY (velocity servos) or as the aim point, MODE_POSITION");
+  }
+
+  void configure(Context& ctx) override {
+    target_in_ = ctx.input<msg::TargetEstimate>("target");
+    velocity_in_ = ctx.input<msg::ImageVelocity>("velocity");
+    joints_in_ = ctx.input<msg::JointState>("joint_state");
+    command_out_ = ctx.output<msg::JointCommand>("command");
+    Config c;
+    c.mode = ctx.param<std::string>("mode") == "reactive" ? Mode::reactive : Mode::predictive;
+    c.model = ctx.param<std::string>("model") == "constant_velocity" ? Model::constant_velocity
+                                                                      : Model::constant_acceleration;
+    c.focal_length_px = ctx.param<double>("focal_length_px");
+    c.position_gain_per_s = ctx.param<double>("position_gain_per_s");
+    c.max_velocity_deg_s = ctx.param<double>("max_velocity_deg_s");
+    c.actuation_latency_s = ctx.param<double>("actuation_latency_s");
+    c.process_noise_deg2_s3 = ctx.param<double>("process_noise_deg2_s3");
+    c.jerk_noise_deg2_s5 = ctx.param<double>("jerk_noise_deg2_s5");
+    c.centroid_noise_deg = ctx.param<double>("centroid_noise_deg");
+    c.flow_noise_deg_s = ctx.param<double>("flow_noise_deg_s");
+    c.initial_rate_sigma_deg_s = ctx.param<double>("initial_rate_sigma_deg_s");
+    c.centroid_time_constant_s = ctx.param<double>("centroid_time_constant_s");
+    c.flow_feedforward = ctx.param<bool>("flow_feedforward");
+    c.saccade_threshold_deg = ctx.param<double>("saccade_threshold_deg");
+    c.saccade_inhibition_s = ctx.param<double>("saccade_inhibition_s");
+    c.saccade_velocity_deg_s = ctx.param<double>("saccade_velocity_deg_s");
+    c.saccade_acceleration_deg_s2 = ctx.param<double>("saccade_acceleration_deg_s2");
+    c.lost_timeout_s = ctx.param<double>("lost_timeout_s");
+    c.pan_min_deg = ctx.param<double>("pan_min_deg");
+    c.pan_max_deg = ctx.param<double>("pan_max_deg");
+    c.tilt_min_deg = ctx.param<double>("tilt_min_deg");
+    c.tilt_max_deg = ctx.param<double>("tilt_max_deg");
+    pursuit_as_position_ = ctx.param<std::string>("pursuit_command") == "position";
+    tracker_ = std::make_unique<Tracker>(c);  // throws naming a bad parameter
+    const std::string prefix(ctx.name());
+    saccades_metric_ = ctx.metric(prefix + "_saccades");
+    error_metric_ = ctx.metric(prefix + "_error_deg");
+    commands_metric_ = ctx.metric(prefix + "_commands");
+    flow_metric_ = ctx.metric(prefix + "_flow_observations");
+  }
+
+  void step(const Trigger& trigger) override {
+    joints_.drain(joints_in_);
+    while (auto v = velocity_in_.take()) {
+      Velocity& slot = velocities_[next_velocity_++ % velocities_.size()];
+      slot.stamp_ns = v->hdr().stamp_ns();
+      slot.since_ns = v->since_ns();
+      slot.valid = v->valid();
+      slot.x_px_s = v->velocity_x_px_s();
+      slot.y_px_s = v->velocity_y_px_s();
+    }
+    while (auto t = target_in_.take()) {
+      const std::int64_t stamp_ns = t->hdr().stamp_ns();
+      Observation o;
+      o.image_stamp_ns = stamp_ns;
+      o.gaze = gaze_of(joints_.at(stamp_ns));
+      o.target_valid = t->valid();
+      o.centroid_x_px = t->centroid_x_px();
+      o.centroid_y_px = t->centroid_y_px();
+      if (const Velocity* v = velocity_at(stamp_ns)) {
+        o.flow_valid = v->valid;
+        o.flow_x_px_s = v->x_px_s;
+        o.flow_y_px_s = v->y_px_s;
+        mean_gaze_velocity(v->since_ns, v->stamp_ns, o.gaze);
+        if (v->valid) flow_metric_.set(static_cast<double>(++flow_observations_));
+      }
+      tracker_->observe(o);
+      // The command is for now; in lockstep graph time stands at the frame's stamp until the
+      // answers are in, so this is the frame's time too.
+      const std::int64_t now_ns = std::max(trigger.now_ns, stamp_ns);
+      const Gaze now = joints_.empty() ? o.gaze : gaze_of(&joints_.latest());
+      const Command cmd = tracker_->command(now, now_ns);
+
+      msg::JointCommand out;
+      out.hdr().stamp_ns(stamp_ns);
+      out.joints(msg::JOINT_PAN | msg::JOINT_TILT);
+      if (cmd.phase == Phase::saccade || (cmd.phase == Phase::pursuit && pursuit_as_position_)) {
+        out.mode(msg::MODE_POSITION);
+        out.pan(cmd.pan_deg);
+        out.tilt(cmd.tilt_deg);
+      } else {
+        // Pursuit velocities; idle is velocity 0, which holds the joints.
+        out.mode(msg::MODE_VELOCITY);
+        out.pan(cmd.pan_velocity_deg_s);
+        out.tilt(cmd.tilt_velocity_deg_s);
+      }
+      out.left_vergence(0.0);
+      out.right_vergence(0.0);
+      command_out_.publish(out);
+      if (cmd.saccade_started) saccades_metric_.set(static_cast<double>(++saccades_));
+      error_metric_.set(cmd.error_deg);
+      commands_metric_.set(static_cast<double>(++commands_));
+    }
+  }
+
+ private:
+  struct Velocity {
+    std::int64_t stamp_ns = -1;
+    std::int64_t since_ns = -1;
+    bool valid = false;
+    double x_px_s = 0.0, y_px_s = 0.0;
+  };
+
+  static Gaze gaze_of(const msg::JointState* j) noexcept {
+    Gaze g;
+    if (j == nullptr) return g;  // no joint state yet: the head's start position, 0
+    g.pan_deg = j->pan_deg();
+    g.tilt_deg = j->tilt_deg();
+    g.version_deg = (j->left_vergence_deg() + j->right_vergence_deg()) / 2.0;
+    g.pan_velocity_deg_s = j->pan_deg_s();
+    g.tilt_velocity_deg_s = j->tilt_deg_s();
+    g.version_velocity_deg_s = (j->left_vergence_deg_s() + j->right_vergence_deg_s()) / 2.0;
+    return g;
+  }
+
+  // Sets g's velocities to the joints' mean velocity over [since_ns, until_ns], when the joint
+  // states of both ends are kept; otherwise g keeps the velocities measured at the image.
+  void mean_gaze_velocity(std::int64_t since_ns, std::int64_t until_ns, Gaze& g) const noexcept {
+    const msg::JointState* a = joints_.at(since_ns);
+    const msg::JointState* b = joints_.at(until_ns);
+    if (a == nullptr || b == nullptr || a->hdr().stamp_ns() != since_ns || b->hdr().stamp_ns() != until_ns ||
+        until_ns <= since_ns) {
+      return;
+    }
+    const double dt_s = static_cast<double>(until_ns - since_ns) * 1e-9;
+    g.pan_velocity_deg_s = (b->pan_deg() - a->pan_deg()) / dt_s;
+    g.tilt_velocity_deg_s = (b->tilt_deg() - a->tilt_deg()) / dt_s;
+    const double version_a = (a->left_vergence_deg() + a->right_vergence_deg()) / 2.0;
+    const double version_b = (b->left_vergence_deg() + b->right_vergence_deg()) / 2.0;
+    g.version_velocity_deg_s = (version_b - version_a) / dt_s;
+  }
+
+  // The velocity of the frame stamped `stamp_ns`, else the newest one before it.
+  const Velocity* velocity_at(std::int64_t stamp_ns) const noexcept {
+    const Velocity* best = nullptr;
+    for (const Velocity& v : velocities_) {
+      if (v.stamp_ns < 0 || v.stamp_ns > stamp_ns) continue;
+      if (best == nullptr || v.stamp_ns > best->stamp_ns) best = &v;
+    }
+    return best;
+  }
+
+  Input<msg::TargetEstimate> target_in_;
+  Input<msg::ImageVelocity> velocity_in_;
+  Input<msg::JointState> joints_in_;
+  Output<msg::JointCommand> command_out_;
+  std::unique_ptr<Tracker> tracker_;
+  components::JointHistory joints_;
+  std::array<Velocity, 8> velocities_{};
+  std::size_t next_velocity_ = 0;
+  bool pursuit_as_position_ = false;
+  std::uint64_t saccades_ = 0, commands_ = 0, flow_observations_ = 0;
+  Metric saccades_metric_, error_metric_, commands_metric_, flow_metric_;
+};
+
+}  // namespace fovea::tracker
+
+FOVEA_COMPONENT(fovea::tracker::TrackerComponent, "tracker")
