@@ -13,3 +13,9 @@ target_compile_definitions(transport_bench PRIVATE FOVEA_SOURCE_DIR="${PROJECT_S
 target_include_directories(transport_bench PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(transport_bench PRIVATE fovea_msgs fastrtps fastcdr nlohmann_json::nlohmann_json)
 add_dependencies(transport_bench fovea bench_image_source bench_image_sink)
+
+# Per-frame cost of the control components' cores (zdf, optical_flow, centroid, tracker, vergence).
+fovea_add_bench(control_bench
+  SOURCES control_bench.cpp
+  LIBS fovea_zdf_core fovea_optical_flow_core fovea_centroid_core fovea_tracker_core fovea_vergence_core
+       fovea_hal_sim_core)

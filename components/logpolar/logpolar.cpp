@@ -387,6 +387,18 @@ void gradient_xy(const Retina& retina, const cv::Mat& map, cv::Mat& d_x, cv::Mat
   const int rings = map.rows;
   const int sectors = map.cols;
   const double alpha = sectors / kTwoPi;  // eq. 4.1: alpha = eta_max / (2 pi)
+  // cos(theta) and sin(theta) depend on the sector only: one table per call rather than two trig
+  // calls per cell, which were most of the cost of zdf (two gradients a frame) and optical_flow.
+  // thread_local: allocated once per thread and sector count, then reused.
+  thread_local std::vector<double> cos_sin;
+  if (cos_sin.size() != 2 * static_cast<std::size_t>(sectors)) {
+    cos_sin.resize(2 * static_cast<std::size_t>(sectors));
+    for (int s = 0; s < sectors; ++s) {
+      const double theta = (s + 0.5) / alpha;
+      cos_sin[2 * s] = std::cos(theta);
+      cos_sin[2 * s + 1] = std::sin(theta);
+    }
+  }
   for (int r = 0; r < rings; ++r) {
     // dI/drho by central differences between ring centres. For logarithmic rings
     // rho_{r+1} - rho_{r-1} = rho (k - 1/k) ~ 2 rho ln k, i.e. eq. 4.13's rho_min k^xi ln k per
@@ -400,13 +412,17 @@ void gradient_xy(const Retina& retina, const cv::Mat& map, cv::Mat& d_x, cv::Mat
     const float* m = map.ptr<float>(r);
     float* ox = d_x.ptr<float>(r);
     float* oy = d_y.ptr<float>(r);
+    const double inv_drho = 1.0 / drho;
+    const double alpha_over_rho = alpha / rho;
     for (int s = 0; s < sectors; ++s) {
-      const double theta = (s + 0.5) / alpha;
-      const double di_drho = (b[s] - a[s]) / drho;
-      const double di_deta = 0.5 * (m[(s + 1) % sectors] - m[(s + sectors - 1) % sectors]);
-      const double di_dtheta = alpha * di_deta;
-      ox[s] = static_cast<float>(std::cos(theta) * di_drho - std::sin(theta) / rho * di_dtheta);
-      oy[s] = static_cast<float>(std::sin(theta) * di_drho + std::cos(theta) / rho * di_dtheta);
+      const double di_drho = (b[s] - a[s]) * inv_drho;
+      // eta is periodic: sector S-1 neighbours sector 0.
+      const int next = s + 1 < sectors ? s + 1 : 0;
+      const int prev = s > 0 ? s - 1 : sectors - 1;
+      const double di_dtheta_over_rho = 0.5 * (m[next] - m[prev]) * alpha_over_rho;
+      const double c = cos_sin[2 * s], sn = cos_sin[2 * s + 1];
+      ox[s] = static_cast<float>(c * di_drho - sn * di_dtheta_over_rho);
+      oy[s] = static_cast<float>(sn * di_drho + c * di_dtheta_over_rho);
     }
   }
 }

@@ -1,0 +1,165 @@
+// Per-frame cost of the cores behind the control components (zdf, optical_flow, centroid, tracker,
+// vergence) at the default geometry (640 x 480 eyes, 128 sectors x 72 rings), on frames rendered by
+// the simulated head fixating the baboon of static.xml while it pans at 4 deg/s, so the flow sees
+// motion. BM_VergenceTrackingFrame is the whole vergence + tracking graph's per-frame work on one
+// core, without the log-polar mapping and the disparity (another branch): issue 5 asks for
+// >= 500 stereo pairs/s, i.e. <= 2 ms per frame for all of it.
+#include <benchmark/benchmark.h>
+
+#include <opencv2/imgproc.hpp>
+#include <vector>
+
+#include "centroid/centroid.hpp"
+#include "hal/sim/head_kinematics.hpp"
+#include "hal/sim/sim_head.hpp"
+#include "logpolar/logpolar.hpp"
+#include "optical_flow/optical_flow.hpp"
+#include "tracker/tracker.hpp"
+#include "vergence/vergence.hpp"
+#include "zdf/zdf.hpp"
+
+namespace {
+
+using namespace fovea;
+
+constexpr int kFrames = 8;
+constexpr std::int64_t kPeriodNs = 33'333'333;
+
+struct Frames {
+  logpolar::Retina retina{640, 480};
+  std::vector<cv::Mat> left, right;  // grey maps, CV_32FC1
+  cv::Mat mask;                      // ZDF mask of the first pair
+};
+
+const Frames& frames() {
+  static const Frames f = [] {
+    Frames f;
+    hal::sim::SimHeadConfig c;
+    c.scenario_path = FOVEA_SOURCE_DIR "/hal/sim/scenarios/static.xml";
+    const auto fix = hal::sim::HeadKinematics(c.geometry).fixation({0, 0, 1.0});
+    c.servo.initial_position_deg = fix.joints_deg;
+    hal::sim::SimHead head(c);
+    head.motors().command_velocity(hal::Joint::pan, 4.0, 0);
+    hal::StereoFrame frame;
+    cv::Mat grey;
+    for (int k = 0; k < kFrames; ++k) {
+      const std::int64_t t = k * kPeriodNs;
+      head.motors().update(t);
+      head.motors().command_velocity(hal::Joint::pan, 4.0, t);  // keeps the watchdog fed
+      head.camera().grab(t, frame);
+      for (auto [image, maps] : {std::pair{&frame.left, &f.left}, std::pair{&frame.right, &f.right}}) {
+        cv::cvtColor(*image, grey, cv::COLOR_BGR2GRAY);
+        cv::Mat map;
+        f.retina.map(grey, map);
+        maps->push_back(map);
+      }
+    }
+    zdf::Config zc;
+    zc.min_neighbours = 1;
+    zdf::Filter(f.retina, zc).apply(f.left[0], f.right[0], f.mask);
+    return f;
+  }();
+  return f;
+}
+
+void BM_Zdf(benchmark::State& state) {
+  const Frames& f = frames();
+  zdf::Config c;
+  c.min_neighbours = 1;
+  zdf::Filter filter(f.retina, c);
+  cv::Mat mask;
+  int k = 0;
+  for (auto _ : state) {
+    filter.apply(f.left[k], f.right[k], mask);
+    benchmark::DoNotOptimize(mask.data);
+    k = (k + 1) % kFrames;
+  }
+  state.counters["marked"] = filter.marked_cells();
+}
+
+void BM_OpticalFlow(benchmark::State& state) {
+  const Frames& f = frames();
+  optical_flow::NormalFlow flow(f.retina, optical_flow::Config{});
+  int k = 0;
+  optical_flow::Velocity v;
+  for (auto _ : state) {
+    flow.update(f.left[k], f.right[k], kPeriodNs);
+    v = flow.estimate(f.mask);
+    benchmark::DoNotOptimize(v);
+    k = (k + 1) % kFrames;
+  }
+  state.counters["cells_used"] = v.cells;
+}
+
+void BM_Centroid(benchmark::State& state) {
+  const Frames& f = frames();
+  const centroid::Centroid c(f.retina, centroid::Config{});
+  for (auto _ : state) {
+    auto r = c.compute(f.mask);
+    benchmark::DoNotOptimize(r);
+  }
+}
+
+void BM_Tracker(benchmark::State& state) {
+  tracker::Tracker t(tracker::Config{});
+  std::int64_t now = 0;
+  for (auto _ : state) {
+    tracker::Observation o;
+    o.image_stamp_ns = now;
+    o.target_valid = o.flow_valid = true;
+    o.centroid_x_px = 3.0;
+    o.flow_x_px_s = 10.0;
+    t.observe(o);
+    auto cmd = t.command(tracker::Gaze{}, now + 5'000'000);
+    benchmark::DoNotOptimize(cmd);
+    now += kPeriodNs;
+  }
+}
+
+void BM_VergenceTrackingFrame(benchmark::State& state) {
+  const Frames& f = frames();
+  zdf::Config zc;
+  zc.min_neighbours = 1;
+  zdf::Filter filter(f.retina, zc);
+  optical_flow::NormalFlow flow(f.retina, optical_flow::Config{});
+  const centroid::Centroid centroid(f.retina, centroid::Config{});
+  tracker::Tracker track(tracker::Config{});
+  vergence::Controller verge(vergence::Config{});
+  cv::Mat mask, previous_mask = f.mask.clone();
+  std::int64_t now = 0;
+  int k = 0;
+  for (auto _ : state) {
+    flow.update(f.left[k], f.right[k], kPeriodNs);
+    const auto v = flow.estimate(previous_mask);  // the previous frame's mask, as the component does
+    filter.apply(f.left[k], f.right[k], mask);
+    const auto c = centroid.compute(mask);
+    tracker::Observation o;
+    o.image_stamp_ns = now;
+    o.target_valid = c.valid;
+    o.centroid_x_px = c.x_px;
+    o.centroid_y_px = c.y_px;
+    o.flow_valid = v.valid;
+    o.flow_x_px_s = v.x_px_s;
+    o.flow_y_px_s = v.y_px_s;
+    track.observe(o);
+    auto cmd = track.command(tracker::Gaze{}, now);
+    auto vc = verge.update(0.001, 11.0, 0.0, kPeriodNs);
+    benchmark::DoNotOptimize(cmd);
+    benchmark::DoNotOptimize(vc);
+    std::swap(mask, previous_mask);
+    now += kPeriodNs;
+    k = (k + 1) % kFrames;
+  }
+  state.counters["pairs_per_s"] = benchmark::Counter(static_cast<double>(state.iterations()),
+                                                     benchmark::Counter::kIsRate);
+}
+
+BENCHMARK(BM_Zdf)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_OpticalFlow)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_Centroid)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_Tracker)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_VergenceTrackingFrame)->Unit(benchmark::kMicrosecond);
+
+}  // namespace
+
+BENCHMARK_MAIN();
