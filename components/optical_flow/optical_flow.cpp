@@ -31,9 +31,10 @@ void dilate_once(const cv::Mat& in, cv::Mat& out) noexcept {
     for (int s = 0; s < sectors; ++s) o[s] = 0;
     for (int dr = -1; dr <= 1; ++dr) {
       const std::uint8_t* a = in.ptr<std::uint8_t>(std::clamp(r + dr, 0, rings - 1));
-      for (int s = 0; s < sectors; ++s) {
-        o[s] |= a[s] | a[(s + 1) % sectors] | a[(s + sectors - 1) % sectors];
-      }
+      // Sectors wrap: only the first and last need the wrapped neighbour.
+      o[0] |= a[0] | a[sectors > 1 ? 1 : 0] | a[sectors - 1];
+      for (int s = 1; s < sectors - 1; ++s) o[s] |= a[s] | a[s + 1] | a[s - 1];
+      if (sectors > 1) o[sectors - 1] |= a[sectors - 1] | a[0] | a[sectors - 2];
     }
   }
 }
@@ -46,18 +47,25 @@ void smooth_log_polar(const cv::Mat& in, cv::Mat& out, cv::Mat& scratch) noexcep
   if (scratch.size() != in.size() || scratch.type() != CV_32FC1)
     scratch.create(in.size(), CV_32FC1);
   if (out.size() != in.size() || out.type() != CV_32FC1) out.create(in.size(), CV_32FC1);
-  // Along η: the sectors close a circle, so the kernel wraps.
+  // Along η: the sectors close a circle, so the kernel wraps. Only the three sectors at each end
+  // need the wrapped index; the interior runs without it (the modulo per tap was most of the cost).
+  const int interior_end = std::max(3, sectors - 3);
   for (int r = 0; r < rings; ++r) {
     const float* a = in.ptr<float>(r);
     float* o = scratch.ptr<float>(r);
-    for (int s = 0; s < sectors; ++s) {
+    const auto wrapped = [&](int s) {
       float sum = 0.0f;
-      for (int k = -3; k <= 3; ++k) {
-        const int j = ((s + k) % sectors + sectors) % sectors;
-        sum += kGaussianTaps[k + 3] * a[j];
-      }
-      o[s] = sum / kTapSum;
+      for (int k = -3; k <= 3; ++k) sum += kGaussianTaps[k + 3] * a[((s + k) % sectors + sectors) % sectors];
+      return sum / kTapSum;
+    };
+    for (int s = 0; s < std::min(3, sectors); ++s) o[s] = wrapped(s);
+    for (int s = 3; s < interior_end; ++s) {
+      const auto& g = kGaussianTaps;
+      o[s] = (g[0] * a[s - 3] + g[1] * a[s - 2] + g[2] * a[s - 1] + g[3] * a[s] + g[4] * a[s + 1] +
+              g[5] * a[s + 2] + g[6] * a[s + 3]) /
+             kTapSum;
     }
+    for (int s = interior_end; s < sectors; ++s) o[s] = wrapped(s);
   }
   // Along ξ: the centre and the outer edge are not neighbours; replicate the edge rings.
   for (int r = 0; r < rings; ++r) {
