@@ -47,7 +47,8 @@ const Frames& frames() {
       head.motors().update(t);
       head.motors().command_velocity(hal::Joint::pan, 4.0, t);  // keeps the watchdog fed
       head.camera().grab(t, frame);
-      for (auto [image, maps] : {std::pair{&frame.left, &f.left}, std::pair{&frame.right, &f.right}}) {
+      for (auto [image, maps] :
+           {std::pair{&frame.left, &f.left}, std::pair{&frame.right, &f.right}}) {
         cv::cvtColor(*image, grey, cv::COLOR_BGR2GRAY);
         cv::Mat map;
         f.retina.map(grey, map);
@@ -130,7 +131,8 @@ void BM_VergenceTrackingFrame(benchmark::State& state) {
   int k = 0;
   for (auto _ : state) {
     flow.update(f.left[k], f.right[k], kPeriodNs);
-    const auto v = flow.estimate(previous_mask);  // the previous frame's mask, as the component does
+    const auto v =
+        flow.estimate(previous_mask);  // the previous frame's mask, as the component does
     filter.apply(f.left[k], f.right[k], mask);
     const auto c = centroid.compute(mask);
     tracker::Observation o;
@@ -150,8 +152,8 @@ void BM_VergenceTrackingFrame(benchmark::State& state) {
     now += kPeriodNs;
     k = (k + 1) % kFrames;
   }
-  state.counters["pairs_per_s"] = benchmark::Counter(static_cast<double>(state.iterations()),
-                                                     benchmark::Counter::kIsRate);
+  state.counters["pairs_per_s"] =
+      benchmark::Counter(static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
 }
 
 BENCHMARK(BM_Zdf)->Unit(benchmark::kMicrosecond);

@@ -28,12 +28,16 @@ class Control : public ::testing::Test {
 
   // A static target 1 m ahead (the baboon before a building), `duration_s` long.
   std::string scenario(double duration_s, double azimuth_deg = 0, double elevation_deg = 0) {
-    return dir_.write("s.xml", "<scenario name=\"control\" duration_s=\"" + std::to_string(duration_s) +
-                                   "\">\n"
-                                   "  <background texture=\"building.jpg\" distance_m=\"5\" width_m=\"12\" height_m=\"9\"/>\n"
-                                   "  <target texture=\"baboon.jpg\" width_m=\"0.3\" height_m=\"0.3\" depth_m=\"1.0\""
-                                   " azimuth_deg=\"" + std::to_string(azimuth_deg) +
-                                   "\" elevation_deg=\"" + std::to_string(elevation_deg) + "\"/>\n</scenario>\n");
+    return dir_.write(
+        "s.xml",
+        "<scenario name=\"control\" duration_s=\"" + std::to_string(duration_s) +
+            "\">\n"
+            "  <background texture=\"building.jpg\" distance_m=\"5\" width_m=\"12\" "
+            "height_m=\"9\"/>\n"
+            "  <target texture=\"baboon.jpg\" width_m=\"0.3\" height_m=\"0.3\" depth_m=\"1.0\""
+            " azimuth_deg=\"" +
+            std::to_string(azimuth_deg) + "\" elevation_deg=\"" + std::to_string(elevation_deg) +
+            "\"/>\n</scenario>\n");
   }
 
   nlohmann::json run(Args args, int domain, std::chrono::milliseconds limit = 40s) {
@@ -82,7 +86,8 @@ TEST_F(Control, TheZdfMaskLiesOnTheFixatedTargetAndTheCentroidFollowsItsOffset) 
 
   // Head turned right and down off the target: it appears left (x < 0) and up (y < 0) in the image;
   // then left and down the other way round.
-  for (const auto& [pan, tilt_off, domain] : {std::tuple{4.0, -2.5, 73}, std::tuple{-3.0, 2.0, 74}}) {
+  for (const auto& [pan, tilt_off, domain] :
+       {std::tuple{4.0, -2.5, 73}, std::tuple{-3.0, 2.0, 74}}) {
     r = run({{"scenario", scenario(1.0)},
              {"pan_deg", std::to_string(pan)},
              {"tilt_deg", std::to_string(fixation_tilt_deg_ + tilt_off)},
@@ -90,7 +95,8 @@ TEST_F(Control, TheZdfMaskLiesOnTheFixatedTargetAndTheCentroidFollowsItsOffset) 
             domain);
     SCOPED_TRACE("pan " + std::to_string(pan) + ", tilt offset " + std::to_string(tilt_off));
     ASSERT_GE(metric(r, "head_centroids_scored"), 10) << r.dump(2);
-    const double true_x = metric(r, "head_true_x_px_mean"), true_y = metric(r, "head_true_y_px_mean");
+    const double true_x = metric(r, "head_true_x_px_mean"),
+                 true_y = metric(r, "head_true_y_px_mean");
     EXPECT_GT(std::abs(true_x), 20);
     EXPECT_GT(std::abs(true_y), 15);
     EXPECT_GT(metric(r, "head_centroid_x_px_mean") * true_x, 0) << r.dump(2);
@@ -105,7 +111,8 @@ TEST_F(Control, VergenceCommandsBringTheDisparityToZeroInLockstep) {
                 {"vergence", "true"},
                 {"answers", "1"}},
                75);
-  const double first = metric(r, "head_disparity_px_first"), last = metric(r, "head_disparity_px_last");
+  const double first = metric(r, "head_disparity_px_first"),
+               last = metric(r, "head_disparity_px_last");
   EXPECT_GT(first, 50) << r.dump(2);
   EXPECT_LT(std::abs(last), 1.0) << r.dump(2);
   // Every frame was answered, in lockstep: 1.5 s at 30 Hz.
@@ -132,7 +139,8 @@ TEST_F(Control, TheTrackerTurnsPanAndTiltOntoTheTargetWhileVergenceHoldsIt) {
   // is on the target, and has a texture bias of about 0.9 deg upwards here
   // (components/centroid/README.md), so the loop stops 10-20 px off.
   const double pan = metric(r, "head_pan_deg_last"), fix_pan = metric(r, "head_fixation_pan_deg");
-  const double tilt = metric(r, "head_tilt_deg_last"), fix_tilt = metric(r, "head_fixation_tilt_deg");
+  const double tilt = metric(r, "head_tilt_deg_last"),
+               fix_tilt = metric(r, "head_fixation_tilt_deg");
   EXPECT_GT(pan, 0.4 * fix_pan) << r.dump(2);
   EXPECT_LT(pan, 1.3 * fix_pan);
   EXPECT_GT(tilt, fixation_tilt_deg_ + 0.4 * (fix_tilt - fixation_tilt_deg_));
@@ -150,26 +158,50 @@ TEST_F(Control, TheTrackerTurnsPanAndTiltOntoTheTargetWhileVergenceHoldsIt) {
 
 TEST(ControlCli, PluginsDocumentsEveryControlComponentsParameters) {
   const std::map<std::string, std::vector<std::string>> params = {
-      {"vergence", {"focal_length_px", "image_width_px", "kp_per_s", "ki_per_s2", "integral_limit_deg_s",
-                    "integration_zone_deg", "max_velocity_deg_s", "min_vergence_deg", "max_vergence_deg",
-                    "max_lead_deg", "deadband_deg", "min_confidence", "fovea::msg::Disparity"}},
-      {"zdf", {"quality_threshold", "similarity_s0", "profile", "decay_rings", "min_neighbours", "close",
-               "fovea::msg::LogPolarMask"}},
-      {"centroid", {"min_area_px", "half_confidence_area_px", "focal_length_px", "fovea::msg::TargetEstimate"}},
+      {"vergence",
+       {"focal_length_px", "image_width_px", "kp_per_s", "ki_per_s2", "integral_limit_deg_s",
+        "integration_zone_deg", "max_velocity_deg_s", "min_vergence_deg", "max_vergence_deg",
+        "max_lead_deg", "deadband_deg", "min_confidence", "fovea::msg::Disparity"}},
+      {"zdf",
+       {"quality_threshold", "similarity_s0", "profile", "decay_rings", "min_neighbours", "close",
+        "fovea::msg::LogPolarMask"}},
+      {"centroid",
+       {"min_area_px", "half_confidence_area_px", "focal_length_px", "fovea::msg::TargetEstimate"}},
       {"lowpass", {"time_constant_s", "filtered"}},
-      {"optical_flow", {"spatial_smoothing", "time_smoothing", "min_gradient", "mask_dilation_cells", "min_cells",
-                        "robust_iterations", "min_eigen_ratio", "fovea::msg::ImageVelocity"}},
-      {"tracker", {"mode", "model", "focal_length_px", "position_gain_per_s", "max_velocity_deg_s",
-                   "actuation_latency_s", "process_noise_deg2_s3", "jerk_noise_deg2_s5", "centroid_noise_deg",
-                   "flow_noise_deg_s", "initial_rate_sigma_deg_s", "centroid_time_constant_s", "flow_feedforward",
-                   "saccade_threshold_deg", "saccade_inhibition_s", "saccade_velocity_deg_s",
-                   "saccade_acceleration_deg_s2", "lost_timeout_s", "pan_min_deg", "pan_max_deg", "tilt_min_deg",
-                   "tilt_max_deg", "pursuit_command", "predictive, reactive"}},
+      {"optical_flow",
+       {"spatial_smoothing", "time_smoothing", "min_gradient", "mask_dilation_cells", "min_cells",
+        "robust_iterations", "min_eigen_ratio", "fovea::msg::ImageVelocity"}},
+      {"tracker",
+       {"mode",
+        "model",
+        "focal_length_px",
+        "position_gain_per_s",
+        "max_velocity_deg_s",
+        "actuation_latency_s",
+        "process_noise_deg2_s3",
+        "jerk_noise_deg2_s5",
+        "centroid_noise_deg",
+        "flow_noise_deg_s",
+        "initial_rate_sigma_deg_s",
+        "centroid_time_constant_s",
+        "flow_feedforward",
+        "saccade_threshold_deg",
+        "saccade_inhibition_s",
+        "saccade_velocity_deg_s",
+        "saccade_acceleration_deg_s2",
+        "lost_timeout_s",
+        "pan_min_deg",
+        "pan_max_deg",
+        "tilt_min_deg",
+        "tilt_max_deg",
+        "pursuit_command",
+        "predictive, reactive"}},
   };
   for (const auto& [plugin, names] : params) {
     const auto r = test::run_command(test::fovea_cli() + " plugins " + plugin);
     EXPECT_EQ(r.exit_code, 0) << r.output;
-    for (const auto& n : names) EXPECT_NE(r.output.find(n), std::string::npos) << plugin << ": " << n << "\n" << r.output;
+    for (const auto& n : names)
+      EXPECT_NE(r.output.find(n), std::string::npos) << plugin << ": " << n << "\n" << r.output;
   }
 }
 

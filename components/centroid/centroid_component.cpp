@@ -19,14 +19,24 @@ class CentroidComponent : public Component {
     const Config c;
     d.doc("Centroid of the zero-disparity mask (report section 4.2): where the fixated target is");
     d.input<msg::LogPolarMask>("mask", "zero-disparity mask");
-    d.output<msg::TargetEstimate>("target",
-                                  "centroid (px from the image centre, x right, y down), azimuth and "
-                                  "elevation (deg), area, confidence; velocity fields 0");
-    d.param<double>("min_area_px").default_value(c.min_area_px).unit("px").range(0, 1e9)
+    d.output<msg::TargetEstimate>(
+        "target",
+        "centroid (px from the image centre, x right, y down), azimuth and "
+        "elevation (deg), area, confidence; velocity fields 0");
+    d.param<double>("min_area_px")
+        .default_value(c.min_area_px)
+        .unit("px")
+        .range(0, 1e9)
         .doc("below this marked area the estimate is not valid");
-    d.param<double>("half_confidence_area_px").default_value(c.half_confidence_area_px).unit("px")
-        .range(0.001, 1e9).doc("marked area at which the confidence is 1/2");
-    d.param<double>("focal_length_px").default_value(534).unit("px").range(1, 100000)
+    d.param<double>("half_confidence_area_px")
+        .default_value(c.half_confidence_area_px)
+        .unit("px")
+        .range(0.001, 1e9)
+        .doc("marked area at which the confidence is 1/2");
+    d.param<double>("focal_length_px")
+        .default_value(534)
+        .unit("px")
+        .range(1, 100000)
         .doc("focal length of the eye cameras: centroid to angles");
   }
 

@@ -36,8 +36,9 @@ inline std::unique_ptr<logpolar::Retina> retina_for(const msg::RetinaGeometry& g
                                                     std::size_t capacity_cells) {
   if (g.rings() <= g.fovea_rings() ||
       static_cast<std::size_t>(g.rings()) * g.sectors() > capacity_cells) {
-    throw std::invalid_argument("log-polar geometry " + describe(g) + " is not valid here (at most " +
-                                std::to_string(capacity_cells) + " cells, rings > fovea_rings)");
+    throw std::invalid_argument("log-polar geometry " + describe(g) +
+                                " is not valid here (at most " + std::to_string(capacity_cells) +
+                                " cells, rings > fovea_rings)");
   }
   logpolar::Geometry geometry;
   geometry.sectors = static_cast<int>(g.sectors());

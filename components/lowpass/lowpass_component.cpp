@@ -16,7 +16,10 @@ class LowPassComponent : public Component {
     d.doc("First-order low-pass of the target centroid (report section 4.2, CLowPassFilter)");
     d.input<msg::TargetEstimate>("target", "target estimates to smooth");
     d.output<msg::TargetEstimate>("filtered", "the same with centroid and angles low-passed");
-    d.param<double>("time_constant_s").default_value(0.05).unit("s").range(0, 10000)
+    d.param<double>("time_constant_s")
+        .default_value(0.05)
+        .unit("s")
+        .range(0, 10000)
         .doc("time constant tau of y' = (x - y) / tau; 0 passes the input through");
   }
 
@@ -36,13 +39,13 @@ class LowPassComponent : public Component {
         if (has_last_) set(out, last_);
       } else {
         const std::int64_t dt_ns = filters_[0].initialised() ? stamp_ns - last_stamp_ns_ : 0;
-        const double in[4] = {t->centroid_x_px(), t->centroid_y_px(), t->azimuth_deg(), t->elevation_deg()};
+        const double in[4] = {t->centroid_x_px(), t->centroid_y_px(), t->azimuth_deg(),
+                              t->elevation_deg()};
         for (int i = 0; i < 4; ++i) last_[i] = filters_[i].update(in[i], dt_ns);
         has_last_ = true;
         set(out, last_);
       }
       last_stamp_ns_ = stamp_ns;
-      out.hdr().seq(0);  // the runtime numbers this output's samples
       out_.publish(out);
     }
   }
@@ -57,7 +60,8 @@ class LowPassComponent : public Component {
 
   Input<msg::TargetEstimate> in_;
   Output<msg::TargetEstimate> out_;
-  LowPass filters_[4] = {LowPass(0), LowPass(0), LowPass(0), LowPass(0)};  // x, y, azimuth, elevation
+  LowPass filters_[4] = {LowPass(0), LowPass(0), LowPass(0),
+                         LowPass(0)};  // x, y, azimuth, elevation
   double last_[4] = {0, 0, 0, 0};
   bool has_last_ = false;
   std::int64_t last_stamp_ns_ = 0;

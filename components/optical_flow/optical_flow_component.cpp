@@ -27,24 +27,42 @@ class OpticalFlowComponent : public Component {
  public:
   static void declare(Declaration& d) {
     const Config c;
-    d.doc("Normal optical flow in log-polar (report section 4.2) and the target's image velocity over the ZDF mask");
-    d.input<msg::LogPolarStereoImage>("logpolar", "verged log-polar stereo pair; one velocity per sample");
+    d.doc(
+        "Normal optical flow in log-polar (report section 4.2) and the target's image velocity "
+        "over the ZDF mask");
+    d.input<msg::LogPolarStereoImage>("logpolar",
+                                      "verged log-polar stereo pair; one velocity per sample");
     d.input<msg::LogPolarMask>("mask", "zero-disparity mask of the same retina (paired by stamp)",
                                /*triggers=*/false);
     d.output<msg::ImageVelocity>("velocity", "target image velocity, px/s, stamped like the image");
-    d.param<bool>("spatial_smoothing").default_value(c.spatial_smoothing)
+    d.param<bool>("spatial_smoothing")
+        .default_value(c.spatial_smoothing)
         .doc("Fig. 4.3's 7-tap Gaussian on the averaged map");
-    d.param<bool>("time_smoothing").default_value(c.time_smoothing)
+    d.param<bool>("time_smoothing")
+        .default_value(c.time_smoothing)
         .doc("eq. 4.15: average of this and the previous smoothed map");
-    d.param<double>("min_gradient").default_value(c.min_gradient).unit("grey/px").range(0, 10000)
+    d.param<double>("min_gradient")
+        .default_value(c.min_gradient)
+        .unit("grey/px")
+        .range(0, 10000)
         .doc("cells with a smaller |grad I| give no flow and are left out");
-    d.param<int>("mask_dilation_cells").default_value(c.mask_dilation_cells).unit("cells").range(0, 64)
+    d.param<int>("mask_dilation_cells")
+        .default_value(c.mask_dilation_cells)
+        .unit("cells")
+        .range(0, 64)
         .doc("the mask is dilated by this much before the estimate (vertical edges alone bias it)");
-    d.param<int>("min_cells").default_value(c.min_cells).unit("cells").range(2, 1 << 24)
+    d.param<int>("min_cells")
+        .default_value(c.min_cells)
+        .unit("cells")
+        .range(2, 1 << 24)
         .doc("fewest usable cells for a valid velocity");
-    d.param<int>("robust_iterations").default_value(c.robust_iterations).range(0, 20)
+    d.param<int>("robust_iterations")
+        .default_value(c.robust_iterations)
+        .range(0, 20)
         .doc("Huber re-weighting passes (0 = plain least squares)");
-    d.param<double>("min_eigen_ratio").default_value(c.min_eigen_ratio).range(0, 1)
+    d.param<double>("min_eigen_ratio")
+        .default_value(c.min_eigen_ratio)
+        .range(0, 1)
         .doc("aperture test: smaller / larger eigenvalue of the normal matrix must reach this");
   }
 
@@ -82,8 +100,9 @@ class OpticalFlowComponent : public Component {
         continue;
       }
       const std::int64_t mask_stamp_ns = last_stamp_ns_ < 0 ? stamp_ns : last_stamp_ns_;
-      const std::int64_t since_ns = config_.time_smoothing && before_last_stamp_ns_ >= 0 ? before_last_stamp_ns_
-                                                                                       : mask_stamp_ns;
+      const std::int64_t since_ns = config_.time_smoothing && before_last_stamp_ns_ >= 0
+                                        ? before_last_stamp_ns_
+                                        : mask_stamp_ns;
       before_last_stamp_ns_ = last_stamp_ns_;
       last_stamp_ns_ = stamp_ns;
       Velocity v;

@@ -12,6 +12,7 @@
 // the gaze velocity it is combined with is the joints' mean velocity over that same interval
 // (their position difference), not the velocity at the image (tracker README: retinal slip +
 // gaze velocity = target rate; a mismatch feeds the head's own acceleration back as target motion).
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <memory>
@@ -27,54 +28,129 @@ class TrackerComponent : public Component {
  public:
   static void declare(Declaration& d) {
     const Config c;
-    d.doc("Pan/tilt tracking of the fixated target (report section 4.2): Kalman prediction, saccades, pursuit");
-    d.input<msg::TargetEstimate>("target", "the ZDF centroid (optionally low-passed); one command per sample");
-    d.input<msg::ImageVelocity>("velocity", "the target's image velocity (optical_flow)", /*triggers=*/false);
+    d.doc(
+        "Pan/tilt tracking of the fixated target (report section 4.2): Kalman prediction, "
+        "saccades, pursuit");
+    d.input<msg::TargetEstimate>(
+        "target", "the ZDF centroid (optionally low-passed); one command per sample");
+    d.input<msg::ImageVelocity>("velocity", "the target's image velocity (optical_flow)",
+                                /*triggers=*/false);
     d.input<msg::JointState>("joint_state", "the head's joints", /*triggers=*/false);
-    d.output<msg::JointCommand>("command",
-                                "joints = JOINT_PAN | JOINT_TILT; saccade MODE_POSITION, pursuit and idle "
-                                "MODE_VELOCITY; stamped with the target's stamp");
-    d.param<std::string>("mode").default_value("predictive").choices({"predictive", "reactive"})
-        .doc("predictive: Kalman filter extrapolated across the latency; reactive: the report's scheme");
-    d.param<std::string>("model").default_value("constant_acceleration")
-        .choices({"constant_velocity", "constant_acceleration"}).doc("Kalman motion model per axis");
-    d.param<double>("focal_length_px").default_value(c.focal_length_px).unit("px").range(1, 100000)
+    d.output<msg::JointCommand>(
+        "command",
+        "joints = JOINT_PAN | JOINT_TILT; saccade MODE_POSITION, pursuit and idle "
+        "MODE_VELOCITY; stamped with the target's stamp");
+    d.param<std::string>("mode")
+        .default_value("predictive")
+        .choices({"predictive", "reactive"})
+        .doc(
+            "predictive: Kalman filter extrapolated across the latency; reactive: the report's "
+            "scheme");
+    d.param<std::string>("model")
+        .default_value("constant_acceleration")
+        .choices({"constant_velocity", "constant_acceleration"})
+        .doc("Kalman motion model per axis");
+    d.param<double>("focal_length_px")
+        .default_value(c.focal_length_px)
+        .unit("px")
+        .range(1, 100000)
         .doc("centroid and flow (px, px/s) to angles");
-    d.param<double>("position_gain_per_s").default_value(c.position_gain_per_s).unit("1/s").range(0, 1000)
+    d.param<double>("position_gain_per_s")
+        .default_value(c.position_gain_per_s)
+        .unit("1/s")
+        .range(0, 1000)
         .doc("pursuit: velocity = target rate + gain * (target - gaze)");
-    d.param<double>("max_velocity_deg_s").default_value(c.max_velocity_deg_s).unit("deg/s")
-        .range(0.001, 10000).doc("pursuit velocity limit");
-    d.param<double>("actuation_latency_s").default_value(c.actuation_latency_s).unit("s").range(0, 1)
+    d.param<double>("max_velocity_deg_s")
+        .default_value(c.max_velocity_deg_s)
+        .unit("deg/s")
+        .range(0.001, 10000)
+        .doc("pursuit velocity limit");
+    d.param<double>("actuation_latency_s")
+        .default_value(c.actuation_latency_s)
+        .unit("s")
+        .range(0, 1)
         .doc("command-to-motion latency of the motors (predictive aims this far ahead)");
-    d.param<double>("process_noise_deg2_s3").default_value(c.process_noise_deg2_s3).unit("deg^2/s^3")
-        .range(1e-6, 1e8).doc("constant velocity: white-acceleration spectral density");
-    d.param<double>("jerk_noise_deg2_s5").default_value(c.jerk_noise_deg2_s5).unit("deg^2/s^5")
-        .range(1e-6, 1e12).doc("constant acceleration: white-jerk spectral density");
-    d.param<double>("centroid_noise_deg").default_value(c.centroid_noise_deg).unit("deg").range(1e-6, 90)
+    d.param<double>("process_noise_deg2_s3")
+        .default_value(c.process_noise_deg2_s3)
+        .unit("deg^2/s^3")
+        .range(1e-6, 1e8)
+        .doc("constant velocity: white-acceleration spectral density");
+    d.param<double>("jerk_noise_deg2_s5")
+        .default_value(c.jerk_noise_deg2_s5)
+        .unit("deg^2/s^5")
+        .range(1e-6, 1e12)
+        .doc("constant acceleration: white-jerk spectral density");
+    d.param<double>("centroid_noise_deg")
+        .default_value(c.centroid_noise_deg)
+        .unit("deg")
+        .range(1e-6, 90)
         .doc("standard deviation of a centroid direction");
-    d.param<double>("flow_noise_deg_s").default_value(c.flow_noise_deg_s).unit("deg/s").range(1e-6, 10000)
+    d.param<double>("flow_noise_deg_s")
+        .default_value(c.flow_noise_deg_s)
+        .unit("deg/s")
+        .range(1e-6, 10000)
         .doc("standard deviation of a flow-derived target rate");
-    d.param<double>("initial_rate_sigma_deg_s").default_value(c.initial_rate_sigma_deg_s).unit("deg/s")
-        .range(1e-6, 10000).doc("initial rate uncertainty without flow");
-    d.param<double>("centroid_time_constant_s").default_value(c.centroid_time_constant_s).unit("s")
-        .range(0, 100).doc("reactive: low-pass time constant on the centroid direction (0 = none)");
-    d.param<bool>("flow_feedforward").default_value(c.flow_feedforward)
+    d.param<double>("initial_rate_sigma_deg_s")
+        .default_value(c.initial_rate_sigma_deg_s)
+        .unit("deg/s")
+        .range(1e-6, 10000)
+        .doc("initial rate uncertainty without flow");
+    d.param<double>("centroid_time_constant_s")
+        .default_value(c.centroid_time_constant_s)
+        .unit("s")
+        .range(0, 100)
+        .doc("reactive: low-pass time constant on the centroid direction (0 = none)");
+    d.param<bool>("flow_feedforward")
+        .default_value(c.flow_feedforward)
         .doc("reactive: add the flow-measured target rate as velocity feed-forward");
-    d.param<double>("saccade_threshold_deg").default_value(c.saccade_threshold_deg).unit("deg").range(0, 180)
+    d.param<double>("saccade_threshold_deg")
+        .default_value(c.saccade_threshold_deg)
+        .unit("deg")
+        .range(0, 180)
         .doc("saccade when the target is further than this from the gaze (0 = never)");
-    d.param<double>("saccade_inhibition_s").default_value(c.saccade_inhibition_s).unit("s").range(0, 10)
+    d.param<double>("saccade_inhibition_s")
+        .default_value(c.saccade_inhibition_s)
+        .unit("s")
+        .range(0, 10)
         .doc("no new saccade this long after one started");
-    d.param<double>("saccade_velocity_deg_s").default_value(c.saccade_velocity_deg_s).unit("deg/s")
-        .range(0.001, 100000).doc("joint speed a saccade's duration is planned with");
-    d.param<double>("saccade_acceleration_deg_s2").default_value(c.saccade_acceleration_deg_s2)
-        .unit("deg/s^2").range(0.001, 1e6).doc("joint acceleration a saccade's duration is planned with");
-    d.param<double>("lost_timeout_s").default_value(c.lost_timeout_s).unit("s").range(0.001, 1000)
+    d.param<double>("saccade_velocity_deg_s")
+        .default_value(c.saccade_velocity_deg_s)
+        .unit("deg/s")
+        .range(0.001, 100000)
+        .doc("joint speed a saccade's duration is planned with");
+    d.param<double>("saccade_acceleration_deg_s2")
+        .default_value(c.saccade_acceleration_deg_s2)
+        .unit("deg/s^2")
+        .range(0.001, 1e6)
+        .doc("joint acceleration a saccade's duration is planned with");
+    d.param<double>("lost_timeout_s")
+        .default_value(c.lost_timeout_s)
+        .unit("s")
+        .range(0.001, 1000)
         .doc("the target is dropped after this long without a valid centroid");
-    d.param<double>("pan_min_deg").default_value(c.pan_min_deg).unit("deg").range(-180, 180).doc("pan command limit");
-    d.param<double>("pan_max_deg").default_value(c.pan_max_deg).unit("deg").range(-180, 180).doc("pan command limit");
-    d.param<double>("tilt_min_deg").default_value(c.tilt_min_deg).unit("deg").range(-90, 90).doc("tilt command limit");
-    d.param<double>("tilt_max_deg").default_value(c.tilt_max_deg).unit("deg").range(-90, 90).doc("tilt command limit");
-    d.param<std::string>("pursuit_command").default_value("velocity").choices({"velocity", "position"})
+    d.param<double>("pan_min_deg")
+        .default_value(c.pan_min_deg)
+        .unit("deg")
+        .range(-180, 180)
+        .doc("pan command limit");
+    d.param<double>("pan_max_deg")
+        .default_value(c.pan_max_deg)
+        .unit("deg")
+        .range(-180, 180)
+        .doc("pan command limit");
+    d.param<double>("tilt_min_deg")
+        .default_value(c.tilt_min_deg)
+        .unit("deg")
+        .range(-90, 90)
+        .doc("tilt command limit");
+    d.param<double>("tilt_max_deg")
+        .default_value(c.tilt_max_deg)
+        .unit("deg")
+        .range(-90, 90)
+        .doc("tilt command limit");
+    d.param<std::string>("pursuit_command")
+        .default_value("velocity")
+        .choices({"velocity", "position"})
         .doc("pursuit as MODE_VELOCITY (velocity servos) or as the aim point, MODE_POSITION");
   }
 
@@ -86,7 +162,7 @@ class TrackerComponent : public Component {
     Config c;
     c.mode = ctx.param<std::string>("mode") == "reactive" ? Mode::reactive : Mode::predictive;
     c.model = ctx.param<std::string>("model") == "constant_velocity" ? Model::constant_velocity
-                                                                      : Model::constant_acceleration;
+                                                                     : Model::constant_acceleration;
     c.focal_length_px = ctx.param<double>("focal_length_px");
     c.position_gain_per_s = ctx.param<double>("position_gain_per_s");
     c.max_velocity_deg_s = ctx.param<double>("max_velocity_deg_s");
@@ -195,8 +271,8 @@ class TrackerComponent : public Component {
   void mean_gaze_velocity(std::int64_t since_ns, std::int64_t until_ns, Gaze& g) const noexcept {
     const msg::JointState* a = joints_.at(since_ns);
     const msg::JointState* b = joints_.at(until_ns);
-    if (a == nullptr || b == nullptr || a->hdr().stamp_ns() != since_ns || b->hdr().stamp_ns() != until_ns ||
-        until_ns <= since_ns) {
+    if (a == nullptr || b == nullptr || a->hdr().stamp_ns() != since_ns ||
+        b->hdr().stamp_ns() != until_ns || until_ns <= since_ns) {
       return;
     }
     const double dt_s = static_cast<double>(until_ns - since_ns) * 1e-9;

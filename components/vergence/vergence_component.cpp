@@ -18,35 +18,72 @@ class VergenceComponent : public Component {
   static void declare(Declaration& d) {
     const Config c;
     d.doc("Vergence control (report section 3.3): disparity to left/right eye position commands");
-    d.input<msg::Disparity>("disparity", "disparity of what the eyes look at; one command per sample");
+    d.input<msg::Disparity>("disparity",
+                            "disparity of what the eyes look at; one command per sample");
     d.input<msg::JointState>("joint_state", "the head's joints (measured vergence and version)",
                              /*triggers=*/false);
-    d.output<msg::JointCommand>("command",
-                                "MODE_POSITION, joints = JOINT_LEFT_VERGENCE | JOINT_RIGHT_VERGENCE, "
-                                "stamped with the disparity's stamp");
-    d.param<double>("focal_length_px").default_value(c.focal_length_px).unit("px").range(1, 100000)
+    d.output<msg::JointCommand>(
+        "command",
+        "MODE_POSITION, joints = JOINT_LEFT_VERGENCE | JOINT_RIGHT_VERGENCE, "
+        "stamped with the disparity's stamp");
+    d.param<double>("focal_length_px")
+        .default_value(c.focal_length_px)
+        .unit("px")
+        .range(1, 100000)
         .doc("focal length of the eye cameras: disparity to angle, dv = 2 atan(d / 2f)");
-    d.param<double>("image_width_px").default_value(c.image_width_px).unit("px").range(1, 16384)
+    d.param<double>("image_width_px")
+        .default_value(c.image_width_px)
+        .unit("px")
+        .range(1, 16384)
         .doc("image width: undoes the normalisation d_n = d / width");
-    d.param<double>("kp_per_s").default_value(c.kp_per_s).unit("1/s").range(0, 1000)
+    d.param<double>("kp_per_s")
+        .default_value(c.kp_per_s)
+        .unit("1/s")
+        .range(0, 1000)
         .doc("proportional gain; 1 / kp is the closed-loop time constant");
-    d.param<double>("ki_per_s2").default_value(c.ki_per_s2).unit("1/s^2").range(0, 10000)
+    d.param<double>("ki_per_s2")
+        .default_value(c.ki_per_s2)
+        .unit("1/s^2")
+        .range(0, 10000)
         .doc("integral gain: removes the lag on targets moving in depth (0 = P control)");
-    d.param<double>("integral_limit_deg_s").default_value(c.integral_limit_deg_s).unit("deg/s")
-        .range(0, 10000).doc("anti-windup: |ki * integral| is clamped to this");
-    d.param<double>("integration_zone_deg").default_value(c.integration_zone_deg).unit("deg")
-        .range(0, 180).doc("anti-windup: the integrator runs only while |error| is below this");
-    d.param<double>("max_velocity_deg_s").default_value(c.max_velocity_deg_s).unit("deg/s")
-        .range(0.001, 10000).doc("vergence velocity limit");
-    d.param<double>("min_vergence_deg").default_value(c.min_vergence_deg).unit("deg").range(-90, 90)
+    d.param<double>("integral_limit_deg_s")
+        .default_value(c.integral_limit_deg_s)
+        .unit("deg/s")
+        .range(0, 10000)
+        .doc("anti-windup: |ki * integral| is clamped to this");
+    d.param<double>("integration_zone_deg")
+        .default_value(c.integration_zone_deg)
+        .unit("deg")
+        .range(0, 180)
+        .doc("anti-windup: the integrator runs only while |error| is below this");
+    d.param<double>("max_velocity_deg_s")
+        .default_value(c.max_velocity_deg_s)
+        .unit("deg/s")
+        .range(0.001, 10000)
+        .doc("vergence velocity limit");
+    d.param<double>("min_vergence_deg")
+        .default_value(c.min_vergence_deg)
+        .unit("deg")
+        .range(-90, 90)
         .doc("lowest vergence set-point (0 = parallel eyes)");
-    d.param<double>("max_vergence_deg").default_value(c.max_vergence_deg).unit("deg").range(-90, 90)
+    d.param<double>("max_vergence_deg")
+        .default_value(c.max_vergence_deg)
+        .unit("deg")
+        .range(-90, 90)
         .doc("highest vergence set-point (>= min_vergence_deg)");
-    d.param<double>("max_lead_deg").default_value(c.max_lead_deg).unit("deg").range(0.001, 180)
+    d.param<double>("max_lead_deg")
+        .default_value(c.max_lead_deg)
+        .unit("deg")
+        .range(0.001, 180)
         .doc("the set-point stays within this of the measured vergence (anti-windup)");
-    d.param<double>("deadband_deg").default_value(c.deadband_deg).unit("deg").range(0, 10)
+    d.param<double>("deadband_deg")
+        .default_value(c.deadband_deg)
+        .unit("deg")
+        .range(0, 10)
         .doc("errors below this count as zero");
-    d.param<double>("min_confidence").default_value(0).range(0, 1)
+    d.param<double>("min_confidence")
+        .default_value(0)
+        .range(0, 1)
         .doc("disparities of lower confidence hold the set-point");
   }
 

@@ -15,18 +15,38 @@ class ZdfComponent : public Component {
  public:
   static void declare(Declaration& d) {
     const Config c;
-    d.doc("Zero-disparity filter (report section 4.1): cells where both eyes see the same vertical edge");
-    d.input<msg::LogPolarStereoImage>("logpolar", "verged log-polar stereo pair (BGR8 or MONO8 cells)");
-    d.output<msg::LogPolarMask>("mask", "255 = zero disparity; same geometry and stamp as the input");
-    d.param<double>("quality_threshold").default_value(c.quality_threshold).unit("grey/px")
-        .range(0, 10000).doc("Q of eq. 4.2: both eyes' |dI/dx| must exceed it (a vertical edge)");
-    d.param<double>("similarity_s0").default_value(c.similarity_s0).unit("grey/px").range(0, 10000)
+    d.doc(
+        "Zero-disparity filter (report section 4.1): cells where both eyes see the same vertical "
+        "edge");
+    d.input<msg::LogPolarStereoImage>("logpolar",
+                                      "verged log-polar stereo pair (BGR8 or MONO8 cells)");
+    d.output<msg::LogPolarMask>("mask",
+                                "255 = zero disparity; same geometry and stamp as the input");
+    d.param<double>("quality_threshold")
+        .default_value(c.quality_threshold)
+        .unit("grey/px")
+        .range(0, 10000)
+        .doc("Q of eq. 4.2: both eyes' |dI/dx| must exceed it (a vertical edge)");
+    d.param<double>("similarity_s0")
+        .default_value(c.similarity_s0)
+        .unit("grey/px")
+        .range(0, 10000)
         .doc("s0 = S(1) of eq. 4.4-4.5: largest allowed |dIL/dx - dIR/dx|, at the centre");
-    d.param<std::string>("profile").default_value("linear").choices({"linear", "exponential"})
-        .doc("how S falls with the ring: linear to 2 s0 / (rings + 1), or exp(-(ring) / decay_rings)");
-    d.param<double>("decay_rings").default_value(c.decay_rings).unit("rings").range(0.001, 1e6)
+    d.param<std::string>("profile")
+        .default_value("linear")
+        .choices({"linear", "exponential"})
+        .doc(
+            "how S falls with the ring: linear to 2 s0 / (rings + 1), or exp(-(ring) / "
+            "decay_rings)");
+    d.param<double>("decay_rings")
+        .default_value(c.decay_rings)
+        .unit("rings")
+        .range(0.001, 1e6)
         .doc("decay length of the exponential profile");
-    d.param<int>("min_neighbours").default_value(c.min_neighbours).unit("cells").range(0, 8)
+    d.param<int>("min_neighbours")
+        .default_value(c.min_neighbours)
+        .unit("cells")
+        .range(0, 8)
         .doc("drop cells with fewer marked 8-neighbours (0 = off)");
     d.param<bool>("close").default_value(c.close).doc("3 x 3 closing after the neighbour test");
   }
@@ -36,8 +56,9 @@ class ZdfComponent : public Component {
     out_ = ctx.output<msg::LogPolarMask>("mask");
     config_.quality_threshold = ctx.param<double>("quality_threshold");
     config_.similarity_s0 = ctx.param<double>("similarity_s0");
-    config_.profile = ctx.param<std::string>("profile") == "exponential" ? SimilarityProfile::exponential
-                                                                          : SimilarityProfile::linear;
+    config_.profile = ctx.param<std::string>("profile") == "exponential"
+                          ? SimilarityProfile::exponential
+                          : SimilarityProfile::linear;
     config_.decay_rings = ctx.param<double>("decay_rings");
     config_.min_neighbours = ctx.param<int>("min_neighbours");
     config_.close = ctx.param<bool>("close");

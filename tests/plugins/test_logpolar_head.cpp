@@ -24,8 +24,11 @@ namespace fovea::test {
 class LogPolarHead : public Component {
  public:
   static void declare(Declaration& d) {
-    d.doc("Test head: sim_head's renders as log-polar maps, a synthetic disparity, lockstep, scoring");
-    d.input<msg::JointCommand>("command", "joint commands; hdr.stamp_ns = the stamp of the frame answered");
+    d.doc(
+        "Test head: sim_head's renders as log-polar maps, a synthetic disparity, lockstep, "
+        "scoring");
+    d.input<msg::JointCommand>("command",
+                               "joint commands; hdr.stamp_ns = the stamp of the frame answered");
     d.input<msg::LogPolarMask>("mask", "ZDF masks to score", /*triggers=*/false);
     d.input<msg::TargetEstimate>("target", "centroids to score", /*triggers=*/false);
     d.output<msg::LogPolarStereoImage>("logpolar", "both eyes' log-polar maps");
@@ -33,15 +36,28 @@ class LogPolarHead : public Component {
     d.output<msg::Disparity>("disparity", "the target's true disparity, x_left - x_right");
     d.output<msg::ClockTick>("clock", "graph time");
     d.param<std::string>("scenario").doc("target motion script (hal/README.md)");
-    d.param<double>("fps").default_value(30).unit("Hz").range(1, 1000).doc("frame rate in graph time");
+    d.param<double>("fps").default_value(30).unit("Hz").range(1, 1000).doc(
+        "frame rate in graph time");
     d.param<int>("answers").default_value(1).range(0, 16).doc("commands that answer each frame");
-    d.param<double>("answer_timeout_s").default_value(2).unit("s").range(0.05, 600).doc("wall time to wait");
-    d.param<std::string>("encoding").default_value("bgr8").choices({"bgr8", "mono8"}).doc("cells' encoding");
+    d.param<double>("answer_timeout_s")
+        .default_value(2)
+        .unit("s")
+        .range(0.05, 600)
+        .doc("wall time to wait");
+    d.param<std::string>("encoding")
+        .default_value("bgr8")
+        .choices({"bgr8", "mono8"})
+        .doc("cells' encoding");
     d.param<double>("pan_deg").default_value(0).unit("deg").range(-60, 60).doc("initial pan");
     d.param<double>("tilt_deg").default_value(0).unit("deg").range(-30, 30).doc("initial tilt");
-    d.param<double>("vergence_deg").default_value(0).unit("deg").range(0, 40).doc("initial vergence");
+    d.param<double>("vergence_deg")
+        .default_value(0)
+        .unit("deg")
+        .range(0, 40)
+        .doc("initial vergence");
     d.param<double>("noise_sigma").default_value(0).unit("grey").range(0, 50).doc("image noise");
-    d.param<bool>("trace").default_value(false).doc("log joints and the target's offset at every frame");
+    d.param<bool>("trace").default_value(false).doc(
+        "log joints and the target's offset at every frame");
     d.periodic("fps", Declaration::Pacing::kWallClock);
   }
 
@@ -54,18 +70,20 @@ class LogPolarHead : public Component {
     state_out_ = ctx.output<msg::JointState>("joint_state");
     disparity_out_ = ctx.output<msg::Disparity>("disparity");
     clock_out_ = ctx.output<msg::ClockTick>("clock");
-    if (!ctx.clock().simulated()) throw std::invalid_argument("test_logpolar_head needs <clock source=\"topic\">");
+    if (!ctx.clock().simulated())
+      throw std::invalid_argument("test_logpolar_head needs <clock source=\"topic\">");
     period_ns_ = static_cast<std::int64_t>(std::llround(1e9 / ctx.param<double>("fps")));
     answers_needed_ = ctx.param<int>("answers");
-    timeout_ticks_ = static_cast<int>(std::ceil(ctx.param<double>("answer_timeout_s") * ctx.param<double>("fps")));
+    timeout_ticks_ = static_cast<int>(
+        std::ceil(ctx.param<double>("answer_timeout_s") * ctx.param<double>("fps")));
     mono_ = ctx.param<std::string>("encoding") == "mono8";
     trace_ = ctx.param<bool>("trace");
     hal::sim::SimHeadConfig c;
     c.scenario_path = ctx.param<std::string>("scenario");
     c.camera.effects.noise_sigma = ctx.param<double>("noise_sigma");
     const double vergence = ctx.param<double>("vergence_deg");
-    c.servo.initial_position_deg = {ctx.param<double>("pan_deg"), ctx.param<double>("tilt_deg"), vergence / 2,
-                                    -vergence / 2};
+    c.servo.initial_position_deg = {ctx.param<double>("pan_deg"), ctx.param<double>("tilt_deg"),
+                                    vergence / 2, -vergence / 2};
     head_ = std::make_unique<hal::sim::SimHead>(c);
     duration_ns_ = static_cast<std::int64_t>(head_->scenario().duration_s * 1e9);
     const auto& k = c.camera.left;
@@ -74,10 +92,11 @@ class LogPolarHead : public Component {
     cy_px_ = k.cy_px;
     width_px_ = k.width_px;
     retina_ = std::make_unique<logpolar::Retina>(k.width_px, k.height_px);
-    for (const char* name : {"frames", "offset_px_first", "offset_px_last", "disparity_px_first", "disparity_px_last",
-                             "mask_on_target_fraction", "masks_scored", "centroid_x_px_mean", "centroid_y_px_mean",
-                             "true_x_px_mean", "true_y_px_mean", "centroids_scored", "pan_deg_last", "tilt_deg_last",
-                             "fixation_pan_deg", "fixation_tilt_deg"}) {
+    for (const char* name :
+         {"frames", "offset_px_first", "offset_px_last", "disparity_px_first", "disparity_px_last",
+          "mask_on_target_fraction", "masks_scored", "centroid_x_px_mean", "centroid_y_px_mean",
+          "true_x_px_mean", "true_y_px_mean", "centroids_scored", "pan_deg_last", "tilt_deg_last",
+          "fixation_pan_deg", "fixation_tilt_deg"}) {
       metrics_[metric_count_++] = ctx.metric(std::string("head_") + name);
     }
   }
@@ -103,11 +122,27 @@ class LogPolarHead : public Component {
     std::int64_t stamp_ns = -1;
     double x_px = 0, y_px = 0;  // target centre, mean of both eyes, from the image centre
     double disparity_px = 0;
-    double half_size_px = 0;    // half the target's side in the left image
+    double half_size_px = 0;  // half the target's side in the left image
     double left_x_px = 0, left_y_px = 0;
   };
-  enum MetricIndex { kFrames, kOffsetFirst, kOffsetLast, kDisparityFirst, kDisparityLast, kOnTarget, kMasks,
-                     kCentroidX, kCentroidY, kTrueX, kTrueY, kCentroids, kPan, kTilt, kFixPan, kFixTilt };
+  enum MetricIndex {
+    kFrames,
+    kOffsetFirst,
+    kOffsetLast,
+    kDisparityFirst,
+    kDisparityLast,
+    kOnTarget,
+    kMasks,
+    kCentroidX,
+    kCentroidY,
+    kTrueX,
+    kTrueY,
+    kCentroids,
+    kPan,
+    kTilt,
+    kFixPan,
+    kFixTilt
+  };
 
   void drain_commands() {
     while (auto c = command_in_.take()) {
@@ -122,10 +157,12 @@ class LogPolarHead : public Component {
     const auto g = head_->ground_truth(t_ns);
     const auto s = head_->motors().state();
     hal::PerJoint<double> joints{};
-    for (hal::Joint j : hal::kAllJoints) joints[hal::index(j)] = s.joints[hal::index(j)].position_deg;
+    for (hal::Joint j : hal::kAllJoints)
+      joints[hal::index(j)] = s.joints[hal::index(j)].position_deg;
     double x[2], y[2], z[2];
     for (int eye = 0; eye < 2; ++eye) {
-      const Eigen::Vector3d p = head_->kinematics().camera_pose(joints, eye == 0).inverse() * g.target_m;
+      const Eigen::Vector3d p =
+          head_->kinematics().camera_pose(joints, eye == 0).inverse() * g.target_m;
       x[eye] = focal_px_ * p.x() / p.z() + cx_px_;
       y[eye] = focal_px_ * p.y() / p.z() + cy_px_;
       z[eye] = p.z();
@@ -205,9 +242,10 @@ class LogPolarHead : public Component {
     metrics_[kFixTilt].set(fixation[hal::index(hal::Joint::tilt)]);
     if (trace_) {
       char line[160];
-      std::snprintf(line, sizeof line, "t %.3f pan %.2f tilt %.2f target (%.1f, %.1f) px disparity %.1f px",
-                    static_cast<double>(t_ns) / 1e9, joints[0].position_deg, joints[1].position_deg, truth.x_px,
-                    truth.y_px, truth.disparity_px);
+      std::snprintf(line, sizeof line,
+                    "t %.3f pan %.2f tilt %.2f target (%.1f, %.1f) px disparity %.1f px",
+                    static_cast<double>(t_ns) / 1e9, joints[0].position_deg, joints[1].position_deg,
+                    truth.x_px, truth.y_px, truth.disparity_px);
       ctx_->log(line);
     }
     metrics_[kFrames].set(static_cast<double>(++frames_));
@@ -224,14 +262,16 @@ class LogPolarHead : public Component {
     while (auto m = mask_in_.take()) {
       const Truth* t = truth_of(m->hdr().stamp_ns());
       // Scored while fixated: the target within 10 px of the centre and 2 px of zero disparity.
-      if (t == nullptr || std::hypot(t->x_px, t->y_px) > 10 || std::abs(t->disparity_px) > 2) continue;
+      if (t == nullptr || std::hypot(t->x_px, t->y_px) > 10 || std::abs(t->disparity_px) > 2)
+        continue;
       double marked = 0, on = 0;
       for (int cell = 0; cell < retina_->cells(); ++cell) {
         if (m->cells()[cell] == 0 || retina_->is_open(cell)) continue;
         const cv::Point2d p = retina_->cell_centre_px(cell);
         const double area = retina_->pixel_count(cell);
         marked += area;
-        if (std::abs(p.x - t->left_x_px) <= t->half_size_px && std::abs(p.y - t->left_y_px) <= t->half_size_px) {
+        if (std::abs(p.x - t->left_x_px) <= t->half_size_px &&
+            std::abs(p.y - t->left_y_px) <= t->half_size_px) {
           on += area;
         }
       }
