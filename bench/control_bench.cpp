@@ -3,16 +3,20 @@
 // the simulated head fixating the baboon of static.xml while it pans at 4 deg/s, so the flow sees
 // motion. BM_VergenceTrackingFrame is the whole vergence + tracking graph's per-frame work on one
 // core, without the log-polar mapping and the disparity (another branch): issue 5 asks for
-// >= 500 stereo pairs/s, i.e. <= 2 ms per frame for all of it.
+// >= 500 stereo pairs/s, i.e. <= 2 ms per frame for all of it. BM_WholeGraphFrame adds what the
+// logpolar and disparity components do (both BGR eyes mapped, NCC disparity on the grey maps) and
+// the adapters' BGR -> grey channel mean: the whole graph's work per stereo pair, one thread.
 #include <benchmark/benchmark.h>
 
 #include <opencv2/imgproc.hpp>
 #include <vector>
 
 #include "centroid/centroid.hpp"
+#include "disparity/disparity.hpp"
 #include "hal/sim/head_kinematics.hpp"
 #include "hal/sim/sim_head.hpp"
 #include "logpolar/logpolar.hpp"
+#include "lowpass/lowpass.hpp"
 #include "optical_flow/optical_flow.hpp"
 #include "tracker/tracker.hpp"
 #include "vergence/vergence.hpp"
@@ -27,8 +31,9 @@ constexpr std::int64_t kPeriodNs = 33'333'333;
 
 struct Frames {
   logpolar::Retina retina{640, 480};
-  std::vector<cv::Mat> left, right;  // grey maps, CV_32FC1
-  cv::Mat mask;                      // ZDF mask of the first pair
+  std::vector<cv::Mat> left, right;          // grey maps, CV_32FC1
+  std::vector<cv::Mat> left_bgr, right_bgr;  // the rendered eyes, CV_8UC3
+  cv::Mat mask;                              // ZDF mask of the first pair
 };
 
 const Frames& frames() {
@@ -47,6 +52,8 @@ const Frames& frames() {
       head.motors().update(t);
       head.motors().command_velocity(hal::Joint::pan, 4.0, t);  // keeps the watchdog fed
       head.camera().grab(t, frame);
+      f.left_bgr.push_back(frame.left.clone());
+      f.right_bgr.push_back(frame.right.clone());
       for (auto [image, maps] :
            {std::pair{&frame.left, &f.left}, std::pair{&frame.right, &f.right}}) {
         cv::cvtColor(*image, grey, cv::COLOR_BGR2GRAY);
@@ -156,11 +163,71 @@ void BM_VergenceTrackingFrame(benchmark::State& state) {
       benchmark::Counter(static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
 }
 
+// The BGR -> grey channel mean of the zdf and optical_flow adapters (components/common).
+void grey_of(const cv::Mat& bgr_map, cv::Mat& grey) {
+  const float* in = bgr_map.ptr<float>();
+  float* out = grey.ptr<float>();
+  for (int i = 0; i < grey.rows * grey.cols; ++i)
+    out[i] = (in[3 * i] + in[3 * i + 1] + in[3 * i + 2]) / 3.0f;
+}
+
+void BM_WholeGraphFrame(benchmark::State& state) {
+  const Frames& f = frames();
+  const logpolar::Retina& retina = f.retina;
+  disparity::Estimator disparity(640, 480);
+  zdf::Config zc;
+  zc.min_neighbours = 1;
+  zdf::Filter filter(retina, zc);
+  optical_flow::NormalFlow flow(retina, optical_flow::Config{});
+  const centroid::Centroid centroid(retina, centroid::Config{});
+  lowpass::LowPass lp_x(0.03), lp_y(0.03);
+  tracker::Tracker track(tracker::Config{});
+  vergence::Controller verge(vergence::Config{});
+  cv::Mat left_bgr, right_bgr;  // logpolar's output (the loan)
+  cv::Mat left(retina.map_size(), CV_32FC1), right(retina.map_size(), CV_32FC1);
+  cv::Mat left_flow(retina.map_size(), CV_32FC1), right_flow(retina.map_size(), CV_32FC1);
+  cv::Mat mask, previous_mask = f.mask.clone();
+  std::int64_t now = 0;
+  int k = 0;
+  for (auto _ : state) {
+    retina.map(f.left_bgr[k], left_bgr);  // logpolar
+    retina.map(f.right_bgr[k], right_bgr);
+    grey_of(left_bgr, left);  // disparity's and zdf's grey maps
+    grey_of(right_bgr, right);
+    const auto& d = disparity.estimate_maps(left, right);
+    auto vc = verge.update(d.disparity_norm, 11.0, 0.0, kPeriodNs);
+    grey_of(left_bgr, left_flow);  // optical_flow converts its own copy too
+    grey_of(right_bgr, right_flow);
+    flow.update(left_flow, right_flow, kPeriodNs);
+    const auto v = flow.estimate(previous_mask);
+    filter.apply(left, right, mask);
+    const auto c = centroid.compute(mask);
+    tracker::Observation o;
+    o.image_stamp_ns = now;
+    o.target_valid = c.valid;
+    o.centroid_x_px = lp_x.update(c.x_px, kPeriodNs);
+    o.centroid_y_px = lp_y.update(c.y_px, kPeriodNs);
+    o.flow_valid = v.valid;
+    o.flow_x_px_s = v.x_px_s;
+    o.flow_y_px_s = v.y_px_s;
+    track.observe(o);
+    auto cmd = track.command(tracker::Gaze{}, now);
+    benchmark::DoNotOptimize(cmd);
+    benchmark::DoNotOptimize(vc);
+    std::swap(mask, previous_mask);
+    now += kPeriodNs;
+    k = (k + 1) % kFrames;
+  }
+  state.counters["pairs_per_s"] =
+      benchmark::Counter(static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
+}
+
 BENCHMARK(BM_Zdf)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_OpticalFlow)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_Centroid)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_Tracker)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_VergenceTrackingFrame)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_WholeGraphFrame)->Unit(benchmark::kMicrosecond);
 
 }  // namespace
 
