@@ -1,5 +1,6 @@
 # One folder per component: a pure core, a thin component adapter, tests, benchmark and README.
 add_subdirectory(plot)
+add_subdirectory(common)
 add_subdirectory(logpolar)
 add_subdirectory(disparity)
 add_subdirectory(vergence)

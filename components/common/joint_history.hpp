@@ -17,10 +17,12 @@ class JointHistory {
 
   /// Takes every unread sample of `input`.
   void drain(Input<msg::JointState>& input) noexcept {
-    while (auto s = input.take()) {
-      states_[next_ % kCapacity] = *s;
-      ++next_;
-    }
+    while (auto s = input.take()) add(*s);
+  }
+
+  void add(const msg::JointState& state) noexcept {
+    states_[next_ % kCapacity] = state;
+    ++next_;
   }
 
   bool empty() const noexcept { return next_ == 0; }

@@ -1,0 +1,128 @@
+// The helpers the control adapters share (logpolar_io.hpp, joint_history.hpp): geometry round
+// trip, BGR -> grey and in-place MONO8 maps without allocation, joint states by stamp.
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <cstdlib>
+#include <memory>
+#include <new>
+#include <stdexcept>
+#include <string>
+
+#include "common/joint_history.hpp"
+#include "common/logpolar_io.hpp"
+
+// The replaced operator new below is malloc-based, so free() in operator delete is the matching
+// release; GCC inlines both and cannot see that.
+#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
+
+// Counting global allocator: the per-frame helpers must not allocate (STYLE.md).
+namespace {
+std::atomic<long> g_allocations{0};
+}  // namespace
+
+void* operator new(std::size_t size) {
+  g_allocations.fetch_add(1, std::memory_order_relaxed);
+  if (void* p = std::malloc(size == 0 ? 1 : size)) return p;
+  throw std::bad_alloc();
+}
+void* operator new[](std::size_t size) { return operator new(size); }
+void* operator new(std::size_t size, const std::nothrow_t&) noexcept {
+  g_allocations.fetch_add(1, std::memory_order_relaxed);
+  return std::malloc(size == 0 ? 1 : size);
+}
+void* operator new[](std::size_t size, const std::nothrow_t& t) noexcept {
+  return operator new(size, t);
+}
+void operator delete(void* p) noexcept { std::free(p); }
+void operator delete[](void* p) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
+
+namespace fovea::components {
+namespace {
+
+TEST(LogPolarIo, AGeometryFilledFromARetinaRebuildsTheSameRetina) {
+  logpolar::Geometry g;
+  g.sectors = 96;
+  g.rings = 40;
+  const logpolar::Retina original(320, 240, g, 150.0, 130.0);
+  msg::RetinaGeometry filled;
+  fill_geometry(original, filled);
+  EXPECT_EQ(filled.rings(), static_cast<std::uint32_t>(original.rings_total()));
+  const auto rebuilt = retina_for(filled, 40960);
+  EXPECT_EQ(rebuilt->map_size(), original.map_size());
+  EXPECT_EQ(rebuilt->fovea_rings(), original.fovea_rings());
+  EXPECT_EQ(rebuilt->pixel_count(500), original.pixel_count(500));
+  EXPECT_NEAR(rebuilt->cell_centre_px(700).x, original.cell_centre_px(700).x, 1e-3);
+  msg::RetinaGeometry again;
+  fill_geometry(*rebuilt, again);
+  EXPECT_TRUE(same_geometry(filled, again));
+  again.sectors(97);
+  EXPECT_FALSE(same_geometry(filled, again));
+}
+
+TEST(LogPolarIo, GeometriesThatDoNotFitOrNoRetinaMakesAreRefusedByName) {
+  const logpolar::Retina retina(640, 480);
+  msg::RetinaGeometry g;
+  fill_geometry(retina, g);
+  try {
+    retina_for(g, 1000);
+    FAIL() << "accepted 9216 cells into 1000";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("128 sectors x 72 rings"), std::string::npos) << e.what();
+  }
+  g.fovea_rings(g.fovea_rings() + 3);  // not what a retina with this rho_min has
+  EXPECT_THROW(retina_for(g, 40960), std::invalid_argument);
+}
+
+TEST(LogPolarIo, GreyMapsAverageBgrAndReadMonoInPlaceWithoutAllocating) {
+  const logpolar::Retina retina(64, 48);
+  auto sample = std::make_unique<msg::LogPolarStereoImage>();
+  fill_geometry(retina, sample->geometry());
+  const int cells = retina.cells();
+  for (int i = 0; i < 3 * cells; ++i) {
+    sample->left()[i] = static_cast<float>(i % 7);
+    sample->right()[i] = static_cast<float>(i % 5);
+  }
+  GreyMaps maps;
+  maps.allocate(retina);
+  sample->encoding(msg::ENCODING_BGR8);
+  const long before = g_allocations.load();
+  ASSERT_TRUE(maps.read(*sample));
+  EXPECT_EQ(g_allocations.load() - before, 0);
+  for (int cell : {0, 1, cells / 2, cells - 1}) {
+    const float* l = &sample->left()[3 * cell];
+    EXPECT_FLOAT_EQ(maps.left().ptr<float>()[cell], (l[0] + l[1] + l[2]) / 3.0f) << cell;
+    const float* r = &sample->right()[3 * cell];
+    EXPECT_FLOAT_EQ(maps.right().ptr<float>()[cell], (r[0] + r[1] + r[2]) / 3.0f) << cell;
+  }
+  sample->encoding(msg::ENCODING_MONO8);
+  const long before_mono = g_allocations.load();
+  ASSERT_TRUE(maps.read(*sample));
+  EXPECT_EQ(g_allocations.load() - before_mono, 0);
+  EXPECT_EQ(maps.left().ptr<float>(), sample->left().data());  // no copy
+  EXPECT_EQ(maps.left().size(), retina.map_size());
+  sample->encoding(7);
+  EXPECT_FALSE(maps.read(*sample));
+}
+
+TEST(JointHistory, FindsTheStateOfAStampOrTheNewestBeforeIt) {
+  JointHistory h;
+  EXPECT_EQ(h.at(0), nullptr);
+  std::array<msg::JointState, JointHistory::kCapacity + 5> states{};
+  for (std::size_t i = 0; i < states.size(); ++i) {
+    states[i].hdr().stamp_ns(static_cast<std::int64_t>(i) * 100);
+    states[i].pan_deg(static_cast<double>(i));
+  }
+  for (const auto& s : states) h.add(s);
+  EXPECT_EQ(h.latest().pan_deg(), static_cast<double>(states.size() - 1));
+  EXPECT_EQ(h.at(1000)->pan_deg(), 10.0);  // exact stamp
+  EXPECT_EQ(h.at(1050)->pan_deg(), 10.0);  // between frames: the one before
+  EXPECT_EQ(h.at(1e9)->pan_deg(), static_cast<double>(states.size() - 1));
+  // Older than everything kept (the first 5 were overwritten): the oldest kept.
+  EXPECT_EQ(h.at(0)->pan_deg(), 5.0);
+}
+
+}  // namespace
+}  // namespace fovea::components
