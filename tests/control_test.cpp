@@ -114,7 +114,7 @@ TEST_F(Control, VergenceCommandsBringTheDisparityToZeroInLockstep) {
   const double first = metric(r, "head_disparity_px_first"),
                last = metric(r, "head_disparity_px_last");
   EXPECT_GT(first, 50) << r.dump(2);
-  EXPECT_LT(std::abs(last), 1.0) << r.dump(2);
+  EXPECT_LT(std::abs(last), 0.1) << r.dump(2);
   // Every frame was answered, in lockstep: 1.5 s at 30 Hz.
   EXPECT_EQ(metric(r, "head_frames"), 46);
   EXPECT_EQ(metric(r, "vergence_commands"), 46);
