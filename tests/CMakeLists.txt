@@ -7,6 +7,10 @@ endforeach()
 # For the vision pipeline: a photograph with a known disparity in, the estimate out.
 fovea_add_plugin(test_shifted_image SOURCES plugins/test_shifted_image.cpp LIBS ${OpenCV_LIBS})
 fovea_add_plugin(test_disparity_sink SOURCES plugins/test_disparity_sink.cpp)
+# The control tests' head: sim_head's renders as log-polar maps, with a synthetic disparity.
+fovea_add_plugin(test_logpolar_head SOURCES plugins/test_logpolar_head.cpp
+  LIBS fovea_hal_sim_core fovea_logpolar_core)
+target_include_directories(test_logpolar_head PRIVATE ${PROJECT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/components)
 
 # Libraries the loader must refuse, kept out of the plug-in folder.
 set(bad_dir ${CMAKE_BINARY_DIR}/lib/fovea/bad-plugins)
@@ -35,3 +39,5 @@ fovea_add_gtest(head_test SOURCES head_test.cpp LIBS ${test_libs} fovea_hal_sim_
 add_dependencies(head_test fovea)
 fovea_add_gtest(closed_loop_test SOURCES closed_loop_test.cpp LIBS ${test_libs} LABELS control TIMEOUT 900)
 add_dependencies(closed_loop_test fovea)
+fovea_add_gtest(control_test SOURCES control_test.cpp LIBS ${test_libs} fovea_hal_sim_core LABELS control TIMEOUT 120)
+add_dependencies(control_test fovea)
