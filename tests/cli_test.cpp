@@ -182,5 +182,28 @@ TEST(Cli, StatusShowsTheComponentsRunningOnADomain) {
   EXPECT_NE(r.output.find("no fovea component published its status on domain 63"), std::string::npos) << r.output;
 }
 
+TEST(Cli, EveryShippedGraphIsValidInEveryVariant) {
+  const std::string config = std::string(FOVEA_SOURCE_DIR) + "/config/";
+  const std::vector<std::string> variants = {
+      "demo_pipeline.xml",
+      "sim_vergence.xml",
+      "sim_vergence.xml --arg clock=lockstep",
+      "sim_vergence.xml --arg hal=real",
+      "sim_tracking.xml",
+      "sim_tracking.xml --arg clock=lockstep --arg mode=reactive",
+      "sim_tracking.xml --arg hal=real",
+      "baltazar.xml --arg calibration=stereo.yml",
+  };
+  for (const auto& v : variants) {
+    const auto r = test::run_command(test::fovea_cli() + " check " + config + v);
+    EXPECT_EQ(r.exit_code, 0) << v << "\n" << r.output;
+  }
+  // The tracking graph splits into the two processes the issue names.
+  auto r = test::run_command(test::fovea_cli() + " check " + config + "sim_tracking.xml --process head");
+  EXPECT_EQ(r.exit_code, 0) << r.output;
+  r = test::run_command(test::fovea_cli() + " check " + config + "sim_tracking.xml --process vision");
+  EXPECT_EQ(r.exit_code, 0) << r.output;
+}
+
 }  // namespace
 }  // namespace fovea
