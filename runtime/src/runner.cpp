@@ -342,22 +342,21 @@ class ComponentHost final : public Context {
   // reader's view of the writer's pool and held samples were then found overwritten (measured:
   // most frames held 10 ms at 200 Hz).
   void notify(int index) noexcept {
-    {
-      std::lock_guard lock(wake_mutex_);
-      pending_ |= std::uint64_t{1} << index;
-    }
-    wake_cv_.notify_one();
+    pending_.fetch_or(std::uint64_t{1} << index, std::memory_order_release);
+    pending_.notify_one();
   }
 
+  // The hand-off is one atomic word: atomic::wait spins briefly before it sleeps on a futex, which
+  // keeps the wake-up cost of this extra hop small (bench/transport_bench).
   void run_dispatch(std::stop_token stop) noexcept {
+    std::stop_callback wake(stop, [this] {
+      pending_.fetch_or(kStopBit, std::memory_order_release);
+      pending_.notify_one();
+    });
     for (;;) {
-      std::uint64_t pending = 0;
-      {
-        std::unique_lock lock(wake_mutex_);
-        wake_cv_.wait(lock, stop, [&] { return pending_ != 0; });
-        if (stop.stop_requested()) return;
-        pending = std::exchange(pending_, 0);
-      }
+      pending_.wait(0, std::memory_order_acquire);
+      std::uint64_t pending = pending_.exchange(0, std::memory_order_acq_rel);
+      if (stop.stop_requested()) return;
       for (int i = 0; pending != 0; ++i, pending >>= 1) {
         if (pending & 1) on_input(i);
       }
@@ -413,9 +412,8 @@ class ComponentHost final : public Context {
   std::atomic<std::uint8_t> state_{msg::STATE_UNCONFIGURED};
   std::jthread periodic_;
   std::jthread dispatcher_;
-  std::mutex wake_mutex_;
-  std::condition_variable_any wake_cv_;
-  std::uint64_t pending_ = 0;  // bit i: input i has data
+  static constexpr std::uint64_t kStopBit = std::uint64_t{1} << 63;
+  std::atomic<std::uint64_t> pending_{0};  // bit i: input i has data; kStopBit: stop
   std::atomic<std::uint64_t> errors_{0};
   mutable std::mutex stats_mutex_;
   LatencyWindow latency_;
