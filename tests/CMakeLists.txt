@@ -1,3 +1,8 @@
+# Counts operator new in the tests that prove a per-frame path allocates nothing.
+add_library(fovea_allocation_counter STATIC support/allocation_counter.cpp)
+target_compile_options(fovea_allocation_counter PRIVATE ${FOVEA_WARNINGS})
+target_include_directories(fovea_allocation_counter PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/support)
+
 # Test plug-ins: real shared libraries in the plug-in folder, loaded by the real loader. They also
 # make up the demo graph until the simulator exists.
 foreach(p test_pattern_camera test_image_sink test_faulty test_clock_source test_periodic_probe

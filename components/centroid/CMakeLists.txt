@@ -4,7 +4,7 @@ fovea_add_core(centroid
 
 fovea_add_gtest(centroid_test
   SOURCES centroid_test.cpp
-  LIBS fovea_centroid_core fovea_zdf_core fovea_hal_sim_core
+  LIBS fovea_allocation_counter fovea_centroid_core fovea_zdf_core fovea_hal_sim_core
   LABELS control
   TIMEOUT 60)
 

@@ -12,35 +12,9 @@
 
 #include "hal/sim/sim_head.hpp"
 #include "zdf/zdf.hpp"
+#include "allocation_counter.hpp"
 
-// The replaced operator new below is malloc-based, so free() in operator delete is the matching
-// release; GCC inlines both and cannot see that.
-#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
-
-// Counting global allocator: the per-frame calls must not allocate after construction
-// (STYLE.md, Drake's LimitMalloc). cv::Mat allocations go through here too (OpenCV's allocator
-// news a UMatData per buffer).
-namespace {
-std::atomic<long> g_allocations{0};
-}  // namespace
-
-void* operator new(std::size_t size) {
-  g_allocations.fetch_add(1, std::memory_order_relaxed);
-  if (void* p = std::malloc(size == 0 ? 1 : size)) return p;
-  throw std::bad_alloc();
-}
-void* operator new[](std::size_t size) { return operator new(size); }
-void* operator new(std::size_t size, const std::nothrow_t&) noexcept {
-  g_allocations.fetch_add(1, std::memory_order_relaxed);
-  return std::malloc(size == 0 ? 1 : size);
-}
-void* operator new[](std::size_t size, const std::nothrow_t& t) noexcept {
-  return operator new(size, t);
-}
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete[](void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
-void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
+// Allocations are counted by tests/support/allocation_counter (linked into this test).
 
 namespace fovea::centroid {
 namespace {
@@ -123,9 +97,9 @@ TEST(Centroid, ComputeDoesNotAllocate) {
   const logpolar::Retina retina(320, 240);
   const Centroid centroid(retina, Config{});
   const cv::Mat mask = disk_mask(retina, {170, 110}, 20);
-  const long before = g_allocations.load();
+  const long before = fovea::test::allocation_count();
   const Result r = centroid.compute(mask);
-  EXPECT_EQ(g_allocations.load() - before, 0);
+  EXPECT_EQ(fovea::test::allocation_count() - before, 0);
   EXPECT_TRUE(r.valid);
 }
 

@@ -11,33 +11,9 @@
 
 #include "common/joint_history.hpp"
 #include "common/logpolar_io.hpp"
+#include "allocation_counter.hpp"
 
-// The replaced operator new below is malloc-based, so free() in operator delete is the matching
-// release; GCC inlines both and cannot see that.
-#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
-
-// Counting global allocator: the per-frame helpers must not allocate (STYLE.md).
-namespace {
-std::atomic<long> g_allocations{0};
-}  // namespace
-
-void* operator new(std::size_t size) {
-  g_allocations.fetch_add(1, std::memory_order_relaxed);
-  if (void* p = std::malloc(size == 0 ? 1 : size)) return p;
-  throw std::bad_alloc();
-}
-void* operator new[](std::size_t size) { return operator new(size); }
-void* operator new(std::size_t size, const std::nothrow_t&) noexcept {
-  g_allocations.fetch_add(1, std::memory_order_relaxed);
-  return std::malloc(size == 0 ? 1 : size);
-}
-void* operator new[](std::size_t size, const std::nothrow_t& t) noexcept {
-  return operator new(size, t);
-}
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete[](void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
-void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
+// Allocations are counted by tests/support/allocation_counter (linked into this test).
 
 namespace fovea::components {
 namespace {
@@ -88,9 +64,9 @@ TEST(LogPolarIo, GreyMapsAverageBgrAndReadMonoInPlaceWithoutAllocating) {
   GreyMaps maps;
   maps.allocate(retina);
   sample->encoding(msg::ENCODING_BGR8);
-  const long before = g_allocations.load();
+  const long before = fovea::test::allocation_count();
   ASSERT_TRUE(maps.read(*sample));
-  EXPECT_EQ(g_allocations.load() - before, 0);
+  EXPECT_EQ(fovea::test::allocation_count() - before, 0);
   for (int cell : {0, 1, cells / 2, cells - 1}) {
     const float* l = &sample->left()[3 * cell];
     EXPECT_FLOAT_EQ(maps.left().ptr<float>()[cell], (l[0] + l[1] + l[2]) / 3.0f) << cell;
@@ -98,9 +74,9 @@ TEST(LogPolarIo, GreyMapsAverageBgrAndReadMonoInPlaceWithoutAllocating) {
     EXPECT_FLOAT_EQ(maps.right().ptr<float>()[cell], (r[0] + r[1] + r[2]) / 3.0f) << cell;
   }
   sample->encoding(msg::ENCODING_MONO8);
-  const long before_mono = g_allocations.load();
+  const long before_mono = fovea::test::allocation_count();
   ASSERT_TRUE(maps.read(*sample));
-  EXPECT_EQ(g_allocations.load() - before_mono, 0);
+  EXPECT_EQ(fovea::test::allocation_count() - before_mono, 0);
   EXPECT_EQ(maps.left().ptr<float>(), sample->left().data());  // no copy
   EXPECT_EQ(maps.left().size(), retina.map_size());
   sample->encoding(7);

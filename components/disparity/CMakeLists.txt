@@ -4,7 +4,7 @@ fovea_add_core(disparity
 
 fovea_add_gtest(disparity_test
   SOURCES disparity_test.cpp
-  LIBS fovea_disparity_core
+  LIBS fovea_allocation_counter fovea_disparity_core
   LABELS vision
   TIMEOUT 600)
 

@@ -15,34 +15,9 @@
 #include <vector>
 
 #include "disparity/experiments.hpp"
+#include "allocation_counter.hpp"
 
-// The replaced operator new below is malloc-based, so free() in operator delete is the matching
-// release; GCC inlines both and cannot see that.
-#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
-
-// Counting global allocator: the steady-state estimate must not allocate (STYLE.md, Drake's
-// LimitMalloc). Every operator new of this test binary goes through here.
-namespace {
-std::atomic<long> g_allocations{0};
-}  // namespace
-
-void* operator new(std::size_t size) {
-  g_allocations.fetch_add(1, std::memory_order_relaxed);
-  if (void* p = std::malloc(size == 0 ? 1 : size)) return p;
-  throw std::bad_alloc();
-}
-void* operator new[](std::size_t size) { return operator new(size); }
-void* operator new(std::size_t size, const std::nothrow_t&) noexcept {
-  g_allocations.fetch_add(1, std::memory_order_relaxed);
-  return std::malloc(size == 0 ? 1 : size);
-}
-void* operator new[](std::size_t size, const std::nothrow_t& t) noexcept {
-  return operator new(size, t);
-}
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete[](void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
-void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
+// Allocations are counted by tests/support/allocation_counter (linked into this test).
 
 namespace fovea::disparity {
 namespace {
@@ -228,19 +203,19 @@ TEST(Estimator, SteadyStateEstimateAllocatesNothing) {
     c.method = m;
     c.eccentricity_sigma_px = m == Method::kSsd1 ? 80.0 : 0.0;
     Estimator estimator(640, 480, c);
-    const long before = g_allocations.load();
+    const long before = fovea::test::allocation_count();
     float sum = 0.0f;
     for (int i = 0; i < 5; ++i) {
       sum += estimator.estimate(left, right).disparity_px;
       sum += estimator.estimate(left_grey, right_grey).disparity_px;
     }
-    EXPECT_EQ(g_allocations.load() - before, 0) << to_string(m);
+    EXPECT_EQ(fovea::test::allocation_count() - before, 0) << to_string(m);
     EXPECT_NEAR(sum / 10.0f, 12.0f, 0.5f);
   }
   // The counter does count: a vector allocates.
-  const long before = g_allocations.load();
+  const long before = fovea::test::allocation_count();
   std::vector<int> v(100);
-  EXPECT_GT(g_allocations.load() - before, 0);
+  EXPECT_GT(fovea::test::allocation_count() - before, 0);
   EXPECT_EQ(v.size(), 100u);
 }
 

@@ -4,7 +4,7 @@ fovea_add_core(optical_flow
 
 fovea_add_gtest(optical_flow_test
   SOURCES optical_flow_test.cpp
-  LIBS fovea_optical_flow_core fovea_zdf_core fovea_hal_sim_core
+  LIBS fovea_allocation_counter fovea_optical_flow_core fovea_zdf_core fovea_hal_sim_core
   LABELS control
   TIMEOUT 120)
 

@@ -4,7 +4,7 @@ fovea_add_core(tracker
 
 fovea_add_gtest(tracker_test
   SOURCES tracker_test.cpp
-  LIBS fovea_tracker_core fovea_hal_sim_core
+  LIBS fovea_allocation_counter fovea_tracker_core fovea_hal_sim_core
   LABELS control
   TIMEOUT 120)
 

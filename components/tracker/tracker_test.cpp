@@ -14,35 +14,9 @@
 
 #include "hal/sim/head_kinematics.hpp"
 #include "hal/sim/sim_head_motors.hpp"
+#include "allocation_counter.hpp"
 
-// The replaced operator new below is malloc-based, so free() in operator delete is the matching
-// release; GCC inlines both and cannot see that.
-#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
-
-// Counting global allocator: the per-frame calls must not allocate after construction
-// (STYLE.md, Drake's LimitMalloc). cv::Mat allocations go through here too (OpenCV's allocator
-// news a UMatData per buffer).
-namespace {
-std::atomic<long> g_allocations{0};
-}  // namespace
-
-void* operator new(std::size_t size) {
-  g_allocations.fetch_add(1, std::memory_order_relaxed);
-  if (void* p = std::malloc(size == 0 ? 1 : size)) return p;
-  throw std::bad_alloc();
-}
-void* operator new[](std::size_t size) { return operator new(size); }
-void* operator new(std::size_t size, const std::nothrow_t&) noexcept {
-  g_allocations.fetch_add(1, std::memory_order_relaxed);
-  return std::malloc(size == 0 ? 1 : size);
-}
-void* operator new[](std::size_t size, const std::nothrow_t& t) noexcept {
-  return operator new(size, t);
-}
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete[](void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
-void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
+// Allocations are counted by tests/support/allocation_counter (linked into this test).
 
 namespace fovea::tracker {
 namespace {
@@ -315,7 +289,7 @@ TEST(Tracker, ObserveAndCommandDoNotAllocate) {
   Observation o;
   o.target_valid = true;
   o.flow_valid = true;
-  const long before = g_allocations.load();
+  const long before = fovea::test::allocation_count();
   for (int k = 0; k < 10; ++k) {
     o.image_stamp_ns = k * kFrameNs;
     o.centroid_x_px = 3.0 * k;
@@ -323,7 +297,7 @@ TEST(Tracker, ObserveAndCommandDoNotAllocate) {
     t.observe(o);
     t.command(Gaze{}, k * kFrameNs + 40 * kMs);
   }
-  EXPECT_EQ(g_allocations.load() - before, 0);
+  EXPECT_EQ(fovea::test::allocation_count() - before, 0);
   EXPECT_TRUE(t.has_target());
 }
 

@@ -4,7 +4,7 @@ fovea_add_core(zdf
 
 fovea_add_gtest(zdf_test
   SOURCES zdf_test.cpp
-  LIBS fovea_zdf_core fovea_hal_sim_core
+  LIBS fovea_allocation_counter fovea_zdf_core fovea_hal_sim_core
   LABELS control
   TIMEOUT 120)
 

@@ -10,35 +10,9 @@
 #include <string>
 
 #include "hal/sim/sim_head.hpp"
+#include "allocation_counter.hpp"
 
-// The replaced operator new below is malloc-based, so free() in operator delete is the matching
-// release; GCC inlines both and cannot see that.
-#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
-
-// Counting global allocator: the per-frame calls must not allocate after construction
-// (STYLE.md, Drake's LimitMalloc). cv::Mat allocations go through here too (OpenCV's allocator
-// news a UMatData per buffer).
-namespace {
-std::atomic<long> g_allocations{0};
-}  // namespace
-
-void* operator new(std::size_t size) {
-  g_allocations.fetch_add(1, std::memory_order_relaxed);
-  if (void* p = std::malloc(size == 0 ? 1 : size)) return p;
-  throw std::bad_alloc();
-}
-void* operator new[](std::size_t size) { return operator new(size); }
-void* operator new(std::size_t size, const std::nothrow_t&) noexcept {
-  g_allocations.fetch_add(1, std::memory_order_relaxed);
-  return std::malloc(size == 0 ? 1 : size);
-}
-void* operator new[](std::size_t size, const std::nothrow_t& t) noexcept {
-  return operator new(size, t);
-}
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete[](void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
-void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
+// Allocations are counted by tests/support/allocation_counter (linked into this test).
 
 namespace fovea::zdf {
 namespace {
@@ -230,14 +204,14 @@ TEST(Zdf, ApplyDoesNotAllocateAfterTheFirstFrame) {
   const cv::Mat left = edge_map(retina, 170), right = edge_map(retina, 166);
   cv::Mat mask;
   ASSERT_TRUE(f.apply(left, right, mask));  // allocates the mask once
-  const long before = g_allocations.load();
+  const long before = fovea::test::allocation_count();
   for (int k = 0; k < 3; ++k) ASSERT_TRUE(f.apply(k % 2 ? left : right, left, mask));
-  EXPECT_EQ(g_allocations.load() - before, 0);
+  EXPECT_EQ(fovea::test::allocation_count() - before, 0);
   // The counter sees cv::Mat buffers: a fresh mask is allocated.
   cv::Mat fresh;
-  const long again = g_allocations.load();
+  const long again = fovea::test::allocation_count();
   ASSERT_TRUE(f.apply(left, right, fresh));
-  EXPECT_GT(g_allocations.load() - again, 0);
+  EXPECT_GT(fovea::test::allocation_count() - again, 0);
 }
 
 }  // namespace
