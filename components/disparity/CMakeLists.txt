@@ -1,6 +1,6 @@
 fovea_add_core(disparity
   SOURCES disparity.cpp experiments.cpp
-  LIBS fovea_logpolar_core ${OpenCV_LIBS} Eigen3::Eigen)
+  LIBS fovea_logpolar_core fovea_plot_core ${OpenCV_LIBS} Eigen3::Eigen)
 
 fovea_add_gtest(disparity_test
   SOURCES disparity_test.cpp

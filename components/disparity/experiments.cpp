@@ -1,5 +1,7 @@
 #include "disparity/experiments.hpp"
 
+#include "plot/plot.hpp"
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -14,8 +16,6 @@ namespace fovea::disparity {
 namespace {
 
 constexpr Method kMethods[] = {Method::kNcc, Method::kSsd1, Method::kSsd3};
-// One colour per method (BGR): NCC blue, SSD1 green, SSD3 red.
-const cv::Scalar kColours[] = {{200, 90, 20}, {40, 160, 40}, {30, 30, 220}};
 
 cv::Mat scaled_bgr(const cv::Mat& image, cv::Size size) {
   if (image.empty() || image.type() != CV_8UC3) {
@@ -34,93 +34,12 @@ cv::Mat translated(const cv::Mat& left, double disparity_px) {
   return right;
 }
 
-std::string number(double v, int decimals) {
-  char buffer[64];
-  std::snprintf(buffer, sizeof buffer, "%.*f", decimals, v);
-  return buffer;
-}
+using plot::number;
+using plot::Panel;
+using plot::write_png;
 
-// "Nice" tick step for a span: 1, 2 or 5 times a power of ten, about `count` ticks.
-double tick_step(double span, int count) {
-  const double raw = span / std::max(count, 1);
-  const double p = std::pow(10.0, std::floor(std::log10(raw)));
-  for (double m : {1.0, 2.0, 5.0, 10.0}) {
-    if (m * p >= raw) return m * p;
-  }
-  return 10.0 * p;
-}
-
-// Axes box with ticks, grid and labels; maps data to pixels.
-struct Panel {
-  cv::Rect box;
-  double x0, x1, y0, y1;
-  cv::Point at(double x, double y) const {
-    const double u = (x - x0) / (x1 - x0);
-    const double v = (y - y0) / (y1 - y0);
-    return {box.x + static_cast<int>(std::lround(u * box.width)),
-            box.y + box.height - static_cast<int>(std::lround(v * box.height))};
-  }
-  void draw(cv::Mat& canvas, const std::string& x_label, const std::string& y_label, int x_ticks,
-            int y_ticks, int decimals) const {
-    const cv::Scalar grid(225, 225, 225);
-    const cv::Scalar ink(40, 40, 40);
-    const int font = cv::FONT_HERSHEY_SIMPLEX;
-    const double xs = tick_step(x1 - x0, x_ticks);
-    for (double x = std::ceil(x0 / xs) * xs; x_ticks > 0 && x <= x1 + 1e-9; x += xs) {
-      const cv::Point p = at(x, y0);
-      cv::line(canvas, {p.x, box.y}, {p.x, box.y + box.height}, grid, 1);
-      cv::line(canvas, p, {p.x, p.y + 5}, ink, 1);
-      const std::string t = number(x, 0);
-      const cv::Size ts = cv::getTextSize(t, font, 0.4, 1, nullptr);
-      cv::putText(canvas, t, {p.x - ts.width / 2, p.y + 18}, font, 0.4, ink, 1, cv::LINE_AA);
-    }
-    const double ys = tick_step(y1 - y0, y_ticks);
-    for (double y = std::ceil(y0 / ys) * ys; y <= y1 + 1e-9; y += ys) {
-      const cv::Point p = at(x0, y);
-      cv::line(canvas, {box.x, p.y}, {box.x + box.width, p.y}, grid, 1);
-      cv::line(canvas, p, {p.x - 5, p.y}, ink, 1);
-      const std::string t = number(std::abs(y) < 1e-12 ? 0.0 : y, decimals);
-      const cv::Size ts = cv::getTextSize(t, font, 0.4, 1, nullptr);
-      cv::putText(canvas, t, {p.x - 8 - ts.width, p.y + 4}, font, 0.4, ink, 1, cv::LINE_AA);
-    }
-    cv::rectangle(canvas, box, ink, 1);
-    const cv::Size xs_size = cv::getTextSize(x_label, font, 0.5, 1, nullptr);
-    cv::putText(canvas, x_label, {box.x + (box.width - xs_size.width) / 2, box.y + box.height + 38},
-                font, 0.5, ink, 1, cv::LINE_AA);
-    // Vertical label: draw horizontally on a strip and rotate it.
-    const cv::Size ys_size = cv::getTextSize(y_label, font, 0.5, 1, nullptr);
-    cv::Mat strip(ys_size.height + 8, ys_size.width + 4, CV_8UC3, cv::Scalar(255, 255, 255));
-    cv::putText(strip, y_label, {2, ys_size.height + 2}, font, 0.5, ink, 1, cv::LINE_AA);
-    cv::Mat rotated;
-    cv::rotate(strip, rotated, cv::ROTATE_90_COUNTERCLOCKWISE);
-    const int left = std::max(0, box.x - 60);
-    const int top = std::max(0, box.y + (box.height - rotated.rows) / 2);
-    if (left + rotated.cols <= canvas.cols && top + rotated.rows <= canvas.rows) {
-      rotated.copyTo(canvas(cv::Rect(left, top, rotated.cols, rotated.rows)));
-    }
-  }
-};
-
-void legend(cv::Mat& canvas, cv::Point origin, const std::vector<std::string>& names) {
-  const int font = cv::FONT_HERSHEY_SIMPLEX;
-  const int h = 20 * static_cast<int>(names.size()) + 8;
-  cv::rectangle(canvas, cv::Rect(origin.x, origin.y, 150, h), cv::Scalar(255, 255, 255),
-                cv::FILLED);
-  cv::rectangle(canvas, cv::Rect(origin.x, origin.y, 150, h), cv::Scalar(120, 120, 120), 1);
-  for (std::size_t i = 0; i < names.size(); ++i) {
-    const int y = origin.y + 16 + 20 * static_cast<int>(i);
-    cv::line(canvas, {origin.x + 8, y - 4}, {origin.x + 38, y - 4}, kColours[i % 3],
-             5 - 2 * static_cast<int>(i % 3), cv::LINE_AA);
-    cv::putText(canvas, names[i], {origin.x + 46, y}, font, 0.45, cv::Scalar(40, 40, 40), 1,
-                cv::LINE_AA);
-  }
-}
-
-void write_png(const cv::Mat& image, const std::string& path) {
-  if (!cv::imwrite(path, image)) {
-    throw std::runtime_error("disparity experiments: cannot write '" + path + "'");
-  }
-}
+// One colour per method, as in the legend.
+cv::Scalar method_colour(std::size_t k) { return plot::colour(k); }
 
 std::ofstream open_csv(const std::string& path) {
   std::ofstream out(path);
@@ -184,8 +103,8 @@ cv::Mat plot_sweep(const std::vector<SweepRow>& rows, const std::string& title) 
   max_err = std::ceil(max_err * 2.0) / 2.0;
   const Panel main{{90, 50, 640, 480}, lo, hi, lo, hi};
   const Panel error{{90, 620, 640, 140}, lo, hi, -max_err, max_err};
-  main.draw(canvas, "true disparity [px]", "computed disparity [px]", 10, 10, 0);
-  error.draw(canvas, "true disparity [px]", "error [px]", 10, 4, 1);
+  main.draw(canvas, "true disparity [px]", "computed disparity [px]", 10, 10, 0, 0);
+  error.draw(canvas, "true disparity [px]", "error [px]", 10, 4, 0, 1);
   cv::line(canvas, main.at(lo, lo), main.at(hi, hi), cv::Scalar(160, 160, 160), 1, cv::LINE_AA);
   cv::line(canvas, error.at(lo, 0), error.at(hi, 0), cv::Scalar(160, 160, 160), 1, cv::LINE_AA);
   for (int k = 0; k < 3; ++k) {
@@ -199,10 +118,10 @@ cv::Mat plot_sweep(const std::vector<SweepRow>& rows, const std::string& title) 
     }
     // Thick to thin so that coinciding curves all stay visible.
     const int thickness = 5 - 2 * k;
-    cv::polylines(canvas, line, false, kColours[k], thickness, cv::LINE_AA);
-    cv::polylines(canvas, err, false, kColours[k], thickness, cv::LINE_AA);
+    cv::polylines(canvas, line, false, method_colour(k), thickness, cv::LINE_AA);
+    cv::polylines(canvas, err, false, method_colour(k), thickness, cv::LINE_AA);
   }
-  legend(canvas, {main.box.x + 12, main.box.y + 12}, {"NCC", "SSD1", "SSD3"});
+  plot::legend(canvas, {main.box.x + 12, main.box.y + 12}, {"NCC", "SSD1", "SSD3"}, {5, 3, 1});
   cv::putText(canvas, title, {90, 32}, cv::FONT_HERSHEY_SIMPLEX, 0.6, cv::Scalar(20, 20, 20), 1,
               cv::LINE_AA);
   return canvas;
@@ -250,12 +169,12 @@ cv::Mat plot_timing(const std::vector<TimingRow>& rows, const std::string& title
   for (const TimingRow& r : rows) top = std::max(top, r.per_estimate_us);
   top = std::max(1.0, top * 1.15);
   const Panel panel{{100, 50, 500, 380}, 0.0, static_cast<double>(rows.size()), 0.0, top};
-  panel.draw(canvas, "", "time per estimate [us]", 0, 8, 0);
+  panel.draw(canvas, "", "time per estimate [us]", 0, 8, 0, 0);
   const int font = cv::FONT_HERSHEY_SIMPLEX;
   for (std::size_t i = 0; i < rows.size(); ++i) {
     const cv::Point a = panel.at(i + 0.2, 0.0);
     const cv::Point b = panel.at(i + 0.8, rows[i].per_estimate_us);
-    cv::rectangle(canvas, cv::Rect(a, b), kColours[i % 3], cv::FILLED);
+    cv::rectangle(canvas, cv::Rect(a, b), method_colour(i), cv::FILLED);
     const std::string v = number(rows[i].per_estimate_us, 1);
     cv::putText(canvas, v, {a.x + 4, b.y - 6}, font, 0.45, cv::Scalar(40, 40, 40), 1, cv::LINE_AA);
     std::string name = rows[i].method;
