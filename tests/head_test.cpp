@@ -68,6 +68,10 @@ TEST_F(Head, LockstepRunsAScenarioFasterThanRealTimeAndRepeatsExactly) {
   EXPECT_EQ(a["metrics"]["commander_image_checksum"], b["metrics"]["commander_image_checksum"]);
   const auto c = run(graph, {{"seed", "2"}}, 53, 60s);
   EXPECT_NE(a["metrics"]["commander_image_checksum"], c["metrics"]["commander_image_checksum"]);
+  // Radial distortion changes what the eyes see (and nothing else).
+  const auto d = run(graph, {{"k1", "-0.2"}}, 60, 60s);
+  EXPECT_NE(a["metrics"]["commander_image_checksum"], d["metrics"]["commander_image_checksum"]);
+  EXPECT_EQ(d["metrics"]["sim_frames"].get<double>(), 151);
 }
 
 TEST_F(Head, OneArgumentSwapsTheSimulatedHeadForTheRealOne) {

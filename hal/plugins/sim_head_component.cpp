@@ -35,6 +35,9 @@ class SimHeadComponent : public Component {
     d.param<int>("height").default_value(480).unit("px").range(16, 480).doc("image height");
     d.param<double>("noise_sigma").default_value(0).unit("grey").range(0, 50).doc("Gaussian image noise");
     d.param<double>("blur_sigma_px").default_value(0).unit("px").range(0, 10).doc("Gaussian blur");
+    d.param<double>("distortion_k1").default_value(0).range(-1, 1)
+        .doc("radial lens distortion k1 of both eyes (the report's section 5 head had it)");
+    d.param<double>("distortion_k2").default_value(0).range(-1, 1).doc("radial lens distortion k2");
     d.param<double>("servo_latency_ms").default_value(10).unit("ms").range(0, 500).doc("command to motion onset");
     d.param<int>("seed").default_value(1).range(0, 1e9).doc("image noise seed");
     d.param<bool>("start_fixated").default_value(false)
@@ -69,6 +72,8 @@ class SimHeadComponent : public Component {
       k->fx_px = k->fy_px = ctx.param<double>("focal_px");
       k->cx_px = (k->width_px - 1) / 2.0;
       k->cy_px = (k->height_px - 1) / 2.0;
+      k->distortion[0] = ctx.param<double>("distortion_k1");
+      k->distortion[1] = ctx.param<double>("distortion_k2");
     }
     c.camera.effects.noise_sigma = ctx.param<double>("noise_sigma");
     c.camera.effects.blur_sigma_px = ctx.param<double>("blur_sigma_px");

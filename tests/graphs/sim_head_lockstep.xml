@@ -3,6 +3,7 @@
   <arg name="scenario" default="$(dir)/../../hal/sim/scenarios/static.xml"/>
   <arg name="pan_deg" default="5"/>
   <arg name="seed" default="1"/>
+  <arg name="k1" default="0" doc="radial distortion of both eyes"/>
   <clock source="topic" topic="fovea/clock"/>
   <process name="head">
     <component name="head" plugin="sim_head">
@@ -10,6 +11,7 @@
       <param name="clock" value="lockstep"/>
       <param name="noise_sigma" value="2"/>
       <param name="seed" value="$(arg seed)"/>
+      <param name="distortion_k1" value="$(arg k1)"/>
       <input port="command" topic="fovea/head/joint_command"/>
       <output port="stereo" topic="fovea/head/stereo"/>
       <output port="joint_state" topic="fovea/head/joint_state"/>
