@@ -1,6 +1,6 @@
 #include <algorithm>
+#include <atomic>
 #include <chrono>
-#include <condition_variable>
 #include <cstring>
 #include <deque>
 #include <filesystem>
@@ -95,6 +95,8 @@ class ComponentHost final : public Context {
   const ResolvedComponent& spec() const { return rc_; }
 
   void create_ports() {
+    // Input i is bit i of the dispatcher's pending word; bit 63 is its stop bit.
+    FOVEA_ENFORCE(rc_.inputs.size() < 63, "a component may declare at most 62 inputs");
     for (const auto& in : rc_.inputs) {
       if (in.topic.empty()) {
         readers_.push_back(nullptr);
