@@ -134,6 +134,27 @@ fdds::Topic* Session::topic(const std::string& name, const std::string& type_nam
   return t;
 }
 
+// fovea's defaults, the same for writers and readers but for the depth of large samples' history
+// (and the writer's extra pool slots).
+template <class Qos>
+void apply_defaults(Qos& qos, bool status, bool large, int large_depth) {
+  qos.reliability().kind = fdds::RELIABLE_RELIABILITY_QOS;
+  qos.history().kind = fdds::KEEP_LAST_HISTORY_QOS;
+  if (status) {
+    // Monitors that join late still see every component's latest status.
+    qos.durability().kind = fdds::TRANSIENT_LOCAL_DURABILITY_QOS;
+    qos.history().depth = 1;
+  } else if (large) {
+    qos.history().depth = large_depth;
+    qos.resource_limits().max_samples = large_depth;
+    qos.resource_limits().max_instances = 1;
+    qos.resource_limits().max_samples_per_instance = large_depth;
+    qos.resource_limits().allocated_samples = large_depth;
+  } else {
+    qos.history().depth = kSmallDepth;
+  }
+}
+
 fdds::DataWriterQos Session::writer_qos(const std::string& type_name, const std::string& profile) {
   fdds::DataWriterQos qos = publisher_->get_default_datawriter_qos();
   if (!profile.empty()) {
@@ -142,23 +163,9 @@ fdds::DataWriterQos Session::writer_qos(const std::string& type_name, const std:
     }
     return qos;
   }
-  const auto ts = type(type_name);
-  qos.reliability().kind = fdds::RELIABLE_RELIABILITY_QOS;
-  qos.history().kind = fdds::KEEP_LAST_HISTORY_QOS;
-  if (is_status_type(type_name)) {
-    // Monitors that join late still see every component's latest status.
-    qos.durability().kind = fdds::TRANSIENT_LOCAL_DURABILITY_QOS;
-    qos.history().depth = 1;
-  } else if (ts->m_typeSize > kLargeSampleBytes) {
-    qos.history().depth = kLargeWriterDepth;
-    qos.resource_limits().max_samples = kLargeWriterDepth;
-    qos.resource_limits().max_instances = 1;
-    qos.resource_limits().max_samples_per_instance = kLargeWriterDepth;
-    qos.resource_limits().allocated_samples = kLargeWriterDepth;
-    qos.resource_limits().extra_samples = kLargeWriterExtra;
-  } else {
-    qos.history().depth = kSmallDepth;
-  }
+  const bool large = type(type_name)->m_typeSize > kLargeSampleBytes;
+  apply_defaults(qos, is_status_type(type_name), large, kLargeWriterDepth);
+  if (large) qos.resource_limits().extra_samples = kLargeWriterExtra;
   return qos;
 }
 
@@ -170,21 +177,7 @@ fdds::DataReaderQos Session::reader_qos(const std::string& type_name, const std:
     }
     return qos;
   }
-  const auto ts = type(type_name);
-  qos.reliability().kind = fdds::RELIABLE_RELIABILITY_QOS;
-  qos.history().kind = fdds::KEEP_LAST_HISTORY_QOS;
-  if (is_status_type(type_name)) {
-    qos.durability().kind = fdds::TRANSIENT_LOCAL_DURABILITY_QOS;
-    qos.history().depth = 1;
-  } else if (ts->m_typeSize > kLargeSampleBytes) {
-    qos.history().depth = kLargeReaderDepth;
-    qos.resource_limits().max_samples = kLargeReaderDepth;
-    qos.resource_limits().max_instances = 1;
-    qos.resource_limits().max_samples_per_instance = kLargeReaderDepth;
-    qos.resource_limits().allocated_samples = kLargeReaderDepth;
-  } else {
-    qos.history().depth = kSmallDepth;
-  }
+  apply_defaults(qos, is_status_type(type_name), type(type_name)->m_typeSize > kLargeSampleBytes, kLargeReaderDepth);
   return qos;
 }
 
