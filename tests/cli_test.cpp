@@ -96,19 +96,8 @@ TEST(Cli, SigtermAndSigintShutDownCleanlyLeavingNothingInDevShm) {
 }
 
 TEST(Cli, AGraphThatFailsToStartLeavesNothingInDevShm) {
-  test::TempDir dir;
-  const std::string file = dir.write("g.xml", R"(<graph name="fails">
-  <process name="p">
-    <component name="camera" plugin="test_pattern_camera">
-      <output port="stereo" topic="fovea/t/stereo"/>
-    </component>
-    <component name="faulty" plugin="test_faulty">
-      <param name="fail_configure" value="true"/>
-      <input port="stereo" topic="fovea/t/stereo"/>
-    </component>
-  </process>
-</graph>
-)");
+  // A camera, and a component that fails to configure (line 6).
+  const std::string file = test::graphs_dir() + "/configure_fails.xml";
   test::CommandResult r;
   std::vector<std::string> leftover;
   if (!test::run_with_private_shm(test::fovea_cli() + " run " + file + " --domain 47 --for 1", r, leftover)) {

@@ -97,18 +97,8 @@ TEST_F(Pipeline, AnExceptionInAStepIsCountedAndTheGraphKeepsRunning) {
 
 TEST_F(Pipeline, AConfigureFailureStartsNothing) {
   test::TempDir dir;
-  const std::string file = dir.write("g.xml", R"(<graph name="fails">
-  <process name="p">
-    <component name="camera" plugin="test_pattern_camera">
-      <output port="stereo" topic="fovea/t/stereo"/>
-    </component>
-    <component name="faulty" plugin="test_faulty">
-      <param name="fail_configure" value="true"/>
-      <input port="stereo" topic="fovea/t/stereo"/>
-    </component>
-  </process>
-</graph>
-)");
+  // A camera, and a component that fails to configure (line 6).
+  const std::string file = test::graphs_dir() + "/configure_fails.xml";
   GraphSpec graph;
   auto rc = resolve(file, {}, graph);
   GraphRunner runner(graph, rc, "", options(43, dir.path()));
