@@ -59,6 +59,11 @@ TEST_F(Pipeline, ImagesFlowWholeBetweenTwoComponentsOfOneProcess) {
   EXPECT_EQ(report["components"]["sink"]["dropped"].get<int>(), 0);
   EXPECT_EQ(report["components"]["sink"]["errors"].get<int>(), 0);
   EXPECT_GT(report["components"]["sink"]["latency_us"]["median"].get<double>(), 0);
+  // The sink's steps are short: once it has shown that, they run on the DDS thread (no hand-off).
+  // A sanitizer build can make them too long for that; then the check does not apply.
+  if (report["components"]["sink"]["latency_us"]["median"].get<double>() < 100) {
+    EXPECT_GT(report["components"]["sink"]["steps_on_dds_thread"].get<int>(), 20) << report.dump(2);
+  }
 }
 
 TEST_F(Pipeline, AnExceptionInAStepIsCountedAndTheGraphKeepsRunning) {
@@ -160,6 +165,8 @@ TEST_F(Pipeline, ASlowReaderNeverSeesAnOverwrittenSample) {
   EXPECT_GT(report["metrics"]["sink_frames"].get<double>(), 10);
   EXPECT_EQ(report["metrics"]["sink_corrupt"].get<double>(), 0) << report.dump(2);
   EXPECT_GT(report["components"]["sink"]["dropped"].get<int>(), 0);
+  // A slow step never runs on (and blocks) the DDS thread.
+  EXPECT_EQ(report["components"]["sink"]["steps_on_dds_thread"].get<int>(), 0);
 }
 
 TEST_F(Pipeline, ProfilesSetTransportsAndQosAndStatusIsPublished) {

@@ -103,10 +103,10 @@ class ComponentHost final : public Context {
         continue;
       }
       const bool triggers = in.spec->triggers;
-      auto on_data = triggers ? std::function<void(int)>([this](int index) { notify(index); })
+      auto callback = triggers ? std::function<void(int)>([this](int index) { on_data(index); })
                               : std::function<void(int)>([](int) {});
       readers_.push_back(std::make_unique<dds::ReaderPort>(session_, in.topic, in.spec->type_name, in.qos,
-                                                           in.index, std::move(on_data)));
+                                                           in.index, std::move(callback)));
     }
     for (const auto& out : rc_.outputs) {
       if (out.topic.empty()) {
@@ -214,6 +214,7 @@ class ComponentHost final : public Context {
     j["errors"] = errors_.load();
     std::lock_guard lock(stats_mutex_);
     j["steps"] = latency_.count();
+    j["steps_on_dds_thread"] = inline_steps_.load();
     j["latency_us"] = {{"median", latency_.quantile(0.5)}, {"p99", latency_.quantile(0.99)}};
     if (!last_error_.empty()) j["last_error"] = last_error_;
     return j;
@@ -334,15 +335,36 @@ class ComponentHost final : public Context {
   void run_step(const Trigger& trigger) noexcept {
     const auto t0 = Steady::now();
     guarded("step", [&] { component_->step(trigger); });
-    const double us = std::chrono::duration<double, std::micro>(Steady::now() - t0).count();
+    const auto elapsed = Steady::now() - t0;
+    const std::int32_t score = fast_score_.load(std::memory_order_relaxed);
+    fast_score_.store(elapsed <= kInlineStepBudget ? std::min(score + 1, 2 * kInlineScore)
+                                                   : std::max(score - kSlowStepPenalty, 0),
+                      std::memory_order_relaxed);
+    const double us = std::chrono::duration<double, std::micro>(elapsed).count();
     std::lock_guard lock(stats_mutex_);
     latency_.add(us);
   }
 
-  // Runs on a Fast DDS thread: only records which input has data. Steps run on the component's
-  // own dispatcher thread, because a step that blocks the data-sharing listener thread delays the
-  // reader's view of the writer's pool and held samples were then found overwritten (measured:
-  // most frames held 10 ms at 200 Hz).
+  // Runs on a Fast DDS thread when input `index` has data. A component whose recent steps were all
+  // short steps right here, on that thread, which saves the hand-off to the dispatcher (a thread
+  // wake-up: bench/transport_bench). Any other step runs on the component's own dispatcher thread,
+  // because a step that blocks the data-sharing listener thread delays the reader's view of the
+  // writer's pool and held samples were then found overwritten (measured: most frames held 10 ms
+  // at 200 Hz). The fast path is taken only when nothing is pending and no step is running, so
+  // steps stay serialised and in arrival order.
+  void on_data(int index) noexcept {
+    if (fast_score_.load(std::memory_order_relaxed) >= kInlineScore &&
+        pending_.load(std::memory_order_acquire) == 0 && step_mutex_.try_lock()) {
+      std::lock_guard lock(step_mutex_, std::adopt_lock);
+      if (active_) {
+        inline_steps_.fetch_add(1, std::memory_order_relaxed);
+        step_while_unread(index);
+      }
+      return;
+    }
+    notify(index);
+  }
+
   void notify(int index) noexcept {
     pending_.fetch_or(std::uint64_t{1} << index, std::memory_order_release);
     pending_.notify_one();
@@ -368,10 +390,13 @@ class ComponentHost final : public Context {
   // Steps are serialised per component.
   void on_input(int index) noexcept {
     std::lock_guard lock(step_mutex_);
-    if (!active_) return;
+    if (active_) step_while_unread(index);
+  }
+
+  // One step per arrival; if samples are still unread after a step that took one, step again (a
+  // notification may cover several samples). A component that takes nothing ends the loop.
+  void step_while_unread(int index) noexcept {
     auto& reader = readers_[static_cast<std::size_t>(index)];
-    // One step per arrival; if samples are still unread after a step that took one, step again
-    // (a notification may cover several samples). A component that takes nothing ends the loop.
     for (;;) {
       const auto before = reader->counters().samples.load();
       run_step(Trigger{Trigger::Kind::kInput, index, clock_.now_ns()});
@@ -416,6 +441,16 @@ class ComponentHost final : public Context {
   std::jthread dispatcher_;
   static constexpr std::uint64_t kStopBit = std::uint64_t{1} << 63;
   std::atomic<std::uint64_t> pending_{0};  // bit i: input i has data; kStopBit: stop
+  // Whether steps are short enough to run on the DDS thread: a step of at most kInlineStepBudget
+  // adds 1 to the score (up to twice kInlineScore), a longer one takes kSlowStepPenalty off, and
+  // the fast path is open from kInlineScore on. A component starts on its dispatcher thread; one
+  // that is steadily slow leaves the fast path within two steps, while the odd step that a busy
+  // machine stretches does not close it.
+  static constexpr auto kInlineStepBudget = std::chrono::microseconds(250);
+  static constexpr std::int32_t kInlineScore = 16;
+  static constexpr std::int32_t kSlowStepPenalty = 8;
+  std::atomic<std::int32_t> fast_score_{0};  // written under step_mutex_
+  std::atomic<std::uint64_t> inline_steps_{0};  // arrivals stepped on the DDS thread
   std::atomic<std::uint64_t> errors_{0};
   mutable std::mutex stats_mutex_;
   LatencyWindow latency_;
