@@ -6,6 +6,12 @@ foreach(p bench_image_source bench_image_sink)
   target_link_libraries(${p} PRIVATE fovea_runtime)
   set_target_properties(${p} PROPERTIES LIBRARY_OUTPUT_DIRECTORY ${bench_plugin_dir} CXX_VISIBILITY_PRESET hidden)
 endforeach()
+# The vision benchmark's head: pre-rendered pairs out, answering commands timed.
+add_library(bench_frame_player MODULE plugins/bench_frame_player.cpp)
+target_compile_options(bench_frame_player PRIVATE ${FOVEA_WARNINGS})
+target_include_directories(bench_frame_player PRIVATE ${PROJECT_SOURCE_DIR})
+target_link_libraries(bench_frame_player PRIVATE fovea_runtime fovea_hal_sim_core)
+set_target_properties(bench_frame_player PROPERTIES LIBRARY_OUTPUT_DIRECTORY ${bench_plugin_dir} CXX_VISIBILITY_PRESET hidden)
 
 add_executable(transport_bench transport_bench.cpp)
 target_compile_options(transport_bench PRIVATE ${FOVEA_WARNINGS})
