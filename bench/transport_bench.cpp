@@ -78,7 +78,7 @@ struct Raw {
   }
   fdds::DataWriter* writer() {
     fdds::DataWriterQos q = publisher->get_default_datawriter_qos();
-    q.reliability().kind = fdds::RELIABLE_RELIABILITY_QOS;
+    q.reliability().kind = fdds::BEST_EFFORT_RELIABILITY_QOS;  // as fovea streams on the system clock
     q.history().kind = fdds::KEEP_LAST_HISTORY_QOS;
     q.history().depth = 4;
     q.resource_limits().max_samples = 4;
@@ -90,7 +90,7 @@ struct Raw {
   }
   fdds::DataReader* reader(fdds::DataReaderListener* listener) {
     fdds::DataReaderQos q = subscriber->get_default_datareader_qos();
-    q.reliability().kind = fdds::RELIABLE_RELIABILITY_QOS;
+    q.reliability().kind = fdds::BEST_EFFORT_RELIABILITY_QOS;  // as fovea streams on the system clock
     q.history().kind = fdds::KEEP_LAST_HISTORY_QOS;
     q.history().depth = 4;
     q.resource_limits().max_samples = 4;

@@ -66,7 +66,7 @@ class ReaderPort::Listener final : public fdds::DataReaderListener {
 };
 
 // ---------------------------------------------------------------------------------------------
-Session::Session(const SessionOptions& options) {
+Session::Session(const SessionOptions& options) : reliable_streams_(options.reliable_streams) {
   auto* factory = fdds::DomainParticipantFactory::get_instance();
   // Same-process readers take samples from the writer's data-sharing pool instead of a copy made
   // by intra-process delivery: no copy of an image between components of one process.
@@ -135,10 +135,11 @@ fdds::Topic* Session::topic(const std::string& name, const std::string& type_nam
 }
 
 // fovea's defaults, the same for writers and readers but for the depth of large samples' history
-// (and the writer's extra pool slots).
+// (and the writer's extra pool slots). Status is always reliable: transient-local needs it.
 template <class Qos>
-void apply_defaults(Qos& qos, bool status, bool large, int large_depth) {
-  qos.reliability().kind = fdds::RELIABLE_RELIABILITY_QOS;
+void apply_defaults(Qos& qos, bool status, bool large, int large_depth, bool reliable_streams) {
+  qos.reliability().kind =
+      status || reliable_streams ? fdds::RELIABLE_RELIABILITY_QOS : fdds::BEST_EFFORT_RELIABILITY_QOS;
   qos.history().kind = fdds::KEEP_LAST_HISTORY_QOS;
   if (status) {
     // Monitors that join late still see every component's latest status.
@@ -164,7 +165,7 @@ fdds::DataWriterQos Session::writer_qos(const std::string& type_name, const std:
     return qos;
   }
   const bool large = type(type_name)->m_typeSize > kLargeSampleBytes;
-  apply_defaults(qos, is_status_type(type_name), large, kLargeWriterDepth);
+  apply_defaults(qos, is_status_type(type_name), large, kLargeWriterDepth, reliable_streams_);
   if (large) qos.resource_limits().extra_samples = kLargeWriterExtra;
   return qos;
 }
@@ -177,7 +178,8 @@ fdds::DataReaderQos Session::reader_qos(const std::string& type_name, const std:
     }
     return qos;
   }
-  apply_defaults(qos, is_status_type(type_name), type(type_name)->m_typeSize > kLargeSampleBytes, kLargeReaderDepth);
+  apply_defaults(qos, is_status_type(type_name), type(type_name)->m_typeSize > kLargeSampleBytes, kLargeReaderDepth,
+                 reliable_streams_);
   return qos;
 }
 

@@ -34,6 +34,10 @@ struct SessionOptions {
   std::string profiles_file;        ///< Fast DDS XML profiles; empty: none
   std::string participant_profile;  ///< empty: fovea's default participant QoS
   std::string participant_name = "fovea";
+  /// Reliable streams. A graph on the system clock streams best effort: a late sample is worth
+  /// less than the next, and reliability's heartbeats and acknowledgements cost every hop a wake-up
+  /// (bench/vision). A graph on a simulator's clock is lossless: lockstep waits for every answer.
+  bool reliable_streams = false;
 };
 
 class Session;
@@ -123,6 +127,7 @@ class Session {
 
  private:
   std::mutex mutex_;
+  bool reliable_streams_ = false;
   eprosima::fastdds::dds::DomainParticipant* participant_ = nullptr;
   eprosima::fastdds::dds::Publisher* publisher_ = nullptr;
   eprosima::fastdds::dds::Subscriber* subscriber_ = nullptr;
