@@ -25,7 +25,8 @@ TEST(LogPolarIo, AGeometryFilledFromARetinaRebuildsTheSameRetina) {
   const logpolar::Retina original(320, 240, g, 150.0, 130.0);
   msg::RetinaGeometry filled;
   fill_geometry(original, filled);
-  EXPECT_EQ(filled.rings(), static_cast<std::uint32_t>(original.rings_total()));
+  EXPECT_EQ(filled.rings(), static_cast<std::uint32_t>(original.log_rings()));
+  EXPECT_EQ(map_rings(filled), static_cast<std::size_t>(original.rings_total()));
   const auto rebuilt = retina_for(filled, 40960);
   EXPECT_EQ(rebuilt->map_size(), original.map_size());
   EXPECT_EQ(rebuilt->fovea_rings(), original.fovea_rings());
@@ -36,6 +37,34 @@ TEST(LogPolarIo, AGeometryFilledFromARetinaRebuildsTheSameRetina) {
   EXPECT_TRUE(same_geometry(filled, again));
   again.sectors(97);
   EXPECT_FALSE(same_geometry(filled, again));
+}
+
+// The logpolar component publishes geometry.rings = the logarithmic rings (52 of the default 72);
+// the readers once took it for all rings and rebuilt a retina of 52 (rho_max 93 px, not 246 px),
+// so the ZDF, centroid and flow saw only the middle of the image and cut the target off.
+TEST(LogPolarIo, TheGeometryTheLogPolarComponentPublishesRebuildsItsWholeRetina) {
+  const logpolar::Retina published(640, 480);
+  msg::RetinaGeometry g;  // as logpolar_component.cpp fills it
+  g.source_width(640);
+  g.source_height(480);
+  g.center_x(static_cast<float>(published.centre_x_px()));
+  g.center_y(static_cast<float>(published.centre_y_px()));
+  g.sectors(static_cast<std::uint32_t>(published.sectors()));
+  g.rings(static_cast<std::uint32_t>(published.log_rings()));
+  g.fovea_rings(static_cast<std::uint32_t>(published.fovea_rings()));
+  g.rho_min_px(static_cast<float>(published.rho_min_px()));
+  g.log_factor(static_cast<float>(published.log_factor()));
+  const auto rebuilt = retina_for(g, msg::LogPolarMask().cells().size());
+  EXPECT_EQ(rebuilt->rings_total(), 72);
+  EXPECT_EQ(rebuilt->map_size(), published.map_size());
+  EXPECT_NEAR(rebuilt->rho_max_px(), published.rho_max_px(), 1e-3);
+  auto sample = std::make_unique<msg::LogPolarStereoImage>();
+  sample->geometry(g);
+  sample->encoding(msg::ENCODING_MONO8);
+  GreyMaps maps;
+  maps.allocate(*rebuilt);
+  ASSERT_TRUE(maps.read(*sample));
+  EXPECT_EQ(maps.left().rows, 72);
 }
 
 TEST(LogPolarIo, GeometriesThatDoNotFitOrNoRetinaMakesAreRefusedByName) {

@@ -2,6 +2,12 @@
 // RetinaGeometry describes, and the sample's cells as grey cv::Mat maps without a copy where the
 // layout allows. Layout (idl/fovea/msg/image.idl): the Retina's output map, rings_total x
 // sectors, row-major, float, channels interleaved for BGR8.
+//
+// RetinaGeometry counts rings as the logpolar component publishes them: `rings` is the
+// logarithmic rings, `fovea_rings` the linear ones inside rho_min, so a map has
+// fovea_rings + rings rows (the IDL's LogPolarStereoImage). Reading `rings` as all rings rebuilt a
+// retina 20 rings short (52 of 72 with the defaults, rho_max 93 px instead of 246 px), and the
+// ZDF, centroid and flow saw only the middle of the image.
 #pragma once
 
 #include <cstdint>
@@ -23,26 +29,31 @@ inline bool same_geometry(const msg::RetinaGeometry& a, const msg::RetinaGeometr
          a.log_factor() == b.log_factor();
 }
 
-inline std::string describe(const msg::RetinaGeometry& g) {
-  return std::to_string(g.sectors()) + " sectors x " + std::to_string(g.rings()) + " rings (" +
-         std::to_string(g.fovea_rings()) + " foveal) over " + std::to_string(g.source_width()) +
-         "x" + std::to_string(g.source_height()) + " px";
+/// Rows of the map a geometry describes: the foveal and the logarithmic rings.
+inline std::size_t map_rings(const msg::RetinaGeometry& g) noexcept {
+  return static_cast<std::size_t>(g.fovea_rings()) + g.rings();
 }
 
-/// The Retina with the sample's geometry: `rings` counts all rings, the Retina's Geometry the
-/// logarithmic ones only. Throws std::invalid_argument when the geometry is not one a Retina makes
-/// (the rebuilt retina's foveal rings or size differ) or the cells do not fit `capacity_cells`.
+inline std::string describe(const msg::RetinaGeometry& g) {
+  return std::to_string(g.sectors()) + " sectors x " + std::to_string(map_rings(g)) + " rings (" +
+         std::to_string(g.fovea_rings()) + " foveal + " + std::to_string(g.rings()) +
+         " logarithmic) over " + std::to_string(g.source_width()) + "x" +
+         std::to_string(g.source_height()) + " px";
+}
+
+/// The Retina with the sample's geometry (`rings` logarithmic, as the Retina's Geometry counts
+/// them). Throws std::invalid_argument when the geometry is not one a Retina makes (the rebuilt
+/// retina's foveal rings or size differ) or the cells do not fit `capacity_cells`.
 inline std::unique_ptr<logpolar::Retina> retina_for(const msg::RetinaGeometry& g,
                                                     std::size_t capacity_cells) {
-  if (g.rings() <= g.fovea_rings() ||
-      static_cast<std::size_t>(g.rings()) * g.sectors() > capacity_cells) {
+  if (g.rings() == 0 || map_rings(g) * g.sectors() > capacity_cells) {
     throw std::invalid_argument("log-polar geometry " + describe(g) +
                                 " is not valid here (at most " + std::to_string(capacity_cells) +
-                                " cells, rings > fovea_rings)");
+                                " cells, at least one logarithmic ring)");
   }
   logpolar::Geometry geometry;
   geometry.sectors = static_cast<int>(g.sectors());
-  geometry.rings = static_cast<int>(g.rings() - g.fovea_rings());
+  geometry.rings = static_cast<int>(g.rings());
   geometry.rho_min_px = g.rho_min_px();
   geometry.log_factor = g.log_factor();
   auto retina = std::make_unique<logpolar::Retina>(static_cast<int>(g.source_width()),
@@ -63,7 +74,7 @@ inline void fill_geometry(const logpolar::Retina& retina, msg::RetinaGeometry& g
   g.center_x(static_cast<float>(retina.centre_x_px()));
   g.center_y(static_cast<float>(retina.centre_y_px()));
   g.sectors(static_cast<std::uint32_t>(retina.sectors()));
-  g.rings(static_cast<std::uint32_t>(retina.rings_total()));
+  g.rings(static_cast<std::uint32_t>(retina.log_rings()));
   g.fovea_rings(static_cast<std::uint32_t>(retina.fovea_rings()));
   g.rho_min_px(static_cast<float>(retina.rho_min_px()));
   g.log_factor(static_cast<float>(retina.log_factor()));
@@ -82,7 +93,7 @@ class GreyMaps {
   /// Fills left() and right() from `s`; false for an unknown encoding. noexcept: no allocation
   /// once allocate() ran for the sample's geometry.
   bool read(const msg::LogPolarStereoImage& s) noexcept {
-    const int rings = static_cast<int>(s.geometry().rings());
+    const int rings = static_cast<int>(map_rings(s.geometry()));
     const int sectors = static_cast<int>(s.geometry().sectors());
     if (s.encoding() == msg::ENCODING_MONO8) {
       left_view_ = cv::Mat(rings, sectors, CV_32FC1, const_cast<float*>(s.left().data()));
