@@ -25,6 +25,7 @@ Filter::Filter(const logpolar::Retina& retina, const Config& c) : retina_(retina
   require_in("similarity_s0", c.similarity_s0, 0.0, 1e4, "[0, 10000]");
   require_in("decay_rings", c.decay_rings, 1e-3, 1e6, "[0.001, 1000000]");
   require_in("min_neighbours", c.min_neighbours, 0, 8, "[0, 8]");
+  require_in("min_orientation_ratio", c.min_orientation_ratio, 0.0, 100.0, "[0, 100]");
   if (c.profile != SimilarityProfile::linear && c.profile != SimilarityProfile::exponential) {
     std::ostringstream s;
     s << "zdf::Filter: parameter 'profile' = " << static_cast<int>(c.profile)
@@ -60,9 +61,12 @@ bool Filter::apply(const cv::Mat& left, const cv::Mat& right, cv::Mat& mask) noe
   const int rings = size.height;
   const int sectors = size.width;
   const float q = static_cast<float>(config_.quality_threshold);
+  const float ratio = static_cast<float>(config_.min_orientation_ratio);
   for (int r = 0; r < rings; ++r) {
     const float* gl = dx_left_.ptr<float>(r);
     const float* gr = dx_right_.ptr<float>(r);
+    const float* hl = dy_left_.ptr<float>(r);
+    const float* hr = dy_right_.ptr<float>(r);
     std::uint8_t* m = mask.ptr<std::uint8_t>(r);
     const float s = static_cast<float>(similarity_[r]);
     const bool open_ring = r == rings - 1;
@@ -70,7 +74,9 @@ bool Filter::apply(const cv::Mat& left, const cv::Mat& right, cv::Mat& mask) noe
       // eq. 4.2-4.3: quality in both eyes; eq. 4.4: similarity; eq. 4.6: both.
       const bool quality = std::abs(gl[c]) > q && std::abs(gr[c]) > q;
       const bool similar = std::abs(gl[c] - gr[c]) < s;
-      m[c] = (quality && similar && !open_ring) ? 255 : 0;
+      const bool oriented = std::abs(gl[c]) >= ratio * std::abs(hl[c]) &&
+                            std::abs(gr[c]) >= ratio * std::abs(hr[c]);
+      m[c] = (quality && similar && oriented && !open_ring) ? 255 : 0;
     }
   }
   if (config_.min_neighbours > 0) remove_isolated(mask);

@@ -29,6 +29,11 @@ struct Config {
   SimilarityProfile profile = SimilarityProfile::linear;
   /// Exponential profile's decay length, rings.
   double decay_rings = 40.0;
+  /// Orientation test (beyond the report): both eyes' |∂I/∂x| must be at least this times their
+  /// |∂I/∂y| (0 = off). A near-horizontal edge looks the same after any horizontal shift (the
+  /// aperture problem), so it passes eq. 4.4 at every disparity: on the sim head the building's
+  /// floor lines were marked as zero disparity 4 m behind the target.
+  double min_orientation_ratio = 0.0;
   /// Cleanup 1: drop mask cells with fewer than this many set 8-neighbours (0 = off). Sectors
   /// wrap around, rings do not.
   int min_neighbours = 0;

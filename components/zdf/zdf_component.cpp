@@ -43,6 +43,11 @@ class ZdfComponent : public Component {
         .unit("rings")
         .range(0.001, 1e6)
         .doc("decay length of the exponential profile");
+    d.param<double>("min_orientation_ratio")
+        .default_value(c.min_orientation_ratio)
+        .range(0, 100)
+        .doc("both eyes' |dI/dx| must reach this times |dI/dy| (0 = off): near-horizontal edges "
+             "match at any disparity");
     d.param<int>("min_neighbours")
         .default_value(c.min_neighbours)
         .unit("cells")
@@ -61,6 +66,7 @@ class ZdfComponent : public Component {
                           : SimilarityProfile::linear;
     config_.decay_rings = ctx.param<double>("decay_rings");
     config_.min_neighbours = ctx.param<int>("min_neighbours");
+    config_.min_orientation_ratio = ctx.param<double>("min_orientation_ratio");
     config_.close = ctx.param<bool>("close");
     // Checks the parameters now, on a default retina, so a bad value stops the graph from starting.
     const logpolar::Retina probe(64, 48);

@@ -95,6 +95,38 @@ TEST(Zdf, MarksAnEdgeSeenAtTheSamePlaceAndNotAShiftedOne) {
   EXPECT_LT(cv::countNonZero(mask), same / 10);
 }
 
+// A step edge through (x0, y0) at `slope` (dy/dx, image axes), mapped to log-polar.
+cv::Mat slanted_edge_map(const logpolar::Retina& retina, double x0, double y0, double slope) {
+  cv::Mat image(retina.height_px(), retina.width_px(), CV_8UC1, cv::Scalar(40));
+  for (int y = 0; y < image.rows; ++y)
+    for (int x = 0; x < image.cols; ++x)
+      if (y - y0 > slope * (x - x0)) image.at<std::uint8_t>(y, x) = 200;
+  cv::GaussianBlur(image, image, cv::Size(0, 0), 1.5);
+  cv::Mat map;
+  retina.map(image, map);
+  return map;
+}
+
+// A near-horizontal edge (1 in 4) shifted 8 px sideways is still the same edge, 2 px higher: it
+// passes quality and similarity (eq. 4.2-4.4) wherever it is, at any disparity. The orientation
+// test keeps only cells whose edge is closer to vertical than the ratio says.
+TEST(Zdf, TheOrientationTestDropsNearHorizontalEdgesThatMatchAtAnyDisparity) {
+  const logpolar::Retina retina(320, 240);
+  const cv::Mat left = slanted_edge_map(retina, 160, 130, 0.25);
+  const cv::Mat right = slanted_edge_map(retina, 152, 130, 0.25);
+  cv::Mat mask;
+  Filter plain(retina, Config{});
+  ASSERT_TRUE(plain.apply(left, right, mask));
+  EXPECT_GT(cv::countNonZero(mask), 20);
+  Filter oriented(retina, Config{.min_orientation_ratio = 1.0});
+  ASSERT_TRUE(oriented.apply(left, right, mask));
+  EXPECT_EQ(cv::countNonZero(mask), 0);
+  // A vertical edge seen at the same place keeps its marks.
+  const cv::Mat vertical = edge_map(retina, 170);
+  ASSERT_TRUE(oriented.apply(vertical, vertical, mask));
+  EXPECT_GT(cv::countNonZero(mask), 50);
+}
+
 TEST(Zdf, NeighbourCleanupDropsIsolatedCellsAndClosingFillsGaps) {
   const logpolar::Retina retina(160, 120);
   Config c;
