@@ -101,7 +101,7 @@ void BM_OpticalFlow(benchmark::State& state) {
 
 void BM_Centroid(benchmark::State& state) {
   const Frames& f = frames();
-  const centroid::Centroid c(f.retina, centroid::Config{});
+  centroid::Centroid c(f.retina, centroid::Config{});
   for (auto _ : state) {
     auto r = c.compute(f.mask);
     benchmark::DoNotOptimize(r);
@@ -130,7 +130,7 @@ void BM_VergenceTrackingFrame(benchmark::State& state) {
   zc.min_neighbours = 1;
   zdf::Filter filter(f.retina, zc);
   optical_flow::NormalFlow flow(f.retina, optical_flow::Config{});
-  const centroid::Centroid centroid(f.retina, centroid::Config{});
+  centroid::Centroid centroid(f.retina, centroid::Config{});
   tracker::Tracker track(tracker::Config{});
   vergence::Controller verge(vergence::Config{});
   cv::Mat mask, previous_mask = f.mask.clone();
@@ -179,7 +179,7 @@ void BM_WholeGraphFrame(benchmark::State& state) {
   zc.min_neighbours = 1;
   zdf::Filter filter(retina, zc);
   optical_flow::NormalFlow flow(retina, optical_flow::Config{});
-  const centroid::Centroid centroid(retina, centroid::Config{});
+  centroid::Centroid centroid(retina, centroid::Config{});
   lowpass::LowPass lp_x(0.03), lp_y(0.03);
   tracker::Tracker track(tracker::Config{});
   vergence::Controller verge(vergence::Config{});

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <sstream>
 #include <stdexcept>
+#include <string>
 
 namespace fovea::centroid {
 namespace {
@@ -25,17 +26,110 @@ Centroid::Centroid(const logpolar::Retina& retina, const Config& c)
   require_in("half_confidence_area_px", c.half_confidence_area_px, 1e-3, 1e9, "[0.001, 1e9]");
   const double cx = (retina.width_px() - 1) / 2.0;
   const double cy = (retina.height_px() - 1) / 2.0;
-  area_px_.resize(static_cast<std::size_t>(retina.cells()));
-  offset_px_.resize(static_cast<std::size_t>(retina.cells()));
+  require_in("cluster_dilation_cells", c.cluster_dilation_cells, 0, 64, "[0, 64]");
+  require_in("extent_trim_cells", c.extent_trim_cells, 0, 1000, "[0, 1000]");
+  if (c.estimate != Estimate::area_weighted && c.estimate != Estimate::extent) {
+    throw std::invalid_argument("centroid::Centroid: parameter 'estimate' = " +
+                                std::to_string(static_cast<int>(c.estimate)) +
+                                " is not valid; valid values: area_weighted, extent");
+  }
+  const auto cells = static_cast<std::size_t>(retina.cells());
+  area_px_.resize(cells);
+  offset_px_.resize(cells);
+  std::vector<double> x0(cells, 1e300), x1(cells, -1e300), y0(cells, 1e300), y1(cells, -1e300);
+  for (int y = 0; y < retina.height_px(); ++y) {
+    for (int x = 0; x < retina.width_px(); ++x) {
+      const int cell = retina.cell_of_pixel(x, y);
+      x0[cell] = std::min(x0[cell], x - 0.5 - cx);
+      x1[cell] = std::max(x1[cell], x + 0.5 - cx);
+      y0[cell] = std::min(y0[cell], y - 0.5 - cy);
+      y1[cell] = std::max(y1[cell], y + 0.5 - cy);
+    }
+  }
+  bounds_px_.resize(cells);
   for (int cell = 0; cell < retina.cells(); ++cell) {
     area_px_[cell] = retina.is_open(cell) ? 0.0 : retina.pixel_count(cell);
     offset_px_[cell] = retina.cell_centre_px(cell) - cv::Point2d(cx, cy);
+    if (x0[cell] > x1[cell]) {  // a cell without pixels: its centre
+      x0[cell] = x1[cell] = offset_px_[cell].x;
+      y0[cell] = y1[cell] = offset_px_[cell].y;
+    }
+    bounds_px_[cell] = cv::Rect2d(x0[cell], y0[cell], x1[cell] - x0[cell], y1[cell] - y0[cell]);
   }
+  grown_.create(map_size_, CV_8UC1);
+  scratch_.create(map_size_, CV_8UC1);
+  label_.resize(cells);
+  stack_.resize(cells);
+  cluster_area_.resize(cells);
+  for (auto* v : {&low_x_, &high_x_, &low_y_, &high_y_}) v->resize(cells);
 }
 
-Result Centroid::compute(const cv::Mat& mask) const noexcept {
+int Centroid::largest_cluster(const cv::Mat& mask) noexcept {
+  const int rings = mask.rows;
+  const int sectors = mask.cols;
+  // Grow the marks by 3 x 3 steps in log-polar (sectors wrap, rings clamp): a gap of d cells is a
+  // Cartesian gap that grows with the eccentricity, as the cells do.
+  mask.copyTo(grown_);
+  for (int step = 0; step < config_.cluster_dilation_cells; ++step) {
+    for (int r = 0; r < rings; ++r) {
+      std::uint8_t* o = scratch_.ptr<std::uint8_t>(r);
+      for (int c = 0; c < sectors; ++c) {
+        bool any = false;
+        for (int dr = -1; dr <= 1 && !any; ++dr) {
+          const int rr = std::clamp(r + dr, 0, rings - 1);
+          const std::uint8_t* row = grown_.ptr<std::uint8_t>(rr);
+          any = row[(c + sectors - 1) % sectors] || row[c] || row[(c + 1) % sectors];
+        }
+        o[c] = any ? 255 : 0;
+      }
+    }
+    cv::swap(grown_, scratch_);
+  }
+  // Connected clusters of the grown mask (8-connected, sectors wrap, the innermost ring's cells
+  // all touch the centre); each scored by the marked area of the original mask.
+  const int cells = rings * sectors;
+  std::fill(label_.begin(), label_.begin() + cells, -1);
+  int clusters = 0;
+  const std::uint8_t* g = grown_.ptr<std::uint8_t>();
+  for (int start = 0; start < cells; ++start) {
+    if (!g[start] || label_[start] >= 0) continue;
+    int top = 0;
+    stack_[top++] = start;
+    label_[start] = clusters;
+    double area = 0.0;
+    while (top > 0) {
+      const int cell = stack_[--top];
+      if (mask.data[cell]) area += area_px_[cell];
+      const int r = cell / sectors, c = cell % sectors;
+      const auto visit = [&](int other) {
+        if (g[other] && label_[other] < 0) {
+          label_[other] = clusters;
+          stack_[top++] = other;
+        }
+      };
+      for (int dr = -1; dr <= 1; ++dr) {
+        const int rr = r + dr;
+        if (rr < 0 || rr >= rings) continue;
+        for (int dc = -1; dc <= 1; ++dc) visit(rr * sectors + (c + dc + sectors) % sectors);
+      }
+      if (r == 0) {
+        for (int cc = 0; cc < sectors; ++cc) visit(cc);
+      }
+    }
+    cluster_area_[clusters++] = area;
+  }
+  int best = -1;
+  for (int i = 0; i < clusters; ++i) {
+    if (best < 0 || cluster_area_[i] > cluster_area_[best]) best = i;
+  }
+  return best;
+}
+
+Result Centroid::compute(const cv::Mat& mask) noexcept {
   Result r;
-  if (mask.type() != CV_8UC1 || mask.size() != map_size_) return r;
+  if (mask.type() != CV_8UC1 || mask.size() != map_size_ || !mask.isContinuous()) return r;
+  const bool clustered = config_.cluster_dilation_cells > 0;
+  const int chosen = clustered ? largest_cluster(mask) : -1;
   double sum_w = 0.0, sum_x = 0.0, sum_y = 0.0, sum_xx = 0.0;
   int cells = 0;
   for (int ring = 0; ring < mask.rows; ++ring) {
@@ -44,12 +138,17 @@ Result Centroid::compute(const cv::Mat& mask) const noexcept {
       if (!m[s]) continue;
       const int cell = ring * mask.cols + s;
       const double w = area_px_[cell];
-      if (w <= 0.0) continue;
+      if (w <= 0.0 || (clustered && label_[cell] != chosen)) continue;
       const cv::Point2d p = offset_px_[cell];
       sum_w += w;
       sum_x += w * p.x;
       sum_y += w * p.y;
       sum_xx += w * (p.x * p.x + p.y * p.y);
+      const cv::Rect2d& b = bounds_px_[cell];
+      low_x_[cells] = b.x;
+      high_x_[cells] = b.x + b.width;
+      low_y_[cells] = b.y;
+      high_y_[cells] = b.y + b.height;
       ++cells;
     }
   }
@@ -62,6 +161,20 @@ Result Centroid::compute(const cv::Mat& mask) const noexcept {
   r.spread_px = std::sqrt(std::max(0.0, sum_xx / sum_w - r.x_px * r.x_px - r.y_px * r.y_px));
   r.confidence = sum_w / (sum_w + config_.half_confidence_area_px);
   r.valid = true;
+  if (config_.estimate == Estimate::extent) {
+    // The k-th outermost bound on each side: k = extent_trim_cells, fewer for small clusters.
+    const int k = std::min(config_.extent_trim_cells, (cells - 1) / 2);
+    const auto low = [&](std::vector<double>& v) {
+      std::nth_element(v.begin(), v.begin() + k, v.begin() + cells);
+      return v[k];
+    };
+    const auto high = [&](std::vector<double>& v) {
+      std::nth_element(v.begin(), v.begin() + (cells - 1 - k), v.begin() + cells);
+      return v[cells - 1 - k];
+    };
+    r.x_px = 0.5 * (low(low_x_) + high(high_x_));
+    r.y_px = 0.5 * (low(low_y_) + high(high_y_));
+  }
   return r;
 }
 

@@ -8,7 +8,23 @@
 
 namespace fovea::centroid {
 
+/// Where in the chosen marks the target is.
+enum class Estimate {
+  /// Centroid of the marked cells, each weighted by its pixel area (the report's centroid).
+  area_weighted,
+  /// Centre of the marks' bounding box in image px, each side the `extent_trim_cells`-th outermost
+  /// cell bound: the target's extent, not where its texture happens to have vertical edges.
+  extent,
+};
+
 struct Config {
+  Estimate estimate = Estimate::area_weighted;
+  /// Marked cells closer than this many cells (log-polar 3 x 3 steps, sectors wrapping, the
+  /// innermost ring one disk) form one cluster and only the cluster with the largest marked area
+  /// counts (0 = every mark counts). Background matches away from the target drop out.
+  int cluster_dilation_cells = 0;
+  /// Extent: cells left out at each side (outliers at the target's border), cells.
+  int extent_trim_cells = 3;
   /// Below this marked area the result is not valid (confidence 0), px.
   double min_area_px = 30.0;
   /// Marked area at which the confidence is 1/2, px: confidence = A / (A +
@@ -38,15 +54,25 @@ class Centroid {
 
   /// `mask`: CV_8UC1, retina.map_size(), non-zero = marked. The open outermost ring is ignored.
   /// A mask of another size or type gives an invalid result.
-  Result compute(const cv::Mat& mask) const noexcept;
+  /// No allocation (the buffers are sized at construction).
+  Result compute(const cv::Mat& mask) noexcept;
 
   const Config& config() const noexcept { return config_; }
 
  private:
+  // Labels the clusters of `mask` (cluster_dilation_cells > 0) into label_; returns the label of
+  // the one with the largest marked area, -1 if none.
+  int largest_cluster(const cv::Mat& mask) noexcept;
+
   Config config_;
   cv::Size map_size_;
   std::vector<double> area_px_;         // per cell, 0 for the open ring and empty cells
   std::vector<cv::Point2d> offset_px_;  // cell centre relative to the image centre
+  std::vector<cv::Rect2d> bounds_px_;   // cell's pixel extent relative to the image centre
+  cv::Mat grown_, scratch_;             // dilated mask
+  std::vector<int> label_, stack_;
+  std::vector<double> cluster_area_;
+  std::vector<double> low_x_, high_x_, low_y_, high_y_;  // extent: cell bounds of the marks
 };
 
 }  // namespace fovea::centroid

@@ -23,6 +23,20 @@ class CentroidComponent : public Component {
         "target",
         "centroid (px from the image centre, x right, y down), azimuth and "
         "elevation (deg), area, confidence; velocity fields 0");
+    d.param<std::string>("estimate")
+        .default_value("area_weighted")
+        .choices({"area_weighted", "extent"})
+        .doc("area_weighted: the marks' centroid; extent: the centre of their trimmed bounding box");
+    d.param<int>("cluster_dilation_cells")
+        .default_value(c.cluster_dilation_cells)
+        .unit("cells")
+        .range(0, 64)
+        .doc("marks this close form one cluster; only the largest counts (0 = all marks)");
+    d.param<int>("extent_trim_cells")
+        .default_value(c.extent_trim_cells)
+        .unit("cells")
+        .range(0, 1000)
+        .doc("extent: outermost cells left out at each side");
     d.param<double>("min_area_px")
         .default_value(c.min_area_px)
         .unit("px")
@@ -44,6 +58,10 @@ class CentroidComponent : public Component {
     ctx_ = &ctx;
     in_ = ctx.input<msg::LogPolarMask>("mask");
     out_ = ctx.output<msg::TargetEstimate>("target");
+    config_.estimate =
+        ctx.param<std::string>("estimate") == "extent" ? Estimate::extent : Estimate::area_weighted;
+    config_.cluster_dilation_cells = ctx.param<int>("cluster_dilation_cells");
+    config_.extent_trim_cells = ctx.param<int>("extent_trim_cells");
     config_.min_area_px = ctx.param<double>("min_area_px");
     config_.half_confidence_area_px = ctx.param<double>("half_confidence_area_px");
     focal_length_px_ = ctx.param<double>("focal_length_px");

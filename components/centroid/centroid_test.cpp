@@ -43,7 +43,7 @@ TEST(CentroidConfig, RejectsOutOfRangeParametersByName) {
 
 TEST(Centroid, FindsADiskAnywhereWithItsArea) {
   const logpolar::Retina retina(640, 480);
-  const Centroid centroid(retina, Config{});
+  Centroid centroid(retina, Config{});
   for (const cv::Point c : {cv::Point(320, 240), cv::Point(420, 200), cv::Point(250, 330)}) {
     const int radius = 40;
     const Result r = centroid.compute(disk_mask(retina, c, radius));
@@ -63,7 +63,7 @@ TEST(Centroid, WeighsCellsByTheirArea) {
   // A foveal blob and a peripheral blob of equal pixel area: the centroid is halfway between
   // them even though the foveal blob has many more (smaller) cells.
   const logpolar::Retina retina(640, 480);
-  const Centroid centroid(retina, Config{});
+  Centroid centroid(retina, Config{});
   cv::Mat a = disk_mask(retina, {320, 240}, 15);
   cv::Mat b = disk_mask(retina, {520, 240}, 15);
   const Result ra = centroid.compute(a);
@@ -78,7 +78,7 @@ TEST(Centroid, WeighsCellsByTheirArea) {
 
 TEST(Centroid, SmallEmptyOrBadMasksAreNotValid) {
   const logpolar::Retina retina(320, 240);
-  const Centroid centroid(retina, Config{.min_area_px = 100.0});
+  Centroid centroid(retina, Config{.min_area_px = 100.0});
   const Result empty = centroid.compute(cv::Mat::zeros(retina.map_size(), CV_8UC1));
   EXPECT_FALSE(empty.valid);
   EXPECT_EQ(empty.confidence, 0.0);
@@ -93,9 +93,56 @@ TEST(Centroid, SmallEmptyOrBadMasksAreNotValid) {
   EXPECT_EQ(centroid.compute(outer).area_px, 0.0);
 }
 
+// The ZDF marks a target where it has vertical edges and where cells are small enough to keep its
+// texture: densely in some parts, sparsely in others. Here a disk of radius 70 px centred 30 px
+// right of the fovea, marked fully in its upper half and in one cell of four in its lower half,
+// plus a background match far away. The area-weighted centroid goes where the marks are; the
+// extent of the largest cluster is the disk's.
+TEST(Centroid, TheExtentOfTheLargestClusterIsTheTargetNotWhereItsMarksAreDense) {
+  const logpolar::Retina retina(640, 480);
+  cv::Mat mask = disk_mask(retina, {350, 240}, 70);
+  for (int cell = 0; cell < retina.cells(); ++cell) {
+    if (retina.cell_centre_px(cell).y > 240 && cell % 4 != 0) mask.data[cell] = 0;
+  }
+  const cv::Mat far = disk_mask(retina, {150, 110}, 14);
+  mask |= far;
+  Centroid weighted(retina, Config{});
+  Centroid extent(retina, Config{.estimate = Estimate::extent, .cluster_dilation_cells = 3,
+                                  .extent_trim_cells = 2});
+  const Result w = weighted.compute(mask);
+  const Result e = extent.compute(mask);
+  ASSERT_TRUE(w.valid && e.valid);
+  std::printf("area-weighted (%.1f, %.1f) px, extent (%.1f, %.1f) px, disk (30.5, 0.5)\n", w.x_px,
+              w.y_px, e.x_px, e.y_px);
+  EXPECT_LT(w.y_px, -10.0);  // pulled up to the dense half (and the far blob)
+  EXPECT_NEAR(e.x_px, 30.5, 3.0);
+  EXPECT_NEAR(e.y_px, 0.5, 3.0);
+  // The far match is its own cluster and does not count.
+  const Result only_far = extent.compute(far);
+  EXPECT_LT(e.area_px, w.area_px - 0.5 * only_far.area_px);
+}
+
+TEST(CentroidConfig, RejectsBadClusterAndExtentParameters) {
+  const logpolar::Retina retina(160, 120);
+  EXPECT_THROW(Centroid(retina, Config{.cluster_dilation_cells = -1}), std::invalid_argument);
+  EXPECT_THROW(Centroid(retina, Config{.extent_trim_cells = -1}), std::invalid_argument);
+  EXPECT_THROW(Centroid(retina, Config{.estimate = static_cast<Estimate>(7)}),
+               std::invalid_argument);
+}
+
+TEST(Centroid, ClustersAndExtentDoNotAllocate) {
+  const logpolar::Retina retina(320, 240);
+  Centroid centroid(retina, Config{.estimate = Estimate::extent, .cluster_dilation_cells = 3});
+  const cv::Mat mask = disk_mask(retina, {170, 110}, 30) | disk_mask(retina, {40, 40}, 8);
+  const long before = fovea::test::allocation_count();
+  const Result r = centroid.compute(mask);
+  EXPECT_EQ(fovea::test::allocation_count() - before, 0);
+  EXPECT_TRUE(r.valid);
+}
+
 TEST(Centroid, ComputeDoesNotAllocate) {
   const logpolar::Retina retina(320, 240);
-  const Centroid centroid(retina, Config{});
+  Centroid centroid(retina, Config{});
   const cv::Mat mask = disk_mask(retina, {170, 110}, 20);
   const long before = fovea::test::allocation_count();
   const Result r = centroid.compute(mask);
@@ -111,7 +158,7 @@ TEST(Centroid, OfTheZdfMaskFollowsTheTargetOnTheSimulatedHead) {
   config.scenario_path = std::string(FOVEA_SOURCE_DIR) + "/hal/sim/scenarios/static.xml";
   const logpolar::Retina retina(640, 480);
   zdf::Filter zdf(retina, zdf::Config{.min_neighbours = 1});
-  const Centroid centroid(retina, Config{});
+  Centroid centroid(retina, Config{});
   for (const auto& [pan_offset_deg, tilt_offset_deg] :
        {std::pair{0.0, 0.0}, std::pair{4.0, 0.0}, std::pair{-3.0, 2.0}}) {
     hal::sim::SimHead head(config);
