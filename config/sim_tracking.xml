@@ -56,7 +56,12 @@
       <input port="joint_state" topic="fovea/head/joint_state"/>
       <output port="command" topic="fovea/head/joint_command"/>
     </component>
+    <!-- Lower Q and a larger s0 mark more of the target; the orientation test drops the
+         near-horizontal background edges that match at any disparity (zdf README). -->
     <component name="zdf" plugin="zdf">
+      <param name="quality_threshold" value="2"/>
+      <param name="similarity_s0" value="4"/>
+      <param name="min_orientation_ratio" value="1"/>
       <input port="logpolar" topic="fovea/vision/logpolar"/>
       <output port="mask" topic="fovea/vision/zdf_mask"/>
     </component>
@@ -65,7 +70,12 @@
       <input port="mask" topic="fovea/vision/zdf_mask"/>
       <output port="velocity" topic="fovea/vision/target_velocity"/>
     </component>
+    <!-- The extent of the largest cluster of marks, not their centroid: the marks are dense
+         where the texture has vertical edges and under the fovea (centroid README). -->
     <component name="centroid" plugin="centroid">
+      <param name="estimate" value="extent"/>
+      <param name="cluster_dilation_cells" value="3"/>
+      <param name="extent_trim_cells" value="6"/>
       <input port="mask" topic="fovea/vision/zdf_mask"/>
       <output port="target" topic="fovea/vision/target_raw"/>
     </component>

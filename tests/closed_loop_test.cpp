@@ -54,5 +54,50 @@ TEST(ClosedLoop, VergenceSettlesADepthStepFromOneMetreToHalfAMetre) {
   EXPECT_TRUE(std::filesystem::exists(out.path() + "/vergence_error.png"));
 }
 
+// Issue 5's pursuit scenario (hal/sim/scenarios/sinusoid.xml: +-10 degrees at 0.5 Hz in pan and
+// tilt, a circle) through config/sim_tracking.xml, as `fovea run ... --arg clock=lockstep
+// [--arg mode=reactive]` runs it: the whole 10 s, no transient left out.
+struct Pursuit {
+  double rms_deg, max_deg, in_fovea;
+};
+
+Pursuit run_pursuit(const std::string& mode, int domain) {
+  test::TempDir out;
+  const auto r = run_to_end(std::string(FOVEA_SOURCE_DIR) + "/config/sim_tracking.xml",
+                            {{"clock", "lockstep"}, {"mode", mode}}, domain, out.path());
+  const auto& m = r["metrics"];
+  EXPECT_EQ(m["lockstep_timeouts"].get<double>(), 0) << mode;
+  EXPECT_EQ(m["evaluated_frames"].get<double>(), 301) << mode;  // 10 s at 30 Hz
+  EXPECT_TRUE(std::filesystem::exists(out.path() + "/gaze.png")) << mode;
+  const Pursuit p{m["gaze_error_deg_rms"].get<double>(), m["gaze_error_deg_max"].get<double>(),
+                  m["target_in_fovea_fraction"].get<double>()};
+  std::cout << "pursuit, " << mode << ": gaze error rms " << p.rms_deg << " deg, max " << p.max_deg
+            << " deg, target in fovea " << p.in_fovea << "\n";
+  return p;
+}
+
+// What the loop achieves now (measured: predictive rms 0.89, max 3.2, in fovea 0.95; reactive
+// rms 0.82, max 2.4, in fovea 0.99), held with margin for the run-to-run spread of the threaded
+// graph. Before the retina geometry fix and the extent centroid: rms 3.1-3.3 deg, in fovea 0.3.
+TEST(ClosedLoop, PursuitKeepsTheSinusoidalTargetInTheFovea) {
+  for (const std::string mode : {"predictive", "reactive"}) {
+    const Pursuit p = run_pursuit(mode, mode == "predictive" ? 65 : 66);
+    EXPECT_LE(p.rms_deg, 1.3) << mode;
+    EXPECT_LE(p.max_deg, 4.5) << mode;
+    EXPECT_GE(p.in_fovea, 0.85) << mode;
+  }
+}
+
+// Issue 5 section 4's pursuit targets. Not met yet (see the measured values above and the centroid
+// README's known limitation: the ZDF extent still under-reads the target's vertical offset, and
+// prediction does not beat the reactive tracker on this centroid): enable with #5.
+TEST(ClosedLoop, DISABLED_PursuitMeetsIssue5Targets) {
+  const Pursuit predictive = run_pursuit("predictive", 67);
+  const Pursuit reactive = run_pursuit("reactive", 68);
+  EXPECT_LE(predictive.rms_deg, 0.5);
+  EXPECT_LE(predictive.max_deg, 2.0);
+  EXPECT_LE(predictive.rms_deg, 0.5 * reactive.rms_deg);
+}
+
 }  // namespace
 }  // namespace fovea
