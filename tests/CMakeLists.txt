@@ -16,6 +16,10 @@ fovea_add_plugin(test_disparity_sink SOURCES plugins/test_disparity_sink.cpp)
 fovea_add_plugin(test_logpolar_head SOURCES plugins/test_logpolar_head.cpp
   LIBS fovea_hal_sim_core fovea_logpolar_core)
 target_include_directories(test_logpolar_head PRIVATE ${PROJECT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/components)
+# Tracking diagnosis: estimates next to the truth in image coordinates (evaluation only).
+fovea_add_plugin(test_tracking_probe SOURCES plugins/test_tracking_probe.cpp
+  LIBS fovea_hal_sim_core fovea_logpolar_core)
+target_include_directories(test_tracking_probe PRIVATE ${PROJECT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/components)
 
 # Libraries the loader must refuse, kept out of the plug-in folder.
 set(bad_dir ${CMAKE_BINARY_DIR}/lib/fovea/bad-plugins)
