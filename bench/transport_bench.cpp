@@ -78,7 +78,11 @@ struct Raw {
   }
   fdds::DataWriter* writer() {
     fdds::DataWriterQos q = publisher->get_default_datawriter_qos();
-    q.reliability().kind = fdds::BEST_EFFORT_RELIABILITY_QOS;  // as fovea streams on the system clock
+    q.reliability().kind = fdds::RELIABLE_RELIABILITY_QOS;
+    // As fovea's writers (runtime/src/dds.cpp, reliable_without_chatter).
+    q.reliable_writer_qos().disable_heartbeat_piggyback = true;
+    q.reliable_writer_qos().disable_positive_acks.enabled = true;
+    q.reliable_writer_qos().times.heartbeatPeriod = eprosima::fastrtps::Duration_t(0, 100'000'000);
     q.history().kind = fdds::KEEP_LAST_HISTORY_QOS;
     q.history().depth = 4;
     q.resource_limits().max_samples = 4;
@@ -90,7 +94,7 @@ struct Raw {
   }
   fdds::DataReader* reader(fdds::DataReaderListener* listener) {
     fdds::DataReaderQos q = subscriber->get_default_datareader_qos();
-    q.reliability().kind = fdds::BEST_EFFORT_RELIABILITY_QOS;  // as fovea streams on the system clock
+    q.reliability().kind = fdds::BEST_EFFORT_RELIABILITY_QOS;
     q.history().kind = fdds::KEEP_LAST_HISTORY_QOS;
     q.history().depth = 4;
     q.resource_limits().max_samples = 4;

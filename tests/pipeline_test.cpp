@@ -169,6 +169,38 @@ TEST_F(Pipeline, ASlowReaderNeverSeesAnOverwrittenSample) {
   EXPECT_EQ(report["components"]["sink"]["steps_on_dds_thread"].get<int>(), 0);
 }
 
+// Readers of a graph on the system clock are best effort, of a graph on a simulator's clock
+// reliable (lockstep needs every sample); writers always offer reliability, so a reliable reader,
+// here the lockstep graph's (a DDS tool's would be the same), matches them and gets the images.
+TEST_F(Pipeline, WritersOfferReliabilitySoAReliableReaderMatches) {
+  GraphSpec camera_graph;
+  auto camera = resolve(test::graphs_dir() + "/pipeline.xml", {{"fps", "100"}}, camera_graph);
+  test::TempDir dir;
+  const std::string file = dir.write("lockstep_sink.xml", R"(<graph name="lockstep_sink">
+  <clock source="topic" topic="fovea/t/clock"/>
+  <process name="p">
+    <component name="sink" plugin="test_image_sink">
+      <input port="stereo" topic="fovea/test/stereo" external="true"/>
+    </component>
+  </process>
+</graph>
+)");
+  GraphSpec sink_graph;
+  auto sink = resolve(file, {}, sink_graph);
+  GraphRunner sink_runner(sink_graph, sink, "", options(50, dir.path()));
+  GraphRunner camera_runner(camera_graph, camera, "cam", options(50, dir.path()));
+  sink_runner.start();
+  camera_runner.start();
+  for (int i = 0; i < 100 && sink_runner.report()["metrics"].value("sink_frames", 0.0) < 20; ++i) {
+    std::this_thread::sleep_for(50ms);
+  }
+  camera_runner.stop();
+  sink_runner.stop();
+  const auto report = sink_runner.report();
+  EXPECT_GE(report["metrics"]["sink_frames"].get<double>(), 20) << report.dump(2);
+  EXPECT_EQ(report["metrics"]["sink_corrupt"].get<double>(), 0);
+}
+
 TEST_F(Pipeline, ProfilesSetTransportsAndQosAndStatusIsPublished) {
   test::TempDir dir;
   const std::string file = dir.write("g.xml", std::string(R"(<graph name="profiles">

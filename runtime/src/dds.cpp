@@ -66,7 +66,7 @@ class ReaderPort::Listener final : public fdds::DataReaderListener {
 };
 
 // ---------------------------------------------------------------------------------------------
-Session::Session(const SessionOptions& options) : reliable_streams_(options.reliable_streams) {
+Session::Session(const SessionOptions& options) : reliable_readers_(options.reliable_readers) {
   auto* factory = fdds::DomainParticipantFactory::get_instance();
   // Same-process readers take samples from the writer's data-sharing pool instead of a copy made
   // by intra-process delivery: no copy of an image between components of one process.
@@ -134,12 +134,11 @@ fdds::Topic* Session::topic(const std::string& name, const std::string& type_nam
   return t;
 }
 
-// fovea's defaults, the same for writers and readers but for the depth of large samples' history
-// (and the writer's extra pool slots). Status is always reliable: transient-local needs it.
+// fovea's defaults, the same for writers and readers but for the depth of large samples' history,
+// the writer's extra pool slots and how reliable each side is (writer_qos, reader_qos).
 template <class Qos>
-void apply_defaults(Qos& qos, bool status, bool large, int large_depth, bool reliable_streams) {
-  qos.reliability().kind =
-      status || reliable_streams ? fdds::RELIABLE_RELIABILITY_QOS : fdds::BEST_EFFORT_RELIABILITY_QOS;
+void apply_defaults(Qos& qos, bool status, bool large, int large_depth, bool reliable) {
+  qos.reliability().kind = reliable || status ? fdds::RELIABLE_RELIABILITY_QOS : fdds::BEST_EFFORT_RELIABILITY_QOS;
   qos.history().kind = fdds::KEEP_LAST_HISTORY_QOS;
   if (status) {
     // Monitors that join late still see every component's latest status.
@@ -156,6 +155,17 @@ void apply_defaults(Qos& qos, bool status, bool large, int large_depth, bool rel
   }
 }
 
+// Writers offer reliability, so that every reader matches (a reliable one of another vendor's tool
+// too), without the chatter a reliable reader does not need here: no heartbeat piggybacked on each
+// sample and no positive acknowledgements. A reliable reader still sends NACKs and gets repairs,
+// prompted by a heartbeat every 100 ms.
+void reliable_without_chatter(fdds::DataWriterQos& qos) {
+  auto& reliable = qos.reliable_writer_qos();
+  reliable.disable_heartbeat_piggyback = true;
+  reliable.disable_positive_acks.enabled = true;
+  reliable.times.heartbeatPeriod = eprosima::fastrtps::Duration_t(0, 100'000'000);
+}
+
 fdds::DataWriterQos Session::writer_qos(const std::string& type_name, const std::string& profile) {
   fdds::DataWriterQos qos = publisher_->get_default_datawriter_qos();
   if (!profile.empty()) {
@@ -165,8 +175,9 @@ fdds::DataWriterQos Session::writer_qos(const std::string& type_name, const std:
     return qos;
   }
   const bool large = type(type_name)->m_typeSize > kLargeSampleBytes;
-  apply_defaults(qos, is_status_type(type_name), large, kLargeWriterDepth, reliable_streams_);
+  apply_defaults(qos, is_status_type(type_name), large, kLargeWriterDepth, true);
   if (large) qos.resource_limits().extra_samples = kLargeWriterExtra;
+  if (!is_status_type(type_name)) reliable_without_chatter(qos);  // status: 1 Hz, the plain defaults
   return qos;
 }
 
@@ -179,7 +190,7 @@ fdds::DataReaderQos Session::reader_qos(const std::string& type_name, const std:
     return qos;
   }
   apply_defaults(qos, is_status_type(type_name), type(type_name)->m_typeSize > kLargeSampleBytes, kLargeReaderDepth,
-                 reliable_streams_);
+                 reliable_readers_);
   return qos;
 }
 

@@ -34,10 +34,11 @@ struct SessionOptions {
   std::string profiles_file;        ///< Fast DDS XML profiles; empty: none
   std::string participant_profile;  ///< empty: fovea's default participant QoS
   std::string participant_name = "fovea";
-  /// Reliable streams. A graph on the system clock streams best effort: a late sample is worth
-  /// less than the next, and reliability's heartbeats and acknowledgements cost every hop a wake-up
-  /// (bench/vision). A graph on a simulator's clock is lossless: lockstep waits for every answer.
-  bool reliable_streams = false;
+  /// Readers request reliability (writers always offer it). A graph on a simulator's clock needs
+  /// every sample, since lockstep waits for each answer; on the system clock a late sample is worth
+  /// less than the next one, and a best-effort reader spares each hop the reliability protocol's
+  /// thread wake-ups (bench/vision, bench/transport_bench).
+  bool reliable_readers = false;
 };
 
 class Session;
@@ -127,7 +128,7 @@ class Session {
 
  private:
   std::mutex mutex_;
-  bool reliable_streams_ = false;
+  bool reliable_readers_ = false;
   eprosima::fastdds::dds::DomainParticipant* participant_ = nullptr;
   eprosima::fastdds::dds::Publisher* publisher_ = nullptr;
   eprosima::fastdds::dds::Subscriber* subscriber_ = nullptr;

@@ -557,7 +557,7 @@ void GraphRunner::start() {
     so.profiles_file = m.graph.dds.profiles_file;
     so.participant_profile = m.graph.dds.participant_profile;
     so.participant_name = "fovea/" + m.graph.name + (m.process.empty() ? "" : "/" + m.process);
-    so.reliable_streams = m.graph.clock.source == "topic";
+    so.reliable_readers = m.graph.clock.source == "topic";
     m.session = std::make_unique<dds::Session>(so);
     if (m.graph.clock.source == "topic") {
       auto sim = std::make_unique<SimClock>();
