@@ -108,6 +108,20 @@ void BM_Centroid(benchmark::State& state) {
   }
 }
 
+// As config/sim_tracking.xml configures it: the extent of the largest cluster of marks.
+void BM_CentroidExtent(benchmark::State& state) {
+  const Frames& f = frames();
+  centroid::Config config;
+  config.estimate = centroid::Estimate::extent;
+  config.cluster_dilation_cells = 3;
+  config.extent_trim_cells = 6;
+  centroid::Centroid c(f.retina, config);
+  for (auto _ : state) {
+    auto r = c.compute(f.mask);
+    benchmark::DoNotOptimize(r);
+  }
+}
+
 void BM_Tracker(benchmark::State& state) {
   tracker::Tracker t(tracker::Config{});
   std::int64_t now = 0;
@@ -225,6 +239,7 @@ void BM_WholeGraphFrame(benchmark::State& state) {
 BENCHMARK(BM_Zdf)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_OpticalFlow)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_Centroid)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_CentroidExtent)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_Tracker)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_VergenceTrackingFrame)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_WholeGraphFrame)->Unit(benchmark::kMicrosecond);

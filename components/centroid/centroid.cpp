@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
+#include <cstring>
 #include <sstream>
 #include <stdexcept>
 #include <string>
@@ -16,6 +18,19 @@ void require_in(const char* name, double value, double lo, double hi, const char
       << range;
     throw std::invalid_argument(s.str());
   }
+}
+
+// out[i] |= in[i], eight bytes at a time (-O2 does not vectorise the byte loop).
+void or_into(std::uint8_t* out, const std::uint8_t* in, int n) noexcept {
+  int i = 0;
+  for (; i + 8 <= n; i += 8) {
+    std::uint64_t a, b;
+    std::memcpy(&a, out + i, 8);
+    std::memcpy(&b, in + i, 8);
+    a |= b;
+    std::memcpy(out + i, &a, 8);
+  }
+  for (; i < n; ++i) out[i] |= in[i];
 }
 
 }  // namespace
@@ -57,9 +72,12 @@ Centroid::Centroid(const logpolar::Retina& retina, const Config& c)
     bounds_px_[cell] = cv::Rect2d(x0[cell], y0[cell], x1[cell] - x0[cell], y1[cell] - y0[cell]);
   }
   grown_.create(map_size_, CV_8UC1);
+  wrapped_.resize(static_cast<std::size_t>(map_size_.width) +
+                  2 * static_cast<std::size_t>(c.cluster_dilation_cells));
   scratch_.create(map_size_, CV_8UC1);
   label_.resize(cells);
-  stack_.resize(cells);
+  runs_.resize(cells);
+  parent_.resize(cells);
   cluster_area_.resize(cells);
   for (auto* v : {&low_x_, &high_x_, &low_y_, &high_y_}) v->resize(cells);
 }
@@ -67,62 +85,98 @@ Centroid::Centroid(const logpolar::Retina& retina, const Config& c)
 int Centroid::largest_cluster(const cv::Mat& mask) noexcept {
   const int rings = mask.rows;
   const int sectors = mask.cols;
-  // Grow the marks by 3 x 3 steps in log-polar (sectors wrap, rings clamp): a gap of d cells is a
-  // Cartesian gap that grows with the eccentricity, as the cells do.
-  mask.copyTo(grown_);
-  for (int step = 0; step < config_.cluster_dilation_cells; ++step) {
-    for (int r = 0; r < rings; ++r) {
-      std::uint8_t* o = scratch_.ptr<std::uint8_t>(r);
-      for (int c = 0; c < sectors; ++c) {
-        bool any = false;
-        for (int dr = -1; dr <= 1 && !any; ++dr) {
-          const int rr = std::clamp(r + dr, 0, rings - 1);
-          const std::uint8_t* row = grown_.ptr<std::uint8_t>(rr);
-          any = row[(c + sectors - 1) % sectors] || row[c] || row[(c + 1) % sectors];
-        }
-        o[c] = any ? 255 : 0;
-      }
+  // Grow the marks by d = cluster_dilation_cells steps of 3 x 3 in log-polar (sectors wrap, rings
+  // clamp): one (2d + 1) square, done as a pass along the sectors and one across the rings. A gap
+  // of d cells is a Cartesian gap that grows with the eccentricity, as the cells do.
+  const int d = std::min(config_.cluster_dilation_cells, sectors);
+  for (int r = 0; r < rings; ++r) {
+    const std::uint8_t* in = mask.ptr<std::uint8_t>(r);
+    std::uint8_t* row = wrapped_.data();  // the ring with d sectors wrapped on each side
+    std::copy(in + sectors - d, in + sectors, row);
+    std::copy(in, in + sectors, row + d);
+    std::copy(in, in + d, row + d + sectors);
+    std::uint8_t* o = scratch_.ptr<std::uint8_t>(r);
+    std::copy(row, row + sectors, o);
+    for (int k = 1; k <= 2 * d; ++k) or_into(o, row + k, sectors);
+  }
+  for (int r = 0; r < rings; ++r) {
+    std::uint8_t* o = grown_.ptr<std::uint8_t>(r);
+    std::fill(o, o + sectors, std::uint8_t{0});
+    for (int rr = std::max(0, r - d); rr <= std::min(rings - 1, r + d); ++rr) {
+      or_into(o, scratch_.ptr<std::uint8_t>(rr), sectors);
     }
-    cv::swap(grown_, scratch_);
   }
   // Connected clusters of the grown mask (8-connected, sectors wrap, the innermost ring's cells
-  // all touch the centre); each scored by the marked area of the original mask.
-  const int cells = rings * sectors;
-  std::fill(label_.begin(), label_.begin() + cells, -1);
-  int clusters = 0;
-  const std::uint8_t* g = grown_.ptr<std::uint8_t>();
-  for (int start = 0; start < cells; ++start) {
-    if (!g[start] || label_[start] >= 0) continue;
-    int top = 0;
-    stack_[top++] = start;
-    label_[start] = clusters;
-    double area = 0.0;
-    while (top > 0) {
-      const int cell = stack_[--top];
-      if (mask.data[cell]) area += area_px_[cell];
-      const int r = cell / sectors, c = cell % sectors;
-      const auto visit = [&](int other) {
-        if (g[other] && label_[other] < 0) {
-          label_[other] = clusters;
-          stack_[top++] = other;
-        }
-      };
-      for (int dr = -1; dr <= 1; ++dr) {
-        const int rr = r + dr;
-        if (rr < 0 || rr >= rings) continue;
-        for (int dc = -1; dc <= 1; ++dc) visit(rr * sectors + (c + dc + sectors) % sectors);
+  // all touch the centre), found on runs of grown sectors: the runs of one ring join the runs of
+  // the previous ring they overlap or touch diagonally, through a union-find. Each cluster is
+  // scored by the marked area of the original mask.
+  int runs = 0, ring_first = 0;
+  for (int r = 0; r < rings; ++r) {
+    const std::uint8_t* g = grown_.ptr<std::uint8_t>(r);
+    const int first = runs;
+    for (int c = 0; c < sectors;) {
+      if (!g[c]) {
+        ++c;
+        continue;
       }
-      if (r == 0) {
-        for (int cc = 0; cc < sectors; ++cc) visit(cc);
+      const int c0 = c;
+      while (c < sectors && g[c]) ++c;
+      runs_[runs] = Run{r, c0, c - 1};
+      parent_[runs] = runs;
+      ++runs;
+    }
+    // The ring closes on itself: a run ending at the last sector touches one starting at 0.
+    if (runs - first >= 2 && runs_[first].c0 == 0 && runs_[runs - 1].c1 == sectors - 1) {
+      unite(first, runs - 1);
+    }
+    if (r == 0) {
+      for (int i = first + 1; i < runs; ++i) unite(first, i);
+    } else {
+      for (int a = ring_first; a < first; ++a) {
+        for (int b = first; b < runs; ++b) {
+          const Run& p = runs_[a];
+          const Run& q = runs_[b];
+          const bool overlap = p.c0 <= q.c1 + 1 && q.c0 <= p.c1 + 1;
+          const bool across_seam =
+              (p.c1 == sectors - 1 && q.c0 == 0) || (q.c1 == sectors - 1 && p.c0 == 0);
+          if (overlap || across_seam) unite(a, b);
+        }
       }
     }
-    cluster_area_[clusters++] = area;
+    ring_first = first;
+  }
+  std::fill(cluster_area_.begin(), cluster_area_.begin() + runs, 0.0);
+  for (int i = 0; i < runs; ++i) {
+    const int root = find(i);
+    const Run& run = runs_[i];
+    const int base = run.ring * sectors;
+    const std::uint8_t* m = mask.ptr<std::uint8_t>(run.ring);
+    double area = 0.0;
+    for (int c = run.c0; c <= run.c1; ++c) {
+      label_[base + c] = root;
+      if (m[c]) area += area_px_[base + c];
+    }
+    cluster_area_[root] += area;
   }
   int best = -1;
-  for (int i = 0; i < clusters; ++i) {
-    if (best < 0 || cluster_area_[i] > cluster_area_[best]) best = i;
+  for (int i = 0; i < runs; ++i) {
+    if (parent_[i] == i && (best < 0 || cluster_area_[i] > cluster_area_[best])) best = i;
   }
   return best;
+}
+
+int Centroid::find(int run) noexcept {
+  while (parent_[run] != run) {
+    parent_[run] = parent_[parent_[run]];
+    run = parent_[run];
+  }
+  return run;
+}
+
+void Centroid::unite(int a, int b) noexcept {
+  a = find(a);
+  b = find(b);
+  if (a != b) parent_[std::max(a, b)] = std::min(a, b);
 }
 
 Result Centroid::compute(const cv::Mat& mask) noexcept {

@@ -69,8 +69,17 @@ class Centroid {
   std::vector<double> area_px_;         // per cell, 0 for the open ring and empty cells
   std::vector<cv::Point2d> offset_px_;  // cell centre relative to the image centre
   std::vector<cv::Rect2d> bounds_px_;   // cell's pixel extent relative to the image centre
-  cv::Mat grown_, scratch_;             // dilated mask
-  std::vector<int> label_, stack_;
+  cv::Mat grown_, scratch_;             // dilated mask, and after the pass along the sectors
+  std::vector<std::uint8_t> wrapped_;   // one ring, sectors wrapped at both ends
+  // Runs of grown sectors in one ring, and the union-find over them.
+  struct Run {
+    int ring = 0, c0 = 0, c1 = 0;  // sectors c0..c1
+  };
+  int find(int run) noexcept;
+  void unite(int a, int b) noexcept;
+  std::vector<Run> runs_;
+  std::vector<int> parent_;
+  std::vector<int> label_;  // per cell of a run: its cluster's root run
   std::vector<double> cluster_area_;
   std::vector<double> low_x_, high_x_, low_y_, high_y_;  // extent: cell bounds of the marks
 };
