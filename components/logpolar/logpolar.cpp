@@ -2,8 +2,10 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <limits>
 #include <numbers>
+#include <span>
 #include <sstream>
 #include <stdexcept>
 #include <string>
@@ -16,6 +18,10 @@ namespace fovea::logpolar {
 namespace {
 
 constexpr double kTwoPi = 2.0 * std::numbers::pi;
+// The MONO8 window kernel (detail::Bundle): a 64-byte window of a row, 8 lanes of 8 px.
+constexpr int kWindowPx = 64;
+constexpr int kLanes = 8;
+constexpr int kLanePx = 8;
 
 template <typename T>
 std::string range_error(const char* name, T value, const char* range) {
@@ -101,12 +107,85 @@ __attribute__((target("ssse3"))) inline void sum_bgr_ssse3(const std::uint8_t* p
   out[1] = static_cast<std::uint32_t>(_mm_cvtsi128_si32(_mm_unpackhi_epi64(bg, bg)));
   out[2] = static_cast<std::uint32_t>(_mm_cvtsi128_si32(r));
 }
+
+// Slot k of a bundle as a copy of slot 0: unused slots write cell 0 again, with its value.
+detail::Bundle with_slot_repeated(detail::Bundle bundle, int k) {
+  bundle.cell[k] = bundle.cell[0];
+  bundle.inv_count[k] = bundle.inv_count[0];
+  bundle.lane_last[k] = bundle.lane_last[0];
+  bundle.lane_before[k] = bundle.lane_before[0];
+  return bundle;
+}
+
+// The MONO8 window kernel over the tables of detail::Bundle. Writes every cell of every bundle;
+// `lane_sums` holds 8 per bundle.
+__attribute__((target("avx512f,avx512bw,avx512vl,avx512vbmi"))) void map_mono_windows(
+    const std::uint8_t* image, std::span<const detail::WindowGroup> groups,
+    const detail::WindowRow* rows, const std::uint32_t* offsets,
+    std::span<const detail::Bundle> bundles, std::uint64_t* lane_sums, float* out) noexcept {
+  // Lane l's byte i reads window byte start[l] + i: start[l] spread over its lane, plus i.
+  alignas(64) std::uint8_t spread[64];
+  alignas(64) std::uint8_t offset[64];
+  for (int j = 0; j < 64; ++j) {
+    spread[j] = static_cast<std::uint8_t>(j / kLanePx);
+    offset[j] = static_cast<std::uint8_t>(j % kLanePx);
+  }
+  const __m512i spread_v = _mm512_load_si512(spread);
+  const __m512i offset_v = _mm512_load_si512(offset);
+  const __m512i zero = _mm512_setzero_si512();
+  std::uint64_t* slot = lane_sums;
+  for (const detail::WindowGroup& group : groups) {
+    for (std::int32_t b = 0; b < group.bundles; ++b, slot += kLanes) {
+      __m512i acc = zero;
+      for (std::int32_t r = 0; r < group.rows; ++r, ++rows, ++offsets) {
+        std::uint64_t starts;
+        std::memcpy(&starts, rows->start, sizeof starts);
+        const __m512i index = _mm512_add_epi8(
+            _mm512_shuffle_epi8(_mm512_set1_epi64(static_cast<long long>(starts)), spread_v),
+            offset_v);
+        const __m512i lanes =
+            _mm512_maskz_permutexvar_epi8(rows->mask, index, _mm512_loadu_si512(image + *offsets));
+        acc = _mm512_add_epi64(acc, _mm512_sad_epu8(lanes, zero));
+      }
+      _mm512_storeu_si512(slot, acc);
+    }
+  }
+  // Cell sums from the lane sums: with P the prefix sums of the lanes, a cell owning lanes
+  // f ... l has P[l] - P[f - 1]; lane index 8 picks 0.
+  const __m256i zero8 = _mm256_setzero_si256();
+  for (std::size_t b = 0; b < bundles.size(); ++b) {
+    const detail::Bundle& bundle = bundles[b];
+    // (maskz: GCC 12's plain _mm512_cvtepi64_epi32 trips -Wmaybe-uninitialized.)
+    __m256i prefix = _mm512_maskz_cvtepi64_epi32(0xFF, _mm512_loadu_si512(lane_sums + 8 * b));
+    prefix = _mm256_add_epi32(prefix, _mm256_alignr_epi32(prefix, zero8, 7));
+    prefix = _mm256_add_epi32(prefix, _mm256_alignr_epi32(prefix, zero8, 6));
+    prefix = _mm256_add_epi32(prefix, _mm256_alignr_epi32(prefix, zero8, 4));
+    const __m256i last =
+        _mm256_cvtepu8_epi32(_mm_loadl_epi64(reinterpret_cast<const __m128i*>(bundle.lane_last)));
+    const __m256i before =
+        _mm256_cvtepu8_epi32(_mm_loadl_epi64(reinterpret_cast<const __m128i*>(bundle.lane_before)));
+    const __m256i sum = _mm256_sub_epi32(_mm256_permutex2var_epi32(prefix, last, zero8),
+                                         _mm256_permutex2var_epi32(prefix, before, zero8));
+    const __m256 mean = _mm256_mul_ps(_mm256_cvtepu32_ps(sum), _mm256_loadu_ps(bundle.inv_count));
+    // Eight plain stores (a vscatterdps, which GCC makes of a loop, is slower on Zen 4).
+    const __m128 lo = _mm256_castps256_ps128(mean);
+    const __m128 hi = _mm256_extractf128_ps(mean, 1);
+    out[bundle.cell[0]] = _mm_cvtss_f32(lo);
+    out[bundle.cell[1]] = _mm_cvtss_f32(_mm_shuffle_ps(lo, lo, 1));
+    out[bundle.cell[2]] = _mm_cvtss_f32(_mm_shuffle_ps(lo, lo, 2));
+    out[bundle.cell[3]] = _mm_cvtss_f32(_mm_shuffle_ps(lo, lo, 3));
+    out[bundle.cell[4]] = _mm_cvtss_f32(hi);
+    out[bundle.cell[5]] = _mm_cvtss_f32(_mm_shuffle_ps(hi, hi, 1));
+    out[bundle.cell[6]] = _mm_cvtss_f32(_mm_shuffle_ps(hi, hi, 2));
+    out[bundle.cell[7]] = _mm_cvtss_f32(_mm_shuffle_ps(hi, hi, 3));
+  }
+}
 #endif
 
 }  // namespace
 
 Retina::Retina(int width_px, int height_px, const Geometry& geometry, double centre_x_px,
-               double centre_y_px)
+               double centre_y_px, bool use_simd)
     : width_px_(width_px),
       height_px_(height_px),
       sectors_(geometry.sectors),
@@ -152,7 +231,13 @@ Retina::Retina(int width_px, int height_px, const Geometry& geometry, double cen
   fovea_ring_width_px_ = rho_min_px_ / fovea_rings_;
   inv_log_k_ = 1.0 / std::log(log_factor_);
 #if defined(__x86_64__)
-  has_ssse3_ = __builtin_cpu_supports("ssse3");
+  has_ssse3_ = use_simd && __builtin_cpu_supports("ssse3");
+  // The window kernel reads whole 64-byte windows inside a row.
+  window_kernel_ = use_simd && width_px_ >= kWindowPx && __builtin_cpu_supports("avx512f") &&
+                   __builtin_cpu_supports("avx512bw") && __builtin_cpu_supports("avx512vl") &&
+                   __builtin_cpu_supports("avx512vbmi");
+#else
+  (void)use_simd;
 #endif
 
   const int n_cells = cells();
@@ -201,7 +286,232 @@ Retina::Retina(int width_px, int height_px, const Geometry& geometry, double cen
     const int xi = std::clamp(static_cast<int>(std::lround(x)), 0, width_px_ - 1);
     const int yi = std::clamp(static_cast<int>(std::lround(y)), 0, height_px_ - 1);
     empty_cells_.push_back(cell);
-    empty_source_.push_back(yi * width_px_ + xi);
+    empty_source_.push_back({xi, yi});
+  }
+  if (window_kernel_) build_window_kernel();
+}
+
+void Retina::build_window_kernel() {
+  const int n_cells = cells();
+  // The runs of each cell in row order.
+  struct CellRun {
+    int y, x, len;
+  };
+  std::vector<int> first(n_cells + 1, 0);
+  for (const Run& r : runs_) ++first[r.cell + 1];
+  for (int c = 0; c < n_cells; ++c) first[c + 1] += first[c];
+  std::vector<CellRun> cell_runs(runs_.size());
+  {
+    std::vector<int> next(first.begin(), first.end() - 1);
+    for (int y = 0; y < height_px_; ++y) {
+      int x = 0;
+      for (int r = row_first_run_[y]; r < row_first_run_[y + 1]; ++r) {
+        cell_runs[next[runs_[r].cell]++] = {y, x, runs_[r].end_x - x};
+        x = runs_[r].end_x;
+      }
+    }
+  }
+  // Lanes a cell needs: its pieces of at most 8 px in its busiest row. A cell whose runs in one
+  // row span more than a window, or that needs more than 8 lanes, is wide: it gets a bundle of
+  // its own, with as many window rows per image row as its runs need.
+  constexpr int kWide = kLanes + 1;
+  std::vector<int> lanes(n_cells, 0);
+  std::vector<int> cell_rows(n_cells, 0);
+  for (int c = 0; c < n_cells; ++c) {
+    for (int i = first[c]; i < first[c + 1];) {
+      const int y = cell_runs[i].y;
+      ++cell_rows[c];
+      const int x0 = cell_runs[i].x;
+      int pieces = 0;
+      int x1 = x0;
+      for (; i < first[c + 1] && cell_runs[i].y == y; ++i) {
+        pieces += (cell_runs[i].len + kLanePx - 1) / kLanePx;
+        x1 = cell_runs[i].x + cell_runs[i].len;
+      }
+      lanes[c] = std::max(lanes[c], x1 - x0 > kWindowPx || pieces > kLanes ? kWide : pieces);
+    }
+  }
+
+  // The open bundle's extent per row, to check that a cell still fits in one window a row.
+  std::vector<int> row_lo(height_px_, std::numeric_limits<int>::max());
+  std::vector<int> row_hi(height_px_, std::numeric_limits<int>::min());
+  const auto fits = [&](int c) {
+    for (int i = first[c]; i < first[c + 1]; ++i) {
+      const CellRun& r = cell_runs[i];
+      if (std::max(row_hi[r.y], r.x + r.len) - std::min(row_lo[r.y], r.x) > kWindowPx) {
+        return false;
+      }
+    }
+    return true;
+  };
+  const auto uncovered_rows = [&](int c) {
+    int count = 0;
+    for (int i = first[c]; i < first[c + 1]; ++i) {
+      const int y = cell_runs[i].y;
+      if ((i == first[c] || cell_runs[i - 1].y != y) &&
+          row_hi[y] == std::numeric_limits<int>::min()) {
+        ++count;
+      }
+    }
+    return count;
+  };
+  // Seed order: above and below the centre, cells side by side in a row are the sectors of one
+  // ring; left and right of it, the rings of one sector.
+  std::vector<int> seeds;
+  const auto row_wise = [&](int sector) {
+    const double theta = (sector + 0.5) * kTwoPi / sectors_;
+    return std::abs(std::sin(theta)) >= std::abs(std::cos(theta));
+  };
+  for (int ring = 0; ring < rings_total(); ++ring) {
+    for (int sector = 0; sector < sectors_; ++sector) {
+      if (row_wise(sector)) seeds.push_back(ring * sectors_ + sector);
+    }
+  }
+  for (int sector = 0; sector < sectors_; ++sector) {
+    if (row_wise(sector)) continue;
+    for (int ring = 0; ring < rings_total(); ++ring) seeds.push_back(ring * sectors_ + sector);
+  }
+
+  struct Piece {
+    int lane, x, len;
+  };
+  std::vector<std::vector<Piece>> row_pieces(height_px_);
+  std::vector<detail::Bundle> bundles;
+  std::vector<std::vector<detail::WindowRow>> bundle_rows;
+  std::vector<std::vector<std::uint32_t>> bundle_offsets;
+  const auto add_window = [&](int y, const Piece* pieces, std::size_t n) {
+    // The window starts at the first piece, moved left if it would leave the row.
+    int x0 = width_px_;
+    for (std::size_t k = 0; k < n; ++k) x0 = std::min(x0, pieces[k].x);
+    x0 = std::min(x0, width_px_ - kWindowPx);
+    detail::WindowRow window{};
+    for (std::size_t k = 0; k < n; ++k) {
+      const Piece& p = pieces[k];
+      window.start[p.lane] = static_cast<std::uint8_t>(p.x - x0);
+      window.mask |= ((std::uint64_t{1} << p.len) - 1) << (kLanePx * p.lane);
+    }
+    bundle_rows.back().push_back(window);
+    bundle_offsets.back().push_back(static_cast<std::uint32_t>(y * width_px_ + x0));
+  };
+  std::vector<int> lane_first(n_cells, 0);
+  std::vector<char> assigned(n_cells, 0);
+  for (const int c : seeds) {
+    if (assigned[c] || pixel_count_[c] == 0) continue;  // the empty-cell pass writes those
+    assigned[c] = 1;
+    detail::Bundle bundle{};
+    bundles.emplace_back();
+    bundle_rows.emplace_back();
+    bundle_offsets.emplace_back();
+    if (lanes[c] == kWide) {
+      // One cell on all 8 lanes; each run in windows of up to 8 pieces.
+      bundle.cell[0] = c;
+      bundle.inv_count[0] = inv_count_[c];
+      bundle.lane_last[0] = kLanes - 1;
+      bundle.lane_before[0] = 8;
+      for (int k = 1; k < kLanes; ++k) bundle = with_slot_repeated(bundle, k);
+      for (int i = first[c]; i < first[c + 1]; ++i) {
+        const CellRun& r = cell_runs[i];
+        for (int x = r.x; x < r.x + r.len; x += kLanes * kLanePx) {
+          Piece pieces[kLanes];
+          std::size_t n = 0;
+          for (int px = x; px < std::min(x + kLanes * kLanePx, r.x + r.len); px += kLanePx) {
+            pieces[n] = {static_cast<int>(n), px, std::min(kLanePx, r.x + r.len - px)};
+            ++n;
+          }
+          add_window(r.y, pieces, n);
+        }
+      }
+    } else {
+      // Grow by the neighbouring cell (in the ring x sector grid) that adds the fewest rows the
+      // bundle does not cover yet, while that is at most half of that cell's rows.
+      int n = 0;
+      int used = 0;
+      int y_lo = height_px_;
+      int y_hi = -1;
+      const auto add = [&](int d) {
+        assigned[d] = 1;
+        lane_first[d] = used;
+        for (int i = first[d]; i < first[d + 1]; ++i) {
+          const CellRun& r = cell_runs[i];
+          row_lo[r.y] = std::min(row_lo[r.y], r.x);
+          row_hi[r.y] = std::max(row_hi[r.y], r.x + r.len);
+          y_lo = std::min(y_lo, r.y);
+          y_hi = std::max(y_hi, r.y);
+        }
+        bundle.cell[n] = d;
+        bundle.inv_count[n] = inv_count_[d];
+        bundle.lane_last[n] = static_cast<std::uint8_t>(used + lanes[d] - 1);
+        bundle.lane_before[n] = static_cast<std::uint8_t>(used > 0 ? used - 1 : 8);
+        ++n;
+        used += lanes[d];
+      };
+      add(c);
+      while (n < kLanes) {
+        int best = -1;
+        int best_new = std::numeric_limits<int>::max();
+        for (int k = 0; k < n; ++k) {
+          const int ring = bundle.cell[k] / sectors_;
+          const int sector = bundle.cell[k] % sectors_;
+          for (int dr = -1; dr <= 1; ++dr) {
+            if (ring + dr < 0 || ring + dr >= rings_total()) continue;
+            for (int ds = -1; ds <= 1; ++ds) {
+              const int d = (ring + dr) * sectors_ + (sector + ds + sectors_) % sectors_;
+              if (assigned[d] || pixel_count_[d] == 0 || lanes[d] == kWide ||
+                  used + lanes[d] > kLanes || !fits(d)) {
+                continue;
+              }
+              const int fresh = uncovered_rows(d);
+              if (fresh < best_new) {
+                best = d;
+                best_new = fresh;
+              }
+            }
+          }
+        }
+        if (best < 0 || 2 * best_new > cell_rows[best]) break;
+        add(best);
+      }
+      // Unused slots repeat the first cell: the kernel writes all 8, the same value twice.
+      for (int k = n; k < kLanes; ++k) bundle = with_slot_repeated(bundle, k);
+      // Split the runs into pieces of at most 8 px, a cell's pieces of a row in its lanes.
+      for (int k = 0; k < n; ++k) {
+        const int cell = bundle.cell[k];
+        int lane = 0;
+        for (int i = first[cell]; i < first[cell + 1]; ++i) {
+          const CellRun& r = cell_runs[i];
+          if (i == first[cell] || cell_runs[i - 1].y != r.y) lane = lane_first[cell];
+          for (int x = r.x; x < r.x + r.len; x += kLanePx) {
+            row_pieces[r.y].push_back({lane++, x, std::min(kLanePx, r.x + r.len - x)});
+          }
+        }
+      }
+      for (int y = y_lo; y <= y_hi; ++y) {
+        row_lo[y] = std::numeric_limits<int>::max();
+        row_hi[y] = std::numeric_limits<int>::min();
+        if (row_pieces[y].empty()) continue;
+        add_window(y, row_pieces[y].data(), row_pieces[y].size());
+        row_pieces[y].clear();
+      }
+    }
+    bundles.back() = bundle;
+  }
+
+  // Bundles in order of their window-row count, so the kernel runs each bundle's rows in a loop
+  // of a trip count that only changes between groups (no mispredicted exits, no per-row store).
+  std::vector<std::size_t> order(bundles.size());
+  for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
+  std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
+    return bundle_rows[a].size() < bundle_rows[b].size();
+  });
+  for (const std::size_t i : order) {
+    const auto rows = static_cast<std::int32_t>(bundle_rows[i].size());
+    if (window_groups_.empty() || window_groups_.back().rows != rows) {
+      window_groups_.push_back({rows, 0});
+    }
+    ++window_groups_.back().bundles;
+    bundles_.push_back(bundles[i]);
+    window_rows_.insert(window_rows_.end(), bundle_rows[i].begin(), bundle_rows[i].end());
+    window_offset_.insert(window_offset_.end(), bundle_offsets[i].begin(), bundle_offsets[i].end());
   }
 }
 
@@ -250,10 +560,24 @@ bool Retina::map(const cv::Mat& image, cv::Mat& out) const noexcept {
     out.create(rings_total(), sectors_, type);
   }
   float* const o = out.ptr<float>();
-  std::fill(o, o + static_cast<std::size_t>(cells()) * cn, 0.0f);
   const Run* const runs = runs_.data();
+  // The window kernel addresses windows as y W + x: continuous images only.
+  const bool windows = cn == 1 && window_kernel_ && image.isContinuous();
+  if (!windows) std::fill(o, o + static_cast<std::size_t>(cells()) * cn, 0.0f);
   // Sums are exact in float up to 2^24 / 255 = 65793 pixels per cell and row run; a run is one row.
-  if (cn == 1) {
+  if (windows) {
+#if defined(__x86_64__)
+    // Every cell is written once, by its bundle or by the empty-cell pass: no zeroing.
+    thread_local std::vector<std::uint64_t> lane_sums;  // per thread: map() is const
+    if (lane_sums.size() < kLanes * bundles_.size()) lane_sums.resize(kLanes * bundles_.size());
+    map_mono_windows(image.data, window_groups_, window_rows_.data(), window_offset_.data(),
+                     bundles_, lane_sums.data(), o);
+    for (std::size_t i = 0; i < empty_cells_.size(); ++i) {
+      const cv::Point src = empty_source_[i];
+      o[empty_cells_[i]] = image.ptr<std::uint8_t>(src.y)[src.x];
+    }
+#endif
+  } else if (cn == 1) {
     // Integer run sums accumulate in the output's own memory, zeroed above (0.0f is all-zero
     // bits) and converted in place below; may_alias because the same bytes hold floats before
     // and after. Exact up to 2^32 / 255 pixels per cell.
@@ -279,10 +603,9 @@ bool Retina::map(const cv::Mat& image, cv::Mat& out) const noexcept {
     }
     // An integer add per run instead of a convert and a float add: 62 -> 59 us at VGA.
     for (int c = 0; c < cells(); ++c) o[c] = static_cast<float>(acc[c]) * inv_count_[c];
-    const std::uint8_t* base = image.ptr<std::uint8_t>(0);
     for (std::size_t i = 0; i < empty_cells_.size(); ++i) {
-      const int src = empty_source_[i];
-      o[empty_cells_[i]] = base[(src / width_px_) * image.step[0] + src % width_px_];
+      const cv::Point src = empty_source_[i];
+      o[empty_cells_[i]] = image.ptr<std::uint8_t>(src.y)[src.x];
     }
   } else {
     for (int y = 0; y < height_px_; ++y) {
@@ -320,10 +643,9 @@ bool Retina::map(const cv::Mat& image, cv::Mat& out) const noexcept {
       o[3 * c + 1] *= inv_count_[c];
       o[3 * c + 2] *= inv_count_[c];
     }
-    const std::uint8_t* base = image.ptr<std::uint8_t>(0);
     for (std::size_t i = 0; i < empty_cells_.size(); ++i) {
-      const int src = empty_source_[i];
-      const std::uint8_t* px = base + (src / width_px_) * image.step[0] + 3 * (src % width_px_);
+      const cv::Point src = empty_source_[i];
+      const std::uint8_t* px = image.ptr<std::uint8_t>(src.y) + 3 * src.x;
       float* oc = o + 3 * empty_cells_[i];
       oc[0] = px[0];
       oc[1] = px[1];

@@ -7,6 +7,28 @@
 
 namespace fovea::logpolar {
 
+namespace detail {
+// The MONO8 window kernel's tables (logpolar/README.md). A bundle is up to 8 neighbouring cells
+// whose runs, in every image row they cover, fit in one 64-byte window and in 8 lanes of at most
+// 8 px. Per window row (one window of one image row: 16 bytes here and a 4-byte offset) one
+// vpermb moves each run piece into its own 8-byte lane and one vpsadbw sums the lanes; the lanes
+// accumulate in a register down the bundle's rows, and the bundle's cells are written once.
+struct WindowRow {
+  std::uint64_t mask;     // lane bytes in use (lane l is bytes 8 l ... 8 l + 7)
+  std::uint8_t start[8];  // per lane: where its piece starts in the window
+};
+struct Bundle {
+  std::int32_t cell[8];         // unused slots repeat cell[0] (written twice, same value)
+  float inv_count[8];           // 1 / pixel count per cell
+  std::uint8_t lane_last[8];    // per cell: its last lane
+  std::uint8_t lane_before[8];  // per cell: the lane before its first lane, 8 = none
+};
+struct WindowGroup {
+  std::int32_t rows;     // window rows per bundle
+  std::int32_t bundles;  // consecutive bundles with that many
+};
+}  // namespace detail
+
 /// Retina geometry. A value of 0 asks for the derived default given below.
 ///
 /// Rings are counted from the centre outwards: `fovea_rings()` linear rings cover rho < rho_min,
@@ -39,8 +61,9 @@ class Retina {
  public:
   /// Builds the lookup tables. `centre_x_px`, `centre_y_px` < 0 -> image centre ((W-1)/2,(H-1)/2).
   /// Throws std::invalid_argument naming the parameter, its value and the valid range.
+  /// `use_simd` false forces the portable kernels (the tests run both against the oracle).
   Retina(int width_px, int height_px, const Geometry& geometry = {}, double centre_x_px = -1.0,
-         double centre_y_px = -1.0);
+         double centre_y_px = -1.0, bool use_simd = true);
 
   int width_px() const noexcept { return width_px_; }
   int height_px() const noexcept { return height_px_; }
@@ -76,6 +99,11 @@ class Retina {
   /// Number of row runs (maximal horizontal spans of pixels of one cell): map() does one
   /// scatter per run, so this, not the pixel count, drives its cost.
   int row_runs() const noexcept { return static_cast<int>(runs_.size()); }
+  /// MONO8 with AVX-512 VBMI: the runs regrouped into window rows (one 64-byte window of one
+  /// image row, up to 8 pieces of the runs of up to 8 neighbouring cells), the count that drives
+  /// map()'s cost there; 0 when that kernel is not in use (no AVX-512 VBMI, use_simd false, or an
+  /// image narrower than 64 px).
+  int window_rows() const noexcept { return static_cast<int>(window_rows_.size()); }
   /// Number of image pixels in `cell`.
   int pixel_count(int cell) const noexcept { return pixel_count_[cell]; }
   /// True for the cells of the open outermost ring (they also collect pixels beyond rho_max).
@@ -108,13 +136,21 @@ class Retina {
   double inv_log_k_;
   bool has_ssse3_ = false;  // SIMD run sums for BGR8
 
+  // MONO8 window kernel (AVX-512 VBMI, see detail::), built when the CPU has it.
+  bool window_kernel_ = false;
+  std::vector<detail::WindowRow> window_rows_;  // bundle by bundle
+  std::vector<std::uint32_t> window_offset_;    // per window row: y W + x of its window
+  std::vector<detail::Bundle> bundles_;         // in order of window-row count
+  std::vector<detail::WindowGroup> window_groups_;
+  void build_window_kernel();
+
   std::vector<std::int32_t> cell_of_pixel_;  // W*H
   std::vector<Run> runs_;                    // row-major runs of equal cell
   std::vector<std::int32_t> row_first_run_;  // H+1 offsets into runs_
   std::vector<std::int32_t> pixel_count_;    // per cell
   std::vector<float> inv_count_;             // per cell, 0 for empty cells
   std::vector<std::int32_t> empty_cells_;    // cells without pixels
-  std::vector<std::int32_t> empty_source_;   // nearest pixel index for each empty cell
+  std::vector<cv::Point> empty_source_;      // nearest pixel (x, y) for each empty cell
   std::vector<cv::Point2d> cell_centre_px_;
 };
 

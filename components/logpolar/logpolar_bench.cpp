@@ -28,7 +28,9 @@ void BM_RetinaMap(benchmark::State& state) {
     geometry.sectors = 252;
     geometry.rings = 112;  // + 40 linear foveal rings = 152 rings in all, as iCub's default
   }
-  const fovea::logpolar::Retina retina(640, 480, geometry);
+  // Third argument 0: the portable kernels (no SSSE3 / AVX-512 paths).
+  const bool simd = state.range(2) != 0;
+  const fovea::logpolar::Retina retina(640, 480, geometry, -1.0, -1.0, simd);
   cv::Mat out;
   for (auto _ : state) {
     retina.map(image, out);
@@ -37,6 +39,7 @@ void BM_RetinaMap(benchmark::State& state) {
   }
   state.counters["cells"] = retina.cells();
   state.counters["runs"] = retina.row_runs();
+  state.counters["windows"] = retina.window_rows();
 }
 
 void BM_WarpPolarLog(benchmark::State& state) {
@@ -77,14 +80,15 @@ void BM_CvSum(benchmark::State& state) {
 
 }  // namespace
 
-// Arguments: {channels, geometry}: channels 3 = BGR8, 1 = MONO8; geometry 0 = default
-// (128 sectors x 72 rings), 1 = 252 sectors x 152 rings.
+// Arguments: {channels, geometry[, simd]}: channels 3 = BGR8, 1 = MONO8; geometry 0 = default
+// (128 sectors x 72 rings), 1 = 252 sectors x 152 rings; simd 0 = the portable kernels.
 BENCHMARK(BM_CvSum)->Args({3, 0})->Args({1, 0})->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_RetinaMap)
-    ->Args({3, 0})
-    ->Args({1, 0})
-    ->Args({3, 1})
-    ->Args({1, 1})
+    ->Args({3, 0, 1})
+    ->Args({1, 0, 1})
+    ->Args({3, 1, 1})
+    ->Args({1, 1, 1})
+    ->Args({1, 0, 0})
     ->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_WarpPolarLog)
     ->Args({3, 0})

@@ -128,6 +128,64 @@ TEST(Retina, CellIsTheMeanOfItsPixelsAndEmptyCellsTakeTheNearestPixel) {
   EXPECT_GT(empty, 0);
 }
 
+// Both MONO8 kernels (the AVX-512 window kernel where the CPU has it, and the portable run
+// kernel) against the brute-force mean, over geometries that exercise the window kernel's corner
+// cases: wide cells in the open ring, retinas off-centre and near a corner, huge and tiny cells,
+// images just as wide as a window and narrower than one (no window kernel).
+TEST(Retina, BothMono8KernelsGiveTheMeanOfEachCellForManyGeometries) {
+  struct Case {
+    int width, height;
+    Geometry geometry;
+    double cx, cy;
+  };
+  const Case cases[] = {
+      {640, 480, {}, -1, -1},
+      {640, 480, {252, 112, 0, 0}, -1, -1},
+      {640, 480, {}, 30, 450},
+      {640, 480, {64, 20, 0, 0}, 600, 20},
+      {640, 480, {16, 8, 0, 0}, -1, -1},
+      {320, 240, {128, 40, 0, 0}, 200, 100},
+      {64, 48, {32, 10, 0, 0}, -1, -1},
+      {40, 30, {32, 10, 0, 0}, -1, -1},
+      {1280, 720, {}, -1, -1},
+  };
+  const cv::Mat bgr = photo("fruits.jpg", {1280, 720});
+  cv::Mat grey_full;
+  cv::cvtColor(bgr, grey_full, cv::COLOR_BGR2GRAY);
+  for (const Case& k : cases) {
+    const cv::Mat grey = grey_full(cv::Rect(0, 0, k.width, k.height)).clone();
+    const Retina simd(k.width, k.height, k.geometry, k.cx, k.cy);
+    const Retina portable(k.width, k.height, k.geometry, k.cx, k.cy, false);
+    EXPECT_EQ(portable.window_rows(), 0);
+    cv::Mat map_simd;
+    cv::Mat map_portable;
+    ASSERT_TRUE(simd.map(grey, map_simd));
+    ASSERT_TRUE(portable.map(grey, map_portable));
+    std::vector<double> sum(simd.cells(), 0.0);
+    for (int y = 0; y < k.height; ++y) {
+      for (int x = 0; x < k.width; ++x)
+        sum[simd.cell_of_pixel(x, y)] += grey.at<std::uint8_t>(y, x);
+    }
+    const std::string where = std::to_string(k.width) + "x" + std::to_string(k.height) + " " +
+                              std::to_string(simd.sectors()) + " sectors, centre " +
+                              std::to_string(simd.centre_x_px()) + "," +
+                              std::to_string(simd.centre_y_px());
+    for (int c = 0; c < simd.cells(); ++c) {
+      const float got = map_simd.ptr<float>()[c];
+      ASSERT_EQ(got, map_portable.ptr<float>()[c]) << where << " cell " << c;
+      const int n = simd.pixel_count(c);
+      if (n > 0) {
+        ASSERT_NEAR(got, sum[c] / n, 1e-3) << where << " cell " << c;
+      } else {
+        const cv::Point2d centre = simd.cell_centre_px(c);
+        const int x = std::clamp(static_cast<int>(std::lround(centre.x)), 0, k.width - 1);
+        const int y = std::clamp(static_cast<int>(std::lround(centre.y)), 0, k.height - 1);
+        ASSERT_EQ(got, grey.at<std::uint8_t>(y, x)) << where << " empty cell " << c;
+      }
+    }
+  }
+}
+
 TEST(Retina, MapsARegionOfInterestLikeItsCopy) {
   const cv::Mat big = photo("building.jpg", {700, 500});
   const cv::Mat roi = big(cv::Rect(30, 20, 640, 480));  // not continuous: rows are 700 px apart
