@@ -35,7 +35,11 @@ fovea_add_gtest(vision_pipeline_test SOURCES vision_pipeline_test.cpp LIBS ${tes
   LABELS vision TIMEOUT 120)
 fovea_add_gtest(vision_cli_test SOURCES vision_cli_test.cpp LIBS ${test_libs} ${OpenCV_LIBS}
   LABELS vision TIMEOUT 120)
-foreach(t loader_test pipeline_test graph_test cli_test vision_pipeline_test vision_cli_test)
+# The same plug-ins' steady-state steps, counted for allocations per thread through DDS.
+fovea_add_gtest(vision_allocation_test SOURCES vision_allocation_test.cpp
+  LIBS ${test_libs} fovea_allocation_counter LABELS vision TIMEOUT 120)
+foreach(t loader_test pipeline_test graph_test cli_test vision_pipeline_test vision_cli_test
+          vision_allocation_test)
   add_dependencies(${t} fovea bad_abi not_a_plugin)
 endforeach()
 # cli_test runs several DDS processes at once; run alone it is not slowed by the rest.

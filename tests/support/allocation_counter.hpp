@@ -5,7 +5,11 @@
 
 namespace fovea::test {
 
-/// Allocations so far: compare before and after the code under test.
+/// Allocations so far, on all threads: compare before and after the code under test.
 long allocation_count() noexcept;
+
+/// Allocations so far on the calling thread only. For code that runs among other threads which
+/// may allocate (Fast DDS's): read it before and after the code, on the thread that runs it.
+long thread_allocation_count() noexcept;
 
 }  // namespace fovea::test
