@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <limits>
 #include <opencv2/imgproc.hpp>
 #include <sstream>
@@ -120,9 +121,16 @@ __attribute__((target("avx2,fma"))) inline void gather_step_avx2(const std::uint
                                                                  const float* w, __m256& sr,
                                                                  __m256& srr,
                                                                  __m256& slr) noexcept {
-  const __m256i idx =
-      _mm256_cvtepu16_epi32(_mm_loadu_si128(reinterpret_cast<const __m128i*>(index)));
-  const __m256 r = _mm256_i32gather_ps(rv, idx, 4);
+  // Eight scalar loads into one register (vmovss + vinsertps) rather than vgatherdps, the
+  // indices taken four at a time from one 64-bit load: 0.18 ns per cell against 0.35 for the
+  // AVX-512 gather on the Zen 4 we measured on, whose gathers are slower than scalar loads.
+  std::uint64_t lo;
+  std::uint64_t hi;
+  std::memcpy(&lo, index, sizeof lo);
+  std::memcpy(&hi, index + 4, sizeof hi);
+  const __m256 r = _mm256_set_ps(rv[hi >> 48], rv[(hi >> 32) & 0xFFFF], rv[(hi >> 16) & 0xFFFF],
+                                 rv[hi & 0xFFFF], rv[lo >> 48], rv[(lo >> 32) & 0xFFFF],
+                                 rv[(lo >> 16) & 0xFFFF], rv[lo & 0xFFFF]);
   const __m256 wr = kWeighted ? _mm256_mul_ps(_mm256_loadu_ps(w), r) : r;
   sr = _mm256_add_ps(sr, wr);
   srr = _mm256_fmadd_ps(wr, r, srr);
@@ -148,8 +156,9 @@ __attribute__((target("avx2,fma"))) void plane_sums_avx2(const float* v, const f
   sum_sq = horizontal_sum(q) + tail_sq;
 }
 
-// Same sums with AVX2 gathers, 8 cells per step and two accumulator sets so the gathers, not the
-// FMA latency, bound the loop. Chosen at run time (Estimator constructor) where the CPU has it.
+// Same sums with AVX2 + FMA, 8 cells per step (gathered by scalar loads, gather_step_avx2) and two
+// accumulator sets so the loads, not the FMA latency, bound the loop. Chosen at run time
+// (Estimator constructor) where the CPU has it.
 template <bool kWeighted>
 __attribute__((target("avx2,fma"))) void gather_sums_avx2(const std::uint16_t* index,
                                                           const float* lv, const float* rv,
@@ -171,41 +180,70 @@ __attribute__((target("avx2,fma"))) void gather_sums_avx2(const std::uint16_t* i
   out[2] = horizontal_sum(_mm256_add_ps(slr0, slr1)) + tail[2];
 }
 
-#pragma GCC diagnostic push
-#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
-#pragma GCC diagnostic ignored "-Wuninitialized"
-template <bool kWeighted>
-__attribute__((target("avx512f"))) void gather_sums_avx512(const std::uint16_t* index,
-                                                           const float* lv, const float* rv,
-                                                           const float* w, std::size_t m,
-                                                           double out[3]) noexcept {
-  __m512 sr = _mm512_setzero_ps(), srr = _mm512_setzero_ps(), slr = _mm512_setzero_ps();
-  std::size_t i = 0;
-  for (; i + 16 <= m; i += 16) {
-    const __m512i idx =
-        _mm512_cvtepu16_epi32(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(index + i)));
-    const __m512 r = _mm512_i32gather_ps(idx, rv, 4);
-    const __m512 wr = kWeighted ? _mm512_mul_ps(_mm512_loadu_ps(w + i), r) : r;
-    sr = _mm512_add_ps(sr, wr);
-    srr = _mm512_fmadd_ps(wr, r, srr);
-    slr = _mm512_fmadd_ps(_mm512_loadu_ps(lv + i), r, slr);
-  }
-  double tail[3] = {0.0, 0.0, 0.0};
-  gather_sums_scalar<kWeighted>(index + i, lv + i, rv, w + i, m - i, tail);
-  out[0] = _mm512_reduce_add_ps(sr) + tail[0];
-  out[1] = _mm512_reduce_add_ps(srr) + tail[1];
-  out[2] = _mm512_reduce_add_ps(slr) + tail[2];
-}
-#pragma GCC diagnostic pop
-
 bool cpu_has_avx2() noexcept {
   return __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
 }
-bool cpu_has_avx512() noexcept { return __builtin_cpu_supports("avx512f"); }
 #else
 bool cpu_has_avx2() noexcept { return false; }
-bool cpu_has_avx512() noexcept { return false; }
 #endif
+
+// v[k] -= offset, and lv[i] = w[i] (grey[ids[i]] - offset) (w null: 1): the per-frame centring
+// of both maps. GCC 12 at -O2 leaves such loops scalar; at VGA they were 13 % of a frame.
+void centre_scalar(float* v, std::size_t n, float offset) noexcept {
+  for (std::size_t k = 0; k < n; ++k) v[k] -= offset;
+}
+void left_values_scalar(const float* grey, const std::int32_t* ids, const float* w, std::size_t m,
+                        float offset, float* lv) noexcept {
+  if (w == nullptr) {
+    for (std::size_t i = 0; i < m; ++i) lv[i] = grey[ids[i]] - offset;
+  } else {
+    for (std::size_t i = 0; i < m; ++i) lv[i] = w[i] * (grey[ids[i]] - offset);
+  }
+}
+#if defined(__x86_64__)
+__attribute__((target("avx2,fma"))) void centre_avx2(float* v, std::size_t n,
+                                                     float offset) noexcept {
+  const __m256 o = _mm256_set1_ps(offset);
+  std::size_t k = 0;
+  for (; k + 8 <= n; k += 8) _mm256_storeu_ps(v + k, _mm256_sub_ps(_mm256_loadu_ps(v + k), o));
+  centre_scalar(v + k, n - k, offset);
+}
+__attribute__((target("avx2,fma"))) void left_values_avx2(const float* grey,
+                                                          const std::int32_t* ids, const float* w,
+                                                          std::size_t m, float offset,
+                                                          float* lv) noexcept {
+  const __m256 o = _mm256_set1_ps(offset);
+  std::size_t i = 0;
+  for (; i + 8 <= m; i += 8) {
+    const std::int32_t* d = ids + i;
+    // ids increase: 8 of them 7 apart are consecutive cells, one load (the fine set's are, but
+    // for the few empty and open-ring cells it skips).
+    const __m256 g = d[7] - d[0] == 7
+                         ? _mm256_loadu_ps(grey + d[0])
+                         : _mm256_set_ps(grey[d[7]], grey[d[6]], grey[d[5]], grey[d[4]], grey[d[3]],
+                                         grey[d[2]], grey[d[1]], grey[d[0]]);
+    __m256 v = _mm256_sub_ps(g, o);
+    if (w != nullptr) v = _mm256_mul_ps(_mm256_loadu_ps(w + i), v);
+    _mm256_storeu_ps(lv + i, v);
+  }
+  left_values_scalar(grey, ids + i, w == nullptr ? nullptr : w + i, m - i, offset, lv + i);
+}
+#endif
+void centre(bool avx2, float* v, std::size_t n, float offset) noexcept {
+#if defined(__x86_64__)
+  if (avx2) return centre_avx2(v, n, offset);
+#endif
+  (void)avx2;
+  centre_scalar(v, n, offset);
+}
+void left_values(bool avx2, const float* grey, const std::int32_t* ids, const float* w,
+                 std::size_t m, float offset, float* lv) noexcept {
+#if defined(__x86_64__)
+  if (avx2) return left_values_avx2(grey, ids, w, m, offset, lv);
+#endif
+  (void)avx2;
+  left_values_scalar(grey, ids, w, m, offset, lv);
+}
 
 void plane_sums(bool avx2, const float* v, const float* w, std::size_t n, double& sum,
                 double& sum_sq) noexcept {
@@ -289,13 +327,10 @@ Estimator::Estimator(int width_px, int height_px, const Config& config, double c
                                             "large enough for 16 x coarse_cell_stride cells"));
   }
   weighted_ = config_.eccentricity_sigma_px > 0.0;
-  // Gathers bound the running sums; AVX-512 gathers 16 cells a step (about 20 % faster than
-  // AVX2 on the Zen 4 we measured on). The scalar kernel is the portable fallback.
-  if (config_.use_simd && cpu_has_avx512()) {
-    kernel_ = Kernel::kAvx512;
-  } else if (config_.use_simd && cpu_has_avx2()) {
-    kernel_ = Kernel::kAvx2;
-  }
+  // Gathering the right values bounds the running sums. On the Zen 4 we measured on, eight
+  // scalar loads per register beat the hardware gathers (AVX2 0.44, AVX-512 0.35, this 0.18 ns
+  // per cell), so there is one SIMD kernel, AVX2 + FMA; the scalar one is the portable fallback.
+  if (config_.use_simd && cpu_has_avx2()) kernel_ = Kernel::kAvx2;
   use_avx2_ = config_.use_simd && cpu_has_avx2();
 
   const int radius = config_.refine_radius_px;
@@ -408,18 +443,13 @@ void Estimator::load_maps(const cv::Mat& left_map, const cv::Mat& right_map) noe
     // change with a common offset, and the float running sums of eq. 3.4 then lose no precision
     // to it.
     const auto offset = static_cast<float>(sum / static_cast<double>(cells));
-    for (std::size_t k = 0; k < cells; ++k) rv[k] -= offset;
+    centre(use_avx2_, rv, cells, offset);
     rv[cells] = 0.0f;  // the dummy slot unmatched cells point at
     for (TableSet* set : {&coarse_, &fine_}) {
       const std::size_t m = set->cells.size();
       float* lv = set->left_value.data() + p * set->padded;
-      const std::int32_t* ids = set->cells.data();
       const float* w = set->weight.data();
-      if (weighted_) {
-        for (std::size_t i = 0; i < m; ++i) lv[i] = w[i] * (lgrey[ids[i]] - offset);
-      } else {
-        for (std::size_t i = 0; i < m; ++i) lv[i] = lgrey[ids[i]] - offset;
-      }
+      left_values(use_avx2_, lgrey, set->cells.data(), weighted_ ? w : nullptr, m, offset, lv);
       // Totals sum w l and sum w l^2 = sum (w l)^2 / w.
       plane_sums(use_avx2_, lv, weighted_ ? w : nullptr, m, set->left_total[2 * p],
                  set->left_total[2 * p + 1]);
@@ -438,9 +468,7 @@ Estimator::Sums Estimator::sums(const TableSet& set, int table, int plane) const
   // cells read the dummy 0 and add nothing to the right sums.
   double g[3];
 #if defined(__x86_64__)
-  if (kernel_ == Kernel::kAvx512) {
-    gather_sums_avx512<kWeighted>(index, lv, rv, w, m, g);
-  } else if (kernel_ == Kernel::kAvx2) {
+  if (kernel_ == Kernel::kAvx2) {
     gather_sums_avx2<kWeighted>(index, lv, rv, w, m, g);
   } else {
     gather_sums_scalar<kWeighted>(index, lv, rv, w, m, g);
@@ -448,16 +476,29 @@ Estimator::Sums Estimator::sums(const TableSet& set, int table, int plane) const
 #else
   gather_sums_scalar<kWeighted>(index, lv, rv, w, m, g);
 #endif
-  // Left sums over matched cells only: the whole-set totals minus the few unmatched cells.
-  double sl = set.left_total[2 * plane];
-  double sll = set.left_total[2 * plane + 1];
-  for (int k = set.invalid_offset[table]; k < set.invalid_offset[table + 1]; ++k) {
+  // Left sums over matched cells only: the whole-set totals minus the few unmatched cells, in
+  // four independent partial sums (one chain of double subtractions was latency-bound).
+  double sl[4] = {set.left_total[2 * plane], 0.0, 0.0, 0.0};
+  double sll[4] = {set.left_total[2 * plane + 1], 0.0, 0.0, 0.0};
+  const int begin = set.invalid_offset[table];
+  const int end = set.invalid_offset[table + 1];
+  const auto unmatch = [&](int k, int a) {
     const int j = set.invalid[k];
     const double wl = lv[j];  // w l
-    sl -= wl;
-    sll -= kWeighted ? wl * wl / w[j] : wl * wl;
+    sl[a] -= wl;
+    sll[a] -= kWeighted ? wl * wl / w[j] : wl * wl;
+  };
+  int k = begin;
+  for (; k + 4 <= end; k += 4) {
+    for (int a = 0; a < 4; ++a) unmatch(k + a, a);
   }
-  return {set.table_weight[table], sl, g[0], sll, g[1], g[2]};
+  for (; k < end; ++k) unmatch(k, 0);
+  return {set.table_weight[table],
+          (sl[0] + sl[1]) + (sl[2] + sl[3]),
+          g[0],
+          (sll[0] + sll[1]) + (sll[2] + sll[3]),
+          g[1],
+          g[2]};
 }
 
 bool Estimator::score_table(const TableSet& set, int table, float& score,
@@ -591,8 +632,7 @@ const Result& Estimator::estimate_maps(const cv::Mat& left_map, const cv::Mat& r
   // by which iCub's vergence lets another peak win), 0 if it is as high.
   constexpr float kConfidenceMargin = 0.1f;
   const float s_best = std::clamp(best_similarity, 0.0f, 1.0f);
-  const float uniqueness =
-      std::clamp((similarity_[best] - second) / kConfidenceMargin, 0.0f, 1.0f);
+  const float uniqueness = std::clamp((similarity_[best] - second) / kConfidenceMargin, 0.0f, 1.0f);
   r.valid = true;
   r.best_channel = best;
   r.disparity_px = static_cast<float>(disparity);

@@ -44,7 +44,7 @@ struct Config {
   /// n-th sector of each ring), as iCub's vergence sums every 25th pixel; the refinement uses all
   /// cells. 1 = all cells in both passes.
   int coarse_cell_stride = 8;
-  /// Use AVX2 / AVX-512 kernels where the CPU has them; false forces the portable scalar code
+  /// Use the AVX2 + FMA kernels where the CPU has them; false forces the portable scalar code
   /// (the tests run both against the reference).
   bool use_simd = true;
   logpolar::Geometry geometry{};
@@ -136,7 +136,7 @@ class Estimator {
   int fine_tables_ = 0;
   bool weighted_ = false;
   bool use_avx2_ = false;  // AVX2 for the plane sums where the CPU has it
-  enum class Kernel { kScalar, kAvx2, kAvx512 };
+  enum class Kernel { kScalar, kAvx2 };
   Kernel kernel_ = Kernel::kScalar;  // gather kernel of the running sums
   TableSet coarse_;
   TableSet fine_;
