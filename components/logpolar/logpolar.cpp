@@ -150,34 +150,46 @@ __attribute__((target("avx512f,avx512bw,avx512vl,avx512vbmi"))) void map_mono_wi
       _mm512_storeu_si512(slot, acc);
     }
   }
-  // Cell sums from the lane sums: with P the prefix sums of the lanes, a cell owning lanes
-  // f ... l has P[l] - P[f - 1]; lane index 8 picks 0.
+  // Cell sums from the lane sums. One lane per cell: a permute picks cell k's lane. Otherwise,
+  // with P the prefix sums of the lanes, a cell owning lanes f ... l has P[l] - P[f - 1] (lane
+  // index 8 picks 0). Zen 4 has two shuffle pipes: this write-out is counted in shuffles.
   const __m256i zero8 = _mm256_setzero_si256();
   for (std::size_t b = 0; b < bundles.size(); ++b) {
     const detail::Bundle& bundle = bundles[b];
     // (maskz: GCC 12's plain _mm512_cvtepi64_epi32 trips -Wmaybe-uninitialized.)
-    __m256i prefix = _mm512_maskz_cvtepi64_epi32(0xFF, _mm512_loadu_si512(lane_sums + 8 * b));
-    prefix = _mm256_add_epi32(prefix, _mm256_alignr_epi32(prefix, zero8, 7));
-    prefix = _mm256_add_epi32(prefix, _mm256_alignr_epi32(prefix, zero8, 6));
-    prefix = _mm256_add_epi32(prefix, _mm256_alignr_epi32(prefix, zero8, 4));
+    const __m256i lanes = _mm512_maskz_cvtepi64_epi32(0xFF, _mm512_loadu_si512(lane_sums + 8 * b));
     const __m256i last =
         _mm256_cvtepu8_epi32(_mm_loadl_epi64(reinterpret_cast<const __m128i*>(bundle.lane_last)));
-    const __m256i before =
-        _mm256_cvtepu8_epi32(_mm_loadl_epi64(reinterpret_cast<const __m128i*>(bundle.lane_before)));
-    const __m256i sum = _mm256_sub_epi32(_mm256_permutex2var_epi32(prefix, last, zero8),
-                                         _mm256_permutex2var_epi32(prefix, before, zero8));
-    const __m256 mean = _mm256_mul_ps(_mm256_cvtepu32_ps(sum), _mm256_loadu_ps(bundle.inv_count));
-    // Eight plain stores (a vscatterdps, which GCC makes of a loop, is slower on Zen 4).
-    const __m128 lo = _mm256_castps256_ps128(mean);
-    const __m128 hi = _mm256_extractf128_ps(mean, 1);
-    out[bundle.cell[0]] = _mm_cvtss_f32(lo);
-    out[bundle.cell[1]] = _mm_cvtss_f32(_mm_shuffle_ps(lo, lo, 1));
-    out[bundle.cell[2]] = _mm_cvtss_f32(_mm_shuffle_ps(lo, lo, 2));
-    out[bundle.cell[3]] = _mm_cvtss_f32(_mm_shuffle_ps(lo, lo, 3));
-    out[bundle.cell[4]] = _mm_cvtss_f32(hi);
-    out[bundle.cell[5]] = _mm_cvtss_f32(_mm_shuffle_ps(hi, hi, 1));
-    out[bundle.cell[6]] = _mm_cvtss_f32(_mm_shuffle_ps(hi, hi, 2));
-    out[bundle.cell[7]] = _mm_cvtss_f32(_mm_shuffle_ps(hi, hi, 3));
+    __m256i sum;
+    if (bundle.one_lane_each) {
+      sum = _mm256_permutexvar_epi32(last, lanes);
+    } else {
+      __m256i prefix = _mm256_add_epi32(lanes, _mm256_alignr_epi32(lanes, zero8, 7));
+      prefix = _mm256_add_epi32(prefix, _mm256_alignr_epi32(prefix, zero8, 6));
+      prefix = _mm256_add_epi32(prefix, _mm256_alignr_epi32(prefix, zero8, 4));
+      const __m256i before = _mm256_cvtepu8_epi32(
+          _mm_loadl_epi64(reinterpret_cast<const __m128i*>(bundle.lane_before)));
+      sum = _mm256_sub_epi32(_mm256_permutex2var_epi32(prefix, last, zero8),
+                             _mm256_permutex2var_epi32(prefix, before, zero8));
+    }
+    // Eight plain stores through memory rather than lane extracts (shuffles) or a vscatterdps
+    // (which GCC makes of a loop over the lanes, slower still on Zen 4).
+    alignas(32) float mean[8];
+    _mm256_store_ps(mean,
+                    _mm256_mul_ps(_mm256_cvtepu32_ps(sum), _mm256_loadu_ps(bundle.inv_count)));
+    const auto put = [&](int k) {
+      std::uint32_t bits;
+      std::memcpy(&bits, mean + k, sizeof bits);
+      std::memcpy(out + bundle.cell[k], &bits, sizeof bits);
+    };
+    put(0);
+    put(1);
+    put(2);
+    put(3);
+    put(4);
+    put(5);
+    put(6);
+    put(7);
   }
 }
 #endif
@@ -293,14 +305,17 @@ Retina::Retina(int width_px, int height_px, const Geometry& geometry, double cen
 
 void Retina::build_window_kernel() {
   const int n_cells = cells();
-  // The runs of each cell in row order.
+  // The runs of each cell in row order. A cell without pixels gets its source pixel as a run of
+  // 1 px (mean = that pixel, 1 / count = 1), so the kernel writes every cell and map() needs no
+  // empty-cell pass.
   struct CellRun {
     int y, x, len;
   };
   std::vector<int> first(n_cells + 1, 0);
   for (const Run& r : runs_) ++first[r.cell + 1];
+  for (const int c : empty_cells_) ++first[c + 1];
   for (int c = 0; c < n_cells; ++c) first[c + 1] += first[c];
-  std::vector<CellRun> cell_runs(runs_.size());
+  std::vector<CellRun> cell_runs(static_cast<std::size_t>(first[n_cells]));
   {
     std::vector<int> next(first.begin(), first.end() - 1);
     for (int y = 0; y < height_px_; ++y) {
@@ -310,7 +325,11 @@ void Retina::build_window_kernel() {
         x = runs_[r].end_x;
       }
     }
+    for (std::size_t i = 0; i < empty_cells_.size(); ++i) {
+      cell_runs[next[empty_cells_[i]]++] = {empty_source_[i].y, empty_source_[i].x, 1};
+    }
   }
+  const auto inv_count = [&](int c) { return pixel_count_[c] > 0 ? inv_count_[c] : 1.0f; };
   // Lanes a cell needs: its pieces of at most 8 px in its busiest row. A cell whose runs in one
   // row span more than a window, or that needs more than 8 lanes, is wide: it gets a bundle of
   // its own, with as many window rows per image row as its runs need.
@@ -396,7 +415,7 @@ void Retina::build_window_kernel() {
   std::vector<int> lane_first(n_cells, 0);
   std::vector<char> assigned(n_cells, 0);
   for (const int c : seeds) {
-    if (assigned[c] || pixel_count_[c] == 0) continue;  // the empty-cell pass writes those
+    if (assigned[c]) continue;
     assigned[c] = 1;
     detail::Bundle bundle{};
     bundles.emplace_back();
@@ -405,7 +424,7 @@ void Retina::build_window_kernel() {
     if (lanes[c] == kWide) {
       // One cell on all 8 lanes; each run in windows of up to 8 pieces.
       bundle.cell[0] = c;
-      bundle.inv_count[0] = inv_count_[c];
+      bundle.inv_count[0] = inv_count(c);
       bundle.lane_last[0] = kLanes - 1;
       bundle.lane_before[0] = 8;
       for (int k = 1; k < kLanes; ++k) bundle = with_slot_repeated(bundle, k);
@@ -422,8 +441,9 @@ void Retina::build_window_kernel() {
         }
       }
     } else {
-      // Grow by the neighbouring cell (in the ring x sector grid) that adds the fewest rows the
-      // bundle does not cover yet, while that is at most half of that cell's rows.
+      // Grow by the nearby cell (up to 2 rings and 2 sectors from a member) that adds the fewest
+      // rows the bundle does not cover yet, then shares the most, while the added rows are at
+      // most half of that cell's. (Neighbours at distance 1 only: 14,348 window rows; 2: 13,420.)
       int n = 0;
       int used = 0;
       int y_lo = height_px_;
@@ -439,7 +459,7 @@ void Retina::build_window_kernel() {
           y_hi = std::max(y_hi, r.y);
         }
         bundle.cell[n] = d;
-        bundle.inv_count[n] = inv_count_[d];
+        bundle.inv_count[n] = inv_count(d);
         bundle.lane_last[n] = static_cast<std::uint8_t>(used + lanes[d] - 1);
         bundle.lane_before[n] = static_cast<std::uint8_t>(used > 0 ? used - 1 : 8);
         ++n;
@@ -449,21 +469,23 @@ void Retina::build_window_kernel() {
       while (n < kLanes) {
         int best = -1;
         int best_new = std::numeric_limits<int>::max();
+        int best_shared = 0;
         for (int k = 0; k < n; ++k) {
           const int ring = bundle.cell[k] / sectors_;
           const int sector = bundle.cell[k] % sectors_;
-          for (int dr = -1; dr <= 1; ++dr) {
+          for (int dr = -2; dr <= 2; ++dr) {
             if (ring + dr < 0 || ring + dr >= rings_total()) continue;
-            for (int ds = -1; ds <= 1; ++ds) {
+            for (int ds = -2; ds <= 2; ++ds) {
               const int d = (ring + dr) * sectors_ + (sector + ds + sectors_) % sectors_;
-              if (assigned[d] || pixel_count_[d] == 0 || lanes[d] == kWide ||
-                  used + lanes[d] > kLanes || !fits(d)) {
+              if (assigned[d] || lanes[d] == kWide || used + lanes[d] > kLanes || !fits(d)) {
                 continue;
               }
               const int fresh = uncovered_rows(d);
-              if (fresh < best_new) {
+              const int shared = cell_rows[d] - fresh;
+              if (fresh < best_new || (fresh == best_new && shared > best_shared)) {
                 best = d;
                 best_new = fresh;
+                best_shared = shared;
               }
             }
           }
@@ -500,8 +522,19 @@ void Retina::build_window_kernel() {
   // of a trip count that only changes between groups (no mispredicted exits, no per-row store).
   std::vector<std::size_t> order(bundles.size());
   for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
+  // Within a group, bundles of one lane per cell first: the write-out's branch on it then changes
+  // twice per group, not per bundle.
+  for (detail::Bundle& b : bundles) {
+    b.one_lane_each = true;
+    for (int k = 0; k < kLanes; ++k) {
+      b.one_lane_each &= b.lane_before[k] == (b.lane_last[k] > 0 ? b.lane_last[k] - 1 : 8);
+    }
+  }
   std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
-    return bundle_rows[a].size() < bundle_rows[b].size();
+    if (bundle_rows[a].size() != bundle_rows[b].size()) {
+      return bundle_rows[a].size() < bundle_rows[b].size();
+    }
+    return bundles[a].one_lane_each > bundles[b].one_lane_each;
   });
   for (const std::size_t i : order) {
     const auto rows = static_cast<std::int32_t>(bundle_rows[i].size());
@@ -567,15 +600,11 @@ bool Retina::map(const cv::Mat& image, cv::Mat& out) const noexcept {
   // Sums are exact in float up to 2^24 / 255 = 65793 pixels per cell and row run; a run is one row.
   if (windows) {
 #if defined(__x86_64__)
-    // Every cell is written once, by its bundle or by the empty-cell pass: no zeroing.
+    // Every cell, empty ones too, is written once by its bundle: no zeroing.
     thread_local std::vector<std::uint64_t> lane_sums;  // per thread: map() is const
     if (lane_sums.size() < kLanes * bundles_.size()) lane_sums.resize(kLanes * bundles_.size());
     map_mono_windows(image.data, window_groups_, window_rows_.data(), window_offset_.data(),
                      bundles_, lane_sums.data(), o);
-    for (std::size_t i = 0; i < empty_cells_.size(); ++i) {
-      const cv::Point src = empty_source_[i];
-      o[empty_cells_[i]] = image.ptr<std::uint8_t>(src.y)[src.x];
-    }
 #endif
   } else if (cn == 1) {
     // Integer run sums accumulate in the output's own memory, zeroed above (0.0f is all-zero

@@ -22,6 +22,7 @@ struct Bundle {
   float inv_count[8];           // 1 / pixel count per cell
   std::uint8_t lane_last[8];    // per cell: its last lane
   std::uint8_t lane_before[8];  // per cell: the lane before its first lane, 8 = none
+  bool one_lane_each;           // every cell has one lane: lane_last[k] is cell k's lane
 };
 struct WindowGroup {
   std::int32_t rows;     // window rows per bundle
