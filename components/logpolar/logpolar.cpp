@@ -119,16 +119,19 @@ detail::Bundle with_slot_repeated(detail::Bundle bundle, int k) {
 
 // The MONO8 window kernel over the tables of detail::Bundle. Writes every cell of every bundle;
 // `lane_sums` holds 8 per bundle.
-__attribute__((target("avx512f,avx512bw,avx512vl,avx512vbmi"))) void map_mono_windows(
-    const std::uint8_t* image, std::span<const detail::WindowGroup> groups,
-    const detail::WindowRow* rows, const std::uint32_t* offsets,
-    std::span<const detail::Bundle> bundles, std::uint64_t* lane_sums, float* out) noexcept {
-  // Lane l's byte i reads window byte start[l] + i: start[l] spread over its lane, plus i.
+__attribute__((target("avx512f,avx512bw,avx512vl,avx512vbmi"))) void map_windows(
+    const std::uint8_t* image, int bpp, const detail::WindowTables& tables,
+    std::uint64_t* lane_sums, float* out) noexcept {
+  const std::span<const detail::WindowGroup> groups = tables.groups;
+  const detail::WindowRow* rows = tables.rows.data();
+  const std::uint32_t* offsets = tables.offsets.data();
+  const std::span<const detail::Bundle> bundles = tables.bundles;
+  // Lane l's byte i reads window byte start[l] + bpp i: start[l] spread over its lane, plus bpp i.
   alignas(64) std::uint8_t spread[64];
   alignas(64) std::uint8_t offset[64];
   for (int j = 0; j < 64; ++j) {
     spread[j] = static_cast<std::uint8_t>(j / kLanePx);
-    offset[j] = static_cast<std::uint8_t>(j % kLanePx);
+    offset[j] = static_cast<std::uint8_t>(bpp * (j % kLanePx));
   }
   const __m512i spread_v = _mm512_load_si512(spread);
   const __m512i offset_v = _mm512_load_si512(offset);
@@ -300,11 +303,17 @@ Retina::Retina(int width_px, int height_px, const Geometry& geometry, double cen
     empty_cells_.push_back(cell);
     empty_source_.push_back({xi, yi});
   }
-  if (window_kernel_) build_window_kernel();
+  if (window_kernel_) {
+    build_window_kernel(1, mono_windows_);
+    build_window_kernel(3, bgr_windows_);
+  }
 }
 
-void Retina::build_window_kernel() {
+void Retina::build_window_kernel(int bpp, detail::WindowTables& tables) const {
   const int n_cells = cells();
+  // bpp bytes per pixel: a window holds 64 / bpp px; a cell has one slot (output value) per
+  // channel, each with its own lanes; a lane holds one channel of up to 8 px.
+  const int window_px = kWindowPx / bpp;
   // The runs of each cell in row order. A cell without pixels gets its source pixel as a run of
   // 1 px (mean = that pixel, 1 / count = 1), so the kernel writes every cell and map() needs no
   // empty-cell pass.
@@ -347,7 +356,8 @@ void Retina::build_window_kernel() {
         pieces += (cell_runs[i].len + kLanePx - 1) / kLanePx;
         x1 = cell_runs[i].x + cell_runs[i].len;
       }
-      lanes[c] = std::max(lanes[c], x1 - x0 > kWindowPx || pieces > kLanes ? kWide : pieces);
+      lanes[c] =
+          std::max(lanes[c], x1 - x0 > window_px || bpp * pieces > kLanes ? kWide : bpp * pieces);
     }
   }
 
@@ -357,7 +367,7 @@ void Retina::build_window_kernel() {
   const auto fits = [&](int c) {
     for (int i = first[c]; i < first[c + 1]; ++i) {
       const CellRun& r = cell_runs[i];
-      if (std::max(row_hi[r.y], r.x + r.len) - std::min(row_lo[r.y], r.x) > kWindowPx) {
+      if (std::max(row_hi[r.y], r.x + r.len) - std::min(row_lo[r.y], r.x) > window_px) {
         return false;
       }
     }
@@ -392,25 +402,25 @@ void Retina::build_window_kernel() {
   }
 
   struct Piece {
-    int lane, x, len;
+    int lane, x, len, channel;
   };
   std::vector<std::vector<Piece>> row_pieces(height_px_);
   std::vector<detail::Bundle> bundles;
   std::vector<std::vector<detail::WindowRow>> bundle_rows;
   std::vector<std::vector<std::uint32_t>> bundle_offsets;
   const auto add_window = [&](int y, const Piece* pieces, std::size_t n) {
-    // The window starts at the first piece, moved left if it would leave the row.
-    int x0 = width_px_;
-    for (std::size_t k = 0; k < n; ++k) x0 = std::min(x0, pieces[k].x);
-    x0 = std::min(x0, width_px_ - kWindowPx);
+    // The window starts at the first piece's first byte, moved left if it would leave the row.
+    int b0 = bpp * width_px_;
+    for (std::size_t k = 0; k < n; ++k) b0 = std::min(b0, bpp * pieces[k].x);
+    b0 = std::min(b0, bpp * width_px_ - kWindowPx);
     detail::WindowRow window{};
     for (std::size_t k = 0; k < n; ++k) {
       const Piece& p = pieces[k];
-      window.start[p.lane] = static_cast<std::uint8_t>(p.x - x0);
+      window.start[p.lane] = static_cast<std::uint8_t>(bpp * p.x + p.channel - b0);
       window.mask |= ((std::uint64_t{1} << p.len) - 1) << (kLanePx * p.lane);
     }
     bundle_rows.back().push_back(window);
-    bundle_offsets.back().push_back(static_cast<std::uint32_t>(y * width_px_ + x0));
+    bundle_offsets.back().push_back(static_cast<std::uint32_t>(y * bpp * width_px_ + b0));
   };
   std::vector<int> lane_first(n_cells, 0);
   std::vector<char> assigned(n_cells, 0);
@@ -422,20 +432,26 @@ void Retina::build_window_kernel() {
     bundle_rows.emplace_back();
     bundle_offsets.emplace_back();
     if (lanes[c] == kWide) {
-      // One cell on all 8 lanes; each run in windows of up to 8 pieces.
-      bundle.cell[0] = c;
-      bundle.inv_count[0] = inv_count(c);
-      bundle.lane_last[0] = kLanes - 1;
-      bundle.lane_before[0] = 8;
-      for (int k = 1; k < kLanes; ++k) bundle = with_slot_repeated(bundle, k);
+      // One cell alone: each channel on 8 / bpp lanes, each run in windows of 8 / bpp pieces.
+      const int per_channel = kLanes / bpp;
+      for (int ch = 0; ch < bpp; ++ch) {
+        bundle.cell[ch] = bpp * c + ch;
+        bundle.inv_count[ch] = inv_count(c);
+        bundle.lane_last[ch] = static_cast<std::uint8_t>((ch + 1) * per_channel - 1);
+        bundle.lane_before[ch] = static_cast<std::uint8_t>(ch > 0 ? ch * per_channel - 1 : 8);
+      }
+      for (int k = bpp; k < kLanes; ++k) bundle = with_slot_repeated(bundle, k);
+      const int chunk_px = per_channel * kLanePx;
       for (int i = first[c]; i < first[c + 1]; ++i) {
         const CellRun& r = cell_runs[i];
-        for (int x = r.x; x < r.x + r.len; x += kLanes * kLanePx) {
+        for (int x = r.x; x < r.x + r.len; x += chunk_px) {
           Piece pieces[kLanes];
           std::size_t n = 0;
-          for (int px = x; px < std::min(x + kLanes * kLanePx, r.x + r.len); px += kLanePx) {
-            pieces[n] = {static_cast<int>(n), px, std::min(kLanePx, r.x + r.len - px)};
-            ++n;
+          for (int ch = 0; ch < bpp; ++ch) {
+            int lane = ch * per_channel;
+            for (int px = x; px < std::min(x + chunk_px, r.x + r.len); px += kLanePx) {
+              pieces[n++] = {lane++, px, std::min(kLanePx, r.x + r.len - px), ch};
+            }
           }
           add_window(r.y, pieces, n);
         }
@@ -444,8 +460,9 @@ void Retina::build_window_kernel() {
       // Grow by the nearby cell (up to 2 rings and 2 sectors from a member) that adds the fewest
       // rows the bundle does not cover yet, then shares the most, while the added rows are at
       // most half of that cell's. (Neighbours at distance 1 only: 14,348 window rows; 2: 13,420.)
-      int n = 0;
+      int n = 0;  // slots
       int used = 0;
+      std::vector<int> cells_in;
       int y_lo = height_px_;
       int y_hi = -1;
       const auto add = [&](int d) {
@@ -458,21 +475,25 @@ void Retina::build_window_kernel() {
           y_lo = std::min(y_lo, r.y);
           y_hi = std::max(y_hi, r.y);
         }
-        bundle.cell[n] = d;
-        bundle.inv_count[n] = inv_count(d);
-        bundle.lane_last[n] = static_cast<std::uint8_t>(used + lanes[d] - 1);
-        bundle.lane_before[n] = static_cast<std::uint8_t>(used > 0 ? used - 1 : 8);
-        ++n;
+        cells_in.push_back(d);
+        const int per_channel = lanes[d] / bpp;
+        for (int ch = 0; ch < bpp; ++ch, ++n) {
+          const int lo = used + ch * per_channel;
+          bundle.cell[n] = bpp * d + ch;
+          bundle.inv_count[n] = inv_count(d);
+          bundle.lane_last[n] = static_cast<std::uint8_t>(lo + per_channel - 1);
+          bundle.lane_before[n] = static_cast<std::uint8_t>(lo > 0 ? lo - 1 : 8);
+        }
         used += lanes[d];
       };
       add(c);
-      while (n < kLanes) {
+      while (n + bpp <= kLanes) {
         int best = -1;
         int best_new = std::numeric_limits<int>::max();
         int best_shared = 0;
-        for (int k = 0; k < n; ++k) {
-          const int ring = bundle.cell[k] / sectors_;
-          const int sector = bundle.cell[k] % sectors_;
+        for (const int member : cells_in) {
+          const int ring = member / sectors_;
+          const int sector = member % sectors_;
           for (int dr = -2; dr <= 2; ++dr) {
             if (ring + dr < 0 || ring + dr >= rings_total()) continue;
             for (int ds = -2; ds <= 2; ++ds) {
@@ -495,15 +516,19 @@ void Retina::build_window_kernel() {
       }
       // Unused slots repeat the first cell: the kernel writes all 8, the same value twice.
       for (int k = n; k < kLanes; ++k) bundle = with_slot_repeated(bundle, k);
-      // Split the runs into pieces of at most 8 px, a cell's pieces of a row in its lanes.
-      for (int k = 0; k < n; ++k) {
-        const int cell = bundle.cell[k];
-        int lane = 0;
+      // Split the runs into pieces of at most 8 px, a cell's pieces of a row in its lanes (per
+      // channel, in that channel's lanes).
+      for (const int cell : cells_in) {
+        const int per_channel = lanes[cell] / bpp;
+        int piece = 0;
         for (int i = first[cell]; i < first[cell + 1]; ++i) {
           const CellRun& r = cell_runs[i];
-          if (i == first[cell] || cell_runs[i - 1].y != r.y) lane = lane_first[cell];
-          for (int x = r.x; x < r.x + r.len; x += kLanePx) {
-            row_pieces[r.y].push_back({lane++, x, std::min(kLanePx, r.x + r.len - x)});
+          if (i == first[cell] || cell_runs[i - 1].y != r.y) piece = 0;
+          for (int x = r.x; x < r.x + r.len; x += kLanePx, ++piece) {
+            for (int ch = 0; ch < bpp; ++ch) {
+              row_pieces[r.y].push_back({lane_first[cell] + ch * per_channel + piece, x,
+                                         std::min(kLanePx, r.x + r.len - x), ch});
+            }
           }
         }
       }
@@ -538,13 +563,13 @@ void Retina::build_window_kernel() {
   });
   for (const std::size_t i : order) {
     const auto rows = static_cast<std::int32_t>(bundle_rows[i].size());
-    if (window_groups_.empty() || window_groups_.back().rows != rows) {
-      window_groups_.push_back({rows, 0});
+    if (tables.groups.empty() || tables.groups.back().rows != rows) {
+      tables.groups.push_back({rows, 0});
     }
-    ++window_groups_.back().bundles;
-    bundles_.push_back(bundles[i]);
-    window_rows_.insert(window_rows_.end(), bundle_rows[i].begin(), bundle_rows[i].end());
-    window_offset_.insert(window_offset_.end(), bundle_offsets[i].begin(), bundle_offsets[i].end());
+    ++tables.groups.back().bundles;
+    tables.bundles.push_back(bundles[i]);
+    tables.rows.insert(tables.rows.end(), bundle_rows[i].begin(), bundle_rows[i].end());
+    tables.offsets.insert(tables.offsets.end(), bundle_offsets[i].begin(), bundle_offsets[i].end());
   }
 }
 
@@ -594,17 +619,19 @@ bool Retina::map(const cv::Mat& image, cv::Mat& out) const noexcept {
   }
   float* const o = out.ptr<float>();
   const Run* const runs = runs_.data();
-  // The window kernel addresses windows as y W + x: continuous images only.
-  const bool windows = cn == 1 && window_kernel_ && image.isContinuous();
+  // The window kernels address windows as byte offsets in a continuous image.
+  const bool windows = window_kernel_ && image.isContinuous();
   if (!windows) std::fill(o, o + static_cast<std::size_t>(cells()) * cn, 0.0f);
   // Sums are exact in float up to 2^24 / 255 = 65793 pixels per cell and row run; a run is one row.
   if (windows) {
 #if defined(__x86_64__)
     // Every cell, empty ones too, is written once by its bundle: no zeroing.
+    const detail::WindowTables& tables = cn == 1 ? mono_windows_ : bgr_windows_;
     thread_local std::vector<std::uint64_t> lane_sums;  // per thread: map() is const
-    if (lane_sums.size() < kLanes * bundles_.size()) lane_sums.resize(kLanes * bundles_.size());
-    map_mono_windows(image.data, window_groups_, window_rows_.data(), window_offset_.data(),
-                     bundles_, lane_sums.data(), o);
+    if (lane_sums.size() < kLanes * tables.bundles.size()) {
+      lane_sums.resize(kLanes * tables.bundles.size());
+    }
+    map_windows(image.data, cn, tables, lane_sums.data(), o);
 #endif
   } else if (cn == 1) {
     // Integer run sums accumulate in the output's own memory, zeroed above (0.0f is all-zero

@@ -18,15 +18,23 @@ struct WindowRow {
   std::uint8_t start[8];  // per lane: where its piece starts in the window
 };
 struct Bundle {
-  std::int32_t cell[8];         // unused slots repeat cell[0] (written twice, same value)
-  float inv_count[8];           // 1 / pixel count per cell
-  std::uint8_t lane_last[8];    // per cell: its last lane
-  std::uint8_t lane_before[8];  // per cell: the lane before its first lane, 8 = none
-  bool one_lane_each;           // every cell has one lane: lane_last[k] is cell k's lane
+  std::int32_t cell[8];         // per slot: output float, cell x channels + channel; unused
+                                // slots repeat slot 0 (written twice, same value)
+  float inv_count[8];           // 1 / pixel count per slot's cell
+  std::uint8_t lane_last[8];    // per slot: its last lane
+  std::uint8_t lane_before[8];  // per slot: the lane before its first lane, 8 = none
+  bool one_lane_each;           // every slot has one lane: lane_last[k] is slot k's lane
 };
 struct WindowGroup {
   std::int32_t rows;     // window rows per bundle
   std::int32_t bundles;  // consecutive bundles with that many
+};
+// The tables for one pixel format (1 or 3 bytes per pixel).
+struct WindowTables {
+  std::vector<WindowRow> rows;         // bundle by bundle
+  std::vector<std::uint32_t> offsets;  // per window row: byte offset of its window in the image
+  std::vector<Bundle> bundles;         // in order of window-row count
+  std::vector<WindowGroup> groups;
 };
 }  // namespace detail
 
@@ -104,7 +112,7 @@ class Retina {
   /// image row, up to 8 pieces of the runs of up to 8 neighbouring cells), the count that drives
   /// map()'s cost there; 0 when that kernel is not in use (no AVX-512 VBMI, use_simd false, or an
   /// image narrower than 64 px).
-  int window_rows() const noexcept { return static_cast<int>(window_rows_.size()); }
+  int window_rows() const noexcept { return static_cast<int>(mono_windows_.rows.size()); }
   /// Number of image pixels in `cell`.
   int pixel_count(int cell) const noexcept { return pixel_count_[cell]; }
   /// True for the cells of the open outermost ring (they also collect pixels beyond rho_max).
@@ -137,13 +145,11 @@ class Retina {
   double inv_log_k_;
   bool has_ssse3_ = false;  // SIMD run sums for BGR8
 
-  // MONO8 window kernel (AVX-512 VBMI, see detail::), built when the CPU has it.
+  // Window kernels (AVX-512 VBMI, see detail::), built when the CPU has it.
   bool window_kernel_ = false;
-  std::vector<detail::WindowRow> window_rows_;  // bundle by bundle
-  std::vector<std::uint32_t> window_offset_;    // per window row: y W + x of its window
-  std::vector<detail::Bundle> bundles_;         // in order of window-row count
-  std::vector<detail::WindowGroup> window_groups_;
-  void build_window_kernel();
+  detail::WindowTables mono_windows_;
+  detail::WindowTables bgr_windows_;
+  void build_window_kernel(int bytes_per_px, detail::WindowTables& tables) const;
 
   std::vector<std::int32_t> cell_of_pixel_;  // W*H
   std::vector<Run> runs_;                    // row-major runs of equal cell

@@ -128,11 +128,11 @@ TEST(Retina, CellIsTheMeanOfItsPixelsAndEmptyCellsTakeTheNearestPixel) {
   EXPECT_GT(empty, 0);
 }
 
-// Both MONO8 kernels (the AVX-512 window kernel where the CPU has it, and the portable run
-// kernel) against the brute-force mean, over geometries that exercise the window kernel's corner
-// cases: wide cells in the open ring, retinas off-centre and near a corner, huge and tiny cells,
-// images just as wide as a window and narrower than one (no window kernel).
-TEST(Retina, BothMono8KernelsGiveTheMeanOfEachCellForManyGeometries) {
+// Both kernels of each encoding (the AVX-512 window kernels where the CPU has them, and the
+// portable run kernels) against the brute-force mean, over geometries that exercise the window
+// kernels' corner cases: wide cells in the open ring, retinas off-centre and near a corner, huge
+// and tiny cells, images just as wide as a window and narrower than one (no window kernel).
+TEST(Retina, BothKernelsGiveTheMeanOfEachCellForManyGeometries) {
   struct Case {
     int width, height;
     Geometry geometry;
@@ -149,38 +149,47 @@ TEST(Retina, BothMono8KernelsGiveTheMeanOfEachCellForManyGeometries) {
       {40, 30, {32, 10, 0, 0}, -1, -1},
       {1280, 720, {}, -1, -1},
   };
-  const cv::Mat bgr = photo("fruits.jpg", {1280, 720});
-  cv::Mat grey_full;
-  cv::cvtColor(bgr, grey_full, cv::COLOR_BGR2GRAY);
+  const cv::Mat bgr_full = photo("fruits.jpg", {1280, 720});
+  cv::Mat grey;
+  cv::cvtColor(bgr_full, grey, cv::COLOR_BGR2GRAY);
+  const cv::Mat grey_full = grey;
   for (const Case& k : cases) {
-    const cv::Mat grey = grey_full(cv::Rect(0, 0, k.width, k.height)).clone();
     const Retina simd(k.width, k.height, k.geometry, k.cx, k.cy);
     const Retina portable(k.width, k.height, k.geometry, k.cx, k.cy, false);
     EXPECT_EQ(portable.window_rows(), 0);
-    cv::Mat map_simd;
-    cv::Mat map_portable;
-    ASSERT_TRUE(simd.map(grey, map_simd));
-    ASSERT_TRUE(portable.map(grey, map_portable));
-    std::vector<double> sum(simd.cells(), 0.0);
-    for (int y = 0; y < k.height; ++y) {
-      for (int x = 0; x < k.width; ++x)
-        sum[simd.cell_of_pixel(x, y)] += grey.at<std::uint8_t>(y, x);
-    }
-    const std::string where = std::to_string(k.width) + "x" + std::to_string(k.height) + " " +
-                              std::to_string(simd.sectors()) + " sectors, centre " +
-                              std::to_string(simd.centre_x_px()) + "," +
-                              std::to_string(simd.centre_y_px());
-    for (int c = 0; c < simd.cells(); ++c) {
-      const float got = map_simd.ptr<float>()[c];
-      ASSERT_EQ(got, map_portable.ptr<float>()[c]) << where << " cell " << c;
-      const int n = simd.pixel_count(c);
-      if (n > 0) {
-        ASSERT_NEAR(got, sum[c] / n, 1e-3) << where << " cell " << c;
-      } else {
+    for (const cv::Mat* full : {&grey_full, &bgr_full}) {
+      const cv::Mat image = (*full)(cv::Rect(0, 0, k.width, k.height)).clone();
+      const int cn = image.channels();
+      cv::Mat map_simd;
+      cv::Mat map_portable;
+      ASSERT_TRUE(simd.map(image, map_simd));
+      ASSERT_TRUE(portable.map(image, map_portable));
+      std::vector<double> sum(static_cast<std::size_t>(simd.cells()) * cn, 0.0);
+      for (int y = 0; y < k.height; ++y) {
+        for (int x = 0; x < k.width; ++x) {
+          const std::uint8_t* p = image.ptr<std::uint8_t>(y) + cn * x;
+          for (int ch = 0; ch < cn; ++ch) sum[cn * simd.cell_of_pixel(x, y) + ch] += p[ch];
+        }
+      }
+      const std::string where = std::to_string(k.width) + "x" + std::to_string(k.height) + " " +
+                                std::to_string(simd.sectors()) + " sectors, centre " +
+                                std::to_string(simd.centre_x_px()) + "," +
+                                std::to_string(simd.centre_y_px()) + ", " + std::to_string(cn) +
+                                " channels";
+      for (int c = 0; c < simd.cells(); ++c) {
+        const int n = simd.pixel_count(c);
         const cv::Point2d centre = simd.cell_centre_px(c);
         const int x = std::clamp(static_cast<int>(std::lround(centre.x)), 0, k.width - 1);
         const int y = std::clamp(static_cast<int>(std::lround(centre.y)), 0, k.height - 1);
-        ASSERT_EQ(got, grey.at<std::uint8_t>(y, x)) << where << " empty cell " << c;
+        for (int ch = 0; ch < cn; ++ch) {
+          const float got = map_simd.ptr<float>()[cn * c + ch];
+          ASSERT_EQ(got, map_portable.ptr<float>()[cn * c + ch]) << where << " cell " << c;
+          if (n > 0) {
+            ASSERT_NEAR(got, sum[cn * c + ch] / n, 1e-3) << where << " cell " << c;
+          } else {
+            ASSERT_EQ(got, image.ptr<std::uint8_t>(y)[cn * x + ch]) << where << " empty " << c;
+          }
+        }
       }
     }
   }
