@@ -22,6 +22,8 @@ constexpr double kTwoPi = 2.0 * std::numbers::pi;
 constexpr int kWindowPx = 64;
 constexpr int kLanes = 8;
 constexpr int kLanePx = 8;
+// How many window rows ahead the window kernel prefetches.
+constexpr int kPrefetchRows = 128;
 
 template <typename T>
 std::string range_error(const char* name, T value, const char* range) {
@@ -141,6 +143,12 @@ __attribute__((target("avx512f,avx512bw,avx512vl,avx512vbmi"))) void map_windows
     for (std::int32_t b = 0; b < group.bundles; ++b, slot += kLanes) {
       __m512i acc = zero;
       for (std::int32_t r = 0; r < group.rows; ++r, ++rows, ++offsets) {
+        // The windows come in bundle order, not in image order, which defeats the hardware
+        // prefetchers when the image is not in cache (a fresh camera frame): fetch ahead from
+        // the table, which knows the addresses (offsets is padded by kPrefetchRows).
+        _mm_prefetch(reinterpret_cast<const char*>(image + offsets[kPrefetchRows]), _MM_HINT_T0);
+        _mm_prefetch(reinterpret_cast<const char*>(image + offsets[kPrefetchRows] + 63),
+                     _MM_HINT_T0);
         std::uint64_t starts;
         std::memcpy(&starts, rows->start, sizeof starts);
         const __m512i index = _mm512_add_epi8(
@@ -571,6 +579,7 @@ void Retina::build_window_kernel(int bpp, detail::WindowTables& tables) const {
     tables.rows.insert(tables.rows.end(), bundle_rows[i].begin(), bundle_rows[i].end());
     tables.offsets.insert(tables.offsets.end(), bundle_offsets[i].begin(), bundle_offsets[i].end());
   }
+  tables.offsets.insert(tables.offsets.end(), kPrefetchRows, 0u);  // prefetch targets past the end
 }
 
 double Retina::rho_max_px() const noexcept {

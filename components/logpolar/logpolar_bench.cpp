@@ -4,6 +4,7 @@
 
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include <vector>
 
 #include "logpolar/logpolar.hpp"
 
@@ -78,7 +79,59 @@ void BM_CvSum(benchmark::State& state) {
   }
 }
 
+// Fresh frames, as a camera delivers them: 64 MB of copies of the image, mapped in turn, so each
+// comes from DRAM rather than cache. Baseline: cv::sum over the same bytes (as one channel: the
+// 3-channel cv::sum is no bandwidth floor, README).
+std::vector<cv::Mat> cold_copies(int channels) {
+  const cv::Mat image = vga(channels);
+  std::vector<cv::Mat> copies;
+  if (image.empty()) return copies;
+  const std::size_t n = (std::size_t{64} << 20) / image.total() / image.elemSize();
+  for (std::size_t i = 0; i < n; ++i) copies.push_back(image.clone());
+  return copies;
+}
+
+void BM_CvSumCold(benchmark::State& state) {
+  const std::vector<cv::Mat> copies = cold_copies(static_cast<int>(state.range(0)));
+  if (copies.empty()) {
+    state.SkipWithError("baboon.jpg not found");
+    return;
+  }
+  std::size_t i = 0;
+  for (auto _ : state) {
+    cv::Scalar s = cv::sum(copies[i].reshape(1));
+    benchmark::DoNotOptimize(s);
+    i = (i + 1) % copies.size();
+  }
+}
+
+void BM_RetinaMapCold(benchmark::State& state) {
+  const std::vector<cv::Mat> copies = cold_copies(static_cast<int>(state.range(0)));
+  if (copies.empty()) {
+    state.SkipWithError("baboon.jpg not found");
+    return;
+  }
+  const fovea::logpolar::Retina retina(640, 480, {}, -1.0, -1.0, state.range(1) != 0);
+  cv::Mat out;
+  std::size_t i = 0;
+  for (auto _ : state) {
+    retina.map(copies[i], out);
+    benchmark::DoNotOptimize(out.data);
+    benchmark::ClobberMemory();
+    i = (i + 1) % copies.size();
+  }
+}
+
 }  // namespace
+
+// Arguments of the cold benchmarks: {channels[, simd]}.
+BENCHMARK(BM_CvSumCold)->Arg(3)->Arg(1)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_RetinaMapCold)
+    ->Args({3, 1})
+    ->Args({1, 1})
+    ->Args({3, 0})
+    ->Args({1, 0})
+    ->Unit(benchmark::kMicrosecond);
 
 // Arguments: {channels, geometry[, simd]}: channels 3 = BGR8, 1 = MONO8; geometry 0 = default
 // (128 sectors x 72 rings), 1 = 252 sectors x 152 rings; simd 0 = the portable kernels.
