@@ -90,8 +90,9 @@ class Retina {
   cv::Size map_size() const noexcept { return {sectors_, rings_total()}; }
 
   /// Maps a CV_8UC1 or CV_8UC3 image of W x H to `out` (allocated only if its size or type differ,
-  /// so a reused `out` makes this allocation-free). Returns false, leaving `out` alone, if the
-  /// image has another size or type.
+  /// so a reused `out` makes this allocation-free; with the window kernels the first call on a
+  /// thread also sizes that thread's lane buffer). Thread-safe. Returns false, leaving `out`
+  /// alone, if the image has another size or type.
   bool map(const cv::Mat& image, cv::Mat& out) const noexcept;
 
   /// Inverse map for display: each pixel takes its cell's value. `map` is CV_32FC1/C3 or
