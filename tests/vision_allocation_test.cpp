@@ -13,11 +13,14 @@
 // component:
 //  * the component's own code allocates nothing: the step minus the port calls it made;
 //  * nothing else on the step thread does either, from the first counted step to the last:
-//    the runtime's dispatcher and step bookkeeping between steps, plus the above.
+//    the runtime's dispatcher and step bookkeeping between steps, plus the above. Checked when
+//    every step ran on the dispatcher: short steps run on the Fast DDS listener thread
+//    (docs/architecture.md), and between steps that thread is Fast DDS's.
 // Nothing of the runtime is changed.
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <array>
 #include <map>
 #include <mutex>
 #include <ostream>
@@ -140,7 +143,12 @@ class CountingContext final : public Context {
   std::vector<std::unique_ptr<CountingWriter>> writers_;
 };
 
-// What one wrapped component saw. Written on its step thread, read by the test, under the mutex.
+// What one wrapped component saw. Written on its step threads, read by the test, under the mutex.
+// Steps may run on two threads: the component's dispatcher, and the Fast DDS listener thread once
+// its steps have proved short (docs/architecture.md). A thread's first steps may allocate what
+// libraries keep per thread (OpenCV's thread-local buffers): a step counts once its thread has
+// run kThreadWarmUp steps of this component.
+constexpr int kThreadWarmUp = 5;
 struct StepStats {
   std::mutex mutex;
   bool counting = false;  // set by the test once warmed up
@@ -152,6 +160,21 @@ struct StepStats {
   long first_port_count = 0;
   std::thread::id thread;
   bool one_thread = true;
+  struct Seen {
+    std::thread::id id;
+    int steps = 0;
+  };
+  std::array<Seen, 8> threads{};  // no allocation while stepping
+  // Steps this thread has run so far, this one included (0: more threads than slots).
+  int steps_on_this_thread() {
+    for (Seen& t : threads) {
+      if (t.id == std::this_thread::get_id() || t.id == std::thread::id()) {
+        t.id = std::this_thread::get_id();
+        return ++t.steps;
+      }
+    }
+    return 0;
+  }
 };
 
 // The real component, as its plug-in's PluginInfo made it, with step() bracketed by the counter.
@@ -175,7 +198,7 @@ class CountingComponent final : public Component {
     const long in_ports = t_port_allocations - ports_before;
     const long all = test::thread_allocation_count() - before;
     std::lock_guard lock(stats_->mutex);  // std::mutex: no allocation
-    if (!stats_->counting) return;
+    if (stats_->steps_on_this_thread() <= kThreadWarmUp || !stats_->counting) return;
     if (stats_->first_thread_count < 0) {
       stats_->first_thread_count = before;
       stats_->first_port_count = ports_before;
@@ -267,6 +290,7 @@ TEST_P(VisionAllocation, SteadyStateStepsOfLogpolarAndDisparityAllocateNothing) 
     w.stats.steps = w.stats.own = w.stats.in_ports = w.stats.thread_total = 0;
     w.stats.first_thread_count = -1;
     w.stats.one_thread = true;
+    w.stats.threads = {};
   }
 
   test::TempDir out;
@@ -296,9 +320,16 @@ TEST_P(VisionAllocation, SteadyStateStepsOfLogpolarAndDisparityAllocateNothing) 
     std::lock_guard lock(s.mutex);
     SCOPED_TRACE(names[k]);
     ASSERT_GE(s.steps, kSteps) << report.dump(2);
-    EXPECT_TRUE(s.one_thread) << "steps moved between threads";
     EXPECT_EQ(s.own, 0) << "allocations in " << s.steps << " steps of the component's own code";
-    EXPECT_EQ(s.thread_total, 0) << "allocations on the step thread outside Fast DDS calls";
+    // Between steps a Fast DDS listener thread runs Fast DDS, which allocates: the whole thread is
+    // ours only when every counted step ran on the component's dispatcher.
+    const bool on_dispatcher_only =
+        s.one_thread && report["components"][names[k]]["steps_on_dds_thread"].get<long>() == 0;
+    if (on_dispatcher_only) {
+      EXPECT_EQ(s.thread_total, 0) << "allocations on the step thread outside Fast DDS calls";
+    }
+    RecordProperty(std::string(names[k]) + "_steps_on_one_dispatcher_thread",
+                   on_dispatcher_only ? "yes" : "no");
     EXPECT_EQ(report["components"][names[k]]["errors"].get<int>(), 0) << report.dump(2);
     RecordProperty(std::string(names[k]) + "_steps", std::to_string(s.steps));
     RecordProperty(std::string(names[k]) + "_fastdds_allocations_per_step",

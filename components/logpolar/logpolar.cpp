@@ -4,6 +4,9 @@
 #include <cmath>
 #include <cstring>
 #include <limits>
+#include <map>
+#include <memory>
+#include <mutex>
 #include <numbers>
 #include <span>
 #include <sstream>
@@ -314,6 +317,9 @@ Retina::Retina(int width_px, int height_px, const Geometry& geometry, double cen
   if (window_kernel_) {
     build_window_kernel(1, mono_windows_);
     build_window_kernel(3, bgr_windows_);
+    lanes_ = std::make_shared<LaneSums>();
+    lanes_->sums.resize(kLanes *
+                        std::max(mono_windows_.bundles.size(), bgr_windows_.bundles.size()));
   }
 }
 
@@ -636,11 +642,17 @@ bool Retina::map(const cv::Mat& image, cv::Mat& out) const noexcept {
 #if defined(__x86_64__)
     // Every cell, empty ones too, is written once by its bundle: no zeroing.
     const detail::WindowTables& tables = cn == 1 ? mono_windows_ : bgr_windows_;
-    thread_local std::vector<std::uint64_t> lane_sums;  // per thread: map() is const
-    if (lane_sums.size() < kLanes * tables.bundles.size()) {
-      lane_sums.resize(kLanes * tables.bundles.size());
+    // The lane sums live with the retina, sized at construction, so that mapping allocates
+    // nothing whichever thread maps. A second thread mapping with the same retina at the same
+    // time (rare) uses a buffer of its own.
+    std::unique_lock lock(lanes_->mutex, std::try_to_lock);
+    std::uint64_t* lane_sums = lanes_->sums.data();
+    if (!lock.owns_lock()) {
+      thread_local std::vector<std::uint64_t> spare;
+      if (spare.size() < lanes_->sums.size()) spare.resize(lanes_->sums.size());
+      lane_sums = spare.data();
     }
-    map_windows(image.data, cn, tables, lane_sums.data(), o);
+    map_windows(image.data, cn, tables, lane_sums, o);
 #endif
   } else if (cn == 1) {
     // Integer run sums accumulate in the output's own memory, zeroed above (0.0f is all-zero
@@ -773,6 +785,28 @@ void derivative_eta(const cv::Mat& map, cv::Mat& d_eta) {
   }
 }
 
+namespace {
+
+// cos and sin of each sector's centre angle, per sector count. std::map nodes do not move, so a
+// table handed out stays valid while others are added.
+const std::vector<double>& cos_sin_table(int sectors, double alpha) {
+  static std::mutex mutex;
+  static std::map<int, std::vector<double>> tables;
+  std::lock_guard lock(mutex);
+  auto [it, added] = tables.try_emplace(sectors);
+  if (added) {
+    it->second.resize(2 * static_cast<std::size_t>(sectors));
+    for (int s = 0; s < sectors; ++s) {
+      const double theta = (s + 0.5) / alpha;
+      it->second[2 * s] = std::cos(theta);
+      it->second[2 * s + 1] = std::sin(theta);
+    }
+  }
+  return it->second;
+}
+
+}  // namespace
+
 void gradient_xy(const Retina& retina, const cv::Mat& map, cv::Mat& d_x, cv::Mat& d_y) {
   CV_Assert(map.type() == CV_32FC1 && map.size() == retina.map_size());
   d_x.create(map.size(), CV_32FC1);
@@ -782,16 +816,9 @@ void gradient_xy(const Retina& retina, const cv::Mat& map, cv::Mat& d_x, cv::Mat
   const double alpha = sectors / kTwoPi;  // eq. 4.1: alpha = eta_max / (2 pi)
   // cos(theta) and sin(theta) depend on the sector only: one table per call rather than two trig
   // calls per cell, which were most of the cost of zdf (two gradients a frame) and optical_flow.
-  // thread_local: allocated once per thread and sector count, then reused.
-  thread_local std::vector<double> cos_sin;
-  if (cos_sin.size() != 2 * static_cast<std::size_t>(sectors)) {
-    cos_sin.resize(2 * static_cast<std::size_t>(sectors));
-    for (int s = 0; s < sectors; ++s) {
-      const double theta = (s + 0.5) / alpha;
-      cos_sin[2 * s] = std::cos(theta);
-      cos_sin[2 * s + 1] = std::sin(theta);
-    }
-  }
+  // Shared by every thread and retina with this sector count: made once, by whoever first asks.
+  const std::vector<double>& cos_sin = cos_sin_table(sectors, alpha);
+
   for (int r = 0; r < rings; ++r) {
     // dI/drho by central differences between ring centres. For logarithmic rings
     // rho_{r+1} - rho_{r-1} = rho (k - 1/k) ~ 2 rho ln k, i.e. eq. 4.13's rho_min k^xi ln k per

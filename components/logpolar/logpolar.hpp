@@ -2,6 +2,8 @@
 #pragma once
 
 #include <cstdint>
+#include <memory>
+#include <mutex>
 #include <opencv2/core.hpp>
 #include <vector>
 
@@ -90,8 +92,8 @@ class Retina {
   cv::Size map_size() const noexcept { return {sectors_, rings_total()}; }
 
   /// Maps a CV_8UC1 or CV_8UC3 image of W x H to `out` (allocated only if its size or type differ,
-  /// so a reused `out` makes this allocation-free; with the window kernels the first call on a
-  /// thread also sizes that thread's lane buffer). Thread-safe. Returns false, leaving `out`
+  /// so a reused `out` makes this allocation-free, on any thread: the window kernels' lane sums
+  /// are sized at construction). Thread-safe. Returns false, leaving `out`
   /// alone, if the image has another size or type.
   bool map(const cv::Mat& image, cv::Mat& out) const noexcept;
 
@@ -150,6 +152,12 @@ class Retina {
   bool window_kernel_ = false;
   detail::WindowTables mono_windows_;
   detail::WindowTables bgr_windows_;
+  // The window kernel's lane sums, sized for the larger table; shared by copies of this retina.
+  struct LaneSums {
+    std::mutex mutex;
+    std::vector<std::uint64_t> sums;
+  };
+  std::shared_ptr<LaneSums> lanes_;
   void build_window_kernel(int bytes_per_px, detail::WindowTables& tables) const;
 
   std::vector<std::int32_t> cell_of_pixel_;  // W*H
