@@ -7,11 +7,18 @@
 //
 // The image's result is combined with the joints at the image's stamp (the Kalman filter works in
 // world angles: gaze at the image + centroid offset) and with the image velocity of the same
-// stamp (else the newest one before it: optical_flow runs beside the zdf -> centroid chain and may
-// be a frame behind it). The flow is relative to the eyes and is the mean over [since_ns, stamp]:
-// the gaze velocity it is combined with is the joints' mean velocity over that same interval
-// (their position difference), not the velocity at the image (tracker README: retinal slip +
-// gaze velocity = target rate; a mismatch feeds the head's own acceleration back as target motion).
+// stamp. optical_flow runs beside the zdf -> centroid -> lowpass chain, so either may come first:
+// both inputs trigger, a target waits (in a small queue) until the velocity and the joint state of
+// its stamp are in, and is answered then. Otherwise the command of frame k would use frame k's or
+// frame k-1's velocity by thread timing, and lockstep runs would not repeat. A target stops waiting
+// when a newer stamp shows that its velocity (or joint state) will not come — a newer velocity, a
+// newer joint state, or a newer target — and then uses the newest one before it (counted in
+// <name>_unpaired_targets). Under the system clock a target does not wait for what has not arrived:
+// the answer's latency matters more there than the pairing. The flow is relative to the eyes and is
+// the mean over [since_ns, stamp]: the gaze velocity it is combined with is the joints' mean
+// velocity over that same interval (their position difference), not the velocity at the image
+// (tracker README: retinal slip + gaze velocity = target rate; a mismatch feeds the head's own
+// acceleration back as target motion).
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -33,9 +40,9 @@ class TrackerComponent : public Component {
         "saccades, pursuit");
     d.input<msg::TargetEstimate>(
         "target", "the ZDF centroid (optionally low-passed); one command per sample");
-    d.input<msg::ImageVelocity>("velocity", "the target's image velocity (optical_flow)",
-                                /*triggers=*/false);
-    d.input<msg::JointState>("joint_state", "the head's joints", /*triggers=*/false);
+    d.input<msg::ImageVelocity>(
+        "velocity", "the target's image velocity (optical_flow), paired with the target by stamp");
+    d.input<msg::JointState>("joint_state", "the head's joints, paired with the target by stamp");
     d.output<msg::JointCommand>(
         "command",
         "joints = JOINT_PAN | JOINT_TILT; saccade MODE_POSITION, pursuit and idle "
@@ -190,6 +197,8 @@ class TrackerComponent : public Component {
     error_metric_ = ctx.metric(prefix + "_error_deg");
     commands_metric_ = ctx.metric(prefix + "_commands");
     flow_metric_ = ctx.metric(prefix + "_flow_observations");
+    unpaired_metric_ = ctx.metric(prefix + "_unpaired_targets");
+    wait_for_pairs_ = ctx.clock().simulated();
   }
 
   void step(const Trigger& trigger) override {
@@ -201,58 +210,98 @@ class TrackerComponent : public Component {
       slot.valid = v->valid();
       slot.x_px_s = v->velocity_x_px_s();
       slot.y_px_s = v->velocity_y_px_s();
+      newest_velocity_ns_ = std::max(newest_velocity_ns_, slot.stamp_ns);
     }
     while (auto t = target_in_.take()) {
-      const std::int64_t stamp_ns = t->hdr().stamp_ns();
-      Observation o;
-      o.image_stamp_ns = stamp_ns;
-      o.gaze = gaze_of(joints_.at(stamp_ns));
-      o.target_valid = t->valid();
-      o.centroid_x_px = t->centroid_x_px();
-      o.centroid_y_px = t->centroid_y_px();
-      if (const Velocity* v = velocity_at(stamp_ns)) {
-        o.flow_valid = v->valid;
-        o.flow_x_px_s = v->x_px_s;
-        o.flow_y_px_s = v->y_px_s;
-        mean_gaze_velocity(v->since_ns, v->stamp_ns, o.gaze);
-        if (v->valid) flow_metric_.set(static_cast<double>(++flow_observations_));
+      if (queued_ == pending_.size()) {  // full: the oldest cannot wait any longer
+        answer(pending_[first_++ % pending_.size()], trigger);
+        --queued_;
       }
-      tracker_->observe(o);
-      // The command is for now; in lockstep graph time stands at the frame's stamp until the
-      // answers are in, so this is the frame's time too.
-      const std::int64_t now_ns = std::max(trigger.now_ns, stamp_ns);
-      const Gaze now = joints_.empty() ? o.gaze : gaze_of(&joints_.latest());
-      const Command cmd = tracker_->command(now, now_ns);
-
-      msg::JointCommand out;
-      out.hdr().stamp_ns(stamp_ns);
-      out.joints(msg::JOINT_PAN | msg::JOINT_TILT);
-      if (cmd.phase == Phase::saccade || (cmd.phase == Phase::pursuit && pursuit_as_position_)) {
-        out.mode(msg::MODE_POSITION);
-        out.pan(cmd.pan_deg);
-        out.tilt(cmd.tilt_deg);
-      } else {
-        // Pursuit velocities; idle is velocity 0, which holds the joints.
-        out.mode(msg::MODE_VELOCITY);
-        out.pan(cmd.pan_velocity_deg_s);
-        out.tilt(cmd.tilt_velocity_deg_s);
-      }
-      out.left_vergence(0.0);
-      out.right_vergence(0.0);
-      command_out_.publish(out);
-      if (cmd.saccade_started) saccades_metric_.set(static_cast<double>(++saccades_));
-      error_metric_.set(cmd.error_deg);
-      commands_metric_.set(static_cast<double>(++commands_));
+      Target& slot = pending_[(first_ + queued_++) % pending_.size()];
+      slot.stamp_ns = t->hdr().stamp_ns();
+      slot.valid = t->valid();
+      slot.x_px = t->centroid_x_px();
+      slot.y_px = t->centroid_y_px();
+    }
+    // In stamp order: a target is answered once its inputs are in, or a newer target is queued.
+    while (queued_ > 0) {
+      const Target& front = pending_[first_ % pending_.size()];
+      if (queued_ == 1 && wait_for_pairs_ && !inputs_in(front.stamp_ns)) break;
+      answer(front, trigger);
+      ++first_;
+      --queued_;
     }
   }
 
  private:
+  struct Target {
+    std::int64_t stamp_ns = 0;
+    bool valid = false;
+    double x_px = 0.0, y_px = 0.0;
+  };
   struct Velocity {
     std::int64_t stamp_ns = -1;
     std::int64_t since_ns = -1;
     bool valid = false;
     double x_px_s = 0.0, y_px_s = 0.0;
   };
+
+  // Whether the velocity and the joint state of `stamp_ns` have arrived, or a newer stamp shows
+  // that they will not.
+  bool inputs_in(std::int64_t stamp_ns) const noexcept {
+    const bool velocity = !velocity_in_.connected() || newest_velocity_ns_ >= stamp_ns;
+    const bool joints = !joints_in_.connected() ||
+                        (!joints_.empty() && joints_.latest().hdr().stamp_ns() >= stamp_ns);
+    return velocity && joints;
+  }
+
+  // Observes one target with the velocity and joints of its stamp and publishes the command.
+  void answer(const Target& t, const Trigger& trigger) noexcept {
+    const std::int64_t stamp_ns = t.stamp_ns;
+    Observation o;
+    o.image_stamp_ns = stamp_ns;
+    o.gaze = gaze_of(joints_.at(stamp_ns));
+    o.target_valid = t.valid;
+    o.centroid_x_px = t.x_px;
+    o.centroid_y_px = t.y_px;
+    const Velocity* v = velocity_at(stamp_ns);
+    if (velocity_in_.connected() && (v == nullptr || v->stamp_ns != stamp_ns)) {
+      unpaired_metric_.set(static_cast<double>(++unpaired_));
+    }
+    if (v != nullptr) {
+      o.flow_valid = v->valid;
+      o.flow_x_px_s = v->x_px_s;
+      o.flow_y_px_s = v->y_px_s;
+      mean_gaze_velocity(v->since_ns, v->stamp_ns, o.gaze);
+      if (v->valid) flow_metric_.set(static_cast<double>(++flow_observations_));
+    }
+    tracker_->observe(o);
+    // The command is for now; in lockstep graph time stands at the frame's stamp until the
+    // answers are in, so this is the frame's time too.
+    const std::int64_t now_ns = std::max(trigger.now_ns, stamp_ns);
+    const Gaze now = joints_.empty() ? o.gaze : gaze_of(&joints_.latest());
+    const Command cmd = tracker_->command(now, now_ns);
+
+    msg::JointCommand out;
+    out.hdr().stamp_ns(stamp_ns);
+    out.joints(msg::JOINT_PAN | msg::JOINT_TILT);
+    if (cmd.phase == Phase::saccade || (cmd.phase == Phase::pursuit && pursuit_as_position_)) {
+      out.mode(msg::MODE_POSITION);
+      out.pan(cmd.pan_deg);
+      out.tilt(cmd.tilt_deg);
+    } else {
+      // Pursuit velocities; idle is velocity 0, which holds the joints.
+      out.mode(msg::MODE_VELOCITY);
+      out.pan(cmd.pan_velocity_deg_s);
+      out.tilt(cmd.tilt_velocity_deg_s);
+    }
+    out.left_vergence(0.0);
+    out.right_vergence(0.0);
+    command_out_.publish(out);
+    if (cmd.saccade_started) saccades_metric_.set(static_cast<double>(++saccades_));
+    error_metric_.set(cmd.error_deg);
+    commands_metric_.set(static_cast<double>(++commands_));
+  }
 
   static Gaze gaze_of(const msg::JointState* j) noexcept {
     Gaze g;
@@ -301,9 +350,13 @@ class TrackerComponent : public Component {
   components::JointHistory joints_;
   std::array<Velocity, 8> velocities_{};
   std::size_t next_velocity_ = 0;
+  std::int64_t newest_velocity_ns_ = -1;
+  std::array<Target, 8> pending_{};  // targets waiting for their velocity and joints, FIFO
+  std::size_t first_ = 0, queued_ = 0;
   bool pursuit_as_position_ = false;
-  std::uint64_t saccades_ = 0, commands_ = 0, flow_observations_ = 0;
-  Metric saccades_metric_, error_metric_, commands_metric_, flow_metric_;
+  bool wait_for_pairs_ = false;
+  std::uint64_t saccades_ = 0, commands_ = 0, flow_observations_ = 0, unpaired_ = 0;
+  Metric saccades_metric_, error_metric_, commands_metric_, flow_metric_, unpaired_metric_;
 };
 
 }  // namespace fovea::tracker

@@ -3,6 +3,12 @@
 // in lockstep it answers that frame (hal/README.md) even when it has nothing new to say: a
 // disparity it cannot use (NaN, low confidence, the first frame, no time step) is answered with
 // the held set-point, which keeps the eyes where they are.
+//
+// The disparity is combined with the joint state of its stamp. sim_head publishes a frame's image
+// before its joint state, on another topic: in lockstep (a simulated clock) a disparity waits until
+// the joint state of its stamp (or a newer one, or a newer disparity) is in, so that no run
+// depends on which arrived first. Under the system clock it does not wait.
+#include <array>
 #include <cmath>
 #include <memory>
 #include <string>
@@ -20,8 +26,8 @@ class VergenceComponent : public Component {
     d.doc("Vergence control (report section 3.3): disparity to left/right eye position commands");
     d.input<msg::Disparity>("disparity",
                             "disparity of what the eyes look at; one command per sample");
-    d.input<msg::JointState>("joint_state", "the head's joints (measured vergence and version)",
-                             /*triggers=*/false);
+    d.input<msg::JointState>("joint_state",
+                             "the head's joints (measured vergence and version), paired by stamp");
     d.output<msg::JointCommand>(
         "command",
         "MODE_POSITION, joints = JOINT_LEFT_VERGENCE | JOINT_RIGHT_VERGENCE, "
@@ -109,45 +115,76 @@ class VergenceComponent : public Component {
     error_metric_ = ctx.metric(prefix + "_error_deg");
     setpoint_metric_ = ctx.metric(prefix + "_setpoint_deg");
     commands_metric_ = ctx.metric(prefix + "_commands");
+    wait_for_joints_ = ctx.clock().simulated();
   }
 
   void step(const Trigger&) override {
     joints_.drain(joints_in_);
     while (auto d = disparity_in_.take()) {
-      const std::int64_t stamp_ns = d->hdr().stamp_ns();
-      // Without a joint state yet the head is taken to be where the set-point says (it starts at
-      // the set-point's reset value, 0): the command then holds it.
-      double measured_deg = controller_->setpoint_deg(), version_deg = 0.0;
-      if (const msg::JointState* j = joints_.at(stamp_ns)) {
-        measured_deg = vergence_from_eyes(j->left_vergence_deg(), j->right_vergence_deg());
-        version_deg = (j->left_vergence_deg() + j->right_vergence_deg()) / 2.0;
+      if (queued_ == pending_.size()) {  // full: the oldest cannot wait any longer
+        answer(pending_[first_++ % pending_.size()]);
+        --queued_;
       }
-      const bool usable = d->confidence() >= min_confidence_;
-      const double disparity = usable ? static_cast<double>(d->normalized()) : std::nan("");
-      const std::int64_t dt_ns = last_stamp_ns_ < 0 ? 0 : stamp_ns - last_stamp_ns_;
-      last_stamp_ns_ = stamp_ns;
-      const Command cmd = controller_->update(disparity, measured_deg, version_deg, dt_ns);
-
-      msg::JointCommand out;
-      out.hdr().stamp_ns(stamp_ns);
-      out.mode(msg::MODE_POSITION);
-      out.joints(msg::JOINT_LEFT_VERGENCE | msg::JOINT_RIGHT_VERGENCE);
-      out.left_vergence(cmd.eyes.left_eye_deg);
-      out.right_vergence(cmd.eyes.right_eye_deg);
-      command_out_.publish(out);
-      error_metric_.set(cmd.error_deg);
-      setpoint_metric_.set(cmd.vergence_deg);
-      commands_metric_.set(static_cast<double>(++commands_));
+      Pending& slot = pending_[(first_ + queued_++) % pending_.size()];
+      slot.stamp_ns = d->hdr().stamp_ns();
+      slot.normalized = d->normalized();
+      slot.confidence = d->confidence();
+    }
+    while (queued_ > 0) {
+      const Pending& front = pending_[first_ % pending_.size()];
+      const bool joints_in =
+          !joints_in_.connected() ||
+          (!joints_.empty() && joints_.latest().hdr().stamp_ns() >= front.stamp_ns);
+      if (queued_ == 1 && wait_for_joints_ && !joints_in) break;
+      answer(front);
+      ++first_;
+      --queued_;
     }
   }
 
  private:
+  struct Pending {
+    std::int64_t stamp_ns = 0;
+    double normalized = 0.0;
+    double confidence = 0.0;
+  };
+
+  void answer(const Pending& p) noexcept {
+    const std::int64_t stamp_ns = p.stamp_ns;
+    // Without a joint state yet the head is taken to be where the set-point says (it starts at
+    // the set-point's reset value, 0): the command then holds it.
+    double measured_deg = controller_->setpoint_deg(), version_deg = 0.0;
+    if (const msg::JointState* j = joints_.at(stamp_ns)) {
+      measured_deg = vergence_from_eyes(j->left_vergence_deg(), j->right_vergence_deg());
+      version_deg = (j->left_vergence_deg() + j->right_vergence_deg()) / 2.0;
+    }
+    const bool usable = p.confidence >= min_confidence_;
+    const double disparity = usable ? p.normalized : std::nan("");
+    const std::int64_t dt_ns = last_stamp_ns_ < 0 ? 0 : stamp_ns - last_stamp_ns_;
+    last_stamp_ns_ = stamp_ns;
+    const Command cmd = controller_->update(disparity, measured_deg, version_deg, dt_ns);
+
+    msg::JointCommand out;
+    out.hdr().stamp_ns(stamp_ns);
+    out.mode(msg::MODE_POSITION);
+    out.joints(msg::JOINT_LEFT_VERGENCE | msg::JOINT_RIGHT_VERGENCE);
+    out.left_vergence(cmd.eyes.left_eye_deg);
+    out.right_vergence(cmd.eyes.right_eye_deg);
+    command_out_.publish(out);
+    error_metric_.set(cmd.error_deg);
+    setpoint_metric_.set(cmd.vergence_deg);
+    commands_metric_.set(static_cast<double>(++commands_));
+  }
+
   Input<msg::Disparity> disparity_in_;
   Input<msg::JointState> joints_in_;
   Output<msg::JointCommand> command_out_;
   std::unique_ptr<Controller> controller_;
   components::JointHistory joints_;
   double min_confidence_ = 0.0;
+  std::array<Pending, 8> pending_{};  // disparities waiting for their joint state, FIFO
+  std::size_t first_ = 0, queued_ = 0;
+  bool wait_for_joints_ = false;
   std::int64_t last_stamp_ns_ = -1;
   std::uint64_t commands_ = 0;
   Metric error_metric_, setpoint_metric_, commands_metric_;
