@@ -79,12 +79,26 @@
       <input port="mask" topic="fovea/vision/zdf_mask"/>
       <output port="target" topic="fovea/vision/target_raw"/>
     </component>
-    <component name="lowpass" plugin="lowpass">
+    <!-- Reactive: the report's scheme, the centroid low-passed (lowpass default, 0.05 s) to a
+         proportional pull, no flow feed-forward and no Kalman: issue 5's "purely reactive"
+         tracker that prediction must halve. Predictive: the Kalman filter is the filter, so the
+         centroid passes unfiltered (a low-pass in front of it only adds lag). -->
+    <component name="lowpass" plugin="lowpass" if="$(arg mode)==reactive">
       <input port="target" topic="fovea/vision/target_raw"/>
       <output port="filtered" topic="fovea/vision/target"/>
     </component>
+    <component name="lowpass" plugin="lowpass" if="$(arg mode)==predictive">
+      <param name="time_constant_s" value="0"/>
+      <input port="target" topic="fovea/vision/target_raw"/>
+      <output port="filtered" topic="fovea/vision/target"/>
+    </component>
+    <!-- One pursuit gain for both modes. centroid_noise_deg is the extent centroid's measured
+         scatter about the target (~3-4 px, tracker README). -->
     <component name="tracker" plugin="tracker">
       <param name="mode" value="$(arg mode)"/>
+      <param name="position_gain_per_s" value="30"/>
+      <param name="centroid_noise_deg" value="0.4"/>
+      <param name="flow_feedforward" value="false"/>
       <input port="target" topic="fovea/vision/target"/>
       <input port="velocity" topic="fovea/vision/target_velocity"/>
       <input port="joint_state" topic="fovea/head/joint_state"/>
