@@ -10,12 +10,17 @@
 //
 // Why the previous frame's mask: with time smoothing (eq. 4.15) the derivatives are centred one
 // frame back, so that mask marks the target where the derivatives see it; and the mask of this
-// frame does not exist yet when its maps arrive (zdf works on the same sample in parallel). The
-// mask input does not trigger; masks are kept by stamp in a small ring and paired with the frame
-// whose stamp they carry (else the newest one before it).
+// frame does not exist yet when its maps arrive (zdf works on the same sample in parallel). Masks
+// are kept by stamp in a small ring and paired with the frame whose stamp they carry (else the
+// newest one before it). On a simulated clock a frame's estimate waits until that mask is in (the
+// mask input triggers too), or until a newer frame shows it will not come (counted): which thread
+// delivered first must not change a lockstep run.
 #include <array>
 #include <memory>
+#include <optional>
 #include <string>
+#include <type_traits>
+#include <utility>
 
 #include "common/logpolar_io.hpp"
 #include "fovea/component.hpp"
@@ -32,8 +37,7 @@ class OpticalFlowComponent : public Component {
         "over the ZDF mask");
     d.input<msg::LogPolarStereoImage>("logpolar",
                                       "verged log-polar stereo pair; one velocity per sample");
-    d.input<msg::LogPolarMask>("mask", "zero-disparity mask of the same retina (paired by stamp)",
-                               /*triggers=*/false);
+    d.input<msg::LogPolarMask>("mask", "zero-disparity mask of the same retina (paired by stamp)");
     d.output<msg::ImageVelocity>("velocity", "target image velocity, px/s, stamped like the image");
     d.param<bool>("spatial_smoothing")
         .default_value(c.spatial_smoothing)
@@ -85,10 +89,15 @@ class OpticalFlowComponent : public Component {
     vx_metric_ = ctx.metric(prefix + "_x_px_s");
     vy_metric_ = ctx.metric(prefix + "_y_px_s");
     unpaired_metric_ = ctx.metric(prefix + "_unpaired_frames");
+    stale_metric_ = ctx.metric(prefix + "_stale_masks");
+    wait_for_masks_ = ctx.clock().simulated();
   }
 
   void step(const Trigger&) override {
+    keep_masks();
+    if (pending_ && mask_in(pending_->mask_stamp_ns)) finish();
     while (auto s = image_in_.take_latest()) {
+      if (pending_) finish();  // a newer image: its mask will not come (counted)
       if (!ready_for(s->geometry()) || !maps_.read(*s)) continue;
       keep_masks();
       const std::int64_t stamp_ns = s->hdr().stamp_ns();
@@ -99,39 +108,71 @@ class OpticalFlowComponent : public Component {
         last_stamp_ns_ = before_last_stamp_ns_ = -1;
         continue;
       }
-      const std::int64_t mask_stamp_ns = last_stamp_ns_ < 0 ? stamp_ns : last_stamp_ns_;
-      const std::int64_t since_ns = config_.time_smoothing && before_last_stamp_ns_ >= 0
-                                        ? before_last_stamp_ns_
-                                        : mask_stamp_ns;
+      Pending p;
+      p.stamp_ns = stamp_ns;
+      p.frame_id = s->hdr().frame_id();
+      p.ready = ready;
+      p.mask_stamp_ns = last_stamp_ns_ < 0 ? stamp_ns : last_stamp_ns_;
+      p.since_ns = config_.time_smoothing && before_last_stamp_ns_ >= 0 ? before_last_stamp_ns_
+                                                                        : p.mask_stamp_ns;
       before_last_stamp_ns_ = last_stamp_ns_;
       last_stamp_ns_ = stamp_ns;
-      Velocity v;
-      const Mask* mask = mask_at(mask_stamp_ns);
-      if (ready && mask != nullptr) {
-        v = flow_->estimate(mask->cells);
-      } else if (ready) {
-        unpaired_metric_.set(static_cast<double>(++unpaired_));
-      }
-      msg::ImageVelocity out;
-      out.hdr().stamp_ns(stamp_ns);
-      out.hdr().frame_id(s->hdr().frame_id());
-      out.since_ns(since_ns);
-      out.valid(v.valid);
-      out.velocity_x_px_s(static_cast<float>(v.x_px_s));
-      out.velocity_y_px_s(static_cast<float>(v.y_px_s));
-      out.cells(static_cast<std::uint32_t>(v.cells));
-      out.rms_residual(static_cast<float>(v.rms_residual));
-      out.eigen_ratio(static_cast<float>(v.eigen_ratio));
-      out_.publish(out);
-      if (v.valid) {
-        valid_metric_.set(static_cast<double>(++valid_));
-        vx_metric_.set(v.x_px_s);
-        vy_metric_.set(v.y_px_s);
-      }
+      pending_ = p;
+      // On a simulated clock the estimate waits for the previous frame's mask (zdf publishes it on
+      // another thread; taking an older one would make the run depend on thread timing).
+      if (!wait_for_masks_ || !p.ready || mask_in(p.mask_stamp_ns)) finish();
     }
   }
 
  private:
+  // A frame whose flow is computed, waiting for its mask to estimate and publish the velocity.
+  struct Pending {
+    std::int64_t stamp_ns = 0, mask_stamp_ns = 0, since_ns = 0;
+    std::remove_cvref_t<decltype(std::declval<msg::ImageVelocity>().hdr().frame_id())> frame_id{};
+    bool ready = false;
+  };
+
+  bool mask_in(std::int64_t stamp_ns) const noexcept {
+    if (!mask_in_.connected()) return true;
+    for (const Mask& m : masks_) {
+      if (m.stamp_ns >= stamp_ns) return true;
+    }
+    return false;
+  }
+
+  // Estimates over the mask of the pending frame's mask stamp (else the newest one before it) and
+  // publishes the velocity.
+  void finish() noexcept {
+    const Pending p = *pending_;
+    pending_.reset();
+    Velocity v;
+    const Mask* mask = mask_at(p.mask_stamp_ns);
+    if (p.ready && mask != nullptr && mask->stamp_ns == p.mask_stamp_ns) {
+      v = flow_->estimate(mask->cells);
+    } else if (p.ready && mask != nullptr) {
+      v = flow_->estimate(mask->cells);
+      stale_metric_.set(static_cast<double>(++stale_));
+    } else if (p.ready) {
+      unpaired_metric_.set(static_cast<double>(++unpaired_));
+    }
+    msg::ImageVelocity out;
+    out.hdr().stamp_ns(p.stamp_ns);
+    out.hdr().frame_id(p.frame_id);
+    out.since_ns(p.since_ns);
+    out.valid(v.valid);
+    out.velocity_x_px_s(static_cast<float>(v.x_px_s));
+    out.velocity_y_px_s(static_cast<float>(v.y_px_s));
+    out.cells(static_cast<std::uint32_t>(v.cells));
+    out.rms_residual(static_cast<float>(v.rms_residual));
+    out.eigen_ratio(static_cast<float>(v.eigen_ratio));
+    out_.publish(out);
+    if (v.valid) {
+      valid_metric_.set(static_cast<double>(++valid_));
+      vx_metric_.set(v.x_px_s);
+      vy_metric_.set(v.y_px_s);
+    }
+  }
+
   struct Mask {
     std::int64_t stamp_ns = -1;
     cv::Mat cells;  // CV_8UC1, map size, allocated on a geometry change
@@ -196,8 +237,10 @@ class OpticalFlowComponent : public Component {
   msg::RetinaGeometry geometry_, bad_;
   bool bad_geometry_ = false;
   std::int64_t last_stamp_ns_ = -1, before_last_stamp_ns_ = -1;
-  std::uint64_t valid_ = 0, unpaired_ = 0;
-  Metric valid_metric_, vx_metric_, vy_metric_, unpaired_metric_;
+  std::optional<Pending> pending_;
+  bool wait_for_masks_ = false;
+  std::uint64_t valid_ = 0, unpaired_ = 0, stale_ = 0;
+  Metric valid_metric_, vx_metric_, vy_metric_, unpaired_metric_, stale_metric_;
 };
 
 }  // namespace fovea::optical_flow
