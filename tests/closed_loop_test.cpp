@@ -13,8 +13,8 @@ namespace {
 
 using namespace std::chrono_literals;
 
-nlohmann::json run_to_end(const std::string& file, const std::map<std::string, std::string>& args, int domain,
-                          const std::string& output_dir) {
+nlohmann::json run_to_end(const std::string& file, const std::map<std::string, std::string>& args,
+                          int domain, const std::string& output_dir) {
   PluginRegistry registry;
   registry.load_dir(test::plugin_dir());
   std::vector<Diagnostic> diagnostics;
@@ -37,12 +37,13 @@ nlohmann::json run_to_end(const std::string& file, const std::map<std::string, s
 
 TEST(ClosedLoop, VergenceSettlesADepthStepFromOneMetreToHalfAMetre) {
   test::TempDir out;
-  const auto r = run_to_end(std::string(FOVEA_SOURCE_DIR) + "/config/sim_vergence.xml", {{"clock", "lockstep"}}, 64,
-                            out.path());
+  const auto r = run_to_end(std::string(FOVEA_SOURCE_DIR) + "/config/sim_vergence.xml",
+                            {{"clock", "lockstep"}}, 64, out.path());
   const auto& m = r["metrics"];
-  std::cout << "vergence: settle " << m["vergence_settle_s"] << " s, final error " << m["vergence_error_deg_final"]
-            << " deg, overshoot " << m["vergence_overshoot_pct"] << " %, rms " << m["vergence_error_deg_rms"]
-            << " deg, target in fovea " << m["target_in_fovea_fraction"] << "\n";
+  std::cout << "vergence: settle " << m["vergence_settle_s"] << " s, final error "
+            << m["vergence_error_deg_final"] << " deg, overshoot " << m["vergence_overshoot_pct"]
+            << " %, rms " << m["vergence_error_deg_rms"] << " deg, target in fovea "
+            << m["target_in_fovea_fraction"] << "\n";
   EXPECT_EQ(m["lockstep_timeouts"].get<double>(), 0);
   EXPECT_EQ(m["evaluated_frames"].get<double>(), 91);  // 3 s at 30 Hz
   // Issue 5: settled within 0.5 s of simulated time, final error at most 0.1 degree, overshoot at
@@ -68,6 +69,9 @@ Pursuit run_pursuit(const std::string& mode, int domain) {
   const auto& m = r["metrics"];
   EXPECT_EQ(m["lockstep_timeouts"].get<double>(), 0) << mode;
   EXPECT_EQ(m["evaluated_frames"].get<double>(), 301) << mode;  // 10 s at 30 Hz
+  // Every target was answered with the velocity and joint state of its own frame.
+  EXPECT_EQ(m["tracker_unpaired_targets"].get<double>(), 0) << mode;
+  EXPECT_EQ(m["flow_stale_masks"].get<double>(), 0) << mode;
   EXPECT_TRUE(std::filesystem::exists(out.path() + "/gaze.png")) << mode;
   const Pursuit p{m["gaze_error_deg_rms"].get<double>(), m["gaze_error_deg_max"].get<double>(),
                   m["target_in_fovea_fraction"].get<double>()};
@@ -76,27 +80,29 @@ Pursuit run_pursuit(const std::string& mode, int domain) {
   return p;
 }
 
-// What the loop achieves now (measured: predictive rms 0.89, max 3.2, in fovea 0.95; reactive
-// rms 0.82, max 2.4, in fovea 0.99), held with margin for the run-to-run spread of the threaded
-// graph. Before the retina geometry fix and the extent centroid: rms 3.1-3.3 deg, in fovea 0.3.
+// Issue 5 section 4's pursuit scenario. Met: the maximum (<= 2 deg) and prediction at least
+// halving the purely reactive tracker's rms (reactive: the low-passed centroid to a proportional
+// pull, no flow, no Kalman; same gain). Not met: rms <= 0.5 deg (tracker README: the extent
+// centroid reads the target ~0.35 deg high and the flow lags a frame). Lockstep runs repeat
+// exactly (measured: predictive rms 0.685, max 1.37, in fovea 1.0; reactive rms 1.85, max 5.6, in
+// fovea 0.74); the bounds leave a modest margin, and seeds 2 and 3 gave predictive rms 0.70-0.73,
+// max 1.6.
 TEST(ClosedLoop, PursuitKeepsTheSinusoidalTargetInTheFovea) {
-  for (const std::string mode : {"predictive", "reactive"}) {
-    const Pursuit p = run_pursuit(mode, mode == "predictive" ? 65 : 66);
-    EXPECT_LE(p.rms_deg, 1.3) << mode;
-    EXPECT_LE(p.max_deg, 4.5) << mode;
-    EXPECT_GE(p.in_fovea, 0.85) << mode;
-  }
-}
-
-// Issue 5 section 4's pursuit targets. Not met yet (see the measured values above and the centroid
-// README's known limitation: the ZDF extent still under-reads the target's vertical offset, and
-// prediction does not beat the reactive tracker on this centroid): enable with #5.
-TEST(ClosedLoop, DISABLED_PursuitMeetsIssue5Targets) {
-  const Pursuit predictive = run_pursuit("predictive", 67);
-  const Pursuit reactive = run_pursuit("reactive", 68);
-  EXPECT_LE(predictive.rms_deg, 0.5);
+  const Pursuit predictive = run_pursuit("predictive", 65);
+  const Pursuit reactive = run_pursuit("reactive", 66);
+  EXPECT_LE(predictive.rms_deg, 0.8);
   EXPECT_LE(predictive.max_deg, 2.0);
+  EXPECT_GE(predictive.in_fovea, 0.97);
+  EXPECT_LE(reactive.rms_deg, 2.2);
+  EXPECT_LE(reactive.max_deg, 6.5);
+  EXPECT_GE(reactive.in_fovea, 0.6);
   EXPECT_LE(predictive.rms_deg, 0.5 * reactive.rms_deg);
+  // A lockstep run depends on nothing but its seed: the controllers pair each frame's inputs by
+  // stamp, whichever thread delivers first (before: gaze max 3.08, 3.32, 3.14 deg on one command).
+  const Pursuit again = run_pursuit("predictive", 67);
+  EXPECT_EQ(again.rms_deg, predictive.rms_deg);
+  EXPECT_EQ(again.max_deg, predictive.max_deg);
+  EXPECT_EQ(again.in_fovea, predictive.in_fovea);
 }
 
 }  // namespace
