@@ -52,6 +52,9 @@
     </component>
     <component name="vergence" plugin="vergence">
       <param name="kp_per_s" value="11"/>
+      <!-- A false match (confidence about 0.1, t = 5.2 s of sinusoid.xml) once turned the eyes
+           3.4 deg off; the ZDF then lost the target and pan overshot by 3.6 deg. -->
+      <param name="min_confidence" value="0.2"/>
       <input port="disparity" topic="fovea/vision/disparity"/>
       <input port="joint_state" topic="fovea/head/joint_state"/>
       <output port="command" topic="fovea/head/joint_command"/>

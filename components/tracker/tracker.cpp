@@ -62,6 +62,7 @@ Tracker::Tracker(const Config& c) : config_(c) {
   require_in("initial_rate_sigma_deg_s", c.initial_rate_sigma_deg_s, 1e-6, 1e4, "[1e-6, 10000]");
   require_in("centroid_time_constant_s", c.centroid_time_constant_s, 0.0, 100.0, "[0, 100]");
   require_in("saccade_threshold_deg", c.saccade_threshold_deg, 0.0, 180.0, "[0, 180]");
+  require_in("jump_confirm_frames", c.jump_confirm_frames, 1, 100, "[1, 100]");
   require_in("saccade_inhibition_s", c.saccade_inhibition_s, 0.0, 10.0, "[0, 10]");
   require_in("saccade_velocity_deg_s", c.saccade_velocity_deg_s, 1e-3, 1e5, "[0.001, 100000]");
   require_in("saccade_acceleration_deg_s2", c.saccade_acceleration_deg_s2, 1e-3, 1e6,
@@ -75,6 +76,7 @@ Tracker::Tracker(const Config& c) : config_(c) {
 
 void Tracker::reset() noexcept {
   has_target_ = false;
+  jump_frames_ = 0;
   in_saccade_ = false;
   any_saccade_ = false;
 }
@@ -150,7 +152,10 @@ void Tracker::observe(const Observation& o) noexcept {
     const Eigen::Vector2d pa = extrapolate(axis_[0], dt);
     const Eigen::Vector2d pe = extrapolate(axis_[1], dt);
     jumped = std::hypot(az - pa(0), el - pe(0)) > config_.saccade_threshold_deg;
+    jump_frames_ = jumped ? jump_frames_ + 1 : 0;
+    if (jumped && jump_frames_ < config_.jump_confirm_frames) return;  // not confirmed yet
   }
+  jump_frames_ = 0;
   if (!has_target_ || lost || jumped) {
     const double rate_var =
         flow ? r_rate : config_.initial_rate_sigma_deg_s * config_.initial_rate_sigma_deg_s;

@@ -61,6 +61,10 @@ struct Config {
 
   /// Saccade when the target is further than this from the gaze, deg (0 disables saccades).
   double saccade_threshold_deg = 5.0;
+  /// A target found further than saccade_threshold_deg from its prediction restarts the filter
+  /// there only after this many frames in a row say so; a lone outlier (another object winning
+  /// the ZDF for a frame) is dropped instead of being saccaded to. 1 = at once.
+  int jump_confirm_frames = 2;
   /// No new saccade this long after one started, s.
   double saccade_inhibition_s = 0.2;
   /// Joint speed and acceleration a saccade is planned with (the duration estimate), deg/s, deg/s².
@@ -156,7 +160,8 @@ class Tracker {
   bool has_target_ = false;
   std::int64_t state_ns_ = 0;
   std::int64_t last_seen_ns_ = 0;
-  Axis axis_[2];  // azimuth, elevation
+  int jump_frames_ = 0;  // consecutive frames that put the target beyond the saccade threshold
+  Axis axis_[2];         // azimuth, elevation
   // Reactive mode: the last (low-passed) direction and flow rate.
   Eigen::Vector4d reactive_ = Eigen::Vector4d::Zero();
   // Saccade in flight.

@@ -115,6 +115,10 @@ class TrackerComponent : public Component {
         .unit("deg")
         .range(0, 180)
         .doc("saccade when the target is further than this from the gaze (0 = never)");
+    d.param<int>("jump_confirm_frames")
+        .default_value(c.jump_confirm_frames)
+        .range(1, 100)
+        .doc("frames in a row a far-off target must be seen before the filter restarts there");
     d.param<double>("saccade_inhibition_s")
         .default_value(c.saccade_inhibition_s)
         .unit("s")
@@ -182,6 +186,7 @@ class TrackerComponent : public Component {
     c.centroid_time_constant_s = ctx.param<double>("centroid_time_constant_s");
     c.flow_feedforward = ctx.param<bool>("flow_feedforward");
     c.saccade_threshold_deg = ctx.param<double>("saccade_threshold_deg");
+    c.jump_confirm_frames = ctx.param<int>("jump_confirm_frames");
     c.saccade_inhibition_s = ctx.param<double>("saccade_inhibition_s");
     c.saccade_velocity_deg_s = ctx.param<double>("saccade_velocity_deg_s");
     c.saccade_acceleration_deg_s2 = ctx.param<double>("saccade_acceleration_deg_s2");

@@ -12,9 +12,9 @@
 #include <stdexcept>
 #include <string>
 
+#include "allocation_counter.hpp"
 #include "hal/sim/head_kinematics.hpp"
 #include "hal/sim/sim_head_motors.hpp"
-#include "allocation_counter.hpp"
 
 // Allocations are counted by tests/support/allocation_counter (linked into this test).
 
@@ -282,6 +282,41 @@ TEST(Tracker, IdleWithoutTargetAndDropsALostOne) {
   c = t.command(g, 100 * kMs + static_cast<std::int64_t>(0.6e9));
   EXPECT_EQ(c.phase, Phase::idle);
   EXPECT_FALSE(t.has_target());
+}
+
+// A lone far-off centroid (another object winning the ZDF for a frame) is dropped; the same
+// offset seen jump_confirm_frames frames in a row restarts the filter there.
+TEST(Tracker, ALoneOutlierIsDroppedAConfirmedJumpRestartsTheFilter) {
+  Config c;
+  c.jump_confirm_frames = 2;
+  Tracker t(c);
+  Observation o;
+  o.target_valid = true;
+  const auto see = [&](int k, double offset_deg) {
+    o.image_stamp_ns = k * kFrameNs;
+    o.centroid_x_px = kFocalPx * std::tan(offset_deg * kRad);
+    t.observe(o);
+  };
+  for (int k = 0; k < 5; ++k) see(k, 0.0);
+  see(5, 12.0);  // beyond the 5 degree threshold, once
+  EXPECT_NEAR(t.azimuth_state()(0), 0.0, 0.2);
+  see(6, 0.0);
+  see(7, 12.0);  // again once: the count started over
+  EXPECT_NEAR(t.azimuth_state()(0), 0.0, 0.2);
+  see(8, 12.0);  // twice in a row: the target is there
+  EXPECT_NEAR(t.azimuth_state()(0), 12.0, 1e-6);
+  // With 1 the filter restarts at once (the previous behaviour).
+  c.jump_confirm_frames = 1;
+  Tracker at_once(c);
+  for (int k = 0; k < 5; ++k) {
+    o.image_stamp_ns = k * kFrameNs;
+    o.centroid_x_px = 0.0;
+    at_once.observe(o);
+  }
+  o.image_stamp_ns = 5 * kFrameNs;
+  o.centroid_x_px = kFocalPx * std::tan(12.0 * kRad);
+  at_once.observe(o);
+  EXPECT_NEAR(at_once.azimuth_state()(0), 12.0, 1e-6);
 }
 
 TEST(Tracker, ObserveAndCommandDoNotAllocate) {

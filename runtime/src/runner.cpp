@@ -151,6 +151,17 @@ class ComponentHost final : public Context {
     }
   }
 
+  // Nothing to do: no step running or pending and no triggering input unread.
+  bool idle() {
+    if (!active_ || pending_.load() != 0) return !active_;
+    if (!step_mutex_.try_lock()) return false;
+    step_mutex_.unlock();
+    for (const auto& r : readers_) {
+      if (r && rc_.inputs[static_cast<std::size_t>(r->index())].spec->triggers && r->has_unread()) return false;
+    }
+    return true;
+  }
+
   void deactivate() {
     if (!active_) return;
     for (auto& r : readers_) {
@@ -522,6 +533,14 @@ struct GraphRunner::Impl {
     if (status_thread.joinable()) {
       status_thread.request_stop();
       status_thread.join();
+    }
+    // Samples already published are processed first (a simulator's last frame reaches the
+    // evaluator), for as long as the graph keeps having work, up to kDrainLimit.
+    constexpr auto kDrainLimit = std::chrono::milliseconds(500);
+    const auto drain_until = Steady::now() + kDrainLimit;
+    while (Steady::now() < drain_until &&
+           !std::all_of(hosts.begin(), hosts.end(), [](const auto& h) { return h->idle(); })) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(1));
     }
     for (auto& h : hosts) h->deactivate();
     if (status_writer && options.status_period_s > 0) publish_status();  // final counts
