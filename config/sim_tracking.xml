@@ -85,13 +85,9 @@
     <!-- Reactive: the report's scheme, the centroid low-passed (lowpass default, 0.05 s) to a
          proportional pull, no flow feed-forward and no Kalman: issue 5's "purely reactive"
          tracker that prediction must halve. Predictive: the Kalman filter is the filter, so the
-         centroid passes unfiltered (a low-pass in front of it only adds lag). -->
-    <component name="lowpass" plugin="lowpass" if="$(arg mode)==reactive">
-      <input port="target" topic="fovea/vision/target_raw"/>
-      <output port="filtered" topic="fovea/vision/target"/>
-    </component>
-    <component name="lowpass" plugin="lowpass" if="$(arg mode)==predictive">
-      <param name="time_constant_s" value="0"/>
+         tracker reads the centroid unfiltered (a low-pass in front of it only adds lag, and its
+         hop latency: bench/vision); fovea/vision/target is still published, for displays. -->
+    <component name="lowpass" plugin="lowpass">
       <input port="target" topic="fovea/vision/target_raw"/>
       <output port="filtered" topic="fovea/vision/target"/>
     </component>
@@ -102,7 +98,8 @@
       <param name="position_gain_per_s" value="30"/>
       <param name="centroid_noise_deg" value="0.4"/>
       <param name="flow_feedforward" value="false"/>
-      <input port="target" topic="fovea/vision/target"/>
+      <input port="target" topic="fovea/vision/target" if="$(arg mode)==reactive"/>
+      <input port="target" topic="fovea/vision/target_raw" if="$(arg mode)==predictive"/>
       <input port="velocity" topic="fovea/vision/target_velocity"/>
       <input port="joint_state" topic="fovea/head/joint_state"/>
       <output port="command" topic="fovea/head/joint_command"/>

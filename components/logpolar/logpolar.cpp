@@ -318,8 +318,10 @@ Retina::Retina(int width_px, int height_px, const Geometry& geometry, double cen
     build_window_kernel(1, mono_windows_);
     build_window_kernel(3, bgr_windows_);
     lanes_ = std::make_shared<LaneSums>();
-    lanes_->sums.resize(kLanes *
-                        std::max(mono_windows_.bundles.size(), bgr_windows_.bundles.size()));
+    for (auto& slot : lanes_->slots) {
+      slot.sums.resize(kLanes *
+                       std::max(mono_windows_.bundles.size(), bgr_windows_.bundles.size()));
+    }
   }
 }
 
@@ -643,13 +645,20 @@ bool Retina::map(const cv::Mat& image, cv::Mat& out) const noexcept {
     // Every cell, empty ones too, is written once by its bundle: no zeroing.
     const detail::WindowTables& tables = cn == 1 ? mono_windows_ : bgr_windows_;
     // The lane sums live with the retina, sized at construction, so that mapping allocates
-    // nothing whichever thread maps. A second thread mapping with the same retina at the same
-    // time (rare) uses a buffer of its own.
-    std::unique_lock lock(lanes_->mutex, std::try_to_lock);
-    std::uint64_t* lane_sums = lanes_->sums.data();
-    if (!lock.owns_lock()) {
+    // nothing whichever thread maps: two slots, for both eyes mapped at once. A third thread
+    // mapping with the same retina at the same time (rare) uses a buffer of its own.
+    std::unique_lock<std::mutex> lock;
+    std::uint64_t* lane_sums = nullptr;
+    for (auto& slot : lanes_->slots) {
+      lock = std::unique_lock(slot.mutex, std::try_to_lock);
+      if (lock.owns_lock()) {
+        lane_sums = slot.sums.data();
+        break;
+      }
+    }
+    if (lane_sums == nullptr) {
       thread_local std::vector<std::uint64_t> spare;
-      if (spare.size() < lanes_->sums.size()) spare.resize(lanes_->sums.size());
+      if (spare.size() < lanes_->slots[0].sums.size()) spare.resize(lanes_->slots[0].sums.size());
       lane_sums = spare.data();
     }
     map_windows(image.data, cn, tables, lane_sums, o);

@@ -1,6 +1,7 @@
 // Log-polar retina: Cartesian image -> space-variant log-polar map (report section 2.2).
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <memory>
 #include <mutex>
@@ -154,9 +155,13 @@ class Retina {
   detail::WindowTables bgr_windows_;
   // The window kernel's lane sums, sized for the larger table; shared by copies of this retina.
   struct LaneSums {
-    std::mutex mutex;
-    std::vector<std::uint64_t> sums;
+    struct Slot {
+      std::mutex mutex;
+      std::vector<std::uint64_t> sums;
+    };
+    std::array<Slot, 2> slots;
   };
+
   std::shared_ptr<LaneSums> lanes_;
   void build_window_kernel(int bytes_per_px, detail::WindowTables& tables) const;
 

@@ -1,9 +1,11 @@
 // The `logpolar` component: StereoImage in, LogPolarStereoImage out, both eyes through one
 // logpolar::Retina. The adapter only wraps the samples' arrays in cv::Mat headers (no copies,
 // no allocation) and fills the geometry a reader needs to interpret the cells.
+#include <atomic>
 #include <opencv2/imgproc.hpp>
 #include <optional>
 #include <string>
+#include <thread>
 
 #include "fovea/component.hpp"
 #include "logpolar/logpolar.hpp"
@@ -19,6 +21,54 @@ constexpr std::size_t kCapacityFloats = 122880;
 double as_float(double v) { return static_cast<double>(static_cast<float>(v)); }
 
 }  // namespace
+
+// A second thread that runs one job at a time for the step: run() hands it over, wait() returns
+// once it is done. The job is held by reference (no std::function, no allocation).
+class EyeWorker {
+ public:
+  EyeWorker() : thread_([this](std::stop_token stop) { loop(stop); }) {}
+  ~EyeWorker() {
+    thread_.request_stop();
+    state_.store(kStop);
+    state_.notify_one();
+  }
+  template <class F>
+  void run(F& job) noexcept {
+    job_ = &job;
+    call_ = [](void* f) { (*static_cast<F*>(f))(); };
+    state_.store(kPosted, std::memory_order_release);
+    state_.notify_one();
+  }
+  template <class F>
+  void run(F&& job) noexcept = delete;  // the job must outlive wait()
+  void wait() noexcept {
+    for (int s = state_.load(std::memory_order_acquire); s != kDone;
+         s = state_.load(std::memory_order_acquire)) {
+      state_.wait(s, std::memory_order_acquire);
+    }
+    state_.store(kIdle, std::memory_order_relaxed);
+  }
+
+ private:
+  static constexpr int kIdle = 0, kPosted = 1, kDone = 2, kStop = 3;
+  void loop(std::stop_token stop) noexcept {
+    for (;;) {
+      int s = state_.load(std::memory_order_acquire);
+      while (s != kPosted && s != kStop) {
+        state_.wait(s, std::memory_order_acquire);
+        s = state_.load(std::memory_order_acquire);
+      }
+      if (s == kStop || stop.stop_requested()) return;
+      call_(job_);
+      state_.store(kDone, std::memory_order_release);
+      state_.notify_one();
+    }
+  }
+  std::atomic<int> state_{kIdle};
+  void* job_ = nullptr;
+  void (*call_)(void*) = nullptr;
+  std::jthread thread_;  // last: it starts once the rest is built
+};
 
 /// @system
 /// name: logpolar
@@ -56,6 +106,9 @@ class LogPolarComponent : public Component {
         .unit("px")
         .range(-1, 16383)
         .doc("retina centre; -1 = image centre");
+    d.param<bool>("parallel_eyes")
+        .default_value(true)
+        .doc("map the right eye on a second thread of this component while the step maps the left");
     d.param<std::string>("encoding")
         .default_value("same")
         .choices({"same", "mono8"})
@@ -72,6 +125,7 @@ class LogPolarComponent : public Component {
     centre_x_px_ = as_float(ctx.param<double>("centre_x_px"));
     centre_y_px_ = as_float(ctx.param<double>("centre_y_px"));
     mono_ = ctx.param<std::string>("encoding") == "mono8";
+    if (ctx.param<bool>("parallel_eyes")) worker_.emplace();
     // A 1 x 1 retina checks the geometry (throwing with the parameter's name and range) and
     // resolves the defaults (0 -> derived), which are then rounded to float as they travel.
     const Retina resolved(1, 1, geometry_, 0.0, 0.0);
@@ -127,16 +181,28 @@ class LogPolarComponent : public Component {
     const int out_type = (cn == 3 && !mono_) ? CV_32FC3 : CV_32FC1;
     cv::Mat left_cells(retina.map_size(), out_type, out->left().data());
     cv::Mat right_cells(retina.map_size(), out_type, out->right().data());
-    if (grey_from_bgr) {
-      // Grey from the colour cell means (as disparity::Estimator does): the conversion runs
-      // on 9,216 cells instead of 307,200 pixels, and mean and luma commute.
-      retina.map(left, left_bgr_);
-      retina.map(right, right_bgr_);
-      cv::cvtColor(left_bgr_, left_cells, cv::COLOR_BGR2GRAY);
-      cv::cvtColor(right_bgr_, right_cells, cv::COLOR_BGR2GRAY);
+    // The two eyes are mapped at once, the right one on this component's second thread: the
+    // mapping is most of the step, and the step is on the path from camera to joint command
+    // (bench/vision). The hand-off is two atomic words, so it allocates nothing.
+    const auto map_eye = [&retina, grey_from_bgr](const cv::Mat& image, cv::Mat& colour,
+                                                  cv::Mat& cells) {
+      if (grey_from_bgr) {
+        // Grey from the colour cell means (as disparity::Estimator does): the conversion runs
+        // on 9,216 cells instead of 307,200 pixels, and mean and luma commute.
+        retina.map(image, colour);
+        cv::cvtColor(colour, cells, cv::COLOR_BGR2GRAY);
+      } else {
+        retina.map(image, cells);
+      }
+    };
+    if (worker_) {
+      auto right_eye = [&] { map_eye(right, right_bgr_, right_cells); };
+      worker_->run(right_eye);
+      map_eye(left, left_bgr_, left_cells);
+      worker_->wait();
     } else {
-      retina.map(left, left_cells);
-      retina.map(right, right_cells);
+      map_eye(left, left_bgr_, left_cells);
+      map_eye(right, right_bgr_, right_cells);
     }
     out->hdr() = image->hdr();  // the source stamp and frame id: latency is traced end to end
     out->encoding(out_type == CV_32FC3 ? msg::ENCODING_BGR8 : msg::ENCODING_MONO8);
@@ -161,6 +227,7 @@ class LogPolarComponent : public Component {
   double centre_y_px_ = -1.0;
   bool mono_ = false;
   std::optional<Retina> retina_;
+  std::optional<EyeWorker> worker_;
   cv::Mat left_bgr_, right_bgr_;  // colour maps before the grey conversion (encoding mono8)
   Metric rejected_;
   std::uint64_t rejected_count_ = 0;
