@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "fovea/component.hpp"
+#include "hal/plugins/head_io.hpp"
 #include "hal/sim/head_kinematics.hpp"
 #include "hal/sim/sim_head.hpp"
 
@@ -120,14 +121,7 @@ class FramePlayer : public Component {
     image->encoding(msg::ENCODING_BGR8);
     image->hdr().seq(static_cast<std::uint64_t>(sent_));
     msg::JointState state;
-    const auto& j = p.state.joints;
-    state.enabled(true);
-    state.homed(true);
-    state.pan_deg(j[hal::index(hal::Joint::pan)].position_deg);
-    state.tilt_deg(j[hal::index(hal::Joint::tilt)].position_deg);
-    state.left_vergence_deg(j[hal::index(hal::Joint::left_eye)].position_deg);
-    state.right_vergence_deg(j[hal::index(hal::Joint::right_eye)].position_deg);
-    state.pan_deg_s(j[hal::index(hal::Joint::pan)].velocity_deg_s);
+    hal::plugins::fill_joint_state(p.state, state);
     // The stamp is taken last: the copy into the loan is the camera's work, not the graph's.
     stamp_ns_ = ctx_->clock().now_ns();
     state.hdr().stamp_ns(stamp_ns_);
