@@ -107,7 +107,7 @@ class LogPolarComponent : public Component {
         .range(-1, 16383)
         .doc("retina centre; -1 = image centre");
     d.param<bool>("parallel_eyes")
-        .default_value(true)
+        .default_value(false)
         .doc("map the right eye on a second thread of this component while the step maps the left");
     d.param<std::string>("encoding")
         .default_value("same")
@@ -181,9 +181,9 @@ class LogPolarComponent : public Component {
     const int out_type = (cn == 3 && !mono_) ? CV_32FC3 : CV_32FC1;
     cv::Mat left_cells(retina.map_size(), out_type, out->left().data());
     cv::Mat right_cells(retina.map_size(), out_type, out->right().data());
-    // The two eyes are mapped at once, the right one on this component's second thread: the
-    // mapping is most of the step, and the step is on the path from camera to joint command
-    // (bench/vision). The hand-off is two atomic words, so it allocates nothing.
+    // With parallel_eyes the two eyes are mapped at once, the right one on this component's
+    // second thread (the hand-off is two atomic words, so it allocates nothing). Off by default:
+    // on 2 cores it did not shorten the step (README).
     const auto map_eye = [&retina, grey_from_bgr](const cv::Mat& image, cv::Mat& colour,
                                                   cv::Mat& cells) {
       if (grey_from_bgr) {
