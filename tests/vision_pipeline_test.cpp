@@ -77,6 +77,24 @@ TEST_F(VisionPipeline, EstimatesTheKnownShiftWithinOnePixel) {
   }
 }
 
+// logpolar's parallel_eyes maps the right eye on a second thread: the same cells, so the same
+// estimate to the last bit, for colour and for grey cells.
+TEST_F(VisionPipeline, TheRightEyeMappedOnASecondThreadGivesTheSameEstimate) {
+  int domain = 171;
+  for (const std::string encoding : {"bgr8", "mono8"}) {
+    SCOPED_TRACE(encoding);
+    const auto serial = run({{"shift_px", "25"}, {"encoding", encoding}}, domain++);
+    const auto parallel =
+        run({{"shift_px", "25"}, {"encoding", encoding}, {"parallel_eyes", "true"}}, domain++);
+    ASSERT_GE(parallel["metrics"].value("disparity_frames", 0.0), 3) << parallel.dump(2);
+    EXPECT_NEAR(parallel["metrics"]["disparity_px"].get<double>(), 25.0, 1.0);
+    EXPECT_EQ(parallel["metrics"]["disparity_px"], serial["metrics"]["disparity_px"]);
+    EXPECT_EQ(parallel["metrics"]["disparity_confidence"],
+              serial["metrics"]["disparity_confidence"]);
+    EXPECT_EQ(parallel["components"]["retina"]["errors"].get<int>(), 0);
+  }
+}
+
 TEST_F(VisionPipeline, Mono8CellsRunSsd3AsSsd1AndSaySo) {
   const auto report = run({{"shift_px", "12.5"}, {"encoding", "mono8"}, {"method", "ssd3"}}, 67);
   const auto& m = report["metrics"];

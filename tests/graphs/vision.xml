@@ -6,6 +6,7 @@
   <arg name="method" default="ncc" doc="ncc, ssd1 or ssd3"/>
   <arg name="frames" default="0" doc="frames to publish (0: no limit)"/>
   <arg name="fps" default="20" doc="camera frame rate"/>
+  <arg name="parallel_eyes" default="false" doc="logpolar: the right eye on a second thread"/>
   <process name="vision">
     <component name="camera" plugin="test_shifted_image">
       <param name="image" value="$(arg image)"/>
@@ -17,6 +18,7 @@
       <output port="stereo" topic="fovea/test/stereo"/>
     </component>
     <component name="retina" plugin="logpolar">
+      <param name="parallel_eyes" value="$(arg parallel_eyes)"/>
       <input port="stereo" topic="fovea/test/stereo"/>
       <output port="logpolar" topic="fovea/test/logpolar"/>
     </component>
