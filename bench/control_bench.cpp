@@ -138,6 +138,20 @@ void BM_Tracker(benchmark::State& state) {
   }
 }
 
+// What the tracker component hands its core for one frame: the centroid and the flow.
+tracker::Observation observation(std::int64_t now, bool valid, double x_px, double y_px,
+                                 const optical_flow::Velocity& v) {
+  tracker::Observation o;
+  o.image_stamp_ns = now;
+  o.target_valid = valid;
+  o.centroid_x_px = x_px;
+  o.centroid_y_px = y_px;
+  o.flow_valid = v.valid;
+  o.flow_x_px_s = v.x_px_s;
+  o.flow_y_px_s = v.y_px_s;
+  return o;
+}
+
 void BM_VergenceTrackingFrame(benchmark::State& state) {
   const Frames& f = frames();
   zdf::Config zc;
@@ -156,15 +170,7 @@ void BM_VergenceTrackingFrame(benchmark::State& state) {
         flow.estimate(previous_mask);  // the previous frame's mask, as the component does
     filter.apply(f.left[k], f.right[k], mask);
     const auto c = centroid.compute(mask);
-    tracker::Observation o;
-    o.image_stamp_ns = now;
-    o.target_valid = c.valid;
-    o.centroid_x_px = c.x_px;
-    o.centroid_y_px = c.y_px;
-    o.flow_valid = v.valid;
-    o.flow_x_px_s = v.x_px_s;
-    o.flow_y_px_s = v.y_px_s;
-    track.observe(o);
+    track.observe(observation(now, c.valid, c.x_px, c.y_px, v));
     auto cmd = track.command(tracker::Gaze{}, now);
     auto vc = verge.update(0.001, 11.0, 0.0, kPeriodNs);
     benchmark::DoNotOptimize(cmd);
@@ -216,15 +222,8 @@ void BM_WholeGraphFrame(benchmark::State& state) {
     const auto v = flow.estimate(previous_mask);
     filter.apply(left, right, mask);
     const auto c = centroid.compute(mask);
-    tracker::Observation o;
-    o.image_stamp_ns = now;
-    o.target_valid = c.valid;
-    o.centroid_x_px = lp_x.update(c.x_px, kPeriodNs);
-    o.centroid_y_px = lp_y.update(c.y_px, kPeriodNs);
-    o.flow_valid = v.valid;
-    o.flow_x_px_s = v.x_px_s;
-    o.flow_y_px_s = v.y_px_s;
-    track.observe(o);
+    track.observe(observation(now, c.valid, lp_x.update(c.x_px, kPeriodNs),
+                              lp_y.update(c.y_px, kPeriodNs), v));
     auto cmd = track.command(tracker::Gaze{}, now);
     benchmark::DoNotOptimize(cmd);
     benchmark::DoNotOptimize(vc);

@@ -22,21 +22,36 @@ namespace fovea::bench {
 class FramePlayer : public Component {
  public:
   static void declare(Declaration& d) {
-    d.doc("Benchmark head: pre-rendered stereo pairs out, end-to-end latency of the answering commands");
-    d.input<msg::JointCommand>("command", "commands; hdr.stamp_ns = the stamp of the pair answered");
+    d.doc(
+        "Benchmark head: pre-rendered stereo pairs out, end-to-end latency of the answering "
+        "commands");
+    d.input<msg::JointCommand>("command",
+                               "commands; hdr.stamp_ns = the stamp of the pair answered");
     d.output<msg::StereoImage>("stereo", "pre-rendered 640x480 BGR8 pairs");
     d.output<msg::JointState>("joint_state", "the joint angles each pair was rendered at");
     d.param<std::string>("scenario").doc("scenario the pairs are rendered from (hal/README.md)");
-    d.param<int>("renders").default_value(32).range(2, 600).doc("distinct pairs rendered, played in a loop");
-    d.param<double>("pan_deg_s").default_value(4).unit("deg/s").range(-100, 100)
+    d.param<int>("renders").default_value(32).range(2, 600).doc(
+        "distinct pairs rendered, played in a loop");
+    d.param<double>("pan_deg_s")
+        .default_value(4)
+        .unit("deg/s")
+        .range(-100, 100)
         .doc("the head pans while the pairs are rendered, so the optical flow sees motion");
-    d.param<std::string>("pacing").default_value("rate").choices({"rate", "answers"})
+    d.param<std::string>("pacing")
+        .default_value("rate")
+        .choices({"rate", "answers"})
         .doc("rate: at rate_hz; answers: the next pair once `answers` commands answered the last");
-    d.param<double>("rate_hz").default_value(30).unit("Hz").range(1, 1000)
-        .doc("publish rate (pacing=rate); how often an unanswered pair is checked (pacing=answers)");
+    d.param<double>("rate_hz").default_value(30).unit("Hz").range(1, 1000).doc(
+        "publish rate (pacing=rate); how often an unanswered pair is checked (pacing=answers)");
     d.param<int>("answers").default_value(2).range(1, 16).doc("commands that answer each pair");
-    d.param<int>("frames").default_value(300).range(1, 1000000).doc("pairs to play, then the run ends");
-    d.param<int>("warmup").default_value(30).range(0, 1000000).doc("first pairs left out of the figures");
+    d.param<int>("frames")
+        .default_value(300)
+        .range(1, 1000000)
+        .doc("pairs to play, then the run ends");
+    d.param<int>("warmup")
+        .default_value(30)
+        .range(0, 1000000)
+        .doc("first pairs left out of the figures");
     d.periodic("rate_hz", Declaration::Pacing::kWallClock);
   }
 
@@ -50,12 +65,15 @@ class FramePlayer : public Component {
     frames_ = ctx.param<int>("frames");
     warmup_ = ctx.param<int>("warmup");
     if (warmup_ >= frames_) {
-      throw std::invalid_argument("warmup (" + std::to_string(warmup_) + ") must be less than frames (" +
-                                  std::to_string(frames_) + ")");
+      throw std::invalid_argument("warmup (" + std::to_string(warmup_) +
+                                  ") must be less than frames (" + std::to_string(frames_) + ")");
     }
-    render(ctx.param<std::string>("scenario"), ctx.param<int>("renders"), ctx.param<double>("pan_deg_s"));
-    for (auto* v : {&vergence_us_, &pan_tilt_us_, &answered_us_}) v->reserve(static_cast<std::size_t>(frames_));
-    for (const char* name : {"frames", "pairs_per_s", "timeouts"}) metrics_.push_back(ctx.metric(std::string("bench_") + name));
+    render(ctx.param<std::string>("scenario"), ctx.param<int>("renders"),
+           ctx.param<double>("pan_deg_s"));
+    for (auto* v : {&vergence_us_, &pan_tilt_us_, &answered_us_})
+      v->reserve(static_cast<std::size_t>(frames_));
+    for (const char* name : {"frames", "pairs_per_s", "timeouts"})
+      metrics_.push_back(ctx.metric(std::string("bench_") + name));
     for (const char* what : {"vergence", "pan_tilt", "answered"}) {
       for (const char* q : {"median_us", "p99_us", "n"}) {
         metrics_.push_back(ctx.metric(std::string("bench_latency_") + what + "_" + q));
@@ -89,17 +107,18 @@ class FramePlayer : public Component {
   void render(const std::string& scenario, int renders, double pan_deg_s) {
     hal::sim::SimHeadConfig c;
     c.scenario_path = scenario;
-    hal::sim::SimHead probe(c);
-    const auto start = hal::sim::ground_truth(probe.scenario(), probe.kinematics(), 0);
+    hal::sim::Scenario loaded = hal::sim::load_scenario(c.scenario_path, c.scenario_options);
+    const auto start = hal::sim::ground_truth(loaded, hal::sim::HeadKinematics(c.geometry), 0);
     c.servo.initial_position_deg = start.fixation.joints_deg;
-    hal::sim::SimHead head(c);
+    hal::sim::SimHead head(c, std::move(loaded));
     hal::StereoFrame frame;
     constexpr std::int64_t kPeriodNs = 33'333'333;
     for (int k = 0; k < renders; ++k) {
       const std::int64_t t = k * kPeriodNs;
       head.motors().update(t);
       head.motors().command_velocity(hal::Joint::pan, pan_deg_s, t);  // keeps the watchdog fed
-      if (!head.camera().grab(t, frame)) throw std::runtime_error("the simulated camera rendered nothing");
+      if (!head.camera().grab(t, frame))
+        throw std::runtime_error("the simulated camera rendered nothing");
       Pair p;
       p.left = frame.left.clone();
       p.right = frame.right.clone();
@@ -139,7 +158,9 @@ class FramePlayer : public Component {
     const double us = static_cast<double>(now - c.hdr().stamp_ns()) / 1e3;
     const bool measured = sent_ > warmup_;
     if (measured) {
-      (c.joints() & (msg::JOINT_LEFT_VERGENCE | msg::JOINT_RIGHT_VERGENCE) ? vergence_us_ : pan_tilt_us_).push_back(us);
+      (c.joints() & (msg::JOINT_LEFT_VERGENCE | msg::JOINT_RIGHT_VERGENCE) ? vergence_us_
+                                                                           : pan_tilt_us_)
+          .push_back(us);
     }
     if (++answers_ == answers_needed_) {
       if (measured) answered_us_.push_back(us);

@@ -7,6 +7,7 @@
 #include <string>
 #include <thread>
 
+#include "common/logpolar_io.hpp"
 #include "fovea/component.hpp"
 #include "logpolar/logpolar.hpp"
 
@@ -206,16 +207,7 @@ class LogPolarComponent : public Component {
     }
     out->hdr() = image->hdr();  // the source stamp and frame id: latency is traced end to end
     out->encoding(out_type == CV_32FC3 ? msg::ENCODING_BGR8 : msg::ENCODING_MONO8);
-    msg::RetinaGeometry& g = out->geometry();
-    g.source_width(w);
-    g.source_height(h);
-    g.center_x(static_cast<float>(retina.centre_x_px()));
-    g.center_y(static_cast<float>(retina.centre_y_px()));
-    g.sectors(static_cast<std::uint32_t>(retina.sectors()));
-    g.rings(static_cast<std::uint32_t>(retina.log_rings()));
-    g.fovea_rings(static_cast<std::uint32_t>(retina.fovea_rings()));
-    g.rho_min_px(static_cast<float>(retina.rho_min_px()));
-    g.log_factor(static_cast<float>(retina.log_factor()));
+    components::fill_geometry(retina, out->geometry());  // the retina was built for w x h
     if (image.still_valid()) out.publish();
   }
 
