@@ -59,6 +59,13 @@ TEST_F(Pipeline, ImagesFlowWholeBetweenTwoComponentsOfOneProcess) {
   EXPECT_EQ(report["components"]["sink"]["dropped"].get<int>(), 0);
   EXPECT_EQ(report["components"]["sink"]["errors"].get<int>(), 0);
   EXPECT_GT(report["components"]["sink"]["latency_us"]["median"].get<double>(), 0);
+  // The camera's steps render an image: CPU time, measured on every 8th step, which no step can
+  // spend more of than its wall time.
+  const auto& camera = report["components"]["camera"];
+  EXPECT_GE(camera["cpu_us"]["steps"].get<long>(), 60 / 8) << camera.dump(2);
+  EXPECT_GT(camera["cpu_us"]["median"].get<double>(), 0.0);
+  EXPECT_LE(camera["cpu_us"]["median"].get<double>(), camera["latency_us"]["p99"].get<double>() + 5.0)
+      << camera.dump(2);
   // The sink's steps are short: once it has shown that, they run on the DDS thread (no hand-off).
   // A sanitizer build can make them too long for that; then the check does not apply.
   if (report["components"]["sink"]["latency_us"]["median"].get<double>() < 100) {
@@ -167,6 +174,14 @@ TEST_F(Pipeline, ASlowReaderNeverSeesAnOverwrittenSample) {
   EXPECT_GT(report["components"]["sink"]["dropped"].get<int>(), 0);
   // A slow step never runs on (and blocks) the DDS thread.
   EXPECT_EQ(report["components"]["sink"]["steps_on_dds_thread"].get<int>(), 0);
+  // Its steps mostly sleep (40 ms per frame): a tenth of their wall time at most is CPU time
+  // (every 8th step is measured).
+  const auto& sink = report["components"]["sink"];
+  const auto steps = sink["steps"].get<long>();
+  EXPECT_EQ(sink["cpu_us"]["steps"].get<long>(), (steps + 7) / 8) << sink.dump(2);
+  EXPECT_GT(sink["latency_us"]["median"].get<double>(), 39000.0);
+  EXPECT_LT(sink["cpu_us"]["median"].get<double>(), 0.1 * sink["latency_us"]["median"].get<double>())
+      << sink.dump(2);
 }
 
 // Readers of a graph on the system clock are best effort, of a graph on a simulator's clock

@@ -1,6 +1,7 @@
 #include "optical_flow/optical_flow.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <sstream>
 #include <stdexcept>
@@ -23,18 +24,25 @@ constexpr float kTapSum = kGaussianTaps[0] + kGaussianTaps[1] + kGaussianTaps[2]
                           kGaussianTaps[3] + kGaussianTaps[4] + kGaussianTaps[5] + kGaussianTaps[6];
 
 // One 3 x 3 dilation step on a log-polar mask: sectors wrap, rings are clamped.
+constexpr int kMaxSectors = 4096;  // logpolar::Geometry's upper bound on sectors
+
 void dilate_once(const cv::Mat& in, cv::Mat& out) noexcept {
   const int rings = in.rows;
   const int sectors = in.cols;
+  // The OR of the three rings, padded with the wrapped sectors at both ends, then the OR of three
+  // neighbouring sectors: both loops vectorise (per cell with the wrap inside, they did not).
+  std::array<std::uint8_t, kMaxSectors + 2> v{};
   for (int r = 0; r < rings; ++r) {
+    const std::uint8_t* a = in.ptr<std::uint8_t>(std::max(r - 1, 0));
+    const std::uint8_t* b = in.ptr<std::uint8_t>(r);
+    const std::uint8_t* c = in.ptr<std::uint8_t>(std::min(r + 1, rings - 1));
     std::uint8_t* o = out.ptr<std::uint8_t>(r);
-    for (int s = 0; s < sectors; ++s) o[s] = 0;
-    for (int dr = -1; dr <= 1; ++dr) {
-      const std::uint8_t* a = in.ptr<std::uint8_t>(std::clamp(r + dr, 0, rings - 1));
-      // Sectors wrap: only the first and last need the wrapped neighbour.
-      o[0] |= a[0] | a[sectors > 1 ? 1 : 0] | a[sectors - 1];
-      for (int s = 1; s < sectors - 1; ++s) o[s] |= a[s] | a[s + 1] | a[s - 1];
-      if (sectors > 1) o[sectors - 1] |= a[sectors - 1] | a[0] | a[sectors - 2];
+    for (int s = 0; s < sectors; ++s) v[static_cast<std::size_t>(s) + 1] = a[s] | b[s] | c[s];
+    v[0] = v[static_cast<std::size_t>(sectors)];
+    v[static_cast<std::size_t>(sectors) + 1] = v[1];
+    for (int s = 0; s < sectors; ++s) {
+      const auto i = static_cast<std::size_t>(s);
+      o[s] = v[i] | v[i + 1] | v[i + 2];
     }
   }
 }
@@ -233,6 +241,9 @@ Velocity NormalFlow::estimate(const cv::Mat& mask) noexcept {
       sum2 += static_cast<double>(res) * res;
     }
     out.rms_residual = std::sqrt(sum2 / n);
+    // The scale weights the next pass: the last pass needs none (the selection was a third of
+    // estimate()'s time at 2 robust iterations, control_bench BM_OpticalFlow).
+    if (pass == config_.robust_iterations) break;
     std::nth_element(residuals_.begin(), residuals_.begin() + n / 2, residuals_.begin() + n);
     scale = 1.4826 * residuals_[n / 2];
   }

@@ -2,6 +2,7 @@
 #include <atomic>
 #include <chrono>
 #include <cstring>
+#include <ctime>
 #include <deque>
 #include <filesystem>
 #include <iostream>
@@ -227,6 +228,7 @@ class ComponentHost final : public Context {
     j["steps"] = latency_.count();
     j["steps_on_dds_thread"] = inline_steps_.load();
     j["latency_us"] = {{"median", latency_.quantile(0.5)}, {"p99", latency_.quantile(0.99)}};
+    j["cpu_us"] = {{"median", cpu_.quantile(0.5)}, {"p99", cpu_.quantile(0.99)}, {"steps", cpu_.count()}};
     if (!last_error_.empty()) j["last_error"] = last_error_;
     return j;
   }
@@ -344,9 +346,15 @@ class ComponentHost final : public Context {
   }
 
   void run_step(const Trigger& trigger) noexcept {
+    // Every kCpuSampleEvery-th step also reads the thread's CPU clock (a system call, ~1 us in a
+    // VM, where the wall clock is a vDSO read): the report's cpu_us beside latency_us tells a
+    // step that computes from one that waits or is preempted.
+    const bool sample_cpu = cpu_tick_++ % kCpuSampleEvery == 0;
+    const double cpu0_us = sample_cpu ? thread_cpu_us() : 0.0;
     const auto t0 = Steady::now();
     guarded("step", [&] { component_->step(trigger); });
     const auto elapsed = Steady::now() - t0;
+    const double cpu_us = sample_cpu ? thread_cpu_us() - cpu0_us : 0.0;
     const std::int32_t score = fast_score_.load(std::memory_order_relaxed);
     fast_score_.store(elapsed <= kInlineStepBudget ? std::min(score + 1, 2 * kInlineScore)
                                                    : std::max(score - kSlowStepPenalty, 0),
@@ -354,6 +362,13 @@ class ComponentHost final : public Context {
     const double us = std::chrono::duration<double, std::micro>(elapsed).count();
     std::lock_guard lock(stats_mutex_);
     latency_.add(us);
+    if (sample_cpu) cpu_.add(cpu_us);
+  }
+
+  static double thread_cpu_us() noexcept {
+    timespec ts{};
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+    return static_cast<double>(ts.tv_sec) * 1e6 + static_cast<double>(ts.tv_nsec) * 1e-3;
   }
 
   // Runs on a Fast DDS thread when input `index` has data. A component whose recent steps were all
@@ -458,6 +473,7 @@ class ComponentHost final : public Context {
   // that is steadily slow leaves the fast path within two steps, while the odd step that a busy
   // machine stretches does not close it.
   static constexpr auto kInlineStepBudget = std::chrono::microseconds(250);
+  static constexpr std::uint64_t kCpuSampleEvery = 8;
   static constexpr std::int32_t kInlineScore = 16;
   static constexpr std::int32_t kSlowStepPenalty = 8;
   std::atomic<std::int32_t> fast_score_{0};  // written under step_mutex_
@@ -465,6 +481,8 @@ class ComponentHost final : public Context {
   std::atomic<std::uint64_t> errors_{0};
   mutable std::mutex stats_mutex_;
   LatencyWindow latency_;
+  LatencyWindow cpu_;  // CPU time of every kCpuSampleEvery-th step
+  std::uint64_t cpu_tick_ = 0;  // steps are serialised (step_mutex_)
   std::string last_error_;
   std::deque<std::pair<std::string, double>> metrics_;
 };
