@@ -122,6 +122,25 @@ void BM_CentroidExtent(benchmark::State& state) {
   }
 }
 
+// The same with the caches flushed before each call (16 MB touched), as between frames in a graph.
+void BM_CentroidExtentCold(benchmark::State& state) {
+  const Frames& f = frames();
+  centroid::Config config;
+  config.estimate = centroid::Estimate::extent;
+  config.cluster_dilation_cells = 3;
+  config.extent_trim_cells = 6;
+  centroid::Centroid c(f.retina, config);
+  std::vector<std::uint8_t> flush(16 << 20, 1);
+  for (auto _ : state) {
+    state.PauseTiming();
+    for (std::size_t i = 0; i < flush.size(); i += 64) flush[i] = static_cast<std::uint8_t>(flush[i] + 1);
+    benchmark::ClobberMemory();
+    state.ResumeTiming();
+    auto r = c.compute(f.mask);
+    benchmark::DoNotOptimize(r);
+  }
+}
+
 void BM_Tracker(benchmark::State& state) {
   tracker::Tracker t(tracker::Config{});
   std::int64_t now = 0;
@@ -239,6 +258,7 @@ BENCHMARK(BM_Zdf)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_OpticalFlow)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_Centroid)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_CentroidExtent)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_CentroidExtentCold)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_Tracker)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_VergenceTrackingFrame)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_WholeGraphFrame)->Unit(benchmark::kMicrosecond);
