@@ -24,4 +24,4 @@ add_dependencies(transport_bench fovea bench_image_source bench_image_sink)
 fovea_add_bench(control_bench
   SOURCES control_bench.cpp
   LIBS fovea_zdf_core fovea_optical_flow_core fovea_centroid_core fovea_tracker_core fovea_vergence_core
-       fovea_lowpass_core fovea_disparity_core fovea_hal_sim_core)
+       fovea_lowpass_core fovea_disparity_core fovea_patch_tracker_core fovea_hal_sim_core)

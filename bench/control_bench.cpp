@@ -5,7 +5,8 @@
 // core, without the log-polar mapping and the disparity (another branch): issue 5 asks for
 // >= 500 stereo pairs/s, i.e. <= 2 ms per frame for all of it. BM_WholeGraphFrame adds what the
 // logpolar and disparity components do (both BGR eyes mapped, NCC disparity on the grey maps) and
-// the adapters' BGR -> grey channel mean: the whole graph's work per stereo pair, one thread.
+// the adapters' BGR -> grey channel mean: the whole graph's work per stereo pair, one thread, with
+// target=centroid. BM_PatchGraphFrame is the default graph's (target=patch).
 #include <benchmark/benchmark.h>
 
 #include <opencv2/imgproc.hpp>
@@ -18,6 +19,7 @@
 #include "logpolar/logpolar.hpp"
 #include "lowpass/lowpass.hpp"
 #include "optical_flow/optical_flow.hpp"
+#include "patch_tracker/patch_tracker.hpp"
 #include "tracker/tracker.hpp"
 #include "vergence/vergence.hpp"
 #include "zdf/zdf.hpp"
@@ -254,6 +256,40 @@ void BM_WholeGraphFrame(benchmark::State& state) {
       benchmark::Counter(static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
 }
 
+// The default graph's work per pair (config/sim_tracking.xml, target=patch): both BGR eyes mapped,
+// NCC disparity on the grey maps and vergence; the patch tracker on both BGR eyes and the tracker.
+// No zero-disparity filter, flow or centroid: that graph runs them only for target=centroid.
+void BM_PatchGraphFrame(benchmark::State& state) {
+  const Frames& f = frames();
+  const logpolar::Retina& retina = f.retina;
+  disparity::Estimator disparity(640, 480);
+  patch_tracker::PatchTracker patch{patch_tracker::Config{}};
+  patch.track(f.left_bgr[0], f.right_bgr[0]);  // the template, from the first pair
+  tracker::Tracker track(tracker::Config{});
+  vergence::Controller verge(vergence::Config{});
+  cv::Mat left_bgr, right_bgr;
+  cv::Mat left(retina.map_size(), CV_32FC1), right(retina.map_size(), CV_32FC1);
+  std::int64_t now = 0;
+  int k = 0;
+  for (auto _ : state) {
+    retina.map(f.left_bgr[k], left_bgr);
+    retina.map(f.right_bgr[k], right_bgr);
+    grey_of(left_bgr, left);
+    grey_of(right_bgr, right);
+    const auto& d = disparity.estimate_maps(left, right);
+    auto vc = verge.update(d.disparity_norm, 11.0, 0.0, kPeriodNs);
+    const auto p = patch.track(f.left_bgr[k], f.right_bgr[k]);
+    track.observe(observation(now, p.valid, p.x_px, p.y_px, optical_flow::Velocity{}));
+    auto cmd = track.command(tracker::Gaze{}, now);
+    benchmark::DoNotOptimize(cmd);
+    benchmark::DoNotOptimize(vc);
+    now += kPeriodNs;
+    k = (k + 1) % kFrames;
+  }
+  state.counters["pairs_per_s"] =
+      benchmark::Counter(static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
+}
+
 BENCHMARK(BM_Zdf)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_OpticalFlow)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_Centroid)->Unit(benchmark::kMicrosecond);
@@ -262,6 +298,7 @@ BENCHMARK(BM_CentroidExtentCold)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_Tracker)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_VergenceTrackingFrame)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_WholeGraphFrame)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_PatchGraphFrame)->Unit(benchmark::kMicrosecond);
 
 }  // namespace
 

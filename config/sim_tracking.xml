@@ -1,16 +1,24 @@
 <!-- Fixation and tracking on the simulated head (report sections 3 to 5): vergence from disparity
-     channels, and pan/tilt from the centroid of the zero-disparity filter with optical-flow and
-     Kalman prediction and saccades. The head (camera, motors) and the vision and control side are
-     two processes:
+     channels; pan and tilt follow the patch fixated at the start (patch_tracker), or, with
+     --arg target=centroid, the report's scheme: the centroid of the zero-disparity filter's mask,
+     with optical flow. Either way a Kalman filter predicts (--arg mode=reactive: none) and far
+     targets get saccades. The zero-disparity filter, flow and centroid run only for
+     target=centroid: nothing else reads them, and on 2 cores they would slow the rest.
+     The head (camera, motors) and the vision and control side are two processes:
        fovea run config/sim_tracking.xml                        # both in one OS process
        fovea run config/sim_tracking.xml --process head &       # or apart, here or on two hosts
        fovea run config/sim_tracking.xml --process vision
      --arg clock=lockstep renders frame k+1 once both controllers answered frame k. -->
 <graph name="sim_tracking">
-  <arg name="hal" default="sim" doc="sim or real"/>
-  <arg name="clock" default="realtime" doc="realtime or lockstep"/>
+  <arg name="hal" default="sim" choices="sim real bench"
+       doc="sim or real head; bench: none (bench/graphs/vision.xml plays pre-rendered pairs)"/>
+  <arg name="clock" default="realtime" choices="realtime lockstep"/>
   <arg name="scenario" default="$(dir)/../hal/sim/scenarios/sinusoid.xml"/>
-  <arg name="mode" default="predictive" doc="tracker: predictive (Kalman, flow feed-forward) or reactive"/>
+  <arg name="mode" default="predictive" choices="predictive reactive"
+       doc="tracker: predictive (Kalman; with target=centroid also the flow) or reactive"/>
+  <arg name="target" default="patch" choices="patch centroid"
+       doc="what pan and tilt follow: the patch fixated at the start (patch_tracker), or the ZDF mask's centroid (the report's scheme)"/>
+  <arg name="target_topic" default="fovea/vision/target_$(arg target)" doc="(derived from target)"/>
   <arg name="seed" default="1"/>
   <arg name="calibration" default="" doc="real head: fovea calibrate YAML"/>
   <clock source="topic" topic="fovea/clock" if="$(arg clock)==lockstep"/>
@@ -61,46 +69,54 @@
     </component>
     <!-- Lower Q and a larger s0 mark more of the target; the orientation test drops the
          near-horizontal background edges that match at any disparity (zdf README). -->
-    <component name="zdf" plugin="zdf">
+    <component name="zdf" if="$(arg target)==centroid" plugin="zdf">
       <param name="quality_threshold" value="2"/>
       <param name="similarity_s0" value="4"/>
       <param name="min_orientation_ratio" value="1"/>
       <input port="logpolar" topic="fovea/vision/logpolar"/>
       <output port="mask" topic="fovea/vision/zdf_mask"/>
     </component>
-    <component name="flow" plugin="optical_flow">
+    <component name="flow" if="$(arg target)==centroid" plugin="optical_flow">
       <input port="logpolar" topic="fovea/vision/logpolar"/>
       <input port="mask" topic="fovea/vision/zdf_mask"/>
       <output port="velocity" topic="fovea/vision/target_velocity"/>
     </component>
     <!-- The extent of the largest cluster of marks, not their centroid: the marks are dense
          where the texture has vertical edges and under the fovea (centroid README). -->
-    <component name="centroid" plugin="centroid">
+    <component name="centroid" if="$(arg target)==centroid" plugin="centroid">
       <param name="estimate" value="extent"/>
       <param name="cluster_dilation_cells" value="3"/>
       <param name="extent_trim_cells" value="6"/>
       <input port="mask" topic="fovea/vision/zdf_mask"/>
-      <output port="target" topic="fovea/vision/target_raw"/>
+      <output port="target" topic="fovea/vision/target_centroid"/>
     </component>
-    <!-- Reactive: the report's scheme, the centroid low-passed (lowpass default, 0.05 s) to a
-         proportional pull, no flow feed-forward and no Kalman: issue 5's "purely reactive"
-         tracker that prediction must halve. Predictive: the Kalman filter is the filter, so the
-         tracker reads the centroid unfiltered (a low-pass in front of it only adds lag, and its
-         hop latency: bench/vision); fovea/vision/target is still published, for displays. -->
+    <!-- What pan and tilt follow ($(arg target)): the patch the eyes fixate at the start, found
+         again in each pair by normalised correlation (patch_tracker README: sub-pixel, and not
+         moved by where the target's texture has its edges, as the ZDF centroid is: 0.4 deg high
+         on this target), or the centroid (the report's scheme). Reactive: that estimate
+         low-passed (lowpass default, 0.05 s) to a proportional pull, no flow feed-forward and no
+         Kalman: issue 5's "purely reactive" tracker that prediction must halve. Predictive: the
+         Kalman filter is the filter, so the tracker reads the estimate unfiltered (a low-pass in
+         front of it only adds lag, and its hop latency: bench/vision). -->
+    <component name="patch" plugin="patch_tracker" if="$(arg target)==patch">
+      <input port="stereo" topic="fovea/head/stereo"/>
+      <output port="target" topic="fovea/vision/target_patch"/>
+    </component>
     <component name="lowpass" plugin="lowpass">
-      <input port="target" topic="fovea/vision/target_raw"/>
+      <input port="target" topic="$(arg target_topic)"/>
       <output port="filtered" topic="fovea/vision/target"/>
     </component>
-    <!-- One pursuit gain for both modes. centroid_noise_deg is the extent centroid's measured
-         scatter about the target (~3-4 px, tracker README). -->
+    <!-- One pursuit gain for both modes. centroid_noise_deg is the measurement's scatter about
+         the target: the patch's ~0.05 deg, the extent centroid's ~3-4 px (tracker README). -->
     <component name="tracker" plugin="tracker">
       <param name="mode" value="$(arg mode)"/>
       <param name="position_gain_per_s" value="30"/>
-      <param name="centroid_noise_deg" value="0.4"/>
+      <param name="centroid_noise_deg" value="0.05" if="$(arg target)==patch"/>
+      <param name="centroid_noise_deg" value="0.4" if="$(arg target)==centroid"/>
       <param name="flow_feedforward" value="false"/>
       <input port="target" topic="fovea/vision/target" if="$(arg mode)==reactive"/>
-      <input port="target" topic="fovea/vision/target_raw" if="$(arg mode)==predictive"/>
-      <input port="velocity" topic="fovea/vision/target_velocity"/>
+      <input port="target" topic="$(arg target_topic)" if="$(arg mode)==predictive"/>
+      <input port="velocity" topic="fovea/vision/target_velocity" if="$(arg target)==centroid"/>
       <input port="joint_state" topic="fovea/head/joint_state"/>
       <output port="command" topic="fovea/head/joint_command"/>
     </component>

@@ -180,6 +180,7 @@ TEST(Cli, EveryShippedGraphIsValidInEveryVariant) {
       "sim_vergence.xml --arg hal=real",
       "sim_tracking.xml",
       "sim_tracking.xml --arg clock=lockstep --arg mode=reactive",
+      "sim_tracking.xml --arg clock=lockstep --arg target=centroid",
       "sim_tracking.xml --arg hal=real",
       "baltazar.xml --arg calibration=stereo.yml",
   };
@@ -192,6 +193,12 @@ TEST(Cli, EveryShippedGraphIsValidInEveryVariant) {
   EXPECT_EQ(r.exit_code, 0) << r.output;
   r = test::run_command(test::fovea_cli() + " check " + config + "sim_tracking.xml --process vision");
   EXPECT_EQ(r.exit_code, 0) << r.output;
+  // An arg outside its choices names the file, the line of its <arg> and the values allowed.
+  r = test::run_command(test::fovea_cli() + " check " + config + "sim_tracking.xml --arg target=centriod");
+  EXPECT_NE(r.exit_code, 0);
+  EXPECT_NE(r.output.find("sim_tracking.xml:"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("arg 'target' = 'centriod' is not one of: patch, centroid"), std::string::npos)
+      << r.output;
 }
 
 }  // namespace

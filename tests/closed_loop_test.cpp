@@ -57,39 +57,67 @@ TEST(ClosedLoop, VergenceSettlesADepthStepFromOneMetreToHalfAMetre) {
 
 // Issue 5's pursuit scenario (hal/sim/scenarios/sinusoid.xml: +-10 degrees at 0.5 Hz in pan and
 // tilt, a circle) through config/sim_tracking.xml, as `fovea run ... --arg clock=lockstep
-// [--arg mode=reactive]` runs it: the whole 10 s, no transient left out.
+// [--arg mode=reactive] [--arg target=centroid]` runs it: the whole 10 s, no transient left out.
 struct Pursuit {
   double rms_deg, max_deg, in_fovea;
 };
 
-Pursuit run_pursuit(const std::string& mode, int domain) {
+Pursuit run_pursuit(const std::string& target, const std::string& mode, int domain) {
   test::TempDir out;
-  const auto r = run_to_end(std::string(FOVEA_SOURCE_DIR) + "/config/sim_tracking.xml",
-                            {{"clock", "lockstep"}, {"mode", mode}}, domain, out.path());
+  const auto r =
+      run_to_end(std::string(FOVEA_SOURCE_DIR) + "/config/sim_tracking.xml",
+                 {{"clock", "lockstep"}, {"mode", mode}, {"target", target}}, domain, out.path());
   const auto& m = r["metrics"];
-  EXPECT_EQ(m["lockstep_timeouts"].get<double>(), 0) << mode;
-  EXPECT_EQ(m["evaluated_frames"].get<double>(), 301) << mode;  // 10 s at 30 Hz
-  // Every target was answered with the velocity and joint state of its own frame.
-  EXPECT_EQ(m["tracker_unpaired_targets"].get<double>(), 0) << mode;
-  EXPECT_EQ(m["flow_stale_masks"].get<double>(), 0) << mode;
-  EXPECT_TRUE(std::filesystem::exists(out.path() + "/gaze.png")) << mode;
+  const std::string what = target + ", " + mode;
+  EXPECT_EQ(m["lockstep_timeouts"].get<double>(), 0) << what;
+  EXPECT_EQ(m["evaluated_frames"].get<double>(), 301) << what;  // 10 s at 30 Hz
+  // Every target was answered with the velocity (if any) and joint state of its own frame.
+  EXPECT_EQ(m["tracker_unpaired_targets"].get<double>(), 0) << what;
+  if (target == "centroid") {
+    EXPECT_EQ(m["flow_stale_masks"].get<double>(), 0) << what;
+  } else {
+    // One template, taken from the first pair, matched in every pair after it.
+    EXPECT_EQ(m["patch_acquisitions"].get<double>(), 1) << what;
+    EXPECT_EQ(m["patch_valid_frames"].get<double>(), 301) << what;
+  }
+  EXPECT_TRUE(std::filesystem::exists(out.path() + "/gaze.png")) << what;
   const Pursuit p{m["gaze_error_deg_rms"].get<double>(), m["gaze_error_deg_max"].get<double>(),
                   m["target_in_fovea_fraction"].get<double>()};
-  std::cout << "pursuit, " << mode << ": gaze error rms " << p.rms_deg << " deg, max " << p.max_deg
-            << " deg, target in fovea " << p.in_fovea << "\n";
+  std::cout << "pursuit, " << what << ": gaze error rms " << p.rms_deg << " deg, max "
+            << p.max_deg << " deg, target in fovea " << p.in_fovea << "\n";
   return p;
 }
 
-// Issue 5 section 4's pursuit scenario. Met: the maximum (<= 2 deg) and prediction at least
-// halving the purely reactive tracker's rms (reactive: the low-passed centroid to a proportional
-// pull, no flow, no Kalman; same gain). Not met: rms <= 0.5 deg (tracker README: the extent
-// centroid reads the target ~0.35 deg high and the flow lags a frame). Lockstep runs repeat
-// exactly (measured: predictive rms 0.685, max 1.37, in fovea 1.0; reactive rms 1.85, max 5.6, in
-// fovea 0.74); the bounds leave a modest margin, and seeds 2 and 3 gave predictive rms 0.70-0.73,
-// max 1.6.
+// Issue 5 section 4's pursuit targets, with the default graph (pan and tilt follow the patch
+// fixated at the start): rms <= 0.5 deg, max <= 2 deg, and prediction at least halving the
+// purely reactive tracker's rms (reactive: the same estimate low-passed to a proportional pull,
+// no Kalman; same gain). Lockstep runs repeat exactly (measured: predictive rms 0.156, max 1.58,
+// the start, when the target already moves at 31 deg/s and the head does not; in fovea 1.0;
+// reactive rms 1.40, max 2.08; seeds 2 and 3 the same to 3 decimals).
 TEST(ClosedLoop, PursuitKeepsTheSinusoidalTargetInTheFovea) {
-  const Pursuit predictive = run_pursuit("predictive", 65);
-  const Pursuit reactive = run_pursuit("reactive", 66);
+  const Pursuit predictive = run_pursuit("patch", "predictive", 65);
+  const Pursuit reactive = run_pursuit("patch", "reactive", 66);
+  EXPECT_LE(predictive.rms_deg, 0.3);
+  EXPECT_LE(predictive.max_deg, 2.0);
+  EXPECT_GE(predictive.in_fovea, 0.99);
+  EXPECT_LE(reactive.rms_deg, 2.0);
+  EXPECT_LE(predictive.rms_deg, 0.5 * reactive.rms_deg);
+  // A lockstep run depends on nothing but its seed: the controllers pair each frame's inputs by
+  // stamp, whichever thread delivers first (before: gaze max 3.08, 3.32, 3.14 deg on one command).
+  const Pursuit again = run_pursuit("patch", "predictive", 67);
+  EXPECT_EQ(again.rms_deg, predictive.rms_deg);
+  EXPECT_EQ(again.max_deg, predictive.max_deg);
+  EXPECT_EQ(again.in_fovea, predictive.in_fovea);
+}
+
+// The report's scheme (--arg target=centroid): the ZDF mask's centroid, with optical flow in the
+// Kalman filter. It keeps the target in the fovea and prediction halves the reactive error, but
+// its rms is above 0.5 deg (tracker README: the extent centroid reads this target ~0.4 deg high,
+// and the flow lags a frame). Measured: predictive rms 0.674, max 1.19, in fovea 1.0; reactive
+// rms 1.76, max 3.55, in fovea 0.82; seeds 2 and 3: predictive 0.70-0.72, max 1.3-1.8.
+TEST(ClosedLoop, TheReportsCentroidSchemeTracksTheSinusoidToo) {
+  const Pursuit predictive = run_pursuit("centroid", "predictive", 140);
+  const Pursuit reactive = run_pursuit("centroid", "reactive", 141);
   EXPECT_LE(predictive.rms_deg, 0.8);
   EXPECT_LE(predictive.max_deg, 2.0);
   EXPECT_GE(predictive.in_fovea, 0.97);
@@ -97,12 +125,6 @@ TEST(ClosedLoop, PursuitKeepsTheSinusoidalTargetInTheFovea) {
   EXPECT_LE(reactive.max_deg, 6.5);
   EXPECT_GE(reactive.in_fovea, 0.6);
   EXPECT_LE(predictive.rms_deg, 0.5 * reactive.rms_deg);
-  // A lockstep run depends on nothing but its seed: the controllers pair each frame's inputs by
-  // stamp, whichever thread delivers first (before: gaze max 3.08, 3.32, 3.14 deg on one command).
-  const Pursuit again = run_pursuit("predictive", 67);
-  EXPECT_EQ(again.rms_deg, predictive.rms_deg);
-  EXPECT_EQ(again.max_deg, predictive.max_deg);
-  EXPECT_EQ(again.in_fovea, predictive.in_fovea);
 }
 
 }  // namespace

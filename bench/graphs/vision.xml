@@ -7,8 +7,10 @@
   <arg name="rate_hz" default="30"/>
   <arg name="frames" default="300"/>
   <arg name="warmup" default="30"/>
+  <arg name="target" default="patch" choices="patch centroid" doc="as config/sim_tracking.xml"/>
   <include file="$(dir)/../../config/sim_tracking.xml">
     <arg name="hal" value="bench"/>
+    <arg name="target" value="$(arg target)"/>
   </include>
   <process name="head">
     <component name="player" plugin="bench_frame_player">

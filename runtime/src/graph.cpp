@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <filesystem>
 #include <set>
+#include <sstream>
 #include <string_view>
 
 namespace fovea {
@@ -107,7 +108,7 @@ class Reader {
                     const SourceLocation& given_at) {
     std::vector<std::string> declared;
     for (auto* e = root->FirstChildElement("arg"); e; e = e->NextSiblingElement("arg")) {
-      check_attributes(scope, e, {"name", "default", "doc"});
+      check_attributes(scope, e, {"name", "default", "doc", "choices"});
       const char* name = e->Attribute("name");
       if (name == nullptr) {
         scope.error(e, "<arg> needs a name attribute");
@@ -118,7 +119,7 @@ class Reader {
         continue;
       }
       declared.push_back(name);
-      ArgSpec spec{name, std::nullopt, e->Attribute("doc") ? e->Attribute("doc") : "", scope.at(e)};
+      ArgSpec spec{name, std::nullopt, e->Attribute("doc") ? e->Attribute("doc") : "", {}, scope.at(e)};
       // A default may use $(dir) and the args declared before it.
       if (auto d = optional(scope, e, "default")) spec.default_value = *d;
       if (auto it = given.find(name); it != given.end()) {
@@ -129,6 +130,18 @@ class Reader {
         scope.error(e, std::string("arg '") + name + "' has no default and was not given" +
                            (from_cli ? std::string("; pass --arg ") + name + "=VALUE"
                                      : std::string(" by the <include> at ") + given_at.str()));
+      }
+      // choices="a b c": the value, given or default, must be one of them (a typo in --arg
+      // hal=rea would otherwise switch every hal-dependent element off).
+      if (const char* c = e->Attribute("choices")) {
+        std::istringstream words(c);
+        for (std::string w; words >> w;) spec.choices.push_back(w);
+        const auto value = scope.args.find(name);
+        if (value != scope.args.end() &&
+            std::find(spec.choices.begin(), spec.choices.end(), value->second) == spec.choices.end()) {
+          scope.error(e, std::string("arg '") + name + "' = '" + value->second + "' is not one of: " +
+                             join(spec.choices));
+        }
       }
       if (from_cli) declared_args_.push_back(spec);
     }

@@ -56,6 +56,7 @@ struct ArgSpec {
   std::string name;
   std::optional<std::string> default_value;
   std::string doc;
+  std::vector<std::string> choices;  ///< <arg choices="a b">: the only values allowed; empty: any
   SourceLocation where;
 };
 

@@ -1,0 +1,19 @@
+fovea_add_core(patch_tracker
+  SOURCES patch_tracker.cpp
+  LIBS ${OpenCV_LIBS})
+
+fovea_add_gtest(patch_tracker_test
+  SOURCES patch_tracker_test.cpp
+  LIBS fovea_patch_tracker_core
+  LABELS control
+  TIMEOUT 120)
+
+fovea_add_plugin(patch_tracker
+  SOURCES patch_tracker_component.cpp
+  LIBS fovea_patch_tracker_core)
+
+if(FOVEA_BUILD_BENCH)
+  fovea_add_bench(patch_tracker_bench
+    SOURCES patch_tracker_bench.cpp
+    LIBS fovea_patch_tracker_core)
+endif()

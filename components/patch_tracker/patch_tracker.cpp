@@ -1,0 +1,243 @@
+#include "patch_tracker/patch_tracker.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <opencv2/core/hal/intrin.hpp>
+#include <opencv2/imgproc.hpp>
+#include <sstream>
+#include <stdexcept>
+
+namespace fovea::patch_tracker {
+namespace {
+
+// Pyramid levels: full, half and quarter resolution. The coarsest searches the whole region;
+// each finer one this far around twice the peak of the one above.
+constexpr int kLevels = 3;
+constexpr int kRefineRadiusPx = 2;
+
+template <typename T>
+void require_in(const char* name, T value, T lo, T hi, const char* range) {
+  if (!(value >= lo && value <= hi)) {
+    std::ostringstream s;
+    s << "patch_tracker: parameter '" << name << "' = " << value << " is out of range " << range;
+    throw std::invalid_argument(s.str());
+  }
+}
+
+// The vertex of the parabola through (-1, a), (0, b), (1, c), in [-0.5, 0.5] for a peak at b.
+double parabola_peak(float a, float b, float c) noexcept {
+  const double den = static_cast<double>(a) - 2.0 * b + c;
+  if (!(den < 0.0)) return 0.0;
+  return std::clamp(0.5 * (static_cast<double>(a) - c) / den, -0.5, 0.5);
+}
+
+// Σ T(i, j) R(x + i, y + j) over the template, with OpenCV's universal intrinsics (SSE2 here:
+// pmaddwd, 16 bytes per two multiply-adds), exact in 32-bit integers, reduced once per position.
+std::int32_t window_dot(const cv::Mat& tpl, const cv::Mat& region, int x, int y) noexcept {
+  const int tw = tpl.cols;
+  std::int32_t s = 0;
+  int vec_end = 0;
+#if CV_SIMD128
+  vec_end = tw - tw % 16;
+  cv::v_int32x4 acc = cv::v_setzero_s32();
+  for (int j = 0; j < tpl.rows; ++j) {
+    const std::uint8_t* t = tpl.ptr<std::uint8_t>(j);
+    const std::uint8_t* r = region.ptr<std::uint8_t>(y + j) + x;
+    for (int i = 0; i < vec_end; i += 16) {
+      cv::v_uint16x8 t0, t1, r0, r1;
+      cv::v_expand(cv::v_load(t + i), t0, t1);
+      cv::v_expand(cv::v_load(r + i), r0, r1);
+      acc += cv::v_dotprod(cv::v_reinterpret_as_s16(t0), cv::v_reinterpret_as_s16(r0));
+      acc += cv::v_dotprod(cv::v_reinterpret_as_s16(t1), cv::v_reinterpret_as_s16(r1));
+    }
+  }
+  s = cv::v_reduce_sum(acc);
+#endif
+  for (int j = 0; j < tpl.rows && vec_end < tw; ++j) {
+    const std::uint8_t* t = tpl.ptr<std::uint8_t>(j);
+    const std::uint8_t* r = region.ptr<std::uint8_t>(y + j) + x;
+    for (int i = vec_end; i < tw; ++i) s += static_cast<std::int32_t>(t[i]) * r[i];
+  }
+  return s;
+}
+
+// Normalised cross-correlation of `tpl` at every position in `region` (both CV_8UC1), as
+// cv::matchTemplate's TM_CCOEFF_NORMED: (Σ T I − Σ T Σ I / n) / sqrt(var T · var I). The
+// products are summed as integers (window_dot) and the window sums of I come
+// from integral images, so a search of a few hundred positions costs a few hundred dot products
+// (matchTemplate goes through DFTs, whose fixed cost dominates at these sizes: patch_tracker_bench).
+void ncc_map(const cv::Mat& region, const cv::Mat& tpl, cv::Mat& sum, cv::Mat& sqsum,
+             cv::Mat& out) noexcept {
+  const int tw = tpl.cols, th = tpl.rows;
+  const int ow = region.cols - tw + 1, oh = region.rows - th + 1;
+  out.create(oh, ow, CV_32FC1);
+  cv::integral(region, sum, sqsum, CV_32S, CV_64F);
+  const double n = static_cast<double>(tw) * th;
+  double st = 0.0, stt = 0.0;
+  for (int j = 0; j < th; ++j) {
+    const std::uint8_t* t = tpl.ptr<std::uint8_t>(j);
+    for (int i = 0; i < tw; ++i) {
+      st += t[i];
+      stt += static_cast<double>(t[i]) * t[i];
+    }
+  }
+  const double var_t = stt - st * st / n;
+  for (int y = 0; y < oh; ++y) {
+    const std::int32_t* s0 = sum.ptr<std::int32_t>(y);
+    const std::int32_t* s1 = sum.ptr<std::int32_t>(y + th);
+    const double* q0 = sqsum.ptr<double>(y);
+    const double* q1 = sqsum.ptr<double>(y + th);
+    float* o = out.ptr<float>(y);
+    for (int x = 0; x < ow; ++x) {
+      const std::int32_t dot = window_dot(tpl, region, x, y);
+      const double si = static_cast<double>(s1[x + tw] - s1[x] - s0[x + tw] + s0[x]);
+      const double sii = q1[x + tw] - q1[x] - q0[x + tw] + q0[x];
+      const double var_i = sii - si * si / n;
+      const double den = std::sqrt(std::max(0.0, var_t * var_i));
+      o[x] = den > 1e-6 * n ? static_cast<float>((dot - st * si / n) / den) : 0.0f;
+    }
+  }
+}
+
+}  // namespace
+
+void validate(const Config& c) {
+  require_in("patch_px", c.patch_px, 16, 256, "[16, 256]");
+  if (c.patch_px % 4 != 0) {  // two halvings for the pyramid
+    throw std::invalid_argument("patch_tracker: parameter 'patch_px' = " +
+                                std::to_string(c.patch_px) + " must be a multiple of 4");
+  }
+  require_in("search_px", c.search_px, 4, 256, "[4, 256]");
+  require_in("min_score", c.min_score, -1.0, 1.0, "[-1, 1]");
+  require_in("reacquire_frames", c.reacquire_frames, 1, 1000, "[1, 1000]");
+}
+
+PatchTracker::PatchTracker(const Config& config) : config_(config) { validate(config_); }
+
+void PatchTracker::reset() noexcept {
+  for (Eye& e : eyes_) e.acquired = false;
+  missed_ = 0;
+}
+
+void PatchTracker::to_grey(const cv::Mat& src, cv::Mat& dst) noexcept {
+  if (src.type() == CV_8UC3) {
+    cv::cvtColor(src, dst, cv::COLOR_BGR2GRAY);
+  } else {
+    src.copyTo(dst);
+  }
+}
+
+void PatchTracker::acquire(Eye& eye, const cv::Mat& image) noexcept {
+  const int p = config_.patch_px;
+  const cv::Point2d centre((image.cols - 1) / 2.0, (image.rows - 1) / 2.0);
+  const cv::Point tl(static_cast<int>(std::lround(centre.x - (p - 1) / 2.0)),
+                     static_cast<int>(std::lround(centre.y - (p - 1) / 2.0)));
+  to_grey(image(cv::Rect(tl.x, tl.y, p, p)), eye.tpl[0]);
+  for (int l = 1; l < kLevels; ++l) {
+    cv::resize(eye.tpl[l - 1], eye.tpl[l], cv::Size(p >> l, p >> l), 0, 0, cv::INTER_AREA);
+  }
+  eye.reference = centre - cv::Point2d(tl);
+  eye.last_tl = cv::Point2d(tl);
+  eye.acquired = true;
+}
+
+PatchTracker::Match PatchTracker::locate(Eye& eye, const cv::Mat& image) noexcept {
+  Match m;
+  const int p = config_.patch_px;
+  const int s = config_.search_px;
+  // The search region: the last match's top-left ± search_px, inside the image.
+  const int px = static_cast<int>(std::lround(eye.last_tl.x));
+  const int py = static_cast<int>(std::lround(eye.last_tl.y));
+  const int x0 = std::max(0, px - s), y0 = std::max(0, py - s);
+  const int x1 = std::min(image.cols, px + s + p), y1 = std::min(image.rows, py + s + p);
+  if (x1 - x0 < p + 4 || y1 - y0 < p + 4) return m;  // the patch has left the image
+  const cv::Rect roi(x0, y0, x1 - x0, y1 - y0);
+  to_grey(image(roi), eye.grey[0]);
+  for (int l = 1; l < kLevels; ++l) {
+    const cv::Mat& finer = eye.grey[l - 1];
+    cv::resize(finer, eye.grey[l], cv::Size(finer.cols / 2, finer.rows / 2), 0, 0,
+               cv::INTER_AREA);
+  }
+  // Coarsest level: the whole region. Each finer level: ±kRefineRadiusPx around twice the peak
+  // of the level above (a coarse peak is within half a coarse pixel, one finer pixel).
+  cv::Point peak;       // top-left of the best match at the current level, region coordinates
+  cv::Point window_tl;  // where the current level's scores start, region coordinates
+  double best = 0.0;
+  for (int l = kLevels - 1; l >= 0; --l) {
+    const cv::Mat& grey = eye.grey[l];
+    const cv::Mat& tpl = eye.tpl[l];
+    cv::Rect window(0, 0, grey.cols, grey.rows);
+    if (l < kLevels - 1) {
+      window = cv::Rect(2 * peak.x - kRefineRadiusPx, 2 * peak.y - kRefineRadiusPx,
+                        tpl.cols + 2 * kRefineRadiusPx, tpl.rows + 2 * kRefineRadiusPx) &
+               window;
+    }
+    if (window.width < tpl.cols || window.height < tpl.rows) return m;
+    ncc_map(grey(window), tpl, eye.sum, eye.sqsum, eye.scores);
+    cv::minMaxLoc(eye.scores, nullptr, &best, nullptr, &peak);
+    window_tl = window.tl();
+    peak += window_tl;
+  }
+  if (!std::isfinite(best)) return m;
+  // Sub-pixel: a parabola through the full-resolution peak and its neighbours along x and y.
+  const cv::Mat& f = eye.scores;  // the full-resolution window's
+  const cv::Point at = peak - window_tl;
+  double dx = 0.0, dy = 0.0;
+  if (at.x > 0 && at.x < f.cols - 1) {
+    dx = parabola_peak(f.at<float>(at.y, at.x - 1), f.at<float>(at.y, at.x),
+                       f.at<float>(at.y, at.x + 1));
+  }
+  if (at.y > 0 && at.y < f.rows - 1) {
+    dy = parabola_peak(f.at<float>(at.y - 1, at.x), f.at<float>(at.y, at.x),
+                       f.at<float>(at.y + 1, at.x));
+  }
+  const cv::Point2d tl(roi.x + peak.x + dx, roi.y + peak.y + dy);
+  const cv::Point2d centre((image.cols - 1) / 2.0, (image.rows - 1) / 2.0);
+  m.score = best;
+  m.valid = best >= config_.min_score;
+  m.offset = tl + eye.reference - centre;
+  if (m.valid) eye.last_tl = tl;
+  return m;
+}
+
+Result PatchTracker::track(const cv::Mat& left, const cv::Mat& right) noexcept {
+  Result r;
+  const bool type_ok = (left.type() == CV_8UC3 || left.type() == CV_8UC1) &&
+                       right.type() == left.type() && right.size() == left.size();
+  const int need = config_.patch_px + 8;
+  if (!type_ok || left.cols < need || left.rows < need) return r;
+  if (left.size() != size_) {
+    reset();
+    size_ = left.size();
+  }
+  const cv::Mat* images[2] = {&left, &right};
+  if (!eyes_[0].acquired || !eyes_[1].acquired) {
+    for (int i = 0; i < 2; ++i) acquire(eyes_[i], *images[i]);
+    missed_ = 0;
+    r.valid = true;
+    r.acquired = true;
+    r.score = 1.0;
+    r.eyes = 2;
+    return r;
+  }
+  cv::Point2d sum(0.0, 0.0);
+  for (int i = 0; i < 2; ++i) {
+    const Match m = locate(eyes_[i], *images[i]);
+    r.score = std::max(r.score, m.score);
+    if (!m.valid) continue;
+    sum += m.offset;
+    ++r.eyes;
+  }
+  if (r.eyes == 0) {
+    if (++missed_ >= config_.reacquire_frames) reset();
+    return r;
+  }
+  missed_ = 0;
+  r.valid = true;
+  r.x_px = sum.x / r.eyes;
+  r.y_px = sum.y / r.eyes;
+  return r;
+}
+
+}  // namespace fovea::patch_tracker

@@ -1,0 +1,75 @@
+// Foveal patch tracking: the appearance of what the eyes fixate, found again in each new pair.
+#pragma once
+
+#include <opencv2/core.hpp>
+
+namespace fovea::patch_tracker {
+
+struct Config {
+  int patch_px = 64;            ///< side of the square template around the image centre (4k)
+  int search_px = 32;           ///< search radius around the last match, px (full resolution)
+  double min_score = 0.7;       ///< normalised correlation below which an eye's match is invalid
+  int reacquire_frames = 5;     ///< after this many pairs without a valid match, take a new template
+};
+
+/// Throws std::invalid_argument naming the first parameter out of range.
+void validate(const Config& config);
+
+/// Where the fixated patch is in one pair.
+struct Result {
+  bool valid = false;   ///< at least one eye matched with score >= min_score
+  double x_px = 0.0;    ///< the patch's reference point from the image centre, x right (mean of eyes)
+  double y_px = 0.0;    ///< y down
+  double score = 0.0;   ///< the better eye's normalised correlation, [-1, 1]
+  int eyes = 0;         ///< eyes that matched (0, 1, 2)
+  bool acquired = false;  ///< a new template was taken from this pair (the result is (0, 0))
+};
+
+/// The fixated patch of each eye, tracked by normalised cross-correlation (as cv::matchTemplate's
+/// TM_CCOEFF_NORMED), coarse to fine: a quarter-resolution search over ±search_px around the last
+/// match, then the half- and full-resolution peaks within ±2 px of the level above, and a
+/// parabola through the last for sub-pixel precision. The template is taken around the image centre (the fixation point) when the first
+/// pair arrives, and again after `reacquire_frames` pairs without a match (the eyes are still on
+/// the target if the tracker kept up: the centre is where it was last seen). It is not renewed
+/// while it matches, so the estimate does not drift (renewing it where it matched whenever the
+/// score fell below 0.75-0.85 drifted: issue 5's depth-ramp scenario, RMS 0.77-1.01 deg against
+/// 0.74). The reference point is the image centre at the time of the template: the result is
+/// where that point of the target is now.
+class PatchTracker {
+ public:
+  explicit PatchTracker(const Config& config);
+
+  /// Tracks both eyes of a pair (CV_8UC3 BGR or CV_8UC1, same size; at least patch_px + 4 on each
+  /// side). Another size than the template's resets and takes a new template. noexcept: a bad
+  /// image gives an invalid result.
+  Result track(const cv::Mat& left, const cv::Mat& right) noexcept;
+
+  /// Forgets the templates: the next pair is acquired.
+  void reset() noexcept;
+  bool acquired() const noexcept { return eyes_[0].acquired; }
+
+ private:
+  struct Eye {
+    bool acquired = false;
+    cv::Mat tpl[3];               ///< grey template: full, half and quarter resolution
+    cv::Point2d reference;        ///< the image centre in template coordinates
+    cv::Point2d last_tl;          ///< top-left of the last match, image coordinates
+    cv::Mat grey[3], scores, sum, sqsum;  ///< per-pair buffers, reused
+  };
+  struct Match {
+    bool valid = false;
+    cv::Point2d offset;  ///< reference point from the image centre
+    double score = -1.0;
+  };
+
+  void acquire(Eye& eye, const cv::Mat& image) noexcept;
+  Match locate(Eye& eye, const cv::Mat& image) noexcept;
+  void to_grey(const cv::Mat& src, cv::Mat& dst) noexcept;
+
+  Config config_;
+  Eye eyes_[2];
+  cv::Size size_;
+  int missed_ = 0;
+};
+
+}  // namespace fovea::patch_tracker

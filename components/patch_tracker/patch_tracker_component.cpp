@@ -1,0 +1,121 @@
+// patch_tracker: the foveal patch tracker (patch_tracker.hpp) on ports. Each StereoImage is
+// answered with one TargetEstimate stamped like it: where the patch the eyes fixated is now, in
+// px from the image centre (the mean of both eyes), in the same form as the ZDF centroid's, so
+// that tracker and lowpass read either. The template is taken from the first pair (the head is
+// fixating what it is to track) and again after reacquire_frames pairs without a match.
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+#include <optional>
+#include <string>
+
+#include "fovea/component.hpp"
+#include "patch_tracker/patch_tracker.hpp"
+
+namespace fovea::patch_tracker {
+
+class PatchTrackerComponent : public Component {
+ public:
+  static void declare(Declaration& d) {
+    const Config c;
+    d.doc("Foveal patch tracker: where the patch fixated at acquisition is in each stereo pair");
+    d.input<msg::StereoImage>("stereo", "stereo pair, BGR8 or MONO8");
+    d.output<msg::TargetEstimate>(
+        "target",
+        "the patch's reference point (px from the image centre, x right, y down, mean of both "
+        "eyes), azimuth and elevation (deg), confidence = match score; velocity fields 0");
+    d.param<int>("patch_px")
+        .default_value(c.patch_px)
+        .unit("px")
+        .range(16, 256)
+        .doc("side of the square template taken around the image centre (a multiple of 4)");
+    d.param<int>("search_px")
+        .default_value(c.search_px)
+        .unit("px")
+        .range(4, 256)
+        .doc("search radius around the last match");
+    d.param<double>("min_score")
+        .default_value(c.min_score)
+        .range(-1, 1)
+        .doc("normalised correlation below which an eye's match is invalid");
+    d.param<int>("reacquire_frames")
+        .default_value(c.reacquire_frames)
+        .range(1, 1000)
+        .doc("pairs without a valid match after which a new template is taken");
+    d.param<double>("focal_length_px")
+        .default_value(534)
+        .unit("px")
+        .range(1, 100000)
+        .doc("focal length of the eye cameras: offsets to angles");
+  }
+
+  void configure(Context& ctx) override {
+    in_ = ctx.input<msg::StereoImage>("stereo");
+    out_ = ctx.output<msg::TargetEstimate>("target");
+    Config c;
+    c.patch_px = ctx.param<int>("patch_px");
+    c.search_px = ctx.param<int>("search_px");
+    c.min_score = ctx.param<double>("min_score");
+    c.reacquire_frames = ctx.param<int>("reacquire_frames");
+    tracker_.emplace(c);  // throws naming a bad parameter (an odd patch_px)
+    focal_length_px_ = ctx.param<double>("focal_length_px");
+    const std::string prefix(ctx.name());
+    valid_metric_ = ctx.metric(prefix + "_valid_frames");
+    acquired_metric_ = ctx.metric(prefix + "_acquisitions");
+    score_metric_ = ctx.metric(prefix + "_score");
+    rejected_metric_ = ctx.metric(prefix + "_rejected_frames");
+  }
+
+  void step(const Trigger&) override {
+    while (auto image = in_.take()) {
+      const std::uint32_t w = image->width();
+      const std::uint32_t h = image->height();
+      const bool bgr = image->encoding() == msg::ENCODING_BGR8;
+      const int cn = bgr ? 3 : 1;
+      if ((!bgr && image->encoding() != msg::ENCODING_MONO8) || w == 0 || h == 0 ||
+          static_cast<std::size_t>(w) * h * cn > image->left().size()) {
+        rejected_metric_.set(static_cast<double>(++rejected_));
+        continue;
+      }
+      const int type = bgr ? CV_8UC3 : CV_8UC1;
+      const cv::Mat left(static_cast<int>(h), static_cast<int>(w), type,
+                         const_cast<std::uint8_t*>(image->left().data()));
+      const cv::Mat right(static_cast<int>(h), static_cast<int>(w), type,
+                          const_cast<std::uint8_t*>(image->right().data()));
+      const Result r = tracker_->track(left, right);
+      if (!image.still_valid()) {
+        tracker_->reset();  // the pair was overwritten while read: the template may be torn
+        continue;
+      }
+      msg::TargetEstimate t;
+      t.hdr().stamp_ns(image->hdr().stamp_ns());
+      t.hdr().frame_id(image->hdr().frame_id());
+      t.valid(r.valid);
+      t.centroid_x_px(static_cast<float>(r.x_px));
+      t.centroid_y_px(static_cast<float>(r.y_px));
+      constexpr double kDeg = 180.0 / std::numbers::pi;
+      t.azimuth_deg(static_cast<float>(std::atan(r.x_px / focal_length_px_) * kDeg));
+      t.elevation_deg(static_cast<float>(-std::atan(r.y_px / focal_length_px_) * kDeg));
+      t.velocity_x_px_s(0.0f);
+      t.velocity_y_px_s(0.0f);
+      t.area_px(static_cast<float>(r.eyes));
+      t.confidence(static_cast<float>(std::max(0.0, r.score)));
+      out_.publish(t);
+      if (r.valid) valid_metric_.set(static_cast<double>(++valid_));
+      if (r.acquired) acquired_metric_.set(static_cast<double>(++acquisitions_));
+      score_metric_.set(r.score);
+    }
+  }
+
+ private:
+  Input<msg::StereoImage> in_;
+  Output<msg::TargetEstimate> out_;
+  std::optional<PatchTracker> tracker_;
+  double focal_length_px_ = 534.0;
+  std::uint64_t valid_ = 0, acquisitions_ = 0, rejected_ = 0;
+  Metric valid_metric_, acquired_metric_, score_metric_, rejected_metric_;
+};
+
+}  // namespace fovea::patch_tracker
+
+FOVEA_COMPONENT(fovea::patch_tracker::PatchTrackerComponent, "patch_tracker")

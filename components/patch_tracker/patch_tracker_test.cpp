@@ -1,0 +1,123 @@
+// The patch tracker on real photographs from opencv-doc, moved by known amounts.
+#include "patch_tracker/patch_tracker.hpp"
+
+#include <gtest/gtest.h>
+
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <stdexcept>
+#include <string>
+
+namespace fovea::patch_tracker {
+namespace {
+
+cv::Mat photo(const std::string& name) {
+  cv::Mat m = cv::imread(std::string(FOVEA_OPENCV_DATA) + "/" + name, cv::IMREAD_COLOR);
+  EXPECT_FALSE(m.empty()) << name;
+  cv::resize(m, m, cv::Size(640, 480), 0, 0, cv::INTER_AREA);
+  return m;
+}
+
+// The image with its content moved by (dx, dy) px (bilinear for fractions).
+cv::Mat moved(const cv::Mat& image, double dx, double dy) {
+  const cv::Matx23d t(1, 0, dx, 0, 1, dy);
+  cv::Mat out;
+  cv::warpAffine(image, out, t, image.size(), cv::INTER_LINEAR, cv::BORDER_REFLECT);
+  return out;
+}
+
+TEST(PatchTracker, FindsTheFixatedPatchWhereverItMoved) {
+  const cv::Mat baboon = photo("baboon.jpg");
+  for (const auto& [dx, dy] : {std::pair{0.0, 0.0}, {7.0, -3.0}, {-20.0, 15.0}, {2.4, -1.7},
+                               {-0.6, 0.3}, {25.5, 25.5}}) {
+    PatchTracker t(Config{});
+    const Result first = t.track(baboon, baboon);
+    EXPECT_TRUE(first.valid && first.acquired);
+    EXPECT_EQ(first.x_px, 0.0);
+    const cv::Mat m = moved(baboon, dx, dy);
+    const Result r = t.track(m, m);
+    ASSERT_TRUE(r.valid) << dx << ", " << dy;
+    EXPECT_FALSE(r.acquired);
+    EXPECT_EQ(r.eyes, 2);
+    EXPECT_GT(r.score, 0.9);
+    EXPECT_NEAR(r.x_px, dx, 0.2) << dx << ", " << dy;
+    EXPECT_NEAR(r.y_px, dy, 0.2) << dx << ", " << dy;
+  }
+}
+
+TEST(PatchTracker, GivesTheMeanOfBothEyesAndWorksOnGrey) {
+  cv::Mat fruits;
+  cv::cvtColor(photo("fruits.jpg"), fruits, cv::COLOR_BGR2GRAY);
+  PatchTracker t(Config{});
+  // Each eye keeps its own template: a right eye verged elsewhere sees its own patch.
+  const cv::Mat right0 = moved(fruits, -12.0, 0.0);
+  ASSERT_TRUE(t.track(fruits, right0).acquired);
+  const Result r = t.track(moved(fruits, 4.0, 2.0), moved(right0, 6.0, 2.0));
+  ASSERT_TRUE(r.valid);
+  EXPECT_NEAR(r.x_px, 5.0, 0.15);
+  EXPECT_NEAR(r.y_px, 2.0, 0.15);
+}
+
+TEST(PatchTracker, FollowsAPatchFarBeyondTheSearchRadiusFrameByFrame) {
+  const cv::Mat baboon = photo("baboon.jpg");
+  Config c;
+  c.search_px = 12;
+  PatchTracker t(c);
+  ASSERT_TRUE(t.track(baboon, baboon).acquired);
+  for (int k = 1; k <= 15; ++k) {  // 5 px right and 3 px up per frame, 75 px in all
+    const cv::Mat m = moved(baboon, 5.0 * k, -3.0 * k);
+    const Result r = t.track(m, m);
+    ASSERT_TRUE(r.valid) << k;
+    EXPECT_NEAR(r.x_px, 5.0 * k, 0.2) << k;
+    EXPECT_NEAR(r.y_px, -3.0 * k, 0.2) << k;
+  }
+}
+
+TEST(PatchTracker, LosesAPatchThatIsGoneAndTakesANewTemplateLater) {
+  const cv::Mat baboon = photo("baboon.jpg");
+  const cv::Mat building = photo("building.jpg");
+  Config c;
+  c.reacquire_frames = 3;
+  PatchTracker t(c);
+  ASSERT_TRUE(t.track(baboon, baboon).acquired);
+  for (int k = 0; k < 3; ++k) {
+    const Result r = t.track(building, building);
+    EXPECT_FALSE(r.valid) << k;
+    EXPECT_LT(r.score, c.min_score);
+  }
+  const Result again = t.track(building, building);
+  EXPECT_TRUE(again.valid && again.acquired);
+  const Result r = t.track(moved(building, 3.0, 0.0), moved(building, 3.0, 0.0));
+  ASSERT_TRUE(r.valid);
+  EXPECT_NEAR(r.x_px, 3.0, 0.15);
+}
+
+TEST(PatchTracker, RejectsBadImagesAndParameters) {
+  PatchTracker t(Config{});
+  const cv::Mat small(40, 40, CV_8UC3, cv::Scalar::all(0));
+  EXPECT_FALSE(t.track(small, small).valid);
+  const cv::Mat a(480, 640, CV_8UC3, cv::Scalar::all(0)), b(480, 640, CV_8UC1, cv::Scalar::all(0));
+  EXPECT_FALSE(t.track(a, b).valid);
+  const cv::Mat f(480, 640, CV_32FC1, cv::Scalar::all(0));
+  EXPECT_FALSE(t.track(f, f).valid);
+  const auto message = [](Config c) {
+    try {
+      PatchTracker bad(c);
+    } catch (const std::invalid_argument& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  Config c;
+  c.patch_px = 66;
+  EXPECT_NE(message(c).find("'patch_px' = 66 must be a multiple of 4"), std::string::npos) << message(c);
+  c = Config{};
+  c.search_px = 0;
+  EXPECT_NE(message(c).find("'search_px' = 0 is out of range [4, 256]"), std::string::npos);
+  c = Config{};
+  c.min_score = 2;
+  EXPECT_NE(message(c).find("'min_score'"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace fovea::patch_tracker
