@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <chrono>
+#include <cmath>
 #include <thread>
 
 #include "fovea/runtime.hpp"
@@ -108,6 +109,28 @@ TEST(ClosedLoop, PursuitKeepsTheSinusoidalTargetInTheFovea) {
   EXPECT_EQ(again.rms_deg, predictive.rms_deg);
   EXPECT_EQ(again.max_deg, predictive.max_deg);
   EXPECT_EQ(again.in_fovea, predictive.in_fovea);
+}
+
+// hal/sim/scenarios/pursuit.xml: a sinusoid of +-15 deg in azimuth, then the target comes from
+// 1 m to 0.5 m (it grows 2x in the image) and walks randomly in elevation. The patch tracker
+// resizes its template as the target grows (measured: rms 0.474, max 2.42 in the random walk,
+// in fovea 0.992, 28 resizings, no new template; with a template of fixed size it was taken again
+// at the end of the approach, 2 deg off the target: rms 1.55; the centroid scheme loses the
+// target in the approach: rms 29.9).
+TEST(ClosedLoop, APatchComingNearerStaysFixated) {
+  test::TempDir out;
+  const auto r = run_to_end(
+      std::string(FOVEA_SOURCE_DIR) + "/config/sim_tracking.xml",
+      {{"clock", "lockstep"},
+       {"scenario", std::string(FOVEA_SOURCE_DIR) + "/hal/sim/scenarios/pursuit.xml"}},
+      142, out.path());
+  const auto& m = r["metrics"];
+  EXPECT_EQ(m["evaluated_frames"].get<double>(), 601) << m.dump(2);  // 20 s at 30 Hz
+  EXPECT_EQ(m["patch_acquisitions"].get<double>(), 1);
+  EXPECT_GT(m["patch_rescalings"].get<double>(), 10);
+  EXPECT_LE(m["gaze_error_deg_rms"].get<double>(), 0.8);
+  EXPECT_GE(m["target_in_fovea_fraction"].get<double>(), 0.95);
+  EXPECT_LE(std::abs(m["vergence_error_deg_final"].get<double>()), 0.25);
 }
 
 // The report's scheme (--arg target=centroid): the ZDF mask's centroid, with optical flow in the

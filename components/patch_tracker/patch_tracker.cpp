@@ -15,6 +15,9 @@ namespace {
 // each finer one this far around twice the peak of the one above.
 constexpr int kLevels = 3;
 constexpr int kRefineRadiusPx = 2;
+// Another size must match this much better to replace the template's (a plain "better" let
+// perspective and noise flip it back and forth on a target at a constant distance).
+constexpr double kRescaleMargin = 0.01;
 
 template <typename T>
 void require_in(const char* name, T value, T lo, T hi, const char* range) {
@@ -111,6 +114,7 @@ void validate(const Config& c) {
   require_in("search_px", c.search_px, 4, 256, "[4, 256]");
   require_in("min_score", c.min_score, -1.0, 1.0, "[-1, 1]");
   require_in("reacquire_frames", c.reacquire_frames, 1, 1000, "[1, 1000]");
+  require_in("rescale_below", c.rescale_below, 0.0, 1.0, "[0, 1]");
 }
 
 PatchTracker::PatchTracker(const Config& config) : config_(config) { validate(config_); }
@@ -133,18 +137,70 @@ void PatchTracker::acquire(Eye& eye, const cv::Mat& image) noexcept {
   const cv::Point2d centre((image.cols - 1) / 2.0, (image.rows - 1) / 2.0);
   const cv::Point tl(static_cast<int>(std::lround(centre.x - (p - 1) / 2.0)),
                      static_cast<int>(std::lround(centre.y - (p - 1) / 2.0)));
-  to_grey(image(cv::Rect(tl.x, tl.y, p, p)), eye.tpl[0]);
-  for (int l = 1; l < kLevels; ++l) {
-    cv::resize(eye.tpl[l - 1], eye.tpl[l], cv::Size(p >> l, p >> l), 0, 0, cv::INTER_AREA);
-  }
-  eye.reference = centre - cv::Point2d(tl);
+  to_grey(image(cv::Rect(tl.x, tl.y, p, p)), eye.base);
+  eye.base_reference = centre - cv::Point2d(tl);
+  set_size(eye, p);
   eye.last_tl = cv::Point2d(tl);
   eye.acquired = true;
 }
 
+void PatchTracker::set_size(Eye& eye, int size_px) noexcept {
+  const int p = config_.patch_px;
+  if (size_px == p) {
+    eye.base.copyTo(eye.tpl[0]);
+  } else {
+    cv::resize(eye.base, eye.tpl[0], cv::Size(size_px, size_px), 0, 0,
+               size_px < p ? cv::INTER_AREA : cv::INTER_LINEAR);
+  }
+  for (int l = 1; l < kLevels; ++l) {
+    cv::resize(eye.tpl[l - 1], eye.tpl[l], cv::Size(size_px >> l, size_px >> l), 0, 0,
+               cv::INTER_AREA);
+  }
+  // Pixel centres scale about the patch's corner: u' + 1/2 = (u + 1/2) · size / p.
+  const double k = static_cast<double>(size_px) / p;
+  eye.reference = (eye.base_reference + cv::Point2d(0.5, 0.5)) * k - cv::Point2d(0.5, 0.5);
+}
+
+bool PatchTracker::rescale(Eye& eye, const Match& m) noexcept {
+  const int p = config_.patch_px;
+  const int now = eye.tpl[0].cols;
+  const cv::Point2d target = m.tl + eye.reference;  // the reference point in the image
+  const cv::Rect region(eye.roi_tl, eye.grey[0].size());
+  double best = m.score;
+  int best_size = now;
+  for (const int size : {now - 4, now + 4}) {
+    if (size < p / 2 || size > 2 * p) continue;
+    cv::resize(eye.base, eye.candidate, cv::Size(size, size), 0, 0,
+               size < p ? cv::INTER_AREA : cv::INTER_LINEAR);
+    const double k = static_cast<double>(size) / p;
+    const cv::Point2d reference =
+        (eye.base_reference + cv::Point2d(0.5, 0.5)) * k - cv::Point2d(0.5, 0.5);
+    const cv::Point2d tl = target - reference;
+    // ±kRefineRadiusPx around where the candidate's reference point meets the match's, within
+    // the region searched (grey[0]).
+    const cv::Rect window =
+        cv::Rect(static_cast<int>(std::lround(tl.x)) - kRefineRadiusPx - region.x,
+                 static_cast<int>(std::lround(tl.y)) - kRefineRadiusPx - region.y,
+                 size + 2 * kRefineRadiusPx, size + 2 * kRefineRadiusPx) &
+        cv::Rect(0, 0, region.width, region.height);
+    if (window.width < size || window.height < size) continue;
+    ncc_map(eye.grey[0](window), eye.candidate, eye.sum, eye.sqsum, eye.scores);
+    double score = 0.0;
+    cv::minMaxLoc(eye.scores, nullptr, &score);
+    if (std::isfinite(score) && score > best + kRescaleMargin) {
+      best = score;
+      best_size = size;
+    }
+  }
+  if (best_size == now) return false;
+  set_size(eye, best_size);
+  eye.last_tl = target - eye.reference;  // the next search starts where the match was
+  return true;
+}
+
 PatchTracker::Match PatchTracker::locate(Eye& eye, const cv::Mat& image) noexcept {
   Match m;
-  const int p = config_.patch_px;
+  const int p = eye.tpl[0].cols;  // the template's current size
   const int s = config_.search_px;
   // The search region: the last match's top-left ± search_px, inside the image.
   const int px = static_cast<int>(std::lround(eye.last_tl.x));
@@ -154,6 +210,7 @@ PatchTracker::Match PatchTracker::locate(Eye& eye, const cv::Mat& image) noexcep
   if (x1 - x0 < p + 4 || y1 - y0 < p + 4) return m;  // the patch has left the image
   const cv::Rect roi(x0, y0, x1 - x0, y1 - y0);
   to_grey(image(roi), eye.grey[0]);
+  eye.roi_tl = roi.tl();
   for (int l = 1; l < kLevels; ++l) {
     const cv::Mat& finer = eye.grey[l - 1];
     cv::resize(finer, eye.grey[l], cv::Size(finer.cols / 2, finer.rows / 2), 0, 0,
@@ -197,6 +254,7 @@ PatchTracker::Match PatchTracker::locate(Eye& eye, const cv::Mat& image) noexcep
   m.score = best;
   m.valid = best >= config_.min_score;
   m.offset = tl + eye.reference - centre;
+  m.tl = tl;
   if (m.valid) eye.last_tl = tl;
   return m;
 }
@@ -223,7 +281,11 @@ Result PatchTracker::track(const cv::Mat& left, const cv::Mat& right) noexcept {
   }
   cv::Point2d sum(0.0, 0.0);
   for (int i = 0; i < 2; ++i) {
-    const Match m = locate(eyes_[i], *images[i]);
+    Match m = locate(eyes_[i], *images[i]);
+    if (m.valid && m.score < config_.rescale_below && rescale(eyes_[i], m)) {
+      m = locate(eyes_[i], *images[i]);  // again, with the template at its new size
+      ++r.rescaled;
+    }
     r.score = std::max(r.score, m.score);
     if (!m.valid) continue;
     sum += m.offset;

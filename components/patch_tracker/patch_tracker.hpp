@@ -10,6 +10,9 @@ struct Config {
   int search_px = 32;           ///< search radius around the last match, px (full resolution)
   double min_score = 0.7;       ///< normalised correlation below which an eye's match is invalid
   int reacquire_frames = 5;     ///< after this many pairs without a valid match, take a new template
+  /// A valid match below this score also tries the template 4 px larger and smaller (the target
+  /// came nearer or went away) and keeps the size that matches best. 0: the size never changes.
+  double rescale_below = 0.9;
 };
 
 /// Throws std::invalid_argument naming the first parameter out of range.
@@ -23,6 +26,7 @@ struct Result {
   double score = 0.0;   ///< the better eye's normalised correlation, [-1, 1]
   int eyes = 0;         ///< eyes that matched (0, 1, 2)
   bool acquired = false;  ///< a new template was taken from this pair (the result is (0, 0))
+  int rescaled = 0;       ///< eyes whose template changed size in this pair
 };
 
 /// The fixated patch of each eye, tracked by normalised cross-correlation (as cv::matchTemplate's
@@ -34,7 +38,10 @@ struct Result {
 /// while it matches, so the estimate does not drift (renewing it where it matched whenever the
 /// score fell below 0.75-0.85 drifted: issue 5's depth-ramp scenario, RMS 0.77-1.01 deg against
 /// 0.74). The reference point is the image centre at the time of the template: the result is
-/// where that point of the target is now.
+/// where that point of the target is now. A target that comes nearer grows in the image and
+/// matches worse: below `rescale_below` the template is also tried 4 px larger and smaller
+/// (resampled from the patch as acquired, around the same reference point) and the better size
+/// kept.
 class PatchTracker {
  public:
   explicit PatchTracker(const Config& config);
@@ -51,18 +58,27 @@ class PatchTracker {
  private:
   struct Eye {
     bool acquired = false;
-    cv::Mat tpl[3];               ///< grey template: full, half and quarter resolution
-    cv::Point2d reference;        ///< the image centre in template coordinates
+    cv::Mat base;                 ///< the grey patch as acquired, patch_px square
+    cv::Point2d base_reference;   ///< the image centre at acquisition, in base coordinates
+    cv::Mat tpl[3];               ///< the template at its current size: full, half, quarter
+    cv::Point2d reference;        ///< base_reference at the current size
+    cv::Point roi_tl;             ///< where grey[0] starts in the image (the last search)
     cv::Point2d last_tl;          ///< top-left of the last match, image coordinates
-    cv::Mat grey[3], scores, sum, sqsum;  ///< per-pair buffers, reused
+    cv::Mat grey[3], scores, sum, sqsum, candidate;  ///< per-pair buffers, reused
   };
   struct Match {
     bool valid = false;
     cv::Point2d offset;  ///< reference point from the image centre
+    cv::Point2d tl;      ///< top-left of the match, image coordinates
     double score = -1.0;
   };
 
   void acquire(Eye& eye, const cv::Mat& image) noexcept;
+  /// Builds eye's template pyramid from its base patch scaled to `size_px` square.
+  void set_size(Eye& eye, int size_px) noexcept;
+  /// Tries the template 4 px larger and smaller at match m (from locate); true if one matched
+  /// better and is now the template.
+  bool rescale(Eye& eye, const Match& m) noexcept;
   Match locate(Eye& eye, const cv::Mat& image) noexcept;
   void to_grey(const cv::Mat& src, cv::Mat& dst) noexcept;
 

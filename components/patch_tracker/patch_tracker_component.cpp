@@ -23,7 +23,8 @@ class PatchTrackerComponent : public Component {
     d.output<msg::TargetEstimate>(
         "target",
         "the patch's reference point (px from the image centre, x right, y down, mean of both "
-        "eyes), azimuth and elevation (deg), confidence = match score; velocity fields 0");
+        "eyes), azimuth and elevation (deg), area = the template's (0 when not found), "
+        "confidence = match score; velocity fields 0");
     d.param<int>("patch_px")
         .default_value(c.patch_px)
         .unit("px")
@@ -42,6 +43,10 @@ class PatchTrackerComponent : public Component {
         .default_value(c.reacquire_frames)
         .range(1, 1000)
         .doc("pairs without a valid match after which a new template is taken");
+    d.param<double>("rescale_below")
+        .default_value(c.rescale_below)
+        .range(0, 1)
+        .doc("a match below this score also tries the template 4 px larger and smaller (0 = never)");
     d.param<double>("focal_length_px")
         .default_value(534)
         .unit("px")
@@ -57,17 +62,22 @@ class PatchTrackerComponent : public Component {
     c.search_px = ctx.param<int>("search_px");
     c.min_score = ctx.param<double>("min_score");
     c.reacquire_frames = ctx.param<int>("reacquire_frames");
+    c.rescale_below = ctx.param<double>("rescale_below");
     tracker_.emplace(c);  // throws naming a bad parameter (an odd patch_px)
     focal_length_px_ = ctx.param<double>("focal_length_px");
+    patch_area_px_ = static_cast<double>(c.patch_px) * c.patch_px;
     const std::string prefix(ctx.name());
     valid_metric_ = ctx.metric(prefix + "_valid_frames");
     acquired_metric_ = ctx.metric(prefix + "_acquisitions");
+    rescaled_metric_ = ctx.metric(prefix + "_rescalings");
     score_metric_ = ctx.metric(prefix + "_score");
     rejected_metric_ = ctx.metric(prefix + "_rejected_frames");
   }
 
   void step(const Trigger&) override {
-    while (auto image = in_.take()) {
+    // The newest pair only: a pair left behind under load is stale for the controller, and the
+    // search (±search_px around the last match) covers the motion of a skipped frame.
+    if (auto image = in_.take_latest()) {
       const std::uint32_t w = image->width();
       const std::uint32_t h = image->height();
       const bool bgr = image->encoding() == msg::ENCODING_BGR8;
@@ -75,7 +85,7 @@ class PatchTrackerComponent : public Component {
       if ((!bgr && image->encoding() != msg::ENCODING_MONO8) || w == 0 || h == 0 ||
           static_cast<std::size_t>(w) * h * cn > image->left().size()) {
         rejected_metric_.set(static_cast<double>(++rejected_));
-        continue;
+        return;
       }
       const int type = bgr ? CV_8UC3 : CV_8UC1;
       const cv::Mat left(static_cast<int>(h), static_cast<int>(w), type,
@@ -85,7 +95,7 @@ class PatchTrackerComponent : public Component {
       const Result r = tracker_->track(left, right);
       if (!image.still_valid()) {
         tracker_->reset();  // the pair was overwritten while read: the template may be torn
-        continue;
+        return;
       }
       msg::TargetEstimate t;
       t.hdr().stamp_ns(image->hdr().stamp_ns());
@@ -98,11 +108,12 @@ class PatchTrackerComponent : public Component {
       t.elevation_deg(static_cast<float>(-std::atan(r.y_px / focal_length_px_) * kDeg));
       t.velocity_x_px_s(0.0f);
       t.velocity_y_px_s(0.0f);
-      t.area_px(static_cast<float>(r.eyes));
+      t.area_px(r.valid ? static_cast<float>(patch_area_px_) : 0.0f);
       t.confidence(static_cast<float>(std::max(0.0, r.score)));
       out_.publish(t);
       if (r.valid) valid_metric_.set(static_cast<double>(++valid_));
       if (r.acquired) acquired_metric_.set(static_cast<double>(++acquisitions_));
+      if (r.rescaled > 0) rescaled_metric_.set(static_cast<double>(++rescalings_));
       score_metric_.set(r.score);
     }
   }
@@ -112,8 +123,9 @@ class PatchTrackerComponent : public Component {
   Output<msg::TargetEstimate> out_;
   std::optional<PatchTracker> tracker_;
   double focal_length_px_ = 534.0;
-  std::uint64_t valid_ = 0, acquisitions_ = 0, rejected_ = 0;
-  Metric valid_metric_, acquired_metric_, score_metric_, rejected_metric_;
+  double patch_area_px_ = 0.0;
+  std::uint64_t valid_ = 0, acquisitions_ = 0, rescalings_ = 0, rejected_ = 0;
+  Metric valid_metric_, acquired_metric_, rescaled_metric_, score_metric_, rejected_metric_;
 };
 
 }  // namespace fovea::patch_tracker

@@ -5,7 +5,10 @@
 
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include <cmath>
+#include <iostream>
 #include <stdexcept>
+#include <tuple>
 #include <string>
 
 namespace fovea::patch_tracker {
@@ -73,6 +76,50 @@ TEST(PatchTracker, FollowsAPatchFarBeyondTheSearchRadiusFrameByFrame) {
   }
 }
 
+// The content scaled by s about the image centre, then moved by (dx, dy).
+cv::Mat scaled(const cv::Mat& image, double s, double dx, double dy) {
+  const double cx = (image.cols - 1) / 2.0, cy = (image.rows - 1) / 2.0;
+  const cv::Matx23d t(s, 0, (1 - s) * cx + dx, 0, s, (1 - s) * cy + dy);
+  cv::Mat out;
+  cv::warpAffine(image, out, t, image.size(), cv::INTER_LINEAR, cv::BORDER_REFLECT);
+  return out;
+}
+
+TEST(PatchTracker, ATargetComingNearerIsFollowedByResizingTheTemplate) {
+  const cv::Mat baboon = photo("baboon.jpg");
+  const auto run = [&](double rescale_below) {
+    Config c;
+    c.rescale_below = rescale_below;
+    PatchTracker t(c);
+    EXPECT_TRUE(t.track(baboon, baboon).acquired);
+    int rescaled = 0;
+    double worst_px = 0.0, last_score = 0.0;
+    for (int k = 1; k <= 20; ++k) {  // 3 % larger and (1, -0.5) px further each frame: 1.8x
+      const double s = std::pow(1.03, k);
+      const cv::Mat m = scaled(baboon, s, 1.0 * k, -0.5 * k);
+      const Result r = t.track(m, m);
+      if (!r.valid) return std::tuple{-1.0, rescaled, r.score};
+      rescaled += r.rescaled;
+      worst_px = std::max(worst_px, std::hypot(r.x_px - 1.0 * k, r.y_px + 0.5 * k));
+      last_score = r.score;
+    }
+    return std::tuple{worst_px, rescaled, last_score};
+  };
+  const auto [worst_px, rescaled, score] = run(Config{}.rescale_below);
+  EXPECT_GE(worst_px, 0.0) << "lost";
+  EXPECT_LT(worst_px, 1.0);
+  EXPECT_GT(rescaled, 5);
+  EXPECT_GT(score, 0.85);
+  // A template of fixed size loses the target well before it has grown 1.8 times.
+  const auto [fixed_worst_px, fixed_rescaled, fixed_score] = run(0.0);
+  std::cout << "grown 1.8x: worst error " << worst_px << " px after " << rescaled
+            << " resizings (score " << score << "); fixed size: " << fixed_worst_px
+            << " px (-1: lost), score " << fixed_score << "\n";
+  EXPECT_EQ(fixed_rescaled, 0);
+  EXPECT_TRUE(fixed_worst_px < 0.0 || fixed_worst_px > 2.0 * worst_px)
+      << fixed_worst_px << " px, score " << fixed_score;
+}
+
 TEST(PatchTracker, LosesAPatchThatIsGoneAndTakesANewTemplateLater) {
   const cv::Mat baboon = photo("baboon.jpg");
   const cv::Mat building = photo("building.jpg");
@@ -117,6 +164,9 @@ TEST(PatchTracker, RejectsBadImagesAndParameters) {
   c = Config{};
   c.min_score = 2;
   EXPECT_NE(message(c).find("'min_score'"), std::string::npos);
+  c = Config{};
+  c.rescale_below = -0.5;
+  EXPECT_NE(message(c).find("'rescale_below' = -0.5 is out of range [0, 1]"), std::string::npos);
 }
 
 }  // namespace
