@@ -106,11 +106,15 @@
       <input port="target" topic="$(arg target_topic)"/>
       <output port="filtered" topic="fovea/vision/target"/>
     </component>
-    <!-- One pursuit gain for both modes. centroid_noise_deg is the measurement's scatter about
-         the target: the patch's ~0.05 deg, the extent centroid's ~3-4 px (tracker README). -->
+    <!-- One pursuit gain for both modes: 20/s with the patch (30/s oscillated in realtime, where
+         rendering and processing put about a frame between image and command; lockstep RMS 0.152
+         deg at 20/s, 0.156 at 30/s), 30/s with the centroid. centroid_noise_deg is the
+         measurement's scatter about the target: the patch's ~0.05 deg, the extent centroid's ~3-4
+         px (tracker README). -->
     <component name="tracker" plugin="tracker">
       <param name="mode" value="$(arg mode)"/>
-      <param name="position_gain_per_s" value="30"/>
+      <param name="position_gain_per_s" value="20" if="$(arg target)==patch"/>
+      <param name="position_gain_per_s" value="30" if="$(arg target)==centroid"/>
       <param name="centroid_noise_deg" value="0.05" if="$(arg target)==patch"/>
       <param name="centroid_noise_deg" value="0.4" if="$(arg target)==centroid"/>
       <param name="flow_feedforward" value="false"/>

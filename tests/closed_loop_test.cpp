@@ -92,16 +92,16 @@ Pursuit run_pursuit(const std::string& target, const std::string& mode, int doma
 // Issue 5 section 4's pursuit targets, with the default graph (pan and tilt follow the patch
 // fixated at the start): rms <= 0.5 deg, max <= 2 deg, and prediction at least halving the
 // purely reactive tracker's rms (reactive: the same estimate low-passed to a proportional pull,
-// no Kalman; same gain). Lockstep runs repeat exactly (measured: predictive rms 0.156, max 1.58,
+// no Kalman; same gain). Lockstep runs repeat exactly (measured: predictive rms 0.152, max 1.58,
 // the start, when the target already moves at 31 deg/s and the head does not; in fovea 1.0;
-// reactive rms 1.40, max 2.08; seeds 2 and 3 the same to 3 decimals).
+// reactive rms 1.93, max 2.52, in fovea 0.77; seeds 2 and 3 the same to 3 decimals).
 TEST(ClosedLoop, PursuitKeepsTheSinusoidalTargetInTheFovea) {
   const Pursuit predictive = run_pursuit("patch", "predictive", 65);
   const Pursuit reactive = run_pursuit("patch", "reactive", 66);
   EXPECT_LE(predictive.rms_deg, 0.3);
   EXPECT_LE(predictive.max_deg, 2.0);
   EXPECT_GE(predictive.in_fovea, 0.99);
-  EXPECT_LE(reactive.rms_deg, 2.0);
+  EXPECT_LE(reactive.rms_deg, 2.5);
   EXPECT_LE(predictive.rms_deg, 0.5 * reactive.rms_deg);
   // A lockstep run depends on nothing but its seed: the controllers pair each frame's inputs by
   // stamp, whichever thread delivers first (before: gaze max 3.08, 3.32, 3.14 deg on one command).
@@ -113,10 +113,10 @@ TEST(ClosedLoop, PursuitKeepsTheSinusoidalTargetInTheFovea) {
 
 // hal/sim/scenarios/pursuit.xml: a sinusoid of +-15 deg in azimuth, then the target comes from
 // 1 m to 0.5 m (it grows 2x in the image) and walks randomly in elevation. The patch tracker
-// resizes its template as the target grows (measured: rms 0.474, max 2.42 in the random walk,
-// in fovea 0.992, 28 resizings, no new template; with a template of fixed size it was taken again
-// at the end of the approach, 2 deg off the target: rms 1.55; the centroid scheme loses the
-// target in the approach: rms 29.9).
+// resizes its template as the target grows (measured: rms 0.298, max 1.64, in fovea 1.0, 31
+// resizings, no new template; with a template of fixed size it was taken again at the end of
+// the approach, 2 deg off the target: rms 1.55 at gain 30/s; the centroid scheme loses the target
+// in the approach: rms 29.9).
 TEST(ClosedLoop, APatchComingNearerStaysFixated) {
   test::TempDir out;
   const auto r = run_to_end(
@@ -131,6 +131,24 @@ TEST(ClosedLoop, APatchComingNearerStaysFixated) {
   EXPECT_LE(m["gaze_error_deg_rms"].get<double>(), 0.8);
   EXPECT_GE(m["target_in_fovea_fraction"].get<double>(), 0.95);
   EXPECT_LE(std::abs(m["vergence_error_deg_final"].get<double>()), 0.25);
+}
+
+// The default graph as `fovea run config/sim_tracking.xml` runs it, on the system clock: the head
+// renders at 30 Hz of wall time whatever the vision side does, and stamps with the system clock.
+// Timing varies from run to run, so the bounds are loose. Measured: rms 0.53-0.55 deg, max
+// 2.1-2.8, in fovea 0.99 (before: the head did not move at all, its stamps were scenario time; then
+// the Kalman loop oscillated until the tracker waited for each frame's joint state and the gain
+// was 20/s).
+TEST(ClosedLoop, TheDefaultGraphTracksOnTheSystemClockToo) {
+  test::TempDir out;
+  const auto r =
+      run_to_end(std::string(FOVEA_SOURCE_DIR) + "/config/sim_tracking.xml", {}, 143, out.path());
+  const auto& m = r["metrics"];
+  EXPECT_GE(m["evaluated_frames"].get<double>(), 250) << m.dump(2);  // ~300 at 30 Hz in 10 s
+  EXPECT_EQ(m["patch_acquisitions"].get<double>(), 1);
+  EXPECT_LE(m["gaze_error_deg_rms"].get<double>(), 1.5) << m.dump(2);
+  EXPECT_GE(m["target_in_fovea_fraction"].get<double>(), 0.8);
+  EXPECT_LE(m["vergence_error_deg_rms"].get<double>(), 0.5);
 }
 
 // The report's scheme (--arg target=centroid): the ZDF mask's centroid, with optical flow in the

@@ -3,6 +3,7 @@
 // images showing vergence) into the run's output folder.
 #include <opencv2/imgproc.hpp>
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 
@@ -70,7 +71,7 @@ class EvaluatorComponent : public Component {
       }
       if (match == nullptr) break;
       Sample s;
-      s.t_s = static_cast<double>(g.hdr().stamp_ns()) / 1e9;
+      s.t_s = seconds_since_start(g.hdr().stamp_ns());
       s.target_m = {g.target_x_m(), g.target_y_m(), g.target_z_m()};
       s.target_azimuth_deg = g.target_azimuth_deg();
       s.target_elevation_deg = g.target_elevation_deg();
@@ -101,11 +102,19 @@ class EvaluatorComponent : public Component {
     hal::PerJoint<double> joints{};
   };
 
+  // Time since the first ground truth (the scenario's start: lockstep stamps start at 0, realtime
+  // ones are the system clock's), for the samples, the plots and the blended images' labels.
+  double seconds_since_start(std::int64_t stamp_ns) noexcept {
+    if (origin_ns_ < 0) origin_ns_ = stamp_ns;
+    return static_cast<double>(stamp_ns - origin_ns_) / 1e9;
+  }
+
   // The report's "sequence of blended images showing vergence": left and right averaged, so a
   // fixated target shows sharp and everything at another depth shows double.
   void blend() {
     auto s = stereo_in_.take_latest();
-    if (!s || s->hdr().stamp_ns() < next_blend_ns_) return;
+    // Images before the scenario's start (sim_head's realtime warm-up) are not part of the run.
+    if (!s || origin_ns_ < 0 || s->hdr().stamp_ns() < std::max(next_blend_ns_, origin_ns_)) return;
     next_blend_ns_ = s->hdr().stamp_ns() + blend_every_ns_;
     const int w = static_cast<int>(s->width()), h = static_cast<int>(s->height());
     const cv::Mat left(h, w, CV_8UC3, const_cast<std::uint8_t*>(s->left().data()));
@@ -116,7 +125,7 @@ class EvaluatorComponent : public Component {
     char name[64];
     std::snprintf(name, sizeof name, "/blend_%03zu.png", blends_.size());
     plot::write_png(blended, ctx_->output_dir() + name);
-    cv::putText(blended, plot::number(static_cast<double>(s->hdr().stamp_ns()) / 1e9, 2) + " s", {10, 30},
+    cv::putText(blended, plot::number(seconds_since_start(s->hdr().stamp_ns()), 2) + " s", {10, 30},
                 cv::FONT_HERSHEY_SIMPLEX, 0.9, cv::Scalar(255, 255, 255), 2, cv::LINE_AA);
     if (blends_.size() < 12) {
       cv::Mat small;
@@ -146,6 +155,7 @@ class EvaluatorComponent : public Component {
   std::size_t joints_next_ = 0;
   std::array<msg::HeadGroundTruth, 64> pending_{};
   std::size_t pending_first_ = 0, pending_count_ = 0;
+  std::int64_t origin_ns_ = -1;  // the first ground truth's stamp
   std::uint64_t unmatched_ = 0;
   std::int64_t blend_every_ns_ = 0, next_blend_ns_ = 0;
   bool plots_ = true;

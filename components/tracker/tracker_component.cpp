@@ -13,8 +13,10 @@
 // frame k-1's velocity by thread timing, and lockstep runs would not repeat. A target stops waiting
 // when a newer stamp shows that its velocity (or joint state) will not come — a newer velocity, a
 // newer joint state, or a newer target — and then uses the newest one before it (counted in
-// <name>_unpaired_targets). Under the system clock a target does not wait for what has not arrived:
-// the answer's latency matters more there than the pairing. The flow is relative to the eyes and is
+// <name>_unpaired_targets). That holds on the system clock too: answering with what had arrived let
+// frame k's target meet frame k-1's gaze or flow, and the Kalman loop oscillated (issue 5). The
+// wait is at most a hop for the joint state, which the head publishes with the frame, and the flow
+// step for the velocity (the default graph has none). The flow is relative to the eyes and is
 // the mean over [since_ns, stamp]: the gaze velocity it is combined with is the joints' mean
 // velocity over that same interval (their position difference), not the velocity at the image
 // (tracker README: retinal slip + gaze velocity = target rate; a mismatch feeds the head's own
@@ -203,7 +205,6 @@ class TrackerComponent : public Component {
     commands_metric_ = ctx.metric(prefix + "_commands");
     flow_metric_ = ctx.metric(prefix + "_flow_observations");
     unpaired_metric_ = ctx.metric(prefix + "_unpaired_targets");
-    wait_for_pairs_ = ctx.clock().simulated();
   }
 
   void step(const Trigger& trigger) override {
@@ -231,7 +232,7 @@ class TrackerComponent : public Component {
     // In stamp order: a target is answered once its inputs are in, or a newer target is queued.
     while (queued_ > 0) {
       const Target& front = pending_[first_ % pending_.size()];
-      if (queued_ == 1 && wait_for_pairs_ && !inputs_in(front.stamp_ns)) break;
+      if (queued_ == 1 && !inputs_in(front.stamp_ns)) break;  // wait for its velocity and joints
       answer(front, trigger);
       ++first_;
       --queued_;
@@ -252,7 +253,9 @@ class TrackerComponent : public Component {
   };
 
   // Whether the velocity and the joint state of `stamp_ns` have arrived, or a newer stamp shows
-  // that they will not.
+  // that they will not. On every clock: the gaze, or the flow, of another frame turns the head's
+  // own motion into target motion (under the system clock, answering with whatever had arrived,
+  // the Kalman loop oscillated and lost the target in both tracking graphs).
   bool inputs_in(std::int64_t stamp_ns) const noexcept {
     const bool velocity = !velocity_in_.connected() || newest_velocity_ns_ >= stamp_ns;
     const bool joints = !joints_in_.connected() ||
@@ -359,7 +362,6 @@ class TrackerComponent : public Component {
   std::array<Target, 8> pending_{};  // targets waiting for their velocity and joints, FIFO
   std::size_t first_ = 0, queued_ = 0;
   bool pursuit_as_position_ = false;
-  bool wait_for_pairs_ = false;
   std::uint64_t saccades_ = 0, commands_ = 0, flow_observations_ = 0, unpaired_ = 0;
   Metric saccades_metric_, error_metric_, commands_metric_, flow_metric_, unpaired_metric_;
 };

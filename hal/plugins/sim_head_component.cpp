@@ -26,7 +26,10 @@ class SimHeadComponent : public Component {
     d.param<double>("fps").default_value(30).unit("Hz").range(1, 1000).doc("frame rate in graph time");
     d.param<std::string>("clock").default_value("realtime").choices({"realtime", "lockstep"})
         .doc("realtime: wall-clock pacing; lockstep: frame k+1 after the answers to frame k");
-    d.param<int>("answers").default_value(1).range(0, 16).doc("lockstep: commands that answer each frame");
+    d.param<int>("answers").default_value(1).range(0, 16)
+        .doc("commands that answer each frame (lockstep: wait for them; realtime: warm-up)");
+    d.param<int>("warmup_frames").default_value(3).range(0, 1000)
+        .doc("realtime: the scenario stands at t = 0 until this many frames were answered (0: starts at once)");
     d.param<double>("answer_timeout_s").default_value(2).unit("s").range(0.05, 600)
         .doc("lockstep: wall time to wait for the answers before going on (counted)");
     d.param<double>("baseline_m").default_value(0.2).unit("m").range(0.02, 1).doc("between the eye axes");
@@ -60,6 +63,7 @@ class SimHeadComponent : public Component {
     }
     period_ns_ = static_cast<std::int64_t>(std::llround(1e9 / ctx.param<double>("fps")));
     answers_needed_ = ctx.param<int>("answers");
+    warmup_frames_ = ctx.param<int>("warmup_frames");
     timeout_ticks_ = static_cast<int>(std::ceil(ctx.param<double>("answer_timeout_s") * ctx.param<double>("fps")));
 
     sim::SimHeadConfig c;
@@ -103,16 +107,25 @@ class SimHeadComponent : public Component {
     }
     if (!lockstep_) {
       drain_commands();
-      // Realtime: scenario time is graph (system) time since the first frame.
+      // Realtime: scenario time is graph (system) time since the scenario started. It starts once
+      // the controllers have answered warmup_frames frames of t = 0: their first frames build
+      // tables (tens of ms), and a target already moving then is far off before the first command.
       if (trigger.kind != Trigger::Kind::kPeriod) return;
       const std::int64_t now = ctx_->clock().now_ns();
-      if (origin_ns_ < 0) origin_ns_ = now;
-      render(now - origin_ns_);
+      if (origin_ns_ < 0) {
+        if (frames_ > 0 && answers_ >= answers_needed_) ++warm_frames_;
+        if (warm_frames_ < warmup_frames_) {
+          render(0, now);
+          return;
+        }
+        origin_ns_ = now;
+      }
+      render(now - origin_ns_, now);
       return;
     }
     drain_commands();
     if (frames_ == 0) {
-      render(0);  // the first frame starts the loop
+      render(0, 0);  // the first frame starts the loop
       return;
     }
     if (trigger.kind == Trigger::Kind::kPeriod) ++ticks_waiting_;
@@ -120,7 +133,7 @@ class SimHeadComponent : public Component {
     const bool timed_out = ticks_waiting_ > timeout_ticks_;
     if (!answered && !timed_out) return;
     if (!answered) timeouts_metric_.set(static_cast<double>(++timeouts_));
-    render(frame_ns_ + period_ns_);
+    render(frame_ns_ + period_ns_, frame_ns_ + period_ns_);
   }
 
  private:
@@ -130,15 +143,18 @@ class SimHeadComponent : public Component {
         lockstep_ || origin_ns_ < 0 ? frame_ns_ : std::max(frame_ns_, ctx_->clock().now_ns() - origin_ns_);
     while (auto c = command_in_.take()) {
       apply_command(head_->motors(), *c, at_ns, counts_);
-      if (lockstep_ && c->hdr().stamp_ns() == frame_ns_) ++answers_;
+      if (c->hdr().stamp_ns() == stamp_ns_) ++answers_;
     }
     rejected_metric_.set(static_cast<double>(counts_.rejected));
     clamped_metric_.set(static_cast<double>(counts_.clamped));
   }
 
   // Advances the motors to scenario time t and publishes the clock, the frame, the joint state
-  // and the ground truth, all stamped t.
-  void render(std::int64_t t_ns) {
+  // and the ground truth, all stamped with the graph time of t: t itself in lockstep (the graph's
+  // clock is this ClockTick), the system clock in realtime, so that the controllers pair stamps
+  // with their own clock. Warm-up frames (realtime, before the scenario starts) carry no ground
+  // truth: the evaluator scores the scenario from its start.
+  void render(std::int64_t t_ns, std::int64_t stamp_ns) {
     if (duration_ns_ > 0 && t_ns > duration_ns_) {
       finished_ = true;
       ctx_->request_shutdown("scenario '" + head_->scenario().name + "' finished at " +
@@ -146,6 +162,7 @@ class SimHeadComponent : public Component {
       return;
     }
     frame_ns_ = t_ns;
+    stamp_ns_ = stamp_ns;
     answers_ = 0;
     ticks_waiting_ = 0;
     head_->motors().update(t_ns);
@@ -157,24 +174,24 @@ class SimHeadComponent : public Component {
     }
     if (auto image = stereo_out_.loan()) {
       wrap_loan(*image, head_->camera().info(), frame_);
-      image->hdr().stamp_ns(t_ns);
+      image->hdr().stamp_ns(stamp_ns);
       set_frame_id(image->hdr(), "head");
       if (head_->camera().grab(t_ns, frame_)) image.publish();
     }
     msg::JointState state;
     fill_joint_state(head_->motors().state(), state);
-    state.hdr().stamp_ns(t_ns);
+    state.hdr().stamp_ns(stamp_ns);
     state_out_.publish(state);
-    publish_truth(t_ns);
+    if (lockstep_ || origin_ns_ >= 0) publish_truth(t_ns, stamp_ns);
     ++frames_;
     frames_metric_.set(static_cast<double>(frames_));
     time_metric_.set(static_cast<double>(t_ns) / 1e9);
   }
 
-  void publish_truth(std::int64_t t_ns) {
+  void publish_truth(std::int64_t t_ns, std::int64_t stamp_ns) {
     const sim::GroundTruth g = head_->ground_truth(t_ns);
     msg::HeadGroundTruth out;
-    out.hdr().stamp_ns(t_ns);
+    out.hdr().stamp_ns(stamp_ns);
     out.target_azimuth_deg(g.target.azimuth_deg);
     out.target_elevation_deg(g.target.elevation_deg);
     out.target_range_m(g.target.range_m);
@@ -201,7 +218,9 @@ class SimHeadComponent : public Component {
   CommandCounts counts_;
   bool lockstep_ = false, finished_ = false;
   std::int64_t period_ns_ = 0, duration_ns_ = 0, frame_ns_ = 0, origin_ns_ = -1;
+  std::int64_t stamp_ns_ = -1;  // the graph time of the last frame
   int answers_needed_ = 1, answers_ = 0, timeout_ticks_ = 0, ticks_waiting_ = 0;
+  int warmup_frames_ = 3, warm_frames_ = 0;
   std::uint64_t frames_ = 0, timeouts_ = 0;
   Metric frames_metric_, time_metric_, timeouts_metric_, rejected_metric_, clamped_metric_;
 };
