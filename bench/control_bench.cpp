@@ -110,14 +110,18 @@ void BM_Centroid(benchmark::State& state) {
   }
 }
 
-// As config/sim_tracking.xml configures it: the extent of the largest cluster of marks.
-void BM_CentroidExtent(benchmark::State& state) {
-  const Frames& f = frames();
+// As config/sim_tracking.xml (target=centroid) configures it: the extent of the largest cluster.
+centroid::Config extent_config() {
   centroid::Config config;
   config.estimate = centroid::Estimate::extent;
   config.cluster_dilation_cells = 3;
   config.extent_trim_cells = 6;
-  centroid::Centroid c(f.retina, config);
+  return config;
+}
+
+void BM_CentroidExtent(benchmark::State& state) {
+  const Frames& f = frames();
+  centroid::Centroid c(f.retina, extent_config());
   for (auto _ : state) {
     auto r = c.compute(f.mask);
     benchmark::DoNotOptimize(r);
@@ -127,11 +131,7 @@ void BM_CentroidExtent(benchmark::State& state) {
 // The same with the caches flushed before each call (16 MB touched), as between frames in a graph.
 void BM_CentroidExtentCold(benchmark::State& state) {
   const Frames& f = frames();
-  centroid::Config config;
-  config.estimate = centroid::Estimate::extent;
-  config.cluster_dilation_cells = 3;
-  config.extent_trim_cells = 6;
-  centroid::Centroid c(f.retina, config);
+  centroid::Centroid c(f.retina, extent_config());
   std::vector<std::uint8_t> flush(16 << 20, 1);
   for (auto _ : state) {
     state.PauseTiming();

@@ -2,13 +2,12 @@
 // per mask, stamped like it. Angles from the focal length: azimuth = atan(x / f), elevation =
 // -atan(y / f) (image y points down), relative to the eye's optical axis. The image velocity is
 // not known here (optical_flow measures it): those fields are 0.
-#include <cmath>
 #include <memory>
-#include <numbers>
 #include <string>
 
 #include "centroid/centroid.hpp"
 #include "common/logpolar_io.hpp"
+#include "common/target_io.hpp"
 #include "fovea/component.hpp"
 
 namespace fovea::centroid {
@@ -81,18 +80,8 @@ class CentroidComponent : public Component {
       const Result r = centroid_->compute(mask);
       if (!m.still_valid()) continue;
       msg::TargetEstimate t;
-      t.hdr().stamp_ns(m->hdr().stamp_ns());
-      t.hdr().frame_id(m->hdr().frame_id());
-      t.valid(r.valid);
-      t.centroid_x_px(static_cast<float>(r.x_px));
-      t.centroid_y_px(static_cast<float>(r.y_px));
-      constexpr double kDeg = 180.0 / std::numbers::pi;
-      t.azimuth_deg(static_cast<float>(std::atan(r.x_px / focal_length_px_) * kDeg));
-      t.elevation_deg(static_cast<float>(-std::atan(r.y_px / focal_length_px_) * kDeg));
-      t.velocity_x_px_s(0.0f);
-      t.velocity_y_px_s(0.0f);
-      t.area_px(static_cast<float>(r.area_px));
-      t.confidence(static_cast<float>(r.confidence));
+      components::fill_target(t, m->hdr(), r.valid, r.x_px, r.y_px, r.area_px, r.confidence,
+                              focal_length_px_);
       out_.publish(t);
       if (r.valid) {
         valid_metric_.set(static_cast<double>(++valid_));

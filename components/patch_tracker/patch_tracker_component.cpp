@@ -4,11 +4,10 @@
 // that tracker and lowpass read either. The template is taken from the first pair (the head is
 // fixating what it is to track) and again after reacquire_frames pairs without a match.
 #include <algorithm>
-#include <cmath>
-#include <numbers>
 #include <optional>
 #include <string>
 
+#include "common/target_io.hpp"
 #include "fovea/component.hpp"
 #include "patch_tracker/patch_tracker.hpp"
 
@@ -98,18 +97,9 @@ class PatchTrackerComponent : public Component {
         return;
       }
       msg::TargetEstimate t;
-      t.hdr().stamp_ns(image->hdr().stamp_ns());
-      t.hdr().frame_id(image->hdr().frame_id());
-      t.valid(r.valid);
-      t.centroid_x_px(static_cast<float>(r.x_px));
-      t.centroid_y_px(static_cast<float>(r.y_px));
-      constexpr double kDeg = 180.0 / std::numbers::pi;
-      t.azimuth_deg(static_cast<float>(std::atan(r.x_px / focal_length_px_) * kDeg));
-      t.elevation_deg(static_cast<float>(-std::atan(r.y_px / focal_length_px_) * kDeg));
-      t.velocity_x_px_s(0.0f);
-      t.velocity_y_px_s(0.0f);
-      t.area_px(r.valid ? static_cast<float>(patch_area_px_) : 0.0f);
-      t.confidence(static_cast<float>(std::max(0.0, r.score)));
+      components::fill_target(t, image->hdr(), r.valid, r.x_px, r.y_px,
+                              r.valid ? patch_area_px_ : 0.0, std::max(0.0, r.score),
+                              focal_length_px_);
       out_.publish(t);
       if (r.valid) valid_metric_.set(static_cast<double>(++valid_));
       if (r.acquired) acquired_metric_.set(static_cast<double>(++acquisitions_));
