@@ -135,7 +135,8 @@ void BM_CentroidExtentCold(benchmark::State& state) {
   std::vector<std::uint8_t> flush(16 << 20, 1);
   for (auto _ : state) {
     state.PauseTiming();
-    for (std::size_t i = 0; i < flush.size(); i += 64) flush[i] = static_cast<std::uint8_t>(flush[i] + 1);
+    for (std::size_t i = 0; i < flush.size(); i += 64)
+      flush[i] = static_cast<std::uint8_t>(flush[i] + 1);
     benchmark::ClobberMemory();
     state.ResumeTiming();
     auto r = c.compute(f.mask);

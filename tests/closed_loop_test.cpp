@@ -2,39 +2,15 @@
 // joint states only; the evaluator alone reads the ground truth and scores the run.
 #include <gtest/gtest.h>
 
-#include <chrono>
 #include <cmath>
-#include <thread>
 
-#include "fovea/runtime.hpp"
+#include "graph_runs.hpp"
 #include "test_util.hpp"
 
 namespace fovea {
 namespace {
 
-using namespace std::chrono_literals;
-
-nlohmann::json run_to_end(const std::string& file, const std::map<std::string, std::string>& args,
-                          int domain, const std::string& output_dir) {
-  PluginRegistry registry;
-  registry.load_dir(test::plugin_dir());
-  std::vector<Diagnostic> diagnostics;
-  GraphSpec graph = read_graph(file, args, diagnostics);
-  auto rc = validate_graph(graph, registry, {}, "", diagnostics);
-  for (const auto& d : diagnostics) ADD_FAILURE() << d.str();
-  if (!diagnostics.empty()) return {};
-  RunOptions o;
-  o.domain = domain;
-  o.output_dir = output_dir;
-  GraphRunner runner(graph, rc, "", o);
-  runner.start();
-  const auto t0 = std::chrono::steady_clock::now();
-  while (runner.shutdown_requested().empty() && std::chrono::steady_clock::now() - t0 < 300s) {
-    std::this_thread::sleep_for(20ms);
-  }
-  runner.stop();
-  return runner.report();
-}
+using test::run_to_end;
 
 TEST(ClosedLoop, VergenceSettlesADepthStepFromOneMetreToHalfAMetre) {
   test::TempDir out;
@@ -84,8 +60,8 @@ Pursuit run_pursuit(const std::string& target, const std::string& mode, int doma
   EXPECT_TRUE(std::filesystem::exists(out.path() + "/gaze.png")) << what;
   const Pursuit p{m["gaze_error_deg_rms"].get<double>(), m["gaze_error_deg_max"].get<double>(),
                   m["target_in_fovea_fraction"].get<double>()};
-  std::cout << "pursuit, " << what << ": gaze error rms " << p.rms_deg << " deg, max "
-            << p.max_deg << " deg, target in fovea " << p.in_fovea << "\n";
+  std::cout << "pursuit, " << what << ": gaze error rms " << p.rms_deg << " deg, max " << p.max_deg
+            << " deg, target in fovea " << p.in_fovea << "\n";
   return p;
 }
 
@@ -119,11 +95,11 @@ TEST(ClosedLoop, PursuitKeepsTheSinusoidalTargetInTheFovea) {
 // in the approach: rms 29.9).
 TEST(ClosedLoop, APatchComingNearerStaysFixated) {
   test::TempDir out;
-  const auto r = run_to_end(
-      std::string(FOVEA_SOURCE_DIR) + "/config/sim_tracking.xml",
-      {{"clock", "lockstep"},
-       {"scenario", std::string(FOVEA_SOURCE_DIR) + "/hal/sim/scenarios/pursuit.xml"}},
-      142, out.path());
+  const auto r =
+      run_to_end(std::string(FOVEA_SOURCE_DIR) + "/config/sim_tracking.xml",
+                 {{"clock", "lockstep"},
+                  {"scenario", std::string(FOVEA_SOURCE_DIR) + "/hal/sim/scenarios/pursuit.xml"}},
+                 142, out.path());
   const auto& m = r["metrics"];
   EXPECT_EQ(m["evaluated_frames"].get<double>(), 601) << m.dump(2);  // 20 s at 30 Hz
   EXPECT_EQ(m["patch_acquisitions"].get<double>(), 1);
@@ -131,28 +107,6 @@ TEST(ClosedLoop, APatchComingNearerStaysFixated) {
   EXPECT_LE(m["gaze_error_deg_rms"].get<double>(), 0.8);
   EXPECT_GE(m["target_in_fovea_fraction"].get<double>(), 0.95);
   EXPECT_LE(std::abs(m["vergence_error_deg_final"].get<double>()), 0.25);
-}
-
-// The default graph as `fovea run config/sim_tracking.xml` runs it, on the system clock: the head
-// renders at 30 Hz of wall time whatever the vision side does, and stamps with the system clock.
-// Timing varies from run to run, so the bounds are loose. Measured: rms 0.53-0.55 deg, max
-// 2.1-2.8, in fovea 0.99 (before: the head did not move at all, its stamps were scenario time; then
-// the Kalman loop oscillated until the tracker waited for each frame's joint state and the gain
-// was 20/s).
-TEST(ClosedLoop, TheDefaultGraphTracksOnTheSystemClockToo) {
-  test::TempDir out;
-  const auto r =
-      run_to_end(std::string(FOVEA_SOURCE_DIR) + "/config/sim_tracking.xml", {}, 143, out.path());
-  const auto& m = r["metrics"];
-  // ~300 frames at 30 Hz in 10 s. A machine that cannot render and process them in real time (a
-  // sanitizer build beside other tests) runs another loop, at a lower rate: not this test's.
-  const double frames = m["evaluated_frames"].get<double>();
-  if (frames < 250) GTEST_SKIP() << "the head rendered " << frames << " frames in 10 s, not ~300: "
-                                 << "this machine did not keep up with real time";
-  EXPECT_EQ(m["patch_acquisitions"].get<double>(), 1);
-  EXPECT_LE(m["gaze_error_deg_rms"].get<double>(), 1.5) << m.dump(2);
-  EXPECT_GE(m["target_in_fovea_fraction"].get<double>(), 0.8);
-  EXPECT_LE(m["vergence_error_deg_rms"].get<double>(), 0.5);
 }
 
 // The report's scheme (--arg target=centroid): the ZDF mask's centroid, with optical flow in the

@@ -13,8 +13,8 @@ namespace fovea::components {
 /// Fills `t` for a target at (x_px, y_px) from the image centre (x right, y down):
 /// azimuth = atan(x/f), elevation = −atan(y/f) (up positive); velocity fields 0 (optical_flow
 /// measures them); header (stamp, frame id) copied from `source`.
-inline void fill_target(msg::TargetEstimate& t, const msg::Header& source, bool valid,
-                        double x_px, double y_px, double area_px, double confidence,
+inline void fill_target(msg::TargetEstimate& t, const msg::Header& source, bool valid, double x_px,
+                        double y_px, double area_px, double confidence,
                         double focal_length_px) noexcept {
   constexpr double kDeg = 180.0 / std::numbers::pi;
   t.hdr().stamp_ns(source.stamp_ns());

@@ -69,7 +69,8 @@ std::int32_t window_dot(const cv::Mat& tpl, const cv::Mat& region, int x, int y)
 // cv::matchTemplate's TM_CCOEFF_NORMED: (Σ T I − Σ T Σ I / n) / sqrt(var T · var I). The
 // products are summed as integers (window_dot) and the window sums of I come
 // from integral images, so a search of a few hundred positions costs a few hundred dot products
-// (matchTemplate goes through DFTs, whose fixed cost dominates at these sizes: patch_tracker_bench).
+// (matchTemplate goes through DFTs, whose fixed cost dominates at these sizes:
+// patch_tracker_bench).
 void ncc_map(const cv::Mat& region, const cv::Mat& tpl, cv::Mat& sum, cv::Mat& sqsum,
              cv::Mat& out) noexcept {
   const int tw = tpl.cols, th = tpl.rows;
@@ -213,8 +214,7 @@ PatchTracker::Match PatchTracker::locate(Eye& eye, const cv::Mat& image) noexcep
   eye.roi_tl = roi.tl();
   for (int l = 1; l < kLevels; ++l) {
     const cv::Mat& finer = eye.grey[l - 1];
-    cv::resize(finer, eye.grey[l], cv::Size(finer.cols / 2, finer.rows / 2), 0, 0,
-               cv::INTER_AREA);
+    cv::resize(finer, eye.grey[l], cv::Size(finer.cols / 2, finer.rows / 2), 0, 0, cv::INTER_AREA);
   }
   // Coarsest level: the whole region. Each finer level: ±kRefineRadiusPx around twice the peak
   // of the level above (a coarse peak is within half a coarse pixel, one finer pixel).

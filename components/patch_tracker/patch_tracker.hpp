@@ -6,10 +6,10 @@
 namespace fovea::patch_tracker {
 
 struct Config {
-  int patch_px = 64;            ///< side of the square template around the image centre (4k)
-  int search_px = 32;           ///< search radius around the last match, px (full resolution)
-  double min_score = 0.7;       ///< normalised correlation below which an eye's match is invalid
-  int reacquire_frames = 5;     ///< after this many pairs without a valid match, take a new template
+  int patch_px = 64;         ///< side of the square template around the image centre (4k)
+  int search_px = 32;        ///< search radius around the last match, px (full resolution)
+  double min_score = 0.7;    ///< normalised correlation below which an eye's match is invalid
+  int reacquire_frames = 5;  ///< after this many pairs without a valid match, take a new template
   /// A valid match below this score also tries the template 4 px larger and smaller (the target
   /// came nearer or went away) and keeps the size that matches best. 0: the size never changes.
   double rescale_below = 0.9;
@@ -20,11 +20,11 @@ void validate(const Config& config);
 
 /// Where the fixated patch is in one pair.
 struct Result {
-  bool valid = false;   ///< at least one eye matched with score >= min_score
-  double x_px = 0.0;    ///< the patch's reference point from the image centre, x right (mean of eyes)
-  double y_px = 0.0;    ///< y down
-  double score = 0.0;   ///< the better eye's normalised correlation, [-1, 1]
-  int eyes = 0;         ///< eyes that matched (0, 1, 2)
+  bool valid = false;  ///< at least one eye matched with score >= min_score
+  double x_px = 0.0;  ///< the patch's reference point from the image centre, x right (mean of eyes)
+  double y_px = 0.0;  ///< y down
+  double score = 0.0;     ///< the better eye's normalised correlation, [-1, 1]
+  int eyes = 0;           ///< eyes that matched (0, 1, 2)
   bool acquired = false;  ///< a new template was taken from this pair (the result is (0, 0))
   int rescaled = 0;       ///< eyes whose template changed size in this pair
 };
@@ -32,16 +32,16 @@ struct Result {
 /// The fixated patch of each eye, tracked by normalised cross-correlation (as cv::matchTemplate's
 /// TM_CCOEFF_NORMED), coarse to fine: a quarter-resolution search over ±search_px around the last
 /// match, then the half- and full-resolution peaks within ±2 px of the level above, and a
-/// parabola through the last for sub-pixel precision. The template is taken around the image centre (the fixation point) when the first
-/// pair arrives, and again after `reacquire_frames` pairs without a match (the eyes are still on
-/// the target if the tracker kept up: the centre is where it was last seen). It is not renewed
-/// while it matches, so the estimate does not drift (renewing it where it matched whenever the
-/// score fell below 0.75-0.85 drifted: issue 5's depth-ramp scenario, RMS 0.77-1.01 deg against
-/// 0.74). The reference point is the image centre at the time of the template: the result is
-/// where that point of the target is now. A target that comes nearer grows in the image and
-/// matches worse: below `rescale_below` the template is also tried 4 px larger and smaller
-/// (resampled from the patch as acquired, around the same reference point) and the better size
-/// kept.
+/// parabola through the last for sub-pixel precision. The template is taken around the image centre
+/// (the fixation point) when the first pair arrives, and again after `reacquire_frames` pairs
+/// without a match (the eyes are still on the target if the tracker kept up: the centre is where it
+/// was last seen). It is not renewed while it matches, so the estimate does not drift (renewing it
+/// where it matched whenever the score fell below 0.75-0.85 drifted: issue 5's depth-ramp scenario,
+/// RMS 0.77-1.01 deg against 0.74). The reference point is the image centre at the time of the
+/// template: the result is where that point of the target is now. A target that comes nearer grows
+/// in the image and matches worse: below `rescale_below` the template is also tried 4 px larger and
+/// smaller (resampled from the patch as acquired, around the same reference point) and the better
+/// size kept.
 class PatchTracker {
  public:
   explicit PatchTracker(const Config& config);
@@ -58,12 +58,12 @@ class PatchTracker {
  private:
   struct Eye {
     bool acquired = false;
-    cv::Mat base;                 ///< the grey patch as acquired, patch_px square
-    cv::Point2d base_reference;   ///< the image centre at acquisition, in base coordinates
-    cv::Mat tpl[3];               ///< the template at its current size: full, half, quarter
-    cv::Point2d reference;        ///< base_reference at the current size
-    cv::Point roi_tl;             ///< where grey[0] starts in the image (the last search)
-    cv::Point2d last_tl;          ///< top-left of the last match, image coordinates
+    cv::Mat base;                ///< the grey patch as acquired, patch_px square
+    cv::Point2d base_reference;  ///< the image centre at acquisition, in base coordinates
+    cv::Mat tpl[3];              ///< the template at its current size: full, half, quarter
+    cv::Point2d reference;       ///< base_reference at the current size
+    cv::Point roi_tl;            ///< where grey[0] starts in the image (the last search)
+    cv::Point2d last_tl;         ///< top-left of the last match, image coordinates
     cv::Mat grey[3], scores, sum, sqsum, candidate;  ///< per-pair buffers, reused
   };
   struct Match {

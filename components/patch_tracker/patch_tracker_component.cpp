@@ -45,7 +45,8 @@ class PatchTrackerComponent : public Component {
     d.param<double>("rescale_below")
         .default_value(c.rescale_below)
         .range(0, 1)
-        .doc("a match below this score also tries the template 4 px larger and smaller (0 = never)");
+        .doc(
+            "a match below this score also tries the template 4 px larger and smaller (0 = never)");
     d.param<double>("focal_length_px")
         .default_value(534)
         .unit("px")

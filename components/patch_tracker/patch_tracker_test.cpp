@@ -3,13 +3,13 @@
 
 #include <gtest/gtest.h>
 
-#include <opencv2/imgcodecs.hpp>
-#include <opencv2/imgproc.hpp>
 #include <cmath>
 #include <iostream>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 #include <stdexcept>
-#include <tuple>
 #include <string>
+#include <tuple>
 
 namespace fovea::patch_tracker {
 namespace {
@@ -31,8 +31,8 @@ cv::Mat moved(const cv::Mat& image, double dx, double dy) {
 
 TEST(PatchTracker, FindsTheFixatedPatchWhereverItMoved) {
   const cv::Mat baboon = photo("baboon.jpg");
-  for (const auto& [dx, dy] : {std::pair{0.0, 0.0}, {7.0, -3.0}, {-20.0, 15.0}, {2.4, -1.7},
-                               {-0.6, 0.3}, {25.5, 25.5}}) {
+  for (const auto& [dx, dy] :
+       {std::pair{0.0, 0.0}, {7.0, -3.0}, {-20.0, 15.0}, {2.4, -1.7}, {-0.6, 0.3}, {25.5, 25.5}}) {
     PatchTracker t(Config{});
     const Result first = t.track(baboon, baboon);
     EXPECT_TRUE(first.valid && first.acquired);
@@ -157,7 +157,8 @@ TEST(PatchTracker, RejectsBadImagesAndParameters) {
   };
   Config c;
   c.patch_px = 66;
-  EXPECT_NE(message(c).find("'patch_px' = 66 must be a multiple of 4"), std::string::npos) << message(c);
+  EXPECT_NE(message(c).find("'patch_px' = 66 must be a multiple of 4"), std::string::npos)
+      << message(c);
   c = Config{};
   c.search_px = 0;
   EXPECT_NE(message(c).find("'search_px' = 0 is out of range [4, 256]"), std::string::npos);

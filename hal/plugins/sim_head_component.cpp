@@ -29,7 +29,8 @@ class SimHeadComponent : public Component {
     d.param<int>("answers").default_value(1).range(0, 16)
         .doc("commands that answer each frame (lockstep: wait for them; realtime: warm-up)");
     d.param<int>("warmup_frames").default_value(3).range(0, 1000)
-        .doc("realtime: the scenario stands at t = 0 until this many frames were answered (0: starts at once)");
+        .doc("realtime: the scenario stands at t = 0 until this many frames were answered "
+             "(0: at once; at most answer_timeout_s)");
     d.param<double>("answer_timeout_s").default_value(2).unit("s").range(0.05, 600)
         .doc("lockstep: wall time to wait for the answers before going on (counted)");
     d.param<double>("baseline_m").default_value(0.2).unit("m").range(0.02, 1).doc("between the eye axes");
@@ -114,7 +115,10 @@ class SimHeadComponent : public Component {
       const std::int64_t now = ctx_->clock().now_ns();
       if (origin_ns_ < 0) {
         if (frames_ > 0 && answers_ >= answers_needed_) ++warm_frames_;
-        if (warm_frames_ < warmup_frames_) {
+        // answer_timeout_s of frames without enough answers (no controllers): start anyway.
+        const bool warm = warm_frames_ >= warmup_frames_ ||
+                          frames_ >= static_cast<std::uint64_t>(timeout_ticks_);
+        if (!warm) {
           render(0, now);
           return;
         }

@@ -1,0 +1,37 @@
+// The default tracking graph as `fovea run config/sim_tracking.xml` runs it, on the system clock
+// (not lockstep). Its own test binary, run alone (RUN_SERIAL): a closed loop on wall-clock time
+// depends on the machine's load, and tests beside it on 2 cores made it oscillate.
+#include <gtest/gtest.h>
+
+#include "graph_runs.hpp"
+#include "test_util.hpp"
+
+namespace fovea {
+namespace {
+
+using test::run_to_end;
+
+// The head renders at 30 Hz of wall time whatever the vision side does, and stamps with the
+// system clock. Timing varies from run to run, so the bounds are loose. Measured: rms 0.53-0.55
+// deg, max 2.1-2.8, in fovea 0.99 (before: the head did not move at all, its stamps were scenario
+// time; then the Kalman loop oscillated until the tracker waited for each frame's joint state and
+// the gain was 20/s).
+TEST(RealtimeLoop, TheDefaultGraphTracksOnTheSystemClock) {
+  test::TempDir out;
+  const auto r =
+      run_to_end(std::string(FOVEA_SOURCE_DIR) + "/config/sim_tracking.xml", {}, 143, out.path());
+  const auto& m = r["metrics"];
+  // ~300 frames at 30 Hz in 10 s. A machine that cannot render and process them in real time (a
+  // sanitizer build) runs another loop, at a lower rate: not this test's.
+  const double frames = m["evaluated_frames"].get<double>();
+  if (frames < 250)
+    GTEST_SKIP() << "the head rendered " << frames << " frames in 10 s, not ~300: "
+                 << "this machine did not keep up with real time";
+  EXPECT_EQ(m["patch_acquisitions"].get<double>(), 1);
+  EXPECT_LE(m["gaze_error_deg_rms"].get<double>(), 1.5) << m.dump(2);
+  EXPECT_GE(m["target_in_fovea_fraction"].get<double>(), 0.8);
+  EXPECT_LE(m["vergence_error_deg_rms"].get<double>(), 0.5);
+}
+
+}  // namespace
+}  // namespace fovea
