@@ -18,6 +18,9 @@ constexpr int kRefineRadiusPx = 2;
 // Another size must match this much better to replace the template's (a plain "better" let
 // perspective and noise flip it back and forth on a target at a constant distance).
 constexpr double kRescaleMargin = 0.01;
+// The largest template side, also after resizing: window_dot sums side² products of up to 255²
+// in 32 bits (128² · 255² = 1.07e9 < 2³¹).
+constexpr int kMaxTemplatePx = 128;
 
 template <typename T>
 void require_in(const char* name, T value, T lo, T hi, const char* range) {
@@ -107,7 +110,7 @@ void ncc_map(const cv::Mat& region, const cv::Mat& tpl, cv::Mat& sum, cv::Mat& s
 }  // namespace
 
 void validate(const Config& c) {
-  require_in("patch_px", c.patch_px, 16, 256, "[16, 256]");
+  require_in("patch_px", c.patch_px, 16, kMaxTemplatePx, "[16, 128]");
   if (c.patch_px % 4 != 0) {  // two halvings for the pyramid
     throw std::invalid_argument("patch_tracker: parameter 'patch_px' = " +
                                 std::to_string(c.patch_px) + " must be a multiple of 4");
@@ -170,7 +173,7 @@ bool PatchTracker::rescale(Eye& eye, const Match& m) noexcept {
   double best = m.score;
   int best_size = now;
   for (const int size : {now - 4, now + 4}) {
-    if (size < p / 2 || size > 2 * p) continue;
+    if (size < p / 2 || size > std::min(2 * p, kMaxTemplatePx)) continue;
     cv::resize(eye.base, eye.candidate, cv::Size(size, size), 0, 0,
                size < p ? cv::INTER_AREA : cv::INTER_LINEAR);
     const double k = static_cast<double>(size) / p;

@@ -27,7 +27,7 @@ class PatchTrackerComponent : public Component {
     d.param<int>("patch_px")
         .default_value(c.patch_px)
         .unit("px")
-        .range(16, 256)
+        .range(16, 128)
         .doc("side of the square template taken around the image centre (a multiple of 4)");
     d.param<int>("search_px")
         .default_value(c.search_px)

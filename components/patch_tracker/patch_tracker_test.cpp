@@ -160,6 +160,9 @@ TEST(PatchTracker, RejectsBadImagesAndParameters) {
   EXPECT_NE(message(c).find("'patch_px' = 66 must be a multiple of 4"), std::string::npos)
       << message(c);
   c = Config{};
+  c.patch_px = 132;  // its dot products would overflow 32 bits
+  EXPECT_NE(message(c).find("'patch_px' = 132 is out of range [16, 128]"), std::string::npos);
+  c = Config{};
   c.search_px = 0;
   EXPECT_NE(message(c).find("'search_px' = 0 is out of range [4, 256]"), std::string::npos);
   c = Config{};
