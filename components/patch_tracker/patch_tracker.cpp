@@ -148,21 +148,29 @@ void PatchTracker::acquire(Eye& eye, const cv::Mat& image) noexcept {
   eye.acquired = true;
 }
 
-void PatchTracker::set_size(Eye& eye, int size_px) noexcept {
+void PatchTracker::resample_base(const Eye& eye, int size_px, cv::Mat& out) const noexcept {
   const int p = config_.patch_px;
   if (size_px == p) {
-    eye.base.copyTo(eye.tpl[0]);
+    eye.base.copyTo(out);
   } else {
-    cv::resize(eye.base, eye.tpl[0], cv::Size(size_px, size_px), 0, 0,
+    cv::resize(eye.base, out, cv::Size(size_px, size_px), 0, 0,
                size_px < p ? cv::INTER_AREA : cv::INTER_LINEAR);
   }
+}
+
+cv::Point2d PatchTracker::reference_at(const Eye& eye, int size_px) const noexcept {
+  // Pixel centres scale about the patch's corner: u' + 1/2 = (u + 1/2) · size / p.
+  const double k = static_cast<double>(size_px) / config_.patch_px;
+  return (eye.base_reference + cv::Point2d(0.5, 0.5)) * k - cv::Point2d(0.5, 0.5);
+}
+
+void PatchTracker::set_size(Eye& eye, int size_px) noexcept {
+  resample_base(eye, size_px, eye.tpl[0]);
   for (int l = 1; l < kLevels; ++l) {
     cv::resize(eye.tpl[l - 1], eye.tpl[l], cv::Size(size_px >> l, size_px >> l), 0, 0,
                cv::INTER_AREA);
   }
-  // Pixel centres scale about the patch's corner: u' + 1/2 = (u + 1/2) · size / p.
-  const double k = static_cast<double>(size_px) / p;
-  eye.reference = (eye.base_reference + cv::Point2d(0.5, 0.5)) * k - cv::Point2d(0.5, 0.5);
+  eye.reference = reference_at(eye, size_px);
 }
 
 bool PatchTracker::rescale(Eye& eye, const Match& m) noexcept {
@@ -174,12 +182,8 @@ bool PatchTracker::rescale(Eye& eye, const Match& m) noexcept {
   int best_size = now;
   for (const int size : {now - 4, now + 4}) {
     if (size < p / 2 || size > std::min(2 * p, kMaxTemplatePx)) continue;
-    cv::resize(eye.base, eye.candidate, cv::Size(size, size), 0, 0,
-               size < p ? cv::INTER_AREA : cv::INTER_LINEAR);
-    const double k = static_cast<double>(size) / p;
-    const cv::Point2d reference =
-        (eye.base_reference + cv::Point2d(0.5, 0.5)) * k - cv::Point2d(0.5, 0.5);
-    const cv::Point2d tl = target - reference;
+    resample_base(eye, size, eye.candidate);
+    const cv::Point2d tl = target - reference_at(eye, size);
     // ±kRefineRadiusPx around where the candidate's reference point meets the match's, within
     // the region searched (grey[0]).
     const cv::Rect window =

@@ -76,6 +76,10 @@ class PatchTracker {
   void acquire(Eye& eye, const cv::Mat& image) noexcept;
   /// Builds eye's template pyramid from its base patch scaled to `size_px` square.
   void set_size(Eye& eye, int size_px) noexcept;
+  /// eye's base patch resampled to `size_px` square.
+  void resample_base(const Eye& eye, int size_px, cv::Mat& out) const noexcept;
+  /// The reference point (base_reference) in the coordinates of the base resampled to `size_px`.
+  cv::Point2d reference_at(const Eye& eye, int size_px) const noexcept;
   /// Tries the template 4 px larger and smaller at match m (from locate); true if one matched
   /// better and is now the template.
   bool rescale(Eye& eye, const Match& m) noexcept;
