@@ -100,6 +100,7 @@
          front of it only adds lag, and its hop latency: bench/vision). -->
     <component name="patch" plugin="patch_tracker" if="$(arg target)==patch">
       <input port="stereo" topic="fovea/head/stereo"/>
+      <input port="joint_state" topic="fovea/head/joint_state"/>
       <output port="target" topic="fovea/vision/target_patch"/>
     </component>
     <component name="lowpass" plugin="lowpass">

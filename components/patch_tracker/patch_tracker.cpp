@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <numbers>
 #include <opencv2/core/hal/intrin.hpp>
 #include <opencv2/imgproc.hpp>
 #include <sstream>
@@ -119,6 +120,8 @@ void validate(const Config& c) {
   require_in("min_score", c.min_score, -1.0, 1.0, "[-1, 1]");
   require_in("reacquire_frames", c.reacquire_frames, 1, 1000, "[1, 1000]");
   require_in("rescale_below", c.rescale_below, 0.0, 1.0, "[0, 1]");
+  require_in("max_row_disagreement_px", c.max_row_disagreement_px, 0.0, 1000.0, "[0, 1000]");
+  require_in("focal_length_px", c.focal_length_px, 1.0, 1e5, "[1, 100000]");
 }
 
 PatchTracker::PatchTracker(const Config& config) : config_(config) { validate(config_); }
@@ -136,20 +139,48 @@ void PatchTracker::to_grey(const cv::Mat& src, cv::Mat& dst) noexcept {
   }
 }
 
-void PatchTracker::acquire(Eye& eye, const cv::Mat& image) noexcept {
-  const int p = config_.patch_px;
-  const cv::Point2d centre((image.cols - 1) / 2.0, (image.rows - 1) / 2.0);
+bool PatchTracker::take_template(Eye& eye, const cv::Mat& image, cv::Point2d centre,
+                                 int size_px) noexcept {
+  const int p = size_px;
   const cv::Point tl(static_cast<int>(std::lround(centre.x - (p - 1) / 2.0)),
                      static_cast<int>(std::lround(centre.y - (p - 1) / 2.0)));
+  if (tl.x < 0 || tl.y < 0 || tl.x + p > image.cols || tl.y + p > image.rows) return false;
   to_grey(image(cv::Rect(tl.x, tl.y, p, p)), eye.base);
   eye.base_reference = centre - cv::Point2d(tl);
   set_size(eye, p);
   eye.last_tl = cv::Point2d(tl);
   eye.acquired = true;
+  return true;
+}
+
+void PatchTracker::remember_gaze(Eye& eye, const Gaze* gaze, bool left) noexcept {
+  eye.has_gaze = gaze != nullptr;
+  if (gaze == nullptr) return;
+  eye.azimuth_deg = left ? gaze->left_azimuth_deg : gaze->right_azimuth_deg;
+  eye.elevation_deg = gaze->elevation_deg;
+}
+
+cv::Point2d PatchTracker::predicted_tl(const Eye& eye, const cv::Mat& image, double azimuth_deg,
+                                       double elevation_deg) const noexcept {
+  if (!eye.has_gaze) return eye.last_tl;
+  // The patch's reference point seen at angle atan(x / f) off the optical axis; an eye that turned
+  // by δ sees it at atan(x / f) − δ (right positive; image y down, elevation up).
+  constexpr double kRadPerDeg = std::numbers::pi / 180.0;
+  const double f = config_.focal_length_px;
+  const cv::Point2d centre((image.cols - 1) / 2.0, (image.rows - 1) / 2.0);
+  const cv::Point2d at = eye.last_tl + eye.reference - centre;
+  const double turn_x = (azimuth_deg - eye.azimuth_deg) * kRadPerDeg;
+  const double turn_y = (elevation_deg - eye.elevation_deg) * kRadPerDeg;
+  const double ax = std::atan(at.x / f) - turn_x;
+  const double ay = std::atan(at.y / f) + turn_y;
+  constexpr double kMaxAngle = 1.4;  // rad: a point behind the eye is nowhere in the image
+  if (std::abs(ax) > kMaxAngle || std::abs(ay) > kMaxAngle) return eye.last_tl;
+  const cv::Point2d now(f * std::tan(ax), f * std::tan(ay));
+  return eye.last_tl + (now - at);
 }
 
 void PatchTracker::resample_base(const Eye& eye, int size_px, cv::Mat& out) const noexcept {
-  const int p = config_.patch_px;
+  const int p = eye.base.cols;
   if (size_px == p) {
     eye.base.copyTo(out);
   } else {
@@ -160,7 +191,7 @@ void PatchTracker::resample_base(const Eye& eye, int size_px, cv::Mat& out) cons
 
 cv::Point2d PatchTracker::reference_at(const Eye& eye, int size_px) const noexcept {
   // Pixel centres scale about the patch's corner: u' + 1/2 = (u + 1/2) · size / p.
-  const double k = static_cast<double>(size_px) / config_.patch_px;
+  const double k = static_cast<double>(size_px) / eye.base.cols;
   return (eye.base_reference + cv::Point2d(0.5, 0.5)) * k - cv::Point2d(0.5, 0.5);
 }
 
@@ -174,7 +205,7 @@ void PatchTracker::set_size(Eye& eye, int size_px) noexcept {
 }
 
 bool PatchTracker::rescale(Eye& eye, const Match& m) noexcept {
-  const int p = config_.patch_px;
+  const int p = eye.base.cols;
   const int now = eye.tpl[0].cols;
   const cv::Point2d target = m.tl + eye.reference;  // the reference point in the image
   const cv::Rect region(eye.roi_tl, eye.grey[0].size());
@@ -206,13 +237,15 @@ bool PatchTracker::rescale(Eye& eye, const Match& m) noexcept {
   return true;
 }
 
-PatchTracker::Match PatchTracker::locate(Eye& eye, const cv::Mat& image) noexcept {
+PatchTracker::Match PatchTracker::locate(Eye& eye, const cv::Mat& image,
+                                         cv::Point2d around) noexcept {
   Match m;
   const int p = eye.tpl[0].cols;  // the template's current size
   const int s = config_.search_px;
-  // The search region: the last match's top-left ± search_px, inside the image.
-  const int px = static_cast<int>(std::lround(eye.last_tl.x));
-  const int py = static_cast<int>(std::lround(eye.last_tl.y));
+  // The search region: the predicted top-left ± search_px, inside the image.
+  if (!(std::abs(around.x) < 1e6 && std::abs(around.y) < 1e6)) return m;
+  const int px = static_cast<int>(std::lround(around.x));
+  const int py = static_cast<int>(std::lround(around.y));
   const int x0 = std::max(0, px - s), y0 = std::max(0, py - s);
   const int x1 = std::min(image.cols, px + s + p), y1 = std::min(image.rows, py + s + p);
   if (x1 - x0 < p + 4 || y1 - y0 < p + 4) return m;  // the patch has left the image
@@ -266,7 +299,58 @@ PatchTracker::Match PatchTracker::locate(Eye& eye, const cv::Mat& image) noexcep
   return m;
 }
 
-Result PatchTracker::track(const cv::Mat& left, const cv::Mat& right) noexcept {
+bool PatchTracker::search_whole(Eye& eye, const cv::Mat& image, cv::Point2d& tl) noexcept {
+  // The template's quarter level against the whole image at quarter resolution (a 160 x 120 map
+  // for VGA): every position, the same sums as the local search's coarsest level.
+  const cv::Mat& tpl = eye.tpl[kLevels - 1];
+  to_grey(image, eye.whole_grey);
+  const int shrink = 1 << (kLevels - 1);
+  cv::resize(eye.whole_grey, eye.whole_small,
+             cv::Size(eye.whole_grey.cols / shrink, eye.whole_grey.rows / shrink), 0, 0,
+             cv::INTER_AREA);
+  if (eye.whole_small.cols < tpl.cols || eye.whole_small.rows < tpl.rows) return false;
+  ncc_map(eye.whole_small, tpl, eye.sum, eye.sqsum, eye.scores);
+  double best = 0.0;
+  cv::Point peak;
+  cv::minMaxLoc(eye.scores, nullptr, &best, nullptr, &peak);
+  // The coarse score is lower than the refined one (the template's detail is gone at a quarter):
+  // accept a coarse peak somewhat below min_score and let the refined match decide.
+  constexpr double kCoarseSlack = 0.15;
+  if (!std::isfinite(best) || best < config_.min_score - kCoarseSlack) return false;
+  tl = cv::Point2d(peak.x * shrink, peak.y * shrink);
+  return true;
+}
+
+Result PatchTracker::acquire(const cv::Mat& left, const cv::Mat& right, const Seed& seed,
+                             const Gaze* gaze) noexcept {
+  Result r;
+  const bool type_ok = (left.type() == CV_8UC3 || left.type() == CV_8UC1) &&
+                       right.type() == left.type() && right.size() == left.size();
+  if (!type_ok || left.cols < config_.patch_px + 8 || left.rows < config_.patch_px + 8) return r;
+  reset();
+  size_ = left.size();
+  const int size = std::clamp(seed.size_px - seed.size_px % 4, 16, kMaxTemplatePx);
+  const cv::Point2d centre((left.cols - 1) / 2.0, (left.rows - 1) / 2.0);
+  const cv::Point2d at[2] = {centre + cv::Point2d(seed.left_x_px, seed.left_y_px),
+                             centre + cv::Point2d(seed.right_x_px, seed.right_y_px)};
+  const cv::Mat* images[2] = {&left, &right};
+  for (int i = 0; i < 2; ++i) {
+    if (!take_template(eyes_[i], *images[i], at[i], size)) {
+      reset();
+      return r;
+    }
+    remember_gaze(eyes_[i], gaze, i == 0);
+  }
+  r.valid = true;
+  r.acquired = true;
+  r.score = 1.0;
+  r.eyes = 2;
+  r.x_px = (seed.left_x_px + seed.right_x_px) / 2.0;
+  r.y_px = (seed.left_y_px + seed.right_y_px) / 2.0;
+  return r;
+}
+
+Result PatchTracker::track(const cv::Mat& left, const cv::Mat& right, const Gaze* gaze) noexcept {
   Result r;
   const bool type_ok = (left.type() == CV_8UC3 || left.type() == CV_8UC1) &&
                        right.type() == left.type() && right.size() == left.size();
@@ -278,28 +362,51 @@ Result PatchTracker::track(const cv::Mat& left, const cv::Mat& right) noexcept {
   }
   const cv::Mat* images[2] = {&left, &right};
   if (!eyes_[0].acquired || !eyes_[1].acquired) {
-    for (int i = 0; i < 2; ++i) acquire(eyes_[i], *images[i]);
-    missed_ = 0;
-    r.valid = true;
-    r.acquired = true;
-    r.score = 1.0;
-    r.eyes = 2;
-    return r;
+    if (!config_.acquire_at_centre) return r;
+    const Seed centre{0.0, 0.0, 0.0, 0.0, config_.patch_px};
+    return acquire(left, right, centre, gaze);
+  }
+  Match found[2];
+  for (int i = 0; i < 2; ++i) {
+    Eye& eye = eyes_[i];
+    const cv::Point2d around =
+        gaze == nullptr ? eye.last_tl
+                        : predicted_tl(eye, *images[i],
+                                       i == 0 ? gaze->left_azimuth_deg : gaze->right_azimuth_deg,
+                                       gaze->elevation_deg);
+    found[i] = locate(eye, *images[i], around);
+  }
+  // Neither eye near its prediction: the target jumped, or was hidden and is back elsewhere. The
+  // whole image, each eye, and then only a find that both eyes agree on (one object, one row).
+  if (!found[0].valid && !found[1].valid && config_.redetect) {
+    cv::Point2d tl[2];
+    Match again[2];
+    if (search_whole(eyes_[0], left, tl[0]) && search_whole(eyes_[1], right, tl[1])) {
+      for (int i = 0; i < 2; ++i) again[i] = locate(eyes_[i], *images[i], tl[i]);
+    }
+    if (again[0].valid && again[1].valid &&
+        std::abs(again[0].offset.y - again[1].offset.y) <= config_.max_row_disagreement_px) {
+      found[0] = again[0];
+      found[1] = again[1];
+      r.redetected = true;
+    }
   }
   cv::Point2d sum(0.0, 0.0);
   for (int i = 0; i < 2; ++i) {
-    Match m = locate(eyes_[i], *images[i]);
+    Match& m = found[i];
     if (m.valid && m.score < config_.rescale_below && rescale(eyes_[i], m)) {
-      m = locate(eyes_[i], *images[i]);  // again, with the template at its new size
+      m = locate(eyes_[i], *images[i], eyes_[i].last_tl);  // again, at the template's new size
       ++r.rescaled;
     }
     r.score = std::max(r.score, m.score);
     if (!m.valid) continue;
+    remember_gaze(eyes_[i], gaze, i == 0);
     sum += m.offset;
     ++r.eyes;
   }
   if (r.eyes == 0) {
-    if (++missed_ >= config_.reacquire_frames) reset();
+    r.missed = ++missed_;
+    if (missed_ >= config_.reacquire_frames) reset();
     return r;
   }
   missed_ = 0;

@@ -6,10 +6,24 @@
 namespace fovea::patch_tracker {
 
 struct Config {
-  int patch_px = 64;         ///< side of the square template around the image centre (4k)
-  int search_px = 32;        ///< search radius around the last match, px (full resolution)
-  double min_score = 0.7;    ///< normalised correlation below which an eye's match is invalid
-  int reacquire_frames = 5;  ///< after this many pairs without a valid match, take a new template
+  int patch_px = 64;       ///< side of the square template around the image centre (4k)
+  int search_px = 32;      ///< search radius around the predicted position, px (full resolution)
+  double min_score = 0.7;  ///< normalised correlation below which an eye's match is invalid
+  /// After this many pairs without a valid match (near the prediction nor anywhere in the image),
+  /// the template is forgotten: the next pair is acquired afresh.
+  int reacquire_frames = 30;
+  /// When the search near the prediction fails, search the whole image for the template (quarter
+  /// resolution, then refined): a target that jumped, or that reappears after an occlusion, is
+  /// found again instead of lost.
+  bool redetect = true;
+  /// A whole-image find must be seen by both eyes on rows this close, px: the same object, at one
+  /// depth, not a look-alike in one eye.
+  double max_row_disagreement_px = 8.0;
+  /// Focal length of the eyes, px: the head's own motion (Gaze) to image motion.
+  double focal_length_px = 534.0;
+  /// Without a seed, take the template around the image centre on the first pair and after a loss
+  /// (the head is taken to fixate what it is to track). False: track() waits for acquire().
+  bool acquire_at_centre = true;
   /// A valid match below this score also tries the template 4 px larger and smaller (the target
   /// came nearer or went away) and keeps the size that matches best. 0: the size never changes.
   double rescale_below = 0.9;
@@ -18,15 +32,34 @@ struct Config {
 /// Throws std::invalid_argument naming the first parameter out of range.
 void validate(const Config& config);
 
+/// Where each eye's optical axis points when a pair is taken, deg: azimuth (pan + that eye's angle,
+/// positive right) and elevation (tilt, positive up). From it the tracker predicts where the head's
+/// own motion (a saccade, pursuit) has moved the patch in the image.
+struct Gaze {
+  double left_azimuth_deg = 0.0;
+  double right_azimuth_deg = 0.0;
+  double elevation_deg = 0.0;
+};
+
+/// Where to take a new template: its centre in each eye, px from the image centre (x right, y
+/// down), and its side (rounded down to a multiple of 4, within [16, 128]).
+struct Seed {
+  double left_x_px = 0.0, left_y_px = 0.0;
+  double right_x_px = 0.0, right_y_px = 0.0;
+  int size_px = 64;
+};
+
 /// Where the fixated patch is in one pair.
 struct Result {
   bool valid = false;  ///< at least one eye matched with score >= min_score
   double x_px = 0.0;  ///< the patch's reference point from the image centre, x right (mean of eyes)
   double y_px = 0.0;  ///< y down
-  double score = 0.0;     ///< the better eye's normalised correlation, [-1, 1]
-  int eyes = 0;           ///< eyes that matched (0, 1, 2)
-  bool acquired = false;  ///< a new template was taken from this pair (the result is (0, 0))
-  int rescaled = 0;       ///< eyes whose template changed size in this pair
+  double score = 0.0;       ///< the better eye's normalised correlation, [-1, 1]
+  int eyes = 0;             ///< eyes that matched (0, 1, 2)
+  bool acquired = false;    ///< a new template was taken from this pair (the result is its centre)
+  bool redetected = false;  ///< found by the whole-image search (it was not near its prediction)
+  int rescaled = 0;         ///< eyes whose template changed size in this pair
+  int missed = 0;           ///< pairs in a row without a valid match (0 when valid)
 };
 
 /// The fixated patch of each eye, tracked by normalised cross-correlation (as cv::matchTemplate's
@@ -46,14 +79,23 @@ class PatchTracker {
  public:
   explicit PatchTracker(const Config& config);
 
-  /// Tracks both eyes of a pair (CV_8UC3 BGR or CV_8UC1, same size; at least patch_px + 4 on each
-  /// side). Another size than the template's resets and takes a new template. noexcept: a bad
-  /// image gives an invalid result.
-  Result track(const cv::Mat& left, const cv::Mat& right) noexcept;
+  /// Tracks both eyes of a pair (CV_8UC3 BGR or CV_8UC1, same size; at least patch_px + 8 on each
+  /// side). `gaze`, when given, is where the eyes looked for this pair: the search starts where the
+  /// head's motion since the last match has moved the patch. Without a template it acquires one at
+  /// the image centre (acquire_at_centre) or returns invalid. Another size than the template's
+  /// resets. noexcept: a bad image gives an invalid result.
+  Result track(const cv::Mat& left, const cv::Mat& right, const Gaze* gaze = nullptr) noexcept;
+
+  /// Takes new templates from this pair at `seed` (a target found by a search of the pair). The
+  /// result is valid and says where the seed is (mean of both eyes), or invalid if the seed does
+  /// not fit in the images.
+  Result acquire(const cv::Mat& left, const cv::Mat& right, const Seed& seed,
+                 const Gaze* gaze = nullptr) noexcept;
 
   /// Forgets the templates: the next pair is acquired.
   void reset() noexcept;
   bool acquired() const noexcept { return eyes_[0].acquired; }
+  int missed() const noexcept { return missed_; }
 
  private:
   struct Eye {
@@ -64,7 +106,11 @@ class PatchTracker {
     cv::Point2d reference;       ///< base_reference at the current size
     cv::Point roi_tl;            ///< where grey[0] starts in the image (the last search)
     cv::Point2d last_tl;         ///< top-left of the last match, image coordinates
+    double azimuth_deg = 0.0;    ///< where the eye looked at the last match (Gaze)
+    double elevation_deg = 0.0;
+    bool has_gaze = false;
     cv::Mat grey[3], scores, sum, sqsum, candidate;  ///< per-pair buffers, reused
+    cv::Mat whole_grey, whole_small;                 ///< the whole-image search's
   };
   struct Match {
     bool valid = false;
@@ -73,7 +119,17 @@ class PatchTracker {
     double score = -1.0;
   };
 
-  void acquire(Eye& eye, const cv::Mat& image) noexcept;
+  /// Takes eye's template of `size_px` centred at `centre` (image coordinates); false if it does
+  /// not fit.
+  bool take_template(Eye& eye, const cv::Mat& image, cv::Point2d centre, int size_px) noexcept;
+  /// Where the head's motion from the last match to `azimuth_deg`, `elevation_deg` has moved the
+  /// last match's top-left (image coordinates).
+  cv::Point2d predicted_tl(const Eye& eye, const cv::Mat& image, double azimuth_deg,
+                           double elevation_deg) const noexcept;
+  /// The best position of eye's template in the whole image, quarter resolution, as a top-left
+  /// in full-resolution image coordinates; false if none scores min_score.
+  bool search_whole(Eye& eye, const cv::Mat& image, cv::Point2d& tl) noexcept;
+  static void remember_gaze(Eye& eye, const Gaze* gaze, bool left) noexcept;
   /// Builds eye's template pyramid from its base patch scaled to `size_px` square.
   void set_size(Eye& eye, int size_px) noexcept;
   /// eye's base patch resampled to `size_px` square.
@@ -83,7 +139,8 @@ class PatchTracker {
   /// Tries the template 4 px larger and smaller at match m (from locate); true if one matched
   /// better and is now the template.
   bool rescale(Eye& eye, const Match& m) noexcept;
-  Match locate(Eye& eye, const cv::Mat& image) noexcept;
+  /// The template searched within ±search_px of `around` (a top-left, image coordinates).
+  Match locate(Eye& eye, const cv::Mat& image, cv::Point2d around) noexcept;
   void to_grey(const cv::Mat& src, cv::Mat& dst) noexcept;
 
   Config config_;

@@ -3,10 +3,16 @@
 // px from the image centre (the mean of both eyes), in the same form as the ZDF centroid's, so
 // that tracker and lowpass read either. The template is taken from the first pair (the head is
 // fixating what it is to track) and again after reacquire_frames pairs without a match.
+//
+// With joint_state connected, each pair is combined with the joints of its own stamp (sim_head and
+// real heads publish them at the exposure): the search starts where the head's own motion since the
+// last match has moved the patch, so a saccade does not lose it. A pair waits for its joint state
+// (it is held, newest only) until that arrives or a newer one shows it will not.
 #include <algorithm>
 #include <optional>
 #include <string>
 
+#include "common/joint_history.hpp"
 #include "common/target_io.hpp"
 #include "fovea/component.hpp"
 #include "patch_tracker/patch_tracker.hpp"
@@ -19,6 +25,10 @@ class PatchTrackerComponent : public Component {
     const Config c;
     d.doc("Foveal patch tracker: where the patch fixated at acquisition is in each stereo pair");
     d.input<msg::StereoImage>("stereo", "stereo pair, BGR8 or MONO8");
+    d.input<msg::JointState>(
+        "joint_state",
+        "the head's joints, paired with each pair by stamp (optional: predicts the "
+        "patch's image motion from the head's)");
     d.output<msg::TargetEstimate>(
         "target",
         "the patch's reference point (px from the image centre, x right, y down, mean of both "
@@ -41,7 +51,17 @@ class PatchTrackerComponent : public Component {
     d.param<int>("reacquire_frames")
         .default_value(c.reacquire_frames)
         .range(1, 1000)
-        .doc("pairs without a valid match after which a new template is taken");
+        .doc(
+            "pairs without a valid match (near its prediction nor anywhere) after which the "
+            "template is forgotten and a new one taken");
+    d.param<bool>("redetect")
+        .default_value(c.redetect)
+        .doc("search the whole image for the template when it is not near its prediction");
+    d.param<double>("max_row_disagreement_px")
+        .default_value(c.max_row_disagreement_px)
+        .unit("px")
+        .range(0, 1000)
+        .doc("a whole-image find must be on rows this close in both eyes");
     d.param<double>("rescale_below")
         .default_value(c.rescale_below)
         .range(0, 1)
@@ -63,8 +83,12 @@ class PatchTrackerComponent : public Component {
     c.min_score = ctx.param<double>("min_score");
     c.reacquire_frames = ctx.param<int>("reacquire_frames");
     c.rescale_below = ctx.param<double>("rescale_below");
+    c.redetect = ctx.param<bool>("redetect");
+    c.max_row_disagreement_px = ctx.param<double>("max_row_disagreement_px");
+    c.focal_length_px = ctx.param<double>("focal_length_px");
     tracker_.emplace(c);  // throws naming a bad parameter (an odd patch_px)
-    focal_length_px_ = ctx.param<double>("focal_length_px");
+    joints_in_ = ctx.input<msg::JointState>("joint_state");
+    focal_length_px_ = c.focal_length_px;
     patch_area_px_ = static_cast<double>(c.patch_px) * c.patch_px;
     const std::string prefix(ctx.name());
     valid_metric_ = ctx.metric(prefix + "_valid_frames");
@@ -72,51 +96,77 @@ class PatchTrackerComponent : public Component {
     rescaled_metric_ = ctx.metric(prefix + "_rescalings");
     score_metric_ = ctx.metric(prefix + "_score");
     rejected_metric_ = ctx.metric(prefix + "_rejected_frames");
+    redetected_metric_ = ctx.metric(prefix + "_redetections");
+    unpaired_metric_ = ctx.metric(prefix + "_unpaired_frames");
   }
 
   void step(const Trigger&) override {
+    joints_.drain(joints_in_);
     // The newest pair only: a pair left behind under load is stale for the controller, and the
-    // search (±search_px around the last match) covers the motion of a skipped frame.
-    if (auto image = in_.take_latest()) {
-      const std::uint32_t w = image->width();
-      const std::uint32_t h = image->height();
-      const bool bgr = image->encoding() == msg::ENCODING_BGR8;
-      const int cn = bgr ? 3 : 1;
-      if ((!bgr && image->encoding() != msg::ENCODING_MONO8) || w == 0 || h == 0 ||
-          static_cast<std::size_t>(w) * h * cn > image->left().size()) {
-        rejected_metric_.set(static_cast<double>(++rejected_));
-        return;
-      }
-      const int type = bgr ? CV_8UC3 : CV_8UC1;
-      const cv::Mat left(static_cast<int>(h), static_cast<int>(w), type,
-                         const_cast<std::uint8_t*>(image->left().data()));
-      const cv::Mat right(static_cast<int>(h), static_cast<int>(w), type,
-                          const_cast<std::uint8_t*>(image->right().data()));
-      const Result r = tracker_->track(left, right);
-      if (!image.still_valid()) {
-        tracker_->reset();  // the pair was overwritten while read: the template may be torn
-        return;
-      }
-      msg::TargetEstimate t;
-      components::fill_target(t, image->hdr(), r.valid, r.x_px, r.y_px,
-                              r.valid ? patch_area_px_ : 0.0, std::max(0.0, r.score),
-                              focal_length_px_);
-      out_.publish(t);
-      if (r.valid) valid_metric_.set(static_cast<double>(++valid_));
-      if (r.acquired) acquired_metric_.set(static_cast<double>(++acquisitions_));
-      if (r.rescaled > 0) rescaled_metric_.set(static_cast<double>(++rescalings_));
-      score_metric_.set(r.score);
+    // search (±search_px around the prediction, then the whole image) covers a skipped frame.
+    if (auto image = in_.take_latest()) held_ = std::move(image);
+    if (!held_) return;
+    const std::int64_t stamp_ns = held_->hdr().stamp_ns();
+    if (joints_in_.connected() &&
+        (joints_.empty() || joints_.latest().hdr().stamp_ns() < stamp_ns)) {
+      return;  // its joint state is not in yet: a newer joint state or pair will run step again
     }
+    Sample<msg::StereoImage> image = std::move(held_);
+    const std::uint32_t w = image->width();
+    const std::uint32_t h = image->height();
+    const bool bgr = image->encoding() == msg::ENCODING_BGR8;
+    const int cn = bgr ? 3 : 1;
+    if ((!bgr && image->encoding() != msg::ENCODING_MONO8) || w == 0 || h == 0 ||
+        static_cast<std::size_t>(w) * h * cn > image->left().size()) {
+      rejected_metric_.set(static_cast<double>(++rejected_));
+      return;
+    }
+    Gaze gaze;
+    const Gaze* gaze_ptr = nullptr;
+    if (const msg::JointState* j = joints_.at(stamp_ns)) {
+      if (j->hdr().stamp_ns() != stamp_ns) unpaired_metric_.set(static_cast<double>(++unpaired_));
+      gaze.left_azimuth_deg = j->pan_deg() + j->left_vergence_deg();
+      gaze.right_azimuth_deg = j->pan_deg() + j->right_vergence_deg();
+      gaze.elevation_deg = j->tilt_deg();
+      gaze_ptr = &gaze;
+    }
+    const int type = bgr ? CV_8UC3 : CV_8UC1;
+    const cv::Mat left(static_cast<int>(h), static_cast<int>(w), type,
+                       const_cast<std::uint8_t*>(image->left().data()));
+    const cv::Mat right(static_cast<int>(h), static_cast<int>(w), type,
+                        const_cast<std::uint8_t*>(image->right().data()));
+    const Result r = tracker_->track(left, right, gaze_ptr);
+    if (!image.still_valid()) {
+      tracker_->reset();  // the pair was overwritten while read: the template may be torn
+      return;
+    }
+    msg::TargetEstimate t;
+    components::fill_target(t, image->hdr(), r.valid, r.x_px, r.y_px,
+                            r.valid ? patch_area_px_ : 0.0, std::max(0.0, r.score),
+                            focal_length_px_);
+    out_.publish(t);
+    if (r.valid) valid_metric_.set(static_cast<double>(++valid_));
+    if (r.acquired) acquired_metric_.set(static_cast<double>(++acquisitions_));
+    if (r.redetected) redetected_metric_.set(static_cast<double>(++redetections_));
+    if (r.rescaled > 0) rescaled_metric_.set(static_cast<double>(++rescalings_));
+    score_metric_.set(r.score);
   }
+
+  void deactivate() override { held_.release(); }  // the loan goes back before the ports do
 
  private:
   Input<msg::StereoImage> in_;
+  Input<msg::JointState> joints_in_;
+  components::JointHistory joints_;
+  Sample<msg::StereoImage> held_;  // the newest pair, until its joint state is in
   Output<msg::TargetEstimate> out_;
   std::optional<PatchTracker> tracker_;
   double focal_length_px_ = 534.0;
   double patch_area_px_ = 0.0;
   std::uint64_t valid_ = 0, acquisitions_ = 0, rescalings_ = 0, rejected_ = 0;
+  std::uint64_t redetections_ = 0, unpaired_ = 0;
   Metric valid_metric_, acquired_metric_, rescaled_metric_, score_metric_, rejected_metric_;
+  Metric redetected_metric_, unpaired_metric_;
 };
 
 }  // namespace fovea::patch_tracker

@@ -139,6 +139,102 @@ TEST(PatchTracker, LosesAPatchThatIsGoneAndTakesANewTemplateLater) {
   EXPECT_NEAR(r.x_px, 3.0, 0.15);
 }
 
+// Issue 10: a target that jumps further than the search radius is found again by the
+// whole-image search, where it landed, instead of being lost (and the background fixated).
+TEST(PatchTracker, FindsATargetThatJumpedAnywhereInTheImage) {
+  const cv::Mat baboon = photo("baboon.jpg");
+  Config c;
+  c.redetect = false;
+  PatchTracker without(c);
+  PatchTracker with(Config{});
+  ASSERT_TRUE(without.track(baboon, baboon).acquired);
+  ASSERT_TRUE(with.track(baboon, baboon).acquired);
+  const cv::Mat jumped = moved(baboon, 121.0, -63.0);
+  EXPECT_FALSE(without.track(jumped, jumped).valid);
+  const Result r = with.track(jumped, jumped);
+  ASSERT_TRUE(r.valid);
+  EXPECT_TRUE(r.redetected);
+  EXPECT_NEAR(r.x_px, 121.0, 0.2);
+  EXPECT_NEAR(r.y_px, -63.0, 0.2);
+  // Then followed from there by the local search.
+  const cv::Mat next = moved(baboon, 125.0, -61.0);
+  const Result n = with.track(next, next);
+  ASSERT_TRUE(n.valid);
+  EXPECT_FALSE(n.redetected);
+  EXPECT_NEAR(n.x_px, 125.0, 0.2);
+}
+
+// The head's own motion moves the patch in the image: with the gaze of each pair the search starts
+// where the turn has put it (a 10 deg saccade moves it 94 px, three times the search radius).
+TEST(PatchTracker, PredictsThePatchFromTheHeadsOwnMotion) {
+  const cv::Mat baboon = photo("baboon.jpg");
+  Config c;
+  c.redetect = false;  // the prediction alone
+  PatchTracker t(c);
+  Gaze g;
+  ASSERT_TRUE(t.track(baboon, baboon, &g).acquired);
+  g.left_azimuth_deg = g.right_azimuth_deg = 10.0;  // the eyes turned right: the scene moves left
+  g.elevation_deg = -4.0;                           // and down: it moves up
+  const double f = c.focal_length_px;
+  const double dx = -f * std::tan(10.0 * CV_PI / 180.0), dy = -f * std::tan(4.0 * CV_PI / 180.0);
+  const cv::Mat turned = moved(baboon, dx, dy);
+  const Result r = t.track(turned, turned, &g);
+  ASSERT_TRUE(r.valid);
+  EXPECT_NEAR(r.x_px, dx, 0.3);
+  EXPECT_NEAR(r.y_px, dy, 0.3);
+  PatchTracker blind(c);
+  ASSERT_TRUE(blind.track(baboon, baboon).acquired);
+  EXPECT_FALSE(blind.track(turned, turned).valid);
+}
+
+// An occluder passing in front: the target is missed while hidden (not replaced by the occluder
+// or the background), and found again where it reappears.
+TEST(PatchTracker, KeepsItsTemplateThroughAnOcclusionAndFindsTheTargetAfter) {
+  const cv::Mat baboon = photo("baboon.jpg");
+  PatchTracker t(Config{});
+  ASSERT_TRUE(t.track(baboon, baboon).acquired);
+  for (int k = 0; k < 9; ++k) {  // 0.3 s at 30 Hz
+    cv::Mat hidden = moved(baboon, 2.0 * k, 0.0);
+    cv::rectangle(hidden, cv::Rect(230 + 2 * k, 170, 180, 140), cv::Scalar(90, 120, 60),
+                  cv::FILLED);
+    const Result r = t.track(hidden, hidden);
+    EXPECT_FALSE(r.valid) << k;
+    EXPECT_FALSE(r.acquired) << k;
+    EXPECT_EQ(r.missed, k + 1);
+  }
+  const cv::Mat back = moved(baboon, 40.0, 3.0);
+  const Result r = t.track(back, back);
+  ASSERT_TRUE(r.valid);
+  EXPECT_NEAR(r.x_px, 40.0, 0.2);
+  EXPECT_NEAR(r.y_px, 3.0, 0.2);
+}
+
+// A target found by a search of the pair (components/finder) seeds the templates where it is in
+// each eye, at its size; without acquire_at_centre nothing is tracked before that.
+TEST(PatchTracker, TakesItsTemplatesWhereASeedSays) {
+  const cv::Mat fruits = photo("fruits.jpg");
+  const cv::Mat right = moved(fruits, -20.0, 0.0);  // content 20 px further left: disparity 20
+  Config c;
+  c.acquire_at_centre = false;
+  PatchTracker t(c);
+  const Result none = t.track(fruits, right);
+  EXPECT_FALSE(none.valid);
+  EXPECT_FALSE(none.acquired);
+  const Seed seed{100.0, 50.0, 80.0, 50.0, 50};  // side rounded down to 48
+  const Result a = t.acquire(fruits, right, seed);
+  ASSERT_TRUE(a.valid && a.acquired);
+  EXPECT_DOUBLE_EQ(a.x_px, 90.0);
+  EXPECT_DOUBLE_EQ(a.y_px, 50.0);
+  const Result r = t.track(moved(fruits, 3.0, -2.0), moved(right, 3.0, -2.0));
+  ASSERT_TRUE(r.valid);
+  EXPECT_EQ(r.eyes, 2);
+  EXPECT_NEAR(r.x_px, 93.0, 0.2);
+  EXPECT_NEAR(r.y_px, 48.0, 0.2);
+  const Seed outside{400.0, 0.0, 380.0, 0.0, 64};
+  EXPECT_FALSE(t.acquire(fruits, right, outside).valid);
+  EXPECT_FALSE(t.acquired());
+}
+
 TEST(PatchTracker, RejectsBadImagesAndParameters) {
   PatchTracker t(Config{});
   const cv::Mat small(40, 40, CV_8UC3, cv::Scalar::all(0));
@@ -168,6 +264,10 @@ TEST(PatchTracker, RejectsBadImagesAndParameters) {
   c = Config{};
   c.min_score = 2;
   EXPECT_NE(message(c).find("'min_score'"), std::string::npos);
+  c = Config{};
+  c.focal_length_px = 0;
+  EXPECT_NE(message(c).find("'focal_length_px' = 0 is out of range [1, 100000]"),
+            std::string::npos);
   c = Config{};
   c.rescale_below = -0.5;
   EXPECT_NE(message(c).find("'rescale_below' = -0.5 is out of range [0, 1]"), std::string::npos);

@@ -120,7 +120,12 @@ void Tracker::update_scalar(Axis& a, int i, double value, double variance) noexc
 }
 
 Eigen::Vector2d Tracker::extrapolate(const Axis& a, double dt) noexcept {
-  return {a.x(0) + a.x(1) * dt + 0.5 * a.x(2) * dt * dt, a.x(1) + a.x(2) * dt};
+  // The acceleration is believed for kAccelerationHorizonS, the rate after that: a target not
+  // seen for a while (hidden, or lost in a jump) coasts at its last rate instead of running off
+  // along the parabola (0.5 · 100 deg/s² · (0.3 s)² = 4.5 deg in an occlusion of 0.3 s).
+  constexpr double kAccelerationHorizonS = 0.15;
+  const double ta = std::clamp(dt, -kAccelerationHorizonS, kAccelerationHorizonS);
+  return {a.x(0) + a.x(1) * dt + a.x(2) * ta * (dt - 0.5 * ta), a.x(1) + a.x(2) * ta};
 }
 
 void Tracker::observe(const Observation& o) noexcept {
