@@ -65,7 +65,10 @@
       <param name="min_confidence" value="0.2"/>
       <input port="disparity" topic="fovea/vision/disparity"/>
       <input port="joint_state" topic="fovea/head/joint_state"/>
+      <param name="hold_while_target_lost" value="true" if="$(arg target)==patch"/>
+      <input port="target" topic="$(arg target_topic)"/>
       <output port="command" topic="fovea/head/joint_command"/>
+
     </component>
     <!-- Lower Q and a larger s0 mark more of the target; the orientation test drops the
          near-horizontal background edges that match at any disparity (zdf README). -->

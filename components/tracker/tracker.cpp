@@ -59,6 +59,8 @@ Tracker::Tracker(const Config& c) : config_(c) {
   require_in("jerk_noise_deg2_s5", c.jerk_noise_deg2_s5, 1e-6, 1e12, "[1e-6, 1e12]");
   require_in("centroid_noise_deg", c.centroid_noise_deg, 1e-6, 90.0, "[1e-6, 90]");
   require_in("flow_noise_deg_s", c.flow_noise_deg_s, 1e-6, 1e4, "[1e-6, 10000]");
+  require_in("flow_after_saccade_s", c.flow_after_saccade_s, 0.0, 10.0, "[0, 10]");
+  require_in("flow_max_slip_deg_s", c.flow_max_slip_deg_s, 0.0, 1e5, "[0, 100000]");
   require_in("initial_rate_sigma_deg_s", c.initial_rate_sigma_deg_s, 1e-6, 1e4, "[1e-6, 10000]");
   require_in("centroid_time_constant_s", c.centroid_time_constant_s, 0.0, 100.0, "[0, 100]");
   require_in("saccade_threshold_deg", c.saccade_threshold_deg, 0.0, 180.0, "[0, 180]");
@@ -78,6 +80,7 @@ void Tracker::reset() noexcept {
   has_target_ = false;
   jump_frames_ = 0;
   in_saccade_ = false;
+  suppressed_ = false;
   any_saccade_ = false;
 }
 
@@ -139,7 +142,14 @@ void Tracker::observe(const Observation& o) noexcept {
       o.gaze.pan_deg + o.gaze.version_deg + std::atan(o.centroid_x_px / f) * kDegPerRad;
   const double el = o.gaze.tilt_deg - std::atan(o.centroid_y_px / f) * kDegPerRad;
   // The flow is retinal slip: the target's rate is the gaze rate plus the slip.
-  const bool flow = o.flow_valid && std::isfinite(o.flow_x_px_s) && std::isfinite(o.flow_y_px_s);
+  const bool saccade_blur =
+      any_saccade_ && o.image_stamp_ns >= saccade_start_ns_ &&
+      o.image_stamp_ns <= saccade_end_ns_ + nanoseconds(config_.flow_after_saccade_s);
+  const bool flow =
+      o.flow_valid && std::isfinite(o.flow_x_px_s) && std::isfinite(o.flow_y_px_s) &&
+      !saccade_blur &&
+      std::hypot(o.flow_x_px_s, o.flow_y_px_s) / f * kDegPerRad <= config_.flow_max_slip_deg_s;
+
   const double az_rate =
       o.gaze.pan_velocity_deg_s + o.gaze.version_velocity_deg_s + o.flow_x_px_s / f * kDegPerRad;
   const double el_rate = o.gaze.tilt_velocity_deg_s - o.flow_y_px_s / f * kDegPerRad;
@@ -151,8 +161,19 @@ void Tracker::observe(const Observation& o) noexcept {
   // A target that appears further from its prediction than a saccade threshold has jumped (or
   // another object won the ZDF): restart the filter there instead of reading the jump as a burst
   // of velocity and acceleration, which would overshoot the saccade and pursuit after it.
+  // Saccadic suppression: images taken while a saccade is in flight are not measured (a target
+  // seen from a head turning at 200 deg/s, through a chain of stages that each pair it with the
+  // joints of its stamp, is where the least error would send the filter's rate); the first one
+  // after it restarts the filter where the target is then. Without this the report's scheme read
+  // 100 deg/s into the landing of jumps.xml's 15 deg saccade and ran 15 deg past the target.
+  if (has_target_ && config_.saccadic_suppression && any_saccade_ &&
+      o.image_stamp_ns >= saccade_start_ns_ && o.image_stamp_ns < saccade_end_ns_) {
+    suppressed_ = true;
+    last_seen_ns_ = o.image_stamp_ns;
+    return;
+  }
   bool jumped = false;
-  if (has_target_ && !lost && config_.saccade_threshold_deg > 0.0) {
+  if (has_target_ && !lost && !suppressed_ && config_.saccade_threshold_deg > 0.0) {
     const double dt = seconds(o.image_stamp_ns - state_ns_);
     const Eigen::Vector2d pa = extrapolate(axis_[0], dt);
     const Eigen::Vector2d pe = extrapolate(axis_[1], dt);
@@ -161,7 +182,9 @@ void Tracker::observe(const Observation& o) noexcept {
     if (jumped && jump_frames_ < config_.jump_confirm_frames) return;  // not confirmed yet
   }
   jump_frames_ = 0;
-  if (!has_target_ || lost || jumped) {
+  if (!has_target_ || lost || jumped || suppressed_) {
+    suppressed_ = false;
+
     const double rate_var =
         flow ? r_rate : config_.initial_rate_sigma_deg_s * config_.initial_rate_sigma_deg_s;
     axis_[0].x << az, flow ? az_rate : 0.0, 0.0;

@@ -51,6 +51,20 @@ struct Config {
   double centroid_noise_deg = 0.15;
   /// Standard deviation of a flow-derived target rate, deg/s.
   double flow_noise_deg_s = 3.0;
+  /// The flow of images taken from a saccade's start to this long after its planned end is
+  /// ignored, s: the image then moves by far more than the log-polar flow measures (a few px per
+  /// frame), and a rate read from it sent the centroid scheme's pursuit off after every saccade
+  /// (issue 10's jumps.xml: gaze RMS 25.6 deg; 3.7 with this). A threshold on the gaze rate
+  /// instead (40 deg/s) cost the sinusoid's pursuit (31 deg/s) its flow: RMS 0.72 -> 1.15 deg.
+  double flow_after_saccade_s = 0.0;
+  /// A flow faster than this is ignored, deg/s of retinal slip: the log-polar flow measures a few
+  /// px per frame (about 20 deg/s at 30 Hz), and what it reads beyond is not the slip (after a
+  /// saccade, while pursuit catches up, it sent the centroid scheme's gaze 8 deg past the target).
+  double flow_max_slip_deg_s = 20.0;
+  /// Images taken during a saccade are not measured, and the first after it restarts the filter
+  /// (its rate from that image's flow, or 0).
+  bool saccadic_suppression = true;
+
   /// Initial rate uncertainty without flow, deg/s.
   double initial_rate_sigma_deg_s = 30.0;
 
@@ -160,8 +174,10 @@ class Tracker {
   bool has_target_ = false;
   std::int64_t state_ns_ = 0;
   std::int64_t last_seen_ns_ = 0;
-  int jump_frames_ = 0;  // consecutive frames that put the target beyond the saccade threshold
-  Axis axis_[2];         // azimuth, elevation
+  int jump_frames_ = 0;      // consecutive frames that put the target beyond the saccade threshold
+  bool suppressed_ = false;  // images were suppressed by a saccade: the next one restarts
+
+  Axis axis_[2];  // azimuth, elevation
   // Reactive mode: the last (low-passed) direction and flow rate.
   Eigen::Vector4d reactive_ = Eigen::Vector4d::Zero();
   // Saccade in flight.

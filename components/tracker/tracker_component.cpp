@@ -99,6 +99,20 @@ class TrackerComponent : public Component {
         .unit("deg/s")
         .range(1e-6, 10000)
         .doc("standard deviation of a flow-derived target rate");
+    d.param<double>("flow_after_saccade_s")
+        .default_value(c.flow_after_saccade_s)
+        .unit("s")
+        .range(0, 10)
+        .doc("the flow of images from a saccade's start to this long after its end is ignored");
+    d.param<double>("flow_max_slip_deg_s")
+        .default_value(c.flow_max_slip_deg_s)
+        .unit("deg/s")
+        .range(0, 100000)
+        .doc("a flow faster than this (retinal slip) is ignored: beyond what the flow measures");
+    d.param<bool>("saccadic_suppression")
+        .default_value(c.saccadic_suppression)
+        .doc("images taken during a saccade are not measured; the first after it restarts");
+
     d.param<double>("initial_rate_sigma_deg_s")
         .default_value(c.initial_rate_sigma_deg_s)
         .unit("deg/s")
@@ -185,6 +199,10 @@ class TrackerComponent : public Component {
     c.centroid_noise_deg = ctx.param<double>("centroid_noise_deg");
     c.flow_noise_deg_s = ctx.param<double>("flow_noise_deg_s");
     c.initial_rate_sigma_deg_s = ctx.param<double>("initial_rate_sigma_deg_s");
+    c.flow_after_saccade_s = ctx.param<double>("flow_after_saccade_s");
+    c.flow_max_slip_deg_s = ctx.param<double>("flow_max_slip_deg_s");
+    c.saccadic_suppression = ctx.param<bool>("saccadic_suppression");
+
     c.centroid_time_constant_s = ctx.param<double>("centroid_time_constant_s");
     c.flow_feedforward = ctx.param<bool>("flow_feedforward");
     c.saccade_threshold_deg = ctx.param<double>("saccade_threshold_deg");

@@ -8,6 +8,13 @@
 // before its joint state, on another topic: in lockstep (a simulated clock) a disparity waits until
 // the joint state of its stamp (or a newer one, or a newer disparity) is in, so that no run
 // depends on which arrived first. Under the system clock it does not wait.
+//
+// With `target` connected (the tracking scheme's TargetEstimate of the same images), the centre's
+// disparity is used only while the target is there: a valid target further than
+// hold_off_target_px from the image centre (it jumped; the head has not yet made the saccade)
+// holds the set-point, since the centre then sees whatever lies behind. A disparity waits for the
+// target of its stamp as for its joint state, on every clock (both come from the same image).
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <memory>
@@ -28,6 +35,8 @@ class VergenceComponent : public Component {
                             "disparity of what the eyes look at; one command per sample");
     d.input<msg::JointState>("joint_state",
                              "the head's joints (measured vergence and version), paired by stamp");
+    d.input<msg::TargetEstimate>(
+        "target", "the tracked target (optional): far from the centre, the set-point holds");
     d.output<msg::JointCommand>(
         "command",
         "MODE_POSITION, joints = JOINT_LEFT_VERGENCE | JOINT_RIGHT_VERGENCE, "
@@ -91,6 +100,24 @@ class VergenceComponent : public Component {
         .default_value(0)
         .range(0, 1)
         .doc("disparities of lower confidence hold the set-point");
+    d.param<double>("hold_above_gaze_rate_deg_s")
+        .default_value(40)
+        .unit("deg/s")
+        .range(0, 100000)
+        .doc(
+            "the set-point holds while the gaze turns faster than this (a saccade: the centre of "
+            "the retina then sweeps over whatever lies between, the background mostly)");
+    d.param<double>("hold_off_target_px")
+        .default_value(48)
+        .unit("px")
+        .range(0, 100000)
+        .doc("the set-point holds while a valid target is further than this from the image centre");
+    d.param<bool>("hold_while_target_lost")
+        .default_value(false)
+        .doc(
+            "also hold while the target is invalid once it has been seen (a tracker that says "
+            "'lost' while it searches; not the ZDF centroid, which is invalid until vergence "
+            "finds the target)");
   }
 
   void configure(Context& ctx) override {
@@ -110,6 +137,10 @@ class VergenceComponent : public Component {
     c.max_lead_deg = ctx.param<double>("max_lead_deg");
     c.deadband_deg = ctx.param<double>("deadband_deg");
     min_confidence_ = ctx.param<double>("min_confidence");
+    hold_above_gaze_rate_deg_s_ = ctx.param<double>("hold_above_gaze_rate_deg_s");
+    hold_off_target_px_ = ctx.param<double>("hold_off_target_px");
+    hold_while_lost_ = ctx.param<bool>("hold_while_target_lost");
+    target_in_ = ctx.input<msg::TargetEstimate>("target");
     controller_ = std::make_unique<Controller>(c);  // throws naming a bad parameter
     const std::string prefix(ctx.name());
     error_metric_ = ctx.metric(prefix + "_error_deg");
@@ -120,6 +151,15 @@ class VergenceComponent : public Component {
 
   void step(const Trigger&) override {
     joints_.drain(joints_in_);
+    while (auto t = target_in_.take()) {
+      Target& slot = targets_[next_target_++ % targets_.size()];
+      slot.stamp_ns = t->hdr().stamp_ns();
+      seen_target_ = seen_target_ || t->valid();
+      slot.off_centre =
+          t->valid() ? std::hypot(t->centroid_x_px(), t->centroid_y_px()) > hold_off_target_px_
+                     : hold_while_lost_ && seen_target_;
+      newest_target_ns_ = std::max(newest_target_ns_, slot.stamp_ns);
+    }
     while (auto d = disparity_in_.take()) {
       if (queued_ == pending_.size()) {  // full: the oldest cannot wait any longer
         answer(pending_[first_++ % pending_.size()]);
@@ -135,7 +175,8 @@ class VergenceComponent : public Component {
       const bool joints_in =
           !joints_in_.connected() ||
           (!joints_.empty() && joints_.latest().hdr().stamp_ns() >= front.stamp_ns);
-      if (queued_ == 1 && wait_for_joints_ && !joints_in) break;
+      const bool target_in = !target_in_.connected() || newest_target_ns_ >= front.stamp_ns;
+      if (queued_ == 1 && ((wait_for_joints_ && !joints_in) || !target_in)) break;
       answer(front);
       ++first_;
       --queued_;
@@ -143,22 +184,40 @@ class VergenceComponent : public Component {
   }
 
  private:
+  struct Target {
+    std::int64_t stamp_ns = -1;
+    bool off_centre = false;
+  };
   struct Pending {
     std::int64_t stamp_ns = 0;
     double normalized = 0.0;
     double confidence = 0.0;
   };
 
+  // Whether the target of `stamp_ns` (else the newest one before it) is valid and off the centre.
+  bool target_off_centre(std::int64_t stamp_ns) const noexcept {
+    const Target* best = nullptr;
+    for (const Target& t : targets_) {
+      if (t.stamp_ns < 0 || t.stamp_ns > stamp_ns) continue;
+      if (best == nullptr || t.stamp_ns > best->stamp_ns) best = &t;
+    }
+    return best != nullptr && best->off_centre;
+  }
+
   void answer(const Pending& p) noexcept {
     const std::int64_t stamp_ns = p.stamp_ns;
     // Without a joint state yet the head is taken to be where the set-point says (it starts at
     // the set-point's reset value, 0): the command then holds it.
-    double measured_deg = controller_->setpoint_deg(), version_deg = 0.0;
+    double measured_deg = controller_->setpoint_deg(), version_deg = 0.0, gaze_rate = 0.0;
     if (const msg::JointState* j = joints_.at(stamp_ns)) {
       measured_deg = vergence_from_eyes(j->left_vergence_deg(), j->right_vergence_deg());
       version_deg = (j->left_vergence_deg() + j->right_vergence_deg()) / 2.0;
+      gaze_rate =
+          std::hypot(j->pan_deg_s() + (j->left_vergence_deg_s() + j->right_vergence_deg_s()) / 2.0,
+                     j->tilt_deg_s());
     }
-    const bool usable = p.confidence >= min_confidence_;
+    const bool usable = p.confidence >= min_confidence_ &&
+                        gaze_rate <= hold_above_gaze_rate_deg_s_ && !target_off_centre(stamp_ns);
     const double disparity = usable ? p.normalized : std::nan("");
     const std::int64_t dt_ns = last_stamp_ns_ < 0 ? 0 : stamp_ns - last_stamp_ns_;
     last_stamp_ns_ = stamp_ns;
@@ -178,10 +237,18 @@ class VergenceComponent : public Component {
 
   Input<msg::Disparity> disparity_in_;
   Input<msg::JointState> joints_in_;
+  Input<msg::TargetEstimate> target_in_;
+  std::array<Target, 8> targets_{};
+  std::size_t next_target_ = 0;
+  std::int64_t newest_target_ns_ = -1;
+  double hold_off_target_px_ = 48.0;
+  bool hold_while_lost_ = false, seen_target_ = false;
+
   Output<msg::JointCommand> command_out_;
   std::unique_ptr<Controller> controller_;
   components::JointHistory joints_;
   double min_confidence_ = 0.0;
+  double hold_above_gaze_rate_deg_s_ = 40.0;
   std::array<Pending, 8> pending_{};  // disparities waiting for their joint state, FIFO
   std::size_t first_ = 0, queued_ = 0;
   bool wait_for_joints_ = false;
