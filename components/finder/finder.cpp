@@ -1,0 +1,449 @@
+#include "finder/finder.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <opencv2/imgproc.hpp>
+#include <stdexcept>
+#include <string>
+
+namespace fovea::finder {
+namespace {
+
+[[noreturn]] void bad(const std::string& what) {
+  throw std::invalid_argument("finder: parameter " + what);
+}
+
+template <class T>
+void check_range(const char* name, T value, T lo, T hi) {
+  if (!(value >= lo && value <= hi)) {
+    bad("'" + std::string(name) + "' = " + cv::format("%g", static_cast<double>(value)) +
+        " is out of range [" + cv::format("%g", static_cast<double>(lo)) + ", " +
+        cv::format("%g", static_cast<double>(hi)) + "]");
+  }
+}
+
+int floor_div(int a, int b) { return a >= 0 ? a / b : -((-a + b - 1) / b); }
+int ceil_div(int a, int b) { return -floor_div(-a, b); }
+
+}  // namespace
+
+void Config::validate() const {
+  check_range("downscale", downscale, 1, 8);
+  check_range("min_disparity_px", min_disparity_px, -512, 511);
+  check_range("max_disparity_px", max_disparity_px, -511, 512);
+  if (max_disparity_px <= min_disparity_px) {
+    bad("'max_disparity_px' = " + std::to_string(max_disparity_px) +
+        " must be greater than min_disparity_px = " + std::to_string(min_disparity_px));
+  }
+  check_range("block_px", block_px, 3, 31);
+  if (block_px % 2 == 0) bad("'block_px' = " + std::to_string(block_px) + " must be odd");
+  check_range("min_texture", min_texture, 0.0, 31.0);
+  check_range("uniqueness_percent", uniqueness_percent, 0, 100);
+  check_range("lr_tolerance_px", lr_tolerance_px, 0, 8);
+  check_range("min_area_px", min_area_px, 1.0, 1e7);
+  check_range("disparity_tolerance_px", disparity_tolerance_px, 0.25, 64.0);
+  check_range("tie_disparity_px", tie_disparity_px, 0.25, 64.0);
+  check_range("max_extent_fraction", max_extent_fraction, 0.01, 1.0);
+  check_range("min_relief_px", min_relief_px, 0.0, 256.0);
+}
+
+bool ranks_before(const Candidate& a, const Candidate& b, double tie_disparity_px) noexcept {
+  // A grid of tie_disparity_px keeps the order a strict weak ordering (a plain |da - db| < tie
+  // would not be transitive); within one step of it the larger region wins.
+  const double ka = std::floor(a.disparity_px / tie_disparity_px);
+  const double kb = std::floor(b.disparity_px / tie_disparity_px);
+  if (ka != kb) return ka > kb;
+  return a.area_px > b.area_px;
+}
+
+namespace {
+
+constexpr int kGradientCap = 31;  // StereoBM's x-Sobel prefilter cap: gradients clamp to ±31
+
+// Sum over the block x block window around each pixel of a w x h image (borders replicated),
+// by running sums: one column sum per x carried down the rows, then a running sum along the row.
+template <class In>
+void box_sum(const In* image, int w, int h, int block, std::uint16_t* column,
+             std::uint16_t* out) noexcept {
+  const int r = block / 2;
+  const auto row = [&](int y) {
+    return image + static_cast<std::ptrdiff_t>(std::clamp(y, 0, h - 1)) * w;
+  };
+  for (int x = 0; x < w; ++x) {
+    int s = 0;
+    for (int k = -r; k <= r; ++k) s += row(k)[x];
+    column[x] = static_cast<std::uint16_t>(s);
+  }
+  for (int y = 0; y < h; ++y) {
+    std::uint16_t* o = out + static_cast<std::ptrdiff_t>(y) * w;
+    int s = 0;
+    for (int k = -r; k <= r; ++k) s += column[std::clamp(k, 0, w - 1)];
+    for (int x = 0; x < w; ++x) {
+      o[x] = static_cast<std::uint16_t>(s);
+      s += column[std::min(x + r + 1, w - 1)] - column[std::max(x - r, 0)];
+    }
+    const In* add = row(y + r + 1);
+    const In* sub = row(y - r);
+    for (int x = 0; x < w; ++x) column[x] = static_cast<std::uint16_t>(column[x] + add[x] - sub[x]);
+  }
+}
+
+// The disparity at a point, refined at full resolution: the normalised cross-correlation of the
+// left eye's patch of side `side` around (x, y) with the right eye's along x, over integer shifts
+// within `radius` of `guess`, and a parabola through the peak and its neighbours. Returns false
+// (leaving `disparity`) where the patch does not fit or the peak is at the edge of the search.
+bool refine_disparity(const cv::Mat& left, const cv::Mat& right, int x, int y, int side,
+                      double guess, int radius, double& disparity) noexcept {
+  const int half = side / 2;
+  const int g = static_cast<int>(std::lround(guess));
+  if (y - half < 0 || y + half >= left.rows || x - half < 0 || x + half >= left.cols ||
+      x - half - (g + radius) < 0 || x + half - (g - radius) >= left.cols) {
+    return false;
+  }
+  const double n = static_cast<double>(side) * side;
+  double sl = 0, sll = 0;
+  for (int v = -half; v <= half; ++v) {
+    const std::uint8_t* l = left.ptr<std::uint8_t>(y + v) + x;
+    for (int u = -half; u <= half; ++u) {
+      sl += l[u];
+      sll += l[u] * l[u];
+    }
+  }
+  const double var_l = sll - sl * sl / n;
+  if (var_l <= 0) return false;
+  constexpr int kMaxShifts = 129;
+  double score[kMaxShifts];
+  const int shifts = 2 * radius + 1;
+  int best = -1;
+  for (int k = 0; k < shifts; ++k) {
+    const int s = g - radius + k;
+    double sr = 0, srr = 0, slr = 0;
+    for (int v = -half; v <= half; ++v) {
+      const std::uint8_t* l = left.ptr<std::uint8_t>(y + v) + x;
+      const std::uint8_t* r = right.ptr<std::uint8_t>(y + v) + x - s;
+      int a = 0, b = 0, c = 0;
+      for (int u = -half; u <= half; ++u) {
+        a += r[u];
+        b += r[u] * r[u];
+        c += l[u] * r[u];
+      }
+      sr += a;
+      srr += b;
+      slr += c;
+    }
+    const double var_r = srr - sr * sr / n;
+    score[k] = var_r > 0 ? (slr - sl * sr / n) / std::sqrt(var_l * var_r) : -1.0;
+    if (best < 0 || score[k] > score[best]) best = k;
+  }
+  if (best <= 0 || best >= shifts - 1) return false;
+  const double a = score[best - 1], b = score[best], c = score[best + 1];
+  const double curvature = a + c - 2 * b;
+  const double offset = curvature < 0 ? std::clamp(0.5 * (a - c) / curvature, -0.5, 0.5) : 0.0;
+  disparity = g - radius + best + offset;
+  return true;
+}
+
+}  // namespace
+
+Finder::Finder(const Config& config) : config_(config) {
+  config_.validate();
+  const int ds = config_.downscale;
+  min_d_ = floor_div(config_.min_disparity_px, ds);
+  num_d_ = ceil_div(config_.max_disparity_px, ds) - min_d_ + 1;
+}
+
+void Finder::prepare(const cv::Mat& image, cv::Mat& grey, cv::Mat& small,
+                     std::vector<std::uint8_t>& gradient) noexcept {
+  const cv::Mat* src = &image;
+  if (image.channels() == 3) {
+    cv::cvtColor(image, grey, cv::COLOR_BGR2GRAY);
+    src = &grey;
+  }
+  cv::resize(*src, small, cv::Size(w_, h_), 0, 0, cv::INTER_AREA);
+  // x-Sobel, clamped to ±31 and offset to 0..62, as StereoBM's XSOBEL prefilter: matching
+  // gradients, not grey levels, makes the cost blind to the eyes' different exposures.
+  for (int y = 0; y < h_; ++y) {
+    const std::uint8_t* up = small.ptr<std::uint8_t>(std::max(y - 1, 0));
+    const std::uint8_t* mid = small.ptr<std::uint8_t>(y);
+    const std::uint8_t* down = small.ptr<std::uint8_t>(std::min(y + 1, h_ - 1));
+    std::uint8_t* g = gradient.data() + static_cast<std::ptrdiff_t>(y) * w_;
+    for (int x = 0; x < w_; ++x) {
+      const int l = std::max(x - 1, 0), r = std::min(x + 1, w_ - 1);
+      const int d = (up[r] - up[l]) + 2 * (mid[r] - mid[l]) + (down[r] - down[l]);
+      g[x] = static_cast<std::uint8_t>(std::clamp(d, -kGradientCap, kGradientCap) + kGradientCap);
+    }
+  }
+}
+
+Result Finder::find(const cv::Mat& left, const cv::Mat& right) noexcept {
+  Result result;
+  if (left.empty() || left.size() != right.size() || left.type() != right.type() ||
+      (left.type() != CV_8UC3 && left.type() != CV_8UC1) ||
+      left.cols / config_.downscale < config_.block_px ||
+      left.rows / config_.downscale < config_.block_px) {
+    return result;
+  }
+  try {
+    full_w_ = left.cols;
+    full_h_ = left.rows;
+    w_ = left.cols / config_.downscale;
+    h_ = left.rows / config_.downscale;
+    const std::size_t n = static_cast<std::size_t>(w_) * h_;
+    if (label_.size() != n) {  // the first pair of this size
+      grad_l_.resize(n);
+      grad_r_.resize(n);
+      cost_.resize(n * num_d_);
+      column_.resize(w_);
+      texture_.resize(n);
+      best_cost_.resize(n);
+      second_cost_.resize(n);
+      right_best_cost_.resize(n);
+      best_d_.resize(n);
+      right_best_d_.resize(n);
+      label_.resize(n);
+      queue_.resize(n);
+      values_.resize(n);
+      diff_.resize(n);
+    }
+    disparity_.create(h_, w_, CV_16SC1);
+    prepare(left, grey_l_, small_l_, grad_l_);
+    prepare(right, grey_r_, small_r_, grad_r_);
+  } catch (...) {  // cv::Exception or bad_alloc: a rejected pair, the per-frame path goes on
+    return result;
+  }
+  result.accepted = true;
+  match();
+  segment(result);
+  // Each candidate's disparity at its centre, at full resolution: the low-resolution median is
+  // the region's, a quarter-pixel there is a pixel here, and a slanted or bent object has another
+  // disparity at the point a saccade and vergence will go to.
+  const cv::Mat& gl = left.channels() == 3 ? grey_l_ : left;
+  const cv::Mat& gr = right.channels() == 3 ? grey_r_ : right;
+  const int side = 8 * config_.downscale - 1;
+  for (std::size_t k = 0; k < result.count; ++k) {
+    Candidate& c = result.candidates[k];
+    const int x = static_cast<int>(std::lround(c.x_px + (full_w_ - 1) / 2.0));
+    const int y = static_cast<int>(std::lround(c.y_px + (full_h_ - 1) / 2.0));
+    refine_disparity(gl, gr, x, y, side, c.disparity_px, 2 * config_.downscale, c.disparity_px);
+  }
+  std::sort(result.candidates.begin(), result.candidates.begin() + result.count,
+            [this](const Candidate& a, const Candidate& b) {
+              return ranks_before(a, b, config_.tie_disparity_px);
+            });
+  result.found = result.count > 0;
+  if (result.found) result.best = result.candidates[0];
+  return result;
+}
+
+void Finder::match() noexcept {
+  const int w = w_, h = h_;
+  const std::size_t n = static_cast<std::size_t>(w) * h;
+  const int block = config_.block_px;
+  // The cost volume: for each disparity d, the block sum of |gl(x) - gr(x - d)| (right pixels
+  // beyond the border replicate the edge column; such centres are not used below).
+  for (int di = 0; di < num_d_; ++di) {
+    const int d = min_d_ + di;
+    for (int y = 0; y < h; ++y) {
+      const std::uint8_t* gl = grad_l_.data() + static_cast<std::ptrdiff_t>(y) * w;
+      const std::uint8_t* gr = grad_r_.data() + static_cast<std::ptrdiff_t>(y) * w;
+      std::uint8_t* a = diff_.data() + static_cast<std::ptrdiff_t>(y) * w;
+      const int lo = std::clamp(d, 0, w), hi = std::clamp(w + d, 0, w);
+      for (int x = 0; x < lo; ++x) a[x] = static_cast<std::uint8_t>(std::abs(gl[x] - gr[0]));
+      for (int x = lo; x < hi; ++x) a[x] = static_cast<std::uint8_t>(std::abs(gl[x] - gr[x - d]));
+      for (int x = std::max(hi, lo); x < w; ++x) {
+        a[x] = static_cast<std::uint8_t>(std::abs(gl[x] - gr[w - 1]));
+      }
+    }
+    box_sum(diff_.data(), w, h, block, column_.data(), cost_.data() + n * di);
+  }
+  // Winner takes all, in both views: the left pixel x at disparity d is the right pixel x - d.
+  std::fill(best_cost_.begin(), best_cost_.end(), UINT16_MAX);
+  std::fill(right_best_cost_.begin(), right_best_cost_.end(), UINT16_MAX);
+  std::fill(second_cost_.begin(), second_cost_.end(), UINT16_MAX);
+  for (int di = 0; di < num_d_; ++di) {
+    const int d = min_d_ + di;
+    const int lo = std::clamp(d, 0, w), hi = std::clamp(w + d, 0, w);
+    for (int y = 0; y < h; ++y) {
+      const std::size_t row = static_cast<std::size_t>(y) * w;
+      const std::uint16_t* c = cost_.data() + n * di + row;
+      for (int x = lo; x < hi; ++x) {
+        if (c[x] < best_cost_[row + x]) {
+          best_cost_[row + x] = c[x];
+          best_d_[row + x] = static_cast<std::int16_t>(di);
+        }
+        const std::size_t xr = row + x - d;
+        if (c[x] < right_best_cost_[xr]) {
+          right_best_cost_[xr] = c[x];
+          right_best_d_[xr] = static_cast<std::int16_t>(di);
+        }
+      }
+    }
+  }
+  // StereoBM's uniqueness test: the best cost must beat every disparity but its neighbours by
+  // uniqueness_percent.
+  for (int di = 0; di < num_d_; ++di) {
+    const int d = min_d_ + di;
+    const int lo = std::clamp(d, 0, w), hi = std::clamp(w + d, 0, w);
+    for (int y = 0; y < h; ++y) {
+      const std::size_t row = static_cast<std::size_t>(y) * w;
+      const std::uint16_t* c = cost_.data() + n * di + row;
+      for (int x = lo; x < hi; ++x) {
+        if (std::abs(di - best_d_[row + x]) > 1) {
+          second_cost_[row + x] = std::min(second_cost_[row + x], c[x]);
+        }
+      }
+    }
+  }
+  // Texture: the block sum of |x-gradient| of the left image.
+  for (std::size_t i = 0; i < n; ++i) {
+    diff_[i] = static_cast<std::uint8_t>(std::abs(grad_l_[i] - kGradientCap));
+  }
+  box_sum(diff_.data(), w, h, block, column_.data(), texture_.data());
+  const double min_texture = config_.min_texture * block * block;
+  const int u = config_.uniqueness_percent;
+  for (int y = 0; y < h; ++y) {
+    std::int16_t* out = disparity_.ptr<std::int16_t>(y);
+    const std::size_t row = static_cast<std::size_t>(y) * w;
+    for (int x = 0; x < w; ++x) {
+      const std::size_t i = row + x;
+      out[x] = kInvalid;
+      const int best = best_cost_[i];
+      if (best == UINT16_MAX || texture_[i] < min_texture) continue;
+      if (second_cost_[i] != UINT16_MAX && 100 * second_cost_[i] < (100 + u) * best) continue;
+      const int di = best_d_[i];
+      const int d = min_d_ + di;
+      if (std::abs(right_best_d_[row + x - d] - di) > config_.lr_tolerance_px) continue;
+      // Sub-pixel: the parabola through the costs at d - 1, d, d + 1.
+      double offset = 0.0;
+      if (di > 0 && di + 1 < num_d_) {
+        const int minus = cost_[n * (di - 1) + i], plus = cost_[n * (di + 1) + i];
+        const int curvature = minus + plus - 2 * best;
+        if (curvature > 0) offset = std::clamp(0.5 * (minus - plus) / curvature, -0.5, 0.5);
+      }
+      out[x] = static_cast<std::int16_t>(std::lround((d + offset) * 16.0));
+    }
+  }
+}
+
+void Finder::segment(Result& result) noexcept {
+  const int w = disparity_.cols, h = disparity_.rows;
+  const int ds = config_.downscale;
+  const double sx = static_cast<double>(full_w_) / w, sy = static_cast<double>(full_h_) / h;
+  const int invalid_below = kInvalid + 1;
+  const int tolerance16 =
+      std::max(1, static_cast<int>(std::lround(config_.disparity_tolerance_px / ds * 16.0)));
+  const double min_count = config_.min_area_px / (sx * sy);
+  std::fill(label_.begin(), label_.end(), -1);
+  std::int32_t next_label = 0;
+  std::size_t tail = 0;
+  for (int y0 = 0; y0 < h; ++y0) {
+    const std::int16_t* row0 = disparity_.ptr<std::int16_t>(y0);
+    for (int x0 = 0; x0 < w; ++x0) {
+      const std::size_t i0 = static_cast<std::size_t>(y0) * w + x0;
+      if (row0[x0] < invalid_below || label_[i0] >= 0) continue;
+      // Flood fill: a region is every pixel reached through 4-neighbours whose disparities differ
+      // by at most the tolerance, so a slanted surface (the verged eyes see a frontal plane with a
+      // disparity that grows towards the image sides) stays one region while a depth edge splits.
+      const std::int32_t id = next_label++;
+      const std::size_t begin = tail;
+      label_[i0] = id;
+      queue_[tail++] = static_cast<std::int32_t>(i0);
+      int x_lo = x0, x_hi = x0, y_lo = y0, y_hi = y0;
+      for (std::size_t head = begin; head < tail; ++head) {
+        const int i = queue_[head];
+        const int x = i % w, y = i / w;
+        const int d = disparity_.at<std::int16_t>(y, x);
+        x_lo = std::min(x_lo, x);
+        x_hi = std::max(x_hi, x);
+        y_lo = std::min(y_lo, y);
+        y_hi = std::max(y_hi, y);
+        const int nx[4] = {x - 1, x + 1, x, x};
+        const int ny[4] = {y, y, y - 1, y + 1};
+        for (int k = 0; k < 4; ++k) {
+          if (nx[k] < 0 || nx[k] >= w || ny[k] < 0 || ny[k] >= h) continue;
+          const std::size_t j = static_cast<std::size_t>(ny[k]) * w + nx[k];
+          const int dj = disparity_.at<std::int16_t>(ny[k], nx[k]);
+          if (label_[j] >= 0 || dj < invalid_below || std::abs(dj - d) > tolerance16) continue;
+          label_[j] = id;
+          queue_[tail++] = static_cast<std::int32_t>(j);
+        }
+      }
+      const std::size_t count = tail - begin;
+      ++result.regions;
+      if (static_cast<double>(count) < min_count) continue;
+      const double box = (x_hi - x_lo + 1.0) * (y_hi - y_lo + 1.0);
+      if (box >= config_.max_extent_fraction * w * h) continue;  // the background
+      // The median disparity: robust to the mismatches a region collects along its edges.
+      for (std::size_t k = begin; k < tail; ++k) {
+        values_[k - begin] = disparity_.at<std::int16_t>(queue_[k] / w, queue_[k] % w);
+      }
+      const auto mid = values_.begin() + static_cast<std::ptrdiff_t>(count / 2);
+      std::nth_element(values_.begin(), mid, values_.begin() + static_cast<std::ptrdiff_t>(count));
+      const int d_region = *mid;
+      // Figure and ground: an object occludes what is around it, so its disparity exceeds that of
+      // the matched pixels around it (within a block's width of its bounding box). Pieces of the
+      // background, split by untextured gaps, are surrounded by more background and fail; so does
+      // a far plane seen through a gap. Without any matched surround (a target before a blank
+      // wall) the region stands on its own.
+      const int m = config_.block_px;
+      std::size_t around = 0;
+      for (int y = std::max(y_lo - m, 0); y <= std::min(y_hi + m, h - 1); ++y) {
+        const std::int16_t* row = disparity_.ptr<std::int16_t>(y);
+        const std::int32_t* lab = label_.data() + static_cast<std::ptrdiff_t>(y) * w;
+        for (int x = std::max(x_lo - m, 0); x <= std::min(x_hi + m, w - 1); ++x) {
+          if (row[x] >= invalid_below && lab[x] != id) values_[around++] = row[x];
+        }
+      }
+      double relief_px = 1e9;
+      if (around >= count / 4) {
+        const auto at = values_.begin() + static_cast<std::ptrdiff_t>(around / 2);
+        std::nth_element(values_.begin(), at,
+                         values_.begin() + static_cast<std::ptrdiff_t>(around));
+        relief_px = (d_region - *at) / 16.0 * sx;
+      }
+      if (relief_px < config_.min_relief_px) continue;
+      Candidate c;
+      // Low-resolution pixel x covers full-resolution [x sx, (x + 1) sx): its centre is
+      // (x + 0.5) sx - 0.5, and the image centre is (W - 1) / 2.
+      // The centre of the bounding box: block matching widens a region by about half a block on
+      // every side alike, which shifts the centroid of an uneven shape but not the box's centre.
+      // Where that centre is off the region (a ring, a bent branch) the region's pixel nearest
+      // to it is taken instead, so that a saccade there lands on the object.
+      double cx = 0.5 * (x_lo + x_hi), cy = 0.5 * (y_lo + y_hi);
+      const int ix = static_cast<int>(std::lround(cx)), iy = static_cast<int>(std::lround(cy));
+      if (label_[static_cast<std::size_t>(iy) * w + ix] != id) {
+        double nearest = 1e18;
+        int ix_on = ix, iy_on = iy;
+        for (std::size_t k = begin; k < tail; ++k) {
+          const int px = queue_[k] % w, py = queue_[k] / w;
+          const double e = (px - cx) * (px - cx) + (py - cy) * (py - cy);
+          if (e < nearest) {
+            nearest = e;
+            ix_on = px;
+            iy_on = py;
+          }
+        }
+        cx = ix_on;
+        cy = iy_on;
+      }
+      c.x_px = (cx + 0.5) * sx - 0.5 - (full_w_ - 1) / 2.0;
+      c.y_px = (cy + 0.5) * sy - 0.5 - (full_h_ - 1) / 2.0;
+      c.disparity_px = d_region / 16.0 * sx;
+      c.area_px = count * sx * sy;
+      c.width_px = (x_hi - x_lo + 1) * sx;
+      c.height_px = (y_hi - y_lo + 1) * sy;
+      c.confidence = static_cast<double>(count) / box;
+      // Insert in policy order into the fixed-capacity list; past capacity the worst is dropped.
+      auto& list = result.candidates;
+      std::size_t at = 0;
+      while (at < result.count && !ranks_before(c, list[at], config_.tie_disparity_px)) ++at;
+      if (at >= Result::kCapacity) continue;
+      const std::size_t last = std::min(result.count, Result::kCapacity - 1);
+      for (std::size_t k = last; k > at; --k) list[k] = list[k - 1];
+      list[at] = c;
+      result.count = std::min(result.count + 1, Result::kCapacity);
+    }
+  }
+}
+
+}  // namespace fovea::finder

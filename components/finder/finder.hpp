@@ -1,0 +1,105 @@
+#pragma once
+// Finds the target in a whole stereo pair (issue 10 §3, "Acquire"): a dense disparity map at low
+// resolution, regions of one surface (neighbours within a disparity tolerance), and the policy
+// "the nearest large textured object". No DDS. See README.md for the method and the policy.
+
+#include <array>
+#include <cstddef>
+#include <cstdint>
+#include <opencv2/core.hpp>
+#include <vector>
+
+namespace fovea::finder {
+
+/// Parameters; validate() throws std::invalid_argument naming the first bad one.
+struct Config {
+  int downscale = 4;            ///< full-resolution px per low-resolution px, [1, 8]
+  int min_disparity_px = -128;  ///< px at full resolution, [-512, 511]: farthest searched
+  int max_disparity_px = 128;   ///< px at full resolution, (min, 512]: nearest searched
+  int block_px = 7;             ///< block matching window side, low-resolution px, odd, [3, 31]
+  /// Mean |x-gradient| a block needs to be matched, clamped Sobel units (0..31) per px, [0, 31].
+  double min_texture = 3.0;
+  int uniqueness_percent = 25;  ///< best block cost must beat every other by this %, [0, 100]
+  /// A left pixel is kept when the right view's best match points back to within this, low-res px,
+  /// [0, 8].
+  int lr_tolerance_px = 1;
+  double min_area_px = 1500.0;  ///< smallest region kept, full-resolution px^2, [1, 1e7]
+  double disparity_tolerance_px =
+      4.0;  ///< neighbours within this belong to one region, full-res px, [0.25, 64]
+  double tie_disparity_px =
+      4.0;  ///< regions this close in disparity are ranked by area, full-res px, [0.25, 64]
+  /// A region whose bounding box covers at least this share of the image is background (the far
+  /// plane behind everything) and never a candidate, [0.01, 1].
+  double max_extent_fraction = 0.5;
+  /// How much nearer than the matched pixels around it a region must be (the median disparity
+  /// difference), full-resolution px, [0, 256]: pieces of the background are not objects.
+  double min_relief_px = 8.0;
+
+  void validate() const;
+};
+
+/// One region of one disparity, in full-resolution left-image coordinates.
+struct Candidate {
+  double x_px = 0.0;          ///< centre, px from the image centre ((W-1)/2), x right
+  double y_px = 0.0;          ///< centre, px from the image centre ((H-1)/2), y down
+  double disparity_px = 0.0;  ///< x_left - x_right of its content (positive: nearer than fixation)
+  double area_px = 0.0;       ///< matched pixels of the region, full-resolution px^2
+  double width_px = 0.0;      ///< bounding box, full-resolution px
+  double height_px = 0.0;     ///< bounding box, full-resolution px
+  double confidence = 0.0;    ///< share of the bounding box the region covers, [0, 1]
+};
+
+/// What find() saw. `candidates[0, count)` are sorted by the policy; best == candidates[0].
+struct Result {
+  static constexpr std::size_t kCapacity = 16;
+  bool found = false;
+  Candidate best;
+  std::array<Candidate, kCapacity> candidates{};
+  std::size_t count = 0;
+  std::size_t regions = 0;  ///< regions of any size in the map (before min_area_px)
+  bool accepted = false;    ///< false: the images were rejected (empty, type, size mismatch)
+};
+
+/// True when `a` ranks before `b` under the policy: the larger disparity (nearer) first, regions
+/// within `tie_disparity_px` of each other (on a grid of that step) by area.
+bool ranks_before(const Candidate& a, const Candidate& b, double tie_disparity_px) noexcept;
+
+class Finder {
+ public:
+  /// Throws std::invalid_argument for a bad config (the parameter is named).
+  explicit Finder(const Config& config);
+
+  /// Searches a pair of the same size and type, CV_8UC3 (BGR) or CV_8UC1. Allocation-free after the
+  /// first pair of a given size.
+  Result find(const cv::Mat& left, const cv::Mat& right) noexcept;
+
+  const Config& config() const noexcept { return config_; }
+  /// The last low-resolution disparity map (CV_16S, 1/16 px, kInvalid where none), for diagnostics.
+  const cv::Mat& disparity_map() const noexcept { return disparity_; }
+
+  static constexpr std::int16_t kInvalid = INT16_MIN;
+
+ private:
+  void prepare(const cv::Mat& image, cv::Mat& grey, cv::Mat& small,
+               std::vector<std::uint8_t>& gradient) noexcept;
+  void match() noexcept;
+  void segment(Result& result) noexcept;
+
+  Config config_;
+  int min_d_ = 0, num_d_ = 1;  // low-resolution disparity range [min_d_, min_d_ + num_d_)
+  int w_ = 0, h_ = 0;          // low-resolution size
+  cv::Mat grey_l_, grey_r_, small_l_, small_r_;
+  std::vector<std::uint8_t> grad_l_, grad_r_;  // clamped x-gradients, 0..62 (31 = flat)
+  std::vector<std::uint16_t> cost_;            // block SAD, [d][y][x]
+  std::vector<std::uint16_t> column_, texture_;
+  std::vector<std::uint8_t> diff_;  // one disparity's |gl - gr|, or the texture's |gl|
+  std::vector<std::uint16_t> best_cost_, second_cost_, right_best_cost_;
+  std::vector<std::int16_t> best_d_, right_best_d_;
+  cv::Mat disparity_;                 // CV_16S, w_ x h_
+  std::vector<std::int32_t> label_;   // region of each low-res pixel, -1 none
+  std::vector<std::int32_t> queue_;   // flood-fill order: one region's pixels are contiguous
+  std::vector<std::int16_t> values_;  // scratch for a region's median
+  int full_w_ = 0, full_h_ = 0;
+};
+
+}  // namespace fovea::finder

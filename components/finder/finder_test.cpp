@@ -1,0 +1,319 @@
+#include "finder/finder.hpp"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cstdio>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <optional>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "allocation_counter.hpp"
+#include "hal/sim/eye_renderer.hpp"
+#include "hal/sim/head_kinematics.hpp"
+
+namespace fovea::finder {
+namespace {
+
+const std::string kData = FOVEA_OPENCV_DATA;
+
+TEST(FinderConfig, RejectsBadParametersByName) {
+  const auto message = [](Config c) {
+    try {
+      Finder f(c);
+    } catch (const std::invalid_argument& e) {
+      return std::string(e.what());
+    }
+    return std::string("accepted");
+  };
+  EXPECT_EQ(message(Config{.downscale = 0}),
+            "finder: parameter 'downscale' = 0 is out of range [1, 8]");
+  EXPECT_EQ(
+      message(Config{.min_disparity_px = 10, .max_disparity_px = -10}),
+      "finder: parameter 'max_disparity_px' = -10 must be greater than min_disparity_px = 10");
+  EXPECT_EQ(message(Config{.block_px = 8}), "finder: parameter 'block_px' = 8 must be odd");
+  EXPECT_EQ(message(Config{.min_area_px = 0}),
+            "finder: parameter 'min_area_px' = 0 is out of range [1, 1e+07]");
+  EXPECT_EQ(message(Config{.max_extent_fraction = 1.5}),
+            "finder: parameter 'max_extent_fraction' = 1.5 is out of range [0.01, 1]");
+  EXPECT_EQ(message(Config{}), "accepted");
+}
+
+TEST(Finder, RejectsPairsOfOtherTypesOrSizes) {
+  Finder f(Config{});
+  const cv::Mat a(480, 640, CV_8UC3, cv::Scalar::all(0)), b(480, 320, CV_8UC3);
+  EXPECT_FALSE(f.find(a, b).accepted);
+  EXPECT_FALSE(f.find(cv::Mat(480, 640, CV_16UC1), cv::Mat(480, 640, CV_16UC1)).accepted);
+  EXPECT_FALSE(f.find(cv::Mat(), cv::Mat()).accepted);
+  EXPECT_TRUE(f.find(a, a).accepted);
+  EXPECT_FALSE(f.find(a, a).found);  // black: no texture anywhere
+}
+
+TEST(Finder, PolicyRanksNearerFirstAndAreaWithinATie) {
+  Candidate near{.disparity_px = 20, .area_px = 2000}, far{.disparity_px = -10, .area_px = 90000};
+  Candidate near_big{.disparity_px = 21, .area_px = 9000};
+  EXPECT_TRUE(ranks_before(near, far, 4));
+  EXPECT_FALSE(ranks_before(far, near, 4));
+  EXPECT_TRUE(ranks_before(near_big, near, 4));  // 20 and 21 share a step of 4 px
+  EXPECT_FALSE(ranks_before(near, near_big, 4));
+  EXPECT_TRUE(ranks_before(near_big, near, 0.5));  // not with a step of 0.5 px: nearer first
+}
+
+// ---- Rendered scenes: the simulator's head and renderer ---------------------------------------
+
+using hal::sim::TexturedPlane;
+using hal::sim::TexturePyramid;
+
+struct Object {
+  std::string texture;  // file in opencv-doc's data, or "" for a uniform grey plane
+  Eigen::Vector3d centre_m;
+  double width_m;
+};
+
+// What the eyes see of a scene, and where an object's centre falls in each eye.
+class Scene {
+ public:
+  explicit Scene(std::vector<Object> objects) : objects_(std::move(objects)) {
+    for (const Object& o : objects_) {
+      cv::Mat image = o.texture.empty() ? cv::Mat(240, 240, CV_8UC3, cv::Scalar(128, 128, 128))
+                                        : cv::imread(kData + "/" + o.texture, cv::IMREAD_COLOR);
+      EXPECT_FALSE(image.empty()) << o.texture;
+      textures_.push_back(TexturePyramid::build(image));
+    }
+    for (std::size_t k = 0; k < objects_.size(); ++k) {
+      const cv::Mat& image = textures_[k].levels.front();
+      TexturedPlane p;
+      p.texture = &textures_[k];
+      p.center_m = objects_[k].centre_m;
+      p.right_unit = Eigen::Vector3d::UnitX();
+      p.up_unit = Eigen::Vector3d::UnitY();  // base frame: y up
+      p.width_m = objects_[k].width_m;
+      p.height_m = objects_[k].width_m * image.rows / image.cols;
+      planes_.push_back(p);
+    }
+  }
+
+  // Renders with the eyes fixating `fixation_m`.
+  void render(const Eigen::Vector3d& fixation_m, cv::Mat& left, cv::Mat& right) {
+    const hal::sim::Fixation fix = kinematics_.fixation(fixation_m);
+    EXPECT_TRUE(fix.reachable);
+    joints_ = fix.joints_deg;
+    hal::sim::EyeRenderer eye(hal::CameraIntrinsics{}, {.noise_sigma = 1.0}, 7);
+    eye.render(planes_, kinematics_.camera_pose(joints_, true), left);
+    eye.render(planes_, kinematics_.camera_pose(joints_, false), right);
+  }
+
+  // Where a world point falls in one eye, px from the image centre (x right, y down).
+  cv::Point2d project(const Eigen::Vector3d& p_m, bool left_eye) const {
+    const Eigen::Vector3d c = kinematics_.camera_pose(joints_, left_eye).inverse() * p_m;
+    const hal::CameraIntrinsics k;
+    return {k.fx_px * c.x() / c.z(), k.fy_px * c.y() / c.z()};
+  }
+
+  const Object& object(std::size_t k) const { return objects_[k]; }
+
+ private:
+  std::vector<Object> objects_;
+  std::vector<TexturePyramid> textures_;  // the planes point into it: filled before them
+  std::vector<TexturedPlane> planes_;
+  hal::sim::HeadKinematics kinematics_{hal::sim::HeadGeometry{}};
+  hal::PerJoint<double> joints_{};
+};
+
+// The eyes sit 0.15 m above the base origin (tilt axis 0.10 m, eye plane 0.05 m above it).
+constexpr double kEyeY = 0.15;
+
+const Object kBackground{"building.jpg", {0, kEyeY, 5.0}, 12.0};
+
+struct Truth {
+  cv::Point2d left;
+  double disparity_px;
+};
+Truth truth(const Scene& scene, std::size_t k) {
+  const cv::Point2d l = scene.project(scene.object(k).centre_m, true);
+  const cv::Point2d r = scene.project(scene.object(k).centre_m, false);
+  return {l, l.x - r.x};
+}
+
+void print(const char* what, const Result& r, const Truth& t) {
+  std::printf("%s: %zu regions, %zu candidates; truth (%.1f, %.1f) d %.2f\n", what, r.regions,
+              r.count, t.left.x, t.left.y, t.disparity_px);
+  for (std::size_t k = 0; k < r.count; ++k) {
+    const Candidate& c = r.candidates[k];
+    std::printf("  (%.1f, %.1f) d %.2f area %.0f %.0fx%.0f conf %.2f\n", c.x_px, c.y_px,
+                c.disparity_px, c.area_px, c.width_px, c.height_px, c.confidence);
+  }
+}
+
+// The centre within 10 px (at most 8.1 px measured: the 28 px blocks widen a region by up to half
+// a block at its depth edges, not always alike on both sides), the disparity within 2 px (0.3 px
+// measured: refined at full resolution).
+void expect_found(const Result& r, const Truth& t) {
+  ASSERT_TRUE(r.found);
+  EXPECT_NEAR(r.best.x_px, t.left.x, 10.0);
+  EXPECT_NEAR(r.best.y_px, t.left.y, 10.0);
+  EXPECT_NEAR(r.best.disparity_px, t.disparity_px, 2.0);
+}
+
+TEST(FinderScene, FindsATargetNearerThanFixationOffCentre) {
+  // Target (baboon, 0.3 m) at 1 m, right and below; a distractor (fruits) at 2.5 m on the left;
+  // the eyes fixate the building at 3 m, above the target.
+  Scene scene({kBackground,
+               {"baboon.jpg", {0.12, kEyeY - 0.08, 1.0}, 0.3},
+               {"fruits.jpg", {-0.6, kEyeY + 0.1, 2.5}, 0.8}});
+  cv::Mat left, right;
+  scene.render({0.05, kEyeY + 0.2, 3.0}, left, right);
+  Finder f(Config{});
+  const Result r = f.find(left, right);
+  const Truth t = truth(scene, 1);
+  print("nearer", r, t);
+  EXPECT_GT(t.disparity_px, 40);
+  EXPECT_GT(t.left.x, 20);
+  expect_found(r, t);
+  // The distractor is found too, ranked after the target.
+  ASSERT_GE(r.count, 2u);
+  const Truth d = truth(scene, 2);
+  bool distractor = false;
+  for (std::size_t k = 1; k < r.count; ++k) {
+    distractor |= std::abs(r.candidates[k].disparity_px - d.disparity_px) < 2.0 &&
+                  std::abs(r.candidates[k].x_px - d.left.x) < 20.0;
+  }
+  EXPECT_TRUE(distractor);
+}
+
+TEST(FinderScene, FindsATargetFartherThanFixation) {
+  // Eyes verged at 1 m: the target at 1.8 m (left, above) has negative disparity, the
+  // distractor at 3 m and the background more negative still.
+  Scene scene({kBackground,
+               {"graf1.png", {-0.25, kEyeY + 0.1, 1.8}, 0.4},
+               {"fruits.jpg", {0.5, kEyeY - 0.2, 3.0}, 0.8}});
+  cv::Mat left, right;
+  scene.render({0.0, kEyeY, 1.0}, left, right);
+  Finder f(Config{});
+  const Result r = f.find(left, right);
+  const Truth t = truth(scene, 1);
+  print("farther", r, t);
+  EXPECT_LT(t.disparity_px, -30);
+  expect_found(r, t);
+}
+
+TEST(FinderScene, IgnoresASmallNearObjectAndAnUntexturedNearPlane) {
+  // A 4 cm patch of texture at 0.7 m (about 30 x 30 px, below min_area_px) and a uniform grey
+  // plane of 0.3 m at 0.8 m, both nearer than the target at 1.2 m.
+  Scene scene({kBackground,
+               {"baboon.jpg", {0.1, kEyeY, 1.2}, 0.3},
+               {"fruits.jpg", {-0.15, kEyeY + 0.1, 0.7}, 0.04},
+               {"", {-0.25, kEyeY - 0.15, 0.8}, 0.3}});
+  cv::Mat left, right;
+  scene.render({0.0, kEyeY, 2.0}, left, right);
+  Finder f(Config{});
+  const Result r = f.find(left, right);
+  const Truth t = truth(scene, 1);
+  print("small and untextured", r, t);
+  expect_found(r, t);
+  // Nothing of the small one or the grey plane's disparity is a candidate at all.
+  for (std::size_t k = 0; k < r.count; ++k) {
+    EXPECT_LT(r.candidates[k].disparity_px, truth(scene, 2).disparity_px - 10) << k;
+  }
+}
+
+TEST(FinderScene, BackgroundAloneIsNotACandidate) {
+  Scene scene({kBackground});
+  cv::Mat left, right;
+  scene.render({0.1, kEyeY, 1.5}, left, right);
+  Finder f(Config{});
+  const Result r = f.find(left, right);
+  print("background only", r, {{0, 0}, 0});
+  EXPECT_FALSE(r.found);
+  EXPECT_GT(r.regions, 0u);  // the background was matched, and left out as background
+}
+
+TEST(FinderScene, GreyInputGivesTheSameCandidate) {
+  Scene scene({kBackground, {"baboon.jpg", {0.0, kEyeY, 1.0}, 0.3}});
+  cv::Mat left, right, grey_l, grey_r;
+  scene.render({0.0, kEyeY, 2.0}, left, right);
+  cv::cvtColor(left, grey_l, cv::COLOR_BGR2GRAY);
+  cv::cvtColor(right, grey_r, cv::COLOR_BGR2GRAY);
+  Finder f(Config{});
+  const Result colour = f.find(left, right);
+  const Result grey = f.find(grey_l, grey_r);
+  ASSERT_TRUE(colour.found);
+  ASSERT_TRUE(grey.found);
+  EXPECT_EQ(colour.best.disparity_px, grey.best.disparity_px);
+  EXPECT_EQ(colour.best.x_px, grey.best.x_px);
+  expect_found(grey, truth(scene, 1));
+}
+
+TEST(Finder, FindDoesNotAllocateAfterTheFirstPair) {
+  Scene scene({kBackground, {"baboon.jpg", {0.0, kEyeY, 1.0}, 0.3}});
+  cv::Mat left, right;
+  scene.render({0.0, kEyeY, 2.0}, left, right);
+  Finder f(Config{});
+  ASSERT_TRUE(f.find(left, right).found);  // allocates its buffers once
+  const long before = fovea::test::allocation_count();
+  for (int k = 0; k < 3; ++k)
+    ASSERT_TRUE(f.find(k % 2 ? right : left, k % 2 ? left : right).accepted);
+  EXPECT_EQ(fovea::test::allocation_count() - before, 0);
+}
+
+// ---- Real stereo: Middlebury's Aloe ------------------------------------------------------------
+
+// The ground truth around a point, scaled: the median of the known values (0 is unknown, along
+// occlusions) within 7 px.
+struct LocalTruth {
+  double median_px = 0;
+  std::size_t known = 0;
+};
+LocalTruth local_truth(const cv::Mat& gt, double scale, const Candidate& c) {
+  const int x = static_cast<int>(std::lround(c.x_px + (gt.cols - 1) / 2.0));
+  const int y = static_cast<int>(std::lround(c.y_px + (gt.rows - 1) / 2.0));
+  std::vector<int> known;
+  for (int v = std::max(y - 7, 0); v <= std::min(y + 7, gt.rows - 1); ++v)
+    for (int u = std::max(x - 7, 0); u <= std::min(x + 7, gt.cols - 1); ++u)
+      if (const int g = gt.at<std::uint8_t>(v, u); g > 0) known.push_back(g);
+  LocalTruth t;
+  t.known = known.size();
+  if (known.empty()) return t;
+  std::sort(known.begin(), known.end());
+  t.median_px = known[known.size() / 2] * scale;
+  return t;
+}
+
+// Middlebury's Aloe at 640 px wide. The candidates are regions of one disparity on a plant whose
+// leaves cross at many depths: at least two thirds of them (and at least 4) have the ground
+// truth's disparity at their centre within 2 px. The others' centres lie where leaves cross (the
+// 31 px patch mixes two depths); the test prints them.
+TEST(FinderAloe, CandidatesHaveTheGroundTruthDisparityAtTheirCentre) {
+  cv::Mat left = cv::imread(kData + "/aloeL.jpg", cv::IMREAD_COLOR);
+  cv::Mat right = cv::imread(kData + "/aloeR.jpg", cv::IMREAD_COLOR);
+  cv::Mat gt = cv::imread(kData + "/aloeGT.png", cv::IMREAD_GRAYSCALE);
+  ASSERT_FALSE(left.empty() || right.empty() || gt.empty());
+  const double scale = 640.0 / left.cols;
+  const cv::Size size(640, static_cast<int>(std::lround(left.rows * scale)));
+  cv::resize(left, left, size, 0, 0, cv::INTER_AREA);
+  cv::resize(right, right, size, 0, 0, cv::INTER_AREA);
+  cv::resize(gt, gt, size, 0, 0, cv::INTER_NEAREST);
+  Finder f(Config{});
+  const Result r = f.find(left, right);
+  ASSERT_TRUE(r.found);
+  std::size_t agree = 0;
+  for (std::size_t k = 0; k < r.count; ++k) {
+    const Candidate& c = r.candidates[k];
+    const LocalTruth t = local_truth(gt, scale, c);
+    const bool ok = t.known >= 50 && std::abs(c.disparity_px - t.median_px) <= 2.0;
+    std::printf("candidate %zu (%.0f, %.0f) area %.0f: d %.2f, truth %.2f (%zu known)%s\n", k,
+                c.x_px, c.y_px, c.area_px, c.disparity_px, t.median_px, t.known,
+                ok ? "" : "  <- off");
+    agree += ok;
+  }
+  EXPECT_GE(agree, 4u);
+  EXPECT_GE(3 * agree, 2 * r.count);
+  RecordProperty("aloe_candidates", static_cast<int>(r.count));
+  RecordProperty("aloe_agree", static_cast<int>(agree));
+}
+
+}  // namespace
+}  // namespace fovea::finder
