@@ -17,3 +17,7 @@ if(FOVEA_BUILD_BENCH)
     SOURCES finder_bench.cpp
     LIBS fovea_finder_core)
 endif()
+
+# The cost volume's loops (absolute differences, running sums, minima over disparities) vectorise
+# at -O3 and not at the -O2 of RelWithDebInfo: 
+set_source_files_properties(finder.cpp PROPERTIES COMPILE_OPTIONS "-O3")

@@ -60,8 +60,10 @@ namespace {
 
 constexpr int kGradientCap = 31;  // StereoBM's x-Sobel prefilter cap: gradients clamp to ±31
 
-// Sum over the block x block window around each pixel of a w x h image (borders replicated),
-// by running sums: one column sum per x carried down the rows, then a running sum along the row.
+// Sum over the block x block window around each pixel of a w x h image (borders replicated):
+// one column sum per x carried down the rows, then each row's sums added across the window. The
+// additions across are independent per x (they vectorise, a running sum along the row would
+// not); `column` holds w + block - 1 sums, the edge ones replicated.
 template <class In>
 void box_sum(const In* image, int w, int h, int block, std::uint16_t* column,
              std::uint16_t* out) noexcept {
@@ -69,22 +71,26 @@ void box_sum(const In* image, int w, int h, int block, std::uint16_t* column,
   const auto row = [&](int y) {
     return image + static_cast<std::ptrdiff_t>(std::clamp(y, 0, h - 1)) * w;
   };
-  for (int x = 0; x < w; ++x) {
-    int s = 0;
-    for (int k = -r; k <= r; ++k) s += row(k)[x];
-    column[x] = static_cast<std::uint16_t>(s);
+  std::uint16_t* col = column + r;
+  for (int x = 0; x < w; ++x) col[x] = 0;
+  for (int k = -r; k <= r; ++k) {
+    const In* a = row(k);
+    for (int x = 0; x < w; ++x) col[x] = static_cast<std::uint16_t>(col[x] + a[x]);
   }
   for (int y = 0; y < h; ++y) {
+    for (int k = 1; k <= r; ++k) {
+      col[-k] = col[0];
+      col[w - 1 + k] = col[w - 1];
+    }
     std::uint16_t* o = out + static_cast<std::ptrdiff_t>(y) * w;
-    int s = 0;
-    for (int k = -r; k <= r; ++k) s += column[std::clamp(k, 0, w - 1)];
-    for (int x = 0; x < w; ++x) {
-      o[x] = static_cast<std::uint16_t>(s);
-      s += column[std::min(x + r + 1, w - 1)] - column[std::max(x - r, 0)];
+    for (int x = 0; x < w; ++x) o[x] = column[x];
+    for (int k = 1; k < block; ++k) {
+      const std::uint16_t* c = column + k;
+      for (int x = 0; x < w; ++x) o[x] = static_cast<std::uint16_t>(o[x] + c[x]);
     }
     const In* add = row(y + r + 1);
     const In* sub = row(y - r);
-    for (int x = 0; x < w; ++x) column[x] = static_cast<std::uint16_t>(column[x] + add[x] - sub[x]);
+    for (int x = 0; x < w; ++x) col[x] = static_cast<std::uint16_t>(col[x] + add[x] - sub[x]);
   }
 }
 
@@ -193,7 +199,7 @@ Result Finder::find(const cv::Mat& left, const cv::Mat& right) noexcept {
       grad_l_.resize(n);
       grad_r_.resize(n);
       cost_.resize(n * num_d_);
-      column_.resize(w_);
+      column_.resize(w_ + config_.block_px - 1);
       texture_.resize(n);
       best_cost_.resize(n);
       second_cost_.resize(n);
@@ -260,22 +266,26 @@ void Finder::match() noexcept {
   std::fill(best_cost_.begin(), best_cost_.end(), UINT16_MAX);
   std::fill(right_best_cost_.begin(), right_best_cost_.end(), UINT16_MAX);
   std::fill(second_cost_.begin(), second_cost_.end(), UINT16_MAX);
+  // The loops are branch-free (selects, not ifs) so that they vectorise.
   for (int di = 0; di < num_d_; ++di) {
     const int d = min_d_ + di;
     const int lo = std::clamp(d, 0, w), hi = std::clamp(w + d, 0, w);
+    const auto dv = static_cast<std::int16_t>(di);
     for (int y = 0; y < h; ++y) {
       const std::size_t row = static_cast<std::size_t>(y) * w;
       const std::uint16_t* c = cost_.data() + n * di + row;
+      std::uint16_t* b = best_cost_.data() + row;
+      std::int16_t* bd = best_d_.data() + row;
+      std::uint16_t* rb = right_best_cost_.data() + row - d;  // rb[x]: right pixel x - d
+      std::int16_t* rbd = right_best_d_.data() + row - d;
       for (int x = lo; x < hi; ++x) {
-        if (c[x] < best_cost_[row + x]) {
-          best_cost_[row + x] = c[x];
-          best_d_[row + x] = static_cast<std::int16_t>(di);
-        }
-        const std::size_t xr = row + x - d;
-        if (c[x] < right_best_cost_[xr]) {
-          right_best_cost_[xr] = c[x];
-          right_best_d_[xr] = static_cast<std::int16_t>(di);
-        }
+        const std::uint16_t v = c[x];
+        const bool left_better = v < b[x];
+        b[x] = left_better ? v : b[x];
+        bd[x] = left_better ? dv : bd[x];
+        const bool right_better = v < rb[x];
+        rb[x] = right_better ? v : rb[x];
+        rbd[x] = right_better ? dv : rbd[x];
       }
     }
   }
@@ -287,10 +297,13 @@ void Finder::match() noexcept {
     for (int y = 0; y < h; ++y) {
       const std::size_t row = static_cast<std::size_t>(y) * w;
       const std::uint16_t* c = cost_.data() + n * di + row;
+      const std::int16_t* __restrict bd = best_d_.data() + row;
+      std::uint16_t* __restrict second = second_cost_.data() + row;
+      const auto below = static_cast<std::int16_t>(di - 1), above = static_cast<std::int16_t>(di + 1);
       for (int x = lo; x < hi; ++x) {
-        if (std::abs(di - best_d_[row + x]) > 1) {
-          second_cost_[row + x] = std::min(second_cost_[row + x], c[x]);
-        }
+        const bool other = (bd[x] < below) | (bd[x] > above);
+        const std::uint16_t v = other ? c[x] : std::uint16_t{UINT16_MAX};
+        second[x] = v < second[x] ? v : second[x];
       }
     }
   }
