@@ -299,7 +299,8 @@ void Finder::match() noexcept {
       const std::uint16_t* c = cost_.data() + n * di + row;
       const std::int16_t* __restrict bd = best_d_.data() + row;
       std::uint16_t* __restrict second = second_cost_.data() + row;
-      const auto below = static_cast<std::int16_t>(di - 1), above = static_cast<std::int16_t>(di + 1);
+      const auto below = static_cast<std::int16_t>(di - 1),
+                 above = static_cast<std::int16_t>(di + 1);
       for (int x = lo; x < hi; ++x) {
         const bool other = (bd[x] < below) | (bd[x] > above);
         const std::uint16_t v = other ? c[x] : std::uint16_t{UINT16_MAX};
