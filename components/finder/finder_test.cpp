@@ -214,9 +214,13 @@ TEST(FinderScene, IgnoresASmallNearObjectAndAnUntexturedNearPlane) {
   const Truth t = truth(scene, 1);
   print("small and untextured", r, t);
   expect_found(r, t);
-  // Nothing of the small one or the grey plane's disparity is a candidate at all.
+  // Nothing at the small one's or the grey plane's disparity is a candidate at all.
+  const double small_px = truth(scene, 2).disparity_px, grey_px = truth(scene, 3).disparity_px;
+  EXPECT_GT(small_px, t.disparity_px + 20);
+  EXPECT_GT(grey_px, t.disparity_px + 20);
   for (std::size_t k = 0; k < r.count; ++k) {
-    EXPECT_LT(r.candidates[k].disparity_px, truth(scene, 2).disparity_px - 10) << k;
+    EXPECT_GT(std::abs(r.candidates[k].disparity_px - small_px), 10) << k;
+    EXPECT_GT(std::abs(r.candidates[k].disparity_px - grey_px), 10) << k;
   }
 }
 
