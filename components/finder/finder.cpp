@@ -35,6 +35,11 @@ void Config::validate() const {
     bad("'max_disparity_px' = " + std::to_string(max_disparity_px) +
         " must be greater than min_disparity_px = " + std::to_string(min_disparity_px));
   }
+  if (max_disparity_px - min_disparity_px > 256 * downscale) {
+    bad("'max_disparity_px' - 'min_disparity_px' = " +
+        std::to_string(max_disparity_px - min_disparity_px) + " is more than 256 x downscale = " +
+        std::to_string(256 * downscale) + " (the cost volume's disparities at map resolution)");
+  }
   check_range("block_px", block_px, 3, 31);
   if (block_px % 2 == 0) bad("'block_px' = " + std::to_string(block_px) + " must be odd");
   check_range("min_texture", min_texture, 0.0, 31.0);
@@ -195,7 +200,8 @@ Result Finder::find(const cv::Mat& left, const cv::Mat& right) noexcept {
     w_ = left.cols / config_.downscale;
     h_ = left.rows / config_.downscale;
     const std::size_t n = static_cast<std::size_t>(w_) * h_;
-    if (label_.size() != n) {  // the first pair of this size
+    if (column_.size() != static_cast<std::size_t>(w_ + config_.block_px - 1) ||
+        label_.size() != n) {  // the first pair of this size
       grad_l_.resize(n);
       grad_r_.resize(n);
       cost_.resize(n * num_d_);

@@ -34,6 +34,9 @@ TEST(FinderConfig, RejectsBadParametersByName) {
   EXPECT_EQ(
       message(Config{.min_disparity_px = 10, .max_disparity_px = -10}),
       "finder: parameter 'max_disparity_px' = -10 must be greater than min_disparity_px = 10");
+  EXPECT_EQ(message(Config{.downscale = 1, .max_disparity_px = 200}),
+            "finder: parameter 'max_disparity_px' - 'min_disparity_px' = 328 is more than 256 x "
+            "downscale = 256 (the cost volume's disparities at map resolution)");
   EXPECT_EQ(message(Config{.block_px = 8}), "finder: parameter 'block_px' = 8 must be odd");
   EXPECT_EQ(message(Config{.min_area_px = 0}),
             "finder: parameter 'min_area_px' = 0 is out of range [1, 1e+07]");
@@ -50,6 +53,9 @@ TEST(Finder, RejectsPairsOfOtherTypesOrSizes) {
   EXPECT_FALSE(f.find(cv::Mat(), cv::Mat()).accepted);
   EXPECT_TRUE(f.find(a, a).accepted);
   EXPECT_FALSE(f.find(a, a).found);  // black: no texture anywhere
+  // Another size of the same pixel count (portrait) gets buffers of its own shape.
+  const cv::Mat portrait(640, 480, CV_8UC1, cv::Scalar::all(0));
+  EXPECT_TRUE(f.find(portrait, portrait).accepted);
 }
 
 TEST(Finder, PolicyRanksNearerFirstAndAreaWithinATie) {
