@@ -97,6 +97,11 @@ class FinderComponent : public Component {
         .default_value(c.max_extent_fraction)
         .range(0.01, 1)
         .doc("a region whose bounding box covers this share of the image is background");
+    d.param<double>("min_relief_px")
+        .default_value(c.min_relief_px)
+        .unit("px")
+        .range(0, 256)
+        .doc("how much nearer than the matched pixels around it a candidate must be");
   }
 
   void configure(Context& ctx) override {
@@ -115,6 +120,7 @@ class FinderComponent : public Component {
     c.disparity_tolerance_px = ctx.param<double>("disparity_tolerance_px");
     c.tie_disparity_px = ctx.param<double>("tie_disparity_px");
     c.max_extent_fraction = ctx.param<double>("max_extent_fraction");
+    c.min_relief_px = ctx.param<double>("min_relief_px");
     finder_.emplace(c);  // throws naming a bad parameter (max <= min, an even block)
     always_ = ctx.param<std::string>("search") == "always";
     lost_frames_ = ctx.param<int>("lost_frames");

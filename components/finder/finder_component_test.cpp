@@ -115,5 +115,39 @@ TEST_F(FinderComponent, SearchLostStaysQuietWhileValidTargetsArrive) {
   EXPECT_LE(metric(a, "finder_searches"), pairs / 3 + 2) << a.dump(2);
 }
 
+TEST_F(FinderComponent, AConfigureErrorNamesTheParameterAndTheLine) {
+  const std::string file = dir_.write("bad.xml", R"xml(<graph name="bad">
+  <process name="p">
+    <component name="finder" plugin="finder">
+      <param name="min_disparity_px" value="10"/>
+      <param name="max_disparity_px" value="-10"/>
+      <input port="stereo" topic="fovea/test/stereo" external="true"/>
+      <input port="target" topic="fovea/test/target" external="true"/>
+    </component>
+  </process>
+</graph>
+)xml");
+  std::vector<Diagnostic> diagnostics;
+  GraphSpec graph = read_graph(file, {}, diagnostics);
+  auto rc = validate_graph(graph, registry_, {}, "", diagnostics);
+  for (const auto& d : diagnostics) ADD_FAILURE() << d.str();
+  RunOptions o;
+  o.domain = 184;
+  o.output_dir = dir_.path();
+  GraphRunner runner(graph, rc, "", o);
+  std::string all;
+  try {
+    runner.start();
+    ADD_FAILURE() << "start() should have thrown";
+  } catch (const StartError& e) {
+    for (const auto& d : e.diagnostics()) all += d.str() + "\n";
+  }
+  EXPECT_NE(all.find(file + ":3: component 'finder' (plug-in 'finder'): configure failed: finder: "
+                            "parameter 'max_disparity_px' = -10 must be greater than "
+                            "min_disparity_px = 10"),
+            std::string::npos)
+      << all;
+}
+
 }  // namespace
 }  // namespace fovea
