@@ -47,6 +47,14 @@ fovea_add_gtest(hal_conformance_test
   LIBS fovea_hal_sim_core fovea_hal_real_core
   LABELS hal TIMEOUT 120)
 
+# The randomised scenario suite (issue 10): its generator, and a test that the simulator loads
+# what it writes (which needs the scenario format of issue 10 section 1).
+fovea_add_core(hal_sim_suite SOURCES sim/scenario_suite.cpp LIBS fovea_hal_sim_core)
+fovea_add_gtest(scenario_suite_test SOURCES sim/scenario_suite_test.cpp
+  LIBS fovea_hal_sim_suite_core tinyxml2::tinyxml2 LABELS hal TIMEOUT 120)
+fovea_add_gtest(scenario_suite_load_test SOURCES sim/scenario_suite_load_test.cpp
+  LIBS fovea_hal_sim_suite_core LABELS hal TIMEOUT 120)
+
 if(FOVEA_BUILD_BENCH)
   fovea_add_bench(hal_render_bench
     SOURCES sim/eye_renderer_bench.cpp
