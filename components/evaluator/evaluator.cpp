@@ -1,5 +1,6 @@
 #include "evaluator/evaluator.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <stdexcept>
@@ -17,6 +18,10 @@ Evaluator::Evaluator(const Config& config, std::size_t expected_samples)
   }
   if (!(config.fovea_radius_deg > 0)) {
     throw std::invalid_argument("fovea_radius_deg = " + std::to_string(config.fovea_radius_deg) + " must be > 0");
+  }
+  for (const auto& [name, value] : {std::pair{"hold_s", config.hold_s}, {"transient_s", config.transient_s},
+                                     {"loss_s", config.loss_s}}) {
+    if (!(value >= 0)) throw std::invalid_argument(std::string(name) + " = " + std::to_string(value) + " must be >= 0");
   }
   records_.reserve(expected_samples);
   fixation_vergence_.reserve(expected_samples);
@@ -43,7 +48,8 @@ void Evaluator::add(const Sample& s) {
   records_.push_back({s.t_s, vergence, vergence - s.fixation_vergence_deg, 0.5 * (left + right),
                       std::max(left, right), s.target_azimuth_deg, s.target_elevation_deg, azimuth(s.joints_deg),
                       s.joints_deg[index(Joint::tilt)], azimuth(s.fixation_joints_deg),
-                      s.fixation_joints_deg[index(Joint::tilt)]});
+                      s.fixation_joints_deg[index(Joint::tilt)],
+                      std::max(left, right) < config_.fovea_radius_deg, s.target_jumps, s.target_occluded});
   fixation_vergence_.push_back(s.fixation_vergence_deg);
 }
 
@@ -58,7 +64,7 @@ Metrics Evaluator::metrics() const {
     sum_g += r.gaze_error_deg * r.gaze_error_deg;
     m.gaze_error_deg_max = std::max(m.gaze_error_deg_max, r.gaze_error_deg);
     // In the fovea: both eyes, not their mean, have the target within the radius.
-    if (r.worst_eye_error_deg < config_.fovea_radius_deg) ++in_fovea;
+    if (r.in_fovea) ++in_fovea;
   }
   const auto n = static_cast<double>(records_.size());
   m.vergence_error_deg_rms = std::sqrt(sum_v / n);
@@ -90,7 +96,115 @@ Metrics Evaluator::metrics() const {
     }
     m.vergence_overshoot_pct = 100.0 * worst / std::abs(size);
   }
+  fixation_metrics(m);
   return m;
+}
+
+namespace {
+
+double median_of(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  const std::size_t n = v.size();
+  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+}
+
+}  // namespace
+
+void Evaluator::fixation_metrics(Metrics& m) const {
+  const std::size_t n = records_.size();
+  // held_until[i]: the last time of the stretch of in-fovea samples that starts at i (or -inf), so
+  // "stays in the fovea for hold_s from sample i" is held_until[i] - t_i >= hold_s.
+  std::vector<double> held_until(n, -INFINITY);
+  for (std::size_t i = n; i-- > 0;) {
+    if (!records_[i].in_fovea) continue;
+    held_until[i] = i + 1 < n && records_[i + 1].in_fovea ? held_until[i + 1] : records_[i].t_s;
+  }
+  // A small tolerance: frame stamps in whole nanoseconds make 9 frames at 30 Hz 0.29999... s.
+  auto held = [&](std::size_t i) { return held_until[i] - records_[i].t_s >= config_.hold_s - 1e-6; };
+
+  std::size_t acquired = n;
+  for (std::size_t i = 0; i < n && acquired == n; ++i) {
+    if (held(i)) acquired = i;
+  }
+  if (acquired < n) m.acquire_s = records_[acquired].t_s - records_.front().t_s;
+
+  // Jumps: where the ground truth's count goes up. Each is re-fixated at the first sample after it,
+  // before the next jump, from which the target stays in the fovea for hold_s.
+  std::vector<std::size_t> jump_at;
+  for (std::size_t i = 1; i < n; ++i) {
+    if (records_[i].target_jumps > records_[i - 1].target_jumps) jump_at.push_back(i);
+  }
+  m.jumps = jump_at.size();
+  std::vector<double> refixated;
+  for (std::size_t k = 0; k < jump_at.size(); ++k) {
+    const std::size_t end = k + 1 < jump_at.size() ? jump_at[k + 1] : n;
+    double r = Metrics::kNever;
+    for (std::size_t i = jump_at[k]; i < end && r < 0; ++i) {
+      if (held(i)) r = records_[i].t_s - records_[jump_at[k]].t_s;
+    }
+    m.refixations_s.push_back(r);
+    if (r < 0) ++m.refixations_failed; else refixated.push_back(r);
+  }
+  if (!refixated.empty()) {
+    m.refixation_s_median = median_of(refixated);
+    m.refixation_s_max = *std::max_element(refixated.begin(), refixated.end());
+  }
+
+  // Transients: [t, t + transient_s) after each jump; for vergence also after each depth step.
+  auto within = [&](const std::vector<std::size_t>& starts, double t) {
+    for (std::size_t i : starts) {
+      const double t0 = records_[i].t_s;
+      if (t >= t0 && t < t0 + config_.transient_s) return true;
+    }
+    return false;
+  };
+  std::vector<std::size_t> depth_steps;
+  for (std::size_t i = 1; i < n; ++i) {
+    if (std::abs(fixation_vergence_[i] - fixation_vergence_[i - 1]) > config_.step_threshold_deg) {
+      depth_steps.push_back(i);
+    }
+  }
+  double sum_g = 0, max_g = 0, sum_v = 0;
+  std::size_t in_fovea = 0, vergence_samples = 0;
+  bool out = false;  // in a stretch of tracking samples out of the fovea
+  double out_since = 0, out_last = 0;
+  auto end_stretch = [&] {
+    if (out && out_last - out_since > config_.loss_s) ++m.losses;
+    out = false;
+  };
+  for (std::size_t i = 0; i < n; ++i) {
+    const Record& r = records_[i];
+    m.occluded_frames += r.target_occluded;
+    if (i < acquired || within(jump_at, r.t_s)) {
+      end_stretch();  // a jump's transient breaks a stretch: the jump is scored by re-fixation
+      continue;
+    }
+    ++m.tracking_samples;
+    sum_g += r.gaze_error_deg * r.gaze_error_deg;
+    max_g = std::max(max_g, r.gaze_error_deg);
+    if (r.in_fovea) {
+      ++in_fovea;
+      end_stretch();
+    } else {
+      if (!out) out_since = r.t_s;
+      out = true;
+      out_last = r.t_s;
+    }
+    if (!within(depth_steps, r.t_s)) {
+      sum_v += r.vergence_error_deg * r.vergence_error_deg;
+      ++vergence_samples;
+    }
+  }
+  end_stretch();
+  if (m.tracking_samples > 0) {
+    const auto t = static_cast<double>(m.tracking_samples);
+    m.gaze_error_deg_rms_tracking = std::sqrt(sum_g / t);
+    m.gaze_error_deg_max_tracking = max_g;
+    m.target_in_fovea_fraction_tracking = static_cast<double>(in_fovea) / t;
+  }
+  if (vergence_samples > 0) {
+    m.vergence_error_deg_rms_tracking = std::sqrt(sum_v / static_cast<double>(vergence_samples));
+  }
 }
 
 void Evaluator::write_outputs(const std::string& dir) const {
@@ -98,11 +212,13 @@ void Evaluator::write_outputs(const std::string& dir) const {
     const std::string path = dir + "/run.csv";
     std::ofstream csv(path);
     csv << "t_s,vergence_deg,vergence_error_deg,gaze_error_deg,target_azimuth_deg,target_elevation_deg,"
-           "gaze_azimuth_deg,gaze_elevation_deg,fixation_azimuth_deg,fixation_elevation_deg\n";
+           "gaze_azimuth_deg,gaze_elevation_deg,fixation_azimuth_deg,fixation_elevation_deg,target_jumps,"
+           "target_occluded,in_fovea\n";
     for (const Record& r : records_) {
       csv << r.t_s << ',' << r.vergence_deg << ',' << r.vergence_error_deg << ',' << r.gaze_error_deg << ','
           << r.target_azimuth_deg << ',' << r.target_elevation_deg << ',' << r.gaze_azimuth_deg << ','
-          << r.gaze_elevation_deg << ',' << r.fixation_azimuth_deg << ',' << r.fixation_elevation_deg << '\n';
+          << r.gaze_elevation_deg << ',' << r.fixation_azimuth_deg << ',' << r.fixation_elevation_deg << ','
+          << r.target_jumps << ',' << int(r.target_occluded) << ',' << int(r.in_fovea) << '\n';
     }
     if (!csv) throw std::runtime_error("cannot write '" + path + "'");
   }

@@ -20,6 +20,8 @@ struct Sample {
   double fixation_vergence_deg = 0;  ///< the vergence that fixates the target (left - right)
   hal::PerJoint<double> fixation_joints_deg{};  ///< the joint angles that fixate it
   hal::PerJoint<double> joints_deg{};
+  unsigned target_jumps = 0;     ///< scripted jumps of the target's direction up to t_s
+  bool target_occluded = false;  ///< another object hides the target's centre from an eye
 };
 
 struct Config {
@@ -27,6 +29,9 @@ struct Config {
   double settle_band_deg = 0.25;    ///< vergence settled: |error| stays below this
   double fovea_radius_deg = 2.0;    ///< target in the fovea: both optical axes within this of it
   double step_threshold_deg = 0.5;  ///< a jump of the fixation vergence between frames is a step
+  double hold_s = 0.3;              ///< fixated: the target stays in the fovea this long
+  double transient_s = 0.5;         ///< left out of tracking after each jump (and depth step)
+  double loss_s = 0.5;              ///< out of the fovea longer than this while tracking: a loss
 };
 
 struct Metrics {
@@ -39,6 +44,20 @@ struct Metrics {
   double gaze_error_deg_rms = 0;      ///< mean of the two eyes' angles between optical axis and target
   double gaze_error_deg_max = 0;
   double target_in_fovea_fraction = 0;
+
+  // Acquisition, re-fixation and tracking (README "Metrics"); kNever where there is nothing to
+  // measure (never acquired, no jump re-fixated, no tracking samples).
+  double acquire_s = kNever;  ///< first time from which the target stays in the fovea for hold_s
+  std::size_t jumps = 0;      ///< increments of the ground truth's jump count
+  double refixation_s_median = kNever, refixation_s_max = kNever;  ///< over re-fixated jumps
+  std::size_t refixations_failed = 0;  ///< jumps not re-fixated before the next one or the end
+  std::vector<double> refixations_s;   ///< per jump, kNever for a failure
+  std::size_t tracking_samples = 0;    ///< after acquisition, outside every jump's transient
+  double gaze_error_deg_rms_tracking = kNever, gaze_error_deg_max_tracking = kNever;
+  double target_in_fovea_fraction_tracking = kNever;
+  double vergence_error_deg_rms_tracking = kNever;  ///< also outside each depth step's transient
+  std::size_t losses = 0;  ///< stretches of tracking samples out of the fovea longer than loss_s
+  std::size_t occluded_frames = 0;
 };
 
 /// Per frame, what the metrics are made of (for plots and CSV).
@@ -52,11 +71,14 @@ struct Record {
   /// pan + version ((left + right) / 2), elevation as tilt; the target's from its fixation angles.
   double gaze_azimuth_deg, gaze_elevation_deg;
   double fixation_azimuth_deg, fixation_elevation_deg;
+  bool in_fovea;  ///< both eyes within fovea_radius_deg of the target
+  unsigned target_jumps;
+  bool target_occluded;
 };
 
 class Evaluator {
  public:
-  /// Throws std::invalid_argument for non-positive bands or radii.
+  /// Throws std::invalid_argument for non-positive bands or radii, or negative durations.
   explicit Evaluator(const Config& config, std::size_t expected_samples = 4096);
   void add(const Sample& sample);
   Metrics metrics() const;
@@ -69,6 +91,8 @@ class Evaluator {
   void write_outputs(const std::string& dir) const;
 
  private:
+  void fixation_metrics(Metrics& m) const;  // acquisition, jumps, tracking, losses
+
   Config config_;
   hal::sim::HeadKinematics kinematics_;
   std::vector<Record> records_;

@@ -45,7 +45,11 @@ class EvaluatorComponent : public Component {
     plots_ = ctx.param<bool>("plots");
     for (const char* name : {"vergence_error_deg_final", "vergence_error_deg_rms", "vergence_settle_s",
                              "vergence_overshoot_pct", "gaze_error_deg_rms", "gaze_error_deg_max",
-                             "target_in_fovea_fraction", "evaluated_frames"}) {
+                             "target_in_fovea_fraction", "evaluated_frames", "acquire_s", "jumps",
+                             "refixation_s_median", "refixation_s_max", "refixations_failed",
+                             "gaze_error_deg_rms_tracking", "gaze_error_deg_max_tracking",
+                             "target_in_fovea_fraction_tracking", "vergence_error_deg_rms_tracking",
+                             "tracking_frames", "losses", "occluded_frames"}) {
       metrics_.push_back(ctx.metric(name));
     }
   }
@@ -79,6 +83,8 @@ class EvaluatorComponent : public Component {
       s.fixation_joints_deg = {g.fixation_pan_deg(), g.fixation_tilt_deg(), g.fixation_left_vergence_deg(),
                                g.fixation_right_vergence_deg()};
       s.joints_deg = match->joints;
+      s.target_jumps = g.target_jumps();
+      s.target_occluded = g.target_occluded();
       evaluator_->add(s);
       pending_first_ = (pending_first_ + 1) % pending_.size();
       --pending_count_;
@@ -90,7 +96,20 @@ class EvaluatorComponent : public Component {
     const Metrics m = evaluator_->metrics();
     const double values[] = {m.vergence_error_deg_final, m.vergence_error_deg_rms, m.vergence_settle_s,
                              m.vergence_overshoot_pct,   m.gaze_error_deg_rms,     m.gaze_error_deg_max,
-                             m.target_in_fovea_fraction, static_cast<double>(m.samples)};
+                             m.target_in_fovea_fraction, static_cast<double>(m.samples),
+                             m.acquire_s,
+                             static_cast<double>(m.jumps),
+                             m.refixation_s_median,
+                             m.refixation_s_max,
+                             static_cast<double>(m.refixations_failed),
+                             m.gaze_error_deg_rms_tracking,
+                             m.gaze_error_deg_max_tracking,
+                             m.target_in_fovea_fraction_tracking,
+                             m.vergence_error_deg_rms_tracking,
+                             static_cast<double>(m.tracking_samples),
+                             static_cast<double>(m.losses),
+                             static_cast<double>(m.occluded_frames)};
+    static_assert(std::size(values) == 20, "one value per metric declared in configure");
     for (std::size_t i = 0; i < metrics_.size(); ++i) metrics_[i].set(values[i]);
     if (plots_ && m.samples > 0) evaluator_->write_outputs(ctx_->output_dir());
     if (!blends_.empty()) write_blend_sheet();

@@ -79,5 +79,110 @@ TEST(Evaluator, GazeErrorIsTheAngleBetweenOpticalAxisAndTarget) {
   EXPECT_THROW(Evaluator(Config{{}, 0.0, 2.0, 0.5}), std::invalid_argument);
 }
 
+// Fixation metrics (README "Metrics"), on synthetic runs at 30 Hz: `off` turns pan away from the
+// target by that many degrees (both eyes then miss it by about as much), `jumps` is the ground
+// truth's jump count.
+class FixationMetrics : public ::testing::Test {
+ protected:
+  void add(double t_s, double off_deg, unsigned jumps = 0, double vergence_offset_deg = 0,
+           double depth_m = 1.0, bool occluded = false) {
+    Sample s = fixated(t_s, depth_m, vergence_offset_deg, kinematics_);
+    s.joints_deg[index(Joint::pan)] += off_deg;
+    s.target_jumps = jumps;
+    s.target_occluded = occluded;
+    evaluator_.add(s);
+  }
+  // Frames i0 .. i1 - 1 at 30 Hz.
+  template <class F>
+  void frames(int i0, int i1, F&& f) {
+    for (int i = i0; i < i1; ++i) f(i / 30.0);
+  }
+  Config config_;
+  Evaluator evaluator_{config_};
+  hal::sim::HeadKinematics kinematics_{config_.geometry};
+};
+
+TEST_F(FixationMetrics, AcquiredWhenTheTargetStaysInTheFoveaForTheHoldTime) {
+  // Off by 5 deg, in the fovea for 0.2 s (shorter than hold_s: not acquired), off, then fixated
+  // from t = 1 s.
+  frames(0, 6, [&](double t) { add(t, 5); });
+  frames(6, 12, [&](double t) { add(t, 0); });
+  frames(12, 30, [&](double t) { add(t, 5); });
+  frames(30, 90, [&](double t) { add(t, 0); });
+  const Metrics m = evaluator_.metrics();
+  EXPECT_NEAR(m.acquire_s, 1.0, 1e-9);
+  EXPECT_EQ(m.jumps, 0u);
+  EXPECT_EQ(m.refixation_s_median, Metrics::kNever);
+  EXPECT_EQ(m.tracking_samples, 60u);  // only after acquisition
+  EXPECT_NEAR(m.gaze_error_deg_rms_tracking, 0, 1e-6);
+  EXPECT_DOUBLE_EQ(m.target_in_fovea_fraction_tracking, 1.0);
+  EXPECT_NEAR(m.target_in_fovea_fraction, 66.0 / 90, 1e-12);  // the whole run, as before
+  EXPECT_EQ(m.losses, 0u);
+}
+
+TEST_F(FixationMetrics, NeverAcquiredLeavesTheTrackingMetricsUnmeasured) {
+  frames(0, 90, [&](double t) { add(t, 5); });
+  // In the fovea for less than hold_s at the very end: not acquired either.
+  frames(90, 97, [&](double t) { add(t, 0); });
+  const Metrics m = evaluator_.metrics();
+  EXPECT_EQ(m.acquire_s, Metrics::kNever);
+  EXPECT_EQ(m.tracking_samples, 0u);
+  EXPECT_EQ(m.gaze_error_deg_rms_tracking, Metrics::kNever);
+  EXPECT_EQ(m.target_in_fovea_fraction_tracking, Metrics::kNever);
+  EXPECT_EQ(m.vergence_error_deg_rms_tracking, Metrics::kNever);
+}
+
+TEST_F(FixationMetrics, AJumpRefixatedAndOneNot) {
+  frames(0, 30, [&](double t) { add(t, 0); });
+  // Jump 1 at t = 1 s: off until 1.4 s, then fixated (re-fixation 0.4 s).
+  frames(30, 42, [&](double t) { add(t, 8, 1); });
+  frames(42, 60, [&](double t) { add(t, 0, 1); });
+  // Jump 2 at t = 2 s: never fixated again (a failure), and after its 0.5 s transient the
+  // tracking samples out of the fovea for 0.67 s are a loss.
+  frames(60, 96, [&](double t) { add(t, 8, 2); });
+  const Metrics m = evaluator_.metrics();
+  EXPECT_NEAR(m.acquire_s, 0, 1e-12);
+  EXPECT_EQ(m.jumps, 2u);
+  ASSERT_EQ(m.refixations_s.size(), 2u);
+  EXPECT_NEAR(m.refixations_s[0], 0.4, 1e-9);
+  EXPECT_EQ(m.refixations_s[1], Metrics::kNever);
+  EXPECT_NEAR(m.refixation_s_median, 0.4, 1e-9);
+  EXPECT_NEAR(m.refixation_s_max, 0.4, 1e-9);
+  EXPECT_EQ(m.refixations_failed, 1u);
+  // Tracking: 0-1 s, 1.5-2 s (fixated), 2.5-3.2 s (off): 30 + 15 + 21 samples.
+  EXPECT_EQ(m.tracking_samples, 66u);
+  EXPECT_NEAR(m.target_in_fovea_fraction_tracking, 45.0 / 66, 1e-12);
+  EXPECT_GT(m.gaze_error_deg_max_tracking, 7);
+  EXPECT_EQ(m.losses, 1u);
+}
+
+TEST_F(FixationMetrics, ALossIsAStretchOutOfTheFoveaLongerThanHalfASecond) {
+  frames(0, 30, [&](double t) { add(t, 0); });
+  frames(30, 42, [&](double t) { add(t, 4); });  // 0.37 s from first to last: not a loss
+  frames(42, 60, [&](double t) { add(t, 0); });
+  frames(60, 84, [&](double t) { add(t, 4); });  // 0.77 s: a loss
+  frames(84, 120, [&](double t) { add(t, 0); });
+  const Metrics m = evaluator_.metrics();
+  EXPECT_EQ(m.losses, 1u);
+  EXPECT_EQ(m.tracking_samples, 120u);
+  EXPECT_NEAR(m.target_in_fovea_fraction_tracking, 84.0 / 120, 1e-12);
+  EXPECT_NEAR(m.gaze_error_deg_rms_tracking, m.gaze_error_deg_rms, 1e-12);
+}
+
+TEST_F(FixationMetrics, VergenceTrackingLeavesOutDepthStepTransientsAndOcclusionsAreCounted) {
+  // A depth step from 1 m to 0.6 m at t = 1 s, the vergence 1.5 deg behind for 0.3 s (each eye
+  // 0.75 deg off: still in the fovea), occluded for 0.2 s at t = 2 s.
+  frames(0, 30, [&](double t) { add(t, 0); });
+  frames(30, 39, [&](double t) { add(t, 0, 0, -1.5, 0.6); });
+  frames(39, 60, [&](double t) { add(t, 0, 0, 0, 0.6); });
+  frames(60, 66, [&](double t) { add(t, 0, 0, 0, 0.6, true); });
+  frames(66, 90, [&](double t) { add(t, 0, 0, 0, 0.6); });
+  const Metrics m = evaluator_.metrics();
+  EXPECT_GT(m.vergence_error_deg_rms, 0.4);
+  EXPECT_NEAR(m.vergence_error_deg_rms_tracking, 0, 1e-9);
+  EXPECT_DOUBLE_EQ(m.target_in_fovea_fraction_tracking, 1.0);
+  EXPECT_EQ(m.occluded_frames, 6u);
+}
+
 }  // namespace
 }  // namespace fovea::evaluator
