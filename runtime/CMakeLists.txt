@@ -17,4 +17,5 @@ add_executable(fovea cli/main.cpp cli/commands.cpp cli/calibrate.cpp cli/status.
 target_compile_options(fovea PRIVATE ${FOVEA_WARNINGS})
 # The CLI is part of the runtime: its status command reads fovea/status through the runtime's DDS layer.
 target_include_directories(fovea PRIVATE ${CLI11_INCLUDE_DIR} ${CMAKE_CURRENT_SOURCE_DIR}/cli ${CMAKE_CURRENT_SOURCE_DIR}/src)
-target_link_libraries(fovea PRIVATE fovea_runtime fovea_hal_core fovea_disparity_core fastrtps fastcdr)
+target_link_libraries(fovea PRIVATE fovea_runtime fovea_hal_core fovea_disparity_core
+  fovea_hal_sim_suite_core fovea_evaluator_core fastrtps fastcdr)

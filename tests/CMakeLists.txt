@@ -57,3 +57,6 @@ add_dependencies(realtime_loop_test fovea)
 set_tests_properties(realtime_loop_test PROPERTIES RUN_SERIAL TRUE)
 fovea_add_gtest(control_test SOURCES control_test.cpp LIBS ${test_libs} fovea_hal_sim_core LABELS control TIMEOUT 120)
 add_dependencies(control_test fovea)
+# Issue 10's scenario suite through the CLI: generated scenarios, played in lockstep, scored.
+fovea_add_gtest(suite_run_test SOURCES suite_run_test.cpp LIBS ${test_libs} LABELS control TIMEOUT 900)
+add_dependencies(suite_run_test fovea)

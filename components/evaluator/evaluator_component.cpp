@@ -26,6 +26,15 @@ class EvaluatorComponent : public Component {
         .doc("vergence is settled when |error| stays below this");
     d.param<double>("fovea_radius_deg").default_value(2.0).unit("deg").range(0.01, 30)
         .doc("target in the fovea: both optical axes within this angle of it");
+    d.param<double>("hold_s").default_value(0.3).unit("s").range(0, 10).doc(
+        "fixated: the target stays in the fovea this long (acquisition, re-fixation)");
+    d.param<double>("transient_s")
+        .default_value(0.5)
+        .unit("s")
+        .range(0, 10)
+        .doc("left out of the tracking metrics after each jump and depth step");
+    d.param<double>("loss_s").default_value(0.5).unit("s").range(0, 10).doc(
+        "out of the fovea longer than this while tracking: a loss");
     d.param<double>("blend_every_s").default_value(0).unit("s").range(0, 60)
         .doc("write a blended left/right image this often (0: never)");
     d.param<bool>("plots").default_value(true).doc("write gaze.png, vergence_error.png and run.csv");
@@ -40,6 +49,9 @@ class EvaluatorComponent : public Component {
     c.geometry.baseline_m = ctx.param<double>("baseline_m");
     c.settle_band_deg = ctx.param<double>("settle_band_deg");
     c.fovea_radius_deg = ctx.param<double>("fovea_radius_deg");
+    c.hold_s = ctx.param<double>("hold_s");
+    c.transient_s = ctx.param<double>("transient_s");
+    c.loss_s = ctx.param<double>("loss_s");
     evaluator_ = std::make_unique<Evaluator>(c, 1 << 16);
     blend_every_ns_ = static_cast<std::int64_t>(ctx.param<double>("blend_every_s") * 1e9);
     plots_ = ctx.param<bool>("plots");

@@ -118,7 +118,7 @@ void draw_panel(cv::Mat& canvas, cv::Rect box, const std::string& title, const s
     }
   }
   plot::title(canvas, title, {box.x, box.y - 10});
-  if (!legend.empty()) plot::legend(canvas, {box.x + box.width - 190, box.y + 8}, legend, {2, 2});
+  if (!legend.empty()) plot::legend(canvas, {box.x + 12, box.y + 8}, legend, {2, 2});
 }
 
 }  // namespace
@@ -274,7 +274,9 @@ std::string format_summary(const SuiteSummary& s) {
     << (s.clock == SuiteClock::lockstep ? "lockstep" : "system clock") << "), " << s.with_jumps
     << " with jumps, " << s.losses << " losses\n";
   auto line = [&](const char* name, const Statistic& st, int decimals, const char* unit, bool pct) {
-    auto v = [&](double x) { return pct ? percent(x) : fixed(x, decimals) + unit; };
+    auto v = [&](double x) {
+      return pct ? percent(x) : std::isinf(x) ? std::string("none") : fixed(x, decimals) + unit;
+    };
     o << "  " << std::left << std::setw(36) << name << "median " << std::setw(10) << v(st.median)
       << " 95th " << std::setw(10) << v(st.p95) << " worst " << v(st.worst);
     if (st.worst_index >= 0) o << " (#" << st.worst_index << ")";
@@ -398,10 +400,12 @@ void write_scoreboard(const std::string& dir, const std::vector<ScenarioScore>& 
     const std::string clock = s.clock == SuiteClock::lockstep ? "lockstep" : "system clock";
     plot::title(canvas,
                 "Scenario suite, " + clock + ": " + std::to_string(s.ran) + " of " +
-                    std::to_string(s.scenarios) +
-                    " scenarios (red lines: issue 10's targets; "
-                    "red triangles: unmeasured or off the scale)",
-                {90, 32});
+                    std::to_string(s.scenarios) + " scenarios ran",
+                {90, 30});
+    cv::putText(canvas,
+                "red lines: issue 10's targets; red triangles: not measured (never acquired, jump "
+                "not re-fixated) or off the scale",
+                {90, 56}, cv::FONT_HERSHEY_SIMPLEX, 0.45, cv::Scalar(60, 60, 60), 1, cv::LINE_AA);
     auto box = [&](int k) {
       return cv::Rect(90, top + 30 + k * (panel_h + gap), w - 130, panel_h);
     };
@@ -420,7 +424,7 @@ void write_scoreboard(const std::string& dir, const std::vector<ScenarioScore>& 
         canvas, box(1),
         "Time to acquire from a non-fixated start (median " + fixed(s.acquire_s.median, 2) + " s)",
         "s",
-        {{column([](const ScenarioScore& r) { return r.acquire_s; }), plot::colour(1),
+        {{column([](const ScenarioScore& r) { return r.acquire_s; }), plot::colour(2),
           cv::MARKER_CROSS}},
         {{t.acquire_s, "target"}}, n, false, {});
     std::vector<std::pair<double, std::string>> refix_lines{
@@ -431,18 +435,16 @@ void write_scoreboard(const std::string& dir, const std::vector<ScenarioScore>& 
         canvas, box(2),
         "Re-fixation after each jump (scenarios with jumps: " + std::to_string(s.with_jumps) + ")",
         "s",
-        {{when_jumps([](const ScenarioScore& r) { return r.refixation_s_median; }), plot::colour(2),
+        {{when_jumps([](const ScenarioScore& r) { return r.refixation_s_median; }), plot::colour(0),
           cv::MARKER_CROSS},
          {when_jumps([](const ScenarioScore& r) {
             return r.refixations_failed > 0 ? -1 : r.refixation_s_max;
           }),
-          plot::colour(3), cv::MARKER_SQUARE}},
+          plot::colour(1), cv::MARKER_SQUARE}},
         refix_lines, n, false, {"per-scenario median", "slowest jump"});
     draw_panel(canvas, box(3), "Target in the fovea after acquisition, outside jump transients",
                "fraction",
-               {{column([](const ScenarioScore& r) {
-                   return std::max(0.0, r.target_in_fovea_fraction_tracking);
-                 }),
+               {{column([](const ScenarioScore& r) { return r.target_in_fovea_fraction_tracking; }),
                  plot::colour(4), cv::MARKER_CROSS}},
                {{t.fovea_fraction, "target"}}, n, true, {});
     draw_panel(canvas, box(4),

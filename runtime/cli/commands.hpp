@@ -45,7 +45,8 @@ bool parse_board(const std::string& text, int& cols, int& rows);
 /// fovea status: listens to fovea/status on `domain` for `for_s` seconds and prints the latest
 /// status of every component seen.
 int show_status(int domain, double for_s);
-/// Adds `experiment disparity-sweep | disparity-timing | disparity-at` to `app` (experiment.cpp).
+/// Adds `experiment disparity-sweep | disparity-timing | disparity-at | scenario-suite | suite-run`
+/// to `app` (experiment.cpp).
 /// They run from CLI11 callbacks during parsing and end it with their exit code: 0, 1 when the
 /// experiment itself fails, 2 for bad input (one line naming the option and value, no files left).
 void add_experiment_commands(CLI::App& app);

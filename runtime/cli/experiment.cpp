@@ -1,14 +1,26 @@
 // `fovea experiment ...`: the report's section 3.2 disparity experiments from the command line,
-// over the pure library functions of disparity/experiments.hpp. No DDS is involved.
+// over the pure library functions of disparity/experiments.hpp (no DDS is involved), and issue
+// 10's scenario suite: `scenario-suite` writes one (hal/sim/scenario_suite.hpp), `suite-run` plays
+// it through a graph, in this process with the real loader and DDS, and writes the scoreboard
+// (evaluator/suite.hpp).
 //
 // Every option is taken as text and parsed here, so that any bad input (a missing or unreadable
 // file, bad syntax, an empty range) gets one line naming the option and its value and exit code 2,
 // before any file is written. Results are computed before the output folder is touched, and files
 // already written are removed if a later one fails: no partial output is left.
+#include <signal.h>
+#include <sys/prctl.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
 #include <CLI/CLI.hpp>
 #include <charconv>
+#include <chrono>
 #include <cmath>
+#include <cstdio>
+#include <ctime>
 #include <filesystem>
+#include <fstream>
 #include <functional>
 #include <iomanip>
 #include <iostream>
@@ -16,6 +28,7 @@
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <optional>
+#include <set>
 #include <sstream>
 #include <stdexcept>
 #include <string>
@@ -23,6 +36,12 @@
 
 #include "commands.hpp"
 #include "disparity/experiments.hpp"
+#include "evaluator/suite.hpp"
+#include "fovea/graph.hpp"
+#include "fovea/loader.hpp"
+#include "fovea/runtime.hpp"
+#include "fovea/validate.hpp"
+#include "hal/sim/scenario_suite.hpp"
 
 namespace fovea::cli {
 namespace {
@@ -239,6 +258,264 @@ int at(const AtOptions& o) {
   return d.valid ? 0 : 1;  // 1: a well-formed question without an answer (textureless point)
 }
 
+struct ScenarioSuiteOptions {
+  std::string seed, count = "40", out;
+  bool plain = false;
+};
+
+int scenario_suite(const ScenarioSuiteOptions& o) {
+  require("--seed", o.seed);
+  require("--out", o.out);
+  const auto seed = parse_number<std::uint64_t>(o.seed);
+  if (!seed) throw BadInput(quoted("--seed", o.seed) + " is not a non-negative integer");
+  const int count = parse_int("--count", o.count, 1, 1000);
+  hal::sim::SuiteOptions options;
+  if (o.plain) {
+    // For simulators without issue 10's scene elements: the target and background only.
+    options.start_pose = false;
+    options.max_distractors = 0;
+    options.occluder_probability = 0;
+  }
+  try {
+    hal::sim::write_suite(o.out, *seed, count, options);
+  } catch (const std::exception& e) {
+    throw BadInput(quoted("--out", o.out) + ": " + e.what());
+  }
+  std::cout << "wrote " << count << " scenarios (seed " << *seed << ") and " << o.out
+            << "/suite.csv\n";
+  return 0;
+}
+
+struct SuiteRunOptions {
+  std::string suite, out, clock = "lockstep", graph = "config/sim_tracking.xml", only, domain = "0";
+  std::vector<std::string> args;
+  std::vector<std::string> suite_args{"start_fixated=false"};
+  bool busy_core = false;
+};
+
+// A child process that keeps one core busy until killed (the system-clock column of issue 10's
+// targets: "the second core busy"). It dies with its parent, should the parent be killed first.
+class BusyCore {
+ public:
+  BusyCore() {
+    pid_ = fork();
+    if (pid_ == 0) {
+      prctl(PR_SET_PDEATHSIG, SIGKILL);
+      volatile std::uint64_t spin = 0;
+      for (;;) spin = spin + 1;
+    }
+    if (pid_ < 0) throw std::runtime_error("--busy-core: fork failed");
+  }
+  ~BusyCore() {
+    kill(pid_, SIGKILL);
+    waitpid(pid_, nullptr, 0);
+  }
+  BusyCore(const BusyCore&) = delete;
+  BusyCore& operator=(const BusyCore&) = delete;
+
+ private:
+  pid_t pid_ = -1;
+};
+
+std::set<int> parse_only(const std::string& text,
+                         const std::vector<hal::sim::SuiteEntry>& entries) {
+  std::set<int> only;
+  std::stringstream list(text);
+  for (std::string item; std::getline(list, item, ',');) {
+    const auto v = parse_number<int>(item);
+    const bool listed = v && std::any_of(entries.begin(), entries.end(),
+                                         [&](const auto& e) { return e.index == *v; });
+    if (!listed) {
+      throw BadInput(quoted("--only", text) + ": '" + item +
+                     "' is not the index of a scenario in the suite (0 to " +
+                     std::to_string(entries.back().index) + ")");
+    }
+    only.insert(*v);
+  }
+  return only;
+}
+
+// One scenario through the graph, to the scenario's end; the report and plots go to `dir`.
+// Returns false (and says why in the score) when the graph did not start or did not end.
+evaluator::ScenarioScore run_scenario(const PluginRegistry& registry, const std::string& graph_file,
+                                      const std::map<std::string, std::string>& args, int domain,
+                                      const std::string& dir, const hal::sim::SuiteEntry& entry,
+                                      const sigset_t& signals, bool& interrupted) {
+  evaluator::ScenarioScore score;
+  score.index = entry.index;
+  score.file = entry.file;
+  score.description = entry.description;
+  std::vector<Diagnostic> diagnostics;
+  GraphSpec graph = read_graph(graph_file, args, diagnostics);
+  std::vector<ResolvedComponent> components;
+  if (diagnostics.empty()) {
+    const QosCatalog qos = read_qos_catalog(graph.dds.profiles_file, diagnostics);
+    components = validate_graph(graph, registry, qos, "", diagnostics);
+  }
+  if (!diagnostics.empty()) {
+    score.error = diagnostics.front().str();
+    return score;
+  }
+  RunOptions options;
+  options.domain = domain;
+  options.output_dir = dir;
+  GraphRunner runner(graph, std::move(components), "", options);
+  try {
+    runner.start();
+  } catch (const StartError& e) {
+    score.error =
+        e.diagnostics().empty() ? "the graph did not start" : e.diagnostics().front().str();
+    return score;
+  }
+  // Lockstep may run slower than real time on a loaded machine: a generous bound, then give up.
+  const double limit_s = std::max(120.0, 20 * entry.duration_s);
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(limit_s);
+  bool ended = false;
+  while (!(ended = !runner.shutdown_requested().empty()) &&
+         std::chrono::steady_clock::now() < deadline) {
+    const timespec wait{0, 50'000'000};
+    if (sigtimedwait(&signals, nullptr, &wait) > 0) {
+      interrupted = true;
+      break;
+    }
+  }
+  runner.stop();
+  const nlohmann::json report = runner.report();
+  std::ofstream(dir + "/report.json") << std::setw(2) << report << "\n";
+  if (!ended) {
+    score.error =
+        interrupted ? "interrupted" : "did not end within " + std::to_string(int(limit_s)) + " s";
+    return score;
+  }
+  std::map<std::string, double> metrics;
+  if (report.contains("metrics")) {
+    for (const auto& [name, value] : report["metrics"].items()) {
+      if (value.is_number()) metrics[name] = value.get<double>();
+    }
+  }
+  return evaluator::score_from_metrics(entry.index, entry.file, entry.description, metrics);
+}
+
+std::string score_line(const evaluator::ScenarioScore& s) {
+  std::ostringstream o;
+  o << std::fixed << std::setprecision(2);
+  char index[16];
+  std::snprintf(index, sizeof index, "%03d", s.index);
+  o << index << "  ";
+  if (!s.ran) {
+    o << "did not run: " << s.error;
+    return o.str();
+  }
+  auto v = [](double x, const char* unit) {
+    std::ostringstream t;
+    t << std::fixed << std::setprecision(2);
+    if (x < 0)
+      t << "none";
+    else
+      t << x << unit;
+    return t.str();
+  };
+  o << "acquire " << v(s.acquire_s, " s") << ", jumps " << int(s.jumps);
+  if (s.jumps > 0) {
+    o << " (re-fixation median " << v(s.refixation_s_median, " s") << ", max "
+      << v(s.refixation_s_max, " s") << ", failed " << int(s.refixations_failed) << ")";
+  }
+  o << ", gaze RMS " << v(s.gaze_error_deg_rms_tracking, " deg") << ", in fovea "
+    << (s.target_in_fovea_fraction_tracking < 0
+            ? std::string("none")
+            : v(100 * s.target_in_fovea_fraction_tracking, " %"))
+    << ", vergence RMS " << v(s.vergence_error_deg_rms_tracking, " deg") << ", losses "
+    << int(s.losses) << "  [" << s.description << "]";
+  return o.str();
+}
+
+int suite_run(const SuiteRunOptions& o) {
+  require("--suite", o.suite);
+  require("--out", o.out);
+  if (o.clock != "lockstep" && o.clock != "realtime") {
+    throw BadInput(quoted("--clock", o.clock) + " is not one of lockstep, realtime");
+  }
+  const int domain = parse_int("--domain", o.domain, 0, 232);
+  std::map<std::string, std::string> user_args, suite_args;
+  if (!parse_args(o.args, user_args)) throw BadInput("--arg: expected name=value");
+  if (!parse_args(o.suite_args, suite_args)) throw BadInput("--suite-arg: expected name=value");
+  std::vector<hal::sim::SuiteEntry> entries;
+  try {
+    entries = hal::sim::read_suite(o.suite);
+  } catch (const std::exception& e) {
+    throw BadInput(std::string("--suite: ") + e.what());
+  }
+  const std::set<int> only = o.only.empty() ? std::set<int>{} : parse_only(o.only, entries);
+  std::error_code ec;
+  if (!fs::is_regular_file(o.graph, ec))
+    throw BadInput(quoted("--graph", o.graph) + ": no such file");
+  // The args the graph declares: scenario and clock are needed, the suite's own (start_fixated)
+  // are passed where the graph has them.
+  std::set<std::string> declared;
+  {
+    std::vector<Diagnostic> diagnostics;
+    for (const ArgSpec& a : read_graph(o.graph, {}, diagnostics).args) declared.insert(a.name);
+  }
+  for (const char* needed : {"scenario", "clock"}) {
+    if (!declared.count(needed)) {
+      throw BadInput(quoted("--graph", o.graph) + " declares no arg '" + needed +
+                     "' (the runner sets scenario=FILE and clock=" + o.clock + ")");
+    }
+  }
+  std::map<std::string, std::string> fixed_args;
+  for (const auto& [name, value] : suite_args) {
+    if (declared.count(name)) {
+      fixed_args[name] = value;
+    } else {
+      std::cerr << "fovea experiment suite-run: note: " << o.graph << " declares no arg '" << name
+                << "'; not passed\n";
+    }
+  }
+  if (fs::exists(o.out, ec) && !fs::is_directory(o.out, ec))
+    throw BadInput(quoted("--out", o.out) + " is not a folder");
+  fs::create_directories(o.out, ec);
+  if (!fs::is_directory(o.out, ec))
+    throw BadInput(quoted("--out", o.out) + ": cannot create the folder");
+
+  // The busy child is forked before any DDS or component thread exists. SIGINT and SIGTERM are
+  // then taken by this thread only (as `fovea run` does), ending the current run in order.
+  std::optional<BusyCore> busy;
+  if (o.busy_core) busy.emplace();
+  sigset_t signals;
+  sigemptyset(&signals);
+  sigaddset(&signals, SIGINT);
+  sigaddset(&signals, SIGTERM);
+  pthread_sigmask(SIG_BLOCK, &signals, nullptr);
+
+  PluginRegistry registry;
+  registry.load_dir(PluginRegistry::default_dir());
+  std::vector<evaluator::ScenarioScore> scores;
+  bool interrupted = false;
+  for (const hal::sim::SuiteEntry& e : entries) {
+    if (!only.empty() && !only.count(e.index)) continue;
+    char name[16];
+    std::snprintf(name, sizeof name, "%03d", e.index);
+    const std::string dir = (fs::path(o.out) / name).string();
+    fs::create_directories(dir, ec);
+    std::map<std::string, std::string> args = user_args;
+    for (const auto& [k, v] : fixed_args) args.emplace(k, v);  // the user's --arg wins
+    args["scenario"] = fs::absolute(fs::path(o.suite) / e.file).string();
+    args["clock"] = o.clock;
+    scores.push_back(run_scenario(registry, o.graph, args, domain, dir, e, signals, interrupted));
+    std::cout << score_line(scores.back()) << std::endl;
+    if (interrupted) break;
+  }
+  busy.reset();
+  const evaluator::SuiteSummary summary =
+      evaluator::summarise(scores, o.clock == "lockstep" ? evaluator::SuiteClock::lockstep
+                                                         : evaluator::SuiteClock::realtime);
+  evaluator::write_scoreboard(o.out, scores, summary);
+  std::cout << evaluator::format_summary(summary) << "wrote " << o.out
+            << "/scoreboard.csv, .json and .png\n";
+  // Targets missed are results; a run that did not start or end is an error.
+  return summary.ran == scores.size() && !interrupted ? 0 : 1;
+}
+
 // Runs one experiment and ends the parse with its exit code (CLI11 prints nothing for a
 // RuntimeError), so main's dispatch needs no branch for these subcommands.
 void finish(const char* name, const std::function<int()>& body) {
@@ -258,7 +535,8 @@ void finish(const char* name, const std::function<int()>& body) {
 }  // namespace
 
 void add_experiment_commands(CLI::App& app) {
-  auto* exp = app.add_subcommand("experiment", "run the report's disparity experiments (no DDS)");
+  auto* exp = app.add_subcommand(
+      "experiment", "the report's disparity experiments (no DDS); issue 10's scenario suite");
   exp->require_subcommand(1);
 
   const auto sweep_options = std::make_shared<SweepOptions>();
@@ -291,6 +569,34 @@ void add_experiment_commands(CLI::App& app) {
   a->add_option("--at", at_options->at, "retina centre X,Y in left-image pixels, required");
   a->add_option("--method", at_options->method, "ncc, ssd1 or ssd3 (default ncc)");
   a->callback([at_options] { finish("disparity-at", [&] { return at(*at_options); }); });
+  const auto suite_options = std::make_shared<ScenarioSuiteOptions>();
+  auto* g = exp->add_subcommand(
+      "scenario-suite", "write a suite of randomised scenarios (issue 10): NNN.xml and suite.csv");
+  g->add_option("--seed", suite_options->seed, "the suite's seed, required");
+  g->add_option("--count", suite_options->count, "scenarios, 1 to 1000 (default 40)");
+  g->add_option("--out", suite_options->out, "folder for the scenarios and suite.csv, required");
+  g->add_flag("--plain", suite_options->plain,
+              "target and background only: no <head> start pose, distractors or occluder");
+  g->callback([suite_options] {
+    finish("scenario-suite", [&] { return scenario_suite(*suite_options); });
+  });
+
+  const auto run_options = std::make_shared<SuiteRunOptions>();
+  auto* r = exp->add_subcommand(
+      "suite-run", "play a scenario suite through a graph (real loader and DDS) and score it");
+  r->add_option("--suite", run_options->suite, "folder written by scenario-suite, required");
+  r->add_option("--out", run_options->out,
+                "folder for NNN/ (report, plots) and the scoreboard, required");
+  r->add_option("--clock", run_options->clock, "lockstep or realtime (default lockstep)");
+  r->add_option("--graph", run_options->graph, "graph file (default config/sim_tracking.xml)");
+  r->add_option("--arg", run_options->args, "name=value for the graph (repeatable)");
+  r->add_option(
+      "--suite-arg", run_options->suite_args,
+      "name=value the runner passes where the graph declares it (default start_fixated=false)");
+  r->add_option("--only", run_options->only, "comma-separated scenario indices");
+  r->add_flag("--busy-core", run_options->busy_core, "keep one core busy during the runs");
+  r->add_option("--domain", run_options->domain, "DDS domain (default 0)");
+  r->callback([run_options] { finish("suite-run", [&] { return suite_run(*run_options); }); });
 }
 
 }  // namespace fovea::cli
