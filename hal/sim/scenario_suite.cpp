@@ -381,7 +381,7 @@ void describe(const SuiteOptions& o, SuiteScenario& s) {
     d << ", occluder " << occlusion_s(s, s.objects.back(), o.geometry) << " s";
   }
   d.precision(1);
-  d << ", start " << angle_between_deg(s.gaze_point, s.target.start) << " deg off";
+  if (s.has_head) d << ", start " << angle_between_deg(s.gaze_point, s.target.start) << " deg off";
   s.description = d.str();
 }
 
