@@ -112,6 +112,13 @@ void draw_panel(cv::Mat& canvas, cv::Rect box, const std::string& title, const s
         cv::drawMarker(canvas, p.at(x, fraction ? y0 : y1), cv::Scalar(0, 0, 230),
                        fraction ? cv::MARKER_TRIANGLE_DOWN : cv::MARKER_TRIANGLE_UP, 10, 2,
                        cv::LINE_AA);
+        // Off the scale but measured: its value beside the mark.
+        if (v >= 0 && std::isfinite(v)) {
+          const cv::Point at = p.at(x, fraction ? y0 : y1);
+          cv::putText(canvas, plot::number(v, fraction ? 2 : 1),
+                      {at.x + 7, at.y + (fraction ? -6 : 14)}, cv::FONT_HERSHEY_SIMPLEX, 0.35,
+                      cv::Scalar(0, 0, 200), 1, cv::LINE_AA);
+        }
         continue;
       }
       cv::drawMarker(canvas, p.at(x, v), s.colour, s.marker, 9, 2, cv::LINE_AA);
