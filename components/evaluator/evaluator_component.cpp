@@ -26,6 +26,15 @@ class EvaluatorComponent : public Component {
         .doc("vergence is settled when |error| stays below this");
     d.param<double>("fovea_radius_deg").default_value(2.0).unit("deg").range(0.01, 30)
         .doc("target in the fovea: both optical axes within this angle of it");
+    d.param<double>("hold_s").default_value(0.3).unit("s").range(0, 10).doc(
+        "fixated: the target stays in the fovea this long (acquisition, re-fixation)");
+    d.param<double>("transient_s")
+        .default_value(0.5)
+        .unit("s")
+        .range(0, 10)
+        .doc("left out of the tracking metrics after each jump and depth step");
+    d.param<double>("loss_s").default_value(0.5).unit("s").range(0, 10).doc(
+        "out of the fovea longer than this while tracking: a loss");
     d.param<double>("blend_every_s").default_value(0).unit("s").range(0, 60)
         .doc("write a blended left/right image this often (0: never)");
     d.param<bool>("plots").default_value(true).doc("write gaze.png, vergence_error.png and run.csv");
@@ -40,12 +49,19 @@ class EvaluatorComponent : public Component {
     c.geometry.baseline_m = ctx.param<double>("baseline_m");
     c.settle_band_deg = ctx.param<double>("settle_band_deg");
     c.fovea_radius_deg = ctx.param<double>("fovea_radius_deg");
+    c.hold_s = ctx.param<double>("hold_s");
+    c.transient_s = ctx.param<double>("transient_s");
+    c.loss_s = ctx.param<double>("loss_s");
     evaluator_ = std::make_unique<Evaluator>(c, 1 << 16);
     blend_every_ns_ = static_cast<std::int64_t>(ctx.param<double>("blend_every_s") * 1e9);
     plots_ = ctx.param<bool>("plots");
     for (const char* name : {"vergence_error_deg_final", "vergence_error_deg_rms", "vergence_settle_s",
                              "vergence_overshoot_pct", "gaze_error_deg_rms", "gaze_error_deg_max",
-                             "target_in_fovea_fraction", "evaluated_frames"}) {
+                             "target_in_fovea_fraction", "evaluated_frames", "acquire_s", "jumps",
+                             "refixation_s_median", "refixation_s_max", "refixations_failed",
+                             "gaze_error_deg_rms_tracking", "gaze_error_deg_max_tracking",
+                             "target_in_fovea_fraction_tracking", "vergence_error_deg_rms_tracking",
+                             "tracking_frames", "losses", "occluded_frames"}) {
       metrics_.push_back(ctx.metric(name));
     }
   }
@@ -79,6 +95,8 @@ class EvaluatorComponent : public Component {
       s.fixation_joints_deg = {g.fixation_pan_deg(), g.fixation_tilt_deg(), g.fixation_left_vergence_deg(),
                                g.fixation_right_vergence_deg()};
       s.joints_deg = match->joints;
+      s.target_jumps = g.target_jumps();
+      s.target_occluded = g.target_occluded();
       evaluator_->add(s);
       pending_first_ = (pending_first_ + 1) % pending_.size();
       --pending_count_;
@@ -90,7 +108,20 @@ class EvaluatorComponent : public Component {
     const Metrics m = evaluator_->metrics();
     const double values[] = {m.vergence_error_deg_final, m.vergence_error_deg_rms, m.vergence_settle_s,
                              m.vergence_overshoot_pct,   m.gaze_error_deg_rms,     m.gaze_error_deg_max,
-                             m.target_in_fovea_fraction, static_cast<double>(m.samples)};
+                             m.target_in_fovea_fraction, static_cast<double>(m.samples),
+                             m.acquire_s,
+                             static_cast<double>(m.jumps),
+                             m.refixation_s_median,
+                             m.refixation_s_max,
+                             static_cast<double>(m.refixations_failed),
+                             m.gaze_error_deg_rms_tracking,
+                             m.gaze_error_deg_max_tracking,
+                             m.target_in_fovea_fraction_tracking,
+                             m.vergence_error_deg_rms_tracking,
+                             static_cast<double>(m.tracking_samples),
+                             static_cast<double>(m.losses),
+                             static_cast<double>(m.occluded_frames)};
+    static_assert(std::size(values) == 20, "one value per metric declared in configure");
     for (std::size_t i = 0; i < metrics_.size(); ++i) metrics_[i].set(values[i]);
     if (plots_ && m.samples > 0) evaluator_->write_outputs(ctx_->output_dir());
     if (!blends_.empty()) write_blend_sheet();
