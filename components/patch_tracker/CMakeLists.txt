@@ -10,7 +10,8 @@ fovea_add_gtest(patch_tracker_test
 
 fovea_add_plugin(patch_tracker
   SOURCES patch_tracker_component.cpp
-  LIBS fovea_patch_tracker_core)
+  LIBS fovea_patch_tracker_core fovea_finder_core)
+
 
 if(FOVEA_BUILD_BENCH)
   fovea_add_bench(patch_tracker_bench

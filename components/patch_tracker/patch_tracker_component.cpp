@@ -8,12 +8,19 @@
 // real heads publish them at the exposure): the search starts where the head's own motion since the
 // last match has moved the patch, so a saccade does not lose it. A pair waits for its joint state
 // (it is held, newest only) until that arrives or a newer one shows it will not.
+//
+// acquire = finder: without a template (at the start, and after reacquire_frames pairs without a
+// match) each pair is searched whole for the nearest large textured object (components/finder,
+// the acquisition policy), and the templates are taken where it is in each eye, at its size; each
+// search is also published on `candidate`. The head need not start fixated, and a lost target is
+// looked for again instead of replaced by whatever the eyes happen to look at.
 #include <algorithm>
 #include <optional>
 #include <string>
 
 #include "common/joint_history.hpp"
 #include "common/target_io.hpp"
+#include "finder/finder.hpp"
 #include "fovea/component.hpp"
 #include "patch_tracker/patch_tracker.hpp"
 
@@ -34,6 +41,23 @@ class PatchTrackerComponent : public Component {
         "the patch's reference point (px from the image centre, x right, y down, mean of both "
         "eyes), azimuth and elevation (deg), area = the template's (0 when not found), "
         "confidence = match score; velocity fields 0");
+    d.output<msg::TargetCandidate>(
+        "candidate", "acquire = finder: each search of a pair, stamped like it (valid = found)");
+    d.param<std::string>("acquire")
+        .default_value("centre")
+        .choices({"centre", "finder"})
+        .doc(
+            "where a new template comes from: the image centre (the head fixates what it is to "
+            "track), or the nearest large textured object a search of the pair finds");
+    d.param<double>("template_fraction")
+        .default_value(0.6)
+        .range(0.1, 1)
+        .doc("acquire = finder: template side as a fraction of the object's smaller extent");
+    d.param<double>("finder_min_area_px")
+        .default_value(finder::Config{}.min_area_px)
+        .unit("px^2")
+        .range(1, 1e7)
+        .doc("acquire = finder: smallest object taken, full-resolution px^2");
     d.param<int>("patch_px")
         .default_value(c.patch_px)
         .unit("px")
@@ -86,8 +110,17 @@ class PatchTrackerComponent : public Component {
     c.redetect = ctx.param<bool>("redetect");
     c.max_row_disagreement_px = ctx.param<double>("max_row_disagreement_px");
     c.focal_length_px = ctx.param<double>("focal_length_px");
+    const bool use_finder = ctx.param<std::string>("acquire") == "finder";
+    c.acquire_at_centre = !use_finder;
     tracker_.emplace(c);  // throws naming a bad parameter (an odd patch_px)
+    if (use_finder) {
+      finder::Config fc;
+      fc.min_area_px = ctx.param<double>("finder_min_area_px");
+      finder_.emplace(fc);  // throws naming a bad parameter
+    }
     joints_in_ = ctx.input<msg::JointState>("joint_state");
+    candidate_out_ = ctx.output<msg::TargetCandidate>("candidate");
+    template_fraction_ = ctx.param<double>("template_fraction");
     focal_length_px_ = c.focal_length_px;
     patch_area_px_ = static_cast<double>(c.patch_px) * c.patch_px;
     const std::string prefix(ctx.name());
@@ -98,6 +131,7 @@ class PatchTrackerComponent : public Component {
     rejected_metric_ = ctx.metric(prefix + "_rejected_frames");
     redetected_metric_ = ctx.metric(prefix + "_redetections");
     unpaired_metric_ = ctx.metric(prefix + "_unpaired_frames");
+    searches_metric_ = ctx.metric(prefix + "_searches");
   }
 
   void step(const Trigger&) override {
@@ -135,7 +169,9 @@ class PatchTrackerComponent : public Component {
                        const_cast<std::uint8_t*>(image->left().data()));
     const cv::Mat right(static_cast<int>(h), static_cast<int>(w), type,
                         const_cast<std::uint8_t*>(image->right().data()));
-    const Result r = tracker_->track(left, right, gaze_ptr);
+    Result r = tracker_->track(left, right, gaze_ptr);
+    if (!r.valid && finder_ && !tracker_->acquired())
+      r = search(left, right, image->hdr(), gaze_ptr);
     if (!image.still_valid()) {
       tracker_->reset();  // the pair was overwritten while read: the template may be torn
       return;
@@ -154,11 +190,45 @@ class PatchTrackerComponent : public Component {
 
   void deactivate() override { held_.release(); }  // the loan goes back before the ports do
 
+  // acquire = finder: the whole pair searched for the nearest large textured object; templates
+  // taken where it is in each eye (the right eye's centre is the left's moved by its disparity).
+  Result search(const cv::Mat& left, const cv::Mat& right, const msg::Header& hdr,
+                const Gaze* gaze) noexcept {
+    const finder::Result f = finder_->find(left, right);
+    searches_metric_.set(static_cast<double>(++searches_));
+    msg::TargetCandidate c;
+    c.hdr().stamp_ns(hdr.stamp_ns());
+    c.hdr().frame_id(hdr.frame_id());
+    c.valid(f.found);
+    c.x_px(static_cast<float>(f.best.x_px));
+    c.y_px(static_cast<float>(f.best.y_px));
+    c.disparity_px(static_cast<float>(f.best.disparity_px));
+    c.area_px(static_cast<float>(f.best.area_px));
+    c.width_px(static_cast<float>(f.best.width_px));
+    c.height_px(static_cast<float>(f.best.height_px));
+    c.confidence(static_cast<float>(f.best.confidence));
+    candidate_out_.publish(c);
+    if (!f.found) return {};
+    Seed seed;
+    seed.left_x_px = f.best.x_px;
+    seed.left_y_px = f.best.y_px;
+    seed.right_x_px = f.best.x_px - f.best.disparity_px;
+    seed.right_y_px = f.best.y_px;
+    const double side = template_fraction_ * std::min(f.best.width_px, f.best.height_px);
+    seed.size_px = static_cast<int>(std::clamp(side, 16.0, 128.0));  // Seed's valid sides
+    return tracker_->acquire(left, right, seed, gaze);
+  }
+
  private:
   Input<msg::StereoImage> in_;
   Input<msg::JointState> joints_in_;
   components::JointHistory joints_;
   Sample<msg::StereoImage> held_;  // the newest pair, until its joint state is in
+  Output<msg::TargetCandidate> candidate_out_;
+  std::optional<finder::Finder> finder_;
+  double template_fraction_ = 0.6;
+  std::uint64_t searches_ = 0;
+  Metric searches_metric_;
   Output<msg::TargetEstimate> out_;
   std::optional<PatchTracker> tracker_;
   double focal_length_px_ = 534.0;
