@@ -18,11 +18,12 @@ fovea_add_gtest(hal_core_test
 fovea_add_core(hal_sim
   SOURCES sim/head_kinematics.cpp sim/eye_renderer.cpp sim/scenario.cpp
           sim/sim_head_motors.cpp sim/sim_stereo_camera.cpp sim/sim_head.cpp
+          sim/camera_timing.cpp
   LIBS fovea_hal_core Eigen3::Eigen tinyxml2::tinyxml2 ${OpenCV_LIBS})
 
 fovea_add_gtest(hal_sim_test
   SOURCES sim/head_kinematics_test.cpp sim/eye_renderer_test.cpp sim/scenario_test.cpp
-          sim/sim_head_motors_test.cpp sim/sim_head_test.cpp
+          sim/sim_head_motors_test.cpp sim/sim_head_test.cpp sim/camera_timing_test.cpp
   LIBS fovea_hal_sim_core
   LABELS hal TIMEOUT 120)
 
