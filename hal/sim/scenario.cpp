@@ -12,6 +12,8 @@
 #include <random>
 #include <sstream>
 
+#include "hal/sim/sim_head_motors.hpp"
+
 namespace fovea::hal::sim {
 namespace {
 
@@ -162,6 +164,7 @@ class Reader {
 
 void parse_motion(const Reader& r, const tinyxml2::XMLElement* e, std::mt19937_64& rng,
                   std::vector<Motion>& out) {
+  const std::string parent = e->Parent()->ToElement()->Name();
   const std::string_view kind = e->Name();
   Motion m;
   m.line = e->GetLineNum();
@@ -225,8 +228,79 @@ void parse_motion(const Reader& r, const tinyxml2::XMLElement* e, std::mt19937_6
     out.push_back(m);
     return;
   }
-  r.fail(e->GetLineNum(), "unknown element <" + std::string(kind) +
-                              "> in <target>; valid elements: " + std::string(kMotionElements));
+  r.fail(e->GetLineNum(), "unknown element <" + std::string(kind) + "> in <" + parent +
+                              ">; valid elements: " + std::string(kMotionElements));
+}
+
+// The target and every <object> share attributes, motions and checks.
+SceneObject parse_object(const Reader& r, const tinyxml2::XMLElement* e, std::mt19937_64 rng) {
+  SceneObject o;
+  o.line = e->GetLineNum();
+  o.plane = r.plane(e);
+  o.start.azimuth_deg = r.field_value(e, TargetField::azimuth_deg, r.number(e, "azimuth_deg", 0.0));
+  o.start.elevation_deg =
+      r.field_value(e, TargetField::elevation_deg, r.number(e, "elevation_deg", 0.0));
+  o.start.range_m = r.field_value(e, TargetField::depth_m, r.number(e, "depth_m"));
+  for (const tinyxml2::XMLElement* m = e->FirstChildElement(); m; m = m->NextSiblingElement())
+    parse_motion(r, m, rng, o.motions);
+  std::stable_sort(o.motions.begin(), o.motions.end(),
+                   [](const Motion& a, const Motion& b) { return a.start_s < b.start_s; });
+
+  // Steps and ramps set a field's base value; two of them overlapping on one field would
+  // make the result depend on evaluation order, so they are refused.
+  std::array<const Motion*, 3> last{};
+  for (const Motion& m : o.motions) {
+    if (m.kind != Motion::Kind::step && m.kind != Motion::Kind::ramp) continue;
+    const Motion*& previous = last[static_cast<std::size_t>(m.field)];
+    if (previous != nullptr && m.start_s < previous->end_s)
+      r.fail(m.line, "<" + std::string(m.kind == Motion::Kind::step ? "step" : "ramp") + "> on " +
+                         std::string(kFieldNames[static_cast<std::size_t>(m.field)]) +
+                         " starts before the ramp of line " + std::to_string(previous->line) +
+                         " ends");
+    previous = &m;
+  }
+  return o;
+}
+
+// An independent random stream per object, all from the scenario's seed: adding an object
+// leaves the target's walk (stream 0, the one scenarios had before objects) unchanged.
+std::mt19937_64 object_stream(std::uint64_t seed, std::size_t object) {
+  if (object == 0) return std::mt19937_64(seed);
+  std::seed_seq seq{static_cast<std::uint32_t>(seed), static_cast<std::uint32_t>(seed >> 32),
+                    static_cast<std::uint32_t>(object)};
+  return std::mt19937_64(seq);
+}
+
+double angle_between_deg(const Direction& a, const Direction& b) {
+  const Direction ua{a.azimuth_deg, a.elevation_deg, 1.0};
+  const Direction ub{b.azimuth_deg, b.elevation_deg, 1.0};
+  const double c = std::clamp(point_from_direction(ua).dot(point_from_direction(ub)), -1.0, 1.0);
+  return std::acos(c) * 180.0 / std::numbers::pi;
+}
+
+void parse_head(const Reader& r, const tinyxml2::XMLElement* e, Scenario& s) {
+  r.only(e, {"pan_deg", "tilt_deg", "version_deg", "vergence_deg"});
+  const double version = r.number(e, "version_deg", 0.0);
+  const double vergence = r.number(e, "vergence_deg", 0.0);
+  PerJoint<double>& q = s.start_joints_deg;
+  q[index(Joint::pan)] = r.number(e, "pan_deg", 0.0);
+  q[index(Joint::tilt)] = r.number(e, "tilt_deg", 0.0);
+  q[index(Joint::left_eye)] = version + vergence / 2.0;
+  q[index(Joint::right_eye)] = version - vergence / 2.0;
+  const PerJoint<JointLimits> limits = default_head_limits();
+  constexpr std::array<const char*, kJointCount> kWhat{
+      "pan_deg", "tilt_deg", "left eye (version_deg + vergence_deg / 2)",
+      "right eye (version_deg - vergence_deg / 2)"};
+  for (Joint j : kAllJoints) {
+    const JointLimits& l = limits[index(j)];
+    const double v = q[index(j)];
+    if (!(v >= l.min_deg && v <= l.max_deg)) {
+      std::ostringstream m;
+      m << kWhat[index(j)] << " = " << v << " is outside the joint limits [" << l.min_deg << ", "
+        << l.max_deg << "] deg";
+      r.fail(e, m.str());
+    }
+  }
 }
 
 }  // namespace
@@ -253,14 +327,26 @@ Scenario parse_scenario(std::string_view xml, const std::string& source,
 
   const tinyxml2::XMLElement* background = nullptr;
   const tinyxml2::XMLElement* target = nullptr;
+  const tinyxml2::XMLElement* head = nullptr;
+  std::vector<const tinyxml2::XMLElement*> objects;
   for (const tinyxml2::XMLElement* e = root->FirstChildElement(); e; e = e->NextSiblingElement()) {
     const std::string_view name = e->Name();
+    if (name == "object") {
+      if (objects.size() == Scenario::kMaxObjects)
+        r.fail(e, "more than " + std::to_string(Scenario::kMaxObjects) +
+                      " objects; the renderer draws at most 8 planes (the background, the "
+                      "target and 6 objects)");
+      objects.push_back(e);
+      continue;
+    }
     const tinyxml2::XMLElement** slot = name == "background" ? &background
                                         : name == "target"   ? &target
+                                        : name == "head"     ? &head
                                                              : nullptr;
     if (slot == nullptr)
-      r.fail(e->GetLineNum(), "unknown element <" + std::string(name) +
-                                  "> in <scenario>; valid elements: background, target");
+      r.fail(e->GetLineNum(),
+             "unknown element <" + std::string(name) +
+                 "> in <scenario>; valid elements: background, head, target, object");
     if (*slot != nullptr)
       r.fail(e, "given twice (first on line " + std::to_string((*slot)->GetLineNum()) + ")");
     *slot = e;
@@ -272,34 +358,43 @@ Scenario parse_scenario(std::string_view xml, const std::string& source,
   s.background = r.plane(background);
   s.background_distance_m = r.positive(background, "distance_m");
 
+  if (head != nullptr) parse_head(r, head, s);
+
   r.only(target, {"texture", "width_m", "height_m", "azimuth_deg", "elevation_deg", "depth_m"});
-  s.target = r.plane(target);
-  s.start.azimuth_deg =
-      r.field_value(target, TargetField::azimuth_deg, r.number(target, "azimuth_deg", 0.0));
-  s.start.elevation_deg =
-      r.field_value(target, TargetField::elevation_deg, r.number(target, "elevation_deg", 0.0));
-  s.start.range_m = r.field_value(target, TargetField::depth_m, r.number(target, "depth_m"));
+  s.target = parse_object(r, target, object_stream(s.seed, 0));
+  s.target.name = "target";
 
-  std::mt19937_64 rng(s.seed);
-  for (const tinyxml2::XMLElement* e = target->FirstChildElement(); e; e = e->NextSiblingElement())
-    parse_motion(r, e, rng, s.motions);
-  std::stable_sort(s.motions.begin(), s.motions.end(),
-                   [](const Motion& a, const Motion& b) { return a.start_s < b.start_s; });
+  for (std::size_t i = 0; i < objects.size(); ++i) {
+    const tinyxml2::XMLElement* e = objects[i];
+    r.only(e,
+           {"name", "texture", "width_m", "height_m", "azimuth_deg", "elevation_deg", "depth_m"});
+    const char* name = e->Attribute("name");
+    if (name == nullptr || *name == '\0')
+      r.fail(e, "missing attribute 'name' (unique among the objects)");
+    for (const SceneObject& other : s.objects)
+      if (other.name == name)
+        r.fail(e, "name '" + std::string(name) + "' is already used by the object of line " +
+                      std::to_string(other.line));
+    SceneObject o = parse_object(r, e, object_stream(s.seed, i + 1));
+    o.name = name;
+    s.objects.push_back(std::move(o));
+  }
 
-  // Steps and ramps set a field's base value; two of them overlapping on one field would
-  // make the result depend on evaluation order, so they are refused.
-  std::array<const Motion*, 3> last{};
-  for (const Motion& m : s.motions) {
-    if (m.kind != Motion::Kind::step && m.kind != Motion::Kind::ramp) continue;
-    const Motion*& previous = last[static_cast<std::size_t>(m.field)];
-    if (previous != nullptr && m.start_s < previous->end_s)
-      r.fail(m.line, "<" + std::string(m.kind == Motion::Kind::step ? "step" : "ramp") + "> on " +
-                         std::string(kFieldNames[static_cast<std::size_t>(m.field)]) +
-                         " starts before the ramp of line " + std::to_string(previous->line) +
-                         " ends");
-    previous = &m;
+  // A step is a jump when the direction just before it and at it differ.
+  for (const Motion& m : s.target.motions) {
+    if (m.kind != Motion::Kind::step) continue;
+    const auto t = static_cast<std::int64_t>(std::llround(m.start_s * 1e9));
+    if (!s.target_jump_ns.empty() && s.target_jump_ns.back() == t) continue;  // one element
+    if (angle_between_deg(s.target.at(t - 1), s.target.at(t)) > Scenario::kJumpDeg)
+      s.target_jump_ns.push_back(t);
   }
   return s;
+}
+
+std::uint32_t Scenario::target_jumps_at(std::int64_t t_ns) const noexcept {
+  return static_cast<std::uint32_t>(
+      std::upper_bound(target_jump_ns.begin(), target_jump_ns.end(), t_ns) -
+      target_jump_ns.begin());
 }
 
 Scenario load_scenario(const std::string& path, const ScenarioOptions& options) {
@@ -311,7 +406,7 @@ Scenario load_scenario(const std::string& path, const ScenarioOptions& options) 
   return parse_scenario(text.str(), path, base.empty() ? "." : base, options);
 }
 
-Direction Scenario::target_at(std::int64_t t_ns) const noexcept {
+Direction SceneObject::at(std::int64_t t_ns) const noexcept {
   const double t = static_cast<double>(t_ns) * 1e-9;
   std::array<double, 3> base{start.azimuth_deg, start.elevation_deg, start.range_m};
   std::array<double, 3> offset{};

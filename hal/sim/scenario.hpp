@@ -1,5 +1,5 @@
 #pragma once
-// Target motion scripts for the simulated head, read from XML (format in hal/README.md).
+// Scene and motion scripts for the simulated head, read from XML (format in hal/README.md).
 // Loading throws ScenarioError "FILE:LINE: message"; evaluating is noexcept and
 // deterministic given the scenario's seed.
 
@@ -10,6 +10,7 @@
 #include <string_view>
 #include <vector>
 
+#include "fovea/hal/head_motors.hpp"
 #include "hal/sim/head_kinematics.hpp"
 
 namespace fovea::hal::sim {
@@ -43,19 +44,41 @@ struct PlaneConfig {
   double height_m = 1.0;
 };
 
+/// One textured rectangle that moves by its script and faces the head's base origin: the
+/// target, or another object of the scene (a distractor, an occluder).
+struct SceneObject {
+  std::string name;  ///< "target" for the target
+  PlaneConfig plane;
+  Direction start;              ///< at t = 0
+  std::vector<Motion> motions;  ///< sorted by start time
+  int line = 0;                 ///< where it was declared
+
+  /// Its centre's direction from the base origin at time t (ns since the scenario start).
+  Direction at(std::int64_t t_ns) const noexcept;
+};
+
 struct Scenario {
+  /// The renderer draws at most 8 planes: the background, the target and this many objects.
+  static constexpr std::size_t kMaxObjects = 6;
+
   std::string name;
   std::string source;       ///< file it came from, for messages
   double duration_s = 0.0;  ///< 0 = unbounded
   std::uint64_t seed = 1;
   PlaneConfig background;  ///< fronto-parallel to the head at rest, centred on +z
   double background_distance_m = 5.0;
-  PlaneConfig target;           ///< faces the head's base origin
-  Direction start;              ///< the target at t = 0
-  std::vector<Motion> motions;  ///< sorted by start time
+  SceneObject target;
+  std::vector<SceneObject> objects;     ///< the other objects, in file order (at most kMaxObjects)
+  PerJoint<double> start_joints_deg{};  ///< <head>: where the joints start (default all 0)
 
   /// The target's direction from the base origin at time t (ns since the scenario start).
-  Direction target_at(std::int64_t t_ns) const noexcept;
+  Direction target_at(std::int64_t t_ns) const noexcept { return target.at(t_ns); }
+  /// How many of the target's steps at or before t change its direction (azimuth or
+  /// elevation) by more than kJumpDeg: the evaluator times re-fixation from each one.
+  std::uint32_t target_jumps_at(std::int64_t t_ns) const noexcept;
+
+  static constexpr double kJumpDeg = 0.5;
+  std::vector<std::int64_t> target_jump_ns;  ///< the times of those steps, ascending
 };
 
 struct ScenarioOptions {

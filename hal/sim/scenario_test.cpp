@@ -31,7 +31,7 @@ std::string error_of(const std::string& xml) {
 TEST(Scenario, StaticTargetStaysPut) {
   const Scenario s =
       parse(with_target("", "azimuth_deg=\"5\" elevation_deg=\"-2\" depth_m=\"1.5\""));
-  EXPECT_FALSE(s.target.image.empty());
+  EXPECT_FALSE(s.target.plane.image.empty());
   EXPECT_FALSE(s.background.image.empty());
   for (std::int64_t t : {std::int64_t{0}, 3 * kS, 100 * kS}) {
     EXPECT_DOUBLE_EQ(s.target_at(t).azimuth_deg, 5.0);
@@ -85,8 +85,8 @@ TEST(Scenario, CheckerboardTextureIsGenerated) {
   const Scenario s =
       parse(with_target("", "depth_m=\"1\"")
                 .replace(with_target("").find("baboon.jpg"), 10, "checkerboard:9x6"));
-  EXPECT_EQ(s.target.image.cols, (9 + 3) * 40);
-  EXPECT_EQ(s.target.image.rows, (6 + 3) * 40);
+  EXPECT_EQ(s.target.plane.image.cols, (9 + 3) * 40);
+  EXPECT_EQ(s.target.plane.image.rows, (6 + 3) * 40);
 }
 
 TEST(Scenario, BadFieldNamesLineAndValidValues) {

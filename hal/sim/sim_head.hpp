@@ -18,6 +18,9 @@ struct SimHeadConfig {
   SimCameraConfig camera{};
   std::string scenario_path;  ///< XML scenario (hal/README.md)
   ScenarioOptions scenario_options{};
+  /// The joints start at the scenario's <head> pose (servo.initial_position_deg is then
+  /// ignored); false keeps servo.initial_position_deg (sim_head's start_fixated).
+  bool start_at_scenario_pose = true;
 };
 
 class SimHead {
@@ -32,7 +35,7 @@ class SimHead {
   const Scenario& scenario() const noexcept { return scenario_; }
   const HeadKinematics& kinematics() const noexcept { return kinematics_; }
 
-  /// Ground truth at `now_ns` on the caller's clock.
+  /// Ground truth at `now_ns` on the caller's clock, the eyes where the motors have them.
   GroundTruth ground_truth(std::int64_t now_ns) const noexcept;
 
  private:

@@ -3,6 +3,7 @@
 
 #include <array>
 #include <cstdint>
+#include <vector>
 
 #include "fovea/hal/head_motors.hpp"
 #include "fovea/hal/stereo_camera.hpp"
@@ -25,11 +26,26 @@ struct GroundTruth {
   std::int64_t stamp_ns = 0;
   Direction target;  ///< azimuth, elevation (deg) and depth (m) from the base origin
   Eigen::Vector3d target_m = Eigen::Vector3d::Zero();  ///< in the base frame
-  Fixation fixation;  ///< pan, tilt, eyes and vergence that fixate it (deg)
+  Fixation fixation;               ///< pan, tilt, eyes and vergence that fixate it (deg)
+  std::uint32_t target_jumps = 0;  ///< Scenario::target_jumps_at
+  bool target_occluded = false;    ///< another object hides the target's centre from an eye
 };
 
+/// The ground truth at scenario time t, with the eyes where `joints_deg` puts them (for
+/// the occlusion test).
 GroundTruth ground_truth(const Scenario& scenario, const HeadKinematics& kinematics,
-                         std::int64_t scenario_time_ns) noexcept;
+                         std::int64_t scenario_time_ns,
+                         const PerJoint<double>& joints_deg) noexcept;
+
+/// The rectangle of a scene object at one time: centred on its direction, facing the base
+/// origin (its normal is the line of sight), its texture's top edge up.
+TexturedPlane plane_of(const SceneObject& object, const TexturePyramid* texture,
+                       std::int64_t scenario_time_ns) noexcept;
+
+/// True when the segment from `eye_m` to the target's centre passes through another object's
+/// rectangle nearer than the target.
+bool occluded(const Scenario& scenario, std::int64_t scenario_time_ns,
+              const Eigen::Vector3d& eye_m) noexcept;
 
 class SimStereoCamera final : public StereoCamera {
  public:
@@ -51,6 +67,7 @@ class SimStereoCamera final : public StereoCamera {
   CameraStatus status_;
   TexturePyramid background_;
   TexturePyramid target_;
+  std::vector<TexturePyramid> objects_;  ///< one per Scenario::objects
   EyeRenderer left_;
   EyeRenderer right_;
 };

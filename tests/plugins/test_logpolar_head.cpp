@@ -172,7 +172,7 @@ class LogPolarHead : public Component {
     t.disparity_px = x[0] - x[1];
     t.left_x_px = x[0];
     t.left_y_px = y[0];
-    t.half_size_px = focal_px_ * head_->scenario().target.width_m / 2 / z[0];
+    t.half_size_px = focal_px_ * head_->scenario().target.plane.width_m / 2 / z[0];
     return t;
   }
 
