@@ -7,6 +7,10 @@
   <arg name="scenario" default="$(dir)/../hal/sim/scenarios/depth_step.xml"/>
   <arg name="method" default="ncc" doc="disparity method: ncc, ssd1 or ssd3"/>
   <arg name="seed" default="1"/>
+  <arg name="camera_latency_ms" default="40" doc="simulated camera: exposure to delivery (hal/README.md)"/>
+  <arg name="camera_jitter_ms" default="5" doc="simulated camera: std-dev of that delay"/>
+  <arg name="camera_drop_rate" default="0.01" doc="simulated camera: fraction of frames lost"/>
+  <arg name="start_fixated" default="true" doc="simulated head: start fixating the target (else at the scenario's head pose)"/>
   <clock source="topic" topic="fovea/clock" if="$(arg clock)==lockstep"/>
   <process name="head">
     <component name="head" plugin="sim_head" if="$(arg hal)==sim">
@@ -15,7 +19,10 @@
       <param name="answers" value="1"/>
       <param name="seed" value="$(arg seed)"/>
       <param name="noise_sigma" value="1"/>
-      <param name="start_fixated" value="true"/>
+      <param name="start_fixated" value="$(arg start_fixated)"/>
+      <param name="camera_latency_ms" value="$(arg camera_latency_ms)"/>
+      <param name="camera_jitter_ms" value="$(arg camera_jitter_ms)"/>
+      <param name="camera_drop_rate" value="$(arg camera_drop_rate)"/>
       <input port="command" topic="fovea/head/joint_command"/>
       <output port="stereo" topic="fovea/head/stereo"/>
       <output port="joint_state" topic="fovea/head/joint_state"/>

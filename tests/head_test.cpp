@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 
 #include <chrono>
+#include <cmath>
 #include <thread>
 
 #include "fovea/runtime.hpp"
@@ -17,7 +18,8 @@ class Head : public ::testing::Test {
  protected:
   void SetUp() override { registry_.load_dir(test::plugin_dir()); }
 
-  std::vector<ResolvedComponent> resolve(const std::string& file, const std::map<std::string, std::string>& args,
+  std::vector<ResolvedComponent> resolve(const std::string& file,
+                                         const std::map<std::string, std::string>& args,
                                          GraphSpec& graph, std::vector<Diagnostic>& diagnostics) {
     graph = read_graph(file, args, diagnostics);
     if (!diagnostics.empty()) return {};
@@ -25,8 +27,9 @@ class Head : public ::testing::Test {
   }
 
   // Runs until a component asks the run to end (or `limit`); returns the report.
-  nlohmann::json run(const std::string& file, const std::map<std::string, std::string>& args, int domain,
-                     std::chrono::milliseconds limit, double* wall_s = nullptr, const std::string& output_dir = "") {
+  nlohmann::json run(const std::string& file, const std::map<std::string, std::string>& args,
+                     int domain, std::chrono::milliseconds limit, double* wall_s = nullptr,
+                     const std::string& output_dir = "") {
     GraphSpec graph;
     std::vector<Diagnostic> diagnostics;
     auto rc = resolve(file, args, graph, diagnostics);
@@ -41,7 +44,8 @@ class Head : public ::testing::Test {
     while (runner.shutdown_requested().empty() && std::chrono::steady_clock::now() - t0 < limit) {
       std::this_thread::sleep_for(20ms);
     }
-    if (wall_s) *wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    if (wall_s)
+      *wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     runner.stop();
     return runner.report();
   }
@@ -53,13 +57,21 @@ TEST_F(Head, LockstepRunsAScenarioFasterThanRealTimeAndRepeatsExactly) {
   const std::string graph = test::graphs_dir() + "/sim_head_lockstep.xml";
   double wall_s = 0;
   const auto a = run(graph, {}, 51, 60s, &wall_s);
-  // static.xml lasts 5 s at 30 Hz: frames at t = 0, 1/30, ..., 5 s, each answered before the next.
-  EXPECT_EQ(a["metrics"]["sim_frames"].get<double>(), 151) << a.dump(2);
-  EXPECT_EQ(a["metrics"]["commander_frames"].get<double>(), 151);
-  EXPECT_EQ(a["metrics"]["lockstep_timeouts"].get<double>(), 0);
-  EXPECT_NEAR(a["metrics"]["commander_last_stamp_s"].get<double>(), 5.0, 1e-6);
-  EXPECT_NEAR(a["metrics"]["commander_pan_deg"].get<double>(), 5.0, 0.01);  // the head went where told
-  EXPECT_NEAR(a["metrics"]["commander_vergence_deg"].get<double>(), 4.0, 0.01);
+  // static.xml lasts 5 s at 30 Hz: exposures at t = 0, 1/30, ..., 5 s; the camera's defaults
+  // (40 ms, 5 ms jitter, 1 % dropped) deliver all but the dropped ones, each answered.
+  const auto& m = a["metrics"];
+  EXPECT_EQ(m["sim_frames"].get<double>(), 151) << a.dump(2);
+  EXPECT_EQ(m["sim_frames_delivered"].get<double>() + m["sim_frames_dropped"].get<double>(), 151);
+  EXPECT_LE(m["sim_frames_dropped"].get<double>(), 6);
+  EXPECT_EQ(m["commander_frames"].get<double>(), m["sim_frames_delivered"].get<double>());
+  EXPECT_EQ(m["lockstep_timeouts"].get<double>(), 0);
+  EXPECT_NEAR(m["sim_delivery_latency_ms_median"].get<double>(), 40.0, 2.0);
+  // Stamps are exposure times: graph time 1 s (lockstep's epoch) plus a whole number of frames.
+  const double last_frame = (m["commander_last_stamp_s"].get<double>() - 1.0) * 30.0;
+  EXPECT_NEAR(last_frame, std::round(last_frame), 1e-4);
+  EXPECT_GT(last_frame, 140);
+  EXPECT_NEAR(m["commander_pan_deg"].get<double>(), 5.0, 0.01);  // the head went where told
+  EXPECT_NEAR(m["commander_vergence_deg"].get<double>(), 4.0, 0.01);
   EXPECT_EQ(a["clock"], "topic");
   // How fast lockstep runs is a figure for bench/, not a timed test; it is printed for the log.
   std::cout << "lockstep: 5 s of simulated time in " << wall_s << " s of wall time\n";
@@ -72,6 +84,47 @@ TEST_F(Head, LockstepRunsAScenarioFasterThanRealTimeAndRepeatsExactly) {
   const auto d = run(graph, {{"k1", "-0.2"}}, 60, 60s);
   EXPECT_NE(a["metrics"]["commander_image_checksum"], d["metrics"]["commander_image_checksum"]);
   EXPECT_EQ(d["metrics"]["sim_frames"].get<double>(), 151);
+}
+
+// The camera's timing in lockstep: each frame is delivered when graph time has reached its
+// exposure plus the latency, dropped frames are not waited for, and a run repeats exactly.
+TEST_F(Head, LockstepDeliversEachFrameAtItsLatencyAndDoesNotWaitForDroppedOnes) {
+  const std::string graph = test::graphs_dir() + "/sim_head_lockstep.xml";
+  // No jitter: every frame is 70 ms late, more than two frame periods (33 ms).
+  const auto fixed = run(
+      graph, {{"camera_latency_ms", "70"}, {"camera_jitter_ms", "0"}, {"camera_drop_rate", "0"}},
+      61, 60s);
+  const auto& f = fixed["metrics"];
+  EXPECT_EQ(f["sim_frames_delivered"].get<double>(), 151) << fixed.dump(2);
+  EXPECT_EQ(f["commander_frames"].get<double>(), 151);
+  EXPECT_NEAR(f["sim_delivery_latency_ms_median"].get<double>(), 70.0, 0.1);
+  // The last event of the run is the delivery of the frame exposed at 5 s: the graph clock (the
+  // runtime's, fed by sim_head's ClockTicks) ends at the epoch (1 s) + 5 s + 70 ms exactly (5 s is
+  // 150 periods of 33,333,333 ns).
+  EXPECT_EQ(fixed["graph_time_ns"].get<std::int64_t>(),
+            1'000'000'000 + std::int64_t{150} * 33'333'333 + 70'000'000);
+  EXPECT_NEAR(f["commander_last_stamp_s"].get<double>(), 6.0, 1e-6);  // stamped at its exposure
+  EXPECT_EQ(f["lockstep_timeouts"].get<double>(), 0);
+
+  // A fifth of the frames dropped: none of them is waited for (a wait would time out after
+  // answer_timeout_s, 2 s, and be counted), the others are all answered.
+  const std::map<std::string, std::string> lossy{{"camera_drop_rate", "0.2"},
+                                                 {"camera_jitter_ms", "10"}};
+  const auto a = run(graph, lossy, 62, 60s);
+  const auto& m = a["metrics"];
+  EXPECT_GT(m["sim_frames_dropped"].get<double>(), 15) << a.dump(2);
+  EXPECT_LT(m["sim_frames_dropped"].get<double>(), 50);
+  EXPECT_EQ(m["sim_frames_delivered"].get<double>() + m["sim_frames_dropped"].get<double>(), 151);
+  EXPECT_EQ(m["commander_frames"].get<double>(), m["sim_frames_delivered"].get<double>());
+  EXPECT_EQ(m["lockstep_timeouts"].get<double>(), 0);
+  EXPECT_NEAR(m["sim_delivery_latency_ms_median"].get<double>(), 40.0, 3.0);
+  const auto b = run(graph, lossy, 63, 60s);
+  for (const char* k :
+       {"sim_frames_dropped", "sim_frames_delivered", "sim_delivery_latency_ms_median",
+        "commander_image_checksum", "commander_last_stamp_s", "commander_pan_deg"}) {
+    EXPECT_EQ(a["metrics"][k], b["metrics"][k]) << k;
+  }
+  EXPECT_EQ(a["graph_time_ns"], b["graph_time_ns"]);
 }
 
 TEST_F(Head, OneArgumentSwapsTheSimulatedHeadForTheRealOne) {
@@ -103,7 +156,8 @@ TEST_F(Head, TheRealMotorBoardWithoutAGpioChipFailsToStartAndSaysWhy) {
   } catch (const StartError& e) {
     ASSERT_EQ(e.diagnostics().size(), 1u);
     const std::string m = e.diagnostics()[0].str();
-    EXPECT_NE(m.find("component 'head' (plug-in 'real_head'): configure failed"), std::string::npos) << m;
+    EXPECT_NE(m.find("component 'head' (plug-in 'real_head'): configure failed"), std::string::npos)
+        << m;
     EXPECT_NE(m.find("gpiochip0"), std::string::npos) << m;
     EXPECT_NE(m.find("motors = none"), std::string::npos) << m;
   }
@@ -118,7 +172,8 @@ TEST_F(Head, BadScenarioFilesAreReportedWithTheirLine) {
 )");
   GraphSpec graph;
   std::vector<Diagnostic> diagnostics;
-  auto rc = resolve(test::graphs_dir() + "/sim_head_lockstep.xml", {{"scenario", scenario}}, graph, diagnostics);
+  auto rc = resolve(test::graphs_dir() + "/sim_head_lockstep.xml", {{"scenario", scenario}}, graph,
+                    diagnostics);
   ASSERT_TRUE(diagnostics.empty());
   RunOptions o;
   o.domain = 57;
@@ -138,10 +193,12 @@ TEST_F(Head, TheEvaluatorScoresARunAgainstGroundTruthAndPlotsIt) {
   // kinematics sim_head uses (default geometry, baseline 0.2 m).
   const auto fix = hal::sim::HeadKinematics(hal::sim::HeadGeometry{}).fixation({0, 0, 1.0});
   const double fixation = fix.vergence_deg;
-  const std::string tilt = std::to_string(fix.joints_deg[hal::index(hal::Joint::tilt)]);  // the eyes sit above the base
+  const std::string tilt =
+      std::to_string(fix.joints_deg[hal::index(hal::Joint::tilt)]);  // the eyes sit above the base
   const std::string graph = test::graphs_dir() + "/sim_eval_lockstep.xml";
   test::TempDir out;
-  auto good = run(graph, {{"vergence_deg", std::to_string(fixation)}, {"tilt_deg", tilt}}, 58, 60s, nullptr, out.path());
+  auto good = run(graph, {{"vergence_deg", std::to_string(fixation)}, {"tilt_deg", tilt}}, 58, 60s,
+                  nullptr, out.path());
   const auto& m = good["metrics"];
   EXPECT_EQ(m["evaluated_frames"].get<double>(), 151) << good.dump(2);
   EXPECT_NEAR(m["vergence_error_deg_final"].get<double>(), 0, 0.05);
@@ -151,13 +208,16 @@ TEST_F(Head, TheEvaluatorScoresARunAgainstGroundTruthAndPlotsIt) {
   // The head starts at zero, about 9 degrees from the target, and gets there within a few frames.
   EXPECT_LT(m["gaze_error_deg_rms"].get<double>(), 2.0);
   EXPECT_GT(m["gaze_error_deg_max"].get<double>(), 5.0);
-  for (const char* f : {"gaze.png", "vergence_error.png", "run.csv", "blended_sequence.png", "blend_000.png"}) {
+  for (const char* f :
+       {"gaze.png", "vergence_error.png", "run.csv", "blended_sequence.png", "blend_000.png"}) {
     EXPECT_TRUE(std::filesystem::exists(out.path() + "/" + f)) << f;
   }
 
   // Two degrees too converged: the error stays, and never settles.
-  auto bad = run(graph, {{"vergence_deg", std::to_string(fixation + 2)}, {"tilt_deg", tilt}, {"blend_every_s", "0"}},
-                 59, 60s);
+  auto bad = run(
+      graph,
+      {{"vergence_deg", std::to_string(fixation + 2)}, {"tilt_deg", tilt}, {"blend_every_s", "0"}},
+      59, 60s);
   EXPECT_NEAR(bad["metrics"]["vergence_error_deg_final"].get<double>(), 2.0, 0.05);
   EXPECT_EQ(bad["metrics"]["vergence_settle_s"].get<double>(), -1);
 }
@@ -165,10 +225,12 @@ TEST_F(Head, TheEvaluatorScoresARunAgainstGroundTruthAndPlotsIt) {
 TEST_F(Head, NoControllerMayReadTheGroundTruth) {
   GraphSpec graph;
   std::vector<Diagnostic> diagnostics;
-  resolve(test::graphs_dir() + "/sim_eval_lockstep.xml", {{"evaluator", "test_truth_peeker"}}, graph, diagnostics);
+  resolve(test::graphs_dir() + "/sim_eval_lockstep.xml", {{"evaluator", "test_truth_peeker"}},
+          graph, diagnostics);
   ASSERT_EQ(diagnostics.size(), 1u);
-  EXPECT_NE(diagnostics[0].str().find("plug-in 'test_truth_peeker' reads ground truth (fovea::msg::HeadGroundTruth) "
-                                      "but is not an evaluation component"),
+  EXPECT_NE(diagnostics[0].str().find(
+                "plug-in 'test_truth_peeker' reads ground truth (fovea::msg::HeadGroundTruth) "
+                "but is not an evaluation component"),
             std::string::npos)
       << diagnostics[0].str();
 }

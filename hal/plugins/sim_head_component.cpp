@@ -1,14 +1,22 @@
 // sim_head: the simulated stereo head as a component. It renders both eyes from its motors' joint
 // angles, runs the motors on the commands it receives, and publishes ground truth for evaluation.
 //
-// Two clocks (hal/README.md): "realtime" renders at fps on the wall clock; "lockstep" publishes
-// graph time itself (ClockTick on `clock`) and renders frame k+1 only when `answers` commands
-// stamped with frame k's stamp have arrived (or after answer_timeout_s), as fast as the machine
-// allows, and identically on every run with the same seed.
+// Its camera behaves like a real one (hal/README.md, "Camera timing"): frame k is exposed at t_k
+// (rendered, and the joint state and ground truth of t_k published at once, as a driver reads the
+// encoders then), and its image is delivered later, at t_k + latency + jitter_k, or never
+// (dropped); every stamp is the exposure time. Two clocks: "realtime" wakes at tick_hz on the
+// wall clock and exposes and delivers when each time has come; "lockstep" publishes graph time
+// itself (ClockTick on `clock`), jumping from event (exposure, delivery) to event, and after
+// delivering frame k waits for `answers` commands stamped with frame k's stamp (or
+// answer_timeout_s), as fast as the machine allows, and identically on every run with the same
+// seed.
 #include <algorithm>
+#include <array>
 #include <cmath>
+#include <vector>
 
 #include "hal/plugins/head_io.hpp"
+#include "hal/sim/camera_timing.hpp"
 #include "hal/sim/sim_head.hpp"
 
 namespace fovea::hal::plugins {
@@ -17,36 +25,85 @@ class SimHeadComponent : public Component {
  public:
   static void declare(Declaration& d) {
     d.doc("Simulated Baltazar-like stereo head: rendered eyes, servo motors, ground truth");
-    d.input<msg::JointCommand>("command", "joint commands; hdr.stamp_ns = the stamp of the frame answered");
+    d.input<msg::JointCommand>("command",
+                               "joint commands; hdr.stamp_ns = the stamp of the frame answered");
     d.output<msg::StereoImage>("stereo", "the two eyes, BGR8");
-    d.output<msg::JointState>("joint_state", "joint angles and velocities at each frame");
-    d.output<msg::HeadGroundTruth>("ground_truth", "target and fixation angles: for evaluation only");
+    d.output<msg::JointState>("joint_state", "joint angles and velocities at each exposure");
+    d.output<msg::HeadGroundTruth>("ground_truth",
+                                   "target and fixation angles: for evaluation only");
     d.output<msg::ClockTick>("clock", "graph time (lockstep)");
     d.param<std::string>("scenario").doc("target motion script, XML (hal/README.md)");
-    d.param<double>("fps").default_value(30).unit("Hz").range(1, 1000).doc("frame rate in graph time");
-    d.param<std::string>("clock").default_value("realtime").choices({"realtime", "lockstep"})
+    d.param<double>("fps").default_value(30).unit("Hz").range(1, 1000).doc(
+        "frame rate in graph time");
+    d.param<std::string>("clock")
+        .default_value("realtime")
+        .choices({"realtime", "lockstep"})
         .doc("realtime: wall-clock pacing; lockstep: frame k+1 after the answers to frame k");
-    d.param<int>("answers").default_value(1).range(0, 16)
-        .doc("commands that answer each frame (lockstep: wait for them; realtime: warm-up)");
-    d.param<int>("warmup_frames").default_value(3).range(0, 1000)
-        .doc("realtime: the scenario stands at t = 0 until this many frames were answered "
-             "(0: at once; at most answer_timeout_s)");
-    d.param<double>("answer_timeout_s").default_value(2).unit("s").range(0.05, 600)
+    d.param<int>("answers").default_value(1).range(0, 16).doc(
+        "commands that answer each frame (lockstep: wait for them; realtime: warm-up)");
+    d.param<int>("warmup_frames")
+        .default_value(3)
+        .range(0, 1000)
+        .doc(
+            "realtime: the scenario stands at t = 0 until this many frames were answered "
+            "(0: at once; at most answer_timeout_s)");
+    d.param<double>("answer_timeout_s")
+        .default_value(2)
+        .unit("s")
+        .range(0.05, 600)
         .doc("lockstep: wall time to wait for the answers before going on (counted)");
-    d.param<double>("baseline_m").default_value(0.2).unit("m").range(0.02, 1).doc("between the eye axes");
-    d.param<double>("focal_px").default_value(534).unit("px").range(50, 5000).doc("focal length of both eyes");
+    d.param<double>("tick_hz").default_value(1000).unit("Hz").range(1, 10000).doc(
+        "wake-up rate on the wall clock (at least fps): frames are exposed and delivered on "
+        "the first tick at or after their time");
+    d.param<double>("camera_latency_ms")
+        .default_value(40)
+        .unit("ms")
+        .range(0, 500)
+        .doc("mean delay from a frame's exposure to its delivery");
+    d.param<double>("camera_jitter_ms")
+        .default_value(5)
+        .unit("ms")
+        .range(0, 100)
+        .doc("std-dev of that delay (clamped to [-latency, +3 jitter], deliveries in order)");
+    d.param<double>("camera_drop_rate")
+        .default_value(0.01)
+        .range(0, 0.5)
+        .doc("fraction of frames never delivered (their joint state and ground truth still are)");
+    d.param<double>("baseline_m")
+        .default_value(0.2)
+        .unit("m")
+        .range(0.02, 1)
+        .doc("between the eye axes");
+    d.param<double>("focal_px")
+        .default_value(534)
+        .unit("px")
+        .range(50, 5000)
+        .doc("focal length of both eyes");
     d.param<int>("width").default_value(640).unit("px").range(16, 640).doc("image width");
     d.param<int>("height").default_value(480).unit("px").range(16, 480).doc("image height");
-    d.param<double>("noise_sigma").default_value(0).unit("grey").range(0, 50).doc("Gaussian image noise");
+    d.param<double>("noise_sigma")
+        .default_value(0)
+        .unit("grey")
+        .range(0, 50)
+        .doc("Gaussian image noise");
     d.param<double>("blur_sigma_px").default_value(0).unit("px").range(0, 10).doc("Gaussian blur");
-    d.param<double>("distortion_k1").default_value(0).range(-1, 1)
+    d.param<double>("distortion_k1")
+        .default_value(0)
+        .range(-1, 1)
         .doc("radial lens distortion k1 of both eyes (the report's section 5 head had it)");
     d.param<double>("distortion_k2").default_value(0).range(-1, 1).doc("radial lens distortion k2");
-    d.param<double>("servo_latency_ms").default_value(10).unit("ms").range(0, 500).doc("command to motion onset");
-    d.param<int>("seed").default_value(1).range(0, 1e9).doc("image noise seed");
-    d.param<bool>("start_fixated").default_value(false)
-        .doc("start with the joints at the angles that fixate the target at t = 0 (else all at 0)");
-    d.periodic("fps", Declaration::Pacing::kWallClock);
+    d.param<double>("servo_latency_ms")
+        .default_value(10)
+        .unit("ms")
+        .range(0, 500)
+        .doc("command to motion onset");
+    d.param<int>("seed").default_value(1).range(0, 1e9).doc("image noise and camera timing seed");
+    d.param<bool>("start_fixated")
+        .default_value(false)
+        .doc(
+            "start with the joints at the angles that fixate the target at t = 0 (else at the "
+            "scenario's <head> pose, all 0 without one)");
+    d.periodic("tick_hz", Declaration::Pacing::kWallClock);
   }
 
   void configure(Context& ctx) override {
@@ -62,10 +119,19 @@ class SimHeadComponent : public Component {
           "clock = lockstep needs the graph clock from this component: add <clock source=\"topic\" "
           "topic=\"...\"/> to the graph and bind output 'clock' to that topic");
     }
-    period_ns_ = static_cast<std::int64_t>(std::llround(1e9 / ctx.param<double>("fps")));
+    const double fps = ctx.param<double>("fps");
+    const double tick_hz = ctx.param<double>("tick_hz");
+    if (tick_hz < fps) {
+      throw std::invalid_argument("parameter 'tick_hz' = " + std::to_string(tick_hz) +
+                                  " is below 'fps' = " + std::to_string(fps) +
+                                  ": frames would be exposed late; use tick_hz >= fps");
+    }
+    period_ns_ = static_cast<std::int64_t>(std::llround(1e9 / fps));
     answers_needed_ = ctx.param<int>("answers");
     warmup_frames_ = ctx.param<int>("warmup_frames");
-    timeout_ticks_ = static_cast<int>(std::ceil(ctx.param<double>("answer_timeout_s") * ctx.param<double>("fps")));
+    // Lockstep counts the wall-clock ticks spent waiting; realtime's warm-up counts exposures.
+    timeout_ticks_ = static_cast<int>(std::ceil(ctx.param<double>("answer_timeout_s") * tick_hz));
+    timeout_frames_ = static_cast<int>(std::ceil(ctx.param<double>("answer_timeout_s") * fps));
 
     sim::SimHeadConfig c;
     c.scenario_path = ctx.param<std::string>("scenario");
@@ -82,19 +148,41 @@ class SimHeadComponent : public Component {
     }
     c.camera.effects.noise_sigma = ctx.param<double>("noise_sigma");
     c.camera.effects.blur_sigma_px = ctx.param<double>("blur_sigma_px");
-    c.camera.seed = static_cast<std::uint64_t>(ctx.param<int>("seed"));
+    const auto seed = static_cast<std::uint64_t>(ctx.param<int>("seed"));
+    c.camera.seed = seed;
     c.camera.start_ns = 0;
-    sim::Scenario scenario = sim::load_scenario(c.scenario_path, c.scenario_options);  // ScenarioError "FILE:LINE: ..."
+    sim::Scenario scenario =
+        sim::load_scenario(c.scenario_path, c.scenario_options);  // ScenarioError "FILE:LINE: ..."
     if (ctx.param<bool>("start_fixated")) {
-      const sim::GroundTruth g = sim::ground_truth(scenario, sim::HeadKinematics(c.geometry), 0);
-      if (!g.fixation.reachable) throw std::invalid_argument("start_fixated: the target at t = 0 cannot be fixated");
+      const sim::GroundTruth g = sim::ground_truth(scenario, sim::HeadKinematics(c.geometry), 0,
+                                                   scenario.start_joints_deg);
+      if (!g.fixation.reachable)
+        throw std::invalid_argument("start_fixated: the target at t = 0 cannot be fixated");
       c.servo.initial_position_deg = g.fixation.joints_deg;
+      c.start_at_scenario_pose = false;
     }
     head_ = std::make_unique<sim::SimHead>(c, std::move(scenario));
     check_fits(head_->camera().info());
     duration_ns_ = static_cast<std::int64_t>(head_->scenario().duration_s * 1e9);
 
+    sim::CameraTimingConfig timing;
+    timing.latency_ns =
+        static_cast<std::int64_t>(std::llround(ctx.param<double>("camera_latency_ms") * 1e6));
+    timing.jitter_ns =
+        static_cast<std::int64_t>(std::llround(ctx.param<double>("camera_jitter_ms") * 1e6));
+    timing.drop_rate = ctx.param<double>("camera_drop_rate");
+    timing.seed = seed ^ 0x9e3779b97f4a7c15ull;  // not the noise's stream
+    timing_ = std::make_unique<sim::CameraTiming>(timing);
+    // Deliveries are in order and at most max_delay after their exposure, so no more frames than
+    // this are ever held at once in lockstep; realtime drops a frame if a late tick overfills it.
+    held_.resize(static_cast<std::size_t>(timing_->max_delay_ns() / period_ns_) + 2);
+    for (HeldFrame& h : held_) h.frame.allocate(head_->camera().info());
+    latency_histogram_.assign(kLatencyBins, 0);
+
     frames_metric_ = ctx.metric("sim_frames");
+    delivered_metric_ = ctx.metric("sim_frames_delivered");
+    dropped_metric_ = ctx.metric("sim_frames_dropped");
+    latency_metric_ = ctx.metric("sim_delivery_latency_ms_median");
     time_metric_ = ctx.metric("sim_time_s");
     timeouts_metric_ = ctx.metric("lockstep_timeouts");
     rejected_metric_ = ctx.metric("rejected_commands");
@@ -106,81 +194,127 @@ class SimHeadComponent : public Component {
       drain_commands();
       return;
     }
-    if (!lockstep_) {
-      drain_commands();
-      // Realtime: scenario time is graph (system) time since the scenario started. It starts once
-      // the controllers have answered warmup_frames frames of t = 0: their first frames build
-      // tables (tens of ms), and a target already moving then is far off before the first command.
-      if (trigger.kind != Trigger::Kind::kPeriod) return;
-      const std::int64_t now = ctx_->clock().now_ns();
-      if (origin_ns_ < 0) {
-        if (frames_ > 0 && answers_ >= answers_needed_) ++warm_frames_;
-        // answer_timeout_s of frames without enough answers (no controllers): start anyway.
-        const bool warm = warm_frames_ >= warmup_frames_ ||
-                          frames_ >= static_cast<std::uint64_t>(timeout_ticks_);
-        if (!warm) {
-          render(0, now);
-          return;
-        }
-        origin_ns_ = now;
-      }
-      render(now - origin_ns_, now);
-      return;
+    if (lockstep_) {
+      step_lockstep(trigger);
+    } else {
+      step_realtime(trigger);
     }
-    drain_commands();
-    if (frames_ == 0) {
-      render(0, 0);  // the first frame starts the loop
-      return;
-    }
-    if (trigger.kind == Trigger::Kind::kPeriod) ++ticks_waiting_;
-    const bool answered = answers_ >= answers_needed_;
-    const bool timed_out = ticks_waiting_ > timeout_ticks_;
-    if (!answered && !timed_out) return;
-    if (!answered) timeouts_metric_.set(static_cast<double>(++timeouts_));
-    render(frame_ns_ + period_ns_, frame_ns_ + period_ns_);
   }
 
  private:
+  // A frame exposed and rendered, waiting for its delivery time.
+  struct HeldFrame {
+    StereoFrame frame;
+    std::int64_t stamp_ns = 0;     // exposure, graph time
+    std::int64_t delivery_ns = 0;  // graph time
+  };
+
+  // Lockstep graph time of scenario time 0. Not 0 itself: the runtime stamps a sample stamped 0
+  // with its clock's time when published, and frame 0 is published at its delivery, later.
+  static constexpr std::int64_t kLockstepEpochNs = 1'000'000'000;
+  static constexpr std::size_t kLatencyBins = 10'001;  // 0.1 ms each, the last for >= 1 s
+  static constexpr std::int64_t kLatencyBinNs = 100'000;
+
+  void step_lockstep(const Trigger& trigger) {
+    drain_commands();
+    if (waiting_) {
+      if (trigger.kind == Trigger::Kind::kPeriod) ++ticks_waiting_;
+      const bool answered = answers_ >= answers_needed_;
+      if (!answered && ticks_waiting_ <= timeout_ticks_) return;
+      if (!answered) timeouts_metric_.set(static_cast<double>(++timeouts_));
+      waiting_ = false;
+    }
+    // Graph time jumps from event to event; exposures and dropped frames are not waited for. One
+    // delivery per step at most, so that without answers (answers = 0) the ticks pace the run.
+    const std::uint64_t delivered_before = delivered_;
+    while (!finished_ && !waiting_ && delivered_ == delivered_before) {
+      const bool exposure_left = duration_ns_ <= 0 || next_exposure_t_ns_ <= duration_ns_;
+      const bool holding = held_count_ > 0;
+      if (!exposure_left && !holding) {
+        finish();
+        return;
+      }
+      const std::int64_t exposure_ns = kLockstepEpochNs + next_exposure_t_ns_;
+      // At equal times the older frame goes first: it was waiting.
+      if (holding && (!exposure_left || front().delivery_ns <= exposure_ns)) {
+        advance_to(front().delivery_ns);
+        deliver(front().delivery_ns);
+      } else {
+        advance_to(exposure_ns);
+        expose(next_exposure_t_ns_, exposure_ns);
+        next_exposure_t_ns_ += period_ns_;
+      }
+    }
+  }
+
+  void step_realtime(const Trigger& trigger) {
+    drain_commands();
+    if (trigger.kind != Trigger::Kind::kPeriod) return;
+    const std::int64_t now = ctx_->clock().now_ns();
+    if (next_exposure_ns_ < 0) next_exposure_ns_ = now;
+    if (now >= next_exposure_ns_) {
+      // Scenario time is graph (system) time since the scenario started. It starts once the
+      // controllers have answered warmup_frames frames of t = 0: their first frames build tables
+      // (tens of ms), and a target already moving then is far off before the first command.
+      if (origin_ns_ < 0) {
+        // answer_timeout_s of frames without enough answers (no controllers): start anyway.
+        const bool warm = warm_frames_ >= warmup_frames_ ||
+                          frames_ >= static_cast<std::uint64_t>(timeout_frames_);
+        if (warm) origin_ns_ = now;
+      }
+      const std::int64_t t = origin_ns_ < 0 ? 0 : now - origin_ns_;
+      if (duration_ns_ > 0 && t > duration_ns_) {
+        finish();
+        return;
+      }
+      head_->motors().update(t);
+      motors_t_ns_ = t;
+      expose(t, now);
+      // On the schedule, unless the ticks fell a whole period behind (a stalled machine).
+      next_exposure_ns_ += period_ns_;
+      if (next_exposure_ns_ <= now) next_exposure_ns_ = now + period_ns_;
+    }
+    while (held_count_ > 0 && front().delivery_ns <= now) deliver(now);
+  }
+
+  // Lockstep: graph time moves to `graph_ns` (a ClockTick) and the motors with it.
+  void advance_to(std::int64_t graph_ns) {
+    msg::ClockTick tick;
+    tick.now_ns(graph_ns);
+    tick.tick(ticks_++);
+    clock_out_.publish(tick);
+    motors_t_ns_ = graph_ns - kLockstepEpochNs;
+    head_->motors().update(motors_t_ns_);
+  }
+
+  // Lockstep: commands act at the graph time they arrive. Realtime: now, in scenario time.
   void drain_commands() {
-    // Lockstep: commands act at the frame they answer. Realtime: now, in scenario time.
-    const std::int64_t at_ns =
-        lockstep_ || origin_ns_ < 0 ? frame_ns_ : std::max(frame_ns_, ctx_->clock().now_ns() - origin_ns_);
+    std::int64_t at_ns = motors_t_ns_;
+    if (!lockstep_ && origin_ns_ >= 0)
+      at_ns = std::max(motors_t_ns_, ctx_->clock().now_ns() - origin_ns_);
     while (auto c = command_in_.take()) {
       apply_command(head_->motors(), *c, at_ns, counts_);
-      if (c->hdr().stamp_ns() == stamp_ns_) ++answers_;
+      if (c->hdr().stamp_ns() == delivered_stamp_ns_) ++answers_;
     }
     rejected_metric_.set(static_cast<double>(counts_.rejected));
     clamped_metric_.set(static_cast<double>(counts_.clamped));
   }
 
-  // Advances the motors to scenario time t and publishes the clock, the frame, the joint state
-  // and the ground truth, all stamped with the graph time of t: t itself in lockstep (the graph's
-  // clock is this ClockTick), the system clock in realtime, so that the controllers pair stamps
-  // with their own clock. Warm-up frames (realtime, before the scenario starts) carry no ground
-  // truth: the evaluator scores the scenario from its start.
-  void render(std::int64_t t_ns, std::int64_t stamp_ns) {
-    if (duration_ns_ > 0 && t_ns > duration_ns_) {
-      finished_ = true;
-      ctx_->request_shutdown("scenario '" + head_->scenario().name + "' finished at " +
-                             std::to_string(head_->scenario().duration_s) + " s");
-      return;
-    }
-    frame_ns_ = t_ns;
-    stamp_ns_ = stamp_ns;
-    answers_ = 0;
-    ticks_waiting_ = 0;
-    head_->motors().update(t_ns);
-    if (lockstep_) {
-      msg::ClockTick tick;
-      tick.now_ns(t_ns);
-      tick.tick(frames_);
-      clock_out_.publish(tick);
-    }
-    if (auto image = stereo_out_.loan()) {
-      wrap_loan(*image, head_->camera().info(), frame_);
-      image->hdr().stamp_ns(stamp_ns);
-      set_frame_id(image->hdr(), "head");
-      if (head_->camera().grab(t_ns, frame_)) image.publish();
+  // Exposes frame k at scenario time t (graph time stamp_ns; the motors are there already):
+  // renders it into a held buffer and publishes the joint state and ground truth of that time at
+  // once. Warm-up frames (realtime, before the scenario starts) carry no ground truth: the
+  // evaluator scores the scenario from its start.
+  void expose(std::int64_t t_ns, std::int64_t stamp_ns) {
+    const sim::FrameTiming fate = timing_->next(stamp_ns);
+    const bool full = held_count_ == held_.size();
+    if (fate.dropped || full) {
+      dropped_metric_.set(static_cast<double>(++dropped_));
+    } else {
+      HeldFrame& h = held_[(held_first_ + held_count_) % held_.size()];
+      head_->camera().grab(t_ns, h.frame);
+      h.stamp_ns = stamp_ns;
+      h.delivery_ns = fate.delivery_ns;
+      ++held_count_;
     }
     msg::JointState state;
     fill_joint_state(head_->motors().state(), state);
@@ -190,6 +324,54 @@ class SimHeadComponent : public Component {
     ++frames_;
     frames_metric_.set(static_cast<double>(frames_));
     time_metric_.set(static_cast<double>(t_ns) / 1e9);
+  }
+
+  HeldFrame& front() noexcept { return held_[held_first_]; }
+
+  // Publishes the oldest held frame, stamped with its exposure, at graph time now_ns; lockstep
+  // then waits for its answers.
+  void deliver(std::int64_t now_ns) {
+    HeldFrame& h = front();
+    if (auto image = stereo_out_.loan()) {
+      wrap_loan(*image, head_->camera().info(), loan_frame_);
+      h.frame.left.copyTo(loan_frame_.left);
+      h.frame.right.copyTo(loan_frame_.right);
+      image->hdr().stamp_ns(h.stamp_ns);
+      set_frame_id(image->hdr(), "head");
+      image.publish();
+    }
+    // Realtime warm-up: the frame before was answered.
+    if (delivered_ > 0 && answers_ >= answers_needed_) ++warm_frames_;
+    delivered_stamp_ns_ = h.stamp_ns;
+    answers_ = 0;
+    ticks_waiting_ = 0;
+    waiting_ = lockstep_;
+    record_latency(now_ns - h.stamp_ns);
+    held_first_ = (held_first_ + 1) % held_.size();
+    --held_count_;
+    delivered_metric_.set(static_cast<double>(++delivered_));
+  }
+
+  void record_latency(std::int64_t latency_ns) noexcept {
+    const auto bin = std::min<std::size_t>(
+        static_cast<std::size_t>(std::max<std::int64_t>(latency_ns, 0) / kLatencyBinNs),
+        kLatencyBins - 1);
+    ++latency_histogram_[bin];
+    // The median from the histogram: no per-frame allocation, 0.1 ms resolution.
+    std::uint64_t below = 0;
+    for (std::size_t i = 0; i < kLatencyBins; ++i) {
+      below += latency_histogram_[i];
+      if (2 * below >= delivered_ + 1) {
+        latency_metric_.set((static_cast<double>(i) + 0.5) * kLatencyBinNs / 1e6);
+        break;
+      }
+    }
+  }
+
+  void finish() {
+    finished_ = true;
+    ctx_->request_shutdown("scenario '" + head_->scenario().name + "' finished at " +
+                           std::to_string(head_->scenario().duration_s) + " s");
   }
 
   void publish_truth(std::int64_t t_ns, std::int64_t stamp_ns) {
@@ -208,6 +390,8 @@ class SimHeadComponent : public Component {
     out.fixation_left_vergence_deg(g.fixation.joints_deg[index(Joint::left_eye)]);
     out.fixation_right_vergence_deg(g.fixation.joints_deg[index(Joint::right_eye)]);
     out.fixation_vergence_deg(g.fixation.vergence_deg);
+    out.target_jumps(g.target_jumps);
+    out.target_occluded(g.target_occluded);
     truth_out_.publish(out);
   }
 
@@ -218,15 +402,24 @@ class SimHeadComponent : public Component {
   Output<msg::HeadGroundTruth> truth_out_;
   Output<msg::ClockTick> clock_out_;
   std::unique_ptr<sim::SimHead> head_;
-  StereoFrame frame_;
+  std::unique_ptr<sim::CameraTiming> timing_;
+  std::vector<HeldFrame> held_;  // a ring, oldest at held_first_
+  std::size_t held_first_ = 0, held_count_ = 0;
+  StereoFrame loan_frame_;
+  std::vector<std::uint64_t> latency_histogram_;
   CommandCounts counts_;
-  bool lockstep_ = false, finished_ = false;
-  std::int64_t period_ns_ = 0, duration_ns_ = 0, frame_ns_ = 0, origin_ns_ = -1;
-  std::int64_t stamp_ns_ = -1;  // the graph time of the last frame
-  int answers_needed_ = 1, answers_ = 0, timeout_ticks_ = 0, ticks_waiting_ = 0;
+  bool lockstep_ = false, finished_ = false, waiting_ = false;
+  std::int64_t period_ns_ = 0, duration_ns_ = 0, origin_ns_ = -1;
+  std::int64_t next_exposure_t_ns_ = 0;  // lockstep: scenario time of the next exposure
+  std::int64_t next_exposure_ns_ = -1;   // realtime: system time of the next exposure
+  std::int64_t motors_t_ns_ = 0;
+  std::int64_t delivered_stamp_ns_ = -1;  // the stamp of the last frame delivered
+  int answers_needed_ = 1, answers_ = 0, timeout_ticks_ = 0, timeout_frames_ = 0,
+      ticks_waiting_ = 0;
   int warmup_frames_ = 3, warm_frames_ = 0;
-  std::uint64_t frames_ = 0, timeouts_ = 0;
-  Metric frames_metric_, time_metric_, timeouts_metric_, rejected_metric_, clamped_metric_;
+  std::uint64_t frames_ = 0, delivered_ = 0, dropped_ = 0, timeouts_ = 0, ticks_ = 0;
+  Metric frames_metric_, delivered_metric_, dropped_metric_, latency_metric_, time_metric_,
+      timeouts_metric_, rejected_metric_, clamped_metric_;
 };
 
 }  // namespace fovea::hal::plugins

@@ -4,6 +4,9 @@
   <arg name="pan_deg" default="5"/>
   <arg name="seed" default="1"/>
   <arg name="k1" default="0" doc="radial distortion of both eyes"/>
+  <arg name="camera_latency_ms" default="40"/>
+  <arg name="camera_jitter_ms" default="5"/>
+  <arg name="camera_drop_rate" default="0.01"/>
   <clock source="topic" topic="fovea/clock"/>
   <process name="head">
     <component name="head" plugin="sim_head">
@@ -12,6 +15,9 @@
       <param name="noise_sigma" value="2"/>
       <param name="seed" value="$(arg seed)"/>
       <param name="distortion_k1" value="$(arg k1)"/>
+      <param name="camera_latency_ms" value="$(arg camera_latency_ms)"/>
+      <param name="camera_jitter_ms" value="$(arg camera_jitter_ms)"/>
+      <param name="camera_drop_rate" value="$(arg camera_drop_rate)"/>
       <input port="command" topic="fovea/head/joint_command"/>
       <output port="stereo" topic="fovea/head/stereo"/>
       <output port="joint_state" topic="fovea/head/joint_state"/>
