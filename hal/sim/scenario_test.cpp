@@ -19,6 +19,24 @@ std::string with_target(const std::string& motions,
          target_attrs + ">\n" + motions + "  </target>\n</scenario>\n";
 }
 
+// A scenario with a static target (line 3), then `body` from line 4 on: objects and a <head>.
+std::string scene(const std::string& body, const std::string& seed = "5") {
+  return "<scenario name=\"t\" seed=\"" + seed +
+         "\">\n"
+         "  <background texture=\"checkerboard:2x2\" distance_m=\"5\" width_m=\"10\" "
+         "height_m=\"7\"/>\n"
+         "  <target texture=\"checkerboard:2x2\" width_m=\"0.3\" height_m=\"0.3\" "
+         "depth_m=\"1.0\"/>\n" +
+         body + "</scenario>\n";
+}
+
+std::string object(const std::string& name, const std::string& attrs = "depth_m=\"2\"",
+                   const std::string& motions = "") {
+  return "  <object name=\"" + name +
+         "\" texture=\"checkerboard:2x2\" width_m=\"0.4\" height_m=\"0.3\" " + attrs + ">" +
+         motions + "</object>\n";
+}
+
 std::string error_of(const std::string& xml) {
   try {
     parse(xml);
@@ -131,6 +149,138 @@ TEST(Scenario, ErrorsNameTheProblem) {
     EXPECT_EQ(e.rfind(c.line, 0), 0u) << e;
     EXPECT_NE(e.find(c.says), std::string::npos) << "expected '" << c.says << "' in: " << e;
   }
+}
+
+TEST(Scenario, ObjectsHaveTheTargetsAttributesAndMotions) {
+  const Scenario s = parse(
+      scene(object("box", "azimuth_deg=\"-10\" elevation_deg=\"2\" depth_m=\"2.5\"",
+                   "<sinusoid field=\"azimuth_deg\" start_s=\"0\" end_s=\"8\" amplitude=\"5\" "
+                   "period_s=\"4\"/>") +
+            object("post", "depth_m=\"0.7\"", "<step at_s=\"1\" azimuth_deg=\"3\"/>")));
+  ASSERT_EQ(s.objects.size(), 2u);
+  EXPECT_EQ(s.objects[0].name, "box");
+  EXPECT_EQ(s.objects[0].line, 4);
+  EXPECT_FALSE(s.objects[0].plane.image.empty());
+  EXPECT_DOUBLE_EQ(s.objects[0].plane.width_m, 0.4);
+  EXPECT_DOUBLE_EQ(s.objects[0].at(0).azimuth_deg, -10.0);
+  EXPECT_NEAR(s.objects[0].at(kS).azimuth_deg, -5.0, 1e-9);  // quarter period: +amplitude
+  EXPECT_DOUBLE_EQ(s.objects[0].at(kS).elevation_deg, 2.0);
+  EXPECT_DOUBLE_EQ(s.objects[0].at(kS).range_m, 2.5);
+  EXPECT_DOUBLE_EQ(s.objects[1].at(kS - 1).azimuth_deg, 0.0);
+  EXPECT_DOUBLE_EQ(s.objects[1].at(kS).azimuth_deg, 3.0);
+  EXPECT_DOUBLE_EQ(s.target_at(kS).azimuth_deg, 0.0);  // the target's script is its own
+  EXPECT_EQ(s.target.name, "target");
+  // A file without objects or <head> stays valid and has none.
+  const Scenario plain = parse(scene(""));
+  EXPECT_TRUE(plain.objects.empty());
+  for (double q : plain.start_joints_deg) EXPECT_EQ(q, 0.0);
+}
+
+TEST(Scenario, HeadSetsTheStartJointsFromVersionAndVergence) {
+  const Scenario s = parse(
+      scene("  <head pan_deg=\"4\" tilt_deg=\"-2\" version_deg=\"1\" vergence_deg=\"8\"/>\n"));
+  EXPECT_DOUBLE_EQ(s.start_joints_deg[index(Joint::pan)], 4.0);
+  EXPECT_DOUBLE_EQ(s.start_joints_deg[index(Joint::tilt)], -2.0);
+  EXPECT_DOUBLE_EQ(s.start_joints_deg[index(Joint::left_eye)], 5.0);
+  EXPECT_DOUBLE_EQ(s.start_joints_deg[index(Joint::right_eye)], -3.0);
+  const Scenario partial = parse(scene("  <head vergence_deg=\"6\"/>\n"));
+  EXPECT_DOUBLE_EQ(partial.start_joints_deg[index(Joint::pan)], 0.0);
+  EXPECT_DOUBLE_EQ(partial.start_joints_deg[index(Joint::left_eye)], 3.0);
+}
+
+TEST(Scenario, BadObjectsAndHeadsAreReportedWithTheirLine) {
+  struct Case {
+    std::string xml;
+    std::string line;
+    std::string says;
+  };
+  std::string seven;
+  for (int i = 0; i < 7; ++i) seven += object("o" + std::to_string(i));
+  const std::vector<Case> cases{
+      {scene("  <object texture=\"checkerboard:2x2\" width_m=\"1\" height_m=\"1\" "
+             "depth_m=\"2\"/>\n"),
+       "test.xml:4:", "<object>: missing attribute 'name' (unique among the objects)"},
+      {scene(object("a") + object("a")),
+       "test.xml:5:", "<object>: name 'a' is already used by the object of line 4"},
+      {scene(seven), "test.xml:10:",
+       "<object>: more than 6 objects; the renderer draws at most 8 planes (the background, the "
+       "target and 6 objects)"},
+      {scene(object("a", "depth_m=\"2\" colour=\"red\"")), "test.xml:4:",
+       "unknown attribute 'colour'; valid attributes: name, texture, width_m, height_m, "
+       "azimuth_deg, elevation_deg, depth_m"},
+      {scene(object("a", "azimuth_deg=\"5\"")),
+       "test.xml:4:", "<object>: missing attribute 'depth_m'"},
+      {scene(object("a", "depth_m=\"2\"", "<spin at_s=\"1\"/>")), "test.xml:4:",
+       "unknown element <spin> in <object>; valid elements: step, ramp, sinusoid, random_walk"},
+      {scene(object("a", "depth_m=\"2\"",
+                    "<ramp start_s=\"1\" end_s=\"3\" depth_m=\"2\"/><step at_s=\"2\" "
+                    "depth_m=\"1\"/>")),
+       "test.xml:4:", "starts before the ramp of line 4 ends"},
+      {scene("  <head vergence_deg=\"70\"/>\n"), "test.xml:4:",
+       "<head>: left eye (version_deg + vergence_deg / 2) = 35 is outside the joint limits [-30, "
+       "30] deg"},
+      {scene("  <head pan_deg=\"-61\"/>\n"),
+       "test.xml:4:", "<head>: pan_deg = -61 is outside the joint limits [-60, 60] deg"},
+      {scene("  <head version_deg=\"-25\" vergence_deg=\"12\"/>\n"),
+       "test.xml:4:", "right eye (version_deg - vergence_deg / 2) = -31 is outside"},
+      {scene("  <head yaw_deg=\"1\"/>\n"), "test.xml:4:",
+       "<head>: unknown attribute 'yaw_deg'; valid attributes: pan_deg, tilt_deg, version_deg, "
+       "vergence_deg"},
+      {scene("  <head/>\n  <head/>\n"), "test.xml:5:", "<head>: given twice (first on line 4)"},
+      {scene("  <thing/>\n"), "test.xml:4:",
+       "unknown element <thing> in <scenario>; valid elements: background, head, target, object"},
+  };
+  for (const Case& c : cases) {
+    const std::string e = error_of(c.xml);
+    EXPECT_EQ(e.rfind(c.line, 0), 0u) << e;
+    EXPECT_NE(e.find(c.says), std::string::npos) << "expected '" << c.says << "' in: " << e;
+  }
+  EXPECT_EQ(parse(scene(seven.substr(0, seven.rfind("  <object")))).objects.size(), 6u);
+}
+
+TEST(Scenario, TargetJumpsCountStepsThatMoveItsDirection) {
+  const Scenario s =
+      parse(with_target("    <step at_s=\"1\" azimuth_deg=\"10\"/>\n"    // a jump
+                        "    <step at_s=\"2\" depth_m=\"0.6\"/>\n"       // nearer, same direction
+                        "    <step at_s=\"3\" azimuth_deg=\"10.3\"/>\n"  // 0.3 deg: not a jump
+                        "    <step at_s=\"4\" azimuth_deg=\"4\" elevation_deg=\"3\"/>\n"  // one
+                        "    <ramp start_s=\"5\" end_s=\"6\" azimuth_deg=\"-20\"/>\n"));  // smooth
+  EXPECT_EQ(s.target_jumps_at(0), 0u);
+  EXPECT_EQ(s.target_jumps_at(kS - 1), 0u);
+  EXPECT_EQ(s.target_jumps_at(kS), 1u);
+  EXPECT_EQ(s.target_jumps_at(3 * kS + kS / 2), 1u);
+  EXPECT_EQ(s.target_jumps_at(4 * kS), 2u);
+  EXPECT_EQ(s.target_jumps_at(10 * kS), 2u);
+}
+
+TEST(Scenario, RandomWalksOfSeveralObjectsAreIndependentAndRepeat) {
+  const std::string walk =
+      "<random_walk field=\"azimuth_deg\" start_s=\"0\" end_s=\"2\" step_std=\"0.5\" "
+      "interval_s=\"0.1\"/>";
+  const std::string body = object("a", "depth_m=\"2\"", walk) + object("b", "depth_m=\"2\"", walk);
+  const Scenario x = parse(scene(body)), y = parse(scene(body)), z = parse(scene(body, "6"));
+  double ab = 0.0, seeds = 0.0;
+  for (std::int64_t t = 0; t <= 2 * kS; t += kS / 20) {
+    for (std::size_t i = 0; i < 2; ++i)
+      EXPECT_DOUBLE_EQ(x.objects[i].at(t).azimuth_deg, y.objects[i].at(t).azimuth_deg);
+    ab = std::max(ab, std::abs(x.objects[0].at(t).azimuth_deg - x.objects[1].at(t).azimuth_deg));
+    seeds =
+        std::max(seeds, std::abs(x.objects[0].at(t).azimuth_deg - z.objects[0].at(t).azimuth_deg));
+  }
+  EXPECT_GT(ab, 0.1);     // the two objects draw from their own streams
+  EXPECT_GT(seeds, 0.1);  // and the streams come from the scenario's seed
+  // The target keeps the walk it had before objects were added: stream 0 is its own.
+  const std::string target_walk =
+      "<scenario name=\"t\" seed=\"5\">\n"
+      "  <background texture=\"checkerboard:2x2\" distance_m=\"5\" width_m=\"10\" "
+      "height_m=\"7\"/>\n"
+      "  <target texture=\"checkerboard:2x2\" width_m=\"0.3\" height_m=\"0.3\" "
+      "depth_m=\"1.0\">" +
+      walk + "</target>\n";
+  const Scenario alone = parse(target_walk + "</scenario>\n");
+  const Scenario with = parse(target_walk + body + "</scenario>\n");
+  for (std::int64_t t = 0; t <= 2 * kS; t += kS / 10)
+    EXPECT_DOUBLE_EQ(alone.target_at(t).azimuth_deg, with.target_at(t).azimuth_deg);
 }
 
 TEST(Scenario, LoadsTheShippedExamples) {

@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <memory>
 #include <opencv2/imgproc.hpp>
 
 namespace fovea::hal::sim {
@@ -81,6 +82,103 @@ TEST(SimHead, RunsDeterministicallyFasterThanRealTime) {
   EXPECT_EQ(seq_a, 50u);
   EXPECT_EQ(seq_b, 50u);
   EXPECT_EQ(cv::norm(a, b, cv::NORM_INF), 0.0);
+}
+
+// A scene of plain colours: grey background, red target at 1 m straight ahead, and `objects`.
+Scenario plain_scene(const std::string& objects, const std::string& target_motions = "") {
+  Scenario s = parse_scenario(
+      "<scenario name=\"occlusion\" duration_s=\"4\">\n"
+      "  <background texture=\"checkerboard:2x2\" distance_m=\"5\" width_m=\"12\" "
+      "height_m=\"9\"/>\n"
+      "  <target texture=\"checkerboard:2x2\" width_m=\"0.3\" height_m=\"0.3\" depth_m=\"1\">" +
+          target_motions + "</target>\n" + objects + "</scenario>\n",
+      "occlusion.xml", ".");
+  s.background.image = cv::Mat(32, 32, CV_8UC3, cv::Scalar(128, 128, 128));
+  s.target.plane.image = cv::Mat(32, 32, CV_8UC3, cv::Scalar(0, 0, 255));
+  const std::array<cv::Scalar, 2> colours{cv::Scalar(0, 255, 0), cv::Scalar(255, 0, 0)};
+  for (std::size_t i = 0; i < s.objects.size(); ++i)
+    s.objects[i].plane.image = cv::Mat(32, 32, CV_8UC3, colours[i % 2]);
+  return s;
+}
+
+// The head fixating the target at t = 0 (a static target: it stays fixated).
+std::unique_ptr<SimHead> fixated_on_target(Scenario scenario) {
+  SimHeadConfig c;
+  const GroundTruth g = ground_truth(scenario, HeadKinematics(c.geometry), 0, {});
+  c.servo.initial_position_deg = g.fixation.joints_deg;
+  c.start_at_scenario_pose = false;
+  return std::make_unique<SimHead>(c, std::move(scenario));
+}
+
+int pixels_of(const cv::Mat& image, const cv::Vec3b& colour) {
+  cv::Mat mask;
+  cv::inRange(image, colour, colour, mask);
+  return cv::countNonZero(mask);
+}
+
+const cv::Vec3b kRed(0, 0, 255), kGreen(0, 255, 0), kBlue(255, 0, 0);
+
+TEST(SimHead, AnObjectInFrontOfTheTargetHidesItInBothEyes) {
+  // The eyes are 0.14 m above the base origin: their lines of sight to the target pass 0.06 m
+  // high at 0.6 m, and +-0.04 m to the side. The object is centred on them.
+  auto head = fixated_on_target(plain_scene(
+      "  <object name=\"front\" texture=\"checkerboard:2x2\" width_m=\"0.12\" height_m=\"0.12\" "
+      "elevation_deg=\"5.7\" depth_m=\"0.6\"/>\n"));
+  StereoFrame frame;
+  ASSERT_TRUE(head->camera().grab(0, frame));
+  for (const cv::Mat* eye : {&frame.left, &frame.right}) {
+    EXPECT_EQ(eye->at<cv::Vec3b>(240, 320), kGreen);  // the fixated point is on the object
+    EXPECT_GT(pixels_of(*eye, kRed), 2000);           // the target shows around it
+    EXPECT_GT(pixels_of(*eye, kGreen), 2000);
+  }
+  EXPECT_TRUE(head->ground_truth(0).target_occluded);
+}
+
+TEST(SimHead, AnObjectBehindTheTargetIsHiddenByIt) {
+  const std::string behind =
+      "  <object name=\"behind\" texture=\"checkerboard:2x2\" width_m=\"0.2\" height_m=\"0.2\" "
+      "depth_m=\"1.6\"/>\n";
+  auto head = fixated_on_target(plain_scene(behind));
+  StereoFrame frame;
+  ASSERT_TRUE(head->camera().grab(0, frame));
+  for (const cv::Mat* eye : {&frame.left, &frame.right}) {
+    EXPECT_EQ(eye->at<cv::Vec3b>(240, 320), kRed);
+    EXPECT_EQ(pixels_of(*eye, kGreen), 0);  // not one pixel of it
+  }
+  EXPECT_FALSE(head->ground_truth(0).target_occluded);
+  // The same object with the target out of the way is there to be seen: the test above can fail.
+  Scenario moved = plain_scene(behind, "<step at_s=\"1\" azimuth_deg=\"40\"/>");
+  auto alone = fixated_on_target(std::move(moved));
+  ASSERT_TRUE(alone->camera().grab(1000 * kMs, frame));
+  for (const cv::Mat* eye : {&frame.left, &frame.right}) {
+    EXPECT_EQ(eye->at<cv::Vec3b>(240, 320), kGreen);
+    EXPECT_EQ(pixels_of(*eye, kRed), 0);
+  }
+}
+
+TEST(SimHead, GroundTruthSaysWhenAPassingObjectOccludesTheTargetAndCountsItsJumps) {
+  // An occluder crosses in front of the target from left to right between 1 s and 3 s; the target
+  // steps 8 deg right at 3.5 s and 0.3 deg more at 4 s (not a jump: below 0.5 deg).
+  auto head = fixated_on_target(plain_scene(
+      "  <object name=\"bar\" texture=\"checkerboard:2x2\" width_m=\"0.15\" height_m=\"0.5\" "
+      "azimuth_deg=\"-30\" depth_m=\"0.5\"><ramp start_s=\"1\" end_s=\"3\" "
+      "azimuth_deg=\"30\"/></object>\n",
+      "<step at_s=\"3.5\" azimuth_deg=\"8\"/><step at_s=\"4\" azimuth_deg=\"8.3\"/>"));
+  int occluded = 0, first = -1, last = -1;
+  for (int ms = 0; ms <= 4500; ms += 10) {
+    const GroundTruth g = head->ground_truth(ms * kMs);
+    EXPECT_EQ(g.target_jumps, ms >= 3500 ? 1u : 0u) << ms;
+    if (!g.target_occluded) continue;
+    ++occluded;
+    if (first < 0) first = ms;
+    last = ms;
+  }
+  // The bar (0.15 m at 0.5 m) hides the target from the left eye (0.1 m left of the centre line)
+  // at azimuths of about -15 to 2 deg, from the right eye at -2 to 15 deg: one passage from 1.5 s
+  // to 2.5 s. At 30 deg, where it stops, it hides the target at 8 deg from neither eye.
+  EXPECT_NEAR(first, 1500, 60);
+  EXPECT_NEAR(last, 2500, 60);
+  EXPECT_EQ(last - first, (occluded - 1) * 10);  // one passage, no gaps
 }
 
 }  // namespace
