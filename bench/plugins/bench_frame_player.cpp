@@ -108,7 +108,7 @@ class FramePlayer : public Component {
     hal::sim::SimHeadConfig c;
     c.scenario_path = scenario;
     hal::sim::Scenario loaded = hal::sim::load_scenario(c.scenario_path, c.scenario_options);
-    const auto start = hal::sim::ground_truth(loaded, hal::sim::HeadKinematics(c.geometry), 0);
+    const auto start = hal::sim::ground_truth(loaded, hal::sim::HeadKinematics(c.geometry), 0, {});
     c.servo.initial_position_deg = start.fixation.joints_deg;
     hal::sim::SimHead head(c, std::move(loaded));
     hal::StereoFrame frame;

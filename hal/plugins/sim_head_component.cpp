@@ -159,7 +159,8 @@ class SimHeadComponent : public Component {
       if (!g.fixation.reachable)
         throw std::invalid_argument("start_fixated: the target at t = 0 cannot be fixated");
       c.servo.initial_position_deg = g.fixation.joints_deg;
-      c.start_at_scenario_pose = false;
+    } else {
+      c.start_at_scenario_pose = true;
     }
     head_ = std::make_unique<sim::SimHead>(c, std::move(scenario));
     check_fits(head_->camera().info());

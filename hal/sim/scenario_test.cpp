@@ -284,7 +284,7 @@ TEST(Scenario, RandomWalksOfSeveralObjectsAreIndependentAndRepeat) {
 }
 
 TEST(Scenario, LoadsTheShippedExamples) {
-  for (const char* name : {"static.xml", "depth_steps.xml", "pursuit.xml"}) {
+  for (const char* name : {"static.xml", "depth_steps.xml", "pursuit.xml", "occluder.xml"}) {
     const Scenario s = load_scenario(std::string(FOVEA_SOURCE_DIR) + "/hal/sim/scenarios/" + name);
     EXPECT_FALSE(s.name.empty()) << name;
   }

@@ -18,9 +18,9 @@ struct SimHeadConfig {
   SimCameraConfig camera{};
   std::string scenario_path;  ///< XML scenario (hal/README.md)
   ScenarioOptions scenario_options{};
-  /// The joints start at the scenario's <head> pose (servo.initial_position_deg is then
-  /// ignored); false keeps servo.initial_position_deg (sim_head's start_fixated).
-  bool start_at_scenario_pose = true;
+  /// true: the joints start at the scenario's <head> pose (servo.initial_position_deg is then
+  /// ignored); false: at servo.initial_position_deg (sim_head: false with start_fixated).
+  bool start_at_scenario_pose = false;
 };
 
 class SimHead {

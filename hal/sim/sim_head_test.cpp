@@ -106,7 +106,6 @@ std::unique_ptr<SimHead> fixated_on_target(Scenario scenario) {
   SimHeadConfig c;
   const GroundTruth g = ground_truth(scenario, HeadKinematics(c.geometry), 0, {});
   c.servo.initial_position_deg = g.fixation.joints_deg;
-  c.start_at_scenario_pose = false;
   return std::make_unique<SimHead>(c, std::move(scenario));
 }
 
@@ -117,6 +116,47 @@ int pixels_of(const cv::Mat& image, const cv::Vec3b& colour) {
 }
 
 const cv::Vec3b kRed(0, 0, 255), kGreen(0, 255, 0), kBlue(255, 0, 0);
+
+TEST(SimHead, StartsAtTheScenariosHeadPoseWhenAsked) {
+  Scenario s = parse_scenario(
+      "<scenario name=\"pose\">\n"
+      "  <background texture=\"checkerboard:2x2\" distance_m=\"5\" width_m=\"12\" "
+      "height_m=\"9\"/>\n"
+      "  <head pan_deg=\"4\" tilt_deg=\"-2\" version_deg=\"1\" vergence_deg=\"8\"/>\n"
+      "  <target texture=\"checkerboard:2x2\" width_m=\"0.3\" height_m=\"0.3\" "
+      "depth_m=\"1\"/>\n"
+      "</scenario>\n",
+      "pose.xml", ".");
+  SimHeadConfig c;
+  c.start_at_scenario_pose = true;
+  c.servo.initial_position_deg = {9, 9, 9, 9};  // ignored
+  SimHead head(c, s);
+  const HeadState state = head.motors().state();
+  EXPECT_DOUBLE_EQ(state.joints[index(Joint::pan)].position_deg, 4.0);
+  EXPECT_DOUBLE_EQ(state.joints[index(Joint::tilt)].position_deg, -2.0);
+  EXPECT_DOUBLE_EQ(state.joints[index(Joint::left_eye)].position_deg, 5.0);
+  EXPECT_DOUBLE_EQ(state.joints[index(Joint::right_eye)].position_deg, -3.0);
+  c.start_at_scenario_pose = false;  // the default: the servo's own initial position
+  SimHead other(c, s);
+  EXPECT_DOUBLE_EQ(other.motors().state().joints[index(Joint::pan)].position_deg, 9.0);
+}
+
+TEST(SimHead, TheOccluderExampleHidesTheTargetWhileTheBarPassesAndCountsTheJump) {
+  SimHeadConfig c = config_for("occluder.xml");
+  c.start_at_scenario_pose = true;
+  SimHead head(c);
+  ASSERT_EQ(head.scenario().objects.size(), 2u);
+  int occluded = 0;
+  for (int ms = 0; ms <= 7000; ms += 10) {
+    const GroundTruth g = head.ground_truth(ms * kMs);
+    EXPECT_EQ(g.target_jumps, ms >= 5000 ? 1u : 0u) << ms;
+    if (!g.target_occluded) continue;
+    ++occluded;
+    EXPECT_GT(ms, 2000);  // the bar is still far left before its ramp
+    EXPECT_LT(ms, 4000);  // and far right after it; the box is behind the target
+  }
+  EXPECT_GT(occluded, 20);
+}
 
 TEST(SimHead, AnObjectInFrontOfTheTargetHidesItInBothEyes) {
   // The eyes are 0.14 m above the base origin: their lines of sight to the target pass 0.06 m
