@@ -22,7 +22,7 @@ TEST(ScenarioSuiteLoad, TheSimulatorLoadsFortyGeneratedScenarios) {
       const Scenario s = load_scenario(path);
       EXPECT_DOUBLE_EQ(s.duration_s, e.duration_s) << path;
       EXPECT_EQ(s.seed, e.seed) << path;
-      EXPECT_FALSE(s.target.image.empty()) << path;
+      EXPECT_FALSE(s.target.plane.image.empty()) << path;
     } catch (const ScenarioError& error) {
       ADD_FAILURE() << e.description << ": " << error.what();
     }
