@@ -18,6 +18,8 @@ inline void fill_target(msg::TargetEstimate& t, const msg::Header& source, bool 
                         double focal_length_px) noexcept {
   constexpr double kDeg = 180.0 / std::numbers::pi;
   t.hdr().stamp_ns(source.stamp_ns());
+  t.hdr().delivered_ns(source.delivered_ns());
+
   t.hdr().frame_id(source.frame_id());
   t.valid(valid);
   t.centroid_x_px(static_cast<float>(x_px));

@@ -173,8 +173,8 @@ class FinderComponent : public Component {
     }
     pairs_since_search_ = 0;
     msg::TargetCandidate c;
-    c.hdr().stamp_ns(image->hdr().stamp_ns());
-    c.hdr().frame_id(image->hdr().frame_id());
+    c.hdr() = image->hdr();  // the pair's stamp, delivery and frame (seq: at publish)
+
     c.valid(r.found);
     c.x_px(static_cast<float>(r.best.x_px));
     c.y_px(static_cast<float>(r.best.y_px));

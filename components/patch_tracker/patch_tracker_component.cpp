@@ -197,8 +197,8 @@ class PatchTrackerComponent : public Component {
     const finder::Result f = finder_->find(left, right);
     searches_metric_.set(static_cast<double>(++searches_));
     msg::TargetCandidate c;
-    c.hdr().stamp_ns(hdr.stamp_ns());
-    c.hdr().frame_id(hdr.frame_id());
+    c.hdr() = hdr;  // the pair's stamp, delivery and frame (seq: at publish)
+
     c.valid(f.found);
     c.x_px(static_cast<float>(f.best.x_px));
     c.y_px(static_cast<float>(f.best.y_px));

@@ -185,6 +185,7 @@ class TrackerComponent : public Component {
     target_in_ = ctx.input<msg::TargetEstimate>("target");
     velocity_in_ = ctx.input<msg::ImageVelocity>("velocity");
     joints_in_ = ctx.input<msg::JointState>("joint_state");
+    simulated_ = ctx.clock().simulated();
     command_out_ = ctx.output<msg::JointCommand>("command");
     Config c;
     c.mode = ctx.param<std::string>("mode") == "reactive" ? Mode::reactive : Mode::predictive;
@@ -243,6 +244,7 @@ class TrackerComponent : public Component {
       }
       Target& slot = pending_[(first_ + queued_++) % pending_.size()];
       slot.stamp_ns = t->hdr().stamp_ns();
+      slot.delivered_ns = t->hdr().delivered_ns();
       slot.valid = t->valid();
       slot.x_px = t->centroid_x_px();
       slot.y_px = t->centroid_y_px();
@@ -250,7 +252,7 @@ class TrackerComponent : public Component {
     // In stamp order: a target is answered once its inputs are in, or a newer target is queued.
     while (queued_ > 0) {
       const Target& front = pending_[first_ % pending_.size()];
-      if (queued_ == 1 && !inputs_in(front.stamp_ns)) break;  // wait for its velocity and joints
+      if (queued_ == 1 && !inputs_in(front)) break;  // wait for its velocity and joints
       answer(front, trigger);
       ++first_;
       --queued_;
@@ -260,6 +262,8 @@ class TrackerComponent : public Component {
  private:
   struct Target {
     std::int64_t stamp_ns = 0;
+    std::int64_t delivered_ns = 0;  // when its image was delivered (0: not known)
+
     bool valid = false;
     double x_px = 0.0, y_px = 0.0;
   };
@@ -274,10 +278,17 @@ class TrackerComponent : public Component {
   // that they will not. On every clock: the gaze, or the flow, of another frame turns the head's
   // own motion into target motion (under the system clock, answering with whatever had arrived,
   // the Kalman loop oscillated and lost the target in both tracking graphs).
-  bool inputs_in(std::int64_t stamp_ns) const noexcept {
+  //
+  // On a simulated clock the joints must also be in up to the target's delivery, when its command
+  // acts (sim_head publishes them then, before the image): the command is computed with the joints
+  // of that time, whichever sample reached the tracker first. On the system clock the newest
+  // joints are the ones of now, and waiting for more would add latency.
+  bool inputs_in(const Target& t) const noexcept {
+    const std::int64_t stamp_ns = t.stamp_ns;
+    const std::int64_t joints_ns = simulated_ ? std::max(stamp_ns, t.delivered_ns) : stamp_ns;
     const bool velocity = !velocity_in_.connected() || newest_velocity_ns_ >= stamp_ns;
     const bool joints = !joints_in_.connected() ||
-                        (!joints_.empty() && joints_.latest().hdr().stamp_ns() >= stamp_ns);
+                        (!joints_.empty() && joints_.latest().hdr().stamp_ns() >= joints_ns);
     return velocity && joints;
   }
 
@@ -304,7 +315,7 @@ class TrackerComponent : public Component {
     tracker_->observe(o);
     // The command is for now; in lockstep graph time stands at the frame's stamp until the
     // answers are in, so this is the frame's time too.
-    const std::int64_t now_ns = std::max(trigger.now_ns, stamp_ns);
+    const std::int64_t now_ns = std::max({trigger.now_ns, stamp_ns, t.delivered_ns});
     const Gaze now = joints_.empty() ? o.gaze : gaze_of(&joints_.latest());
     const Command cmd = tracker_->command(now, now_ns);
 
@@ -380,6 +391,8 @@ class TrackerComponent : public Component {
   std::array<Target, 8> pending_{};  // targets waiting for their velocity and joints, FIFO
   std::size_t first_ = 0, queued_ = 0;
   bool pursuit_as_position_ = false;
+  bool simulated_ = false;
+
   std::uint64_t saccades_ = 0, commands_ = 0, flow_observations_ = 0, unpaired_ = 0;
   Metric saccades_metric_, error_metric_, commands_metric_, flow_metric_, unpaired_metric_;
 };

@@ -46,8 +46,9 @@ class ZdfComponent : public Component {
     d.param<double>("min_orientation_ratio")
         .default_value(c.min_orientation_ratio)
         .range(0, 100)
-        .doc("both eyes' |dI/dx| must reach this times |dI/dy| (0 = off): near-horizontal edges "
-             "match at any disparity");
+        .doc(
+            "both eyes' |dI/dx| must reach this times |dI/dy| (0 = off): near-horizontal edges "
+            "match at any disparity");
     d.param<int>("min_neighbours")
         .default_value(c.min_neighbours)
         .unit("cells")
@@ -97,8 +98,8 @@ class ZdfComponent : public Component {
         rejected_metric_.set(static_cast<double>(++rejected_));
         continue;  // the loan is discarded
       }
-      out->hdr().stamp_ns(s->hdr().stamp_ns());
-      out->hdr().frame_id(s->hdr().frame_id());
+      out->hdr() = s->hdr();  // stamp, delivery and frame of the source image (seq: at publish)
+
       out->geometry(s->geometry());
       out->marked_cells(static_cast<std::uint32_t>(filter_->marked_cells()));
       out.publish();

@@ -90,6 +90,7 @@ class RealHeadComponent : public Component {
       wrap_loan(*image, camera_->info(), frame_);
       if (camera_->grab(now, frame_)) {
         image->hdr().stamp_ns(frame_.left_stamp_ns);
+        image->hdr().delivered_ns(now);  // the driver handed it over in this grab
         set_frame_id(image->hdr(), "head");
         image.publish();
         frames_metric_.set(static_cast<double>(++frames_));
@@ -105,6 +106,8 @@ class RealHeadComponent : public Component {
       msg::JointState state;
       fill_joint_state(motors_->state(), state);
       state.hdr().stamp_ns(now);
+      state.hdr().delivered_ns(now);
+
       state_out_.publish(state);
     }
   }

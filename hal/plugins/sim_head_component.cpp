@@ -317,27 +317,45 @@ class SimHeadComponent : public Component {
       h.delivery_ns = fate.delivery_ns;
       ++held_count_;
     }
-    msg::JointState state;
-    fill_joint_state(head_->motors().state(), state);
-    state.hdr().stamp_ns(stamp_ns);
-    state_out_.publish(state);
+    publish_state(stamp_ns);
     if (lockstep_ || origin_ns_ >= 0) publish_truth(t_ns, stamp_ns);
     ++frames_;
     frames_metric_.set(static_cast<double>(frames_));
     time_metric_.set(static_cast<double>(t_ns) / 1e9);
   }
 
+  // The joints as the motors have them now, stamped with graph time stamp_ns: the encoders are
+  // read and published at once.
+  void publish_state(std::int64_t stamp_ns) {
+    msg::JointState state;
+    fill_joint_state(head_->motors().state(), state);
+    state.hdr().stamp_ns(stamp_ns);
+    state.hdr().delivered_ns(stamp_ns);
+    state_out_.publish(state);
+  }
+
   HeldFrame& front() noexcept { return held_[held_first_]; }
 
   // Publishes the oldest held frame, stamped with its exposure, at graph time now_ns; lockstep
   // then waits for its answers.
+  //
+  // The joints are published at the delivery too, before the image: a controller answering it
+  // acts at the delivery's time with the joints of that time (in lockstep it waits for them, so
+  // that the answer does not depend on which sample reached it first).
   void deliver(std::int64_t now_ns) {
     HeldFrame& h = front();
+    if (!lockstep_) {
+      motors_t_ns_ = std::max(motors_t_ns_, origin_ns_ < 0 ? 0 : now_ns - origin_ns_);
+      head_->motors().update(motors_t_ns_);
+    }
+    publish_state(now_ns);
+
     if (auto image = stereo_out_.loan()) {
       wrap_loan(*image, head_->camera().info(), loan_frame_);
       h.frame.left.copyTo(loan_frame_.left);
       h.frame.right.copyTo(loan_frame_.right);
       image->hdr().stamp_ns(h.stamp_ns);
+      image->hdr().delivered_ns(now_ns);
       set_frame_id(image->hdr(), "head");
       image.publish();
     }

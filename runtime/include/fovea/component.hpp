@@ -33,7 +33,7 @@
 #include "fovea/params.hpp"
 
 /// Bumped whenever this header changes in a way that breaks built plug-ins.
-#define FOVEA_PLUGIN_ABI 3u
+#define FOVEA_PLUGIN_ABI 4u
 
 namespace fovea {
 
@@ -53,12 +53,14 @@ class Declaration {
   }
   template <msg::Message T>
   Declaration& input(std::string name, std::string doc, bool triggers = true) {
-    inputs_.push_back({std::move(name), std::string(msg::MessageTraits<T>::name), std::move(doc), triggers});
+    inputs_.push_back(
+        {std::move(name), std::string(msg::MessageTraits<T>::name), std::move(doc), triggers});
     return *this;
   }
   template <msg::Message T>
   Declaration& output(std::string name, std::string doc) {
-    outputs_.push_back({std::move(name), std::string(msg::MessageTraits<T>::name), std::move(doc), false});
+    outputs_.push_back(
+        {std::move(name), std::string(msg::MessageTraits<T>::name), std::move(doc), false});
     return *this;
   }
   template <class T>
@@ -250,11 +252,19 @@ class Output {
   Output() = default;
   explicit Output(detail::WriterPort* port) : port_(port) {}
   /// A loan to fill in place: for plain types, memory inside the DDS pool (zero copy). The loan's
-  /// contents are unspecified: write every field you publish. Empty on failure (counted as dropped).
+  /// contents are unspecified but for its header (zeroed): write every field you publish. Empty on
+  /// failure (counted as dropped).
   Loan<T> loan() noexcept {
     if (port_ == nullptr) return {};
-    return Loan<T>(port_, static_cast<T*>(port_->loan()));
+    T* data = static_cast<T*>(port_->loan());
+    // The header at least starts defined: a writer that sets only the stamp publishes
+    // delivered_ns = 0 ("not known"), not what the pool's memory held before.
+    if constexpr (requires { data->hdr(); }) {
+      if (data != nullptr) data->hdr() = msg::Header{};
+    }
+    return Loan<T>(port_, data);
   }
+
   /// Publishes a copy of `sample` (small messages). Its header is stamped as in Loan::publish.
   bool publish(T& sample) noexcept {
     if (port_ == nullptr) return false;
@@ -363,13 +373,14 @@ struct PluginInfo {
 
 /// Registers `Class` as the plug-in named `plugin_name`: exports the versioned entry points that
 /// the runtime's loader looks for. One per shared library.
-#define FOVEA_COMPONENT(Class, plugin_name)                                                  \
-  extern "C" __attribute__((visibility("default"))) std::uint32_t fovea_plugin_abi() {       \
-    return FOVEA_PLUGIN_ABI;                                                                  \
-  }                                                                                           \
-  extern "C" __attribute__((visibility("default"))) const ::fovea::PluginInfo* fovea_plugin_info() { \
-    static const ::fovea::PluginInfo info{                                                    \
-        plugin_name, &Class::declare, []() -> ::fovea::Component* { return new Class(); },   \
-        [](::fovea::Component* c) { delete c; }};                                             \
-    return &info;                                                                             \
+#define FOVEA_COMPONENT(Class, plugin_name)                                                    \
+  extern "C" __attribute__((visibility("default"))) std::uint32_t fovea_plugin_abi() {         \
+    return FOVEA_PLUGIN_ABI;                                                                   \
+  }                                                                                            \
+  extern "C" __attribute__((visibility("default"))) const ::fovea::PluginInfo*                 \
+  fovea_plugin_info() {                                                                        \
+    static const ::fovea::PluginInfo info{plugin_name, &Class::declare,                        \
+                                          []() -> ::fovea::Component* { return new Class(); }, \
+                                          [](::fovea::Component* c) { delete c; }};            \
+    return &info;                                                                              \
   }
