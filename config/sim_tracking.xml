@@ -110,8 +110,15 @@
          front of it only adds lag, and its hop latency: bench/vision). -->
     <component name="patch" plugin="patch_tracker" if="$(arg target)==patch">
       <input port="stereo" topic="fovea/head/stereo"/>
+      <!-- A head that starts fixating its target takes the template at the image centre (what it
+           fixates); otherwise, and after every loss either way, at the nearest large textured
+           object a search of the pair finds (components/finder: the acquisition policy). -->
+      <param name="acquire" value="centre" if="$(arg start_fixated)==true"/>
+      <param name="acquire" value="finder" if="$(arg start_fixated)==false"/>
       <input port="joint_state" topic="fovea/head/joint_state"/>
       <output port="target" topic="fovea/vision/target_patch"/>
+      <output port="candidate" topic="fovea/vision/candidate"/>
+
     </component>
     <component name="lowpass" plugin="lowpass">
       <input port="target" topic="$(arg target_topic)"/>

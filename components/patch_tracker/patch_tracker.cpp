@@ -122,6 +122,8 @@ void validate(const Config& c) {
   require_in("rescale_below", c.rescale_below, 0.0, 1.0, "[0, 1]");
   require_in("max_row_disagreement_px", c.max_row_disagreement_px, 0.0, 1000.0, "[0, 1000]");
   require_in("focal_length_px", c.focal_length_px, 1.0, 1e5, "[1, 100000]");
+  require_in("redetect_min_score", c.redetect_min_score, -1.0, 1.0, "[-1, 1]");
+  require_in("max_disparity_change_px", c.max_disparity_change_px, 0.0, 10000.0, "[0, 10000]");
 }
 
 PatchTracker::PatchTracker(const Config& config) : config_(config) { validate(config_); }
@@ -129,6 +131,7 @@ PatchTracker::PatchTracker(const Config& config) : config_(config) { validate(co
 void PatchTracker::reset() noexcept {
   for (Eye& e : eyes_) e.acquired = false;
   missed_ = 0;
+  has_disparity_ = false;
 }
 
 void PatchTracker::to_grey(const cv::Mat& src, cv::Mat& dst) noexcept {
@@ -321,6 +324,61 @@ bool PatchTracker::search_whole(Eye& eye, const cv::Mat& image, cv::Point2d& tl)
   return true;
 }
 
+bool PatchTracker::redetect(const cv::Mat& left, const cv::Mat& right, Match found[2]) noexcept {
+  // A size step of 1.4 (a target at 2 m stepping to 1.4 m) in either direction, then 2: the
+  // coarse search at a size more than about 20 % off does not find the target.
+  constexpr double kScales[] = {1.0, 1.0 / 1.4, 1.4, 0.5, 2.0};
+  const cv::Mat* images[2] = {&left, &right};
+  const int now = eyes_[0].tpl[0].cols;
+  const int base = eyes_[0].base.cols;
+  cv::Point2d kept_tl[2] = {eyes_[0].last_tl, eyes_[1].last_tl};
+  int best_size = 0;
+  double best_score = -1.0;
+  Match best[2];
+  for (const double k : kScales) {
+    const int size = static_cast<int>(std::lround(now * k / 4.0)) * 4;
+    if (k != 1.0 && (size == now || size < std::max(16, base / 2) ||
+                     size > std::min(2 * base, kMaxTemplatePx))) {
+      continue;
+    }
+    Match again[2];
+    cv::Point2d tl[2];
+    for (int i = 0; i < 2; ++i) {
+      if (eyes_[i].tpl[0].cols != size) set_size(eyes_[i], size);
+    }
+    if (search_whole(eyes_[0], left, tl[0]) && search_whole(eyes_[1], right, tl[1])) {
+      for (int i = 0; i < 2; ++i) again[i] = locate(eyes_[i], *images[i], tl[i]);
+    }
+    for (int i = 0; i < 2; ++i) eyes_[i].last_tl = kept_tl[i];
+    // One object: both eyes, well matched, on one row, at a disparity near the last one.
+    const double score = std::min(again[0].score, again[1].score);
+    const bool agree =
+        again[0].valid && again[1].valid && score >= config_.redetect_min_score &&
+        std::abs(again[0].offset.y - again[1].offset.y) <= config_.max_row_disagreement_px &&
+        (!has_disparity_ || std::abs(again[0].offset.x - again[1].offset.x - last_disparity_px_) <=
+                                config_.max_disparity_change_px);
+    if (agree && score > best_score) {
+      best_score = score;
+      best_size = size;
+      best[0] = again[0];
+      best[1] = again[1];
+      if (k == 1.0) break;  // found at its own size: no other size is tried
+    }
+  }
+  if (best_size == 0) {
+    for (int i = 0; i < 2; ++i) {
+      if (eyes_[i].tpl[0].cols != now) set_size(eyes_[i], now);
+    }
+    return false;
+  }
+  for (int i = 0; i < 2; ++i) {
+    if (eyes_[i].tpl[0].cols != best_size) set_size(eyes_[i], best_size);
+    eyes_[i].last_tl = best[i].tl;
+    found[i] = best[i];
+  }
+  return true;
+}
+
 Result PatchTracker::acquire(const cv::Mat& left, const cv::Mat& right, const Seed& seed,
                              const Gaze* gaze) noexcept {
   Result r;
@@ -376,20 +434,11 @@ Result PatchTracker::track(const cv::Mat& left, const cv::Mat& right, const Gaze
                                        gaze->elevation_deg);
     found[i] = locate(eye, *images[i], around);
   }
-  // Neither eye near its prediction: the target jumped, or was hidden and is back elsewhere. The
-  // whole image, each eye, and then only a find that both eyes agree on (one object, one row).
+  // Neither eye near its prediction: the target jumped, was hidden and is back elsewhere, or
+  // stepped in depth. The whole image, each eye, at the template's size and then at sizes a depth
+  // step gives.
   if (!found[0].valid && !found[1].valid && config_.redetect) {
-    cv::Point2d tl[2];
-    Match again[2];
-    if (search_whole(eyes_[0], left, tl[0]) && search_whole(eyes_[1], right, tl[1])) {
-      for (int i = 0; i < 2; ++i) again[i] = locate(eyes_[i], *images[i], tl[i]);
-    }
-    if (again[0].valid && again[1].valid &&
-        std::abs(again[0].offset.y - again[1].offset.y) <= config_.max_row_disagreement_px) {
-      found[0] = again[0];
-      found[1] = again[1];
-      r.redetected = true;
-    }
+    r.redetected = redetect(left, right, found);
   }
   cv::Point2d sum(0.0, 0.0);
   for (int i = 0; i < 2; ++i) {
@@ -403,6 +452,10 @@ Result PatchTracker::track(const cv::Mat& left, const cv::Mat& right, const Gaze
     remember_gaze(eyes_[i], gaze, i == 0);
     sum += m.offset;
     ++r.eyes;
+  }
+  if (found[0].valid && found[1].valid) {
+    last_disparity_px_ = found[0].offset.x - found[1].offset.x;
+    has_disparity_ = true;
   }
   if (r.eyes == 0) {
     r.missed = ++missed_;

@@ -19,6 +19,13 @@ struct Config {
   /// A whole-image find must be seen by both eyes on rows this close, px: the same object, at one
   /// depth, not a look-alike in one eye.
   double max_row_disagreement_px = 8.0;
+  /// A whole-image find needs this score in both eyes, above min_score: at 0.7 a look-alike in
+  /// the background (generated scenario 012 of seed 10) was fixated for the rest of the run; at
+  /// 0.85 a target that jumped 20 deg off-axis (seen obliquely) was not found again.
+  double redetect_min_score = 0.8;
+  /// ... and a disparity (left x − right x) this close to the target's last one, px: the same
+  /// depth, give or take a step (2 m to 1.4 m is 21 px at the default head).
+  double max_disparity_change_px = 48.0;
   /// Focal length of the eyes, px: the head's own motion (Gaze) to image motion.
   double focal_length_px = 534.0;
   /// Without a seed, take the template around the image centre on the first pair and after a loss
@@ -129,6 +136,9 @@ class PatchTracker {
   /// The best position of eye's template in the whole image, quarter resolution, as a top-left
   /// in full-resolution image coordinates; false if none scores min_score.
   bool search_whole(Eye& eye, const cv::Mat& image, cv::Point2d& tl) noexcept;
+  /// The whole-image search of both eyes at the template's size and at the sizes a depth step
+  /// gives; on success the templates take the size found and `found` the matches.
+  bool redetect(const cv::Mat& left, const cv::Mat& right, Match found[2]) noexcept;
   static void remember_gaze(Eye& eye, const Gaze* gaze, bool left) noexcept;
   /// Builds eye's template pyramid from its base patch scaled to `size_px` square.
   void set_size(Eye& eye, int size_px) noexcept;
@@ -147,6 +157,8 @@ class PatchTracker {
   Eye eyes_[2];
   cv::Size size_;
   int missed_ = 0;
+  double last_disparity_px_ = 0.0;  // left x - right x of the last match in both eyes
+  bool has_disparity_ = false;
 };
 
 }  // namespace fovea::patch_tracker

@@ -9,7 +9,7 @@
 // last match has moved the patch, so a saccade does not lose it. A pair waits for its joint state
 // (it is held, newest only) until that arrives or a newer one shows it will not.
 //
-// acquire = finder: without a template (at the start, and after reacquire_frames pairs without a
+// Without a template (acquire = finder: at the start; always after reacquire_frames pairs without a
 // match) each pair is searched whole for the nearest large textured object (components/finder,
 // the acquisition policy), and the templates are taken where it is in each eye, at its size; each
 // search is also published on `candidate`. The head need not start fixated, and a lost target is
@@ -42,7 +42,7 @@ class PatchTrackerComponent : public Component {
         "eyes), azimuth and elevation (deg), area = the template's (0 when not found), "
         "confidence = match score; velocity fields 0");
     d.output<msg::TargetCandidate>(
-        "candidate", "acquire = finder: each search of a pair, stamped like it (valid = found)");
+        "candidate", "each search of a pair for a target, stamped like it (valid = found)");
     d.param<std::string>("acquire")
         .default_value("centre")
         .choices({"centre", "finder"})
@@ -52,12 +52,13 @@ class PatchTrackerComponent : public Component {
     d.param<double>("template_fraction")
         .default_value(0.6)
         .range(0.1, 1)
-        .doc("acquire = finder: template side as a fraction of the object's smaller extent");
+        .doc(
+            "a template seeded by a search: its side as a fraction of the object's smaller extent");
     d.param<double>("finder_min_area_px")
         .default_value(finder::Config{}.min_area_px)
         .unit("px^2")
         .range(1, 1e7)
-        .doc("acquire = finder: smallest object taken, full-resolution px^2");
+        .doc("the search's smallest object, full-resolution px^2");
     d.param<int>("patch_px")
         .default_value(c.patch_px)
         .unit("px")
@@ -86,6 +87,16 @@ class PatchTrackerComponent : public Component {
         .unit("px")
         .range(0, 1000)
         .doc("a whole-image find must be on rows this close in both eyes");
+    d.param<double>("redetect_min_score")
+        .default_value(c.redetect_min_score)
+        .range(-1, 1)
+        .doc("a whole-image find needs this score in both eyes");
+    d.param<double>("max_disparity_change_px")
+        .default_value(c.max_disparity_change_px)
+        .unit("px")
+        .range(0, 10000)
+        .doc("a whole-image find needs a disparity this close to the target's last one");
+
     d.param<double>("rescale_below")
         .default_value(c.rescale_below)
         .range(0, 1)
@@ -109,15 +120,16 @@ class PatchTrackerComponent : public Component {
     c.rescale_below = ctx.param<double>("rescale_below");
     c.redetect = ctx.param<bool>("redetect");
     c.max_row_disagreement_px = ctx.param<double>("max_row_disagreement_px");
+    c.redetect_min_score = ctx.param<double>("redetect_min_score");
+    c.max_disparity_change_px = ctx.param<double>("max_disparity_change_px");
     c.focal_length_px = ctx.param<double>("focal_length_px");
-    const bool use_finder = ctx.param<std::string>("acquire") == "finder";
-    c.acquire_at_centre = !use_finder;
-    tracker_.emplace(c);  // throws naming a bad parameter (an odd patch_px)
-    if (use_finder) {
-      finder::Config fc;
-      fc.min_area_px = ctx.param<double>("finder_min_area_px");
-      finder_.emplace(fc);  // throws naming a bad parameter
-    }
+    first_at_centre_ = ctx.param<std::string>("acquire") == "centre";
+    c.acquire_at_centre = false;  // this adapter decides where templates come from
+    tracker_.emplace(c);          // throws naming a bad parameter (an odd patch_px)
+    finder::Config fc;
+    fc.min_area_px = ctx.param<double>("finder_min_area_px");
+    finder_.emplace(fc);  // throws naming a bad parameter
+    patch_px_ = c.patch_px;
     joints_in_ = ctx.input<msg::JointState>("joint_state");
     candidate_out_ = ctx.output<msg::TargetCandidate>("candidate");
     template_fraction_ = ctx.param<double>("template_fraction");
@@ -170,8 +182,13 @@ class PatchTrackerComponent : public Component {
     const cv::Mat right(static_cast<int>(h), static_cast<int>(w), type,
                         const_cast<std::uint8_t*>(image->right().data()));
     Result r = tracker_->track(left, right, gaze_ptr);
-    if (!r.valid && finder_ && !tracker_->acquired())
-      r = search(left, right, image->hdr(), gaze_ptr);
+    if (!r.valid && !tracker_->acquired()) {
+      if (first_at_centre_ && acquisitions_ == 0) {
+        r = tracker_->acquire(left, right, Seed{0.0, 0.0, 0.0, 0.0, patch_px_}, gaze_ptr);
+      } else {
+        r = search(left, right, image->hdr(), gaze_ptr);
+      }
+    }
     if (!image.still_valid()) {
       tracker_->reset();  // the pair was overwritten while read: the template may be torn
       return;
@@ -226,6 +243,8 @@ class PatchTrackerComponent : public Component {
   Sample<msg::StereoImage> held_;  // the newest pair, until its joint state is in
   Output<msg::TargetCandidate> candidate_out_;
   std::optional<finder::Finder> finder_;
+  bool first_at_centre_ = true;
+  int patch_px_ = 64;
   double template_fraction_ = 0.6;
   std::uint64_t searches_ = 0;
   Metric searches_metric_;
