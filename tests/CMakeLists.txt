@@ -52,7 +52,11 @@ fovea_add_gtest(head_test SOURCES head_test.cpp LIBS ${test_libs} fovea_hal_sim_
 add_dependencies(head_test fovea)
 fovea_add_gtest(closed_loop_test SOURCES closed_loop_test.cpp LIBS ${test_libs} LABELS control TIMEOUT 900)
 add_dependencies(closed_loop_test fovea)
+fovea_add_gtest(fixation_test SOURCES fixation_test.cpp
+  LIBS ${test_libs} fovea_hal_sim_suite_core LABELS control TIMEOUT 900)
+add_dependencies(fixation_test fovea)
 fovea_add_gtest(realtime_loop_test SOURCES realtime_loop_test.cpp LIBS ${test_libs} LABELS control TIMEOUT 300)
+
 add_dependencies(realtime_loop_test fovea)
 set_tests_properties(realtime_loop_test PROPERTIES RUN_SERIAL TRUE)
 fovea_add_gtest(control_test SOURCES control_test.cpp LIBS ${test_libs} fovea_hal_sim_core LABELS control TIMEOUT 120)

@@ -1,5 +1,7 @@
 // Closed loops on the simulated head, in lockstep with fixed seeds: the controllers see images and
-// joint states only; the evaluator alone reads the ground truth and scores the run.
+// joint states only; the evaluator alone reads the ground truth and scores the run. These are
+// issue 5's figures, kept with an ideal camera (no exposure-to-delivery latency, jitter or dropped
+// frames: test::ideal_camera); fixation_test holds the same loops to a real camera's timing.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -15,7 +17,7 @@ using test::run_to_end;
 TEST(ClosedLoop, VergenceSettlesADepthStepFromOneMetreToHalfAMetre) {
   test::TempDir out;
   const auto r = run_to_end(std::string(FOVEA_SOURCE_DIR) + "/config/sim_vergence.xml",
-                            {{"clock", "lockstep"}}, 64, out.path());
+                            test::ideal_camera({{"clock", "lockstep"}}), 64, out.path());
   const auto& m = r["metrics"];
   std::cout << "vergence: settle " << m["vergence_settle_s"] << " s, final error "
             << m["vergence_error_deg_final"] << " deg, overshoot " << m["vergence_overshoot_pct"]
@@ -43,7 +45,8 @@ Pursuit run_pursuit(const std::string& target, const std::string& mode, int doma
   test::TempDir out;
   const auto r =
       run_to_end(std::string(FOVEA_SOURCE_DIR) + "/config/sim_tracking.xml",
-                 {{"clock", "lockstep"}, {"mode", mode}, {"target", target}}, domain, out.path());
+                 test::ideal_camera({{"clock", "lockstep"}, {"mode", mode}, {"target", target}}),
+                 domain, out.path());
   const auto& m = r["metrics"];
   const std::string what = target + ", " + mode;
   EXPECT_EQ(m["lockstep_timeouts"].get<double>(), 0) << what;
@@ -95,11 +98,12 @@ TEST(ClosedLoop, PursuitKeepsTheSinusoidalTargetInTheFovea) {
 // in the approach: rms 29.9).
 TEST(ClosedLoop, APatchComingNearerStaysFixated) {
   test::TempDir out;
-  const auto r =
-      run_to_end(std::string(FOVEA_SOURCE_DIR) + "/config/sim_tracking.xml",
-                 {{"clock", "lockstep"},
-                  {"scenario", std::string(FOVEA_SOURCE_DIR) + "/hal/sim/scenarios/pursuit.xml"}},
-                 142, out.path());
+  const auto r = run_to_end(
+      std::string(FOVEA_SOURCE_DIR) + "/config/sim_tracking.xml",
+      test::ideal_camera(
+          {{"clock", "lockstep"},
+           {"scenario", std::string(FOVEA_SOURCE_DIR) + "/hal/sim/scenarios/pursuit.xml"}}),
+      142, out.path());
   const auto& m = r["metrics"];
   EXPECT_EQ(m["evaluated_frames"].get<double>(), 601) << m.dump(2);  // 20 s at 30 Hz
   EXPECT_EQ(m["patch_acquisitions"].get<double>(), 1);

@@ -15,6 +15,14 @@
 
 namespace fovea::test {
 
+/// `args` with the simulated camera made ideal: frames delivered at their exposure, none lost.
+inline std::map<std::string, std::string> ideal_camera(std::map<std::string, std::string> args) {
+  args["camera_latency_ms"] = "0";
+  args["camera_jitter_ms"] = "0";
+  args["camera_drop_rate"] = "0";
+  return args;
+}
+
 inline nlohmann::json run_to_end(const std::string& file,
                                  const std::map<std::string, std::string>& args, int domain,
                                  const std::string& output_dir) {

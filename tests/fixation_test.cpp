@@ -1,0 +1,114 @@
+// Issue 10: fixation with a real camera's timing (the simulated camera's defaults: 40 ms from
+// exposure to delivery, 5 ms jitter, 1 % of frames lost), in lockstep with fixed seeds: saccades to
+// a target that jumps, acquisition from a head that does not start on the target, generated scenes
+// with distractors and an occluder. Bounds sit at the level achieved (figures in the comments); the
+// whole randomised suite is a benchmark (bench/scenario_suite), not a test.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <string>
+
+#include "graph_runs.hpp"
+#include "hal/sim/scenario_suite.hpp"
+#include "test_util.hpp"
+
+namespace fovea {
+namespace {
+
+using test::run_to_end;
+
+nlohmann::json run_tracking(const std::map<std::string, std::string>& extra, int domain) {
+  std::map<std::string, std::string> args{{"clock", "lockstep"}};
+  args.insert(extra.begin(), extra.end());
+  test::TempDir out;
+  auto r = run_to_end(std::string(FOVEA_SOURCE_DIR) + "/config/sim_tracking.xml", args, domain,
+                      out.path());
+  const auto& m = r["metrics"];
+  std::cout << "acquire " << m["acquire_s"] << " s, jumps " << m["jumps"] << " (re-fixation median "
+            << m["refixation_s_median"] << " s, max " << m["refixation_s_max"] << ", failed "
+            << m["refixations_failed"] << "), gaze rms " << m["gaze_error_deg_rms_tracking"]
+            << " deg, in fovea " << m["target_in_fovea_fraction_tracking"] << ", vergence rms "
+            << m["vergence_error_deg_rms_tracking"] << " deg, losses " << m["losses"] << "\n";
+  EXPECT_EQ(m["lockstep_timeouts"].get<double>(), 0);
+  return r;
+}
+
+// hal/sim/scenarios/jumps.xml, the head on the target at the start: jumps of 9, 14.5 and 18 deg
+// are each followed by one saccade and re-fixated (before issue 10 the first was lost for good: the
+// search covered ±32 px and the background was taken instead). Measured: re-fixation median 0.20 s,
+// max 0.23 s; the last jump, 20 deg down to the left, is not found again by the whole-image search
+// (the target, seen obliquely, matches its template at 0.75-0.8): it is lost, and acquired again by
+// a search of the pair (2 acquisitions, 1 loss, 1 of 4 re-fixations failed); in the fovea 0.88 of
+// the tracking time; vergence rms 0.076 deg.
+TEST(Fixation, JumpsAreFollowedBySaccadesAndRefixated) {
+  const auto r = run_tracking(
+      {{"scenario", std::string(FOVEA_SOURCE_DIR) + "/hal/sim/scenarios/jumps.xml"}}, 150);
+  const auto& m = r["metrics"];
+  EXPECT_EQ(m["jumps"].get<double>(), 4);
+  EXPECT_GE(m["tracker_saccades"].get<double>(), 4);
+  EXPECT_LE(m["refixations_failed"].get<double>(), 1);
+  EXPECT_LE(m["refixation_s_median"].get<double>(), 0.25);
+  EXPECT_LE(m["refixation_s_max"].get<double>(), 0.3);
+  EXPECT_GE(m["target_in_fovea_fraction_tracking"].get<double>(), 0.85);
+  EXPECT_LE(m["vergence_error_deg_rms_tracking"].get<double>(), 0.15);
+  EXPECT_LE(m["losses"].get<double>(), 1);
+}
+
+// The sinusoid of issue 5 through a camera 40 ms late: the tracker acts at each image's delivery
+// with the joints of that time (Header.delivered_ns), so a lockstep run repeats exactly. Measured:
+// rms 0.306 deg, max 2.98 (the start: the target already moves at 31 deg/s), 0.213 after
+// acquisition; ideal camera 0.152 / 1.58 (closed_loop_test).
+TEST(Fixation, PursuitThroughACameraFortyMillisecondsLateRepeatsExactly) {
+  const auto a = run_tracking({}, 151);
+  const auto b = run_tracking({}, 152);
+  const auto& m = a["metrics"];
+  EXPECT_LE(m["gaze_error_deg_rms"].get<double>(), 0.35);
+  EXPECT_LE(m["gaze_error_deg_max"].get<double>(), 3.2);
+  EXPECT_GE(m["target_in_fovea_fraction_tracking"].get<double>(), 0.99);
+  EXPECT_GT(m["sim_frames_dropped"].get<double>(), 0);
+  EXPECT_EQ(m["gaze_error_deg_rms"], b["metrics"]["gaze_error_deg_rms"]);
+  EXPECT_EQ(m["gaze_error_deg_max"], b["metrics"]["gaze_error_deg_max"]);
+  EXPECT_EQ(m["vergence_error_deg_rms"], b["metrics"]["vergence_error_deg_rms"]);
+}
+
+// Generated scenes (fovea experiment scenario-suite --seed 10) from a head that starts looking
+// elsewhere: the patch tracker's templates come from a search of the pair for the nearest large
+// textured object (components/finder), and the head saccades there.
+TEST(Fixation, GeneratedScenesAreAcquiredFromANonFixatedStart) {
+  test::TempDir suite;
+  hal::sim::write_suite(suite.path(), 10, 24);
+  const auto scenario = [&](const char* name) { return suite.path() + "/" + name; };
+  // 011: two jumps (11.2, 14.1 deg), pursuit 22 deg/s, target at 2.5 m, two distractors (one
+  // moving), start 12.2 deg off. Measured: acquired at 0.17 s; re-fixations 0.18 / 0.20 s; rms
+  // 0.69 deg; in the fovea 1.0; vergence rms 0.08 deg; no loss.
+  {
+    const auto r =
+        run_tracking({{"scenario", scenario("011.xml")}, {"start_fixated", "false"}}, 153);
+    const auto& m = r["metrics"];
+    EXPECT_GE(m["acquire_s"].get<double>(), 0);
+    EXPECT_LE(m["acquire_s"].get<double>(), 0.3);
+    EXPECT_EQ(m["refixations_failed"].get<double>(), 0);
+    EXPECT_LE(m["refixation_s_max"].get<double>(), 0.3);
+    EXPECT_LE(m["gaze_error_deg_rms_tracking"].get<double>(), 0.8);
+    EXPECT_GE(m["target_in_fovea_fraction_tracking"].get<double>(), 0.98);
+    EXPECT_LE(m["vergence_error_deg_rms_tracking"].get<double>(), 0.15);
+    EXPECT_EQ(m["losses"].get<double>(), 0);
+  }
+  // 023: no jumps, pursuit 8 deg/s, a random walk, two distractors, an occluder in front of the
+  // target for 0.22 s, start 9.7 deg off: the occluder does not take the fixation. Measured:
+  // acquired at 0.17 s; rms 0.29 deg; in the fovea 1.0 (7 frames occluded); no loss.
+  {
+    const auto r =
+        run_tracking({{"scenario", scenario("023.xml")}, {"start_fixated", "false"}}, 154);
+    const auto& m = r["metrics"];
+    EXPECT_GT(m["occluded_frames"].get<double>(), 0);
+    EXPECT_GE(m["acquire_s"].get<double>(), 0);
+    EXPECT_LE(m["acquire_s"].get<double>(), 0.3);
+    EXPECT_LE(m["gaze_error_deg_rms_tracking"].get<double>(), 0.35);
+    EXPECT_GE(m["target_in_fovea_fraction_tracking"].get<double>(), 0.99);
+    EXPECT_EQ(m["losses"].get<double>(), 0);
+  }
+}
+
+}  // namespace
+}  // namespace fovea
