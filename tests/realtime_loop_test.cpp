@@ -12,10 +12,10 @@ namespace {
 using test::run_to_end;
 
 // The head renders at 30 Hz of wall time whatever the vision side does, and stamps with the
-// system clock. Timing varies from run to run, so the bounds are loose. Measured: rms 0.53-0.55
-// deg, max 2.1-2.8, in fovea 0.99 (before: the head did not move at all, its stamps were scenario
-// time; then the Kalman loop oscillated until the tracker waited for each frame's joint state and
-// the gain was 20/s).
+// system clock. Timing varies from run to run, so the bounds are loose. With an ideal camera
+// (issue 5): rms 0.53-0.55 deg, max 2.1-2.8, in fovea 0.99 (before: the head did not move at all,
+// its stamps were scenario time; then the Kalman loop oscillated until the tracker waited for each
+// frame's joint state and the gain was 20/s).
 TEST(RealtimeLoop, TheDefaultGraphTracksOnTheSystemClock) {
 #if defined(__SANITIZE_ADDRESS__)
   // ASan makes every step 2-3x slower, so the loop runs with more delay than the graph is tuned
@@ -33,8 +33,14 @@ TEST(RealtimeLoop, TheDefaultGraphTracksOnTheSystemClock) {
     GTEST_SKIP() << "the head rendered " << frames << " frames in 10 s, not ~300: "
                  << "this machine did not keep up with real time";
   EXPECT_EQ(m["patch_acquisitions"].get<double>(), 1);
-  EXPECT_LE(m["gaze_error_deg_rms"].get<double>(), 1.5) << m.dump(2);
-  EXPECT_GE(m["target_in_fovea_fraction"].get<double>(), 0.8);
+  // Issue 10: the simulated camera delivers 40 ms after the exposure (5 ms jitter, 1 % lost), as a
+  // real one does. Measured: (re)fixated by 0.73-0.97 s (the target moves at 31 deg/s from the
+  // start), then rms 0.32 deg; over the whole run rms 1.56-2.05 deg, in fovea 0.92-0.95.
+  EXPECT_GE(m["acquire_s"].get<double>(), 0) << m.dump(2);
+  EXPECT_LE(m["acquire_s"].get<double>(), 1.5) << m.dump(2);
+  EXPECT_LE(m["gaze_error_deg_rms_tracking"].get<double>(), 0.6) << m.dump(2);
+  EXPECT_GE(m["target_in_fovea_fraction_tracking"].get<double>(), 0.95);
+  EXPECT_LE(m["gaze_error_deg_rms"].get<double>(), 3.0);
   EXPECT_LE(m["vergence_error_deg_rms"].get<double>(), 1.0);
 }
 

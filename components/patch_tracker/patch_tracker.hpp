@@ -72,10 +72,12 @@ struct Result {
 /// The fixated patch of each eye, tracked by normalised cross-correlation (as cv::matchTemplate's
 /// TM_CCOEFF_NORMED), coarse to fine: a quarter-resolution search over ±search_px around the last
 /// match, then the half- and full-resolution peaks within ±2 px of the level above, and a
-/// parabola through the last for sub-pixel precision. The template is taken around the image centre
-/// (the fixation point) when the first pair arrives, and again after `reacquire_frames` pairs
-/// without a match (the eyes are still on the target if the tracker kept up: the centre is where it
-/// was last seen). It is not renewed while it matches, so the estimate does not drift (renewing it
+/// parabola through the last for sub-pixel precision. The search starts where the head's own motion
+/// since the last match (Gaze) has moved the patch; when neither eye finds it there, the whole image
+/// is searched (at the template's size and the sizes a depth step gives). The template is taken at a
+/// Seed (acquire(): a target found by a search of the pair) or, with acquire_at_centre, around the
+/// image centre (the fixation point) on the first pair and after `reacquire_frames` pairs without a
+/// match. It is not renewed while it matches, so the estimate does not drift (renewing it
 /// where it matched whenever the score fell below 0.75-0.85 drifted: issue 5's depth-ramp scenario,
 /// RMS 0.77-1.01 deg against 0.74). The reference point is the image centre at the time of the
 /// template: the result is where that point of the target is now. A target that comes nearer grows

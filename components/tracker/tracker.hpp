@@ -58,9 +58,10 @@ struct Config {
   /// instead (40 deg/s) cost the sinusoid's pursuit (31 deg/s) its flow: RMS 0.72 -> 1.15 deg.
   double flow_after_saccade_s = 0.0;
   /// A flow faster than this is ignored, deg/s of retinal slip: the log-polar flow measures a few
-  /// px per frame (about 20 deg/s at 30 Hz), and what it reads beyond is not the slip (after a
-  /// saccade, while pursuit catches up, it sent the centroid scheme's gaze 8 deg past the target).
-  double flow_max_slip_deg_s = 20.0;
+  /// px per frame, and what it reads beyond is not the slip (after a saccade, while pursuit catches
+  /// up, it sent the centroid scheme's gaze 8 deg past the target). At 20 deg/s the loop of
+  /// tests/control_test, 3.6 deg off at the start, lost its flow, saccaded and ran to the limit.
+  double flow_max_slip_deg_s = 40.0;
   /// Images taken during a saccade are not measured, and the first after it restarts the filter
   /// (its rate from that image's flow, or 0).
   bool saccadic_suppression = true;

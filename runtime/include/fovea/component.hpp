@@ -260,7 +260,15 @@ class Output {
     // The header at least starts defined: a writer that sets only the stamp publishes
     // delivered_ns = 0 ("not known"), not what the pool's memory held before.
     if constexpr (requires { data->hdr(); }) {
-      if (data != nullptr) data->hdr() = msg::Header{};
+      if (data != nullptr) {
+        // Field by field: the generated Header() constructor registers the IDL types, which
+        // allocates, and a loan is on the per-frame path.
+        data->hdr().stamp_ns(0);
+        data->hdr().delivered_ns(0);
+        data->hdr().seq(0);
+        data->hdr().frame_id().fill('\0');
+      }
+
     }
     return Loan<T>(port_, data);
   }
