@@ -35,21 +35,21 @@ nlohmann::json run_tracking(const std::map<std::string, std::string>& extra, int
 
 // hal/sim/scenarios/jumps.xml, the head on the target at the start: jumps of 9, 14.5 and 18 deg
 // are each followed by one saccade and re-fixated (before issue 10 the first was lost for good: the
-// search covered ±32 px and the background was taken instead). Measured: re-fixation median 0.20 s,
-// max 0.23 s; the last jump, 20 deg down to the left, is not found again by the whole-image search
+// search covered ±32 px and the background was taken instead). Measured: re-fixation median
+// 0.22 s; the last jump, 20 deg down to the left, is not found again by the whole-image search
 // (the target, seen obliquely, matches its template at 0.75-0.8): it is lost, and acquired again by
-// a search of the pair (2 acquisitions, 1 loss, 1 of 4 re-fixations failed); in the fovea 0.88 of
-// the tracking time; vergence rms 0.076 deg.
+// a search of the pair 1.13 s after the jump (2 acquisitions, 1 loss); in the fovea 0.92 of the
+// tracking time; vergence rms 0.076 deg.
 TEST(Fixation, JumpsAreFollowedBySaccadesAndRefixated) {
   const auto r = run_tracking(
-      {{"scenario", std::string(FOVEA_SOURCE_DIR) + "/hal/sim/scenarios/jumps.xml"}}, 150);
+      {{"scenario", std::string(FOVEA_SOURCE_DIR) + "/hal/sim/scenarios/jumps.xml"}}, 190);
   const auto& m = r["metrics"];
   EXPECT_EQ(m["jumps"].get<double>(), 4);
   EXPECT_GE(m["tracker_saccades"].get<double>(), 4);
-  EXPECT_LE(m["refixations_failed"].get<double>(), 1);
+  EXPECT_EQ(m["refixations_failed"].get<double>(), 0);
   EXPECT_LE(m["refixation_s_median"].get<double>(), 0.25);
-  EXPECT_LE(m["refixation_s_max"].get<double>(), 0.3);
-  EXPECT_GE(m["target_in_fovea_fraction_tracking"].get<double>(), 0.85);
+  EXPECT_LE(m["refixation_s_max"].get<double>(), 1.3);
+  EXPECT_GE(m["target_in_fovea_fraction_tracking"].get<double>(), 0.9);
   EXPECT_LE(m["vergence_error_deg_rms_tracking"].get<double>(), 0.15);
   EXPECT_LE(m["losses"].get<double>(), 1);
 }
@@ -59,8 +59,8 @@ TEST(Fixation, JumpsAreFollowedBySaccadesAndRefixated) {
 // rms 0.306 deg, max 2.98 (the start: the target already moves at 31 deg/s), 0.213 after
 // acquisition; ideal camera 0.152 / 1.58 (closed_loop_test).
 TEST(Fixation, PursuitThroughACameraFortyMillisecondsLateRepeatsExactly) {
-  const auto a = run_tracking({}, 151);
-  const auto b = run_tracking({}, 152);
+  const auto a = run_tracking({}, 191);
+  const auto b = run_tracking({}, 192);
   const auto& m = a["metrics"];
   EXPECT_LE(m["gaze_error_deg_rms"].get<double>(), 0.35);
   EXPECT_LE(m["gaze_error_deg_max"].get<double>(), 3.2);
@@ -83,7 +83,7 @@ TEST(Fixation, GeneratedScenesAreAcquiredFromANonFixatedStart) {
   // 0.69 deg; in the fovea 1.0; vergence rms 0.08 deg; no loss.
   {
     const auto r =
-        run_tracking({{"scenario", scenario("011.xml")}, {"start_fixated", "false"}}, 153);
+        run_tracking({{"scenario", scenario("011.xml")}, {"start_fixated", "false"}}, 193);
     const auto& m = r["metrics"];
     EXPECT_GE(m["acquire_s"].get<double>(), 0);
     EXPECT_LE(m["acquire_s"].get<double>(), 0.3);
@@ -99,7 +99,7 @@ TEST(Fixation, GeneratedScenesAreAcquiredFromANonFixatedStart) {
   // acquired at 0.17 s; rms 0.29 deg; in the fovea 1.0 (7 frames occluded); no loss.
   {
     const auto r =
-        run_tracking({{"scenario", scenario("023.xml")}, {"start_fixated", "false"}}, 154);
+        run_tracking({{"scenario", scenario("023.xml")}, {"start_fixated", "false"}}, 194);
     const auto& m = r["metrics"];
     EXPECT_GT(m["occluded_frames"].get<double>(), 0);
     EXPECT_GE(m["acquire_s"].get<double>(), 0);

@@ -51,17 +51,19 @@ TEST_P(BrokenGraph, ReportsEveryErrorAtItsLine) {
   EXPECT_EQ(diagnostics.size(), expected.size()) << "diagnostics:\n" << all;
   for (const auto& e : expected) {
     const std::string prefix = file + ":" + std::to_string(e.line) + ": ";
-    const bool found = std::any_of(diagnostics.begin(), diagnostics.end(), [&](const Diagnostic& d) {
-      const std::string s = d.str();
-      return s.rfind(prefix, 0) == 0 && s.find(e.text) != std::string::npos;
-    });
+    const bool found =
+        std::any_of(diagnostics.begin(), diagnostics.end(), [&](const Diagnostic& d) {
+          const std::string s = d.str();
+          return s.rfind(prefix, 0) == 0 && s.find(e.text) != std::string::npos;
+        });
     EXPECT_TRUE(found) << "expected at line " << e.line << ": " << e.text << "\ngot:\n" << all;
   }
 }
 
 INSTANTIATE_TEST_SUITE_P(Graphs, BrokenGraph,
-                         ::testing::Values("syntax.xml", "params.xml", "missing_param.xml", "plugins_ports.xml",
-                                           "topics.xml", "structure.xml", "vision_params.xml"),
+                         ::testing::Values("syntax.xml", "params.xml", "missing_param.xml",
+                                           "plugins_ports.xml", "topics.xml", "structure.xml",
+                                           "vision_params.xml"),
                          [](const auto& info) {
                            std::string n = info.param;
                            return n.substr(0, n.find('.'));
@@ -69,7 +71,8 @@ INSTANTIATE_TEST_SUITE_P(Graphs, BrokenGraph,
 
 TEST(Graph, ArgsSubstituteAndIncludesMerge) {
   std::vector<Diagnostic> diagnostics;
-  GraphSpec g = read_graph(test::graphs_dir() + "/with_include.xml", {{"use_second", "true"}}, diagnostics);
+  GraphSpec g =
+      read_graph(test::graphs_dir() + "/with_include.xml", {{"use_second", "true"}}, diagnostics);
   ASSERT_TRUE(diagnostics.empty()) << diagnostics.front().str();
   ASSERT_EQ(g.processes.size(), 2u);
   const ProcessSpec* sink = g.find_process("sink");
@@ -106,7 +109,8 @@ TEST(Graph, ConditionsSelectComponentsParamsAndPorts) {
     std::vector<Diagnostic> diagnostics;
     GraphSpec g = read_graph(file, {{"hal", hal}}, diagnostics);
     ASSERT_EQ(diagnostics.size(), 1u);
-    EXPECT_EQ(diagnostics[0].str(), file + ":11: if = 'maybe' is not a condition (true, false, A==B or A!=B)");
+    EXPECT_EQ(diagnostics[0].str(),
+              file + ":11: if = 'maybe' is not a condition (true, false, A==B or A!=B)");
     const auto& comps = g.processes.at(0).components;
     ASSERT_EQ(comps.size(), 1u) << hal;
     EXPECT_EQ(comps[0].name, "head");
@@ -130,7 +134,8 @@ TEST(Graph, UnknownAndMissingArgsAreErrors) {
   std::vector<Diagnostic> diagnostics;
   read_graph(file, {}, diagnostics);
   ASSERT_EQ(diagnostics.size(), 1u);
-  EXPECT_EQ(diagnostics[0].str(), file + ":2: arg 'hal' has no default and was not given; pass --arg hal=VALUE");
+  EXPECT_EQ(diagnostics[0].str(),
+            file + ":2: arg 'hal' has no default and was not given; pass --arg hal=VALUE");
 
   diagnostics.clear();
   read_graph(file, {{"hal", "sim"}, {"hall", "real"}}, diagnostics);
@@ -141,7 +146,8 @@ TEST(Graph, UnknownAndMissingArgsAreErrors) {
 TEST(Graph, IncludeCyclesAreErrors) {
   test::TempDir dir;
   dir.write("a.xml", "<graph name=\"a\">\n  <include file=\"b.xml\"/>\n</graph>\n");
-  const std::string b = dir.write("b.xml", "<graph name=\"b\">\n  <include file=\"a.xml\"/>\n</graph>\n");
+  const std::string b =
+      dir.write("b.xml", "<graph name=\"b\">\n  <include file=\"a.xml\"/>\n</graph>\n");
   std::vector<Diagnostic> diagnostics;
   read_graph(dir.path() + "/a.xml", {}, diagnostics);
   ASSERT_EQ(diagnostics.size(), 1u);
@@ -168,7 +174,8 @@ TEST(Graph, ValidGraphResolvesDefaultsAndSelectsAProcess) {
 
   validate_graph(g, registry, {}, "vision", diagnostics);
   ASSERT_EQ(diagnostics.size(), 1u);
-  EXPECT_NE(diagnostics[0].message.find("--process 'vision' is not in graph 'pipeline'; its processes: cam, sink"),
+  EXPECT_NE(diagnostics[0].message.find(
+                "--process 'vision' is not in graph 'pipeline'; its processes: cam, sink"),
             std::string::npos);
 }
 
@@ -199,8 +206,10 @@ TEST(Graph, QosProfilesAreCheckedByName) {
   const QosCatalog qos = read_qos_catalog(g.dds.profiles_file, diagnostics);
   validate_graph(g, registry, qos, "", diagnostics);
   ASSERT_EQ(diagnostics.size(), 1u);
-  EXPECT_EQ(diagnostics[0].str(), file + ":5: component 'camera': QoS profile 'fast_image' is not a data_writer profile in " +
-                                      profiles + "; data_writer profiles: fast_images");
+  EXPECT_EQ(
+      diagnostics[0].str(),
+      file + ":5: component 'camera': QoS profile 'fast_image' is not a data_writer profile in " +
+          profiles + "; data_writer profiles: fast_images");
 }
 
 }  // namespace

@@ -27,14 +27,16 @@ TEST(Loader, RefusesAPluginBuiltForAnotherAbi) {
   PluginRegistry registry;
   const std::string path = test::bad_plugin_dir() + "/libbad_abi.so";
   const std::string error = registry.load_file(path);
-  EXPECT_EQ(error, "built for fovea plug-in ABI 999, but this runtime uses ABI " + std::to_string(FOVEA_PLUGIN_ABI) +
+  EXPECT_EQ(error, "built for fovea plug-in ABI 999, but this runtime uses ABI " +
+                       std::to_string(FOVEA_PLUGIN_ABI) +
                        "; rebuild the plug-in against this fovea");
   EXPECT_EQ(registry.find("bad_abi"), nullptr);
 }
 
 TEST(Loader, RefusesLibrariesThatAreNotPlugins) {
   PluginRegistry registry;
-  EXPECT_NE(registry.load_file(test::bad_plugin_dir() + "/libnot_a_plugin.so").find("not a fovea plug-in"),
+  EXPECT_NE(registry.load_file(test::bad_plugin_dir() + "/libnot_a_plugin.so")
+                .find("not a fovea plug-in"),
             std::string::npos);
   EXPECT_NE(registry.load_file("/nonexistent/libx.so").find("cannot load"), std::string::npos);
   registry.load_dir(test::bad_plugin_dir());
@@ -48,7 +50,8 @@ TEST(Loader, RefusesTwoLibrariesWithOneName) {
   test::TempDir dir;
   const std::string copy = dir.path() + "/libsink_copy.so";
   std::filesystem::copy_file(lib, copy);
-  EXPECT_NE(registry.load_file(copy).find("plug-in name 'test_image_sink' is already provided by"), std::string::npos);
+  EXPECT_NE(registry.load_file(copy).find("plug-in name 'test_image_sink' is already provided by"),
+            std::string::npos);
 }
 
 }  // namespace

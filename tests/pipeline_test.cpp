@@ -16,7 +16,8 @@ class Pipeline : public ::testing::Test {
   void SetUp() override { registry_.load_dir(test::plugin_dir()); }
 
   // Validates `file` (from tests/graphs or a path) and returns its components, failing on errors.
-  std::vector<ResolvedComponent> resolve(const std::string& file, const std::map<std::string, std::string>& args,
+  std::vector<ResolvedComponent> resolve(const std::string& file,
+                                         const std::map<std::string, std::string>& args,
                                          GraphSpec& graph) {
     std::vector<Diagnostic> diagnostics;
     graph = read_graph(file, args, diagnostics);
@@ -39,7 +40,8 @@ class Pipeline : public ::testing::Test {
 
 TEST_F(Pipeline, ImagesFlowWholeBetweenTwoComponentsOfOneProcess) {
   GraphSpec graph;
-  auto rc = resolve(test::graphs_dir() + "/pipeline.xml", {{"fps", "100"}, {"frames", "60"}}, graph);
+  auto rc =
+      resolve(test::graphs_dir() + "/pipeline.xml", {{"fps", "100"}, {"frames", "60"}}, graph);
   test::TempDir out;
   GraphRunner runner(graph, rc, "", options(41, out.path()));
   runner.start();
@@ -64,7 +66,8 @@ TEST_F(Pipeline, ImagesFlowWholeBetweenTwoComponentsOfOneProcess) {
   const auto& camera = report["components"]["camera"];
   EXPECT_GE(camera["cpu_us"]["steps"].get<long>(), 60 / 8) << camera.dump(2);
   EXPECT_GT(camera["cpu_us"]["median"].get<double>(), 0.0);
-  EXPECT_LE(camera["cpu_us"]["median"].get<double>(), camera["latency_us"]["p99"].get<double>() + 5.0)
+  EXPECT_LE(camera["cpu_us"]["median"].get<double>(),
+            camera["latency_us"]["p99"].get<double>() + 5.0)
       << camera.dump(2);
   // The sink's steps are short: once it has shown that, they run on the DDS thread (no hand-off).
   // A sanitizer build can make them too long for that; then the check does not apply.
@@ -103,7 +106,8 @@ TEST_F(Pipeline, AnExceptionInAStepIsCountedAndTheGraphKeepsRunning) {
   const auto report = runner.report();
   EXPECT_EQ(report["metrics"]["faulty_steps"].get<double>(), 20);
   EXPECT_EQ(report["components"]["faulty"]["errors"].get<int>(), 10);
-  EXPECT_EQ(report["components"]["faulty"]["last_error"].get<std::string>(), "step: step 20 failed on purpose");
+  EXPECT_EQ(report["components"]["faulty"]["last_error"].get<std::string>(),
+            "step: step 20 failed on purpose");
   EXPECT_EQ(report["metrics"]["sink_frames"].get<double>(), 20);  // the neighbour is unaffected
 }
 
@@ -119,8 +123,10 @@ TEST_F(Pipeline, AConfigureFailureStartsNothing) {
     FAIL() << "start() should have thrown";
   } catch (const StartError& e) {
     ASSERT_EQ(e.diagnostics().size(), 1u);
-    EXPECT_EQ(e.diagnostics()[0].str(),
-              file + ":6: component 'faulty' (plug-in 'test_faulty'): configure failed: configured to fail");
+    EXPECT_EQ(
+        e.diagnostics()[0].str(),
+        file +
+            ":6: component 'faulty' (plug-in 'test_faulty'): configure failed: configured to fail");
   }
   // That nothing is left in /dev/shm after a failed start is checked by cli_test, in a /dev/shm of
   // its own.
@@ -141,7 +147,8 @@ TEST_F(Pipeline, ASimulatedClockPacesPeriodicComponents) {
   const double graph_s = report["metrics"]["probe_last_graph_time_s"].get<double>();
   EXPECT_GT(steps, 6);  // at least 2x faster than real time even on a loaded machine
   // Each step ran at a period boundary of graph time (0.5 s apart), whatever the wall time.
-  EXPECT_NEAR(graph_s / steps, 0.5, 0.5 / steps + 0.05) << "steps " << steps << ", graph time " << graph_s;
+  EXPECT_NEAR(graph_s / steps, 0.5, 0.5 / steps + 0.05)
+      << "steps " << steps << ", graph time " << graph_s;
   EXPECT_EQ(report["clock"], "topic");
 }
 
@@ -180,7 +187,8 @@ TEST_F(Pipeline, ASlowReaderNeverSeesAnOverwrittenSample) {
   const auto steps = sink["steps"].get<long>();
   EXPECT_EQ(sink["cpu_us"]["steps"].get<long>(), (steps + 7) / 8) << sink.dump(2);
   EXPECT_GT(sink["latency_us"]["median"].get<double>(), 39000.0);
-  EXPECT_LT(sink["cpu_us"]["median"].get<double>(), 0.1 * sink["latency_us"]["median"].get<double>())
+  EXPECT_LT(sink["cpu_us"]["median"].get<double>(),
+            0.1 * sink["latency_us"]["median"].get<double>())
       << sink.dump(2);
 }
 

@@ -20,11 +20,11 @@ TEST(SuiteRun, ThreeGeneratedScenariosInLockstepMakeAScoreboard) {
   test::TempDir dir;
   const std::string suite = dir.path() + "/suite", out = dir.path() + "/out";
   const auto generated = test::run_command(
-      test::fovea_cli() + " experiment scenario-suite --seed 7 --count 3 --plain --out " + suite);
+      test::fovea_cli() + " experiment scenario-suite --seed 7 --count 3 --out " + suite);
   ASSERT_EQ(generated.exit_code, 0) << generated.output;
   const auto run = test::run_command("cd " FOVEA_SOURCE_DIR " && " + test::fovea_cli() +
                                      " experiment suite-run --suite " + suite + " --out " + out +
-                                     " --clock lockstep --domain 67");
+                                     " --clock lockstep --domain 195");
   std::cout << run.output;
   ASSERT_EQ(run.exit_code, 0) << run.output;
   EXPECT_NE(run.output.find("suite: 3 of 3 scenarios ran (lockstep)"), std::string::npos);

@@ -59,6 +59,12 @@ class PatchTrackerComponent : public Component {
         .unit("px^2")
         .range(1, 1e7)
         .doc("the search's smallest object, full-resolution px^2");
+    d.param<int>("finder_max_disparity_px")
+        .default_value(224)
+        .unit("px")
+        .range(-511, 512)
+        .doc("the search's nearest disparity, px: a target at 0.6 m seen by eyes verged at 4 m is "
+             "151 px nearer (the finder's own default, 128, missed it)");
     d.param<int>("patch_px")
         .default_value(c.patch_px)
         .unit("px")
@@ -128,6 +134,8 @@ class PatchTrackerComponent : public Component {
     tracker_.emplace(c);          // throws naming a bad parameter (an odd patch_px)
     finder::Config fc;
     fc.min_area_px = ctx.param<double>("finder_min_area_px");
+    fc.max_disparity_px = ctx.param<int>("finder_max_disparity_px");
+
     finder_.emplace(fc);  // throws naming a bad parameter
     patch_px_ = c.patch_px;
     joints_in_ = ctx.input<msg::JointState>("joint_state");
