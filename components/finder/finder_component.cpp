@@ -7,6 +7,7 @@
 #include <optional>
 #include <string>
 
+#include "finder/candidate_io.hpp"
 #include "finder/finder.hpp"
 #include "fovea/component.hpp"
 
@@ -173,16 +174,7 @@ class FinderComponent : public Component {
     }
     pairs_since_search_ = 0;
     msg::TargetCandidate c;
-    c.hdr() = image->hdr();  // the pair's stamp, delivery and frame (seq: at publish)
-
-    c.valid(r.found);
-    c.x_px(static_cast<float>(r.best.x_px));
-    c.y_px(static_cast<float>(r.best.y_px));
-    c.disparity_px(static_cast<float>(r.best.disparity_px));
-    c.area_px(static_cast<float>(r.best.area_px));
-    c.width_px(static_cast<float>(r.best.width_px));
-    c.height_px(static_cast<float>(r.best.height_px));
-    c.confidence(static_cast<float>(r.best.confidence));
+    fill_candidate(c, image->hdr(), r);
     out_.publish(c);
     searches_metric_.set(static_cast<double>(++searches_));
     if (r.found) {

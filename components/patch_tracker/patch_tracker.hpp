@@ -21,8 +21,8 @@ struct Config {
   double max_row_disagreement_px = 8.0;
   /// A whole-image find needs this score in both eyes, above min_score: at 0.7 a look-alike in
   /// the background (generated scenario 012 of seed 10) was fixated for the rest of the run; at
-  /// 0.85 a target that jumped 20 deg off-axis (seen obliquely) was not found again.
-  double redetect_min_score = 0.8;
+  /// 0.8 targets that jumped off-axis (seen obliquely) were not found again (scenario 004).
+  double redetect_min_score = 0.75;
   /// ... and a disparity (left x − right x) this close to the target's last one, px: the same
   /// depth, give or take a step (2 m to 1.4 m is 21 px at the default head).
   double max_disparity_change_px = 48.0;

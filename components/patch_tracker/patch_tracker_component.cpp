@@ -20,6 +20,7 @@
 
 #include "common/joint_history.hpp"
 #include "common/target_io.hpp"
+#include "finder/candidate_io.hpp"
 #include "finder/finder.hpp"
 #include "fovea/component.hpp"
 #include "patch_tracker/patch_tracker.hpp"
@@ -222,16 +223,7 @@ class PatchTrackerComponent : public Component {
     const finder::Result f = finder_->find(left, right);
     searches_metric_.set(static_cast<double>(++searches_));
     msg::TargetCandidate c;
-    c.hdr() = hdr;  // the pair's stamp, delivery and frame (seq: at publish)
-
-    c.valid(f.found);
-    c.x_px(static_cast<float>(f.best.x_px));
-    c.y_px(static_cast<float>(f.best.y_px));
-    c.disparity_px(static_cast<float>(f.best.disparity_px));
-    c.area_px(static_cast<float>(f.best.area_px));
-    c.width_px(static_cast<float>(f.best.width_px));
-    c.height_px(static_cast<float>(f.best.height_px));
-    c.confidence(static_cast<float>(f.best.confidence));
+    finder::fill_candidate(c, hdr, f);
     candidate_out_.publish(c);
     if (!f.found) return {};
     Seed seed;

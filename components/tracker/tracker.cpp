@@ -183,27 +183,17 @@ void Tracker::observe(const Observation& o) noexcept {
   }
   jump_frames_ = 0;
   if (!has_target_ || lost || jumped || suppressed_) {
-    // After a saccade's suppression (and not a jump or a loss) the target is where it is now but
-    // moves as it did: its rate is kept, extrapolated (a rate of 0 made pursuit fall behind a
-    // moving target after every catch-up saccade, and each lag another saccade: 15 saccades on the
-    // system clock's sinusoid).
-    const bool keep_rate = suppressed_ && has_target_ && !lost && !jumped;
     suppressed_ = false;
-    const double dt = seconds(o.image_stamp_ns - state_ns_);
-    const double kept_az_rate = extrapolate(axis_[0], dt)(1);
-    const double kept_el_rate = extrapolate(axis_[1], dt)(1);
+
     const double rate_var =
-        flow || keep_rate ? r_rate
-                          : config_.initial_rate_sigma_deg_s * config_.initial_rate_sigma_deg_s;
-    const double az_rate0 = keep_rate ? kept_az_rate : flow ? az_rate : 0.0;
-    const double el_rate0 = keep_rate ? kept_el_rate : flow ? el_rate : 0.0;
-    axis_[0].x << az, az_rate0, 0.0;
-    axis_[1].x << el, el_rate0, 0.0;
+        flow ? r_rate : config_.initial_rate_sigma_deg_s * config_.initial_rate_sigma_deg_s;
+    axis_[0].x << az, flow ? az_rate : 0.0, 0.0;
+    axis_[1].x << el, flow ? el_rate : 0.0, 0.0;
     // The acceleration starts unknown at about a 0.5 Hz, 10 deg sinusoid's peak (100 deg/s²).
     const double acc_var = config_.model == Model::constant_acceleration ? 1e4 : 0.0;
     for (Axis& a : axis_) a.p = Eigen::Vector3d(r_pos, rate_var, acc_var).asDiagonal();
     state_ns_ = o.image_stamp_ns;
-    reactive_ << az, az_rate0, el, el_rate0;
+    reactive_ << az, flow ? az_rate : 0.0, el, flow ? el_rate : 0.0;
   } else {
     predict_to(o.image_stamp_ns);
     update_scalar(axis_[0], 0, az, r_pos);

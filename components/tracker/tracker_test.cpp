@@ -240,11 +240,7 @@ TEST(Tracker, SaccadesToAFarTargetThenPursues) {
     // The jump is seen two frames later, and commanded then.
     EXPECT_GT(r.first_saccade_s, 1.0);
     EXPECT_LT(r.first_saccade_s, 1.0 + 3.5 * kFrameNs * 1e-9);
-    // From 1.5 s on: landed and settled. 1.06 deg: the filter restarted after the saccade keeps
-    // the rate it had (0.93 when it restarted at rate 0, which on the system clock turned pursuit
-    // of a moving target into a train of catch-up saccades).
-    EXPECT_LT(r.max_deg, 1.2);
-
+    EXPECT_LT(r.max_deg, 1.0);  // from 1.5 s on: landed and settled
     EXPECT_EQ(r.last_phase, Phase::pursuit);
   }
   // Saccades switched off: pursuit alone closes the gap, more slowly.
