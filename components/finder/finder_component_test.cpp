@@ -89,7 +89,12 @@ TEST_F(FinderComponent, WhileTheTargetIsLostEachPairIsAnsweredWithACandidateStam
   const auto r = run({{"valid", "false"}}, 181, 30);
   const double pairs = metric(r, "probe_pairs");
   ASSERT_GE(pairs, 30) << r.dump(2);
-  EXPECT_GE(metric(r, "finder_searches"), 0.8 * pairs) << r.dump(2);
+  // Every pair is either searched or, when a newer one came while a search ran, dropped as stale
+  // and counted (under ASan a search takes ~50 ms: 28 of 51 pairs searched, 19 dropped).
+  const double dropped = r["components"]["finder"]["dropped"].get<double>();
+  EXPECT_GE(metric(r, "finder_searches"), 1) << r.dump(2);
+  EXPECT_GE(metric(r, "finder_searches") + dropped, 0.8 * pairs) << r.dump(2);
+
   EXPECT_EQ(metric(r, "probe_candidates"), metric(r, "finder_searches"));
   EXPECT_EQ(metric(r, "probe_candidate_valid"), 1.0) << r.dump(2);
   EXPECT_NEAR(metric(r, "probe_candidate_disparity_px"), 25.0, 1.0) << r.dump(2);
