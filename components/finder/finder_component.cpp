@@ -7,6 +7,7 @@
 #include <optional>
 #include <string>
 
+#include "common/stereo_io.hpp"
 #include "finder/candidate_io.hpp"
 #include "finder/finder.hpp"
 #include "fovea/component.hpp"
@@ -150,20 +151,11 @@ class FinderComponent : public Component {
       ++pairs_since_search_;
       return;
     }
-    const std::uint32_t w = image->width();
-    const std::uint32_t h = image->height();
-    const bool bgr = image->encoding() == msg::ENCODING_BGR8;
-    const int cn = bgr ? 3 : 1;
-    if ((!bgr && image->encoding() != msg::ENCODING_MONO8) || w == 0 || h == 0 ||
-        static_cast<std::size_t>(w) * h * cn > image->left().size()) {
+    cv::Mat left, right;
+    if (!components::stereo_views(*image, left, right)) {
       rejected_metric_.set(static_cast<double>(++rejected_));
       return;
     }
-    const int type = bgr ? CV_8UC3 : CV_8UC1;
-    const cv::Mat left(static_cast<int>(h), static_cast<int>(w), type,
-                       const_cast<std::uint8_t*>(image->left().data()));
-    const cv::Mat right(static_cast<int>(h), static_cast<int>(w), type,
-                        const_cast<std::uint8_t*>(image->right().data()));
     const auto t0 = std::chrono::steady_clock::now();
     const Result r = finder_->find(left, right);
     const auto t1 = std::chrono::steady_clock::now();

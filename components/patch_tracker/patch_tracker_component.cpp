@@ -19,6 +19,7 @@
 #include <string>
 
 #include "common/joint_history.hpp"
+#include "common/stereo_io.hpp"
 #include "common/target_io.hpp"
 #include "finder/candidate_io.hpp"
 #include "finder/finder.hpp"
@@ -64,8 +65,9 @@ class PatchTrackerComponent : public Component {
         .default_value(224)
         .unit("px")
         .range(-511, 512)
-        .doc("the search's nearest disparity, px: a target at 0.6 m seen by eyes verged at 4 m is "
-             "151 px nearer (the finder's own default, 128, missed it)");
+        .doc(
+            "the search's nearest disparity, px: a target at 0.6 m seen by eyes verged at 4 m is "
+            "151 px nearer (the finder's own default, 128, missed it)");
     d.param<int>("patch_px")
         .default_value(c.patch_px)
         .unit("px")
@@ -167,12 +169,8 @@ class PatchTrackerComponent : public Component {
       return;  // its joint state is not in yet: a newer joint state or pair will run step again
     }
     Sample<msg::StereoImage> image = std::move(held_);
-    const std::uint32_t w = image->width();
-    const std::uint32_t h = image->height();
-    const bool bgr = image->encoding() == msg::ENCODING_BGR8;
-    const int cn = bgr ? 3 : 1;
-    if ((!bgr && image->encoding() != msg::ENCODING_MONO8) || w == 0 || h == 0 ||
-        static_cast<std::size_t>(w) * h * cn > image->left().size()) {
+    cv::Mat left, right;
+    if (!components::stereo_views(*image, left, right)) {
       rejected_metric_.set(static_cast<double>(++rejected_));
       return;
     }
@@ -185,11 +183,6 @@ class PatchTrackerComponent : public Component {
       gaze.elevation_deg = j->tilt_deg();
       gaze_ptr = &gaze;
     }
-    const int type = bgr ? CV_8UC3 : CV_8UC1;
-    const cv::Mat left(static_cast<int>(h), static_cast<int>(w), type,
-                       const_cast<std::uint8_t*>(image->left().data()));
-    const cv::Mat right(static_cast<int>(h), static_cast<int>(w), type,
-                        const_cast<std::uint8_t*>(image->right().data()));
     Result r = tracker_->track(left, right, gaze_ptr);
     if (!r.valid && !tracker_->acquired()) {
       if (first_at_centre_ && acquisitions_ == 0) {
