@@ -140,15 +140,20 @@ int list_plugins(const CommonOptions& common, const std::string& name) {
   return 0;
 }
 
-int run_graph(const CommonOptions& common, const RunArgs& run) {
-  // SIGINT and SIGTERM are taken synchronously by this thread (sigtimedwait below). They are blocked
-  // before any thread exists, so every DDS and component thread inherits the mask and a signal can
-  // only end the wait here, which then shuts down in order and leaves nothing in /dev/shm.
+sigset_t block_shutdown_signals() {
   sigset_t signals;
   sigemptyset(&signals);
   sigaddset(&signals, SIGINT);
   sigaddset(&signals, SIGTERM);
   pthread_sigmask(SIG_BLOCK, &signals, nullptr);
+  return signals;
+}
+
+int run_graph(const CommonOptions& common, const RunArgs& run) {
+  // SIGINT and SIGTERM are taken synchronously by this thread (sigtimedwait below). They are blocked
+  // before any thread exists, so every DDS and component thread inherits the mask and a signal can
+  // only end the wait here, which then shuts down in order and leaves nothing in /dev/shm.
+  const sigset_t signals = block_shutdown_signals();
 
   PluginRegistry registry;
   load_plugins(common, registry);

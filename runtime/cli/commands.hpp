@@ -1,6 +1,8 @@
 #pragma once
 // The fovea CLI's subcommands. Each returns the process exit code.
 
+#include <signal.h>
+
 #include <map>
 #include <string>
 #include <vector>
@@ -24,6 +26,11 @@ struct RunArgs {
   std::string output_dir;
   int domain = 0;
 };
+
+/// Blocks SIGINT and SIGTERM in this thread, before any other thread exists, so that every DDS and
+/// component thread inherits the mask and the caller alone takes them (sigtimedwait on the set
+/// returned) and shuts down in order.
+sigset_t block_shutdown_signals();
 
 int run_graph(const CommonOptions& common, const RunArgs& run);
 int check_graph(const CommonOptions& common, const std::string& graph, const std::string& process,

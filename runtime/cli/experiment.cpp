@@ -481,11 +481,7 @@ int suite_run(const SuiteRunOptions& o) {
   // then taken by this thread only (as `fovea run` does), ending the current run in order.
   std::optional<BusyCore> busy;
   if (o.busy_core) busy.emplace();
-  sigset_t signals;
-  sigemptyset(&signals);
-  sigaddset(&signals, SIGINT);
-  sigaddset(&signals, SIGTERM);
-  pthread_sigmask(SIG_BLOCK, &signals, nullptr);
+  const sigset_t signals = block_shutdown_signals();
 
   PluginRegistry registry;
   registry.load_dir(PluginRegistry::default_dir());
