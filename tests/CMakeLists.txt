@@ -30,6 +30,7 @@ endforeach()
 
 set(test_libs fovea_runtime)
 fovea_add_gtest(params_test SOURCES params_test.cpp LIBS ${test_libs})
+fovea_add_gtest(cdr_test SOURCES cdr_test.cpp LIBS fovea_msgs)
 fovea_add_gtest(graph_test SOURCES graph_test.cpp LIBS ${test_libs})
 fovea_add_gtest(loader_test SOURCES loader_test.cpp LIBS ${test_libs})
 fovea_add_gtest(pipeline_test SOURCES pipeline_test.cpp LIBS ${test_libs})
