@@ -3,6 +3,7 @@
 #include <signal.h>
 
 #include <cerrno>
+#include <cstdlib>
 #include <chrono>
 #include <cstdio>
 #include <ctime>
@@ -18,14 +19,24 @@
 #include "fovea/validate.hpp"
 
 namespace fovea::cli {
-namespace {
-
-namespace fs = std::filesystem;
 
 void load_plugins(const CommonOptions& common, PluginRegistry& registry) {
   registry.load_dir(PluginRegistry::default_dir());
+  if (const char* path = std::getenv("FOVEA_PLUGIN_PATH")) {
+    std::string_view rest = path;
+    while (!rest.empty()) {
+      const auto colon = rest.find(':');
+      const std::string dir(rest.substr(0, colon));
+      if (!dir.empty()) registry.load_dir(dir);
+      rest = colon == std::string_view::npos ? std::string_view() : rest.substr(colon + 1);
+    }
+  }
   for (const auto& dir : common.plugin_dirs) registry.load_dir(dir);
 }
+
+namespace {
+
+namespace fs = std::filesystem;
 
 void print_diagnostics(const std::vector<Diagnostic>& diagnostics) {
   for (const auto& d : diagnostics) std::cerr << d.str() << "\n";

@@ -11,11 +11,19 @@ namespace CLI {
 class App;
 }
 
+namespace fovea {
+class PluginRegistry;
+}
+
 namespace fovea::cli {
 
 struct CommonOptions {
   std::vector<std::string> plugin_dirs;  ///< extra plug-in folders, searched after the default one
 };
+
+/// Loads the plug-ins of the default folder, then those of the folders in FOVEA_PLUGIN_PATH
+/// (colon-separated), then those of --plugin-path.
+void load_plugins(const CommonOptions& common, PluginRegistry& registry);
 
 struct RunArgs {
   std::string graph;
@@ -56,7 +64,7 @@ int show_status(int domain, double for_s);
 /// to `app` (experiment.cpp).
 /// They run from CLI11 callbacks during parsing and end it with their exit code: 0, 1 when the
 /// experiment itself fails, 2 for bad input (one line naming the option and value, no files left).
-void add_experiment_commands(CLI::App& app);
+void add_experiment_commands(CLI::App& app, const CommonOptions& common);
 
 /// Parses "k=v" strings; on a malformed one prints an error and returns false.
 bool parse_args(const std::vector<std::string>& pairs, std::map<std::string, std::string>& out);

@@ -429,7 +429,7 @@ std::string score_line(const evaluator::ScenarioScore& s) {
   return o.str();
 }
 
-int suite_run(const SuiteRunOptions& o) {
+int suite_run(const CommonOptions& common, const SuiteRunOptions& o) {
   require("--suite", o.suite);
   require("--out", o.out);
   if (o.clock != "lockstep" && o.clock != "realtime") {
@@ -484,7 +484,7 @@ int suite_run(const SuiteRunOptions& o) {
   const sigset_t signals = block_shutdown_signals();
 
   PluginRegistry registry;
-  registry.load_dir(PluginRegistry::default_dir());
+  load_plugins(common, registry);
   std::vector<evaluator::ScenarioScore> scores;
   bool interrupted = false;
   for (const hal::sim::SuiteEntry& e : entries) {
@@ -530,7 +530,7 @@ void finish(const char* name, const std::function<int()>& body) {
 
 }  // namespace
 
-void add_experiment_commands(CLI::App& app) {
+void add_experiment_commands(CLI::App& app, const CommonOptions& common) {
   auto* exp = app.add_subcommand(
       "experiment", "the report's disparity experiments (no DDS); issue 10's scenario suite");
   exp->require_subcommand(1);
@@ -592,7 +592,7 @@ void add_experiment_commands(CLI::App& app) {
   r->add_option("--only", run_options->only, "comma-separated scenario indices");
   r->add_flag("--busy-core", run_options->busy_core, "keep one core busy during the runs");
   r->add_option("--domain", run_options->domain, "DDS domain (default 0)");
-  r->callback([run_options] { finish("suite-run", [&] { return suite_run(*run_options); }); });
+  r->callback([run_options, &common] { finish("suite-run", [&] { return suite_run(common, *run_options); }); });
 }
 
 }  // namespace fovea::cli

@@ -45,7 +45,7 @@ int main(int argc, char** argv) {
   auto* status_cmd = app.add_subcommand("status", "the components running on a DDS domain, from fovea/status");
   status_cmd->add_option("--domain", status_domain, "DDS domain id")->check(CLI::Range(0, 232));
   status_cmd->add_option("--for", status_for_s, "listen this long before printing (s)")->check(CLI::PositiveNumber);
-  fovea::cli::add_experiment_commands(app);
+  fovea::cli::add_experiment_commands(app, common);
 
   // --plugin-path may also follow the subcommand.
   for (auto* sub : {run_cmd, check_cmd, plugins_cmd}) sub->fallthrough();

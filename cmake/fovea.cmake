@@ -39,6 +39,14 @@ function(fovea_add_plugin name)
   set_property(GLOBAL APPEND PROPERTY FOVEA_PLUGINS ${name})
 endfunction()
 
+# fovea_add_test_plugin(NAME SOURCES ... [LIBS ...]): a plug-in only the tests load, built into
+# lib/fovea/test-plugins so a user's `fovea plugins` lists only real ones. The tests reach it
+# through FOVEA_PLUGIN_PATH (the CLI) or test::load_plugins (the loader).
+function(fovea_add_test_plugin name)
+  fovea_add_plugin(${name} ${ARGN})
+  set_target_properties(${name} PROPERTIES LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/lib/fovea/test-plugins)
+endfunction()
+
 # fovea_add_gtest(NAME SOURCES ... [LIBS ...] [LABELS ...]): a GoogleTest executable run by ctest.
 function(fovea_add_gtest name)
   cmake_parse_arguments(A "" "TIMEOUT" "SOURCES;LIBS;LABELS" ${ARGN})

@@ -3,21 +3,21 @@ add_library(fovea_allocation_counter STATIC support/allocation_counter.cpp)
 target_compile_options(fovea_allocation_counter PRIVATE ${FOVEA_WARNINGS})
 target_include_directories(fovea_allocation_counter PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/support)
 
-# Test plug-ins: real shared libraries in the plug-in folder, loaded by the real loader. They also
-# make up the demo graph until the simulator exists.
+# Test plug-ins: real shared libraries loaded by the real loader, from their own folder
+# (lib/fovea/test-plugins) so that they do not show among a user's plug-ins.
 foreach(p test_pattern_camera test_image_sink test_faulty test_clock_source test_periodic_probe
           test_status_monitor test_head_commander test_truth_peeker)
-  fovea_add_plugin(${p} SOURCES plugins/${p}.cpp)
+  fovea_add_test_plugin(${p} SOURCES plugins/${p}.cpp)
 endforeach()
 # For the vision pipeline: a photograph with a known disparity in, the estimate out.
-fovea_add_plugin(test_shifted_image SOURCES plugins/test_shifted_image.cpp LIBS ${OpenCV_LIBS})
-fovea_add_plugin(test_disparity_sink SOURCES plugins/test_disparity_sink.cpp)
+fovea_add_test_plugin(test_shifted_image SOURCES plugins/test_shifted_image.cpp LIBS ${OpenCV_LIBS})
+fovea_add_test_plugin(test_disparity_sink SOURCES plugins/test_disparity_sink.cpp)
 # The control tests' head: sim_head's renders as log-polar maps, with a synthetic disparity.
-fovea_add_plugin(test_logpolar_head SOURCES plugins/test_logpolar_head.cpp
+fovea_add_test_plugin(test_logpolar_head SOURCES plugins/test_logpolar_head.cpp
   LIBS fovea_hal_sim_core fovea_logpolar_core)
 target_include_directories(test_logpolar_head PRIVATE ${PROJECT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/components)
 # Tracking diagnosis: estimates next to the truth in image coordinates (evaluation only).
-fovea_add_plugin(test_tracking_probe SOURCES plugins/test_tracking_probe.cpp
+fovea_add_test_plugin(test_tracking_probe SOURCES plugins/test_tracking_probe.cpp
   LIBS fovea_hal_sim_core fovea_logpolar_core)
 target_include_directories(test_tracking_probe PRIVATE ${PROJECT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/components)
 

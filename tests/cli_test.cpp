@@ -29,6 +29,11 @@ TEST(Cli, PluginsListsEveryPluginAndDocumentsOne) {
   EXPECT_NE(r.output.find("fps                   double  30          Hz      [0.1, 2000]"),
             std::string::npos)
       << r.output;
+  // A user's list holds only the real plug-ins: the tests' own come from FOVEA_PLUGIN_PATH.
+  r = test::run_command(test::fovea_cli_without_test_plugins() + " plugins");
+  EXPECT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_EQ(r.output.find("test_"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("sim_head"), std::string::npos) << r.output;
   r = test::run_command(test::fovea_cli() + " plugins no_such_plugin");
   EXPECT_EQ(r.exit_code, 1);
   EXPECT_NE(r.output.find("no plug-in named 'no_such_plugin'"), std::string::npos);
@@ -202,7 +207,6 @@ TEST(Cli, StatusShowsTheComponentsRunningOnADomain) {
 TEST(Cli, EveryShippedGraphIsValidInEveryVariant) {
   const std::string config = std::string(FOVEA_SOURCE_DIR) + "/config/";
   const std::vector<std::string> variants = {
-      "demo_pipeline.xml",
       "sim_vergence.xml",
       "sim_vergence.xml --arg clock=lockstep",
       "sim_vergence.xml --arg hal=real",

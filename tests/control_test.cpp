@@ -19,7 +19,7 @@ using Args = std::map<std::string, std::string>;
 class Control : public ::testing::Test {
  protected:
   void SetUp() override {
-    registry_.load_dir(test::plugin_dir());
+    test::load_plugins(registry_);
     // The eyes sit above the base origin: the fixation tilt and vergence of a target 1 m ahead.
     const auto fix = hal::sim::HeadKinematics(hal::sim::HeadGeometry{}).fixation({0, 0, 1.0});
     fixation_tilt_deg_ = fix.joints_deg[hal::index(hal::Joint::tilt)];

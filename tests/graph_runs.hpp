@@ -27,7 +27,7 @@ inline nlohmann::json run_to_end(const std::string& file,
                                  const std::map<std::string, std::string>& args, int domain,
                                  const std::string& output_dir) {
   PluginRegistry registry;
-  registry.load_dir(test::plugin_dir());
+  test::load_plugins(registry);
   std::vector<Diagnostic> diagnostics;
   GraphSpec graph = read_graph(file, args, diagnostics);
   auto rc = validate_graph(graph, registry, {}, "", diagnostics);

@@ -32,7 +32,7 @@ class BrokenGraph : public ::testing::TestWithParam<std::string> {
  protected:
   static void SetUpTestSuite() {
     registry_ = new PluginRegistry();
-    registry_->load_dir(test::plugin_dir());
+    test::load_plugins(*registry_);
   }
   static void TearDownTestSuite() { delete registry_; }
   static PluginRegistry* registry_;
@@ -158,7 +158,7 @@ TEST(Graph, IncludeCyclesAreErrors) {
 
 TEST(Graph, ValidGraphResolvesDefaultsAndSelectsAProcess) {
   PluginRegistry registry;
-  registry.load_dir(test::plugin_dir());
+  test::load_plugins(registry);
   std::vector<Diagnostic> diagnostics;
   GraphSpec g = read_graph(test::graphs_dir() + "/pipeline.xml", {{"fps", "60"}}, diagnostics);
   auto all = validate_graph(g, registry, {}, "", diagnostics);
@@ -198,7 +198,7 @@ TEST(Graph, QosProfilesAreCheckedByName) {
 </graph>
 )");
   PluginRegistry registry;
-  registry.load_dir(test::plugin_dir());
+  test::load_plugins(registry);
   std::vector<Diagnostic> diagnostics;
   GraphSpec g = read_graph(file, {}, diagnostics);
   ASSERT_TRUE(diagnostics.empty());

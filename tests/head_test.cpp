@@ -16,7 +16,7 @@ using namespace std::chrono_literals;
 
 class Head : public ::testing::Test {
  protected:
-  void SetUp() override { registry_.load_dir(test::plugin_dir()); }
+  void SetUp() override { test::load_plugins(registry_); }
 
   std::vector<ResolvedComponent> resolve(const std::string& file,
                                          const std::map<std::string, std::string>& args,

@@ -8,7 +8,7 @@ namespace {
 
 TEST(Loader, FindsTheTestPluginsAndTheirDeclarations) {
   PluginRegistry registry;
-  registry.load_dir(test::plugin_dir());
+  test::load_plugins(registry);
   EXPECT_TRUE(registry.load_errors().empty()) << registry.load_errors().front();
   const Plugin* camera = registry.find("test_pattern_camera");
   ASSERT_NE(camera, nullptr);
@@ -45,7 +45,7 @@ TEST(Loader, RefusesLibrariesThatAreNotPlugins) {
 
 TEST(Loader, RefusesTwoLibrariesWithOneName) {
   PluginRegistry registry;
-  const std::string lib = test::plugin_dir() + "/libtest_image_sink.so";
+  const std::string lib = test::test_plugin_dir() + "/libtest_image_sink.so";
   EXPECT_EQ(registry.load_file(lib), "");
   test::TempDir dir;
   const std::string copy = dir.path() + "/libsink_copy.so";

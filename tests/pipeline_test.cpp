@@ -13,7 +13,7 @@ using namespace std::chrono_literals;
 
 class Pipeline : public ::testing::Test {
  protected:
-  void SetUp() override { registry_.load_dir(test::plugin_dir()); }
+  void SetUp() override { test::load_plugins(registry_); }
 
   // Validates `file` (from tests/graphs or a path) and returns its components, failing on errors.
   std::vector<ResolvedComponent> resolve(const std::string& file,

@@ -17,9 +17,21 @@
 namespace fovea::test {
 
 inline std::string plugin_dir() { return std::string(FOVEA_BINARY_DIR) + "/lib/fovea/plugins"; }
+inline std::string test_plugin_dir() { return std::string(FOVEA_BINARY_DIR) + "/lib/fovea/test-plugins"; }
 inline std::string bad_plugin_dir() { return std::string(FOVEA_BINARY_DIR) + "/lib/fovea/bad-plugins"; }
-inline std::string fovea_cli() { return std::string(FOVEA_BINARY_DIR) + "/bin/fovea"; }
+/// The fovea command as a shell command prefix, with the test plug-ins on its FOVEA_PLUGIN_PATH.
+inline std::string fovea_cli() {
+  return "FOVEA_PLUGIN_PATH=" + test_plugin_dir() + " " + std::string(FOVEA_BINARY_DIR) + "/bin/fovea";
+}
+/// The fovea command as a user runs it: real plug-ins only.
+inline std::string fovea_cli_without_test_plugins() { return std::string(FOVEA_BINARY_DIR) + "/bin/fovea"; }
 inline std::string graphs_dir() { return std::string(FOVEA_SOURCE_DIR) + "/tests/graphs"; }
+
+/// Loads the real plug-ins and the tests' own.
+inline void load_plugins(PluginRegistry& registry) {
+  registry.load_dir(plugin_dir());
+  registry.load_dir(test_plugin_dir());
+}
 
 /// A fresh temporary folder, removed when the object goes.
 class TempDir {

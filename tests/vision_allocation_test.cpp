@@ -266,7 +266,7 @@ TEST_P(VisionAllocation, SteadyStateStepsOfLogpolarAndDisparityAllocateNothing) 
   constexpr long kSteps = 40;
   const Case& param = GetParam();
   PluginRegistry registry;
-  registry.load_dir(test::plugin_dir());
+  test::load_plugins(registry);
   std::vector<Diagnostic> diagnostics;
   const GraphSpec graph = read_graph(test::graphs_dir() + "/vision.xml",
                                      {{"encoding", param.encoding},

@@ -14,7 +14,7 @@ using namespace std::chrono_literals;
 
 class VisionPipeline : public ::testing::Test {
  public:
-  void SetUp() override { registry_.load_dir(test::plugin_dir()); }
+  void SetUp() override { test::load_plugins(registry_); }
 
   std::vector<ResolvedComponent> resolve(const std::string& file,
                                          const std::map<std::string, std::string>& args,

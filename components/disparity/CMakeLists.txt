@@ -7,6 +7,12 @@ fovea_add_gtest(disparity_test
   LIBS fovea_allocation_counter fovea_disparity_core
   LABELS vision
   TIMEOUT 600)
+# The Aloe experiment (about 1000 estimators built, 3 minutes) is its own ctest entry, labelled
+# accuracy: its figures do not depend on the build, so the sanitizer run leaves it out
+# (scripts/test) while every code path it takes is exercised there by the other tests.
+set_tests_properties(disparity_test PROPERTIES ENVIRONMENT "GTEST_FILTER=-Aloe.*")
+add_test(NAME disparity_aloe_test COMMAND disparity_test --gtest_filter=Aloe.*)
+set_tests_properties(disparity_aloe_test PROPERTIES TIMEOUT 600 LABELS "vision;accuracy")
 
 if(FOVEA_BUILD_BENCH)
   fovea_add_bench(disparity_bench

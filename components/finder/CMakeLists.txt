@@ -22,21 +22,12 @@ endif()
 # vectorise at -O3, not at the -O2 of RelWithDebInfo; they are 70 % of a search.
 set_source_files_properties(finder.cpp PROPERTIES COMPILE_OPTIONS "-O3")
 
-# The adapter through the loader and DDS. Its probe is a test plug-in kept out of the plug-in
-# folder (so `fovea plugins` does not list it); the test loads it by path.
-add_library(test_finder_probe MODULE finder_test_probe.cpp)
-target_compile_options(test_finder_probe PRIVATE ${FOVEA_WARNINGS})
-target_link_libraries(test_finder_probe PRIVATE fovea_runtime)
-set_target_properties(test_finder_probe PROPERTIES
-  LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/lib/fovea/test-plugins
-  PREFIX "lib"
-  CXX_VISIBILITY_PRESET hidden)
+# The adapter through the loader and DDS, with a probe among the test plug-ins.
+fovea_add_test_plugin(test_finder_probe SOURCES finder_test_probe.cpp)
 fovea_add_gtest(finder_component_test
   SOURCES finder_component_test.cpp
   LIBS fovea_runtime
   LABELS vision
   TIMEOUT 120)
 target_include_directories(finder_component_test PRIVATE ${PROJECT_SOURCE_DIR}/tests)
-target_compile_definitions(finder_component_test PRIVATE
-  FINDER_PROBE_PLUGIN="$<TARGET_FILE:test_finder_probe>")
 add_dependencies(finder_component_test finder test_finder_probe test_shifted_image)

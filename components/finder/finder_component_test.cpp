@@ -49,9 +49,7 @@ constexpr const char* kGraph = R"xml(<graph name="finder">
 class FinderComponent : public ::testing::Test {
  protected:
   void SetUp() override {
-    registry_.load_dir(test::plugin_dir());
-    const std::string probe = std::string(FINDER_PROBE_PLUGIN);
-    ASSERT_EQ(registry_.load_file(probe), "") << probe;
+    test::load_plugins(registry_);
     graph_file_ = dir_.write("finder.xml", kGraph);
   }
 

@@ -1,5 +1,5 @@
-<!-- The demo graph until the simulated head exists (issues 4 and 5): a test camera publishing
-     640x480 stereo frames at 30 Hz and a sink that checks every frame and measures latency. -->
+<!-- Two processes of test plug-ins: a test camera publishing 640x480 stereo frames at 30 Hz and
+     a sink that checks every frame and measures latency. -->
 <graph name="demo_pipeline">
   <arg name="fps" default="30" doc="camera frame rate, Hz"/>
   <process name="head">
