@@ -171,6 +171,7 @@ int run_graph(const CommonOptions& common, const RunArgs& run) {
   GraphSpec graph;
   std::vector<ResolvedComponent> components;
   if (!load_graph(registry, run.graph, run.process, run.args, graph, components)) return 1;
+  if (!run.dds_statistics.empty()) graph.dds.statistics = run.dds_statistics == "on";
 
   RunOptions options;
   options.domain = run.domain;

@@ -33,6 +33,7 @@ struct RunArgs {
   std::string report;
   std::string output_dir;
   int domain = 0;
+  std::string dds_statistics;  ///< "on" / "off": overrides the graph's <dds statistics>; empty: the graph's
 };
 
 /// Blocks SIGINT and SIGTERM in this thread, before any other thread exists, so that every DDS and

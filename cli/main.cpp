@@ -20,6 +20,9 @@ int main(int argc, char** argv) {
   run_cmd->add_option("--report", run.report, "write a JSON report of counts, latencies and metrics");
   run_cmd->add_option("--output", run.output_dir, "folder for files components write (default: the report's folder, or ./out)");
   run_cmd->add_option("--domain", run.domain, "DDS domain id")->check(CLI::Range(0, 232));
+  run_cmd->add_option("--dds-statistics", run.dds_statistics,
+                      "on: publish Fast DDS statistics topics for Fast DDS Monitor (default: the graph's <dds statistics>, off)")
+      ->check(CLI::IsMember({"on", "off"}));
 
   std::string check_graph, check_process;
   std::vector<std::string> check_args;

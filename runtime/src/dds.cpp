@@ -32,6 +32,12 @@ constexpr int kSmallDepth = 32;
 // ReturnCode_t's comparison operators are ambiguous under C++20's rewritten-operator rules.
 bool ok(const ReturnCode_t& rc) { return rc() == static_cast<std::uint32_t>(ReturnCode_t::RETCODE_OK); }
 
+constexpr const char* kStatisticsTopics =
+    "HISTORY_LATENCY_TOPIC;NETWORK_LATENCY_TOPIC;PUBLICATION_THROUGHPUT_TOPIC;"
+    "SUBSCRIPTION_THROUGHPUT_TOPIC;RTPS_SENT_TOPIC;RTPS_LOST_TOPIC;RESENT_DATAS_TOPIC;"
+    "HEARTBEAT_COUNT_TOPIC;ACKNACK_COUNT_TOPIC;NACKFRAG_COUNT_TOPIC;GAP_COUNT_TOPIC;DATA_COUNT_TOPIC;"
+    "PDP_PACKETS_TOPIC;EDP_PACKETS_TOPIC;DISCOVERY_TOPIC;SAMPLE_DATAS_TOPIC;PHYSICAL_DATA_TOPIC";
+
 bool is_status_type(const std::string& type) { return type == "fovea::msg::ComponentStatus"; }
 
 // A collection whose buffer is always loaned by the reader: take() loans when the collection owns
@@ -79,10 +85,13 @@ Session::Session(const SessionOptions& options) : reliable_readers_(options.reli
       !ok(factory->load_XML_profiles_file(options.profiles_file))) {
     throw std::runtime_error("cannot load Fast DDS profiles from " + options.profiles_file);
   }
+  fdds::DomainParticipantQos qos;
   if (!options.participant_profile.empty()) {
-    participant_ = factory->create_participant_with_profile(options.domain, options.participant_profile);
+    if (!ok(factory->get_participant_qos_from_profile(options.participant_profile, qos))) {
+      throw std::runtime_error("no participant profile '" + options.participant_profile + "'");
+    }
   } else {
-    fdds::DomainParticipantQos qos = factory->get_default_participant_qos();
+    qos = factory->get_default_participant_qos();
     qos.name(options.participant_name);
     // Processes of one graph find each other within about a second: a participant whose first
     // announcements crossed a peer's start-up is otherwise only found at the next periodic
@@ -91,8 +100,14 @@ Session::Session(const SessionOptions& options) : reliable_readers_(options.reli
     discovery.leaseDuration_announcementperiod = eprosima::fastrtps::Duration_t(0, 500'000'000);
     discovery.initial_announcements.count = 10;
     discovery.initial_announcements.period = eprosima::fastrtps::Duration_t(0, 100'000'000);
-    participant_ = factory->create_participant(options.domain, qos);
   }
+  if (options.statistics) {
+    // Debian's Fast DDS is built with FASTDDS_STATISTICS: this property makes the participant
+    // create one statistics writer per listed topic (Fast DDS Monitor reads them). All of them, so
+    // every chart of the monitor has data; PHYSICAL_DATA names the host and process.
+    qos.properties().properties().emplace_back("fastdds.statistics", kStatisticsTopics);
+  }
+  participant_ = factory->create_participant(options.domain, qos);
   if (participant_ == nullptr) {
     throw std::runtime_error("cannot create the DDS participant on domain " + std::to_string(options.domain) +
                              (options.participant_profile.empty() ? "" : " with profile '" +

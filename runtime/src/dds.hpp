@@ -34,6 +34,8 @@ struct SessionOptions {
   std::string profiles_file;        ///< Fast DDS XML profiles; empty: none
   std::string participant_profile;  ///< empty: fovea's default participant QoS
   std::string participant_name = "fovea";
+  /// Fast DDS statistics module: every statistics topic published (Fast DDS Monitor charts them).
+  bool statistics = false;
   /// Readers request reliability (writers always offer it). A graph on a simulator's clock needs
   /// every sample, since lockstep waits for each answer; on the system clock a late sample is worth
   /// less than the next one, and a best-effort reader spares each hop the reliability protocol's

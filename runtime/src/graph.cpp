@@ -191,7 +191,7 @@ class Reader {
   }
 
   void read_dds(FileScope& scope, const tinyxml2::XMLElement* e) {
-    check_attributes(scope, e, {"profiles", "participant", "if", "unless"});
+    check_attributes(scope, e, {"profiles", "participant", "statistics", "if", "unless"});
     graph_.dds.where = scope.at(e);
     if (auto p = optional(scope, e, "profiles")) {
       fs::path path(*p);
@@ -202,6 +202,11 @@ class Reader {
       }
     }
     graph_.dds.participant_profile = optional(scope, e, "participant").value_or("");
+    const std::string statistics = optional(scope, e, "statistics").value_or("off");
+    if (statistics != "on" && statistics != "off") {
+      scope.error(e, "<dds> statistics = '" + statistics + "' is not one of: on, off");
+    }
+    graph_.dds.statistics = statistics == "on";
   }
 
   void read_include(FileScope& scope, const tinyxml2::XMLElement* e) {

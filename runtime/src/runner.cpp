@@ -593,6 +593,7 @@ void GraphRunner::start() {
     so.domain = m.options.domain;
     so.profiles_file = m.graph.dds.profiles_file;
     so.participant_profile = m.graph.dds.participant_profile;
+    so.statistics = m.graph.dds.statistics;
     so.participant_name = "fovea/" + m.graph.name + (m.process.empty() ? "" : "/" + m.process);
     so.reliable_readers = m.graph.clock.source == "topic";
     m.session = std::make_unique<dds::Session>(so);

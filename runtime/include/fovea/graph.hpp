@@ -69,6 +69,7 @@ struct ClockSpec {
 struct DdsSpec {
   std::string profiles_file;         ///< Fast DDS XML profiles (QoS, transports, DDS Security)
   std::string participant_profile;   ///< participant profile name in that file, or empty
+  bool statistics = false;           ///< Fast DDS statistics topics on (for Fast DDS Monitor)
   SourceLocation where;
 };
 
