@@ -65,3 +65,9 @@ add_dependencies(control_test fovea)
 # Issue 10's scenario suite through the CLI: generated scenarios, played in lockstep, scored.
 fovea_add_gtest(suite_run_test SOURCES suite_run_test.cpp LIBS ${test_libs} LABELS control TIMEOUT 900)
 add_dependencies(suite_run_test fovea)
+
+# Issue 11 §4: Fast DDS statistics for Fast DDS Monitor, and Cyclone DDS interop.
+fovea_add_gtest(dds_statistics_test SOURCES dds_statistics_test.cpp LIBS ${test_libs} fastrtps fastcdr
+  LABELS interop TIMEOUT 240)
+add_dependencies(dds_statistics_test fovea)
+add_subdirectory(cyclone)
