@@ -231,7 +231,8 @@ class Monitor {
 class FoveaRun {
  public:
   FoveaRun(const std::vector<std::string>& args, const std::string& log) : log_(log) {
-    std::vector<std::string> argv_s{test::fovea_cli()};
+    // The command itself (test::fovea_cli() is a shell prefix), with the test plug-ins on its path.
+    std::vector<std::string> argv_s{std::string(FOVEA_BINARY_DIR) + "/bin/fovea"};
     argv_s.insert(argv_s.end(), args.begin(), args.end());
     std::vector<char*> argv;
     for (auto& a : argv_s) argv.push_back(a.data());
@@ -240,7 +241,14 @@ class FoveaRun {
     posix_spawn_file_actions_init(&actions);
     posix_spawn_file_actions_addopen(&actions, 1, log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
     posix_spawn_file_actions_adddup2(&actions, 1, 2);
-    if (posix_spawn(&pid_, argv[0], &actions, nullptr, argv.data(), environ) != 0) pid_ = -1;
+    std::vector<std::string> env_s{"FOVEA_PLUGIN_PATH=" + test::test_plugin_dir()};
+    for (char** e = environ; *e != nullptr; ++e) {
+      if (std::strncmp(*e, "FOVEA_PLUGIN_PATH=", 18) != 0) env_s.emplace_back(*e);
+    }
+    std::vector<char*> envp;
+    for (auto& e : env_s) envp.push_back(e.data());
+    envp.push_back(nullptr);
+    if (posix_spawn(&pid_, argv[0], &actions, nullptr, argv.data(), envp.data()) != 0) pid_ = -1;
     posix_spawn_file_actions_destroy(&actions);
   }
   ~FoveaRun() {
