@@ -182,6 +182,11 @@ class MonitorListener final : public fdds::DomainParticipantListener {
 class Monitor {
  public:
   explicit Monitor(int domain) {
+    // Fast DDS also turns statistics writers on from FASTDDS_STATISTICS, in every participant of a
+    // process that has it (measured: set, the "off" test fails, and this monitor would publish
+    // statistics too). The graph's own switch is what is tested: neither this process nor the
+    // fovea run it starts has the variable.
+    unsetenv("FASTDDS_STATISTICS");
     auto* factory = fdds::DomainParticipantFactory::get_instance();
     fdds::DomainParticipantQos qos = factory->get_default_participant_qos();
     qos.name("dds_statistics_test monitor");
