@@ -22,4 +22,5 @@ fovea_add_gtest(cyclone_interop_test SOURCES cyclone_interop_test.cpp LIBS fovea
 target_include_directories(cyclone_interop_test PRIVATE ${PROJECT_SOURCE_DIR}/tests)
 target_compile_definitions(cyclone_interop_test PRIVATE
   CYCLONE_INTEROP_BIN="$<TARGET_FILE:cyclone_interop>")
-add_dependencies(cyclone_interop_test cyclone_interop fovea)
+# The graph's plug-ins (the test loads them, not the fovea command).
+add_dependencies(cyclone_interop_test cyclone_interop sim_head fovea_logpolar fovea_disparity)
