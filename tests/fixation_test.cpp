@@ -35,22 +35,23 @@ nlohmann::json run_tracking(const std::map<std::string, std::string>& extra, int
 
 // hal/sim/scenarios/jumps.xml, the head on the target at the start: jumps of 9, 14.5 and 18 deg
 // are each followed by one saccade and re-fixated (before issue 10 the first was lost for good: the
-// search covered ±32 px and the background was taken instead). Measured: re-fixation median
-// 0.20 s, max 0.23 s; the last jump, 20 deg down to the left, is not found again by the
-// whole-image search (the target, seen obliquely, matches its template below 0.75): it is lost, and
-// acquired again by a search of the pair, but not within 0.3 s before the end (1 of 4 failed,
-// 2 acquisitions, 1 loss); in the fovea 0.88 of the tracking time; vergence rms 0.076 deg.
+// search covered ±32 px and the background was taken instead). The last jump, 20 deg down to the
+// left, is not found again by the whole-image search (the target, seen obliquely, matches its
+// template below 0.75): the template is forgotten after 12 pairs and the target found again by a
+// search of the pair. Measured: all 4 re-fixated, median 0.22 s, max 0.57 s (that last one); in
+// the fovea 0.996 of the tracking time; vergence rms 0.038 deg. (With 30 pairs before forgetting
+// it, that jump was not re-fixated before the end: 1 of 4 failed, in the fovea 0.88.)
 TEST(Fixation, JumpsAreFollowedBySaccadesAndRefixated) {
   const auto r = run_tracking(
       {{"scenario", std::string(FOVEA_SOURCE_DIR) + "/hal/sim/scenarios/jumps.xml"}}, 190);
   const auto& m = r["metrics"];
   EXPECT_EQ(m["jumps"].get<double>(), 4);
   EXPECT_GE(m["tracker_saccades"].get<double>(), 4);
-  EXPECT_LE(m["refixations_failed"].get<double>(), 1);
+  EXPECT_EQ(m["refixations_failed"].get<double>(), 0);
   EXPECT_LE(m["refixation_s_median"].get<double>(), 0.25);
-  EXPECT_LE(m["refixation_s_max"].get<double>(), 0.3);
-  EXPECT_GE(m["target_in_fovea_fraction_tracking"].get<double>(), 0.85);
-  EXPECT_LE(m["vergence_error_deg_rms_tracking"].get<double>(), 0.15);
+  EXPECT_LE(m["refixation_s_max"].get<double>(), 0.65);
+  EXPECT_GE(m["target_in_fovea_fraction_tracking"].get<double>(), 0.95);
+  EXPECT_LE(m["vergence_error_deg_rms_tracking"].get<double>(), 0.1);
   EXPECT_LE(m["losses"].get<double>(), 1);
 }
 

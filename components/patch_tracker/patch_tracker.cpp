@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <cstdint>
 #include <numbers>
 #include <opencv2/core/hal/intrin.hpp>
@@ -124,6 +125,8 @@ void validate(const Config& c) {
   require_in("focal_length_px", c.focal_length_px, 1.0, 1e5, "[1, 100000]");
   require_in("redetect_min_score", c.redetect_min_score, -1.0, 1.0, "[-1, 1]");
   require_in("max_disparity_change_px", c.max_disparity_change_px, 0.0, 10000.0, "[0, 10000]");
+  require_in("recentre_every_frames", c.recentre_every_frames, 0, 1000, "[0, 1000]");
+  require_in("recentre_rate_px", c.recentre_rate_px, 0.01, 100.0, "[0.01, 100]");
 }
 
 PatchTracker::PatchTracker(const Config& config) : config_(config) { validate(config_); }
@@ -132,6 +135,9 @@ void PatchTracker::reset() noexcept {
   for (Eye& e : eyes_) e.acquired = false;
   missed_ = 0;
   has_disparity_ = false;
+  since_recentre_ = 0;
+  has_centre_ = false;
+  window_half_px_ = 0;
 }
 
 void PatchTracker::to_grey(const cv::Mat& src, cv::Mat& dst) noexcept {
@@ -408,6 +414,169 @@ Result PatchTracker::acquire(const cv::Mat& left, const cv::Mat& right, const Se
   return r;
 }
 
+bool PatchTracker::object_centre(const cv::Mat& left, const cv::Mat& right, const Match& l,
+                                 const Match& r, cv::Point2d& correction) {
+  // A window around the patch, twice the template each side or more (an object that reached the
+  // last window's edge gets a window twice as large), measured at half resolution (a quarter
+  // beyond 128 px each side); the right eye's is wider by kShiftPx each side, for the other
+  // shifts a pixel is compared at.
+  const cv::Point2d centre((left.cols - 1) / 2.0, (left.rows - 1) / 2.0);
+  const int half = std::clamp(std::max(eyes_[0].tpl[0].cols * 2, window_half_px_), 48, 320);
+  const int s = half > 128 ? 4 : 2;  // full-resolution pixels per measured pixel
+  const int kShiftPx = 8 * s;
+  const cv::Point2d at[2] = {centre + l.offset, centre + r.offset};
+  const cv::Rect rect[2] = {
+      cv::Rect(static_cast<int>(std::lround(at[0].x)) - half,
+               static_cast<int>(std::lround(at[0].y)) - half, 2 * half, 2 * half),
+      cv::Rect(static_cast<int>(std::lround(at[1].x)) - half - kShiftPx,
+               static_cast<int>(std::lround(at[1].y)) - half, 2 * half + 2 * kShiftPx, 2 * half)};
+  // Both windows clipped alike (the shift between them stays the disparity), in the left
+  // window's coordinates.
+  const cv::Rect bounds(0, 0, left.cols, left.rows);
+  const cv::Rect clip[2] = {rect[0] & bounds, rect[1] & bounds};
+  const int x0 = std::max(clip[0].x - rect[0].x, clip[1].x - rect[1].x);
+  const int y0 = std::max(clip[0].y - rect[0].y, clip[1].y - rect[1].y);
+  int x1 = std::min(clip[0].br().x - rect[0].x, clip[1].br().x - rect[1].x - 2 * kShiftPx);
+  int y1 = std::min(clip[0].br().y - rect[0].y, clip[1].br().y - rect[1].y);
+  if (x1 - x0 < 32 || y1 - y0 < 32) return false;
+  x1 -= (x1 - x0) % s;  // whole measured pixels
+  y1 -= (y1 - y0) % s;
+  const cv::Rect roi[2] = {cv::Rect(rect[0].x + x0, rect[0].y + y0, x1 - x0, y1 - y0),
+                           cv::Rect(rect[1].x + x0, rect[1].y + y0, x1 - x0 + 2 * kShiftPx, y1 - y0)};
+  const cv::Mat* images[2] = {&left, &right};
+  for (int i = 0; i < 2; ++i) {
+    to_grey((*images[i])(roi[i]), window_[i]);
+    cv::resize(window_[i], small_[i], cv::Size(), 1.0 / s, 1.0 / s, cv::INTER_AREA);
+    small_[i].convertTo(small_[i], CV_32F);
+  }
+  // Normalised correlation of 5 x 5 neighbourhoods from box-filtered moments, at the patch's
+  // disparity and at shifts of ±2 to ±8 measured px from it. A pixel is the object's
+  // when it correlates at the patch's disparity and better there than at any other shift: a
+  // background of vertical stripes correlates at many shifts, and would otherwise widen it.
+  const int margin = kShiftPx / s;  // measured pixels
+  const cv::Size box(5, 5);
+  const cv::Size size = small_[0].size();
+  cv::boxFilter(small_[0], moments_[0], CV_32F, box);
+  cv::boxFilter(small_[0].mul(small_[0]), moments_[1], CV_32F, box);
+  cv::boxFilter(small_[1], moments_[2], CV_32F, box);
+  cv::boxFilter(small_[1].mul(small_[1]), moments_[3], CV_32F, box);
+  constexpr float kMinVariance = 4.0f;  // grey levels²: untextured neighbourhoods say nothing
+  constexpr float kMinCorrelation = 0.7f;
+  best_other_.create(size, CV_32F);
+  best_other_.setTo(-1.0f);
+  for (int shift = -margin; shift <= margin; shift += 2) {
+    const cv::Rect shifted(margin + shift, 0, size.width, size.height);
+    cv::multiply(small_[0], small_[1](shifted), product_);
+    cv::boxFilter(product_, moments_[4], CV_32F, box);
+    const cv::Mat mr = moments_[2](shifted), srr = moments_[3](shifted);
+    cv::Mat& out = shift == 0 ? ncc_ : ncc_other_;
+    out.create(size, CV_32F);
+    for (int y = 0; y < size.height; ++y) {
+      const float* ml = moments_[0].ptr<float>(y);
+      const float* sll = moments_[1].ptr<float>(y);
+      const float* mry = mr.ptr<float>(y);
+      const float* srry = srr.ptr<float>(y);
+      const float* slr = moments_[4].ptr<float>(y);
+      float* o = out.ptr<float>(y);
+      for (int x = 0; x < size.width; ++x) {
+        const float vl = sll[x] - ml[x] * ml[x], vr = srry[x] - mry[x] * mry[x];
+        o[x] = vl > kMinVariance && vr > kMinVariance
+                   ? (slr[x] - ml[x] * mry[x]) / std::sqrt(vl * vr)
+                   : -1.0f;
+      }
+    }
+    if (shift != 0) cv::max(best_other_, ncc_other_, best_other_);
+  }
+  mask_.create(size, CV_8U);
+  for (int y = 0; y < size.height; ++y) {
+    const float* c = ncc_.ptr<float>(y);
+    const float* b = best_other_.ptr<float>(y);
+    std::uint8_t* m = mask_.ptr<std::uint8_t>(y);
+    for (int x = 0; x < size.width; ++x) m[x] = c[x] > kMinCorrelation && c[x] > b[x] ? 255 : 0;
+  }
+  const int n = cv::connectedComponentsWithStats(mask_, labels_, stats_, centroids_, 8, CV_32S);
+  // The component under the patch's reference point (or the nearest one within 3 px).
+  const cv::Point ref(static_cast<int>(std::lround(static_cast<double>(half - x0) / s)),
+                      static_cast<int>(std::lround(static_cast<double>(half - y0) / s)));
+  int label = 0;
+  for (int d = 0; d <= 3 && label == 0; ++d) {
+    for (int dy = -d; dy <= d && label == 0; ++dy) {
+      for (int dx = -d; dx <= d && label == 0; ++dx) {
+        const cv::Point p = ref + cv::Point(dx, dy);
+        if (p.x >= 0 && p.y >= 0 && p.x < labels_.cols && p.y < labels_.rows) {
+          label = labels_.at<int>(p);
+        }
+      }
+    }
+  }
+  if (label <= 0 || label >= n) return false;
+  const int bx = stats_.at<int>(label, cv::CC_STAT_LEFT), by = stats_.at<int>(label, cv::CC_STAT_TOP);
+  const int bw = stats_.at<int>(label, cv::CC_STAT_WIDTH), bh = stats_.at<int>(label, cv::CC_STAT_HEIGHT);
+  const int area = stats_.at<int>(label, cv::CC_STAT_AREA);
+  const int tpl_small = eyes_[0].tpl[0].cols / s;  // the template's side in measured pixels
+  // Too little of the object correlates to trust its extent, or it reaches the window's edge
+  // (larger than the window, or clipped by the image): its centre is not known.
+  if (area < tpl_small * tpl_small / 2) return false;
+  if (bx <= 0 || by <= 0 || bx + bw >= mask_.cols || by + bh >= mask_.rows) {
+    window_half_px_ = std::min(2 * half, 320);
+    return false;
+  }
+  // The extent from the median of the rows' first and last pixels (and the columns'): its
+  // outermost pixels come and go with stray matches of the background along its edges, and
+  // untextured parts leave holes inside it, which a bounding box or a percentile of its pixels
+  // would follow.
+  first_.clear();
+  last_.clear();
+  for (int y = by; y < by + bh; ++y) {
+    const int* row = labels_.ptr<int>(y);
+    int lo = -1, hi = -1;
+    for (int x = bx; x < bx + bw; ++x) {
+      if (row[x] != label) continue;
+      if (lo < 0) lo = x;
+      hi = x;
+    }
+    if (lo >= 0) {
+      first_.push_back(lo);
+      last_.push_back(hi);
+    }
+  }
+  const auto median = [](std::vector<int>& v) {
+    std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2), v.end());
+    return static_cast<double>(v[v.size() / 2]);
+  };
+  const double centre_x = 0.5 * (median(first_) + median(last_));
+  first_.clear();
+  last_.clear();
+  for (int x = bx; x < bx + bw; ++x) {
+    int lo = -1, hi = -1;
+    for (int y = by; y < by + bh; ++y) {
+      if (labels_.at<int>(y, x) != label) continue;
+      if (lo < 0) lo = y;
+      hi = y;
+    }
+    if (lo >= 0) {
+      first_.push_back(lo);
+      last_.push_back(hi);
+    }
+  }
+  const double centre_y = 0.5 * (median(first_) + median(last_));
+  // At full resolution, relative to the reference point (which lies a fraction of a pixel off the
+  // window's centre, the window having whole-pixel corners).
+  const double ref_x = half - x0 + (at[0].x - std::lround(at[0].x));
+  const double ref_y = half - y0 + (at[0].y - std::lround(at[0].y));
+  correction.x = s * centre_x + 0.5 * (s - 1) - ref_x;
+  correction.y = s * centre_y + 0.5 * (s - 1) - ref_y;
+  return true;
+}
+
+void PatchTracker::shift_reference(const cv::Point2d& delta) noexcept {
+  for (Eye& eye : eyes_) {
+    const double scale = static_cast<double>(eye.base.cols) / eye.tpl[0].cols;
+    eye.base_reference += delta * scale;
+    eye.reference += delta;
+  }
+}
+
 Result PatchTracker::track(const cv::Mat& left, const cv::Mat& right, const Gaze* gaze) noexcept {
   Result r;
   const bool type_ok = (left.type() == CV_8UC3 || left.type() == CV_8UC1) &&
@@ -456,6 +625,44 @@ Result PatchTracker::track(const cv::Mat& left, const cv::Mat& right, const Gaze
   if (found[0].valid && found[1].valid) {
     last_disparity_px_ = found[0].offset.x - found[1].offset.x;
     has_disparity_ = true;
+    if (config_.recentre_every_frames > 0 && !r.redetected &&
+        ++since_recentre_ >= config_.recentre_every_frames) {
+      since_recentre_ = 0;
+      cv::Point2d correction;
+      // The measure moves by a few pixels from one pair to the next (image noise, the parts of
+      // the edges that correlate): it is averaged where it does not move, on the object, in the
+      // coordinates of the template as acquired.
+      bool measured = false;
+      try {
+        measured = object_centre(left, right, found[0], found[1], correction);
+      } catch (const cv::Exception&) {  // OpenCV's allocations; this path is noexcept
+      }
+      if (measured) {
+        const Eye& eye = eyes_[0];
+        const double scale = static_cast<double>(eye.base.cols) / eye.tpl[0].cols;
+        // Never off the template: what it was taken of is the object, and a measure that would
+        // take the tracked point further (another object at the same depth beside it, a
+        // background that correlates) would walk it off the target.
+        const double side = eye.base.cols - 1.0;
+        const cv::Point2d raw = eye.base_reference + correction * scale;
+        const cv::Point2d measured(std::clamp(raw.x, 0.0, side), std::clamp(raw.y, 0.0, side));
+        centre_base_ = has_centre_ ? centre_base_ + kCentreAveraging * (measured - centre_base_)
+                                   : measured;
+        has_centre_ = true;
+      }
+    }
+    // Toward the object's centre a little each pair: a step of the estimate would read as a jump.
+    if (has_centre_) {
+      const Eye& eye = eyes_[0];
+      const double scale = static_cast<double>(eye.base.cols) / eye.tpl[0].cols;
+      const cv::Point2d to_go = (centre_base_ - eye.base_reference) * (1.0 / scale);
+      const double norm = std::hypot(to_go.x, to_go.y);
+      if (norm > 0.5) {
+        const cv::Point2d step = to_go * (std::min(norm, config_.recentre_rate_px) / norm);
+        shift_reference(step);
+        sum += 2.0 * step;  // both eyes' reference points moved
+      }
+    }
   }
   if (r.eyes == 0) {
     r.missed = ++missed_;

@@ -1,6 +1,8 @@
 // Foveal patch tracking: the appearance of what the eyes fixate, found again in each new pair.
 #pragma once
 
+#include <vector>
+
 #include <opencv2/core.hpp>
 
 namespace fovea::patch_tracker {
@@ -10,8 +12,11 @@ struct Config {
   int search_px = 32;      ///< search radius around the predicted position, px (full resolution)
   double min_score = 0.7;  ///< normalised correlation below which an eye's match is invalid
   /// After this many pairs without a valid match (near the prediction nor anywhere in the image),
-  /// the template is forgotten: the next pair is acquired afresh.
-  int reacquire_frames = 30;
+  /// the template is forgotten: the next pair is acquired afresh. 0.4 s at 30 Hz: longer than an
+  /// occluder hides a target in issue 10's suite (0.3 s), so that a search does not take the
+  /// occluder; at 30 a target that stepped from 2.6 to 1.1 m (scenario 003 of seed 10, 2.4 times
+  /// larger and 60 px of disparity away) was fixated again only after 1.2 s.
+  int reacquire_frames = 12;
   /// When the search near the prediction fails, search the whole image for the template (quarter
   /// resolution, then refined): a target that jumped, or that reappears after an occlusion, is
   /// found again instead of lost.
@@ -34,6 +39,18 @@ struct Config {
   /// A valid match below this score also tries the template 4 px larger and smaller (the target
   /// came nearer or went away) and keeps the size that matches best. 0: the size never changes.
   double rescale_below = 0.9;
+  /// Every this many pairs matched in both eyes, measure the fixated object's extent at the
+  /// patch's disparity (pixels whose 5 x 5 neighbourhoods correlate between the eyes at that
+  /// shift better than at other shifts, connected to the patch) and move the tracked point toward
+  /// the centre of that extent, at most `recentre_rate_px` a pair. 0: never (the default). A
+  /// template seeded off the object's centre (the finder's region is biased toward the background
+  /// at depth edges) keeps the gaze off centre for good (0.75 deg in generated scenario 012 of
+  /// seed 10; 0.63 with this, from 0.83 RMS), but what correlates is the textured part of the
+  /// object, not its outline: on sinusoid.xml's target it pulled a template taken at the centre
+  /// 1.5 deg away (RMS 0.152 -> 1.47 deg), and in scenario 009 of seed 10 2 deg off the centre
+  /// of a large near target that it had fixated within 0.3 deg without.
+  int recentre_every_frames = 0;
+  double recentre_rate_px = 1.0;
 };
 
 /// Throws std::invalid_argument naming the first parameter out of range.
@@ -154,6 +171,13 @@ class PatchTracker {
   /// The template searched within ±search_px of `around` (a top-left, image coordinates).
   Match locate(Eye& eye, const cv::Mat& image, cv::Point2d around) noexcept;
   void to_grey(const cv::Mat& src, cv::Mat& dst) noexcept;
+  /// The centre of the object the patch lies on, as an offset of the left eye's reference point
+  /// (px), from the extent at zero residual disparity; false when it cannot be measured (too
+  /// little of it correlates, or it reaches past the window measured).
+  bool object_centre(const cv::Mat& left, const cv::Mat& right, const Match& l, const Match& r,
+                     cv::Point2d& correction);
+  /// Moves both eyes' reference points by `delta` px (image coordinates).
+  void shift_reference(const cv::Point2d& delta) noexcept;
 
   Config config_;
   Eye eyes_[2];
@@ -161,6 +185,15 @@ class PatchTracker {
   int missed_ = 0;
   double last_disparity_px_ = 0.0;  // left x - right x of the last match in both eyes
   bool has_disparity_ = false;
+  int since_recentre_ = 0;
+  // The object's centre in the left template's base coordinates (averaged measures).
+  static constexpr double kCentreAveraging = 0.25;
+  bool has_centre_ = false;
+  int window_half_px_ = 0;  // the extent's window, px each side (0: from the template's size)
+  cv::Point2d centre_base_{0.0, 0.0};
+  cv::Mat window_[2], small_[2], moments_[5], product_, ncc_, ncc_other_, best_other_;
+  cv::Mat mask_, labels_, stats_, centroids_;
+  std::vector<int> first_, last_;
 };
 
 }  // namespace fovea::patch_tracker

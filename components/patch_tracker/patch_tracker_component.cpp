@@ -111,6 +111,16 @@ class PatchTrackerComponent : public Component {
         .range(0, 1)
         .doc(
             "a match below this score also tries the template 4 px larger and smaller (0 = never)");
+    d.param<int>("recentre_every_frames")
+        .default_value(c.recentre_every_frames)
+        .range(0, 1000)
+        .doc("every this many pairs, measure the fixated object's extent at the patch's disparity "
+             "and move the tracked point toward its centre (0 = never)");
+    d.param<double>("recentre_rate_px")
+        .default_value(c.recentre_rate_px)
+        .unit("px")
+        .range(0.01, 100)
+        .doc("the tracked point moves toward the object's centre at most this far a pair");
     d.param<double>("focal_length_px")
         .default_value(534)
         .unit("px")
@@ -127,6 +137,8 @@ class PatchTrackerComponent : public Component {
     c.min_score = ctx.param<double>("min_score");
     c.reacquire_frames = ctx.param<int>("reacquire_frames");
     c.rescale_below = ctx.param<double>("rescale_below");
+    c.recentre_every_frames = ctx.param<int>("recentre_every_frames");
+    c.recentre_rate_px = ctx.param<double>("recentre_rate_px");
     c.redetect = ctx.param<bool>("redetect");
     c.max_row_disagreement_px = ctx.param<double>("max_row_disagreement_px");
     c.redetect_min_score = ctx.param<double>("redetect_min_score");

@@ -235,6 +235,49 @@ TEST(PatchTracker, TakesItsTemplatesWhereASeedSays) {
   EXPECT_FALSE(t.acquired());
 }
 
+// An object in front of a background, seen with a disparity of 24 px (the background 4 px); the
+// template seeded 9 px right of and 6 px above the object's centre (as a search's region may be)
+// moves toward the centre within a few dozen pairs. The extent is what correlates at the
+// object's disparity, not its outline: its centre lies 3 px off on the baboon (from any seed),
+// 4 px on the fruits, whose smooth skins correlate short of its edges.
+TEST(PatchTracker, MovesATemplateSeededOffTheObjectsCentreTowardItsCentre) {
+  const struct {
+    const char* object;
+    const char* background;
+    double tolerance_px;
+  } scenes[] = {{"baboon.jpg", "building.jpg", 3.5}, {"fruits.jpg", "baboon.jpg", 5.0}};
+  for (const auto& scene : scenes) {
+    const cv::Mat background = photo(scene.background);
+    const cv::Mat object = photo(scene.object)(cv::Rect(200, 150, 120, 100)).clone();
+    constexpr int kDisparity = 24;
+    cv::Mat left = background.clone(), right = moved(background, -4.0, 0.0);  // another depth
+    const cv::Point at(280, 180);  // the object's top-left in the left eye
+    object.copyTo(left(cv::Rect(at, object.size())));
+    object.copyTo(right(cv::Rect(at - cv::Point(kDisparity, 0), object.size())));
+    // The object's centre from the image centre ((cols - 1) / 2, (rows - 1) / 2), left eye.
+    const double cx = at.x + (object.cols - 1) / 2.0 - 319.5;
+    const double cy = at.y + (object.rows - 1) / 2.0 - 239.5;
+    const double mean_x = cx - kDisparity / 2.0;  // the result is the mean of both eyes
+    for (const int every : {5, 0}) {
+      Config c;
+      c.recentre_every_frames = every;
+      PatchTracker t(c);
+      const Seed seed{cx + 9.0, cy - 6.0, cx + 9.0 - kDisparity, cy - 6.0, 48};
+      ASSERT_TRUE(t.acquire(left, right, seed).valid);
+      Result r;
+      for (int k = 0; k < 60; ++k) r = t.track(left, right);
+      ASSERT_TRUE(r.valid) << scene.object;
+      if (every > 0) {
+        EXPECT_NEAR(r.x_px, mean_x, scene.tolerance_px) << scene.object;
+        EXPECT_NEAR(r.y_px, cy, scene.tolerance_px) << scene.object;
+      } else {
+        EXPECT_NEAR(r.x_px, mean_x + 9.0, 0.2) << scene.object;  // without: where it was seeded
+        EXPECT_NEAR(r.y_px, cy - 6.0, 0.2) << scene.object;
+      }
+    }
+  }
+}
+
 TEST(PatchTracker, RejectsBadImagesAndParameters) {
   PatchTracker t(Config{});
   const cv::Mat small(40, 40, CV_8UC3, cv::Scalar::all(0));

@@ -65,6 +65,7 @@ Tracker::Tracker(const Config& c) : config_(c) {
   require_in("centroid_time_constant_s", c.centroid_time_constant_s, 0.0, 100.0, "[0, 100]");
   require_in("saccade_threshold_deg", c.saccade_threshold_deg, 0.0, 180.0, "[0, 180]");
   require_in("jump_confirm_frames", c.jump_confirm_frames, 1, 100, "[1, 100]");
+  require_in("jump_gate_sigma", c.jump_gate_sigma, 0.0, 1000.0, "[0, 1000]");
   require_in("saccade_inhibition_s", c.saccade_inhibition_s, 0.0, 10.0, "[0, 10]");
   require_in("saccade_velocity_deg_s", c.saccade_velocity_deg_s, 1e-3, 1e5, "[0.001, 100000]");
   require_in("saccade_acceleration_deg_s2", c.saccade_acceleration_deg_s2, 1e-3, 1e6,
@@ -84,11 +85,9 @@ void Tracker::reset() noexcept {
   any_saccade_ = false;
 }
 
-void Tracker::predict_to(std::int64_t t_ns) noexcept {
-  const double dt = seconds(t_ns - state_ns_);
-  if (dt <= 0.0) return;
-  Eigen::Matrix3d f = Eigen::Matrix3d::Zero();
-  Eigen::Matrix3d q = Eigen::Matrix3d::Zero();
+void Tracker::transition(double dt, Eigen::Matrix3d& f, Eigen::Matrix3d& q) const noexcept {
+  f.setZero();
+  q.setZero();
   const double dt2 = dt * dt, dt3 = dt2 * dt;
   if (config_.model == Model::constant_velocity) {
     // F = [1 dt; 0 1] with white acceleration of density q: Q = q [dt³/3 dt²/2; dt²/2 dt]. The
@@ -106,6 +105,21 @@ void Tracker::predict_to(std::int64_t t_ns) noexcept {
         dt3 / 6.0, dt2 / 2.0, dt;
     q *= config_.jerk_noise_deg2_s5;
   }
+}
+
+double Tracker::predicted_position_variance(double dt) const noexcept {
+  Eigen::Matrix3d f, q;
+  transition(std::max(dt, 0.0), f, q);
+  double v = 0.0;
+  for (const Axis& a : axis_) v = std::max(v, (f * a.p * f.transpose() + q)(0, 0));
+  return v;
+}
+
+void Tracker::predict_to(std::int64_t t_ns) noexcept {
+  const double dt = seconds(t_ns - state_ns_);
+  if (dt <= 0.0) return;
+  Eigen::Matrix3d f, q;
+  transition(dt, f, q);
   for (Axis& a : axis_) {
     a.x = f * a.x;
     a.p = f * a.p * f.transpose() + q;
@@ -173,22 +187,41 @@ void Tracker::observe(const Observation& o) noexcept {
     return;
   }
   bool jumped = false;
-  if (has_target_ && !lost && !suppressed_ && config_.saccade_threshold_deg > 0.0) {
+  if (has_target_ && !lost && !suppressed_ &&
+      (config_.saccade_threshold_deg > 0.0 || config_.jump_gate_sigma > 0.0)) {
     const double dt = seconds(o.image_stamp_ns - state_ns_);
     const Eigen::Vector2d pa = extrapolate(axis_[0], dt);
     const Eigen::Vector2d pe = extrapolate(axis_[1], dt);
-    jumped = std::hypot(az - pa(0), el - pe(0)) > config_.saccade_threshold_deg;
+    const double innovation_deg = std::hypot(az - pa(0), el - pe(0));
+    jumped = config_.saccade_threshold_deg > 0.0 && innovation_deg > config_.saccade_threshold_deg;
+    if (config_.jump_gate_sigma > 0.0 && config_.mode == Mode::predictive) {
+      // The validation gate of a Kalman filter: the innovation against its predicted spread.
+      const double s_deg2 = predicted_position_variance(dt) + r_pos;
+      jumped = jumped || innovation_deg > config_.jump_gate_sigma * std::sqrt(s_deg2);
+    }
+    // While a jump waits for confirmation the prediction's spread grows with the time since the
+    // last update (the skipped frame): a measurement nearer the pending jump than the old track
+    // confirms it.
+    if (!jumped && jump_frames_ > 0) {
+      jumped = std::hypot(az - pending_az_deg_, el - pending_el_deg_) < innovation_deg;
+    }
     jump_frames_ = jumped ? jump_frames_ + 1 : 0;
+    pending_az_deg_ = az;
+    pending_el_deg_ = el;
     if (jumped && jump_frames_ < config_.jump_confirm_frames) return;  // not confirmed yet
   }
   jump_frames_ = 0;
   if (!has_target_ || lost || jumped || suppressed_) {
+    // A target that jumped, or that a saccade looked away from, still moves at the rate it had;
+    // a new or lost one starts at rest (unless the flow says otherwise).
+    const bool keep_rate = has_target_ && !lost && (jumped || suppressed_);
     suppressed_ = false;
-
     const double rate_var =
         flow ? r_rate : config_.initial_rate_sigma_deg_s * config_.initial_rate_sigma_deg_s;
-    axis_[0].x << az, flow ? az_rate : 0.0, 0.0;
-    axis_[1].x << el, flow ? el_rate : 0.0, 0.0;
+    const double az_rate0 = flow ? az_rate : keep_rate ? axis_[0].x(1) : 0.0;
+    const double el_rate0 = flow ? el_rate : keep_rate ? axis_[1].x(1) : 0.0;
+    axis_[0].x << az, az_rate0, 0.0;
+    axis_[1].x << el, el_rate0, 0.0;
     // The acceleration starts unknown at about a 0.5 Hz, 10 deg sinusoid's peak (100 deg/s²).
     const double acc_var = config_.model == Model::constant_acceleration ? 1e4 : 0.0;
     for (Axis& a : axis_) a.p = Eigen::Vector3d(r_pos, rate_var, acc_var).asDiagonal();

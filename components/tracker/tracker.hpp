@@ -80,6 +80,13 @@ struct Config {
   /// there only after this many frames in a row say so; a lone outlier (another object winning
   /// the ZDF for a frame) is dropped instead of being saccaded to. 1 = at once.
   int jump_confirm_frames = 2;
+  /// A target found further from its prediction than this many standard deviations of the
+  /// prediction (the filter's position variance plus the centroid's) has jumped too, however
+  /// small the jump: the filter restarts there, keeping its rate, instead of reading the step as a
+  /// burst of velocity (0 = only saccade_threshold_deg counts). A 1.9 deg step of a target's
+  /// image when its depth stepped from 2.0 to 1.4 m (issue 10's suite, 012.xml) read as 57 deg/s,
+  /// and the saccade aimed with it landed at the tilt limit, 24 deg off.
+  double jump_gate_sigma = 4.0;
   /// No new saccade this long after one started, s.
   double saccade_inhibition_s = 0.2;
   /// Joint speed and acceleration a saccade is planned with (the duration estimate), deg/s, deg/s².
@@ -170,12 +177,17 @@ class Tracker {
   static void update_scalar(Axis& axis, int index, double value, double variance) noexcept;
   /// Angle and rate of `axis` extrapolated by dt_s.
   static Eigen::Vector2d extrapolate(const Axis& axis, double dt_s) noexcept;
+  // The motion model over dt: state transition F and process noise Q.
+  void transition(double dt_s, Eigen::Matrix3d& f, Eigen::Matrix3d& q) const noexcept;
+  // The position variance the filter predicts dt_s ahead (the larger of the two axes'), deg².
+  double predicted_position_variance(double dt_s) const noexcept;
 
   Config config_;
   bool has_target_ = false;
   std::int64_t state_ns_ = 0;
   std::int64_t last_seen_ns_ = 0;
   int jump_frames_ = 0;      // consecutive frames that put the target beyond the saccade threshold
+  double pending_az_deg_ = 0.0, pending_el_deg_ = 0.0;  // where the last of them put it
   bool suppressed_ = false;  // images were suppressed by a saccade: the next one restarts
 
   Axis axis_[2];  // azimuth, elevation

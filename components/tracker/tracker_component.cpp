@@ -135,6 +135,11 @@ class TrackerComponent : public Component {
         .default_value(c.jump_confirm_frames)
         .range(1, 100)
         .doc("frames in a row a far-off target must be seen before the filter restarts there");
+    d.param<double>("jump_gate_sigma")
+        .default_value(c.jump_gate_sigma)
+        .range(0, 1000)
+        .doc("predictive: a target this many predicted standard deviations off has jumped: the "
+             "filter restarts there, keeping its rate (0 = only saccade_threshold_deg)");
     d.param<double>("saccade_inhibition_s")
         .default_value(c.saccade_inhibition_s)
         .unit("s")
@@ -208,6 +213,7 @@ class TrackerComponent : public Component {
     c.flow_feedforward = ctx.param<bool>("flow_feedforward");
     c.saccade_threshold_deg = ctx.param<double>("saccade_threshold_deg");
     c.jump_confirm_frames = ctx.param<int>("jump_confirm_frames");
+    c.jump_gate_sigma = ctx.param<double>("jump_gate_sigma");
     c.saccade_inhibition_s = ctx.param<double>("saccade_inhibition_s");
     c.saccade_velocity_deg_s = ctx.param<double>("saccade_velocity_deg_s");
     c.saccade_acceleration_deg_s2 = ctx.param<double>("saccade_acceleration_deg_s2");

@@ -319,6 +319,33 @@ TEST(Tracker, ALoneOutlierIsDroppedAConfirmedJumpRestartsTheFilter) {
   EXPECT_NEAR(at_once.azimuth_state()(0), 12.0, 1e-6);
 }
 
+// A step smaller than the saccade threshold (a target's image when its depth steps: 012.xml of
+// issue 10's suite) is a jump too when it lies far outside the prediction's spread: the filter
+// restarts there with the rate it had, instead of reading 2 deg in one frame as 60 deg/s.
+TEST(Tracker, ASmallStepFarOutsideThePredictionRestartsWithoutABurstOfRate) {
+  Config c;
+  c.centroid_noise_deg = 0.05;  // the patch's, as in config/sim_tracking.xml
+  for (const double gate : {4.0, 0.0}) {
+    c.jump_gate_sigma = gate;
+    Tracker t(c);
+    Observation o;
+    o.target_valid = true;
+    double max_rate = 0.0;
+    for (int k = 0; k < 45; ++k) {
+      o.image_stamp_ns = k * kFrameNs;
+      o.centroid_y_px = k < 30 ? 0.0 : -kFocalPx * std::tan(2.0 * kRad);  // 2 deg up
+      t.observe(o);
+      if (k >= 30) max_rate = std::max(max_rate, std::abs(t.elevation_state()(1)));
+    }
+    EXPECT_NEAR(t.elevation_state()(0), 2.0, 0.05) << "gate " << gate;
+    if (gate > 0.0) {
+      EXPECT_LT(max_rate, 1.0) << "the step read as a rate";
+    } else {
+      EXPECT_GT(max_rate, 20.0) << "without the gate the filter reads the step as a rate";
+    }
+  }
+}
+
 TEST(Tracker, ObserveAndCommandDoNotAllocate) {
   Tracker t(Config{});
   Observation o;
