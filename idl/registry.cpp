@@ -7,10 +7,39 @@
 #include "fovea/msg/simPubSubTypes.h"
 #include "fovea/msg/systemPubSubTypes.h"
 #include "fovea/msg/visionPubSubTypes.h"
+#include "fovea/msg/commonTypeObject.h"
+#include "fovea/msg/controlTypeObject.h"
+#include "fovea/msg/imageTypeObject.h"
+#include "fovea/msg/simTypeObject.h"
+#include "fovea/msg/systemTypeObject.h"
+#include "fovea/msg/visionTypeObject.h"
+
+#include <mutex>
 
 namespace fovea::msg {
 
+namespace {
+
+// The complete and minimal TypeObjects of every message, in Fast DDS's factory, before any writer
+// or reader exists: endpoints announce them in discovery (their type information is filled from
+// the factory), so tools learn the types from the wire. The generated data classes register them
+// only in their constructors, which a loaned sample never runs.
+void register_type_objects() {
+  static std::once_flag once;
+  std::call_once(once, [] {
+    registercommonTypes();
+    registerimageTypes();
+    registervisionTypes();
+    registercontrolTypes();
+    registersystemTypes();
+    registersimTypes();
+  });
+}
+
+}  // namespace
+
 std::unique_ptr<eprosima::fastdds::dds::TopicDataType> make_type_support(std::string_view name) {
+  register_type_objects();
 #define FOVEA_MESSAGE(T) \
   if (name == MessageTraits<T>::name) return std::make_unique<T##PubSubType>();
 #include "fovea/msg/messages.def"

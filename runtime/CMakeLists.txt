@@ -6,7 +6,9 @@ add_library(fovea_runtime SHARED
   src/loader.cpp
   src/clock.cpp
   src/dds.cpp
-  src/runner.cpp)
+  src/runner.cpp
+  src/observe.cpp
+  src/observe_types.cpp)
 target_compile_options(fovea_runtime PRIVATE ${FOVEA_WARNINGS})
 target_include_directories(fovea_runtime PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(fovea_runtime

@@ -65,3 +65,6 @@ add_dependencies(control_test fovea)
 # Issue 10's scenario suite through the CLI: generated scenarios, played in lockstep, scored.
 fovea_add_gtest(suite_run_test SOURCES suite_run_test.cpp LIBS ${test_libs} LABELS control TIMEOUT 900)
 add_dependencies(suite_run_test fovea)
+# Issue 11: the observation API against graphs in other processes (domains 200-204).
+fovea_add_gtest(observe_test SOURCES observe_test.cpp LIBS ${test_libs} TIMEOUT 180)
+add_dependencies(observe_test fovea test_pattern_camera test_image_sink)

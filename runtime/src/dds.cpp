@@ -6,9 +6,12 @@
 #include <fastdds/dds/subscriber/SampleInfo.hpp>
 #include <fastrtps/xmlparser/XMLProfileManager.h>
 
+#include <unistd.h>
+
 #include <stdexcept>
 
 #include "fovea/msg/type_support.hpp"
+#include "observe_types.hpp"
 
 namespace fovea::dds {
 
@@ -65,6 +68,22 @@ class ReaderPort::Listener final : public fdds::DataReaderListener {
   ReaderPort& port_;
 };
 
+void announce_identity(fdds::DomainParticipantQos& qos, const std::string& name) {
+  qos.name(name);
+  char host[256] = {};
+  if (gethostname(host, sizeof host - 1) != 0) host[0] = 0;
+  auto& properties = qos.properties().properties();
+  properties.emplace_back(observe::detail::kHostProperty, host, true);  // true: sent in discovery
+  properties.emplace_back("fovea.pid", std::to_string(getpid()), true);
+  // Processes of one graph find each other within about a second: a participant whose first
+  // announcements crossed a peer's start-up is otherwise only found at the next periodic
+  // announcement (3 s by default; measured here: 1 start in 3 took 2.5 s).
+  auto& discovery = qos.wire_protocol().builtin.discovery_config;
+  discovery.leaseDuration_announcementperiod = eprosima::fastrtps::Duration_t(0, 500'000'000);
+  discovery.initial_announcements.count = 10;
+  discovery.initial_announcements.period = eprosima::fastrtps::Duration_t(0, 100'000'000);
+}
+
 // ---------------------------------------------------------------------------------------------
 Session::Session(const SessionOptions& options) : reliable_readers_(options.reliable_readers) {
   auto* factory = fdds::DomainParticipantFactory::get_instance();
@@ -83,14 +102,7 @@ Session::Session(const SessionOptions& options) : reliable_readers_(options.reli
     participant_ = factory->create_participant_with_profile(options.domain, options.participant_profile);
   } else {
     fdds::DomainParticipantQos qos = factory->get_default_participant_qos();
-    qos.name(options.participant_name);
-    // Processes of one graph find each other within about a second: a participant whose first
-    // announcements crossed a peer's start-up is otherwise only found at the next periodic
-    // announcement (3 s by default; measured here: 1 start in 3 took 2.5 s).
-    auto& discovery = qos.wire_protocol().builtin.discovery_config;
-    discovery.leaseDuration_announcementperiod = eprosima::fastrtps::Duration_t(0, 500'000'000);
-    discovery.initial_announcements.count = 10;
-    discovery.initial_announcements.period = eprosima::fastrtps::Duration_t(0, 100'000'000);
+    announce_identity(qos, options.participant_name);
     participant_ = factory->create_participant(options.domain, qos);
   }
   if (participant_ == nullptr) {
@@ -196,10 +208,12 @@ fdds::DataReaderQos Session::reader_qos(const std::string& type_name, const std:
 
 // ---------------------------------------------------------------------------------------------
 WriterPort::WriterPort(Session& session, const std::string& topic, const std::string& type,
-                       const std::string& qos, const Clock& clock)
+                       const std::string& qos, const Clock& clock, const std::string& component)
     : session_(session), clock_(clock), type_(session.type(type)) {
   plain_ = type_->is_plain();
-  writer_ = session.publisher()->create_datawriter(session.topic(topic, type), session.writer_qos(type, qos));
+  fdds::DataWriterQos wqos = session.writer_qos(type, qos);
+  if (!component.empty()) wqos.user_data().data_vec(observe::detail::component_user_data(component));
+  writer_ = session.publisher()->create_datawriter(session.topic(topic, type), wqos);
   if (writer_ == nullptr) throw std::runtime_error("cannot create a writer on topic '" + topic + "'");
   if (!plain_) scratch_ = type_->createData();
 }
@@ -261,15 +275,17 @@ std::size_t WriterPort::matched_readers() const {
 
 // ---------------------------------------------------------------------------------------------
 ReaderPort::ReaderPort(Session& session, const std::string& topic, const std::string& type,
-                       const std::string& qos, int index, std::function<void(int)> on_data)
+                       const std::string& qos, int index, std::function<void(int)> on_data,
+                       const std::string& component)
     : session_(session),
       index_(index),
       on_data_(std::move(on_data)),
       listener_(std::make_unique<Listener>(*this)),
       slots_(std::make_unique<Slot[]>(kSlots)) {
   fdds::StatusMask mask = fdds::StatusMask::data_available() << fdds::StatusMask::sample_lost();
-  reader_ = session.subscriber()->create_datareader(session.topic(topic, type), session.reader_qos(type, qos),
-                                                    listener_.get(), mask);
+  fdds::DataReaderQos rqos = session.reader_qos(type, qos);
+  if (!component.empty()) rqos.user_data().data_vec(observe::detail::component_user_data(component));
+  reader_ = session.subscriber()->create_datareader(session.topic(topic, type), rqos, listener_.get(), mask);
   if (reader_ == nullptr) throw std::runtime_error("cannot create a reader on topic '" + topic + "'");
 }
 

@@ -43,10 +43,16 @@ struct SessionOptions {
 
 class Session;
 
+/// Names a participant for discovery: `name` (fovea: "fovea/<graph>/<process>") and the host name
+/// and OS process id as properties, which `fovea topics` shows. Also the discovery timing every
+/// fovea participant uses.
+void announce_identity(eprosima::fastdds::dds::DomainParticipantQos& qos, const std::string& name);
+
 class WriterPort final : public detail::WriterPort {
  public:
+  /// `component` names the port's owner in its discovery data (user data), for tools.
   WriterPort(Session& session, const std::string& topic, const std::string& type, const std::string& qos,
-             const Clock& clock);
+             const Clock& clock, const std::string& component = "");
   ~WriterPort() override;
   void* loan() noexcept override;
   bool publish_loan(void* sample) noexcept override;
@@ -76,7 +82,7 @@ class ReaderPort final : public detail::ReaderPort {
  public:
   /// `on_data` runs on a Fast DDS thread each time samples arrive (once armed with set_active).
   ReaderPort(Session& session, const std::string& topic, const std::string& type, const std::string& qos,
-             int index, std::function<void(int)> on_data);
+             int index, std::function<void(int)> on_data, const std::string& component = "");
   ~ReaderPort() override;
   int index() const noexcept override { return index_; }
   const void* take(bool latest, detail::SampleMeta& meta, int& slot) noexcept override;

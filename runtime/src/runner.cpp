@@ -107,14 +107,15 @@ class ComponentHost final : public Context {
       auto callback = triggers ? std::function<void(int)>([this](int index) { on_data(index); })
                               : std::function<void(int)>([](int) {});
       readers_.push_back(std::make_unique<dds::ReaderPort>(session_, in.topic, in.spec->type_name, in.qos,
-                                                           in.index, std::move(callback)));
+                                                           in.index, std::move(callback), rc_.name));
     }
     for (const auto& out : rc_.outputs) {
       if (out.topic.empty()) {
         unbound_writers_.push_back(std::make_unique<UnboundWriter>(session_, out.spec->type_name, clock_));
         writers_.push_back(nullptr);
       } else {
-        writers_.push_back(std::make_unique<dds::WriterPort>(session_, out.topic, out.spec->type_name, out.qos, clock_));
+        writers_.push_back(
+            std::make_unique<dds::WriterPort>(session_, out.topic, out.spec->type_name, out.qos, clock_, rc_.name));
         unbound_writers_.push_back(nullptr);
       }
     }
