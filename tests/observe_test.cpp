@@ -228,5 +228,111 @@ TEST(Observe, ARawWriterRefusesASampleWithoutItsHeaderOrTooLargeForItsType) {
   EXPECT_TRUE(writer->write(msg::to_cdr(command), 0));
 }
 
+// ---------------------------------------------------------------------------------------------
+// Types: every fovea message's description against Foxglove's own IDL parser and CDR reader.
+
+// A sample of varied values, serialized by fovea's generated code: random bytes read by the
+// generated deserializer (whose booleans must be 0 or 1: a type that refuses them gets bytes of
+// 0 and 1 only), then written little- and big-endian.
+template <class T>
+std::array<std::vector<std::uint8_t>, 2> varied_sample(std::mt19937& rng) {
+  namespace cdr = eprosima::fastcdr;
+  auto value = std::make_unique<T>();
+  for (int attempt = 0; attempt < 2; ++attempt) {
+    std::vector<char> bytes(T::getMaxCdrSerializedSize());
+    for (auto& b : bytes) b = static_cast<char>(attempt == 0 ? rng() : rng() & 1);
+    cdr::FastBuffer in(bytes.data(), bytes.size());
+    cdr::Cdr des(in, cdr::Cdr::LITTLE_ENDIANNESS, cdr::Cdr::DDS_CDR);
+    try {
+      value->deserialize(des);
+      break;
+    } catch (const cdr::exception::Exception&) {
+    }
+  }
+  std::array<std::vector<std::uint8_t>, 2> out;
+  for (int e = 0; e < 2; ++e) {
+    std::vector<char> buf(T::getMaxCdrSerializedSize() + 8);
+    cdr::FastBuffer fb(buf.data(), buf.size());
+    cdr::Cdr ser(fb, e == 0 ? cdr::Cdr::LITTLE_ENDIANNESS : cdr::Cdr::BIG_ENDIANNESS, cdr::Cdr::DDS_CDR);
+    ser.serialize_encapsulation();
+    value->serialize(ser);
+    out[e].assign(buf.begin(), buf.begin() + static_cast<std::ptrdiff_t>(ser.getSerializedDataLength()));
+  }
+  return out;
+}
+
+void write_file(const std::string& path, std::span<const std::uint8_t> bytes) {
+  std::ofstream(path, std::ios::binary).write(reinterpret_cast<const char*>(bytes.data()),
+                                              static_cast<std::streamsize>(bytes.size()));
+}
+
+TEST(ObserveTypes, EveryFoveaMessageIdlAndJsonAgreeWithFoxglovesParserAndReader) {
+  test::TempDir dir;
+  std::mt19937 rng(11);
+  std::map<std::string, std::array<std::vector<std::uint8_t>, 2>> samples;
+#define FOVEA_MESSAGE(T) samples[std::string(msg::MessageTraits<msg::T>::name)] = varied_sample<msg::T>(rng);
+#include "fovea/msg/messages.def"
+#undef FOVEA_MESSAGE
+  ASSERT_EQ(samples.size(), msg::message_names().size());
+  for (const auto& name : msg::message_names()) {
+    SCOPED_TRACE(name);
+    const auto d = observe::describe_fovea_type(name);
+    ASSERT_TRUE(d);
+    EXPECT_EQ(d->name(), name);
+    const std::string idl = d->idl();
+    EXPECT_EQ(idl.find("#include"), std::string::npos);
+    const auto& [le, be] = samples[name];
+    // Big arrays summarised past 1024 elements (the node script computes the same summaries).
+    const auto json = d->to_json(le, 1024);
+    EXPECT_EQ(json, d->to_json(be, 1024)) << "little and big endian decode differently";
+    EXPECT_TRUE(json.contains(name == "fovea::msg::ClockTick" ? "now_ns" : "hdr")) << json.dump().substr(0, 200);
+    std::ofstream(dir.path() + "/" + name + ".idl") << idl;
+    std::ofstream(dir.path() + "/" + name + ".json") << json.dump();
+    write_file(dir.path() + "/" + name + ".le.cdr", le);
+    write_file(dir.path() + "/" + name + ".be.cdr", be);
+  }
+  const auto r = test::run_command("NODE_PATH=" + std::string(FOVEA_SOURCE_DIR) + "/tests/node/node_modules /usr/bin/node " +
+                                   std::string(FOVEA_SOURCE_DIR) + "/tests/node/check_types.js " + dir.path());
+  EXPECT_EQ(r.exit_code, 0) << r.output << "\nThe IDL of " << msg::message_names().front() << ":\n"
+                            << observe::describe_fovea_type(msg::message_names().front())->idl();
+  EXPECT_NE(r.output.find("ok: " + std::to_string(msg::message_names().size()) + " types"), std::string::npos)
+      << r.output;
+}
+
+TEST(ObserveTypes, BigArraysAreSummarisedAndCharArraysAreStrings) {
+  const auto d = observe::describe_fovea_type("fovea::msg::StereoImage");
+  ASSERT_TRUE(d);
+  auto image = std::make_unique<msg::StereoImage>();
+  test::fill_pattern(*image, 3, 640, 480);
+  std::strcpy(image->hdr().frame_id().data(), "left");
+  image->hdr().seq(3);
+  const auto bytes = msg::to_cdr(*image);
+  const auto json = d->to_json(bytes);
+  EXPECT_EQ(json["hdr"]["frame_id"], "left");
+  EXPECT_EQ(json["hdr"]["seq"], 3);
+  EXPECT_EQ(json["width"], 640);
+  EXPECT_EQ(json["left"]["size"], 921600);
+  double sum = 0;
+  for (auto b : image->left()) sum += b;
+  EXPECT_DOUBLE_EQ(json["left"]["mean"].get<double>(), sum / 921600);
+  // The IDL declares what StereoImage uses, its header first, in fovea's modules.
+  const std::string idl = d->idl();
+  EXPECT_LT(idl.find("struct Header"), idl.find("struct StereoImage"));
+  EXPECT_NE(idl.find("octet left[921600];"), std::string::npos) << idl;
+  EXPECT_NE(idl.find("char frame_id[32];"), std::string::npos) << idl;
+  // Bytes that do not fit the type: an error naming the type and the field.
+  try {
+    d->to_json(std::span(bytes).first(100));
+    FAIL() << "a truncated sample decoded";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("fovea::msg::StereoImage"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("left"), std::string::npos) << e.what();
+  }
+  std::vector<std::uint8_t> xcdr2 = bytes;
+  xcdr2[1] = 0x07;
+  EXPECT_THROW(d->to_json(xcdr2), std::runtime_error);
+  EXPECT_FALSE(observe::describe_fovea_type("fovea::msg::NoSuchType"));
+}
+
 }  // namespace
 }  // namespace fovea
