@@ -2,6 +2,7 @@
 #include <CLI/CLI.hpp>
 
 #include "commands.hpp"
+#include "topic_tools.hpp"
 
 int main(int argc, char** argv) {
   CLI::App app{"fovea: active vision for robotic stereo heads, built from plug-in components on DDS"};
@@ -46,6 +47,7 @@ int main(int argc, char** argv) {
   status_cmd->add_option("--domain", status_domain, "DDS domain id")->check(CLI::Range(0, 232));
   status_cmd->add_option("--for", status_for_s, "listen this long before printing (s)")->check(CLI::PositiveNumber);
   fovea::cli::add_experiment_commands(app);
+  fovea::cli::add_topic_commands(app);
 
   // --plugin-path may also follow the subcommand.
   for (auto* sub : {run_cmd, check_cmd, plugins_cmd}) sub->fallthrough();

@@ -1,5 +1,6 @@
 // fovea status: the components running on a DDS domain, from their ComponentStatus samples on
-// fovea/status (transient-local, so a monitor that joins late still sees every component).
+// fovea/status (transient-local, so a monitor that joins late still sees every component). Read
+// through the runtime's observation API and decoded by the type's description.
 #include <chrono>
 #include <cstdio>
 #include <iomanip>
@@ -9,8 +10,8 @@
 #include <thread>
 
 #include "commands.hpp"
-#include "dds.hpp"
 #include "fovea/msg/messages.hpp"
+#include "fovea/observe.hpp"
 
 namespace fovea::cli {
 namespace {
@@ -28,32 +29,37 @@ const char* state_name(std::uint8_t s) {
 }  // namespace
 
 int show_status(int domain, double for_s) {
+  const std::string type(msg::MessageTraits<msg::ComponentStatus>::name);
   std::mutex mutex;
-  std::map<std::string, msg::ComponentStatus> latest;  // by graph/process/component
-  dds::SessionOptions options;
-  options.domain = domain;
-  options.participant_name = "fovea/status";
+  std::map<std::string, nlohmann::json> latest;  // by graph/process/component
   try {
-    dds::Session session(options);
-    std::unique_ptr<dds::ReaderPort> reader;
-    reader = std::make_unique<dds::ReaderPort>(
-        session, "fovea/status", std::string(msg::MessageTraits<msg::ComponentStatus>::name), "", 0, [&](int) {
-          detail::SampleMeta meta;
-          int slot = -1;
-          while (const void* p = reader->take(false, meta, slot)) {
-            const auto& s = *static_cast<const msg::ComponentStatus*>(p);
-            const std::string key = std::string(s.graph_name().data()) + "/" + s.process_name().data() + "/" +
-                                    s.component_name().data();
-            {
-              std::lock_guard lock(mutex);
-              latest[key] = s;
-            }
-            reader->release(slot);
-          }
-        });
-    reader->set_active(true);
+    const auto description = observe::describe_fovea_type(type);
+    if (!description) throw std::runtime_error("no TypeObject registered for " + type);
+    observe::Observer observer({.domain = domain, .name = "fovea/status", .profiles_file = ""});
+    // The status writers offer transient-local durability: the reader asks for it once they are
+    // known, so it also gets the samples published before it joined.
+    const auto until = std::chrono::steady_clock::now() + std::chrono::duration<double>(std::min(for_s, 1.0));
+    while (std::chrono::steady_clock::now() < until) {
+      bool found = false;
+      for (const auto& t : observer.topics()) found = found || (t.name == "fovea/status" && !t.writers.empty());
+      if (found) break;
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+    auto reader = observer.subscribe("fovea/status", type, {.reliable = true, .depth = 1},
+                                     [&](const observe::Sample& s) {
+                                       nlohmann::json j;
+                                       try {
+                                         j = description->to_json(s.cdr);
+                                       } catch (const std::exception&) {
+                                         return;
+                                       }
+                                       const std::string key = j["graph_name"].get<std::string>() + "/" +
+                                                               j["process_name"].get<std::string>() + "/" +
+                                                               j["component_name"].get<std::string>();
+                                       std::lock_guard lock(mutex);
+                                       latest[key] = std::move(j);
+                                     });
     std::this_thread::sleep_for(std::chrono::duration<double>(for_s));
-    reader->set_active(false);
     reader.reset();
   } catch (const std::exception& e) {
     std::cerr << "fovea status: " << e.what() << "\n";
@@ -69,11 +75,13 @@ int show_status(int domain, double for_s) {
             << "dropped" << std::setw(8) << "errors" << std::setw(12) << "median_us" << std::setw(10) << "p99_us"
             << "  last error\n";
   for (const auto& [key, s] : latest) {
-    std::cout << std::left << std::setw(34) << key << std::setw(22) << s.plugin_name().data() << std::setw(9)
-              << state_name(s.state()) << std::right << std::setw(10) << s.received() << std::setw(10) << s.published()
-              << std::setw(9) << s.dropped() << std::setw(8) << s.errors() << std::setw(12) << std::fixed
-              << std::setprecision(1) << s.latency_median_us() << std::setw(10) << s.latency_p99_us() << "  "
-              << s.last_error().data() << "\n";
+    std::cout << std::left << std::setw(34) << key << std::setw(22) << s["plugin_name"].get<std::string>()
+              << std::setw(9) << state_name(s["state"].get<std::uint8_t>()) << std::right << std::setw(10)
+              << s["received"].get<std::uint64_t>() << std::setw(10) << s["published"].get<std::uint64_t>()
+              << std::setw(9) << s["dropped"].get<std::uint64_t>() << std::setw(8) << s["errors"].get<std::uint64_t>()
+              << std::setw(12) << std::fixed << std::setprecision(1) << s["latency_median_us"].get<double>()
+              << std::setw(10) << s["latency_p99_us"].get<double>() << "  " << s["last_error"].get<std::string>()
+              << "\n";
   }
   return 0;
 }

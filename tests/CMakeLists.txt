@@ -68,3 +68,7 @@ add_dependencies(suite_run_test fovea)
 # Issue 11: the observation API against graphs in other processes (domains 200-204).
 fovea_add_gtest(observe_test SOURCES observe_test.cpp LIBS ${test_libs} TIMEOUT 180)
 add_dependencies(observe_test fovea test_pattern_camera test_image_sink)
+# Issue 11: the topic tools (the real fovea binary) against running graphs (domains 205-209).
+fovea_add_gtest(topic_tools_test SOURCES topic_tools_test.cpp LIBS ${test_libs} ${OpenCV_LIBS} TIMEOUT 300)
+add_dependencies(topic_tools_test fovea test_pattern_camera test_image_sink test_shifted_image fovea_logpolar zdf)
+set_tests_properties(topic_tools_test PROPERTIES RUN_SERIAL TRUE)
