@@ -40,13 +40,17 @@ struct Window {
     bytes += size;
     lost += lost_before;
   }
-  double rate_hz() const { return intervals > 0 && sum_s > 0 ? static_cast<double>(intervals) / sum_s : 0; }
+  double rate_hz() const {
+    return intervals > 0 && sum_s > 0 ? static_cast<double>(intervals) / sum_s : 0;
+  }
   double jitter_s() const {
     if (intervals < 2) return 0;
     const double mean = sum_s / static_cast<double>(intervals);
     return std::sqrt(std::max(0.0, sum2_s / static_cast<double>(intervals) - mean * mean));
   }
-  double bandwidth_bps(double span_s) const { return span_s > 0 ? static_cast<double>(bytes) / span_s : 0; }
+  double bandwidth_bps(double span_s) const {
+    return span_s > 0 ? static_cast<double>(bytes) / span_s : 0;
+  }
 };
 
 std::string bytes_per_s(double b) {
@@ -62,14 +66,18 @@ std::string bytes_per_s(double b) {
 }
 
 void print(const char* what, const Window& w, double span_s) {
-  std::printf("%s rate %.3f Hz  jitter %.2f ms (max interval %.2f ms)  bandwidth %s  lost %llu  samples %llu\n",
-              what, w.rate_hz(), w.jitter_s() * 1e3, w.max_s * 1e3, bytes_per_s(w.bandwidth_bps(span_s)).c_str(),
-              static_cast<unsigned long long>(w.lost), static_cast<unsigned long long>(w.samples));
+  std::printf(
+      "%s rate %.3f Hz  jitter %.2f ms (max interval %.2f ms)  bandwidth %s  lost %llu  samples "
+      "%llu\n",
+      what, w.rate_hz(), w.jitter_s() * 1e3, w.max_s * 1e3,
+      bytes_per_s(w.bandwidth_bps(span_s)).c_str(), static_cast<unsigned long long>(w.lost),
+      static_cast<unsigned long long>(w.samples));
   std::fflush(stdout);
 }
 
 std::int64_t now_ns() {
-  return std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::system_clock::now().time_since_epoch())
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(
+             std::chrono::system_clock::now().time_since_epoch())
       .count();
 }
 
@@ -85,11 +93,12 @@ int hz(int domain, const std::string& topic, double for_s, double wait_s, bool j
   }
   std::mutex mutex;
   Window total, second;
-  auto reader = observer.subscribe(topic, info->type, {.reliable = false, .depth = 1}, [&](const observe::Sample& s) {
-    std::lock_guard lock(mutex);
-    total.add(s.received_ns, s.cdr.size(), s.lost_before);
-    second.add(s.received_ns, s.cdr.size(), s.lost_before);
-  });
+  auto reader = observer.subscribe(topic, info->type, {.reliable = false, .depth = 1},
+                                   [&](const observe::Sample& s) {
+                                     std::lock_guard lock(mutex);
+                                     total.add(s.received_ns, s.cdr.size(), s.lost_before);
+                                     second.add(s.received_ns, s.cdr.size(), s.lost_before);
+                                   });
   const std::int64_t started = now_ns();
   std::int64_t window_start = started;
   sigset_t signals;
@@ -97,7 +106,8 @@ int hz(int domain, const std::string& topic, double for_s, double wait_s, bool j
   sigaddset(&signals, SIGINT);
   sigaddset(&signals, SIGTERM);
   using Steady = std::chrono::steady_clock;
-  const auto deadline = Steady::now() + std::chrono::duration_cast<Steady::duration>(std::chrono::duration<double>(for_s));
+  const auto deadline = Steady::now() + std::chrono::duration_cast<Steady::duration>(
+                                            std::chrono::duration<double>(for_s));
   auto next_print = Steady::now() + std::chrono::seconds(1);
   while (true) {
     const timespec tick{0, 20'000'000};

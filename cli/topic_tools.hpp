@@ -23,19 +23,21 @@ void add_topic_commands(CLI::App& app);
 namespace topic_tools {
 
 /// Waits up to `wait_s` for `topic` to be discovered with a writer; nullopt when it was not.
-std::optional<observe::TopicInfo> wait_for_topic(const observe::Observer& observer, const std::string& topic,
-                                                 double wait_s);
+std::optional<observe::TopicInfo> wait_for_topic(const observe::Observer& observer,
+                                                 const std::string& topic, double wait_s);
 /// "no topic 'x' on domain N within S s (seen: a, b)": the error when a topic is not found.
-std::string missing_topic(const observe::Observer& observer, const std::string& topic, int domain, double wait_s);
+std::string missing_topic(const observe::Observer& observer, const std::string& topic, int domain,
+                          double wait_s);
 /// Waits until `done` or SIGINT/SIGTERM (blocked by the caller beforehand) or `limit_s` (< 0:
 /// none) has passed; true when `done` ended the wait.
 bool wait_until(const std::function<bool()>& done, double limit_s);
 
 int topics(int domain, double wait_s, bool json);
-int echo(int domain, const std::string& topic, long count, double wait_s, std::size_t summarise_over);
+int echo(int domain, const std::string& topic, long count, double wait_s,
+         std::size_t summarise_over);
 int hz(int domain, const std::string& topic, double for_s, double wait_s, bool json);
-int view(int domain, const std::string& topic, const std::string& out, bool blend, const std::string& over,
-         double wait_s);
+int view(int domain, const std::string& topic, const std::string& out, bool blend,
+         const std::string& over, double wait_s);
 
 }  // namespace topic_tools
 }  // namespace fovea::cli

@@ -16,8 +16,8 @@ namespace topic_tools {
 
 using Clock = std::chrono::steady_clock;
 
-std::optional<observe::TopicInfo> wait_for_topic(const observe::Observer& observer, const std::string& topic,
-                                                 double wait_s) {
+std::optional<observe::TopicInfo> wait_for_topic(const observe::Observer& observer,
+                                                 const std::string& topic, double wait_s) {
   std::optional<observe::TopicInfo> found;
   wait_until(
       [&] {
@@ -30,14 +30,16 @@ std::optional<observe::TopicInfo> wait_for_topic(const observe::Observer& observ
   return found;
 }
 
-std::string missing_topic(const observe::Observer& observer, const std::string& topic, int domain, double wait_s) {
+std::string missing_topic(const observe::Observer& observer, const std::string& topic, int domain,
+                          double wait_s) {
   std::string seen;
   for (const auto& t : observer.topics()) {
     if (t.writers.empty()) continue;
     seen += (seen.empty() ? "" : ", ") + t.name;
   }
   std::ostringstream out;
-  out << "no publisher of topic '" << topic << "' on domain " << domain << " within " << wait_s << " s ("
+  out << "no publisher of topic '" << topic << "' on domain " << domain << " within " << wait_s
+      << " s ("
       << (seen.empty() ? std::string("no topic is published there") : "published: " + seen) << ")";
   return out.str();
 }
@@ -47,7 +49,8 @@ bool wait_until(const std::function<bool()>& done, double limit_s) {
   sigemptyset(&signals);
   sigaddset(&signals, SIGINT);
   sigaddset(&signals, SIGTERM);
-  const auto until = Clock::now() + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(limit_s));
+  const auto until = Clock::now() + std::chrono::duration_cast<Clock::duration>(
+                                        std::chrono::duration<double>(limit_s));
   while (true) {
     if (done()) return true;
     if (limit_s >= 0 && Clock::now() >= until) return false;
@@ -59,7 +62,10 @@ bool wait_until(const std::function<bool()>& done, double limit_s) {
 namespace {
 
 nlohmann::json endpoint_json(const observe::Endpoint& e) {
-  return {{"guid", e.guid}, {"host", e.host}, {"process", e.process}, {"component", e.component},
+  return {{"guid", e.guid},
+          {"host", e.host},
+          {"process", e.process},
+          {"component", e.component},
           {"reliable", e.reliable}};
 }
 
@@ -80,7 +86,8 @@ int topics(int domain, double wait_s, bool json) {
   if (json) {
     nlohmann::json out = nlohmann::json::array();
     for (const auto& t : list) {
-      nlohmann::json j = {{"name", t.name}, {"type", t.type}, {"described", t.description != nullptr}};
+      nlohmann::json j = {
+          {"name", t.name}, {"type", t.type}, {"described", t.description != nullptr}};
       j["writers"] = nlohmann::json::array();
       j["readers"] = nlohmann::json::array();
       for (const auto& e : t.writers) j["writers"].push_back(endpoint_json(e));
@@ -138,12 +145,15 @@ void add_topic_commands(CLI::App& app) {
     c->add_option("--domain", o->domain, "DDS domain id")->check(CLI::Range(0, 232));
   };
 
-  auto* t = app.add_subcommand("topics", "every topic on a DDS domain: type, publishers and subscribers");
+  auto* t =
+      app.add_subcommand("topics", "every topic on a DDS domain: type, publishers and subscribers");
   add_domain(t);
   t->add_option("--for", o->wait_s, "listen to discovery this long before printing (s, default 2)")
       ->check(CLI::PositiveNumber);
   t->add_flag("--json", o->json, "print JSON instead of text");
-  t->callback([o] { finish("topics", [&] { return topic_tools::topics(o->domain, o->wait_s, o->json); }); });
+  t->callback([o] {
+    finish("topics", [&] { return topic_tools::topics(o->domain, o->wait_s, o->json); });
+  });
 
   auto* e = app.add_subcommand("echo", "one JSON line per sample of a topic (type from discovery)");
   add_domain(e);
@@ -156,13 +166,16 @@ void add_topic_commands(CLI::App& app) {
                 "arrays of numbers longer than this print as {size, mean} (default 64)");
   e->callback([o, e] {
     const double wait = e->count("--wait") > 0 ? o->wait_s : 5.0;
-    finish("echo", [&] { return topic_tools::echo(o->domain, o->topic, o->count, wait, o->summarise_over); });
+    finish("echo", [&] {
+      return topic_tools::echo(o->domain, o->topic, o->count, wait, o->summarise_over);
+    });
   });
 
   auto* h = app.add_subcommand("hz", "rate, jitter, bandwidth and lost samples of a topic");
   add_domain(h);
   h->add_option("topic", o->topic, "topic name")->required();
-  h->add_option("--for", o->for_s, "measure this long, then print the totals (s; default: until SIGINT)")
+  h->add_option("--for", o->for_s,
+                "measure this long, then print the totals (s; default: until SIGINT)")
       ->check(CLI::PositiveNumber);
   h->add_option("--wait", o->wait_s, "wait this long for the topic's publisher (s, default 5)")
       ->check(CLI::PositiveNumber);
@@ -174,16 +187,20 @@ void add_topic_commands(CLI::App& app) {
 
   auto* v = app.add_subcommand("view", "one sample of an image topic as a PNG picture");
   add_domain(v);
-  v->add_option("topic", o->topic, "topic of StereoImage, StereoImageHD, LogPolarStereoImage or LogPolarMask")
+  v->add_option("topic", o->topic,
+                "topic of StereoImage, StereoImageHD, LogPolarStereoImage or LogPolarMask")
       ->required();
   v->add_option("--out", o->out, "PNG file to write")->required();
-  v->add_flag("--blend", o->blend, "a stereo pair as the report's blended pair (both eyes averaged)");
+  v->add_flag("--blend", o->blend,
+              "a stereo pair as the report's blended pair (both eyes averaged)");
   v->add_option("--over", o->over, "a mask: draw it over the left image of this StereoImage topic");
-  v->add_option("--wait", o->wait_s, "wait this long for the topic's publisher and a sample (s, default 5)")
+  v->add_option("--wait", o->wait_s,
+                "wait this long for the topic's publisher and a sample (s, default 5)")
       ->check(CLI::PositiveNumber);
   v->callback([o, v] {
     const double wait = v->count("--wait") > 0 ? o->wait_s : 5.0;
-    finish("view", [&] { return topic_tools::view(o->domain, o->topic, o->out, o->blend, o->over, wait); });
+    finish("view",
+           [&] { return topic_tools::view(o->domain, o->topic, o->out, o->blend, o->over, wait); });
   });
 }
 

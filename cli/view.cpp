@@ -19,17 +19,21 @@ namespace fovea::cli::topic_tools {
 namespace {
 
 // The first sample of `topic` (a publisher must exist already), or empty after `wait_s`.
-std::vector<std::uint8_t> one_sample(observe::Observer& observer, const observe::TopicInfo& info, double wait_s) {
+std::vector<std::uint8_t> one_sample(observe::Observer& observer, const observe::TopicInfo& info,
+                                     double wait_s) {
   std::mutex mutex;
   std::vector<std::uint8_t> bytes;
-  auto reader = observer.subscribe(info.name, info.type, {.reliable = false, .depth = 1}, [&](const observe::Sample& s) {
-    std::lock_guard lock(mutex);
-    if (bytes.empty()) bytes.assign(s.cdr.begin(), s.cdr.end());
-  });
-  wait_until([&] {
-    std::lock_guard lock(mutex);
-    return !bytes.empty();
-  }, wait_s);
+  auto reader = observer.subscribe(info.name, info.type, {.reliable = false, .depth = 1},
+                                   [&](const observe::Sample& s) {
+                                     std::lock_guard lock(mutex);
+                                     if (bytes.empty()) bytes.assign(s.cdr.begin(), s.cdr.end());
+                                   });
+  wait_until(
+      [&] {
+        std::lock_guard lock(mutex);
+        return !bytes.empty();
+      },
+      wait_s);
   reader.reset();
   return bytes;
 }
@@ -49,8 +53,8 @@ std::pair<cv::Mat, cv::Mat> eyes(const Image& s, const std::string& topic) {
   const int w = static_cast<int>(s.width()), h = static_cast<int>(s.height());
   const int channels = s.encoding() == msg::ENCODING_MONO8 ? 1 : 3;
   if (w <= 0 || h <= 0 || static_cast<std::size_t>(w) * h * channels > s.left().size()) {
-    throw std::runtime_error("the image on '" + topic + "' has an impossible size " + std::to_string(w) + "x" +
-                             std::to_string(h));
+    throw std::runtime_error("the image on '" + topic + "' has an impossible size " +
+                             std::to_string(w) + "x" + std::to_string(h));
   }
   const int type = channels == 1 ? CV_8UC1 : CV_8UC3;
   cv::Mat left(h, w, type, const_cast<std::uint8_t*>(s.left().data()));
@@ -79,10 +83,11 @@ logpolar::Retina retina_of(const msg::RetinaGeometry& g, const std::string& topi
   geometry.rho_min_px = g.rho_min_px();
   geometry.log_factor = g.log_factor();
   try {
-    logpolar::Retina retina(static_cast<int>(g.source_width()), static_cast<int>(g.source_height()), geometry,
-                            g.center_x(), g.center_y());
+    logpolar::Retina retina(static_cast<int>(g.source_width()), static_cast<int>(g.source_height()),
+                            geometry, g.center_x(), g.center_y());
     if (retina.fovea_rings() != static_cast<int>(g.fovea_rings())) {
-      throw std::invalid_argument("fovea_rings " + std::to_string(g.fovea_rings()) + " where the geometry gives " +
+      throw std::invalid_argument("fovea_rings " + std::to_string(g.fovea_rings()) +
+                                  " where the geometry gives " +
                                   std::to_string(retina.fovea_rings()));
     }
     return retina;
@@ -105,7 +110,8 @@ cv::Mat view_logpolar(const msg::LogPolarStereoImage& s, const std::string& topi
   const auto retina = retina_of(s.geometry(), topic);
   const int channels = s.encoding() == msg::ENCODING_MONO8 ? 1 : 3;
   if (static_cast<std::size_t>(retina.cells()) * channels > s.left().size()) {
-    throw std::runtime_error("the log-polar pair on '" + topic + "' has more cells than its arrays hold");
+    throw std::runtime_error("the log-polar pair on '" + topic +
+                             "' has more cells than its arrays hold");
   }
   const cv::Mat lmap = map_picture(s.left().data(), retina, channels);
   const cv::Mat rmap = map_picture(s.right().data(), retina, channels);
@@ -130,15 +136,17 @@ cv::Mat view_mask(const msg::LogPolarMask& m, const cv::Mat* over, const std::st
   if (static_cast<std::size_t>(retina.cells()) > m.cells().size()) {
     throw std::runtime_error("the mask on '" + topic + "' has more cells than its array holds");
   }
-  const cv::Mat map(retina.rings_total(), retina.sectors(), CV_8UC1, const_cast<std::uint8_t*>(m.cells().data()));
+  const cv::Mat map(retina.rings_total(), retina.sectors(), CV_8UC1,
+                    const_cast<std::uint8_t*>(m.cells().data()));
   cv::Mat back;
-  if (!retina.inverse(map, back)) throw std::runtime_error("cannot back-project the mask on '" + topic + "'");
+  if (!retina.inverse(map, back))
+    throw std::runtime_error("cannot back-project the mask on '" + topic + "'");
   cv::Mat picture;
   if (over != nullptr) {
     if (over->size() != back.size()) {
       throw std::runtime_error("the image given by --over is " + std::to_string(over->cols) + "x" +
-                               std::to_string(over->rows) + ", the mask's retina " + std::to_string(back.cols) +
-                               "x" + std::to_string(back.rows));
+                               std::to_string(over->rows) + ", the mask's retina " +
+                               std::to_string(back.cols) + "x" + std::to_string(back.rows));
     }
     picture = over->clone();
   } else {
@@ -158,8 +166,8 @@ const std::string kMask(msg::MessageTraits<msg::LogPolarMask>::name);
 
 }  // namespace
 
-int view(int domain, const std::string& topic, const std::string& out, bool blend, const std::string& over,
-         double wait_s) {
+int view(int domain, const std::string& topic, const std::string& out, bool blend,
+         const std::string& over, double wait_s) {
   block_shutdown_signals();
   observe::Observer observer({.domain = domain, .name = "fovea/view", .profiles_file = ""});
   const auto info = wait_for_topic(observer, topic, wait_s);
@@ -167,18 +175,20 @@ int view(int domain, const std::string& topic, const std::string& out, bool blen
     std::cerr << "fovea view: " << missing_topic(observer, topic, domain, wait_s) << "\n";
     return 1;
   }
-  if (info->type != kStereo && info->type != kStereoHD && info->type != kLogPolar && info->type != kMask) {
-    std::cerr << "fovea view: '" << topic << "' carries " << info->type << "; view shows " << kStereo << ", "
-              << kStereoHD << ", " << kLogPolar << " and " << kMask << "\n";
+  if (info->type != kStereo && info->type != kStereoHD && info->type != kLogPolar &&
+      info->type != kMask) {
+    std::cerr << "fovea view: '" << topic << "' carries " << info->type << "; view shows "
+              << kStereo << ", " << kStereoHD << ", " << kLogPolar << " and " << kMask << "\n";
     return 2;
   }
   if (!over.empty() && info->type != kMask) {
-    std::cerr << "fovea view: --over is for a mask topic (" << kMask << "); '" << topic << "' carries " << info->type
-              << "\n";
+    std::cerr << "fovea view: --over is for a mask topic (" << kMask << "); '" << topic
+              << "' carries " << info->type << "\n";
     return 2;
   }
   if (blend && info->type != kStereo && info->type != kStereoHD) {
-    std::cerr << "fovea view: --blend is for a stereo pair; '" << topic << "' carries " << info->type << "\n";
+    std::cerr << "fovea view: --blend is for a stereo pair; '" << topic << "' carries "
+              << info->type << "\n";
     return 2;
   }
   const auto bytes = one_sample(observer, *info, wait_s);
@@ -224,8 +234,8 @@ int view(int domain, const std::string& topic, const std::string& out, bool blen
     std::cerr << "fovea view: cannot write " << out << " (a .png path in a folder that exists)\n";
     return 1;
   }
-  std::cout << "wrote " << out << " (" << picture.cols << "x" << picture.rows << ") from a sample of " << info->type
-            << " on '" << topic << "'\n";
+  std::cout << "wrote " << out << " (" << picture.cols << "x" << picture.rows
+            << ") from a sample of " << info->type << " on '" << topic << "'\n";
   return 0;
 }
 

@@ -129,8 +129,8 @@ TEST(Observe, RawReaderReceivesTheLoanedImagesOfAGraphWhole) {
   std::mutex mutex;
   std::vector<std::vector<std::uint8_t>> samples;
   std::vector<observe::Sample> metas;
-  auto reader = observer.subscribe("fovea/test/stereo", "fovea::msg::StereoImage", {.reliable = false, .depth = 2},
-                                   [&](const observe::Sample& s) {
+  auto reader = observer.subscribe("fovea/test/stereo", "fovea::msg::StereoImage",
+                                   {.reliable = false, .depth = 2}, [&](const observe::Sample& s) {
                                      std::lock_guard lock(mutex);
                                      if (samples.size() < 10) {
                                        samples.emplace_back(s.cdr.begin(), s.cdr.end());
@@ -148,7 +148,8 @@ TEST(Observe, RawReaderReceivesTheLoanedImagesOfAGraphWhole) {
     EXPECT_EQ(samples[i][1], 1) << "little-endian CDR expected";
     ASSERT_TRUE((msg::from_cdr(samples[i], *image)));
     EXPECT_EQ(image->width(), 640u);
-    EXPECT_TRUE(test::check_pattern(*image, image->hdr().seq())) << "sample " << i << " is not whole";
+    EXPECT_TRUE(test::check_pattern(*image, image->hdr().seq()))
+        << "sample " << i << " is not whole";
     EXPECT_GT(metas[i].source_ns, 0);
     EXPECT_GE(metas[i].received_ns, metas[i].source_ns - 1'000'000'000);
     if (i > 0) {
@@ -164,8 +165,8 @@ TEST(Observe, RawReaderOfAKeyedTransientLocalTopicGetsEveryComponentsStatus) {
   std::mutex mutex;
   std::set<std::string> components;
   ASSERT_TRUE(wait_for([&] { return find_topic(observer, "fovea/status").has_value(); }));
-  auto reader = observer.subscribe("fovea/status", "fovea::msg::ComponentStatus", {.reliable = true, .depth = 1},
-                                   [&](const observe::Sample& s) {
+  auto reader = observer.subscribe("fovea/status", "fovea::msg::ComponentStatus",
+                                   {.reliable = true, .depth = 1}, [&](const observe::Sample& s) {
                                      msg::ComponentStatus status;
                                      if (!msg::from_cdr(s.cdr, status)) return;
                                      std::lock_guard lock(mutex);
@@ -183,8 +184,8 @@ TEST(Observe, RawReaderOfAKeyedTransientLocalTopicGetsEveryComponentsStatus) {
 TEST(Observe, RawWriterFeedsTheTypedReaderOfAGraph) {
   test::TempDir dir;
   const std::string report = dir.path() + "/sink.json";
-  FoveaProcess sink({"run", pipeline_graph(), "--process", "sink", "--domain", "203", "--for", "12", "--report",
-                     report});
+  FoveaProcess sink({"run", pipeline_graph(), "--process", "sink", "--domain", "203", "--for", "12",
+                     "--report", report});
   observe::Observer observer({.domain = 203, .name = "fovea/replay-test", .profiles_file = ""});
   auto writer = observer.advertise("fovea/test/stereo", "fovea::msg::StereoImage",
                                    observe::describe_fovea_type("fovea::msg::StereoImage"));
@@ -228,6 +229,25 @@ TEST(Observe, ARawWriterRefusesASampleWithoutItsHeaderOrTooLargeForItsType) {
   EXPECT_TRUE(writer->write(msg::to_cdr(command), 0));
 }
 
+TEST(Observe, ReadersAndWritersMayOutliveTheirObserver) {
+  auto observer = std::make_unique<observe::Observer>(
+      observe::ObserverOptions{.domain = 204, .name = "fovea/observe-test", .profiles_file = ""});
+  auto writer = observer->advertise("fovea/test/outlive", "fovea::msg::JointCommand");
+  std::atomic<int> received{0};
+  auto reader = observer->subscribe("fovea/test/outlive", "fovea::msg::JointCommand",
+                                    {.reliable = true, .depth = 8},
+                                    [&](const observe::Sample&) { received.fetch_add(1); });
+  observer.reset();
+  ASSERT_TRUE(wait_for([&] { return writer->matched_readers() >= 1; }));
+  msg::JointCommand command;
+  ASSERT_TRUE(wait_for([&] {
+    writer->write(msg::to_cdr(command), 0);
+    return received.load() > 0;
+  }));
+  reader.reset();
+  writer.reset();
+}
+
 // ---------------------------------------------------------------------------------------------
 // Types: every fovea message's description against Foxglove's own IDL parser and CDR reader.
 
@@ -253,24 +273,28 @@ std::array<std::vector<std::uint8_t>, 2> varied_sample(std::mt19937& rng) {
   for (int e = 0; e < 2; ++e) {
     std::vector<char> buf(T::getMaxCdrSerializedSize() + 8);
     cdr::FastBuffer fb(buf.data(), buf.size());
-    cdr::Cdr ser(fb, e == 0 ? cdr::Cdr::LITTLE_ENDIANNESS : cdr::Cdr::BIG_ENDIANNESS, cdr::Cdr::DDS_CDR);
+    cdr::Cdr ser(fb, e == 0 ? cdr::Cdr::LITTLE_ENDIANNESS : cdr::Cdr::BIG_ENDIANNESS,
+                 cdr::Cdr::DDS_CDR);
     ser.serialize_encapsulation();
     value->serialize(ser);
-    out[e].assign(buf.begin(), buf.begin() + static_cast<std::ptrdiff_t>(ser.getSerializedDataLength()));
+    out[e].assign(buf.begin(),
+                  buf.begin() + static_cast<std::ptrdiff_t>(ser.getSerializedDataLength()));
   }
   return out;
 }
 
 void write_file(const std::string& path, std::span<const std::uint8_t> bytes) {
-  std::ofstream(path, std::ios::binary).write(reinterpret_cast<const char*>(bytes.data()),
-                                              static_cast<std::streamsize>(bytes.size()));
+  std::ofstream(path, std::ios::binary)
+      .write(reinterpret_cast<const char*>(bytes.data()),
+             static_cast<std::streamsize>(bytes.size()));
 }
 
 TEST(ObserveTypes, EveryFoveaMessageIdlAndJsonAgreeWithFoxglovesParserAndReader) {
   test::TempDir dir;
   std::mt19937 rng(11);
   std::map<std::string, std::array<std::vector<std::uint8_t>, 2>> samples;
-#define FOVEA_MESSAGE(T) samples[std::string(msg::MessageTraits<msg::T>::name)] = varied_sample<msg::T>(rng);
+#define FOVEA_MESSAGE(T) \
+  samples[std::string(msg::MessageTraits<msg::T>::name)] = varied_sample<msg::T>(rng);
 #include "fovea/msg/messages.def"
 #undef FOVEA_MESSAGE
   ASSERT_EQ(samples.size(), msg::message_names().size());
@@ -285,17 +309,20 @@ TEST(ObserveTypes, EveryFoveaMessageIdlAndJsonAgreeWithFoxglovesParserAndReader)
     // Big arrays summarised past 1024 elements (the node script computes the same summaries).
     const auto json = d->to_json(le, 1024);
     EXPECT_EQ(json, d->to_json(be, 1024)) << "little and big endian decode differently";
-    EXPECT_TRUE(json.contains(name == "fovea::msg::ClockTick" ? "now_ns" : "hdr")) << json.dump().substr(0, 200);
+    EXPECT_TRUE(json.contains(name == "fovea::msg::ClockTick" ? "now_ns" : "hdr"))
+        << json.dump().substr(0, 200);
     std::ofstream(dir.path() + "/" + name + ".idl") << idl;
     std::ofstream(dir.path() + "/" + name + ".json") << json.dump();
     write_file(dir.path() + "/" + name + ".le.cdr", le);
     write_file(dir.path() + "/" + name + ".be.cdr", be);
   }
-  const auto r = test::run_command("NODE_PATH=" + std::string(FOVEA_SOURCE_DIR) + "/tests/node/node_modules /usr/bin/node " +
-                                   std::string(FOVEA_SOURCE_DIR) + "/tests/node/check_types.js " + dir.path());
+  const auto r = test::run_command(
+      "NODE_PATH=" + std::string(FOVEA_SOURCE_DIR) + "/tests/node/node_modules /usr/bin/node " +
+      std::string(FOVEA_SOURCE_DIR) + "/tests/node/check_types.js " + dir.path());
   EXPECT_EQ(r.exit_code, 0) << r.output << "\nThe IDL of " << msg::message_names().front() << ":\n"
                             << observe::describe_fovea_type(msg::message_names().front())->idl();
-  EXPECT_NE(r.output.find("ok: " + std::to_string(msg::message_names().size()) + " types"), std::string::npos)
+  EXPECT_NE(r.output.find("ok: " + std::to_string(msg::message_names().size()) + " types"),
+            std::string::npos)
       << r.output;
 }
 

@@ -87,16 +87,20 @@ TEST(TopicTools, TopicsListsEveryTopicWithItsTypeAndWhoPublishesAndSubscribes) {
   // The text form names them too.
   const auto text = test::run_command(cli() + " topics --domain 205 --for 3");
   ASSERT_EQ(text.exit_code, 0) << text.output;
-  EXPECT_NE(text.output.find("fovea/test/stereo  [fovea::msg::StereoImage]"), std::string::npos) << text.output;
-  EXPECT_NE(text.output.find("  pub  " + std::string(host) + "  fovea/pipeline  camera"), std::string::npos)
+  EXPECT_NE(text.output.find("fovea/test/stereo  [fovea::msg::StereoImage]"), std::string::npos)
       << text.output;
-  EXPECT_NE(text.output.find("  sub  " + std::string(host) + "  fovea/pipeline  sink"), std::string::npos)
+  EXPECT_NE(text.output.find("  pub  " + std::string(host) + "  fovea/pipeline  camera"),
+            std::string::npos)
+      << text.output;
+  EXPECT_NE(text.output.find("  sub  " + std::string(host) + "  fovea/pipeline  sink"),
+            std::string::npos)
       << text.output;
 }
 
 TEST(TopicTools, EchoPrintsOneJsonLinePerSampleWithImagesSummarised) {
   Graph graph({"run", pipeline(), "--process", "cam", "--domain", "206", "--for", "60"});
-  const auto r = test::run_command(cli() + " echo fovea/test/stereo --domain 206 --count 3 --wait 20");
+  const auto r =
+      test::run_command(cli() + " echo fovea/test/stereo --domain 206 --count 3 --wait 20");
   ASSERT_EQ(r.exit_code, 0) << r.output;
   const auto lines = json_lines(r.output);
   ASSERT_EQ(lines.size(), 3u) << r.output;
@@ -115,7 +119,8 @@ TEST(TopicTools, EchoPrintsOneJsonLinePerSampleWithImagesSummarised) {
     }
   }
   // Small types print whole: the status of the camera.
-  const auto status = test::run_command(cli() + " echo fovea/status --domain 206 --count 1 --wait 20");
+  const auto status =
+      test::run_command(cli() + " echo fovea/status --domain 206 --count 1 --wait 20");
   ASSERT_EQ(status.exit_code, 0) << status.output;
   const auto st = json_lines(status.output);
   ASSERT_EQ(st.size(), 1u) << status.output;
@@ -129,7 +134,8 @@ TEST(TopicTools, EchoAndHzNameAMissingTopicAndWhatIsPublished) {
   for (const std::string tool : {"echo", "hz"}) {
     const auto r = test::run_command(cli() + " " + tool + " no/such/topic --domain 207 --wait 3");
     EXPECT_EQ(r.exit_code, 1) << r.output;
-    EXPECT_NE(r.output.find("no publisher of topic 'no/such/topic' on domain 207 within 3 s"), std::string::npos)
+    EXPECT_NE(r.output.find("no publisher of topic 'no/such/topic' on domain 207 within 3 s"),
+              std::string::npos)
         << r.output;
     EXPECT_NE(r.output.find("fovea/test/stereo"), std::string::npos) << r.output;
   }
@@ -142,8 +148,8 @@ TEST(TopicTools, EchoAndHzNameAMissingTopicAndWhatIsPublished) {
 void expect_rate(int domain, double fps) {
   Graph graph({"run", pipeline(), "--process", "cam", "--domain", std::to_string(domain), "--arg",
                "fps=" + std::to_string(fps), "--for", "60"});
-  const auto r = test::run_command(cli() + " hz fovea/test/stereo --domain " + std::to_string(domain) +
-                                   " --for 5 --json --wait 20");
+  const auto r = test::run_command(cli() + " hz fovea/test/stereo --domain " +
+                                   std::to_string(domain) + " --for 5 --json --wait 20");
   ASSERT_EQ(r.exit_code, 0) << r.output;
   const auto lines = json_lines(r.output);
   ASSERT_EQ(lines.size(), 1u) << r.output;
@@ -167,8 +173,8 @@ TEST(TopicTools, HzMeasuresAStereoCameraAt30HzAnd100Hz) {
 TEST(TopicTools, ViewDrawsAStereoPairSideBySideAndBlended) {
   Graph graph({"run", pipeline(), "--process", "cam", "--domain", "209", "--for", "60"});
   test::TempDir dir;
-  const auto r = test::run_command(cli() + " view fovea/test/stereo --domain 209 --wait 20 --out " + dir.path() +
-                                   "/pair.png");
+  const auto r = test::run_command(cli() + " view fovea/test/stereo --domain 209 --wait 20 --out " +
+                                   dir.path() + "/pair.png");
   ASSERT_EQ(r.exit_code, 0) << r.output;
   const cv::Mat pair = cv::imread(dir.path() + "/pair.png");
   ASSERT_EQ(pair.cols, 1280);
@@ -180,17 +186,19 @@ TEST(TopicTools, ViewDrawsAStereoPairSideBySideAndBlended) {
     if (static_cast<std::uint8_t>(l + 101) == r2 && pair.at<cv::Vec3b>(row, 630)[1] == l) ++good;
   }
   EXPECT_EQ(good, 480);
-  const auto b = test::run_command(cli() + " view fovea/test/stereo --blend --domain 209 --wait 20 --out " +
-                                   dir.path() + "/blend.png");
+  const auto b =
+      test::run_command(cli() + " view fovea/test/stereo --blend --domain 209 --wait 20 --out " +
+                        dir.path() + "/blend.png");
   ASSERT_EQ(b.exit_code, 0) << b.output;
   const cv::Mat blend = cv::imread(dir.path() + "/blend.png");
   EXPECT_EQ(blend.cols, 640);
   EXPECT_EQ(blend.rows, 480);
   // Not an image topic: a clear refusal.
-  const auto status = test::run_command(cli() + " view fovea/status --domain 209 --wait 20 --out " + dir.path() +
-                                        "/status.png");
+  const auto status = test::run_command(cli() + " view fovea/status --domain 209 --wait 20 --out " +
+                                        dir.path() + "/status.png");
   EXPECT_EQ(status.exit_code, 2) << status.output;
-  EXPECT_NE(status.output.find("carries fovea::msg::ComponentStatus"), std::string::npos) << status.output;
+  EXPECT_NE(status.output.find("carries fovea::msg::ComponentStatus"), std::string::npos)
+      << status.output;
 }
 
 TEST(TopicTools, ViewBackProjectsALogPolarPairAndDrawsAZdfMaskOverTheImage) {
@@ -214,11 +222,12 @@ TEST(TopicTools, ViewBackProjectsALogPolarPairAndDrawsAZdfMaskOverTheImage) {
   </process>
 </graph>)");
   Graph graph({"run", graph_file, "--domain", "209", "--for", "60"});
-  const auto pair = test::run_command(cli() + " view fovea/test/stereo --domain 209 --wait 20 --out " + dir.path() +
-                                      "/pair.png");
+  const auto pair = test::run_command(
+      cli() + " view fovea/test/stereo --domain 209 --wait 20 --out " + dir.path() + "/pair.png");
   ASSERT_EQ(pair.exit_code, 0) << pair.output;
-  const auto lp = test::run_command(cli() + " view fovea/test/logpolar --domain 209 --wait 20 --out " + dir.path() +
-                                    "/logpolar.png");
+  const auto lp =
+      test::run_command(cli() + " view fovea/test/logpolar --domain 209 --wait 20 --out " +
+                        dir.path() + "/logpolar.png");
   ASSERT_EQ(lp.exit_code, 0) << lp.output;
   const cv::Mat camera = cv::imread(dir.path() + "/pair.png");
   const cv::Mat view = cv::imread(dir.path() + "/logpolar.png");
@@ -229,8 +238,9 @@ TEST(TopicTools, ViewBackProjectsALogPolarPairAndDrawsAZdfMaskOverTheImage) {
   const cv::Rect centre(320 - 40, 240 - 40, 80, 80);
   const double diff = cv::norm(view(centre), camera(centre), cv::NORM_L1) / (centre.area() * 3.0);
   EXPECT_LT(diff, 12.0) << "mean absolute difference per channel";
-  const auto mask = test::run_command(cli() + " view fovea/test/mask --over fovea/test/stereo --domain 209 --wait 20 --out " +
-                                      dir.path() + "/mask.png");
+  const auto mask = test::run_command(
+      cli() + " view fovea/test/mask --over fovea/test/stereo --domain 209 --wait 20 --out " +
+      dir.path() + "/mask.png");
   ASSERT_EQ(mask.exit_code, 0) << mask.output;
   const cv::Mat m = cv::imread(dir.path() + "/mask.png");
   ASSERT_EQ(m.size(), cv::Size(640, 480));

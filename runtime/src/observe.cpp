@@ -2,15 +2,15 @@
 // readers and writers of serialized samples under a discovered type name.
 #include "fovea/observe.hpp"
 
+#include <fastdds/rtps/builtin/data/ParticipantProxyData.h>
+#include <fastdds/rtps/builtin/data/ReaderProxyData.h>
+#include <fastdds/rtps/builtin/data/WriterProxyData.h>
+#include <fastrtps/xmlparser/XMLProfileManager.h>
 #include <fastdds/dds/domain/DomainParticipantFactory.hpp>
 #include <fastdds/dds/domain/DomainParticipantListener.hpp>
 #include <fastdds/dds/log/Log.hpp>
 #include <fastdds/dds/subscriber/DataReaderListener.hpp>
 #include <fastdds/dds/subscriber/SampleInfo.hpp>
-#include <fastdds/rtps/builtin/data/ParticipantProxyData.h>
-#include <fastdds/rtps/builtin/data/ReaderProxyData.h>
-#include <fastdds/rtps/builtin/data/WriterProxyData.h>
-#include <fastrtps/xmlparser/XMLProfileManager.h>
 
 #include <chrono>
 #include <cstdlib>
@@ -32,7 +32,9 @@ using eprosima::fastrtps::types::ReturnCode_t;
 
 namespace {
 
-bool ok(const ReturnCode_t& rc) { return rc() == static_cast<std::uint32_t>(ReturnCode_t::RETCODE_OK); }
+bool ok(const ReturnCode_t& rc) {
+  return rc() == static_cast<std::uint32_t>(ReturnCode_t::RETCODE_OK);
+}
 
 std::string guid_hex(const rtps::GUID_t& guid) {
   std::ostringstream out;
@@ -123,6 +125,17 @@ class RawType final : public fdds::TopicDataType {
   std::shared_ptr<const TypeDescription> description_;
 };
 
+// Deletes the observer's participant once the Observer and every reader and writer it made are
+// gone, whichever goes last.
+struct ParticipantLifetime {
+  fdds::DomainParticipant* participant = nullptr;
+  ~ParticipantLifetime() {
+    if (participant == nullptr) return;
+    participant->delete_contained_entities();
+    fdds::DomainParticipantFactory::get_instance()->delete_participant(participant);
+  }
+};
+
 // The raw type of a topic, registered once per (topic, type) with the observer's participant.
 struct TopicEntities {
   fdds::TypeSupport type;
@@ -157,6 +170,7 @@ struct Observer::Impl final : public fdds::DomainParticipantListener {
   fdds::DomainParticipant* participant = nullptr;
   fdds::Publisher* publisher = nullptr;
   fdds::Subscriber* subscriber = nullptr;
+  std::shared_ptr<ParticipantLifetime> lifetime;
 
   mutable std::mutex mutex;  // discovery state and the callbacks' list
   std::map<rtps::GuidPrefix_t, Participant> participants;
@@ -208,7 +222,8 @@ struct Observer::Impl final : public fdds::DomainParticipantListener {
     return participant != nullptr && guid.guidPrefix == participant->guid().guidPrefix;
   }
 
-  void on_participant_discovery(fdds::DomainParticipant*, rtps::ParticipantDiscoveryInfo&& info) override {
+  void on_participant_discovery(fdds::DomainParticipant*,
+                                rtps::ParticipantDiscoveryInfo&& info) override {
     const auto& data = info.info;
     std::vector<std::string> changed;
     {
@@ -287,7 +302,8 @@ struct Observer::Impl final : public fdds::DomainParticipantListener {
   void on_publisher_discovery(fdds::DomainParticipant*, rtps::WriterDiscoveryInfo&& info) override {
     endpoint_seen(info.info, true, info.status == rtps::WriterDiscoveryInfo::REMOVED_WRITER);
   }
-  void on_subscriber_discovery(fdds::DomainParticipant*, rtps::ReaderDiscoveryInfo&& info) override {
+  void on_subscriber_discovery(fdds::DomainParticipant*,
+                               rtps::ReaderDiscoveryInfo&& info) override {
     endpoint_seen(info.info, false, info.status == rtps::ReaderDiscoveryInfo::REMOVED_READER);
   }
 
@@ -327,7 +343,8 @@ struct Observer::Impl final : public fdds::DomainParticipantListener {
     const std::string registered = type;
     if (participant->find_type(registered).empty()) {
       if (!ok(e.type.register_type(participant, registered))) {
-        throw std::runtime_error("cannot register the raw type '" + type + "' for topic '" + name + "'");
+        throw std::runtime_error("cannot register the raw type '" + type + "' for topic '" + name +
+                                 "'");
       }
     }
     e.topic = participant->create_topic(name, registered, fdds::TOPIC_QOS_DEFAULT);
@@ -345,15 +362,17 @@ namespace {
 
 class RawReaderImpl final : public RawReader, public fdds::DataReaderListener {
  public:
-  RawReaderImpl(fdds::Subscriber* subscriber, fdds::Topic* topic, const ReaderOptions& options,
-                bool bounded, bool transient_local, std::function<void(const Sample&)> on_sample)
-      : subscriber_(subscriber), on_sample_(std::move(on_sample)) {
+  RawReaderImpl(std::shared_ptr<ParticipantLifetime> lifetime, fdds::Subscriber* subscriber,
+                fdds::Topic* topic, const ReaderOptions& options, bool bounded,
+                bool transient_local, std::function<void(const Sample&)> on_sample)
+      : lifetime_(std::move(lifetime)), subscriber_(subscriber), on_sample_(std::move(on_sample)) {
     fdds::DataReaderQos qos = subscriber->get_default_datareader_qos();
     qos.reliability().kind =
         options.reliable ? fdds::RELIABLE_RELIABILITY_QOS : fdds::BEST_EFFORT_RELIABILITY_QOS;
     // Transient-local when the topic's writers offer it (fovea/status): a late reader still gets
     // what was published before it joined. Asking it of a volatile writer would match nothing.
-    qos.durability().kind = transient_local ? fdds::TRANSIENT_LOCAL_DURABILITY_QOS : fdds::VOLATILE_DURABILITY_QOS;
+    qos.durability().kind =
+        transient_local ? fdds::TRANSIENT_LOCAL_DURABILITY_QOS : fdds::VOLATILE_DURABILITY_QOS;
     qos.history().kind = fdds::KEEP_LAST_HISTORY_QOS;
     qos.history().depth = std::max(1, options.depth);
     const int depth = qos.history().depth;
@@ -366,7 +385,8 @@ class RawReaderImpl final : public RawReader, public fdds::DataReaderListener {
     qos.endpoint().history_memory_policy =
         bounded ? rtps::PREALLOCATED_WITH_REALLOC_MEMORY_MODE : rtps::DYNAMIC_REUSABLE_MEMORY_MODE;
     if (!bounded) qos.data_sharing().off();
-    const fdds::StatusMask mask = fdds::StatusMask::data_available() << fdds::StatusMask::sample_lost();
+    const fdds::StatusMask mask = fdds::StatusMask::data_available()
+                                  << fdds::StatusMask::sample_lost();
     reader_ = subscriber->create_datareader(topic, qos, this, mask);
     if (reader_ == nullptr) {
       throw std::runtime_error("cannot create a reader on topic '" + topic->get_name() + "'");
@@ -401,6 +421,7 @@ class RawReaderImpl final : public RawReader, public fdds::DataReaderListener {
   }
 
  private:
+  std::shared_ptr<ParticipantLifetime> lifetime_;
   fdds::Subscriber* subscriber_;
   fdds::DataReader* reader_ = nullptr;
   std::function<void(const Sample&)> on_sample_;
@@ -413,11 +434,13 @@ class RawReaderImpl final : public RawReader, public fdds::DataReaderListener {
 
 class RawWriterImpl final : public RawWriter {
  public:
-  RawWriterImpl(fdds::Publisher* publisher, fdds::Topic* topic, bool reliable, bool transient_local,
-                bool bounded, std::uint32_t max_bytes)
-      : publisher_(publisher), max_bytes_(max_bytes) {
+  RawWriterImpl(std::shared_ptr<ParticipantLifetime> lifetime, fdds::Publisher* publisher,
+                fdds::Topic* topic, bool reliable, bool transient_local, bool bounded,
+                std::uint32_t max_bytes)
+      : lifetime_(std::move(lifetime)), publisher_(publisher), max_bytes_(max_bytes) {
     fdds::DataWriterQos qos = publisher->get_default_datawriter_qos();
-    qos.reliability().kind = reliable ? fdds::RELIABLE_RELIABILITY_QOS : fdds::BEST_EFFORT_RELIABILITY_QOS;
+    qos.reliability().kind =
+        reliable ? fdds::RELIABLE_RELIABILITY_QOS : fdds::BEST_EFFORT_RELIABILITY_QOS;
     qos.durability().kind =
         transient_local ? fdds::TRANSIENT_LOCAL_DURABILITY_QOS : fdds::VOLATILE_DURABILITY_QOS;
     qos.history().kind = fdds::KEEP_LAST_HISTORY_QOS;
@@ -457,6 +480,7 @@ class RawWriterImpl final : public RawWriter {
   }
 
  private:
+  std::shared_ptr<ParticipantLifetime> lifetime_;
   fdds::Publisher* publisher_;
   fdds::DataWriter* writer_ = nullptr;
   std::uint32_t max_bytes_;
@@ -480,20 +504,26 @@ Observer::Observer(const ObserverOptions& options) : impl_(std::make_unique<Impl
   for (const auto& name : msg::message_names()) describe_fovea_type(name);
   auto* factory = fdds::DomainParticipantFactory::get_instance();
   factory->load_profiles();
-  if (!options.profiles_file.empty() && !ok(factory->load_XML_profiles_file(options.profiles_file))) {
+  if (!options.profiles_file.empty() &&
+      !ok(factory->load_XML_profiles_file(options.profiles_file))) {
     throw std::runtime_error("cannot load Fast DDS profiles from " + options.profiles_file);
   }
   fdds::DomainParticipantQos qos = factory->get_default_participant_qos();
   dds::announce_identity(qos, options.name);
-  fdds::StatusMask mask = fdds::StatusMask::none();  // discovery callbacks come regardless of the mask
+  fdds::StatusMask mask =
+      fdds::StatusMask::none();  // discovery callbacks come regardless of the mask
   impl_->participant = factory->create_participant(options.domain, qos, impl_.get(), mask);
   if (impl_->participant == nullptr) {
-    throw std::runtime_error("cannot create a DDS participant on domain " + std::to_string(options.domain));
+    throw std::runtime_error("cannot create a DDS participant on domain " +
+                             std::to_string(options.domain));
   }
+  impl_->lifetime = std::make_shared<ParticipantLifetime>();
+  impl_->lifetime->participant = impl_->participant;
   impl_->publisher = impl_->participant->create_publisher(fdds::PUBLISHER_QOS_DEFAULT);
   impl_->subscriber = impl_->participant->create_subscriber(fdds::SUBSCRIBER_QOS_DEFAULT);
   if (impl_->publisher == nullptr || impl_->subscriber == nullptr) {
-    factory->delete_participant(impl_->participant);
+    impl_->participant->set_listener(nullptr);
+    impl_->lifetime.reset();
     throw std::runtime_error("cannot create the observer's publisher and subscriber");
   }
 }
@@ -501,8 +531,7 @@ Observer::Observer(const ObserverOptions& options) : impl_(std::make_unique<Impl
 Observer::~Observer() {
   if (impl_->participant == nullptr) return;
   impl_->participant->set_listener(nullptr);
-  impl_->participant->delete_contained_entities();
-  fdds::DomainParticipantFactory::get_instance()->delete_participant(impl_->participant);
+  impl_->lifetime.reset();  // the participant goes now, or with the last reader or writer
 }
 
 std::vector<TopicInfo> Observer::topics() const {
@@ -524,7 +553,8 @@ std::unique_ptr<RawReader> Observer::subscribe(const std::string& topic, const s
                                                std::function<void(const Sample&)> on_sample) {
   const auto f = impl_->facts(topic, type);
   fdds::Topic* t = impl_->topic_for(topic, type, f);
-  return std::make_unique<RawReaderImpl>(impl_->subscriber, t, options, max_sample_bytes(type, f.description) > 0,
+  return std::make_unique<RawReaderImpl>(impl_->lifetime, impl_->subscriber, t, options,
+                                         max_sample_bytes(type, f.description) > 0,
                                          f.transient_local, std::move(on_sample));
 }
 
@@ -535,8 +565,8 @@ std::unique_ptr<RawWriter> Observer::advertise(const std::string& topic, const s
   if (description) f.description = description;
   fdds::Topic* t = impl_->topic_for(topic, type, f);
   const std::uint32_t max_bytes = max_sample_bytes(type, f.description);
-  return std::make_unique<RawWriterImpl>(impl_->publisher, t, reliable, f.transient_local, max_bytes > 0,
-                                         max_bytes);
+  return std::make_unique<RawWriterImpl>(impl_->lifetime, impl_->publisher, t, reliable,
+                                         f.transient_local, max_bytes > 0, max_bytes);
 }
 
 }  // namespace fovea::observe

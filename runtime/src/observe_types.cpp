@@ -29,8 +29,23 @@ namespace {
 // ---------------------------------------------------------------------------------------------
 // The type tree.
 enum class Kind {
-  kBool, kChar, kOctet, kInt16, kUInt16, kInt32, kUInt32, kInt64, kUInt64, kFloat32, kFloat64,
-  kFloat128, kString, kStruct, kEnum, kArray, kSequence
+  kBool,
+  kChar,
+  kOctet,
+  kInt16,
+  kUInt16,
+  kInt32,
+  kUInt32,
+  kInt64,
+  kUInt64,
+  kFloat32,
+  kFloat64,
+  kFloat128,
+  kString,
+  kStruct,
+  kEnum,
+  kArray,
+  kSequence
 };
 
 struct Node;
@@ -44,25 +59,38 @@ struct Member {
 
 struct Node {
   Kind kind = Kind::kOctet;
-  std::string name;                   // struct or enum: fully qualified ("a::b::T")
-  std::vector<Member> members;        // struct
-  NodePtr base;                       // struct: inherited members first (may be null)
+  std::string name;             // struct or enum: fully qualified ("a::b::T")
+  std::vector<Member> members;  // struct
+  NodePtr base;                 // struct: inherited members first (may be null)
   std::vector<std::pair<std::string, std::int32_t>> literals;  // enum
-  std::vector<std::uint32_t> dims;    // array
-  std::uint32_t bound = 0;            // sequence or string; 0 = unbounded
-  NodePtr element;                    // array or sequence
+  std::vector<std::uint32_t> dims;                             // array
+  std::uint32_t bound = 0;                                     // sequence or string; 0 = unbounded
+  NodePtr element;                                             // array or sequence
 };
 
 bool is_primitive(Kind k) { return k <= Kind::kFloat128; }
 
 std::size_t primitive_size(Kind k) {
   switch (k) {
-    case Kind::kBool: case Kind::kChar: case Kind::kOctet: return 1;
-    case Kind::kInt16: case Kind::kUInt16: return 2;
-    case Kind::kInt32: case Kind::kUInt32: case Kind::kFloat32: return 4;
-    case Kind::kInt64: case Kind::kUInt64: case Kind::kFloat64: return 8;
-    case Kind::kFloat128: return 16;
-    default: return 4;  // enums travel as 32-bit
+    case Kind::kBool:
+    case Kind::kChar:
+    case Kind::kOctet:
+      return 1;
+    case Kind::kInt16:
+    case Kind::kUInt16:
+      return 2;
+    case Kind::kInt32:
+    case Kind::kUInt32:
+    case Kind::kFloat32:
+      return 4;
+    case Kind::kInt64:
+    case Kind::kUInt64:
+    case Kind::kFloat64:
+      return 8;
+    case Kind::kFloat128:
+      return 16;
+    default:
+      return 4;  // enums travel as 32-bit
   }
 }
 // XCDR1 aligns a primitive to its size, at most 8.
@@ -70,19 +98,32 @@ std::size_t primitive_align(Kind k) { return std::min<std::size_t>(primitive_siz
 
 const char* idl_primitive(Kind k) {
   switch (k) {
-    case Kind::kBool: return "boolean";
-    case Kind::kChar: return "char";
-    case Kind::kOctet: return "octet";
-    case Kind::kInt16: return "short";
-    case Kind::kUInt16: return "unsigned short";
-    case Kind::kInt32: return "long";
-    case Kind::kUInt32: return "unsigned long";
-    case Kind::kInt64: return "long long";
-    case Kind::kUInt64: return "unsigned long long";
-    case Kind::kFloat32: return "float";
-    case Kind::kFloat64: return "double";
-    case Kind::kFloat128: return "long double";
-    default: return "?";
+    case Kind::kBool:
+      return "boolean";
+    case Kind::kChar:
+      return "char";
+    case Kind::kOctet:
+      return "octet";
+    case Kind::kInt16:
+      return "short";
+    case Kind::kUInt16:
+      return "unsigned short";
+    case Kind::kInt32:
+      return "long";
+    case Kind::kUInt32:
+      return "unsigned long";
+    case Kind::kInt64:
+      return "long long";
+    case Kind::kUInt64:
+      return "unsigned long long";
+    case Kind::kFloat32:
+      return "float";
+    case Kind::kFloat64:
+      return "double";
+    case Kind::kFloat128:
+      return "long double";
+    default:
+      return "?";
   }
 }
 
@@ -94,18 +135,42 @@ class Builder {
   NodePtr from_identifier(const types::TypeIdentifier& id) {
     auto node = std::make_shared<Node>();
     switch (id._d()) {
-      case types::TK_BOOLEAN: node->kind = Kind::kBool; return node;
-      case types::TK_BYTE: node->kind = Kind::kOctet; return node;
-      case types::TK_CHAR8: node->kind = Kind::kChar; return node;
-      case types::TK_INT16: node->kind = Kind::kInt16; return node;
-      case types::TK_UINT16: node->kind = Kind::kUInt16; return node;
-      case types::TK_INT32: node->kind = Kind::kInt32; return node;
-      case types::TK_UINT32: node->kind = Kind::kUInt32; return node;
-      case types::TK_INT64: node->kind = Kind::kInt64; return node;
-      case types::TK_UINT64: node->kind = Kind::kUInt64; return node;
-      case types::TK_FLOAT32: node->kind = Kind::kFloat32; return node;
-      case types::TK_FLOAT64: node->kind = Kind::kFloat64; return node;
-      case types::TK_FLOAT128: node->kind = Kind::kFloat128; return node;
+      case types::TK_BOOLEAN:
+        node->kind = Kind::kBool;
+        return node;
+      case types::TK_BYTE:
+        node->kind = Kind::kOctet;
+        return node;
+      case types::TK_CHAR8:
+        node->kind = Kind::kChar;
+        return node;
+      case types::TK_INT16:
+        node->kind = Kind::kInt16;
+        return node;
+      case types::TK_UINT16:
+        node->kind = Kind::kUInt16;
+        return node;
+      case types::TK_INT32:
+        node->kind = Kind::kInt32;
+        return node;
+      case types::TK_UINT32:
+        node->kind = Kind::kUInt32;
+        return node;
+      case types::TK_INT64:
+        node->kind = Kind::kInt64;
+        return node;
+      case types::TK_UINT64:
+        node->kind = Kind::kUInt64;
+        return node;
+      case types::TK_FLOAT32:
+        node->kind = Kind::kFloat32;
+        return node;
+      case types::TK_FLOAT64:
+        node->kind = Kind::kFloat64;
+        return node;
+      case types::TK_FLOAT128:
+        node->kind = Kind::kFloat128;
+        return node;
       case types::TI_STRING8_SMALL:
         node->kind = Kind::kString;
         node->bound = id.string_sdefn().bound();
@@ -131,19 +196,23 @@ class Builder {
         return node;
       case types::TI_PLAIN_ARRAY_LARGE:
         node->kind = Kind::kArray;
-        node->dims.assign(id.array_ldefn().array_bound_seq().begin(), id.array_ldefn().array_bound_seq().end());
+        node->dims.assign(id.array_ldefn().array_bound_seq().begin(),
+                          id.array_ldefn().array_bound_seq().end());
         node->element = from_identifier(*id.array_ldefn().element_identifier());
         return node;
       case types::EK_COMPLETE: {
         const std::string hash = id.equivalence_hash_to_string();
         if (auto it = done_.find(hash); it != done_.end()) return it->second;
-        const types::TypeObject* object = types::TypeObjectFactory::get_instance()->get_type_object(&id);
+        const types::TypeObject* object =
+            types::TypeObjectFactory::get_instance()->get_type_object(&id);
         if (object == nullptr) {
-          throw std::runtime_error("the TypeObject of a nested type (hash " + hash + ") is not known");
+          throw std::runtime_error("the TypeObject of a nested type (hash " + hash +
+                                   ") is not known");
         }
         // fastddsgen 2.3's TypeObjects name a type without its modules ("Header"); the name it
         // was registered under is the qualified one.
-        auto built = from_object(*object, types::TypeObjectFactory::get_instance()->get_type_name(&id));
+        auto built =
+            from_object(*object, types::TypeObjectFactory::get_instance()->get_type_name(&id));
         done_[hash] = built;
         return built;
       }
@@ -169,20 +238,25 @@ class Builder {
                                    " (parameter-list CDR) is not supported");
         }
         node->kind = Kind::kStruct;
-        node->name = qualified.find("::") != std::string::npos ? qualified : s.header().detail().type_name();
-        if (s.header().base_type()._d() != types::TK_NONE) node->base = from_identifier(s.header().base_type());
+        node->name =
+            qualified.find("::") != std::string::npos ? qualified : s.header().detail().type_name();
+        if (s.header().base_type()._d() != types::TK_NONE)
+          node->base = from_identifier(s.header().base_type());
         for (const auto& m : s.member_seq()) {
-          node->members.push_back(
-              {m.detail().name(), from_identifier(m.common().member_type_id()), m.common().member_flags().IS_KEY()});
+          node->members.push_back({m.detail().name(), from_identifier(m.common().member_type_id()),
+                                   m.common().member_flags().IS_KEY()});
         }
         return node;
       }
       case types::TK_ENUM: {
         const auto& e = c.enumerated_type();
         node->kind = Kind::kEnum;
-        node->name = qualified.find("::") != std::string::npos ? qualified : e.header().detail().type_name();
-        if (e.header().common().bit_bound() > 32) throw std::runtime_error("enum wider than 32 bits");
-        for (const auto& l : e.literal_seq()) node->literals.emplace_back(l.detail().name(), l.common().value());
+        node->name =
+            qualified.find("::") != std::string::npos ? qualified : e.header().detail().type_name();
+        if (e.header().common().bit_bound() > 32)
+          throw std::runtime_error("enum wider than 32 bits");
+        for (const auto& l : e.literal_seq())
+          node->literals.emplace_back(l.detail().name(), l.common().value());
         return node;
       }
       case types::TK_ALIAS:
@@ -190,7 +264,8 @@ class Builder {
       case types::TK_ARRAY: {
         node->kind = Kind::kArray;
         const auto& a = c.array_type();
-        node->dims.assign(a.header().common().bound_seq().begin(), a.header().common().bound_seq().end());
+        node->dims.assign(a.header().common().bound_seq().begin(),
+                          a.header().common().bound_seq().end());
         node->element = from_identifier(a.element().common().type());
         return node;
       }
@@ -247,7 +322,8 @@ std::string declare(const NodePtr& t, const std::string& name) {
     case Kind::kEnum:
       return scoped(t->name) + " " + name;
     case Kind::kString:
-      return (t->bound > 0 ? "string<" + std::to_string(t->bound) + ">" : std::string("string")) + " " + name;
+      return (t->bound > 0 ? "string<" + std::to_string(t->bound) + ">" : std::string("string")) +
+             " " + name;
     case Kind::kSequence: {
       // A sequence's element must be a single type name: arrays inside sequences have no IDL
       // spelling without a typedef, which these descriptions do not need for fovea's types.
@@ -313,7 +389,11 @@ std::string text(const char* p, std::size_t n) {
   bool utf8 = true;
   for (std::size_t i = 0; i < n && utf8;) {
     const auto c = static_cast<unsigned char>(s[i]);
-    const std::size_t len = c < 0x80 ? 1 : (c >> 5) == 6 ? 2 : (c >> 4) == 14 ? 3 : (c >> 3) == 30 ? 4 : 0;
+    const std::size_t len = c < 0x80         ? 1
+                            : (c >> 5) == 6  ? 2
+                            : (c >> 4) == 14 ? 3
+                            : (c >> 3) == 30 ? 4
+                                             : 0;
     if (len == 0 || i + len > n) utf8 = false;
     for (std::size_t k = 1; utf8 && k < len; ++k) {
       if ((static_cast<unsigned char>(s[i + k]) >> 6) != 2) utf8 = false;
@@ -340,9 +420,9 @@ class Cursor {
   void align(std::size_t a) { pos_ = (pos_ + a - 1) / a * a; }
   const std::uint8_t* take(std::size_t n, const std::string& field) {
     if (pos_ + n > body_.size()) {
-      throw std::runtime_error("sample of " + type_ + " ends inside field '" + field + "' (offset " +
-                               std::to_string(pos_ + 4) + ", " + std::to_string(body_.size() + 4) +
-                               " bytes in all)");
+      throw std::runtime_error("sample of " + type_ + " ends inside field '" + field +
+                               "' (offset " + std::to_string(pos_ + 4) + ", " +
+                               std::to_string(body_.size() + 4) + " bytes in all)");
     }
     const std::uint8_t* p = body_.data() + pos_;
     pos_ += n;
@@ -354,7 +434,8 @@ class Cursor {
     const std::uint8_t* p = take(sizeof(T), field);
     std::uint8_t bytes[sizeof(T)];
     std::memcpy(bytes, p, sizeof(T));
-    if (little_ != (std::endian::native == std::endian::little)) std::reverse(bytes, bytes + sizeof(T));
+    if (little_ != (std::endian::native == std::endian::little))
+      std::reverse(bytes, bytes + sizeof(T));
     T v;
     std::memcpy(&v, bytes, sizeof(T));
     return v;
@@ -371,15 +452,26 @@ class Cursor {
 
 double read_number(Cursor& c, Kind k, const std::string& field) {
   switch (k) {
-    case Kind::kBool: case Kind::kOctet: case Kind::kChar: return c.read<std::uint8_t>(field);
-    case Kind::kInt16: return c.read<std::int16_t>(field);
-    case Kind::kUInt16: return c.read<std::uint16_t>(field);
-    case Kind::kInt32: return c.read<std::int32_t>(field);
-    case Kind::kUInt32: return c.read<std::uint32_t>(field);
-    case Kind::kInt64: return static_cast<double>(c.read<std::int64_t>(field));
-    case Kind::kUInt64: return static_cast<double>(c.read<std::uint64_t>(field));
-    case Kind::kFloat32: return c.read<float>(field);
-    case Kind::kFloat64: return c.read<double>(field);
+    case Kind::kBool:
+    case Kind::kOctet:
+    case Kind::kChar:
+      return c.read<std::uint8_t>(field);
+    case Kind::kInt16:
+      return c.read<std::int16_t>(field);
+    case Kind::kUInt16:
+      return c.read<std::uint16_t>(field);
+    case Kind::kInt32:
+      return c.read<std::int32_t>(field);
+    case Kind::kUInt32:
+      return c.read<std::uint32_t>(field);
+    case Kind::kInt64:
+      return static_cast<double>(c.read<std::int64_t>(field));
+    case Kind::kUInt64:
+      return static_cast<double>(c.read<std::uint64_t>(field));
+    case Kind::kFloat32:
+      return c.read<float>(field);
+    case Kind::kFloat64:
+      return c.read<double>(field);
     default: {
       c.align(8);
       c.take(16, field);
@@ -390,18 +482,26 @@ double read_number(Cursor& c, Kind k, const std::string& field) {
 
 nlohmann::json read_primitive(Cursor& c, Kind k, const std::string& field) {
   switch (k) {
-    case Kind::kBool: return c.read<std::uint8_t>(field) != 0;
+    case Kind::kBool:
+      return c.read<std::uint8_t>(field) != 0;
     case Kind::kChar: {
       const char ch = static_cast<char>(c.read<std::uint8_t>(field));
       return text(&ch, 1);
     }
-    case Kind::kOctet: return c.read<std::uint8_t>(field);
-    case Kind::kInt16: return c.read<std::int16_t>(field);
-    case Kind::kUInt16: return c.read<std::uint16_t>(field);
-    case Kind::kInt32: return c.read<std::int32_t>(field);
-    case Kind::kUInt32: return c.read<std::uint32_t>(field);
-    case Kind::kInt64: return c.read<std::int64_t>(field);
-    case Kind::kUInt64: return c.read<std::uint64_t>(field);
+    case Kind::kOctet:
+      return c.read<std::uint8_t>(field);
+    case Kind::kInt16:
+      return c.read<std::int16_t>(field);
+    case Kind::kUInt16:
+      return c.read<std::uint16_t>(field);
+    case Kind::kInt32:
+      return c.read<std::int32_t>(field);
+    case Kind::kUInt32:
+      return c.read<std::uint32_t>(field);
+    case Kind::kInt64:
+      return c.read<std::int64_t>(field);
+    case Kind::kUInt64:
+      return c.read<std::uint64_t>(field);
     case Kind::kFloat32: {
       const float v = c.read<float>(field);
       return std::isfinite(v) ? nlohmann::json(static_cast<double>(v)) : nlohmann::json(nullptr);
@@ -435,7 +535,8 @@ nlohmann::json read_primitives(Cursor& c, Kind k, std::size_t count, std::size_t
       }
     }
     nlohmann::json s = {{"size", count}};
-    s["mean"] = finite > 0 ? nlohmann::json(sum / static_cast<double>(finite)) : nlohmann::json(nullptr);
+    s["mean"] =
+        finite > 0 ? nlohmann::json(sum / static_cast<double>(finite)) : nlohmann::json(nullptr);
     return s;
   }
   nlohmann::json out = nlohmann::json::array();
@@ -451,18 +552,20 @@ nlohmann::json read_array(Cursor& c, const Node& t, std::size_t dim, std::size_t
   for (std::size_t d = dim; d < t.dims.size(); ++d) count *= t.dims[d];
   const Node& e = *t.element;
   // Primitive arrays (all dimensions at once when summarised or of chars: the last dimension).
-  if (is_primitive(e.kind) && (dim + 1 == t.dims.size() || (count > limit && e.kind != Kind::kChar))) {
+  if (is_primitive(e.kind) &&
+      (dim + 1 == t.dims.size() || (count > limit && e.kind != Kind::kChar))) {
     return read_primitives(c, e.kind, count, limit, field);
   }
   nlohmann::json out = nlohmann::json::array();
   for (std::uint32_t i = 0; i < t.dims[dim]; ++i) {
     out.push_back(dim + 1 < t.dims.size() ? read_array(c, t, dim + 1, limit, field)
-                                         : read_value(c, e, limit, field));
+                                          : read_value(c, e, limit, field));
   }
   return out;
 }
 
-void read_members(Cursor& c, const Node& t, std::size_t limit, const std::string& prefix, nlohmann::json& out) {
+void read_members(Cursor& c, const Node& t, std::size_t limit, const std::string& prefix,
+                  nlohmann::json& out) {
   if (t.base) read_members(c, *t.base, limit, prefix, out);
   for (const auto& m : t.members) {
     const std::string field = prefix.empty() ? m.name : prefix + "." + m.name;
@@ -487,8 +590,8 @@ nlohmann::json read_value(Cursor& c, const Node& t, std::size_t limit, const std
     case Kind::kString: {
       const auto n = c.read<std::uint32_t>(field);
       if (t.bound > 0 && n > t.bound + 1) {
-        throw std::runtime_error("string '" + field + "' of " + std::to_string(n) + " bytes exceeds its bound " +
-                                 std::to_string(t.bound));
+        throw std::runtime_error("string '" + field + "' of " + std::to_string(n) +
+                                 " bytes exceeds its bound " + std::to_string(t.bound));
       }
       const std::uint8_t* p = c.take(n, field);
       return text(reinterpret_cast<const char*>(p), n > 0 ? n - 1 : 0);
@@ -496,14 +599,15 @@ nlohmann::json read_value(Cursor& c, const Node& t, std::size_t limit, const std
     case Kind::kSequence: {
       const auto n = c.read<std::uint32_t>(field);
       if (t.bound > 0 && n > t.bound) {
-        throw std::runtime_error("sequence '" + field + "' of " + std::to_string(n) + " elements exceeds its bound " +
-                                 std::to_string(t.bound));
+        throw std::runtime_error("sequence '" + field + "' of " + std::to_string(n) +
+                                 " elements exceeds its bound " + std::to_string(t.bound));
       }
       if (is_primitive(t.element->kind)) {
         // A length that cannot fit what is left fails before reading element by element.
         c.align(primitive_align(t.element->kind));
         if (static_cast<double>(n) * static_cast<double>(primitive_size(t.element->kind)) > 1e9) {
-          throw std::runtime_error("sequence '" + field + "' claims " + std::to_string(n) + " elements");
+          throw std::runtime_error("sequence '" + field + "' claims " + std::to_string(n) +
+                                   " elements");
         }
         return read_primitives(c, t.element->kind, n, limit, field);
       }
@@ -544,8 +648,11 @@ void copy_value(Cursor& c, const Node& t, KeyWriter* w) {
       if (t.base) copy_value(c, *t.base, w);
       for (const auto& m : t.members) copy_value(c, *m.type, w);
       return;
-    case Kind::kEnum: primitive(Kind::kUInt32); return;
-    case Kind::kString: case Kind::kSequence: {
+    case Kind::kEnum:
+      primitive(Kind::kUInt32);
+      return;
+    case Kind::kString:
+    case Kind::kSequence: {
       c.align(4);
       const std::uint8_t* p = c.take(4, "key");
       std::uint32_t n;
@@ -566,7 +673,9 @@ void copy_value(Cursor& c, const Node& t, KeyWriter* w) {
       for (std::size_t i = 0; i < count; ++i) copy_value(c, *t.element, w);
       return;
     }
-    default: primitive(t.kind); return;
+    default:
+      primitive(t.kind);
+      return;
   }
 }
 
@@ -585,7 +694,10 @@ bool max_size(const Node& t, std::size_t& at) {
         if (!max_size(*m.type, at)) return false;
       }
       return true;
-    case Kind::kEnum: align(4); at += 4; return true;
+    case Kind::kEnum:
+      align(4);
+      at += 4;
+      return true;
     case Kind::kString:
       if (t.bound == 0) return false;
       align(4);
@@ -635,7 +747,8 @@ class Description final : public TypeDescription {
   }
   const std::string& name() const override { return name_; }
   std::string idl() const override { return write_idl(root_); }
-  nlohmann::json to_json(std::span<const std::uint8_t> cdr, std::size_t summarise_over) const override {
+  nlohmann::json to_json(std::span<const std::uint8_t> cdr,
+                         std::size_t summarise_over) const override {
     Cursor c = body(cdr);
     return read_value(c, *root_, summarise_over, "");
   }
@@ -646,9 +759,10 @@ class Description final : public TypeDescription {
     }
     const int representation = cdr[0] << 8 | cdr[1];
     if (representation != 0 && representation != 1) {
-      throw std::runtime_error("sample of " + name_ + " has encapsulation 0x" +
-                               (std::ostringstream() << std::hex << representation).str() +
-                               "; only plain CDR (XCDR1: 0x0000 big endian, 0x0001 little endian) is decoded");
+      throw std::runtime_error(
+          "sample of " + name_ + " has encapsulation 0x" +
+          (std::ostringstream() << std::hex << representation).str() +
+          "; only plain CDR (XCDR1: 0x0000 big endian, 0x0001 little endian) is decoded");
     }
     return Cursor(cdr.subspan(4), representation == 1, name_);
   }
@@ -663,7 +777,8 @@ class Description final : public TypeDescription {
   bool keyed_ = false;
 };
 
-std::shared_ptr<const TypeDescription> describe_object(const std::string& name, const types::TypeObject& object) {
+std::shared_ptr<const TypeDescription> describe_object(const std::string& name,
+                                                       const types::TypeObject& object) {
   Builder builder;
   return std::make_shared<Description>(name, builder.from_object(object, name));
 }
@@ -694,7 +809,8 @@ std::shared_ptr<const TypeDescription> describe_announced(const std::string& typ
     if (information != nullptr) {
       const auto& id = information->complete().typeid_with_size().type_id();
       if (id._d() == types::EK_COMPLETE) {
-        if (const auto* known = factory->get_type_object(&id)) return describe_object(type_name, *known);
+        if (const auto* known = factory->get_type_object(&id))
+          return describe_object(type_name, *known);
       }
     }
   } catch (const std::exception&) {
@@ -709,7 +825,8 @@ std::uint32_t max_serialized_size(const TypeDescription& description) {
   return d != nullptr ? d->max_bytes() : 0;
 }
 
-std::vector<std::uint8_t> key_bytes(const TypeDescription& description, std::span<const std::uint8_t> cdr) {
+std::vector<std::uint8_t> key_bytes(const TypeDescription& description,
+                                    std::span<const std::uint8_t> cdr) {
   const auto* d = dynamic_cast<const Description*>(&description);
   if (d == nullptr || !d->keyed()) return {};
   try {
@@ -724,7 +841,8 @@ std::vector<std::uint8_t> key_bytes(const TypeDescription& description, std::spa
 
 void md5(const std::vector<std::uint8_t>& bytes, eprosima::fastrtps::rtps::octet* digest) {
   ::MD5 hash;
-  hash.update(reinterpret_cast<const unsigned char*>(bytes.data()), static_cast<unsigned>(bytes.size()));
+  hash.update(reinterpret_cast<const unsigned char*>(bytes.data()),
+              static_cast<unsigned>(bytes.size()));
   hash.finalize();
   std::memcpy(digest, hash.digest, 16);
 }
@@ -738,7 +856,8 @@ std::shared_ptr<const TypeDescription> describe_fovea_type(const std::string& ty
   if (auto it = cache.find(type_name); it != cache.end()) return it->second;
   // make_type_support registers fovea's TypeObjects with the factory.
   if (!msg::make_type_support(type_name)) return nullptr;
-  const types::TypeObject* object = types::TypeObjectFactory::get_instance()->get_type_object(type_name, true);
+  const types::TypeObject* object =
+      types::TypeObjectFactory::get_instance()->get_type_object(type_name, true);
   if (object == nullptr) return nullptr;
   std::shared_ptr<const TypeDescription> d;
   try {

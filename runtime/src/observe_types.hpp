@@ -3,10 +3,10 @@
 // one an endpoint announces, or one fovea registered), and what the raw reader and writer need
 // of it (the largest sample, the key). Also how fovea's participants and ports say who they are.
 
-#include <fastdds/dds/domain/qos/DomainParticipantQos.hpp>
+#include <fastdds/rtps/common/Types.h>
 #include <fastrtps/types/TypeObject.h>
 #include <fastrtps/types/TypesBase.h>
-#include <fastdds/rtps/common/Types.h>
+#include <fastdds/dds/domain/qos/DomainParticipantQos.hpp>
 
 #include <cstdint>
 #include <memory>
