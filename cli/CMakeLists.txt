@@ -6,3 +6,4 @@ target_compile_options(fovea PRIVATE ${FOVEA_WARNINGS})
 target_include_directories(fovea PRIVATE ${CLI11_INCLUDE_DIR} ${CMAKE_CURRENT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/runtime/src)
 target_link_libraries(fovea PRIVATE fovea_runtime fovea_hal_core fovea_disparity_core
   fovea_hal_sim_suite_core fovea_evaluator_core fastrtps fastcdr)
+add_subdirectory(foxglove)
