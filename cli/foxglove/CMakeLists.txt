@@ -11,5 +11,12 @@ target_compile_definitions(fovea_foxglove_server PRIVATE ASIO_STANDALONE)
 target_include_directories(fovea_foxglove_server PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/..)
 target_link_libraries(fovea_foxglove_server PRIVATE nlohmann_json::nlohmann_json Threads::Threads)
 
+add_library(fovea_foxglove_images STATIC images.cpp)
+target_compile_options(fovea_foxglove_images PRIVATE ${FOVEA_WARNINGS})
+target_include_directories(fovea_foxglove_images PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/..)
+target_link_libraries(fovea_foxglove_images PUBLIC fovea_msgs PRIVATE opencv_core opencv_imgcodecs)
+
+fovea_add_gtest(foxglove_images_test SOURCES images_test.cpp
+  LIBS fovea_foxglove_images nlohmann_json::nlohmann_json ${OpenCV_LIBS})
 fovea_add_gtest(foxglove_server_test SOURCES server_test.cpp
   LIBS fovea_foxglove_server nlohmann_json::nlohmann_json Threads::Threads)
