@@ -49,9 +49,14 @@ class Publisher {
           const auto period = std::chrono::duration<double>(1.0 / rate_hz);
           auto next = std::chrono::steady_clock::now();
           std::uint32_t count = 0;
+          auto cdr = counter_cdr(0, padding);
           while (!stop_) {
-            const auto cdr = counter_cdr(++count, padding);
+            ++count;
+            for (int i = 0; i < 4; ++i) cdr[4 + i] = static_cast<std::uint8_t>(count >> (8 * i));
+            const auto before = std::chrono::steady_clock::now();
             server.publish(channel, static_cast<std::uint64_t>(count), cdr);
+            const auto took = std::chrono::steady_clock::now() - before;
+            if (took > longest_.load()) longest_ = took;
             ticks_ = count;
             next += std::chrono::duration_cast<std::chrono::steady_clock::duration>(period);
             std::this_thread::sleep_until(next);
@@ -62,8 +67,13 @@ class Publisher {
     thread_.join();
   }
   std::uint32_t ticks() const { return ticks_; }
+  /// The longest publish() call so far.
+  double longest_publish_s() const {
+    return std::chrono::duration<double>(longest_.load()).count();
+  }
 
  private:
+  std::atomic<std::chrono::steady_clock::duration> longest_{};
   std::atomic<bool> stop_{false};
   std::atomic<std::uint32_t> ticks_{0};
   std::thread thread_;
@@ -231,20 +241,28 @@ TEST(FoxgloveServer, AStalledClientLosesFramesWithoutSlowingThePublisherOrTheOth
   ASSERT_EQ(s.exit_code, 0) << s.output;
   const auto& fr = f.report["clients"][0]["received"]["test/blob"];
   const auto& sr = s.report["clients"][0]["received"]["test/blob"];
-  std::cout << "published " << publisher.ticks() << " in " << elapsed_s << " s; reading client got "
-            << fr["count"] << " (" << fr["rateHz"] << " Hz), stalled client " << sr["count"]
-            << "; dropped " << server.stats().dropped << "\n";
-  // The reading client keeps most of the rate over its 4 s (400 messages).
-  EXPECT_GE(fr["count"].get<int>(), 200) << fr;
+  // The share of the messages published while a client was subscribed that it received (the
+  // payload carries the publisher's count).
+  auto coverage = [](const json& r) {
+    const double span = r["last"]["count"].get<double>() - r["first"]["count"].get<double>() + 1;
+    return r["count"].get<double>() / span;
+  };
+  std::cout << "published " << publisher.ticks() << " in " << elapsed_s << " s (longest publish() "
+            << publisher.longest_publish_s() * 1e3 << " ms); reading client got " << fr["count"]
+            << " (" << fr["rateHz"] << " Hz, " << 100 * coverage(fr)
+            << "% of those published meanwhile), stalled client " << sr["count"] << " ("
+            << 100 * coverage(sr) << "%); dropped " << server.stats().dropped << "\n";
+  // The reading client gets most of what is published; the stalled one far less.
+  EXPECT_GE(coverage(fr), 0.8) << fr;
   EXPECT_EQ(fr["decodeErrors"], 0);
+  EXPECT_LT(coverage(sr), 0.8 * coverage(fr)) << sr;
   // The stalled one lost messages, was told so once it read again, and the log says so.
-  EXPECT_LT(sr["count"].get<int>(), fr["count"].get<int>()) << sr;
   EXPECT_GT(server.stats().dropped, 0u);
   EXPECT_TRUE(has_status(s.report["clients"][0], "messages dropped")) << s.report;
   EXPECT_GT(drop_logs.load(), 0);
-  // The publisher never waited for the stalled socket: it kept its own rate throughout.
-  EXPECT_GE(publisher.ticks(), 0.7 * rate_hz * elapsed_s)
-      << publisher.ticks() << " ticks in " << elapsed_s << " s";
+  // The publisher never waited for the stalled socket (4 s without reading): no publish() call
+  // took more than a fraction of that, however busy the machine.
+  EXPECT_LT(publisher.longest_publish_s(), 1.0);
 }
 
 TEST(FoxgloveServer, MessageDataFrameIsLittleEndianOpcodeIdStampPayload) {

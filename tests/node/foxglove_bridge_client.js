@@ -105,11 +105,12 @@ async function runClient(args, index) {
     r.firstMs ??= now;
     r.lastMs = now;
     total += 1;
-    if (ch && ch.reader && (r.count === 1 || r.count % 10 === 0)) {
+    if (ch && ch.reader) {
       try {
         const msg = ch.reader.readMessage(new Uint8Array(data.buffer, data.byteOffset,
                                                           data.byteLength));
         r.last = summarise(msg);
+        r.first ??= r.last;
       } catch (e) {
         r.decodeErrors += 1;
         r.decodeError = String(e.message);
