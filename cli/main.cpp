@@ -1,6 +1,7 @@
 // fovea: run, check and inspect component graphs.
 #include <CLI/CLI.hpp>
 
+#include "bridge.hpp"
 #include "commands.hpp"
 
 int main(int argc, char** argv) {
@@ -45,6 +46,17 @@ int main(int argc, char** argv) {
   auto* status_cmd = app.add_subcommand("status", "the components running on a DDS domain, from fovea/status");
   status_cmd->add_option("--domain", status_domain, "DDS domain id")->check(CLI::Range(0, 232));
   status_cmd->add_option("--for", status_for_s, "listen this long before printing (s)")->check(CLI::PositiveNumber);
+  fovea::cli::BridgeArgs bridge;
+  auto* bridge_cmd = app.add_subcommand("bridge", "a Foxglove WebSocket server showing every topic of a DDS domain live");
+  bridge_cmd->add_option("--port", bridge.port, "TCP port (0: any free one)")->check(CLI::Range(0, 65535));
+  bridge_cmd->add_option("--host", bridge.host, "address to listen on");
+  bridge_cmd->add_option("--domain", bridge.domain, "DDS domain id")->check(CLI::Range(0, 232));
+  bridge_cmd->add_option("--images", bridge.images, "stereo topics' per-eye image channels")
+      ->check(CLI::IsMember({"raw", "jpeg", "off"}));
+  bridge_cmd->add_option("--jpeg-quality", bridge.jpeg_quality, "JPEG quality with --images jpeg")
+      ->check(CLI::Range(1, 100));
+  bridge_cmd->add_option("--for", bridge.for_s, "stop after this many seconds (default: until SIGINT/SIGTERM)")
+      ->check(CLI::PositiveNumber);
   fovea::cli::add_experiment_commands(app);
 
   // --plugin-path may also follow the subcommand.
@@ -62,5 +74,6 @@ int main(int argc, char** argv) {
   }
   if (*cal_cmd) return fovea::cli::calibrate(cal);
   if (*status_cmd) return fovea::cli::show_status(status_domain, status_for_s);
+  if (*bridge_cmd) return fovea::cli::run_bridge(bridge);
   return fovea::cli::list_plugins(common, plugin_name);
 }

@@ -68,3 +68,6 @@ add_dependencies(suite_run_test fovea)
 # Issue 11: the observation API against graphs in other processes (domains 200-204).
 fovea_add_gtest(observe_test SOURCES observe_test.cpp LIBS ${test_libs} TIMEOUT 180)
 add_dependencies(observe_test fovea test_pattern_camera test_image_sink)
+# fovea bridge end to end: sim_head's graph, the bridge and Foxglove's node client (issue 11 §2).
+fovea_add_gtest(bridge_test SOURCES bridge_test.cpp LIBS ${test_libs} TIMEOUT 180)
+add_dependencies(bridge_test fovea)
