@@ -178,9 +178,10 @@ TEST(Bridge, AGraphSeenLiveByFoxglovesClientWithAStalledClientBeside) {
   // While the other client is stalled this one keeps receiving: on 2 busy cores the sim camera
   // gives 12-30 pairs/s and the best-effort reader gets about half of them, so the floor is low;
   // what tells a stall from a busy machine is the bridge's own count of what it dropped per client.
-  EXPECT_GE(rs["count"].get<int>(), 10) << rs;
-  EXPECT_GE(rl["count"].get<int>(), 10) << rl;
-  EXPECT_GE(rj["count"].get<int>(), 25) << rj;
+  // (ASan: about 2.5 times slower.)
+  EXPECT_GE(rs["count"].get<int>(), 5) << rs;
+  EXPECT_GE(rl["count"].get<int>(), 5) << rl;
+  EXPECT_GE(rj["count"].get<int>(), 10) << rj;
   std::vector<std::pair<long, long>> sent_dropped;  // per client, from the bridge's log
   const std::regex line(R"(disconnected \((\d+) messages sent, (\d+) dropped\))");
   for (std::sregex_iterator it(bridge_log.begin(), bridge_log.end(), line), end; it != end; ++it) {
@@ -220,7 +221,7 @@ TEST(Bridge, JpegEyesDecodeAsFoxglovesCompressedImage) {
     ASSERT_NE(ch, nullptr);
     EXPECT_EQ((*ch)["schemaName"], "foxglove::CompressedImage");
     const json& r = c["received"]["fovea/head/stereo/" + eye];
-    EXPECT_GE(r["count"].get<int>(), 15) << r;
+    EXPECT_GE(r["count"].get<int>(), 5) << r;  // 3 s of a 12-30 Hz camera, ASan included
     EXPECT_EQ(r["decodeErrors"], 0) << r;
     EXPECT_EQ(r["last"]["format"], "jpeg");
     EXPECT_EQ(r["last"]["frame_id"], "head/" + eye);

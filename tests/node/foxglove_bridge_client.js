@@ -6,15 +6,17 @@
 //   node foxglove_bridge_client.js --url ws://127.0.0.1:8765 [--topics a,b | --all]
 //        [--seconds 3] [--clients 1] [--stall-after 1] [--wait-topics a,b] [--probe-errors]
 //
-// --wait-topics: wait (up to --wait-seconds) until these topics are advertised before
-//   subscribing; --stall-after N: after N messages the client stops reading its socket for the
-//   rest of --seconds, then reads again for --drain-seconds; --probe-errors: first sends
-//   requests the server must refuse with a status message and not a disconnect.
+// The client first waits up to --wait-seconds for the server to listen; --wait-topics: then
+//   waits as long until these topics are advertised before subscribing; --stall-after N: after
+//   N messages the client stops reading its socket for the rest of --seconds, then reads again
+//   for --drain-seconds; --probe-errors: first sends requests the server must refuse with a
+//   status message and not a disconnect.
 "use strict";
 const { FoxgloveClient } = require("@foxglove/ws-protocol");
 const { parseIDL } = require("@foxglove/omgidl-parser");
 const { MessageReader } = require("@foxglove/omgidl-serialization");
 const WebSocket = require("ws");
+const net = require("net");
 
 function parseArgs(argv) {
   const args = { seconds: 3, clients: 1, waitSeconds: 20, drainSeconds: 2, topics: [], all: false };
@@ -57,6 +59,22 @@ function summarise(value) {
 }
 
 const sleep = (ms) => new Promise((r) => setTimeout(r, ms));
+
+// Waits until the server accepts TCP connections (it may still be starting), up to --wait-seconds.
+async function waitForServer(args) {
+  const url = new URL(args.url);
+  const deadline = Date.now() + args.waitSeconds * 1000;
+  for (;;) {
+    const ok = await new Promise((resolve) => {
+      const socket = net.connect(Number(url.port), url.hostname);
+      socket.once("connect", () => { socket.destroy(); resolve(true); });
+      socket.once("error", () => resolve(false));
+    });
+    if (ok) return;
+    if (Date.now() > deadline) throw new Error(`no server at ${args.url} after ${args.waitSeconds} s`);
+    await sleep(100);
+  }
+}
 
 async function runClient(args, index) {
   const ws = new WebSocket(args.url, [FoxgloveClient.SUPPORTED_SUBPROTOCOL]);
@@ -160,6 +178,7 @@ async function runClient(args, index) {
 
 async function main() {
   const args = parseArgs(process.argv);
+  await waitForServer(args);
   const reports = await Promise.all(
       Array.from({ length: args.clients }, (_, i) => runClient(args, i)));
   process.stdout.write(JSON.stringify({ clients: reports }) + "\n");
