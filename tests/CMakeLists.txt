@@ -78,3 +78,6 @@ add_dependencies(observe_test fovea test_pattern_camera test_image_sink)
 fovea_add_gtest(topic_tools_test SOURCES topic_tools_test.cpp LIBS ${test_libs} ${OpenCV_LIBS} TIMEOUT 300)
 add_dependencies(topic_tools_test fovea test_pattern_camera test_image_sink test_shifted_image fovea_logpolar zdf)
 set_tests_properties(topic_tools_test PROPERTIES RUN_SERIAL TRUE)
+# fovea bridge end to end: sim_head's graph, the bridge and Foxglove's node client (issue 11 §2).
+fovea_add_gtest(bridge_test SOURCES bridge_test.cpp LIBS ${test_libs} TIMEOUT 180)
+add_dependencies(bridge_test fovea)
