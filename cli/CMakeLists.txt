@@ -1,3 +1,4 @@
+add_subdirectory(mcap)
 # The fovea command: the application above the libraries, and the one place that combines the
 # runtime, component cores and the HAL (the runtime library itself knows no component and no HAL).
 # status.cpp still reads fovea/status through the runtime's internal DDS layer (runtime/src).

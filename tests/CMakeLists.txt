@@ -31,6 +31,8 @@ endforeach()
 set(test_libs fovea_runtime)
 fovea_add_gtest(params_test SOURCES params_test.cpp LIBS ${test_libs})
 fovea_add_gtest(cdr_test SOURCES cdr_test.cpp LIBS fovea_msgs)
+# MCAP files, and Foxglove's @mcap/core reading them (tests/node).
+fovea_add_gtest(mcap_test SOURCES mcap_test.cpp LIBS fovea_mcap fovea_msgs nlohmann_json::nlohmann_json)
 fovea_add_gtest(graph_test SOURCES graph_test.cpp LIBS ${test_libs})
 fovea_add_gtest(loader_test SOURCES loader_test.cpp LIBS ${test_libs})
 fovea_add_gtest(pipeline_test SOURCES pipeline_test.cpp LIBS ${test_libs})
