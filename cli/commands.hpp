@@ -57,6 +57,9 @@ int show_status(int domain, double for_s);
 /// They run from CLI11 callbacks during parsing and end it with their exit code: 0, 1 when the
 /// experiment itself fails, 2 for bad input (one line naming the option and value, no files left).
 void add_experiment_commands(CLI::App& app);
+/// Adds `record` (record.cpp) and `replay` (replay.cpp): MCAP files of a domain's topics.
+void add_record_command(CLI::App& app);
+void add_replay_command(CLI::App& app);
 
 /// Parses "k=v" strings; on a malformed one prints an error and returns false.
 bool parse_args(const std::vector<std::string>& pairs, std::map<std::string, std::string>& out);

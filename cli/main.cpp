@@ -46,6 +46,8 @@ int main(int argc, char** argv) {
   status_cmd->add_option("--domain", status_domain, "DDS domain id")->check(CLI::Range(0, 232));
   status_cmd->add_option("--for", status_for_s, "listen this long before printing (s)")->check(CLI::PositiveNumber);
   fovea::cli::add_experiment_commands(app);
+  fovea::cli::add_record_command(app);
+  fovea::cli::add_replay_command(app);
 
   // --plugin-path may also follow the subcommand.
   for (auto* sub : {run_cmd, check_cmd, plugins_cmd}) sub->fallthrough();
