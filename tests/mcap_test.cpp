@@ -127,6 +127,58 @@ INSTANTIATE_TEST_SUITE_P(Compressions, RoundTrip,
                                                   : chunk_compression_name(info.param));
                          });
 
+template <class T>
+T get(const std::vector<std::uint8_t>& b, std::size_t at) {
+  T v;
+  std::memcpy(&v, b.data() + at, sizeof(T));
+  return v;
+}
+
+// Every Message Index entry after every chunk points at a Message record of its channel with its
+// log time, and every message of a chunk is indexed once.
+TEST(Mcap, MessageIndexesPointAtTheirMessages) {
+  Folder dir;
+  const auto path = dir.file("indexed.mcap");
+  write_two_channels(path, Compression::none, 120);
+  const auto bytes = read_all(path);
+  Reader r(path);
+  std::size_t indexed = 0;
+  for (const auto& ci : r.chunk_indexes()) {
+    ASSERT_EQ(bytes[ci.chunk_start_offset], 0x06);
+    const std::size_t records_len_at = ci.chunk_start_offset + 9 + 8 + 8 + 8 + 4 + 4;  // empty compression
+    const std::size_t records_at = records_len_at + 8;
+    ASSERT_EQ(get<std::uint64_t>(bytes, records_len_at), ci.uncompressed_size);
+    std::size_t in_chunk = 0;
+    for (std::size_t at = records_at; at < records_at + ci.uncompressed_size;
+         at += 9 + get<std::uint64_t>(bytes, at + 1))
+      in_chunk += bytes[at] == 0x05;
+    std::size_t entries = 0;
+    std::uint64_t index_bytes = 0;
+    for (const auto& [channel, offset] : ci.message_index_offsets) {
+      ASSERT_EQ(bytes[offset], 0x07);
+      index_bytes += 9 + get<std::uint64_t>(bytes, offset + 1);
+      ASSERT_EQ(get<std::uint16_t>(bytes, offset + 9), channel);
+      const auto n = get<std::uint32_t>(bytes, offset + 11);
+      for (std::size_t k = 0; k < n / 16; ++k) {
+        const auto time = get<std::uint64_t>(bytes, offset + 15 + 16 * k);
+        const auto rel = get<std::uint64_t>(bytes, offset + 15 + 16 * k + 8);
+        const std::size_t msg = records_at + rel;
+        ASSERT_EQ(bytes[msg], 0x05);
+        EXPECT_EQ(get<std::uint16_t>(bytes, msg + 9), channel);
+        EXPECT_EQ(get<std::uint64_t>(bytes, msg + 9 + 6), time);
+        EXPECT_GE(time, ci.message_start_time);
+        EXPECT_LE(time, ci.message_end_time);
+        ++entries;
+      }
+    }
+    EXPECT_EQ(entries, in_chunk);
+    EXPECT_EQ(index_bytes, ci.message_index_length);
+    EXPECT_EQ(ci.message_index_offsets.begin()->second, ci.chunk_start_offset + ci.chunk_length);
+    indexed += entries;
+  }
+  EXPECT_EQ(indexed, 150u);
+}
+
 TEST(Mcap, Crc32IsZlibs) {
   const std::string check = "123456789";
   EXPECT_EQ(crc32_update(0, check.data(), check.size()), 0xCBF43926u);
