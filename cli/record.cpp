@@ -236,10 +236,14 @@ int record(const RecordOptions& o) {
   FileWriter file(writer, o);
   std::atomic<bool> write_failed{false};
   std::string write_error;
+  // Time the writer thread spends converting, compressing and writing: below the wall time it
+  // keeps up for as long as the recording lasts, whatever the queue absorbed.
+  double busy_s = 0;
   std::thread writer_thread([&] {
     Item item;
     while (queue.pop(item)) {
       if (write_failed) continue;  // drain, so that no callback waits on a full queue
+      const auto t0 = std::chrono::steady_clock::now();
       try {
         if (auto* a = std::get_if<AddChannel>(&item)) {
           file.add(*a);
@@ -251,6 +255,7 @@ int record(const RecordOptions& o) {
         write_error = e.what();
         write_failed = true;
       }
+      busy_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     }
   });
 
@@ -333,7 +338,8 @@ int record(const RecordOptions& o) {
             << writer.statistics().message_count << " messages, " << mb << " MB in " << seconds
             << " s (" << (seconds > 0 ? mb * 60 / seconds : 0) << " MB/min); drops: " << lost
             << " lost in DDS, " << overflow << " queue overflow; queue peak "
-            << static_cast<double>(queue.high_water()) / 1e6 << " MB";
+            << static_cast<double>(queue.high_water()) / 1e6 << " MB; writer thread busy "
+            << (seconds > 0 ? 100 * busy_s / seconds : 0) << " % of the time";
   if (file.bad_images()) std::cerr << "; " << file.bad_images() << " samples without a Foxglove image";
   std::cerr << "\n";
   return 0;
