@@ -134,9 +134,13 @@ class FileWriter {
 
   void add(const AddChannel& a) {
     Channels& c = channels_[a.stream];
-    const auto schema = writer_.add_schema(a.type, "omgidl", a.idl);
-    c.main = writer_.add_channel(schema, a.topic, "cdr", a.metadata);
     c.type = a.type;
+    // JPEG keeps a file small only without the raw pair beside it (1.8 MB a frame): the pair's
+    // own channel is left out, so such a file shows in Foxglove but replays no stereo.
+    if (!(is_stereo_type(a.type) && options_.images == "jpeg")) {
+      const auto schema = writer_.add_schema(a.type, "omgidl", a.idl);
+      c.main = writer_.add_channel(schema, a.topic, "cdr", a.metadata);
+    }
     if (is_stereo_type(a.type) && options_.images != "off") {
       const auto& fs =
           options_.images == "jpeg" ? foxglove::compressed_image_schema() : foxglove::raw_image_schema();
@@ -151,8 +155,10 @@ class FileWriter {
 
   void write(const Sample& s, Stream& stream) {
     const Channels& c = channels_.at(s.id);
-    writer_.write({c.main, s.sequence, static_cast<std::uint64_t>(s.log_ns),
-                   static_cast<std::uint64_t>(s.publish_ns), s.cdr});
+    if (c.main != 0) {
+      writer_.write({c.main, s.sequence, static_cast<std::uint64_t>(s.log_ns),
+                     static_cast<std::uint64_t>(s.publish_ns), s.cdr});
+    }
     stream.written.fetch_add(1, std::memory_order_relaxed);
     if (c.eyes[0] == 0) return;
     bool ok = false;
@@ -371,7 +377,9 @@ void add_record_command(CLI::App& app) {
   r->add_option("--for", o->for_s, "stop after this many seconds (default: until SIGINT/SIGTERM)")
       ->check(CLI::PositiveNumber);
   r->add_option("--domain", o->domain, "DDS domain id")->check(CLI::Range(0, 232));
-  r->add_option("--images", o->images, "Foxglove image channels per eye of stereo topics: raw, jpeg or off")
+  r->add_option("--images", o->images,
+                "Foxglove image channels per eye of stereo topics: raw (beside the pair), jpeg (instead of the "
+                "pair: small files, no stereo to replay) or off")
       ->check(CLI::IsMember({"raw", "jpeg", "off"}));
   r->add_option("--jpeg-quality", o->jpeg_quality, "JPEG quality for --images jpeg (1-100)")
       ->check(CLI::Range(1, 100));

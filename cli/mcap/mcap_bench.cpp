@@ -7,7 +7,9 @@
 #include <benchmark/benchmark.h>
 #include <unistd.h>
 
+#include <map>
 #include <memory>
+#include <vector>
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -21,17 +23,24 @@ namespace {
 
 using fovea::mcap::Compression;
 
-std::unique_ptr<fovea::msg::StereoImage> stereo_frame() {
+// Frames differ by their noise, as a camera's do: repeated frames would let zstd match whole
+// frames inside a chunk and report sizes no camera gives.
+std::unique_ptr<fovea::msg::StereoImage> stereo_frame(int index) {
   auto s = std::make_unique<fovea::msg::StereoImage>();
   s->width(640);
   s->height(480);
   s->encoding(fovea::msg::ENCODING_BGR8);
-  cv::RNG rng(1);
+  cv::RNG rng(static_cast<std::uint64_t>(index) + 1);
   int eye = 0;
   for (const char* name : {"building.jpg", "baboon.jpg"}) {
-    cv::Mat img = cv::imread(std::string(FOVEA_OPENCV_DATA) + "/" + name, cv::IMREAD_COLOR);
-    if (img.empty()) throw std::runtime_error(std::string("cannot read ") + FOVEA_OPENCV_DATA + "/" + name);
-    cv::resize(img, img, cv::Size(640, 480));
+    static std::map<std::string, cv::Mat> loaded;
+    cv::Mat& source = loaded[name];
+    if (source.empty()) {
+      source = cv::imread(std::string(FOVEA_OPENCV_DATA) + "/" + name, cv::IMREAD_COLOR);
+      if (source.empty()) throw std::runtime_error(std::string("cannot read ") + FOVEA_OPENCV_DATA + "/" + name);
+      cv::resize(source, source, cv::Size(640, 480));
+    }
+    cv::Mat img = source.clone();
     cv::Mat noise(img.size(), CV_16SC3);
     rng.fill(noise, cv::RNG::NORMAL, 0, 1);
     cv::Mat noisy;
@@ -44,11 +53,14 @@ std::unique_ptr<fovea::msg::StereoImage> stereo_frame() {
   return s;
 }
 
-// range(0): compression (0 none, 1 zstd, 2 lz4); range(1): images (0 off, 1 raw, 2 jpeg).
+// range(0): compression (0 none, 1 zstd, 2 lz4); range(1): images (0 off: the pair alone, 1 raw:
+// the pair and both eyes, 2 jpeg: both eyes as JPEG instead of the pair), as fovea record --images.
 void BM_RecordStereoFrame(benchmark::State& state) {
   const auto compression = static_cast<Compression>(state.range(0));
   const int images = static_cast<int>(state.range(1));
-  const auto frame = stereo_frame();
+  constexpr int kFrames = 32;  // 59 MB: more than a chunk holds, in any mode
+  std::vector<std::unique_ptr<fovea::msg::StereoImage>> frames_in;
+  for (int i = 0; i < kFrames; ++i) frames_in.push_back(stereo_frame(i));
   const std::string path = "/tmp/fovea-mcap-bench-" + std::to_string(getpid()) + ".mcap";
   std::uint64_t bytes_out = 0, frames = 0;
   {
@@ -63,9 +75,9 @@ void BM_RecordStereoFrame(benchmark::State& state) {
     auto decoded = std::make_unique<fovea::msg::StereoImage>();
     for (auto _ : state) {
       // The recorder gets the pair as DDS carried it and decodes it for the eye images.
-      const auto cdr = fovea::msg::to_cdr(*frame);
+      const auto cdr = fovea::msg::to_cdr(*frames_in[frames % kFrames]);
       const std::uint64_t t = 1'000'000'000 + frames * 33'333'333;
-      w.write({channel, static_cast<std::uint32_t>(frames), t, t, cdr});
+      if (images != 2) w.write({channel, static_cast<std::uint32_t>(frames), t, t, cdr});
       if (images != 0) {
         fovea::msg::from_cdr(cdr, *decoded);
         for (int e = 0; e < 2; ++e) {
