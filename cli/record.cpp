@@ -206,12 +206,6 @@ class FileWriter {
   std::uint64_t bad_images_ = 0;
 };
 
-std::int64_t wall_ns() {
-  return std::chrono::duration_cast<std::chrono::nanoseconds>(
-             std::chrono::system_clock::now().time_since_epoch())
-      .count();
-}
-
 int record(const RecordOptions& o) {
   const sigset_t signals = block_shutdown_signals();
   auto compression = mcap::parse_compression(o.compression);
@@ -302,7 +296,7 @@ int record(const RecordOptions& o) {
   for (const auto& [topic, type] : fixed_types) subscribe(topic, type, nullptr, {});
   std::cerr << "fovea record: recording domain " << o.domain << " to " << o.out
             << (o.topics.empty() ? " (every fovea topic)" : "")
-            << (o.for_s > 0 ? " for " + std::to_string(o.for_s) + " s" : " until SIGINT/SIGTERM")
+            << (o.for_s > 0 ? " for " + (std::ostringstream() << o.for_s).str() + " s" : " until SIGINT/SIGTERM")
             << std::endl;
 
   const auto start = std::chrono::steady_clock::now();
@@ -373,7 +367,8 @@ void add_record_command(CLI::App& app) {
   r->add_option("--out", o->out, "MCAP file to write")->required();
   r->add_option("topics", o->topics, "topics to record (default: every fovea topic, as discovered)");
   r->add_option("--type", o->types,
-                "TOPIC=TYPE: subscribe at once, before discovery, to catch a graph's first samples (repeatable)");
+                "TOPIC=TYPE: subscribe at once, before discovery, to catch a graph's first samples (repeatable)")
+      ->allow_extra_args(false);
   r->add_option("--for", o->for_s, "stop after this many seconds (default: until SIGINT/SIGTERM)")
       ->check(CLI::PositiveNumber);
   r->add_option("--domain", o->domain, "DDS domain id")->check(CLI::Range(0, 232));

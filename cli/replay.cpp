@@ -24,6 +24,7 @@
 #include <mutex>
 #include <queue>
 #include <set>
+#include <sstream>
 #include <thread>
 
 #include "commands.hpp"
@@ -79,6 +80,12 @@ struct Outlet {
   std::uint64_t published = 0;
   bool clock = false, gate = false;
 };
+
+std::string format_seconds(double s) {
+  std::ostringstream out;
+  out << s;
+  return out.str();
+}
 
 bool interrupted(const sigset_t& signals) {
   const timespec zero{0, 0};
@@ -209,9 +216,14 @@ int replay(const ReplayOptions& o) {
     if (interrupted(signals)) return 130;
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
   }
+  auto join = [](const std::vector<std::string>& names) {
+    std::string s;
+    for (const auto& n : names) s += (s.empty() ? "'" : ", '") + n + "'";
+    return s;
+  };
   if (o.lockstep && !unmatched(true).empty())
-    throw std::runtime_error("no reader of '" + unmatched(true).front() + "' on domain " + std::to_string(o.domain) +
-                             " after " + std::to_string(o.wait_s) + " s: start the graph under replay first (--wait to wait longer)");
+    throw std::runtime_error("no reader of " + join(unmatched(true)) + " on domain " + std::to_string(o.domain) +
+                             " after " + format_seconds(o.wait_s) + " s: start the graph under replay first (--wait to wait longer)");
   for (const auto& name : unmatched(false))
     std::cerr << "fovea replay: " << name << ": no reader yet; its samples go out anyway\n";
   std::this_thread::sleep_for(std::chrono::milliseconds(300));  // readers match their writers too
@@ -342,7 +354,8 @@ void add_replay_command(CLI::App& app) {
               "take a lockstep simulator's place: graph time from the recorded ClockTicks, and after each image "
               "wait for the graph's answers (as many as recorded)");
   r->add_option("--answers", o->answers, "lockstep: the topic of the answers (default: the recorded JointCommand topic)");
-  r->add_option("--gate", o->gates, "lockstep: topics after whose samples to wait for answers (default: the stereo ones)");
+  r->add_option("--gate", o->gates, "lockstep: topics after whose samples to wait for answers (default: the stereo ones)")
+      ->allow_extra_args(false);
   r->add_option("--answer-timeout", o->answer_timeout_s, "lockstep: seconds to wait for an image's answers")
       ->check(CLI::PositiveNumber);
   r->add_option("--wait", o->wait_s, "seconds to wait for the graph's readers before publishing")

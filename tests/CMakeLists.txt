@@ -70,3 +70,7 @@ add_dependencies(suite_run_test fovea)
 # Issue 11: the observation API against graphs in other processes (domains 200-204).
 fovea_add_gtest(observe_test SOURCES observe_test.cpp LIBS ${test_libs} TIMEOUT 180)
 add_dependencies(observe_test fovea test_pattern_camera test_image_sink)
+# fovea record and replay: 30 Hz stereo recorded without drops, lockstep replay reproduces the
+# joint commands (domains 210-213).
+fovea_add_gtest(replay_test SOURCES replay_test.cpp LIBS ${test_libs} fovea_mcap fovea_msgs LABELS control TIMEOUT 600)
+add_dependencies(replay_test fovea)
