@@ -111,34 +111,31 @@ nlohmann::json foxglove_read(const std::string& file) {
   return j;
 }
 
-std::string sim_head_graph(const test::TempDir& dir) {
-  return dir.write("head.xml", R"(<graph name="head_only">
-  <process name="head">
-    <component name="head" plugin="sim_head">
-      <param name="scenario" value=")" + std::string(FOVEA_SOURCE_DIR) + R"(/hal/sim/scenarios/sinusoid.xml"/>
-      <param name="noise_sigma" value="1"/>
-      <param name="camera_drop_rate" value="0"/>
-      <input port="command" topic="fovea/head/joint_command"/>
+// 30 Hz 640x480 BGR stereo from the test camera (cheap to make, so that the camera keeps its rate on
+// 2 busy cores and what is measured is the recorder). Realistic file sizes come from
+// cli/mcap/mcap_bench (photographs with noise) and a run of the simulated head (docs/monitoring.md).
+std::string camera_graph(const test::TempDir& dir) {
+  return dir.write("camera.xml", R"(<graph name="camera_only">
+  <process name="camera">
+    <component name="camera" plugin="test_pattern_camera">
+      <param name="fps" value="30"/>
       <output port="stereo" topic="fovea/head/stereo"/>
-      <output port="joint_state" topic="fovea/head/joint_state"/>
     </component>
   </process>
 </graph>
 )");
 }
 
-// 30 Hz 640x480 BGR stereo from the simulated head (textures, noise) for about 6 s.
-void record_head(const std::string& images, int domain) {
+void record_camera(const std::string& images, int domain) {
   test::TempDir dir;
-  const std::string graph = sim_head_graph(dir);
-  const std::string file = dir.path() + "/head.mcap";
-  Child rec({"record", "--out", file, "--domain", std::to_string(domain), "--images", images,
-             "--type", "fovea/head/stereo=fovea::msg::StereoImage", "--type",
-             "fovea/head/joint_state=fovea::msg::JointState"},
+  const std::string graph = camera_graph(dir);
+  const std::string file = dir.path() + "/camera.mcap";
+  Child rec({"record", "--out", file, "--domain", std::to_string(domain), "--images", images, "--type",
+             "fovea/head/stereo=fovea::msg::StereoImage", "fovea/head/stereo"},
             dir.path() + "/record.log");
   ASSERT_TRUE(rec.wait_for_output("recording domain", 30)) << rec.output();
-  Child head({"run", graph, "--for", "6", "--domain", std::to_string(domain)}, dir.path() + "/head.log");
-  EXPECT_EQ(head.wait(120), 0) << head.output();
+  Child camera({"run", graph, "--for", "6", "--domain", std::to_string(domain)}, dir.path() + "/camera.log");
+  EXPECT_EQ(camera.wait(120), 0) << camera.output();
   EXPECT_EQ(rec.interrupt(60), 0) << rec.output();
   const std::string out = rec.output();
   std::cout << out;
@@ -146,42 +143,45 @@ void record_head(const std::string& images, int domain) {
 
   mcap::Reader reader(file);
   std::map<std::string, std::uint64_t> counts;
+  for (const auto& [id, n] : reader.statistics().channel_message_counts) counts[reader.channels().at(id).topic] = n;
+  const std::string eye_topic = "fovea/head/stereo/left";
   std::uint64_t first = 0, last = 0;
-  for (const auto& [id, n] : reader.statistics().channel_message_counts)
-    counts[reader.channels().at(id).topic] = n;
   reader.read_messages([&](const mcap::MessageView& m) {
-    if (m.channel.topic != "fovea/head/stereo") return true;
+    if (m.channel.topic != eye_topic) return true;
     if (first == 0) first = m.message.log_time;
     last = m.message.log_time;
     return true;
   });
+  const double frames = static_cast<double>(counts[eye_topic]);
   const double span_s = static_cast<double>(last - first) / 1e9;
-  const double frames = static_cast<double>(counts["fovea/head/stereo"]);
   EXPECT_GE(frames, 150) << "6 s at 30 Hz";
-  EXPECT_NEAR(frames / span_s, 30, 3);
-  if (images != "off") {
-    EXPECT_EQ(counts["fovea/head/stereo/left"], counts["fovea/head/stereo"]);
-    EXPECT_EQ(counts["fovea/head/stereo/right"], counts["fovea/head/stereo"]);
+  if (span_s > 0) {
+    EXPECT_NEAR(frames / span_s, 30, 3);
   }
-  const double mb_per_min = static_cast<double>(reader.file_size()) / 1e6 / span_s * 60;
-  std::cout << "images " << images << ": " << frames << " stereo frames in " << span_s << " s, "
-            << reader.file_size() / 1e6 << " MB: " << mb_per_min << " MB per minute of 30 Hz 640x480 stereo\n";
+  EXPECT_EQ(counts["fovea/head/stereo/right"], counts[eye_topic]);
+  // Raw keeps the pair beside its eyes; JPEG replaces it.
+  EXPECT_EQ(counts["fovea/head/stereo"], images == "raw" ? counts[eye_topic] : 0);
+  std::cout << "images " << images << ": " << frames << " frames in " << span_s << " s, "
+            << static_cast<double>(reader.file_size()) / 1e6 << " MB (a test pattern: it compresses far better than a camera's images)\n";
 
   const auto fox = foxglove_read(file);
   EXPECT_EQ(fox["messages"], reader.statistics().message_count);
+  const auto& left = fox["channels"][eye_topic];
+  ASSERT_TRUE(left.is_object()) << fox.dump();
+  EXPECT_EQ(left["count"], counts[eye_topic]);
   if (images == "jpeg") {
-    EXPECT_EQ(fox["channels"]["fovea/head/stereo/left"]["schema"], "foxglove::CompressedImage");
-    EXPECT_EQ(fox["channels"]["fovea/head/stereo/left"]["last"]["format"], "jpeg");
-  } else if (images == "raw") {
-    EXPECT_EQ(fox["channels"]["fovea/head/stereo/right"]["schema"], "foxglove::RawImage");
-    EXPECT_EQ(fox["channels"]["fovea/head/stereo/right"]["last"]["width"], 640);
-    EXPECT_EQ(fox["channels"]["fovea/head/stereo/right"]["last"]["encoding"], "bgr8");
+    EXPECT_EQ(left["schema"], "foxglove::CompressedImage");
+    EXPECT_EQ(left["last"]["format"], "jpeg");
+  } else {
+    EXPECT_EQ(left["schema"], "foxglove::RawImage");
+    EXPECT_EQ(left["last"]["width"], 640);
+    EXPECT_EQ(left["last"]["encoding"], "bgr8");
+    EXPECT_EQ(fox["channels"]["fovea/head/stereo"]["last"]["width"], 640);
   }
-  EXPECT_EQ(fox["channels"]["fovea/head/stereo"]["last"]["width"], 640);
 }
 
-TEST(Record, KeepsUpWithStereoAt30HzAsRawImages) { record_head("raw", 210); }
-TEST(Record, KeepsUpWithStereoAt30HzAsJpeg) { record_head("jpeg", 213); }
+TEST(Record, KeepsUpWithStereoAt30HzAsRawImages) { record_camera("raw", 210); }
+TEST(Record, KeepsUpWithStereoAt30HzAsJpeg) { record_camera("jpeg", 213); }
 
 struct Command {
   std::int64_t stamp_ns;
@@ -240,6 +240,9 @@ TEST(Replay, LockstepReproducesTheRecordedJointCommandsExactly) {
     std::vector<std::string> args = {"record", "--out", original, "--domain", "211", "--images", "off",
                                      "--type", commands_type};
     args.insert(args.end(), head_topics.begin(), head_topics.end());
+    for (const char* t : {"fovea/clock", "fovea/head/stereo", "fovea/head/joint_state", "fovea/sim/ground_truth",
+                          "fovea/head/joint_command"})
+      args.push_back(t);
     Child rec(args, dir.path() + "/record-original.log");
     ASSERT_TRUE(rec.wait_for_output("recording domain", 30)) << rec.output();
     Child run({"run", graph, "--domain", "211", "--arg", "clock=lockstep", "--arg", "scenario=" + scenario,
@@ -271,7 +274,7 @@ TEST(Replay, LockstepReproducesTheRecordedJointCommandsExactly) {
   // 2. The replay: the vision process alone, on another domain, the replayer in the head's place.
   const std::string replayed = dir.path() + "/replayed.mcap";
   {
-    Child rec({"record", "--out", replayed, "--domain", "212", "--type", commands_type},
+    Child rec({"record", "--out", replayed, "--domain", "212", "--type", commands_type, "fovea/head/joint_command"},
               dir.path() + "/record-replay.log");
     ASSERT_TRUE(rec.wait_for_output("recording domain", 30)) << rec.output();
     Child vision({"run", graph, "--process", "vision", "--domain", "212", "--arg", "clock=lockstep", "--arg",
