@@ -129,7 +129,9 @@ class Queue {
 class FileWriter {
  public:
   FileWriter(mcap::Writer& writer, const RecordOptions& options)
-      : writer_(writer), options_(options), stereo_(std::make_unique<msg::StereoImage>()),
+      : writer_(writer),
+        options_(options),
+        stereo_(std::make_unique<msg::StereoImage>()),
         stereo_hd_(std::make_unique<msg::StereoImageHD>()) {}
 
   void add(const AddChannel& a) {
@@ -142,8 +144,8 @@ class FileWriter {
       c.main = writer_.add_channel(schema, a.topic, "cdr", a.metadata);
     }
     if (is_stereo_type(a.type) && options_.images != "off") {
-      const auto& fs =
-          options_.images == "jpeg" ? foxglove::compressed_image_schema() : foxglove::raw_image_schema();
+      const auto& fs = options_.images == "jpeg" ? foxglove::compressed_image_schema()
+                                                 : foxglove::raw_image_schema();
       const auto eye_schema = writer_.add_schema(fs.name, fs.encoding, fs.text);
       for (int eye = 0; eye < 2; ++eye) {
         c.eyes[eye] = writer_.add_channel(
@@ -167,7 +169,8 @@ class FileWriter {
       foxglove::EyeImage image;
       const auto which = eye == 0 ? foxglove::Eye::left : foxglove::Eye::right;
       if (c.type == "fovea::msg::StereoImage") {
-        ok = (eye == 1 || msg::from_cdr(s.cdr, *stereo_)) && foxglove::eye_of(*stereo_, which, image, &error);
+        ok = (eye == 1 || msg::from_cdr(s.cdr, *stereo_)) &&
+             foxglove::eye_of(*stereo_, which, image, &error);
       } else {
         ok = (eye == 1 || msg::from_cdr(s.cdr, *stereo_hd_)) &&
              foxglove::eye_of(*stereo_hd_, which, image, &error);
@@ -209,12 +212,14 @@ class FileWriter {
 int record(const RecordOptions& o) {
   const sigset_t signals = block_shutdown_signals();
   auto compression = mcap::parse_compression(o.compression);
-  if (!compression) throw BadInput("--compression '" + o.compression + "': valid are zstd, lz4, none");
+  if (!compression)
+    throw BadInput("--compression '" + o.compression + "': valid are zstd, lz4, none");
   std::map<std::string, std::string> fixed_types;
   for (const auto& t : o.types) {
     const auto eq = t.find('=');
     if (eq == std::string::npos || eq == 0 || eq + 1 == t.size())
-      throw BadInput("--type '" + t + "': expected TOPIC=TYPE, e.g. fovea/clock=fovea::msg::ClockTick");
+      throw BadInput("--type '" + t +
+                     "': expected TOPIC=TYPE, e.g. fovea/clock=fovea::msg::ClockTick");
     const std::string type = t.substr(eq + 1);
     if (!observe::describe_fovea_type(type))
       throw BadInput("--type '" + t + "': '" + type +
@@ -279,24 +284,30 @@ int record(const RecordOptions& o) {
     for (const auto& w : writers) reliable |= w.reliable;
     add.metadata["dds_reliable"] = reliable ? "true" : "false";
     queue.push(std::move(add), 0);
-    stream.reader = observer.subscribe(
-        topic, type, {.reliable = true, .depth = o.depth},
-        [&queue, &stream, id](const observe::Sample& s) {
-          stream.received.fetch_add(1, std::memory_order_relaxed);
-          if (s.lost_before) stream.lost.fetch_add(s.lost_before, std::memory_order_relaxed);
-          Sample item{&stream, id, s.received_ns, s.source_ns, static_cast<std::uint32_t>(s.sequence),
-                      std::vector<std::uint8_t>(s.cdr.begin(), s.cdr.end())};
-          const std::size_t bytes = item.cdr.size();
-          if (!queue.push(std::move(item), bytes))
-            stream.overflow.fetch_add(1, std::memory_order_relaxed);
-        });
+    stream.reader =
+        observer.subscribe(topic, type, {.reliable = true, .depth = o.depth},
+                           [&queue, &stream, id](const observe::Sample& s) {
+                             stream.received.fetch_add(1, std::memory_order_relaxed);
+                             if (s.lost_before)
+                               stream.lost.fetch_add(s.lost_before, std::memory_order_relaxed);
+                             Sample item{&stream,
+                                         id,
+                                         s.received_ns,
+                                         s.source_ns,
+                                         static_cast<std::uint32_t>(s.sequence),
+                                         std::vector<std::uint8_t>(s.cdr.begin(), s.cdr.end())};
+                             const std::size_t bytes = item.cdr.size();
+                             if (!queue.push(std::move(item), bytes))
+                               stream.overflow.fetch_add(1, std::memory_order_relaxed);
+                           });
     std::cerr << "fovea record: " << topic << " (" << type << ")\n";
   };
 
   for (const auto& [topic, type] : fixed_types) subscribe(topic, type, nullptr, {});
   std::cerr << "fovea record: recording domain " << o.domain << " to " << o.out
             << (o.topics.empty() ? " (every fovea topic)" : "")
-            << (o.for_s > 0 ? " for " + (std::ostringstream() << o.for_s).str() + " s" : " until SIGINT/SIGTERM")
+            << (o.for_s > 0 ? " for " + (std::ostringstream() << o.for_s).str() + " s"
+                            : " until SIGINT/SIGTERM")
             << std::endl;
 
   const auto start = std::chrono::steady_clock::now();
@@ -312,7 +323,8 @@ int record(const RecordOptions& o) {
     if (sigtimedwait(&signals, nullptr, &poll) > 0) break;
     if (o.for_s > 0 && std::chrono::steady_clock::now() >= deadline) break;
   }
-  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  const double seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   for (auto& s : streams) s.reader.reset();  // no callback runs after this
   queue.close();
   writer_thread.join();
@@ -323,13 +335,17 @@ int record(const RecordOptions& o) {
   writer.close();
 
   for (const auto& t : wanted)
-    if (!by_topic.count(t)) std::cerr << "fovea record: topic '" << t << "' was never seen on domain " << o.domain << "\n";
+    if (!by_topic.count(t))
+      std::cerr << "fovea record: topic '" << t << "' was never seen on domain " << o.domain
+                << "\n";
   std::uint64_t lost = 0, overflow = 0;
   std::cerr << std::left << std::setw(36) << "topic" << std::right << std::setw(10) << "received"
-            << std::setw(10) << "written" << std::setw(10) << "lost" << std::setw(10) << "overflow" << "\n";
+            << std::setw(10) << "written" << std::setw(10) << "lost" << std::setw(10) << "overflow"
+            << "\n";
   for (const auto& s : streams) {
     std::cerr << std::left << std::setw(36) << s.topic << std::right << std::setw(10) << s.received
-              << std::setw(10) << s.written << std::setw(10) << s.lost << std::setw(10) << s.overflow << "\n";
+              << std::setw(10) << s.written << std::setw(10) << s.lost << std::setw(10)
+              << s.overflow << "\n";
     lost += s.lost;
     overflow += s.overflow;
   }
@@ -340,7 +356,8 @@ int record(const RecordOptions& o) {
             << " lost in DDS, " << overflow << " queue overflow; queue peak "
             << static_cast<double>(queue.high_water()) / 1e6 << " MB; writer thread busy "
             << (seconds > 0 ? 100 * busy_s / seconds : 0) << " % of the time";
-  if (file.bad_images()) std::cerr << "; " << file.bad_images() << " samples without a Foxglove image";
+  if (file.bad_images())
+    std::cerr << "; " << file.bad_images() << " samples without a Foxglove image";
   std::cerr << "\n";
   return 0;
 }
@@ -363,17 +380,21 @@ void finish(const std::function<int()>& body) {
 
 void add_record_command(CLI::App& app) {
   const auto o = std::make_shared<RecordOptions>();
-  auto* r = app.add_subcommand("record", "record a domain's topics to an MCAP file (Foxglove reads it)");
+  auto* r =
+      app.add_subcommand("record", "record a domain's topics to an MCAP file (Foxglove reads it)");
   r->add_option("--out", o->out, "MCAP file to write")->required();
-  r->add_option("topics", o->topics, "topics to record (default: every fovea topic, as discovered)");
+  r->add_option("topics", o->topics,
+                "topics to record (default: every fovea topic, as discovered)");
   r->add_option("--type", o->types,
-                "TOPIC=TYPE: subscribe at once, before discovery, to catch a graph's first samples (repeatable)")
+                "TOPIC=TYPE: subscribe at once, before discovery, to catch a graph's first samples "
+                "(repeatable)")
       ->allow_extra_args(false);
   r->add_option("--for", o->for_s, "stop after this many seconds (default: until SIGINT/SIGTERM)")
       ->check(CLI::PositiveNumber);
   r->add_option("--domain", o->domain, "DDS domain id")->check(CLI::Range(0, 232));
   r->add_option("--images", o->images,
-                "Foxglove image channels per eye of stereo topics: raw (beside the pair), jpeg (instead of the "
+                "Foxglove image channels per eye of stereo topics: raw (beside the pair), jpeg "
+                "(instead of the "
                 "pair: small files, no stereo to replay) or off")
       ->check(CLI::IsMember({"raw", "jpeg", "off"}));
   r->add_option("--jpeg-quality", o->jpeg_quality, "JPEG quality for --images jpeg (1-100)")

@@ -66,7 +66,8 @@ bool derived(const mcap::Channel& c) { return c.metadata.count("fovea_derived_fr
 
 // Every fovea message but ClockTick starts with a Header: stamp_ns, delivered_ns (int64, after
 // the 4-byte encapsulation header; CDR aligns them from there).
-bool header_stamps(std::span<const std::uint8_t> cdr, std::int64_t& stamp_ns, std::int64_t& delivered_ns) {
+bool header_stamps(std::span<const std::uint8_t> cdr, std::int64_t& stamp_ns,
+                   std::int64_t& delivered_ns) {
   if (cdr.size() < 20 || cdr[1] != 0x01) return false;  // little-endian CDR only (fovea writes it)
   std::memcpy(&stamp_ns, cdr.data() + 4, 8);
   std::memcpy(&delivered_ns, cdr.data() + 12, 8);
@@ -94,8 +95,11 @@ bool interrupted(const sigset_t& signals) {
 
 int replay(const ReplayOptions& o) {
   const sigset_t signals = block_shutdown_signals();
-  if (!(o.rate >= 0)) throw BadInput("--rate " + std::to_string(o.rate) + ": must be >= 0 (0: as fast as possible)");
-  if (o.lockstep && o.loop) throw BadInput("--loop and --lockstep do not combine: a lockstep graph starts from its first frame");
+  if (!(o.rate >= 0))
+    throw BadInput("--rate " + std::to_string(o.rate) + ": must be >= 0 (0: as fast as possible)");
+  if (o.lockstep && o.loop)
+    throw BadInput(
+        "--loop and --lockstep do not combine: a lockstep graph starts from its first frame");
   mcap::Reader reader(o.file);  // throws naming the file and offset
 
   std::map<std::string, const mcap::Channel*> by_topic;
@@ -109,18 +113,22 @@ int replay(const ReplayOptions& o) {
   std::vector<const mcap::Channel*> chosen;
   if (o.topics.empty()) {
     if (o.lockstep)
-      throw BadInput("--lockstep needs the topics to publish (the simulator's outputs, e.g. fovea/clock "
-                     "fovea/head/stereo fovea/head/joint_state): the graph under replay makes the rest. "
-                     "Recorded: " + topic_list());
+      throw BadInput(
+          "--lockstep needs the topics to publish (the simulator's outputs, e.g. fovea/clock "
+          "fovea/head/stereo fovea/head/joint_state): the graph under replay makes the rest. "
+          "Recorded: " +
+          topic_list());
     for (const auto& [t, c] : by_topic)
       if (!derived(*c)) chosen.push_back(c);
   }
   for (const auto& t : o.topics) {
     auto c = by_topic.find(t);
-    if (c == by_topic.end()) throw BadInput("topic '" + t + "' is not in " + o.file + "; recorded: " + topic_list());
+    if (c == by_topic.end())
+      throw BadInput("topic '" + t + "' is not in " + o.file + "; recorded: " + topic_list());
     if (derived(*c->second))
       throw BadInput("topic '" + t + "' is a Foxglove image channel made from '" +
-                     c->second->metadata.at("fovea_derived_from") + "' when recording; replay that topic");
+                     c->second->metadata.at("fovea_derived_from") +
+                     "' when recording; replay that topic");
     chosen.push_back(c->second);
   }
   if (chosen.empty()) throw BadInput(o.file + " holds no topic to replay");
@@ -142,35 +150,52 @@ int replay(const ReplayOptions& o) {
     int clocks = 0;
     for (const auto& out : outlets) clocks += out.clock;
     if (clocks != 1)
-      throw BadInput("--lockstep needs exactly one topic of type fovea::msg::ClockTick among those replayed (" +
-                     std::to_string(clocks) + " given)");
+      throw BadInput(
+          "--lockstep needs exactly one topic of type fovea::msg::ClockTick among those replayed "
+          "(" +
+          std::to_string(clocks) + " given)");
     std::set<std::string> gates(o.gates.begin(), o.gates.end());
     for (auto& out : outlets) {
-      out.gate = gates.empty() ? out.type == "fovea::msg::StereoImage" || out.type == "fovea::msg::StereoImageHD"
+      out.gate = gates.empty() ? out.type == "fovea::msg::StereoImage" ||
+                                     out.type == "fovea::msg::StereoImageHD"
                                : gates.erase(out.channel->topic) > 0;
     }
-    if (!gates.empty()) throw BadInput("--gate '" + *gates.begin() + "' is not among the topics replayed");
+    if (!gates.empty())
+      throw BadInput("--gate '" + *gates.begin() + "' is not among the topics replayed");
     if (std::none_of(outlets.begin(), outlets.end(), [](const Outlet& x) { return x.gate; }))
-      throw BadInput("--lockstep: no stereo topic among those replayed to wait for answers after; name one with --gate");
+      throw BadInput(
+          "--lockstep: no stereo topic among those replayed to wait for answers after; name one "
+          "with --gate");
     if (!o.answers.empty()) {
       auto a = by_topic.find(o.answers);
-      if (a == by_topic.end()) throw BadInput("--answers '" + o.answers + "' is not in " + o.file + "; recorded: " + topic_list());
+      if (a == by_topic.end())
+        throw BadInput("--answers '" + o.answers + "' is not in " + o.file +
+                       "; recorded: " + topic_list());
       answers = a->second;
     } else {
       for (const auto& [t, c] : by_topic)
         if (dds_type(*c, reader.schemas()) == "fovea::msg::JointCommand") {
-          if (answers) throw BadInput("--lockstep: several JointCommand topics recorded; name the answers with --answers");
+          if (answers)
+            throw BadInput(
+                "--lockstep: several JointCommand topics recorded; name the answers with "
+                "--answers");
           answers = c;
         }
-      if (!answers) throw BadInput("--lockstep: no fovea::msg::JointCommand topic recorded to take as the answers; name one with --answers");
+      if (!answers)
+        throw BadInput(
+            "--lockstep: no fovea::msg::JointCommand topic recorded to take as the answers; name "
+            "one with --answers");
     }
     if (outlet_of.count(answers->id))
-      throw BadInput("--answers '" + answers->topic + "' is also replayed: the graph under replay must publish it");
-    reader.read_messages([&](const mcap::MessageView& m) {
-      std::int64_t stamp, delivered;
-      if (header_stamps(m.message.data, stamp, delivered)) ++expected[stamp];
-      return true;
-    }, {answers->id});
+      throw BadInput("--answers '" + answers->topic +
+                     "' is also replayed: the graph under replay must publish it");
+    reader.read_messages(
+        [&](const mcap::MessageView& m) {
+          std::int64_t stamp, delivered;
+          if (header_stamps(m.message.data, stamp, delivered)) ++expected[stamp];
+          return true;
+        },
+        {answers->id});
   }
 
   observe::ObserverOptions observer_options;
@@ -180,8 +205,9 @@ int replay(const ReplayOptions& o) {
   for (auto& out : outlets) {
     const auto& md = out.channel->metadata;
     const auto rel = md.find("dds_reliable");
-    out.writer = observer.advertise(out.channel->topic, out.type, observe::describe_fovea_type(out.type),
-                                    rel == md.end() || rel->second != "false");
+    out.writer =
+        observer.advertise(out.channel->topic, out.type, observe::describe_fovea_type(out.type),
+                           rel == md.end() || rel->second != "false");
   }
   std::mutex answer_mutex;
   std::condition_variable answer_cv;
@@ -189,22 +215,23 @@ int replay(const ReplayOptions& o) {
   std::uint64_t answers_received = 0;
   std::unique_ptr<observe::RawReader> answer_reader;
   if (answers) {
-    answer_reader = observer.subscribe(
-        answers->topic, dds_type(*answers, reader.schemas()), {.reliable = true, .depth = 256},
-        [&](const observe::Sample& s) {
-          std::int64_t stamp, delivered;
-          if (!header_stamps(s.cdr, stamp, delivered)) return;
-          {
-            std::lock_guard lock(answer_mutex);
-            ++received[stamp];
-            ++answers_received;
-          }
-          answer_cv.notify_all();
-        });
+    answer_reader =
+        observer.subscribe(answers->topic, dds_type(*answers, reader.schemas()),
+                           {.reliable = true, .depth = 256}, [&](const observe::Sample& s) {
+                             std::int64_t stamp, delivered;
+                             if (!header_stamps(s.cdr, stamp, delivered)) return;
+                             {
+                               std::lock_guard lock(answer_mutex);
+                               ++received[stamp];
+                               ++answers_received;
+                             }
+                             answer_cv.notify_all();
+                           });
   }
 
   // Samples written before a reader matched would be lost to it: wait for the graph's readers.
-  const auto wait_deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(o.wait_s);
+  const auto wait_deadline =
+      std::chrono::steady_clock::now() + std::chrono::duration<double>(o.wait_s);
   auto unmatched = [&](bool required_only) {
     std::vector<std::string> names;
     for (const auto& out : outlets)
@@ -222,14 +249,17 @@ int replay(const ReplayOptions& o) {
     return s;
   };
   if (o.lockstep && !unmatched(true).empty())
-    throw std::runtime_error("no reader of " + join(unmatched(true)) + " on domain " + std::to_string(o.domain) +
-                             " after " + format_seconds(o.wait_s) + " s: start the graph under replay first (--wait to wait longer)");
+    throw std::runtime_error("no reader of " + join(unmatched(true)) + " on domain " +
+                             std::to_string(o.domain) + " after " + format_seconds(o.wait_s) +
+                             " s: start the graph under replay first (--wait to wait longer)");
   for (const auto& name : unmatched(false))
     std::cerr << "fovea replay: " << name << ": no reader yet; its samples go out anyway\n";
   std::this_thread::sleep_for(std::chrono::milliseconds(300));  // readers match their writers too
-  std::cerr << "fovea replay: " << o.file << " on domain " << o.domain << ", " << outlets.size() << " topics"
-            << (o.lockstep ? ", in lockstep (answers on " + answers->topic + ")"
-                           : o.rate == 0 ? ", as fast as possible" : ", at rate " + std::to_string(o.rate))
+  std::cerr << "fovea replay: " << o.file << " on domain " << o.domain << ", " << outlets.size()
+            << " topics"
+            << (o.lockstep    ? ", in lockstep (answers on " + answers->topic + ")"
+                : o.rate == 0 ? ", as fast as possible"
+                              : ", at rate " + std::to_string(o.rate))
             << std::endl;
 
   std::vector<std::uint16_t> ids;
@@ -247,21 +277,26 @@ int replay(const ReplayOptions& o) {
       const auto wall0 = std::chrono::steady_clock::now();
       bool first = true;
       std::uint64_t log0 = 0;
-      reader.read_messages([&](const mcap::MessageView& m) {
-        if (first) log0 = m.message.log_time, first = false;
-        if (o.rate > 0) {
-          const auto due = wall0 + std::chrono::nanoseconds(static_cast<std::int64_t>(
-                                       static_cast<double>(m.message.log_time - log0) / o.rate));
-          while (std::chrono::steady_clock::now() < due) {
-            if (interrupted(signals)) return !(stop = true);
-            std::this_thread::sleep_until(std::min(due, std::chrono::steady_clock::now() + std::chrono::milliseconds(50)));
-          }
-        } else if (interrupted(signals)) {
-          return !(stop = true);
-        }
-        publish(outlets[outlet_of.at(m.message.channel_id)], m.message.data, m.message.publish_time);
-        return true;
-      }, ids);
+      reader.read_messages(
+          [&](const mcap::MessageView& m) {
+            if (first) log0 = m.message.log_time, first = false;
+            if (o.rate > 0) {
+              const auto due =
+                  wall0 + std::chrono::nanoseconds(static_cast<std::int64_t>(
+                              static_cast<double>(m.message.log_time - log0) / o.rate));
+              while (std::chrono::steady_clock::now() < due) {
+                if (interrupted(signals)) return !(stop = true);
+                std::this_thread::sleep_until(std::min(
+                    due, std::chrono::steady_clock::now() + std::chrono::milliseconds(50)));
+              }
+            } else if (interrupted(signals)) {
+              return !(stop = true);
+            }
+            publish(outlets[outlet_of.at(m.message.channel_id)], m.message.data,
+                    m.message.publish_time);
+            return true;
+          },
+          ids);
     } while (o.loop && !stop);
   } else {
     // A window of samples reordered by graph time: the recorder logged them as they arrived, on
@@ -292,24 +327,31 @@ int replay(const ReplayOptions& o) {
       if (want == expected.end()) return;  // unanswered in the recording too
       ++gated;
       std::unique_lock lock(answer_mutex);
-      if (!answer_cv.wait_for(lock, timeout, [&] { return received[stamp] >= want->second; })) ++timeouts;
+      if (!answer_cv.wait_for(lock, timeout, [&] { return received[stamp] >= want->second; }))
+        ++timeouts;
     };
-    reader.read_messages([&](const mcap::MessageView& m) {
-      if (interrupted(signals)) return !(stop = true);
-      const std::size_t at = outlet_of.at(m.message.channel_id);
-      const Outlet& out = outlets[at];
-      std::int64_t time = 0, stamp, delivered;
-      if (out.clock) {
-        msg::ClockTick tick;
-        if (msg::from_cdr(m.message.data, tick)) time = tick.now_ns();
-      } else if (header_stamps(m.message.data, stamp, delivered)) {
-        time = std::max(stamp, delivered);
-      }
-      window.push({time, out.clock ? 0 : out.gate ? 2 : 1, order++, at, m.message.publish_time,
-                   std::vector<std::uint8_t>(m.message.data.begin(), m.message.data.end())});
-      while (window.size() > 64) release();
-      return true;
-    }, ids);
+    reader.read_messages(
+        [&](const mcap::MessageView& m) {
+          if (interrupted(signals)) return !(stop = true);
+          const std::size_t at = outlet_of.at(m.message.channel_id);
+          const Outlet& out = outlets[at];
+          std::int64_t time = 0, stamp, delivered;
+          if (out.clock) {
+            msg::ClockTick tick;
+            if (msg::from_cdr(m.message.data, tick)) time = tick.now_ns();
+          } else if (header_stamps(m.message.data, stamp, delivered)) {
+            time = std::max(stamp, delivered);
+          }
+          window.push({time,
+                       out.clock  ? 0
+                       : out.gate ? 2
+                                  : 1,
+                       order++, at, m.message.publish_time,
+                       std::vector<std::uint8_t>(m.message.data.begin(), m.message.data.end())});
+          while (window.size() > 64) release();
+          return true;
+        },
+        ids);
     while (!stop && !window.empty()) release();
   }
 
@@ -317,8 +359,8 @@ int replay(const ReplayOptions& o) {
   for (const auto& out : outlets) std::cerr << " " << out.channel->topic << " " << out.published;
   if (failed_writes) std::cerr << "; " << failed_writes << " writes failed";
   if (o.lockstep)
-    std::cerr << "; " << gated << " images answered, " << answers_received << " answers received, " << timeouts
-              << " answer timeouts";
+    std::cerr << "; " << gated << " images answered, " << answers_received << " answers received, "
+              << timeouts << " answer timeouts";
   std::cerr << (stop ? " (interrupted)" : "") << "\n";
   return stop ? 130 : (timeouts || failed_writes ? 1 : 0);
 }
@@ -344,19 +386,25 @@ void finish(const std::function<int()>& body) {
 
 void add_replay_command(CLI::App& app) {
   const auto o = std::make_shared<ReplayOptions>();
-  auto* r = app.add_subcommand("replay", "publish an MCAP recording's samples again on their topics");
+  auto* r =
+      app.add_subcommand("replay", "publish an MCAP recording's samples again on their topics");
   r->add_option("file", o->file, "MCAP file (fovea record)")->required();
   r->add_option("topics", o->topics, "topics to publish (default: every recorded DDS topic)");
   r->add_option("--rate", o->rate, "speed: 1 as recorded, 2 twice as fast, 0 as fast as possible");
   r->add_flag("--loop", o->loop, "start again at the end, until SIGINT/SIGTERM");
   r->add_option("--domain", o->domain, "DDS domain id")->check(CLI::Range(0, 232));
   r->add_flag("--lockstep", o->lockstep,
-              "take a lockstep simulator's place: graph time from the recorded ClockTicks, and after each image "
+              "take a lockstep simulator's place: graph time from the recorded ClockTicks, and "
+              "after each image "
               "wait for the graph's answers (as many as recorded)");
-  r->add_option("--answers", o->answers, "lockstep: the topic of the answers (default: the recorded JointCommand topic)");
-  r->add_option("--gate", o->gates, "lockstep: topics after whose samples to wait for answers (default: the stereo ones)")
+  r->add_option("--answers", o->answers,
+                "lockstep: the topic of the answers (default: the recorded JointCommand topic)");
+  r->add_option(
+       "--gate", o->gates,
+       "lockstep: topics after whose samples to wait for answers (default: the stereo ones)")
       ->allow_extra_args(false);
-  r->add_option("--answer-timeout", o->answer_timeout_s, "lockstep: seconds to wait for an image's answers")
+  r->add_option("--answer-timeout", o->answer_timeout_s,
+                "lockstep: seconds to wait for an image's answers")
       ->check(CLI::PositiveNumber);
   r->add_option("--wait", o->wait_s, "seconds to wait for the graph's readers before publishing")
       ->check(CLI::NonNegativeNumber);

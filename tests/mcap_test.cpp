@@ -145,7 +145,8 @@ TEST(Mcap, MessageIndexesPointAtTheirMessages) {
   std::size_t indexed = 0;
   for (const auto& ci : r.chunk_indexes()) {
     ASSERT_EQ(bytes[ci.chunk_start_offset], 0x06);
-    const std::size_t records_len_at = ci.chunk_start_offset + 9 + 8 + 8 + 8 + 4 + 4;  // empty compression
+    const std::size_t records_len_at =
+        ci.chunk_start_offset + 9 + 8 + 8 + 8 + 4 + 4;  // empty compression
     const std::size_t records_at = records_len_at + 8;
     ASSERT_EQ(get<std::uint64_t>(bytes, records_len_at), ci.uncompressed_size);
     std::size_t in_chunk = 0;

@@ -81,7 +81,8 @@ class Child {
   /// Waits for the exit (SIGKILL after `timeout_s`); returns the exit code, -1 if killed.
   int wait(double timeout_s) {
     const auto end = Clock::now() + std::chrono::duration<double>(timeout_s);
-    while (!exited() && Clock::now() < end) std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    while (!exited() && Clock::now() < end)
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
     if (!exited()) {
       ADD_FAILURE() << "still running after " << timeout_s << " s: " << output();
       kill(pid_, SIGKILL);
@@ -111,9 +112,10 @@ nlohmann::json foxglove_read(const std::string& file) {
   return j;
 }
 
-// 30 Hz 640x480 BGR stereo from the test camera (cheap to make, so that the camera keeps its rate on
-// 2 busy cores and what is measured is the recorder). Realistic file sizes come from
-// cli/mcap/mcap_bench (photographs with noise) and a run of the simulated head (docs/monitoring.md).
+// 30 Hz 640x480 BGR stereo from the test camera (cheap to make, so that the camera keeps its rate
+// on 2 busy cores and what is measured is the recorder). Realistic file sizes come from
+// cli/mcap/mcap_bench (photographs with noise) and a run of the simulated head
+// (docs/monitoring.md).
 std::string camera_graph(const test::TempDir& dir) {
   return dir.write("camera.xml", R"(<graph name="camera_only">
   <process name="camera">
@@ -130,11 +132,12 @@ void record_camera(const std::string& images, int domain) {
   test::TempDir dir;
   const std::string graph = camera_graph(dir);
   const std::string file = dir.path() + "/camera.mcap";
-  Child rec({"record", "--out", file, "--domain", std::to_string(domain), "--images", images, "--type",
-             "fovea/head/stereo=fovea::msg::StereoImage", "fovea/head/stereo"},
+  Child rec({"record", "--out", file, "--domain", std::to_string(domain), "--images", images,
+             "--type", "fovea/head/stereo=fovea::msg::StereoImage", "fovea/head/stereo"},
             dir.path() + "/record.log");
   ASSERT_TRUE(rec.wait_for_output("recording domain", 30)) << rec.output();
-  Child camera({"run", graph, "--for", "6", "--domain", std::to_string(domain)}, dir.path() + "/camera.log");
+  Child camera({"run", graph, "--for", "6", "--domain", std::to_string(domain)},
+               dir.path() + "/camera.log");
   EXPECT_EQ(camera.wait(120), 0) << camera.output();
   EXPECT_EQ(rec.interrupt(60), 0) << rec.output();
   const std::string out = rec.output();
@@ -143,7 +146,8 @@ void record_camera(const std::string& images, int domain) {
 
   mcap::Reader reader(file);
   std::map<std::string, std::uint64_t> counts;
-  for (const auto& [id, n] : reader.statistics().channel_message_counts) counts[reader.channels().at(id).topic] = n;
+  for (const auto& [id, n] : reader.statistics().channel_message_counts)
+    counts[reader.channels().at(id).topic] = n;
   const std::string eye_topic = "fovea/head/stereo/left";
   std::uint64_t first = 0, last = 0;
   reader.read_messages([&](const mcap::MessageView& m) {
@@ -162,7 +166,8 @@ void record_camera(const std::string& images, int domain) {
   // Raw keeps the pair beside its eyes; JPEG replaces it.
   EXPECT_EQ(counts["fovea/head/stereo"], images == "raw" ? counts[eye_topic] : 0);
   std::cout << "images " << images << ": " << frames << " frames in " << span_s << " s, "
-            << static_cast<double>(reader.file_size()) / 1e6 << " MB (a test pattern: it compresses far better than a camera's images)\n";
+            << static_cast<double>(reader.file_size()) / 1e6
+            << " MB (a test pattern: it compresses far better than a camera's images)\n";
 
   const auto fox = foxglove_read(file);
   EXPECT_EQ(fox["messages"], reader.statistics().message_count);
@@ -186,7 +191,9 @@ TEST(Record, KeepsUpWithStereoAt30HzAsJpeg) { record_camera("jpeg", 213); }
 struct Command {
   std::int64_t stamp_ns;
   std::vector<std::uint8_t> cdr;
-  bool operator<(const Command& o) const { return std::tie(stamp_ns, cdr) < std::tie(o.stamp_ns, o.cdr); }
+  bool operator<(const Command& o) const {
+    return std::tie(stamp_ns, cdr) < std::tie(o.stamp_ns, o.cdr);
+  }
   bool operator==(const Command& o) const { return stamp_ns == o.stamp_ns && cdr == o.cdr; }
 };
 
@@ -199,7 +206,8 @@ std::vector<Command> commands(const std::string& file) {
     if (m.channel.topic != "fovea/head/joint_command") return true;
     msg::JointCommand c;
     EXPECT_TRUE(msg::from_cdr(m.message.data, c));
-    out.push_back({c.hdr().stamp_ns(), std::vector<std::uint8_t>(m.message.data.begin(), m.message.data.end())});
+    out.push_back({c.hdr().stamp_ns(),
+                   std::vector<std::uint8_t>(m.message.data.begin(), m.message.data.end())});
     return true;
   });
   std::sort(out.begin(), out.end());
@@ -210,15 +218,17 @@ std::string describe(const std::vector<std::uint8_t>& cdr) {
   msg::JointCommand c;
   if (!msg::from_cdr(cdr, c)) return "(does not decode)";
   std::ostringstream s;
-  s << "stamp " << c.hdr().stamp_ns() << " delivered " << c.hdr().delivered_ns() << " seq " << c.hdr().seq()
-    << " frame " << c.hdr().frame_id().data() << " mode " << int(c.mode()) << " joints " << int(c.joints())
-    << " pan " << c.pan() << " tilt " << c.tilt() << " verg " << c.left_vergence() << "/" << c.right_vergence();
+  s << "stamp " << c.hdr().stamp_ns() << " delivered " << c.hdr().delivered_ns() << " seq "
+    << c.hdr().seq() << " frame " << c.hdr().frame_id().data() << " mode " << int(c.mode())
+    << " joints " << int(c.joints()) << " pan " << c.pan() << " tilt " << c.tilt() << " verg "
+    << c.left_vergence() << "/" << c.right_vergence();
   return s.str();
 }
 
 TEST(Replay, LockstepReproducesTheRecordedJointCommandsExactly) {
   test::TempDir dir;
-  const std::string scenario = dir.write("short.xml", R"(<scenario name="short" duration_s="1.5" seed="3">
+  const std::string scenario =
+      dir.write("short.xml", R"(<scenario name="short" duration_s="1.5" seed="3">
   <background texture="building.jpg" distance_m="5" width_m="12" height_m="9"/>
   <target texture="baboon.jpg" width_m="0.3" height_m="0.3" azimuth_deg="0" elevation_deg="8.6269" depth_m="1.0">
     <sinusoid field="azimuth_deg" start_s="0" end_s="1.5" amplitude="10" period_s="2"/>
@@ -228,25 +238,25 @@ TEST(Replay, LockstepReproducesTheRecordedJointCommandsExactly) {
 )");
   const std::string graph = std::string(FOVEA_SOURCE_DIR) + "/config/sim_tracking.xml";
   const std::vector<std::string> head_topics = {
-      "--type", "fovea/clock=fovea::msg::ClockTick",           "--type",
-      "fovea/head/stereo=fovea::msg::StereoImage",             "--type",
-      "fovea/head/joint_state=fovea::msg::JointState",         "--type",
-      "fovea/sim/ground_truth=fovea::msg::HeadGroundTruth"};
+      "--type", "fovea/clock=fovea::msg::ClockTick",
+      "--type", "fovea/head/stereo=fovea::msg::StereoImage",
+      "--type", "fovea/head/joint_state=fovea::msg::JointState",
+      "--type", "fovea/sim/ground_truth=fovea::msg::HeadGroundTruth"};
   const std::string commands_type = "fovea/head/joint_command=fovea::msg::JointCommand";
 
   // 1. The original: the whole graph in lockstep (simulated head and vision), recorded.
   const std::string original = dir.path() + "/original.mcap";
   {
-    std::vector<std::string> args = {"record", "--out", original, "--domain", "211", "--images", "off",
-                                     "--type", commands_type};
+    std::vector<std::string> args = {"record",   "--out", original, "--domain",   "211",
+                                     "--images", "off",   "--type", commands_type};
     args.insert(args.end(), head_topics.begin(), head_topics.end());
-    for (const char* t : {"fovea/clock", "fovea/head/stereo", "fovea/head/joint_state", "fovea/sim/ground_truth",
-                          "fovea/head/joint_command"})
+    for (const char* t : {"fovea/clock", "fovea/head/stereo", "fovea/head/joint_state",
+                          "fovea/sim/ground_truth", "fovea/head/joint_command"})
       args.push_back(t);
     Child rec(args, dir.path() + "/record-original.log");
     ASSERT_TRUE(rec.wait_for_output("recording domain", 30)) << rec.output();
-    Child run({"run", graph, "--domain", "211", "--arg", "clock=lockstep", "--arg", "scenario=" + scenario,
-               "--report", dir.path() + "/original.json"},
+    Child run({"run", graph, "--domain", "211", "--arg", "clock=lockstep", "--arg",
+               "scenario=" + scenario, "--report", dir.path() + "/original.json"},
               dir.path() + "/run-original.log");
     ASSERT_EQ(run.wait(300), 0) << run.output();
     ASSERT_EQ(rec.interrupt(60), 0) << rec.output();
@@ -274,16 +284,18 @@ TEST(Replay, LockstepReproducesTheRecordedJointCommandsExactly) {
   // 2. The replay: the vision process alone, on another domain, the replayer in the head's place.
   const std::string replayed = dir.path() + "/replayed.mcap";
   {
-    Child rec({"record", "--out", replayed, "--domain", "212", "--type", commands_type, "fovea/head/joint_command"},
+    Child rec({"record", "--out", replayed, "--domain", "212", "--type", commands_type,
+               "fovea/head/joint_command"},
               dir.path() + "/record-replay.log");
     ASSERT_TRUE(rec.wait_for_output("recording domain", 30)) << rec.output();
-    Child vision({"run", graph, "--process", "vision", "--domain", "212", "--arg", "clock=lockstep", "--arg",
-                  "scenario=" + scenario},
+    Child vision({"run", graph, "--process", "vision", "--domain", "212", "--arg", "clock=lockstep",
+                  "--arg", "scenario=" + scenario},
                  dir.path() + "/run-vision.log");
     ASSERT_TRUE(vision.wait_for_output("running graph", 60)) << vision.output();
-    Child replay({"replay", original, "--lockstep", "--domain", "212", "--wait", "30", "fovea/clock",
-                  "fovea/head/stereo", "fovea/head/joint_state", "fovea/sim/ground_truth"},
-                 dir.path() + "/replay.log");
+    Child replay(
+        {"replay", original, "--lockstep", "--domain", "212", "--wait", "30", "fovea/clock",
+         "fovea/head/stereo", "fovea/head/joint_state", "fovea/sim/ground_truth"},
+        dir.path() + "/replay.log");
     EXPECT_EQ(replay.wait(300), 0) << replay.output();
     std::cout << replay.output();
     EXPECT_NE(replay.output().find(" 0 answer timeouts"), std::string::npos) << replay.output();
@@ -297,12 +309,13 @@ TEST(Replay, LockstepReproducesTheRecordedJointCommandsExactly) {
     if (again[i] == recorded[i]) {
       ++same;
     } else if (recorded.size() - same < 5 + (recorded.size() - i)) {
-      ADD_FAILURE() << "command " << i << " differs:\n  recorded " << describe(recorded[i].cdr) << "\n  replayed "
-                    << describe(again[i].cdr);
+      ADD_FAILURE() << "command " << i << " differs:\n  recorded " << describe(recorded[i].cdr)
+                    << "\n  replayed " << describe(again[i].cdr);
     }
   }
   EXPECT_EQ(same, recorded.size());
-  std::cout << same << " of " << recorded.size() << " joint commands identical (values and stamps)\n";
+  std::cout << same << " of " << recorded.size()
+            << " joint commands identical (values and stamps)\n";
 }
 
 }  // namespace

@@ -9,11 +9,11 @@
 
 #include <map>
 #include <memory>
-#include <vector>
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <string>
+#include <vector>
 
 #include "fovea/msg/cdr.hpp"
 #include "foxglove/images.hpp"
@@ -37,7 +37,8 @@ std::unique_ptr<fovea::msg::StereoImage> stereo_frame(int index) {
     cv::Mat& source = loaded[name];
     if (source.empty()) {
       source = cv::imread(std::string(FOVEA_OPENCV_DATA) + "/" + name, cv::IMREAD_COLOR);
-      if (source.empty()) throw std::runtime_error(std::string("cannot read ") + FOVEA_OPENCV_DATA + "/" + name);
+      if (source.empty())
+        throw std::runtime_error(std::string("cannot read ") + FOVEA_OPENCV_DATA + "/" + name);
       cv::resize(source, source, cv::Size(640, 480));
     }
     cv::Mat img = source.clone();
@@ -67,7 +68,8 @@ void BM_RecordStereoFrame(benchmark::State& state) {
     fovea::mcap::Writer w(path, {.compression = compression});
     const auto schema = w.add_schema("fovea::msg::StereoImage", "omgidl", std::string("(idl)"));
     const auto channel = w.add_channel(schema, "fovea/head/stereo", "cdr");
-    const auto& fs = images == 2 ? fovea::foxglove::compressed_image_schema() : fovea::foxglove::raw_image_schema();
+    const auto& fs = images == 2 ? fovea::foxglove::compressed_image_schema()
+                                 : fovea::foxglove::raw_image_schema();
     const auto eye_schema = w.add_schema(fs.name, fs.encoding, fs.text);
     const std::uint16_t eyes[2] = {w.add_channel(eye_schema, "fovea/head/stereo/left", "cdr"),
                                    w.add_channel(eye_schema, "fovea/head/stereo/right", "cdr")};
@@ -82,7 +84,8 @@ void BM_RecordStereoFrame(benchmark::State& state) {
         fovea::msg::from_cdr(cdr, *decoded);
         for (int e = 0; e < 2; ++e) {
           fovea::foxglove::EyeImage eye;
-          fovea::foxglove::eye_of(*decoded, e == 0 ? fovea::foxglove::Eye::left : fovea::foxglove::Eye::right, eye);
+          fovea::foxglove::eye_of(
+              *decoded, e == 0 ? fovea::foxglove::Eye::left : fovea::foxglove::Eye::right, eye);
           if (images == 2) {
             fovea::foxglove::compressed_image_cdr(eye, 90, eye_cdr);
           } else {
@@ -97,8 +100,10 @@ void BM_RecordStereoFrame(benchmark::State& state) {
     bytes_out = w.bytes_written();
   }
   unlink(path.c_str());
-  state.counters["fps"] = benchmark::Counter(static_cast<double>(frames), benchmark::Counter::kIsRate);
-  state.counters["mb_per_min"] = static_cast<double>(bytes_out) / static_cast<double>(frames) * 30 * 60 / 1e6;
+  state.counters["fps"] =
+      benchmark::Counter(static_cast<double>(frames), benchmark::Counter::kIsRate);
+  state.counters["mb_per_min"] =
+      static_cast<double>(bytes_out) / static_cast<double>(frames) * 30 * 60 / 1e6;
 }
 
 BENCHMARK(BM_RecordStereoFrame)
