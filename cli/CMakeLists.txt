@@ -2,10 +2,11 @@
 # runtime, component cores and the HAL (the runtime library itself knows no component and no HAL).
 # It sees DDS only through the runtime's public headers (fovea/observe.hpp for the topic tools).
 add_executable(fovea main.cpp commands.cpp calibrate.cpp status.cpp experiment.cpp
-  topics.cpp echo.cpp hz.cpp view.cpp bridge.cpp)
+  topics.cpp echo.cpp hz.cpp view.cpp bridge.cpp record.cpp replay.cpp)
 target_compile_options(fovea PRIVATE ${FOVEA_WARNINGS})
 target_include_directories(fovea PRIVATE ${CLI11_INCLUDE_DIR} ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(fovea PRIVATE fovea_runtime fovea_hal_core fovea_disparity_core
   fovea_hal_sim_suite_core fovea_evaluator_core fovea_logpolar_core fovea_foxglove_server
-  fovea_foxglove_images)
+  fovea_foxglove_images fovea_mcap)
 add_subdirectory(foxglove)
+add_subdirectory(mcap)

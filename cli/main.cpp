@@ -63,6 +63,8 @@ int main(int argc, char** argv) {
       ->check(CLI::PositiveNumber);
   fovea::cli::add_experiment_commands(app, common);
   fovea::cli::add_topic_commands(app);
+  fovea::cli::add_record_command(app);
+  fovea::cli::add_replay_command(app);
 
   // --plugin-path may also follow the subcommand.
   for (auto* sub : {run_cmd, check_cmd, plugins_cmd}) sub->fallthrough();

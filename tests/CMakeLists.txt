@@ -31,6 +31,8 @@ endforeach()
 set(test_libs fovea_runtime)
 fovea_add_gtest(params_test SOURCES params_test.cpp LIBS ${test_libs})
 fovea_add_gtest(cdr_test SOURCES cdr_test.cpp LIBS fovea_msgs)
+# MCAP files, and Foxglove's @mcap/core reading them (tests/node).
+fovea_add_gtest(mcap_test SOURCES mcap_test.cpp LIBS fovea_mcap fovea_msgs nlohmann_json::nlohmann_json)
 fovea_add_gtest(graph_test SOURCES graph_test.cpp LIBS ${test_libs})
 fovea_add_gtest(loader_test SOURCES loader_test.cpp LIBS ${test_libs})
 fovea_add_gtest(pipeline_test SOURCES pipeline_test.cpp LIBS ${test_libs})
@@ -81,3 +83,7 @@ set_tests_properties(topic_tools_test PROPERTIES RUN_SERIAL TRUE)
 # fovea bridge end to end: sim_head's graph, the bridge and Foxglove's node client (issue 11 §2).
 fovea_add_gtest(bridge_test SOURCES bridge_test.cpp LIBS ${test_libs} TIMEOUT 180)
 add_dependencies(bridge_test fovea)
+# fovea record and replay: 30 Hz stereo recorded without drops, lockstep replay reproduces the
+# joint commands (domains 210-213).
+fovea_add_gtest(replay_test SOURCES replay_test.cpp LIBS ${test_libs} fovea_mcap fovea_msgs LABELS control TIMEOUT 600)
+add_dependencies(replay_test fovea)
