@@ -3,6 +3,11 @@
 
 #include "commands.hpp"
 
+namespace fovea::cli {
+/// Adds `shm-clean` (shm_clean.cpp); it ends parsing with its exit code.
+void add_shm_clean_command(CLI::App& app);
+}  // namespace fovea::cli
+
 int main(int argc, char** argv) {
   CLI::App app{"fovea: active vision for robotic stereo heads, built from plug-in components on DDS"};
   app.require_subcommand(1);
@@ -46,6 +51,7 @@ int main(int argc, char** argv) {
   status_cmd->add_option("--domain", status_domain, "DDS domain id")->check(CLI::Range(0, 232));
   status_cmd->add_option("--for", status_for_s, "listen this long before printing (s)")->check(CLI::PositiveNumber);
   fovea::cli::add_experiment_commands(app);
+  fovea::cli::add_shm_clean_command(app);
 
   // --plugin-path may also follow the subcommand.
   for (auto* sub : {run_cmd, check_cmd, plugins_cmd}) sub->fallthrough();

@@ -6,7 +6,8 @@ add_library(fovea_runtime SHARED
   src/loader.cpp
   src/clock.cpp
   src/dds.cpp
-  src/runner.cpp)
+  src/runner.cpp
+  src/shm_reclaim.cpp)
 target_compile_options(fovea_runtime PRIVATE ${FOVEA_WARNINGS})
 target_include_directories(fovea_runtime PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(fovea_runtime

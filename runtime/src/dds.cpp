@@ -9,6 +9,7 @@
 #include <stdexcept>
 
 #include "fovea/msg/type_support.hpp"
+#include "shm_reclaim.hpp"
 
 namespace fovea::dds {
 
@@ -67,6 +68,8 @@ class ReaderPort::Listener final : public fdds::DataReaderListener {
 
 // ---------------------------------------------------------------------------------------------
 Session::Session(const SessionOptions& options) : reliable_readers_(options.reliable_readers) {
+  // Data-sharing pools of a process killed earlier stay in /dev/shm until someone removes them.
+  shm::reclaim_before_participant();
   auto* factory = fdds::DomainParticipantFactory::get_instance();
   // Same-process readers take samples from the writer's data-sharing pool instead of a copy made
   // by intra-process delivery: no copy of an image between components of one process.
