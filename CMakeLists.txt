@@ -12,6 +12,7 @@ endif()
 
 option(FOVEA_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(FOVEA_BUILD_BENCH "Build the benchmarks in bench/" ON)
+option(FOVEA_FUZZ "Build only the libFuzzer targets of tests/fuzz and the loaders they fuzz (clang)" OFF)
 
 # Everything lands in build/bin and build/lib so the CLI finds its plug-ins
 # relative to its own path (bin/../lib/fovea/plugins), with no environment variable.
@@ -35,6 +36,12 @@ find_path(CLI11_INCLUDE_DIR CLI/CLI.hpp REQUIRED)
 
 include(cmake/fovea.cmake)
 enable_testing()
+
+# A fuzzing tree holds the fuzz targets and the few sources they need, nothing else (scripts/fuzz).
+if(FOVEA_FUZZ)
+  add_subdirectory(tests/fuzz)
+  return()
+endif()
 
 add_subdirectory(idl)
 add_subdirectory(runtime)
