@@ -3,6 +3,7 @@
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include <cmath>
 #include <sstream>
 #include <stdexcept>
 
@@ -115,7 +116,9 @@ void write_calibration(const std::string& path, const StereoCalibration& c) {
   fs << "R" << c.R << "T" << c.T << "rms" << c.rms_px << "pairs_used" << c.pairs_used;
 }
 
-StereoCalibration read_calibration(const std::string& path) {
+namespace {
+
+StereoCalibration read_calibration_storage(const std::string& path) {
   cv::FileStorage fs(path, cv::FileStorage::READ);
   if (!fs.isOpened()) throw std::runtime_error(path + ": cannot open the calibration file");
   StereoCalibration c;
@@ -129,6 +132,9 @@ StereoCalibration read_calibration(const std::string& path) {
       throw std::runtime_error(msg.str());
     }
     m.convertTo(m, CV_64F);
+    if (!cv::checkRange(m)) {
+      throw std::runtime_error(path + ": key '" + key + "' holds a value that is not a finite number");
+    }
     return m.reshape(1, rows);
   };
   c.K1 = matrix("K1", 3, 3);
@@ -145,7 +151,21 @@ StereoCalibration read_calibration(const std::string& path) {
   if (!fs["pairs_used"].empty()) fs["pairs_used"] >> c.pairs_used;
   if (c.image_size.width <= 0 || c.image_size.height <= 0)
     throw std::runtime_error(path + ": image_width and image_height must be positive");
+  if (!std::isfinite(c.rms_px) || c.rms_px < 0)
+    throw std::runtime_error(path + ": rms must be a finite number >= 0");
   return c;
+}
+
+}  // namespace
+
+StereoCalibration read_calibration(const std::string& path) {
+  // OpenCV reports a file it cannot parse (empty, truncated, not YAML/XML/JSON) and a node of the
+  // wrong kind with cv::Exception; the contract here is std::runtime_error naming the file.
+  try {
+    return read_calibration_storage(path);
+  } catch (const cv::Exception& e) {
+    throw std::runtime_error(path + ": not a calibration file OpenCV can read (" + e.err + ")");
+  }
 }
 
 Undistorter::Undistorter(const StereoCalibration& c) : size_(c.image_size) {

@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -86,6 +87,37 @@ TEST(StereoCalibrate, ReadNamesTheMissingKey) {
   }
   std::filesystem::remove(path);
   EXPECT_THROW(read_calibration("/nonexistent/calib.yaml"), std::runtime_error);
+}
+
+// Found by tests/fuzz/calibration_fuzz: OpenCV's own cv::Exception escaped for a file it cannot
+// parse, and non-finite numbers were accepted.
+TEST(StereoCalibrate, ReadRejectsUnparsableFilesAndNonFiniteValuesNamingTheFile) {
+  const std::string path = temp_path("unparsable.yaml");
+  for (const char* text : {"", "%YAML:1.0\n---\nK1: [1, 2\n", "<?xml version=\"1.0\"?>\n<opencv_storage><K1>"}) {
+    std::ofstream(path) << text;
+    try {
+      read_calibration(path);
+      ADD_FAILURE() << "accepted: " << text;
+    } catch (const std::runtime_error& e) {
+      EXPECT_NE(std::string(e.what()).find(path + ": "), std::string::npos) << e.what();
+    }
+  }
+  StereoCalibration c = opencv_doc_calibration();
+  c.K1.at<double>(0, 2) = std::numeric_limits<double>::quiet_NaN();
+  write_calibration(path, c);
+  try {
+    read_calibration(path);
+    ADD_FAILURE() << "accepted a NaN in K1";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find(path + ": key 'K1' holds a value that is not a finite number"),
+              std::string::npos)
+        << e.what();
+  }
+  c = opencv_doc_calibration();
+  c.rms_px = std::numeric_limits<double>::infinity();
+  write_calibration(path, c);
+  EXPECT_THROW(read_calibration(path), std::runtime_error);
+  std::filesystem::remove(path);
 }
 
 TEST(StereoCalibrate, RejectsBadInput) {
