@@ -84,7 +84,7 @@ TEST(ShmReclaimRules, RemovesOnlyWhatNoLiveOwnerHolds) {
   test::TempDir dir;
   const std::string live_pool = datasharing_name(0x1111);      // owner 0x1111 maps it
   const std::string dead_pool = datasharing_name(0x2222);      // owner gone, a peer maps it
-  const std::string reused_pool = datasharing_name(0x3333);    // pid reused by a younger process
+  const std::string reused_pool = datasharing_name(0x3333);    // pid reused by another process
   const std::string hidden_pool = datasharing_name(0x4444);    // pid of a process we cannot read
   const std::string foreign = "fast_datasharing_01.10.78.fd.55.55.20.12.00.00.00.00_0.0.2.3";
   for (const auto& n : {live_pool, dead_pool, reused_pool, hidden_pool, foreign}) dir.write(n, "pool");
@@ -100,9 +100,9 @@ TEST(ShmReclaimRules, RemovesOnlyWhatNoLiveOwnerHolds) {
   const double created_s = ctime_of(dir.path() + "/" + live_pool);
 
   shm::SystemView system;
-  system.processes.push_back({0x1111, {0x1111}, created_s - 10, true, {live_pool, dead_pool}});
-  system.processes.push_back({0x3333, {0x3333}, created_s + 30, true, {reused_pool}});
-  system.processes.push_back({0x9999, {0x9999, 0x4444}, created_s - 10, false, {}});
+  system.processes.push_back({0x1111, {0x1111}, true, {live_pool, dead_pool}});
+  system.processes.push_back({0x3333, {0x3333}, true, {"another_program_segment"}});
+  system.processes.push_back({0x19999, {0x19999, 0x4444}, false, {}});  // 0x4444 in its container
   system.locked.insert(id_of(dir.path() + "/fastrtps_port7413_sl"));
 
   shm::ReclaimOptions options;
@@ -119,7 +119,7 @@ TEST(ShmReclaimRules, RemovesOnlyWhatNoLiveOwnerHolds) {
   expect(live_pool, false, "its owner, pid 4369, is alive and maps it");
   expect(dead_pool, true, "owner gone: no live process with pid bits 0x2222 maps it (still mapped by peer pid 4369)");
   expect(reused_pool, true, "owner gone");
-  expect(hidden_pool, false, "pid 39321 may own it and cannot be inspected");
+  expect(hidden_pool, false, "pid 104857 may own it and cannot be inspected");
   expect(foreign, false, "not an eProsima GUID prefix");
   expect("fastrtps_0123456789abcdef", true, "lock file fastrtps_0123456789abcdef_el is not locked");
   expect("fastrtps_0123456789abcdef_el", true, "is not locked");

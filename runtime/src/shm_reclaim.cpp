@@ -68,20 +68,8 @@ std::optional<std::string> name_inside(std::string_view path, const std::string&
   return std::string(name);
 }
 
-double boot_time_s() {
-  std::ifstream in("/proc/stat");
-  for (std::string key; in >> key;) {
-    if (key == "btime") {
-      double t = 0;
-      in >> t;
-      return t;
-    }
-  }
-  return 0;
-}
-
 // Fills one process's view; false when the process went away meanwhile.
-bool read_process(int pid, const std::string& dir, double boot_s, double tick_s, ProcessView& p) {
+bool read_process(int pid, const std::string& dir, ProcessView& p) {
   const std::string base = "/proc/" + std::to_string(pid);
   p.pid = pid;
   {
@@ -93,19 +81,6 @@ bool read_process(int pid, const std::string& dir, double boot_s, double tick_s,
       for (int id; ids >> id;) p.ns_pids.push_back(id);
     }
     if (p.ns_pids.empty()) p.ns_pids.push_back(pid);
-  }
-  {
-    std::ifstream stat(base + "/stat");
-    std::string text((std::istreambuf_iterator<char>(stat)), std::istreambuf_iterator<char>());
-    // Field 22 (starttime, in clock ticks since boot); the command name in field 2 may hold
-    // spaces and parentheses, so count from the last ')'.
-    const auto close = text.rfind(')');
-    if (close == std::string::npos) return false;
-    std::istringstream fields(text.substr(close + 2));
-    std::string field;
-    for (int i = 3; i <= 22 && fields >> field; ++i) {
-      if (i == 22) p.start_time_s = boot_s + std::stod(field) * tick_s;
-    }
   }
   // The fds first, then the maps: a file that an owner had open when we listed the directory is
   // then seen in one of them, even if the owner maps it and closes the fd in between.
@@ -266,14 +241,12 @@ SystemView read_system(const std::string& dir) {
   std::error_code ec;
   const std::string canonical = fs::weakly_canonical(dir, ec).string();
   const std::string resolved = ec ? dir : canonical;
-  const double boot_s = boot_time_s();
-  const double tick_s = 1.0 / static_cast<double>(sysconf(_SC_CLK_TCK));
   if (DIR* proc = opendir("/proc")) {
     while (const dirent* e = readdir(proc)) {
       const auto pid = to_int(e->d_name);
       if (!pid) continue;
       ProcessView p;
-      if (read_process(*pid, resolved, boot_s, tick_s, p)) view.processes.push_back(std::move(p));
+      if (read_process(*pid, resolved, p)) view.processes.push_back(std::move(p));
     }
     closedir(proc);
   }
@@ -323,8 +296,8 @@ ReclaimReport reclaim(const std::string& dir, const SystemView& system,
         report.files.push_back(std::move(f));
         continue;
       }
-      // Candidates: live processes with the name's pid bits that started before the file last
-      // changed (a younger process only reuses the pid). The owner maps its file while it lives.
+      // The owner maps its file for as long as it lives; a live process with the same pid bits
+      // that does not map it is another process (the pid was reused, or only its low bits match).
       std::vector<int> mappers;
       std::string kept;
       for (const auto& p : system.processes) {
@@ -333,7 +306,7 @@ ReclaimReport reclaim(const std::string& dir, const SystemView& system,
         const bool pid_matches = std::any_of(p.ns_pids.begin(), p.ns_pids.end(), [&](int id) {
           return static_cast<std::uint16_t>(id & 0xffff) == parsed->pid_low16;
         });
-        if (!pid_matches || p.start_time_s > st.changed_s + 1.0) continue;
+        if (!pid_matches) continue;
         if (!p.inspectable) {
           kept = "kept: pid " + std::to_string(p.pid) + " may own it and cannot be inspected";
           break;

@@ -18,7 +18,10 @@
 // After kill -9 every one of them stays: `fastdds shm clean` removes only the fastrtps_* kind.
 //
 // A data-sharing file's owner is taken as alive when a live process whose pid (in any of its pid
-// namespaces) has the name's low 16 bits maps the file or holds it open, or cannot be inspected;
+// namespaces) has the name's low 16 bits maps the file or holds it open, or cannot be inspected.
+// (Process start times are not compared with file times: a clock stepped forward after boot, as
+// on a robot without a real-time clock, would make a live owner look younger than its files.)
+//
 // a transport file's owner is alive while its lock file is locked. Files younger than a grace
 // period are kept: their owner may be between creating a file and mapping or locking it.
 
@@ -35,7 +38,6 @@ namespace fovea::shm {
 struct ProcessView {
   int pid = 0;
   std::vector<int> ns_pids;  ///< its pid in each pid namespace it is in (NSpid), outermost first
-  double start_time_s = 0;   ///< since the epoch
   bool inspectable = true;   ///< false: its maps and fds could not be read (another user's)
   std::set<std::string> files;  ///< names in the reclaimed directory it maps or holds open
 };
