@@ -156,6 +156,31 @@ TEST(Graph, IncludeCyclesAreErrors) {
   EXPECT_NE(diagnostics[0].message.find("include cycle"), std::string::npos);
 }
 
+// Reproduced through tests/fuzz/graph_fuzz: a path the system refuses (a name longer than
+// NAME_MAX) threw std::filesystem::filesystem_error out of read_graph, which never throws.
+TEST(Graph, PathsTheSystemRefusesAreErrorsNotExceptions) {
+  test::TempDir dir;
+  const std::string long_name(300, 'a');
+  const std::string file = dir.write(
+      "g.xml", "<graph name=\"g\">\n  <include file=\"" + long_name + ".xml\"/>\n  <dds profiles=\"" +
+                   long_name + ".xml\"/>\n  <include file=\"g.xml/inner.xml\"/>\n</graph>\n");
+  std::vector<Diagnostic> diagnostics;
+  EXPECT_NO_THROW(read_graph(file, {}, diagnostics));
+  std::string all;
+  for (const auto& d : diagnostics) all += d.str() + "\n";
+  ASSERT_EQ(diagnostics.size(), 3u) << all;
+  EXPECT_EQ(diagnostics[0].str(), file + ":2: graph file '" + dir.path() + "/" + long_name +
+                                      ".xml' cannot be read: File name too long");
+  EXPECT_EQ(diagnostics[1].str(), file + ":3: <dds> profiles file '" + dir.path() + "/" + long_name +
+                                      ".xml' cannot be read: File name too long");
+  EXPECT_EQ(diagnostics[2].where.line, 4) << all;
+  EXPECT_NE(diagnostics[2].message.find("g.xml/inner.xml'"), std::string::npos) << all;
+  diagnostics.clear();
+  EXPECT_NO_THROW(read_graph(dir.path() + "/" + long_name + ".xml", {}, diagnostics));
+  ASSERT_EQ(diagnostics.size(), 1u);
+  EXPECT_NE(diagnostics[0].message.find("cannot be read: File name too long"), std::string::npos);
+}
+
 TEST(Graph, ValidGraphResolvesDefaultsAndSelectsAProcess) {
   PluginRegistry registry;
   registry.load_dir(test::plugin_dir());

@@ -76,15 +76,26 @@ class Reader {
     check_attributes(scope, root, {"name"});
     for (const auto& a : declared_args_) graph_.args.push_back(a);
     graph_.arg_values = scope.args;
-    stack_.push_back(fs::weakly_canonical(file).string());
+    stack_.push_back(canonical_or_given(file));
     read_body(scope, root, /*top=*/true);
   }
 
  private:
+  // The filesystem's error overloads: a path the system refuses (a name longer than NAME_MAX, a
+  // component that is a file) is then reported by load(), where it is read, and never thrown
+  // (reproducer in tests/fuzz/regressions/graph_fuzz/).
+  static std::string canonical_or_given(const fs::path& path) {
+    std::error_code ec;
+    const fs::path canonical = fs::weakly_canonical(path, ec);
+    return (ec ? path.lexically_normal() : canonical).string();
+  }
+
   const tinyxml2::XMLElement* load(const std::string& file, tinyxml2::XMLDocument& doc,
                                    const SourceLocation& from) {
-    if (!fs::exists(file)) {
-      diagnostics_.push_back({from, "graph file '" + file + "' does not exist"});
+    std::error_code ec;
+    if (!fs::exists(file, ec)) {
+      diagnostics_.push_back({from, "graph file '" + file + "' " +
+                                        (ec ? "cannot be read: " + ec.message() : "does not exist")});
       return nullptr;
     }
     if (doc.LoadFile(file.c_str()) != tinyxml2::XML_SUCCESS) {
@@ -197,8 +208,10 @@ class Reader {
       fs::path path(*p);
       if (path.is_relative()) path = fs::path(scope.file).parent_path() / path;
       graph_.dds.profiles_file = path.lexically_normal().string();
-      if (!fs::exists(path)) {
-        scope.error(e, "<dds> profiles file '" + graph_.dds.profiles_file + "' does not exist");
+      std::error_code ec;
+      if (!fs::exists(path, ec)) {
+        scope.error(e, "<dds> profiles file '" + graph_.dds.profiles_file + "' " +
+                           (ec ? "cannot be read: " + ec.message() : "does not exist"));
       }
     }
     graph_.dds.participant_profile = optional(scope, e, "participant").value_or("");
@@ -211,7 +224,7 @@ class Reader {
     fs::path path(rel);
     if (path.is_relative()) path = fs::path(scope.file).parent_path() / path;
     const std::string file = path.lexically_normal().string();
-    const std::string canonical = fs::weakly_canonical(path).string();
+    const std::string canonical = canonical_or_given(path);
     if (std::find(stack_.begin(), stack_.end(), canonical) != stack_.end()) {
       scope.error(e, "include cycle: '" + file + "' is already being read");
       return;
