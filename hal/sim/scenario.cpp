@@ -157,9 +157,23 @@ class Reader {
     fail(e, "attribute 'texture' = '" + name + "' could not be read; looked in: " + looked);
   }
 
+ public:
+  // The same bound for the whole file as for one walk: a 15 kB file of 200 maximal walks ran
+  // past libFuzzer's 10 s timeout and would have held 1.6 GB of offsets (reproduced through
+  // tests/fuzz/scenario_fuzz).
+  void count_walk_increments(const tinyxml2::XMLElement* e, std::size_t steps) const {
+    walk_increments_ += steps;
+    if (walk_increments_ > kMaxWalkIncrements)
+      fail(e, "the scenario's random walks have more than 1e6 increments in all; raise "
+              "interval_s or shorten the walks");
+  }
+
+ private:
+  static constexpr std::size_t kMaxWalkIncrements = 1'000'000;
   std::string source_;
   std::string base_dir_;
   const ScenarioOptions& options_;
+  mutable std::size_t walk_increments_ = 0;
 };
 
 void parse_motion(const Reader& r, const tinyxml2::XMLElement* e, std::mt19937_64& rng,
@@ -220,6 +234,7 @@ void parse_motion(const Reader& r, const tinyxml2::XMLElement* e, std::mt19937_6
     m.interval_s = r.positive(e, "interval_s");
     const double steps = std::ceil((m.end_s - m.start_s) / m.interval_s);
     if (steps > 1e6) r.fail(e, "more than 1e6 increments; raise interval_s or shorten the walk");
+    r.count_walk_increments(e, static_cast<std::size_t>(steps));
     // Drawn here, once, so evaluation is a pure function of time.
     std::normal_distribution<double> increment(0.0, step_std);
     m.walk.assign(1, 0.0);

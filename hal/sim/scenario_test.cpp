@@ -99,6 +99,18 @@ TEST(Scenario, RandomWalkIsDeterministicGivenTheSeed) {
   EXPECT_LT(std::abs(a.target_at(kS + kS / 100).azimuth_deg - a.target_at(kS).azimuth_deg), 0.5);
 }
 
+// Reproduced through tests/fuzz/scenario_fuzz (a timeout): each walk was bounded, the file was not.
+TEST(Scenario, RandomWalksAreBoundedInAllNotOnlyEach) {
+  const std::string walk =
+      "    <random_walk field=\"azimuth_deg\" end_s=\"400000\" step_std=\"1\" interval_s=\"1\"/>\n";
+  EXPECT_NO_THROW(parse(with_target(walk + walk)));  // 800 000 increments
+  const std::string e = error_of(with_target(walk + walk + walk));
+  EXPECT_NE(e.find("test.xml:6: <random_walk>: the scenario's random walks have more than 1e6 "
+                   "increments in all"),
+            std::string::npos)
+      << e;
+}
+
 TEST(Scenario, CheckerboardTextureIsGenerated) {
   const Scenario s =
       parse(with_target("", "depth_m=\"1\"")
