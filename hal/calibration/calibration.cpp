@@ -123,14 +123,25 @@ StereoCalibration read_calibration_storage(const std::string& path) {
   if (!fs.isOpened()) throw std::runtime_error(path + ": cannot open the calibration file");
   StereoCalibration c;
   auto matrix = [&](const char* key, int rows, int cols) {
-    cv::Mat m;
-    fs[key] >> m;
-    if (m.empty() || m.rows * m.cols != rows * cols) {
+    auto not_a_matrix = [&] {
       std::ostringstream msg;
       msg << path << ": key '" << key << "' is missing or not a " << rows << "x" << cols
           << " matrix";
-      throw std::runtime_error(msg.str());
+      return std::runtime_error(msg.str());
+    };
+    // OpenCV allocates what the header's rows and cols say before it reads the data: check them
+    // first (calibration_fuzz: <cols>(</cols> asked for gigabytes and timed out zeroing them).
+    const cv::FileNode node = fs[key];
+    if (node.isMap()) {
+      const cv::FileNode r = node["rows"], c = node["cols"];
+      if (!r.isInt() || !c.isInt() || static_cast<int>(r) < 1 || static_cast<int>(c) < 1 ||
+          static_cast<long long>(static_cast<int>(r)) * static_cast<int>(c) > rows * cols) {
+        throw not_a_matrix();
+      }
     }
+    cv::Mat m;
+    node >> m;
+    if (m.empty() || m.channels() != 1 || m.rows * m.cols != rows * cols) throw not_a_matrix();
     m.convertTo(m, CV_64F);
     if (!cv::checkRange(m)) {
       throw std::runtime_error(path + ": key '" + key + "' holds a value that is not a finite number");

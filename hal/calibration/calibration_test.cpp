@@ -120,6 +120,31 @@ TEST(StereoCalibrate, ReadRejectsUnparsableFilesAndNonFiniteValuesNamingTheFile)
   std::filesystem::remove(path);
 }
 
+// Found by tests/fuzz/calibration_fuzz (a timeout): OpenCV allocated and zeroed what a matrix
+// header asked for before reading its data.
+TEST(StereoCalibrate, ReadChecksMatrixHeadersBeforeOpenCvAllocates) {
+  const std::string path = temp_path("header.yaml");
+  const auto with_k1 = [](const std::string& rows, const std::string& cols, const std::string& dt,
+                          const std::string& data) {
+    return "%YAML:1.0\n---\nK1: !!opencv-matrix\n   rows: " + rows + "\n   cols: " + cols +
+           "\n   dt: " + dt + "\n   data: [ " + data + " ]\n";
+  };
+  for (const std::string& text :
+       {with_k1("1", "\"(\"", "d", "1"), with_k1("3", "100000000", "d", "1"),
+        with_k1("1", "3", "\"3d\"", "1, 0, 0, 0, 1, 0, 0, 0, 1"), with_k1("-3", "-3", "d", "1")}) {
+    std::ofstream(path) << text;
+    try {
+      read_calibration(path);
+      ADD_FAILURE() << "accepted:\n" << text;
+    } catch (const std::runtime_error& e) {
+      EXPECT_NE(std::string(e.what()).find(path + ": key 'K1' is missing or not a 3x3 matrix"),
+                std::string::npos)
+          << e.what() << "\n" << text;
+    }
+  }
+  std::filesystem::remove(path);
+}
+
 TEST(StereoCalibrate, RejectsBadInput) {
   EXPECT_THROW(stereo_calibrate({"a.jpg"}, {}, 9, 6, 0.025), std::invalid_argument);
   EXPECT_THROW(stereo_calibrate({}, {}, 1, 6, 0.025), std::invalid_argument);

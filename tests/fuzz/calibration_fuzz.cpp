@@ -15,6 +15,14 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     // What the reader accepts, the undistorter and the vision components use as it is.
     bool finite = std::isfinite(c.rms_px) && c.image_size.width > 0 && c.image_size.height > 0;
     for (const cv::Mat* m : {&c.K1, &c.D1, &c.K2, &c.D2, &c.R, &c.T}) finite &= cv::checkRange(*m);
+    const auto is = [](const cv::Mat& m, int rows, int cols) {
+      return m.rows == rows && m.cols == cols && m.type() == CV_64FC1;
+    };
+    if (!is(c.K1, 3, 3) || !is(c.K2, 3, 3) || !is(c.D1, 1, 5) || !is(c.D2, 1, 5) || !is(c.R, 3, 3) ||
+        !is(c.T, 3, 1)) {
+      std::fprintf(stderr, "read_calibration accepted a matrix of the wrong shape or type\n");
+      std::abort();
+    }
     if (!finite) {
       std::fprintf(stderr, "read_calibration accepted a non-finite value or an empty image size\n");
       std::abort();
