@@ -65,7 +65,7 @@ add_dependencies(control_test fovea)
 fovea_add_gtest(suite_run_test SOURCES suite_run_test.cpp LIBS ${test_libs} LABELS control TIMEOUT 900)
 add_dependencies(suite_run_test fovea)
 # Reclaiming what dead Fast DDS processes left in /dev/shm (issue 12 §3): rules on a fake folder,
-# then real graph processes, one killed with -9 (domain 196).
+# then real graph processes, one killed with -9 (domains 196 and 197).
 fovea_add_gtest(shm_reclaim_test SOURCES shm_reclaim_test.cpp LIBS ${test_libs} TIMEOUT 180)
 target_include_directories(shm_reclaim_test PRIVATE ${PROJECT_SOURCE_DIR}/runtime/src)
 add_dependencies(shm_reclaim_test fovea)

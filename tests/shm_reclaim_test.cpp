@@ -96,14 +96,18 @@ TEST(ShmReclaimRules, RemovesOnlyWhatNoLiveOwnerHolds) {
   dir.write("fastrtps_port7413", "port");  // its lock is held
   dir.write("fastrtps_port7413_sl", "");
   dir.write("fastrtps_fedcba9876543210", "segment without a lock file");
+  dir.write("fastrtps_port7421", "port");  // its listener left, a sender still maps it
+  dir.write("sem.fastrtps_port7421_mutex", "sem");
   dir.write("another_program_segment", "not Fast DDS");
   const double created_s = ctime_of(dir.path() + "/" + live_pool);
 
   shm::SystemView system;
-  system.processes.push_back({0x1111, {0x1111}, true, {live_pool, dead_pool}});
+  system.processes.push_back({0x1111, {0x1111}, true, {live_pool, dead_pool, "fastrtps_port7421"}});
   system.processes.push_back({0x3333, {0x3333}, true, {"another_program_segment"}});
   system.processes.push_back({0x19999, {0x19999, 0x4444}, false, {}});  // 0x4444 in its container
   system.locked.insert(id_of(dir.path() + "/fastrtps_port7413_sl"));
+  system.lock_holders = {0x1111, 0x19999};
+  system.processes.push_back({1, {1}, false, {}});  // uninspectable, holds no lock: no Fast DDS
 
   shm::ReclaimOptions options;
   options.grace_s = 5;
@@ -128,7 +132,9 @@ TEST(ShmReclaimRules, RemovesOnlyWhatNoLiveOwnerHolds) {
   expect("sem.fastrtps_port7411_mutex", true, "is not locked");
   expect("fastrtps_port7413", false, "lock file fastrtps_port7413_sl is locked");
   expect("fastrtps_port7413_sl", false, "is locked");
-  expect("fastrtps_fedcba9876543210", false, "no lock file");
+  expect("fastrtps_fedcba9876543210", false, "no lock file, and pid 104857 may map it (cannot be inspected)");
+  expect("fastrtps_port7421", false, "no lock file, and pid 4369 maps it");
+  expect("sem.fastrtps_port7421_mutex", false, "no lock file, and pid 4369 maps it");
   EXPECT_EQ(outcome(report, "another_program_segment"), nullptr);
   EXPECT_TRUE(exists(dir, "another_program_segment"));
   EXPECT_EQ(report.removed_count(), 7u);
@@ -139,24 +145,35 @@ TEST(ShmReclaimRules, KeepsTransportFilesWithinTheGracePeriodAndRemovesNothingIn
   test::TempDir dir;
   dir.write("fastrtps_port7415", "port");
   dir.write("fastrtps_port7415_el", "");
-  const std::string pool = datasharing_name(0x2222);
-  dir.write(pool, "pool");
+  dir.write("fastrtps_port7423", "port");  // no lock file, and nobody maps it
+  dir.write("sem.fastrtps_port7423_mutex", "sem");
   const double created_s = ctime_of(dir.path() + "/fastrtps_port7415_el");
   shm::ReclaimOptions options;
   options.grace_s = 5;
   // Fast DDS creates a lock file and flock()s it a moment later: a young unlocked one may be live.
   auto report = shm::reclaim(dir.path(), {}, options, created_s + 1);
-  EXPECT_FALSE(outcome(report, "fastrtps_port7415")->removed);
-  EXPECT_NE(outcome(report, "fastrtps_port7415_el")->reason.find("grace period"), std::string::npos);
+  ASSERT_EQ(report.files.size(), 4u);
+  for (const auto& f : report.files) {
+    EXPECT_FALSE(f.removed) << f.name;
+    EXPECT_NE(f.reason.find("grace period"), std::string::npos) << f.name << ": " << f.reason;
+  }
   EXPECT_TRUE(exists(dir, "fastrtps_port7415"));
+  const std::string pool = datasharing_name(0x2222);
+  dir.write(pool, "pool");
   options.dry_run = true;
   report = shm::reclaim(dir.path(), {}, options, created_s + 60);
-  ASSERT_EQ(report.files.size(), 3u);
+  ASSERT_EQ(report.files.size(), 5u);
   for (const auto& f : report.files) {
     EXPECT_FALSE(f.removed) << f.name;
     EXPECT_EQ(f.reason.rfind("would remove: owner gone", 0), 0u) << f.name << ": " << f.reason;
     EXPECT_TRUE(exists(dir, f.name)) << f.name;
   }
+  EXPECT_NE(outcome(report, "fastrtps_port7423")->reason.find("no lock file, and no process maps it"),
+            std::string::npos);
+  options.dry_run = false;
+  report = shm::reclaim(dir.path(), {}, options, created_s + 60);
+  EXPECT_EQ(report.removed_count(), 5u);
+  EXPECT_TRUE(std::filesystem::is_empty(dir.path()));
 }
 
 // The real view of this machine (read_system) on a fake directory: this process maps one pool,
@@ -184,6 +201,7 @@ TEST(ShmReclaimSystem, SeesThisProcesssMappingsAndLocks) {
   EXPECT_TRUE(self->files.count(mine)) << "this process maps " << mine;
   EXPECT_TRUE(self->files.count("fastrtps_port7417_el")) << "and holds the lock file open";
   EXPECT_TRUE(system.locked.count(id_of(dir.path() + "/fastrtps_port7417_el")));
+  EXPECT_TRUE(system.lock_holders.count(getpid()));
 
   shm::ReclaimOptions options;
   options.grace_s = 0;
@@ -209,7 +227,7 @@ TEST(ShmCleanCli, ReportsWhatItRemovedAndKeptAndWhy) {
   test::TempDir dir;
   const std::string dead = datasharing_name(dead_pid());
   dir.write(dead, "pool");
-  dir.write("fastrtps_port7419", "port");  // no lock file: cannot tell
+  dir.write("fastrtps_port7419", "port");  // no lock file, just made: within the grace period
   auto r = test::run_command(test::fovea_cli() + " shm-clean --dir " + dir.path() + " --dry-run");
   EXPECT_EQ(r.exit_code, 0) << r.output;
   EXPECT_NE(r.output.find("would remove: owner gone"), std::string::npos) << r.output;
@@ -221,9 +239,7 @@ TEST(ShmCleanCli, ReportsWhatItRemovedAndKeptAndWhy) {
   EXPECT_EQ(r.exit_code, 0) << r.output;
   EXPECT_NE(r.output.find("removed  " + dead), std::string::npos) << r.output;
   EXPECT_NE(r.output.find("kept     fastrtps_port7419"), std::string::npos) << r.output;
-  EXPECT_NE(r.output.find("no lock file tells whether fastrtps_port7419's owner is alive"),
-            std::string::npos)
-      << r.output;
+  EXPECT_NE(r.output.find("ago, within the 5.0 s grace period"), std::string::npos) << r.output;
   EXPECT_FALSE(exists(dir, dead));
   r = test::run_command(test::fovea_cli() + " shm-clean --dir " + dir.path() + "/nothing");
   EXPECT_EQ(r.exit_code, 2);
@@ -242,11 +258,12 @@ std::vector<std::string> section(const std::string& output, const std::string& m
   return lines;
 }
 
-// Two graph processes on one domain (each reads the other's images, so each maps the other's
-// pools); one is killed with -9; a third one starts and must reclaim the dead one's files only.
+// A live graph process (domain 196) and one that is killed with -9 (domain 197); a third graph
+// process starts on the dead one's domain and must reclaim the dead one's files only. (A live peer
+// still mapping a dead process's pool is covered above, on a made-up view.)
 TEST(ShmReclaimProcesses, AProcessStartingAfterAKillRemovesTheDeadOnesFilesAndNoLiveOnes) {
   const std::string graph = test::graphs_dir() + "/vision.xml";
-  const std::string run = test::fovea_cli() + " run " + graph + " --domain 196 --arg fps=5";
+  const std::string run = test::fovea_cli() + " run " + graph + " --arg fps=5";
   const std::string script = R"sh(
 owned() {  # the files of pid $1: pools named with its pid bits, and transport files it locks
   bits=$(printf '%02x.%02x' $(( $1 & 255 )) $(( ($1 >> 8) & 255 )))
@@ -256,16 +273,21 @@ owned() {  # the files of pid $1: pools named with its pid bits, and transport f
   done
 }
 pools() { owned $1 | grep -c '^fast_datasharing_'; }
-)sh" + run + R"sh( --for 120 >a.log 2>&1 & A=$!
-)sh" + run + R"sh( --for 120 >b.log 2>&1 & B=$!
+)sh" + run + R"sh( --domain 196 --for 120 >a.log 2>&1 & A=$!
+)sh" + run + R"sh( --domain 197 --for 120 >b.log 2>&1 & B=$!
+trap 'kill -9 $A $B 2>/dev/null' EXIT
 for i in $(seq 300); do [ "$(pools $A)" -ge 6 ] && [ "$(pools $B)" -ge 6 ] && break; sleep 0.1; done
 sleep 6  # past the grace period of the transport's lock files
-owned $A | sort -u >a.files; owned $B | sort -u >b.files
+inodes() { for f in $(sort -u); do echo "$(stat -c %i /dev/shm/$f) $f"; done; }
+owned $A | inodes >a.files; owned $B | inodes >b.files
 kill -9 $B; wait $B
-)sh" + run + R"sh( --for 2 >c.log 2>&1; echo "c exit $?"
-ls /dev/shm >left.files
+)sh" + "timeout 60 " + run + R"sh( --domain 197 --for 2 >c.log 2>&1; echo "c exit $?"
+ls /dev/shm | inodes >left.files
 kill -TERM $A; wait $A; echo "a exit $?"
-echo @@a; cat a.files; echo @@b; cat b.files; echo @@left; cat left.files; echo @@c; cat c.log; echo @@end
+sleep 5  # what A leaves, past the grace period
+)sh" + test::fovea_cli() + R"sh( shm-clean >clean.log; echo "clean exit $?"
+echo @@a; cat a.files; echo @@b; cat b.files; echo @@left; cat left.files; echo @@c; cat c.log
+echo @@clean; cat clean.log; echo @@end
 )sh";
   test::TempDir work;
   test::CommandResult r;
@@ -283,11 +305,12 @@ echo @@a; cat a.files; echo @@b; cat b.files; echo @@left; cat left.files; echo 
       << r.output;
   auto count = [](const std::vector<std::string>& names, const std::string& prefix) {
     return std::count_if(names.begin(), names.end(),
-                         [&](const std::string& n) { return n.rfind(prefix, 0) == 0; });
+                         [&](const std::string& n) { return n.find(" " + prefix) != std::string::npos; });
   };
   ASSERT_GE(count(b, "fast_datasharing_"), 6) << r.output;
   EXPECT_GE(count(b, "fastrtps_"), 2) << r.output;
   ASSERT_GE(count(a, "fast_datasharing_"), 6) << r.output;
+  // Files are "INODE NAME": a port name C took again after B is a new file.
   for (const auto& f : b) {
     // A port both processes listened on is still the live one's.
     if (!a_set.count(f)) {
@@ -295,7 +318,8 @@ echo @@a; cat a.files; echo @@b; cat b.files; echo @@left; cat left.files; echo 
     }
   }
   for (const auto& f : a) EXPECT_TRUE(left_set.count(f)) << "the live process's " << f << " is gone";
-  // The live one then exits cleanly and takes its files with it.
+  // What Fast DDS leaves after A's clean exit (ports the dead B held references to) goes too.
+  EXPECT_NE(r.output.find("clean exit 0"), std::string::npos) << r.output;
   for (const auto& f : leftover) ADD_FAILURE() << "left in /dev/shm at the end: " << f;
 }
 

@@ -252,6 +252,8 @@ SystemView read_system(const std::string& dir) {
   }
   // "1: FLOCK  ADVISORY  WRITE 17221 00:29:14 0 EOF": major and minor in hex, then the inode;
   // a waiter's line has "->" after the number.
+  struct stat dir_st {};
+  const bool have_dir = ::stat(resolved.c_str(), &dir_st) == 0;
   std::ifstream locks("/proc/locks");
   for (std::string line; std::getline(locks, line);) {
     std::istringstream words(line);
@@ -266,7 +268,11 @@ SystemView read_system(const std::string& dir) {
       const unsigned maj = static_cast<unsigned>(std::stoul(id.substr(0, c1), nullptr, 16));
       const unsigned min = static_cast<unsigned>(std::stoul(id.substr(c1 + 1, c2 - c1 - 1), nullptr, 16));
       const std::uint64_t ino = std::stoull(id.substr(c2 + 1));
-      view.locked.insert({static_cast<std::uint64_t>(makedev(maj, min)), ino});
+      const auto dev = static_cast<std::uint64_t>(makedev(maj, min));
+      view.locked.insert({dev, ino});
+      if (have_dir && dev == static_cast<std::uint64_t>(dir_st.st_dev)) {
+        if (const auto pid = to_int(w[4])) view.lock_holders.insert(*pid);
+      }
     } catch (const std::exception&) {
       continue;
     }
@@ -346,22 +352,41 @@ ReclaimReport reclaim(const std::string& dir, const SystemView& system,
       }
       files.emplace_back(name, st);
     }
+    // A port whose listener is gone keeps its segment and semaphore after its lock file: a
+    // process killed while it had the port open as a sender never drops its reference, so the
+    // listener's clean exit leaves them (seen here after kill -9 of one of two graph processes).
+    // Without a lock file, it is in use while any process maps it or holds it open. A process
+    // that cannot be inspected (here: the container's init, even for root without
+    // CAP_SYS_PTRACE) is taken as a possible user only if it holds locks in the directory, as
+    // every live Fast DDS participant with the shared-memory transport does.
+    std::string user;
+    if (lock_files.empty()) {
+      for (const auto& p : system.processes) {
+        const bool uses = std::any_of(files.begin(), files.end(),
+                                      [&](const auto& f) { return p.files.count(f.first) > 0; });
+        if (uses || (!p.inspectable && system.lock_holders.count(p.pid) > 0)) {
+          user = "kept: no lock file, and pid " + std::to_string(p.pid) +
+                 (uses ? " maps it" : " may map it (cannot be inspected)");
+          break;
+        }
+      }
+    }
     std::string kept;
     if (!locks_held.empty()) {
       kept = "kept: lock file " + locks_held.front() + " is locked (its owner is alive)";
-    } else if (lock_files.empty()) {
-      kept = "kept: no lock file tells whether " + segment + "'s owner is alive";
+    } else if (!user.empty()) {
+      kept = user;
     } else if (now_s - newest_s < options.grace_s) {
       // Fast DDS creates a lock file and flock()s it a moment later.
       kept = "kept: changed " + seconds(now_s - newest_s) + " ago, within the " +
              seconds(options.grace_s) + " grace period";
     }
+    const std::string why = lock_files.empty()
+                                ? "owner gone: no lock file, and no process maps it"
+                                : "owner gone: lock file " + lock_files.front() + " is not locked";
     for (const auto& [name, st] : files) {
       FileOutcome f{name, st.bytes, false, kept};
-      if (kept.empty()) {
-        remove_file(dir, f, "owner gone: lock file " + lock_files.front() + " is not locked",
-                    options.dry_run);
-      }
+      if (kept.empty()) remove_file(dir, f, why, options.dry_run);
       report.files.push_back(std::move(f));
     }
   }

@@ -22,8 +22,10 @@
 // (Process start times are not compared with file times: a clock stepped forward after boot, as
 // on a robot without a real-time clock, would make a live owner look younger than its files.)
 //
-// a transport file's owner is alive while its lock file is locked. Files younger than a grace
-// period are kept: their owner may be between creating a file and mapping or locking it.
+// a transport file's owner is alive while its lock file is locked; a port left without its lock
+// file (its listener exited, a dead sender's reference kept it) while any process maps it.
+// Transport files younger than a grace period are kept: their owner may be between creating a
+// file and locking it.
 
 #include <cstdint>
 #include <optional>
@@ -47,6 +49,9 @@ struct SystemView {
   std::vector<ProcessView> processes;
   /// (device, inode) of every file some process holds a flock() or POSIX lock on.
   std::set<std::pair<std::uint64_t, std::uint64_t>> locked;
+  /// Processes holding a lock on some file of the reclaimed directory's filesystem: every live
+  /// Fast DDS participant with the shared-memory transport does (its ports' lock files).
+  std::set<int> lock_holders;
 };
 
 /// Reads /proc: every process, what it maps or holds open inside `dir`, and /proc/locks.
