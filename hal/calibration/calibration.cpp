@@ -4,6 +4,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <cmath>
+#include <fstream>
 #include <sstream>
 #include <stdexcept>
 
@@ -119,8 +120,18 @@ void write_calibration(const std::string& path, const StereoCalibration& c) {
 namespace {
 
 StereoCalibration read_calibration_storage(const std::string& path) {
-  cv::FileStorage fs(path, cv::FileStorage::READ);
-  if (!fs.isOpened()) throw std::runtime_error(path + ": cannot open the calibration file");
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw std::runtime_error(path + ": cannot open the calibration file");
+  const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  // Debian's OpenCV 4.6 XML parser dereferences NULL on NUL bytes inside the text (found by
+  // calibration_fuzz: a segfault); a calibration file is text, so they are refused before OpenCV
+  // sees them, and OpenCV parses the text read here.
+  if (const auto nul = text.find('\0'); nul != std::string::npos) {
+    throw std::runtime_error(path + ": not a text file (a NUL byte at offset " +
+                             std::to_string(nul) + ")");
+  }
+  cv::FileStorage fs(text, cv::FileStorage::READ | cv::FileStorage::MEMORY);
+  if (!fs.isOpened()) throw std::runtime_error(path + ": not a calibration file OpenCV can read");
   StereoCalibration c;
   auto matrix = [&](const char* key, int rows, int cols) {
     auto not_a_matrix = [&] {

@@ -145,6 +145,21 @@ TEST(StereoCalibrate, ReadChecksMatrixHeadersBeforeOpenCvAllocates) {
   std::filesystem::remove(path);
 }
 
+// Found by tests/fuzz/calibration_fuzz: OpenCV 4.6's XML parser segfaulted on NUL bytes.
+TEST(StereoCalibrate, ReadRefusesNulBytesBeforeOpenCvParses) {
+  const std::string path = temp_path("nul.xml");
+  std::ofstream(path, std::ios::binary) << std::string("<?xml version=\0\0\0\"1.0\"?>\n<opencv_s\x01\0\0\0", 31);
+  try {
+    read_calibration(path);
+    ADD_FAILURE() << "accepted a file with NUL bytes";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find(path + ": not a text file (a NUL byte at offset 14)"),
+              std::string::npos)
+        << e.what();
+  }
+  std::filesystem::remove(path);
+}
+
 TEST(StereoCalibrate, RejectsBadInput) {
   EXPECT_THROW(stereo_calibrate({"a.jpg"}, {}, 9, 6, 0.025), std::invalid_argument);
   EXPECT_THROW(stereo_calibrate({}, {}, 1, 6, 0.025), std::invalid_argument);
