@@ -5,6 +5,11 @@
 #include "commands.hpp"
 #include "topic_tools.hpp"
 
+namespace fovea::cli {
+/// Adds `shm-clean` (shm_clean.cpp); it ends parsing with its exit code.
+void add_shm_clean_command(CLI::App& app);
+}  // namespace fovea::cli
+
 int main(int argc, char** argv) {
   CLI::App app{"fovea: active vision for robotic stereo heads, built from plug-in components on DDS"};
   app.require_subcommand(1);
@@ -65,6 +70,7 @@ int main(int argc, char** argv) {
   fovea::cli::add_topic_commands(app);
   fovea::cli::add_record_command(app);
   fovea::cli::add_replay_command(app);
+  fovea::cli::add_shm_clean_command(app);
 
   // --plugin-path may also follow the subcommand.
   for (auto* sub : {run_cmd, check_cmd, plugins_cmd}) sub->fallthrough();

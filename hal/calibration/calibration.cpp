@@ -3,6 +3,8 @@
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include <cmath>
+#include <fstream>
 #include <sstream>
 #include <stdexcept>
 
@@ -115,20 +117,46 @@ void write_calibration(const std::string& path, const StereoCalibration& c) {
   fs << "R" << c.R << "T" << c.T << "rms" << c.rms_px << "pairs_used" << c.pairs_used;
 }
 
-StereoCalibration read_calibration(const std::string& path) {
-  cv::FileStorage fs(path, cv::FileStorage::READ);
-  if (!fs.isOpened()) throw std::runtime_error(path + ": cannot open the calibration file");
+namespace {
+
+StereoCalibration read_calibration_storage(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw std::runtime_error(path + ": cannot open the calibration file");
+  const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  // Debian's OpenCV 4.6 XML parser dereferences NULL on NUL bytes inside the text (found by
+  // calibration_fuzz: a segfault); a calibration file is text, so they are refused before OpenCV
+  // sees them, and OpenCV parses the text read here.
+  if (const auto nul = text.find('\0'); nul != std::string::npos) {
+    throw std::runtime_error(path + ": not a text file (a NUL byte at offset " +
+                             std::to_string(nul) + ")");
+  }
+  cv::FileStorage fs(text, cv::FileStorage::READ | cv::FileStorage::MEMORY);
+  if (!fs.isOpened()) throw std::runtime_error(path + ": not a calibration file OpenCV can read");
   StereoCalibration c;
   auto matrix = [&](const char* key, int rows, int cols) {
-    cv::Mat m;
-    fs[key] >> m;
-    if (m.empty() || m.rows * m.cols != rows * cols) {
+    auto not_a_matrix = [&] {
       std::ostringstream msg;
       msg << path << ": key '" << key << "' is missing or not a " << rows << "x" << cols
           << " matrix";
-      throw std::runtime_error(msg.str());
+      return std::runtime_error(msg.str());
+    };
+    // OpenCV allocates what the header's rows and cols say before it reads the data: check them
+    // first (calibration_fuzz: <cols>(</cols> asked for gigabytes and timed out zeroing them).
+    const cv::FileNode node = fs[key];
+    if (node.isMap()) {
+      const cv::FileNode r = node["rows"], c = node["cols"];
+      if (!r.isInt() || !c.isInt() || static_cast<int>(r) < 1 || static_cast<int>(c) < 1 ||
+          static_cast<long long>(static_cast<int>(r)) * static_cast<int>(c) > rows * cols) {
+        throw not_a_matrix();
+      }
     }
+    cv::Mat m;
+    node >> m;
+    if (m.empty() || m.channels() != 1 || m.rows * m.cols != rows * cols) throw not_a_matrix();
     m.convertTo(m, CV_64F);
+    if (!cv::checkRange(m)) {
+      throw std::runtime_error(path + ": key '" + key + "' holds a value that is not a finite number");
+    }
     return m.reshape(1, rows);
   };
   c.K1 = matrix("K1", 3, 3);
@@ -145,7 +173,21 @@ StereoCalibration read_calibration(const std::string& path) {
   if (!fs["pairs_used"].empty()) fs["pairs_used"] >> c.pairs_used;
   if (c.image_size.width <= 0 || c.image_size.height <= 0)
     throw std::runtime_error(path + ": image_width and image_height must be positive");
+  if (!std::isfinite(c.rms_px) || c.rms_px < 0)
+    throw std::runtime_error(path + ": rms must be a finite number >= 0");
   return c;
+}
+
+}  // namespace
+
+StereoCalibration read_calibration(const std::string& path) {
+  // OpenCV reports a file it cannot parse (empty, truncated, not YAML/XML/JSON) and a node of the
+  // wrong kind with cv::Exception; the contract here is std::runtime_error naming the file.
+  try {
+    return read_calibration_storage(path);
+  } catch (const cv::Exception& e) {
+    throw std::runtime_error(path + ": not a calibration file OpenCV can read (" + e.err + ")");
+  }
 }
 
 Undistorter::Undistorter(const StereoCalibration& c) : size_(c.image_size) {
