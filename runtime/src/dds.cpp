@@ -8,6 +8,7 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <stdexcept>
 
 #include "fovea/msg/type_support.hpp"
@@ -286,9 +287,13 @@ bool WriterPort::publish_copy(const void* sample) noexcept {
 }
 
 std::size_t WriterPort::matched_readers() const {
-  std::vector<eprosima::fastrtps::rtps::InstanceHandle_t> handles;
-  writer_->get_matched_subscriptions(handles);
-  return handles.size();
+  // Fast DDS 2.9's get_matched_subscriptions lists nothing (it always answered 0 here); the
+  // publication-matched status counts the readers.
+  eprosima::fastdds::dds::PublicationMatchedStatus status;
+  if (writer_->get_publication_matched_status(status) != eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK) {
+    return 0;
+  }
+  return static_cast<std::size_t>(std::max(status.current_count, 0));
 }
 
 // ---------------------------------------------------------------------------------------------
