@@ -3,6 +3,7 @@
 
 #include <array>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -19,12 +20,13 @@ namespace fovea::test {
 inline std::string plugin_dir() { return std::string(FOVEA_BINARY_DIR) + "/lib/fovea/plugins"; }
 inline std::string test_plugin_dir() { return std::string(FOVEA_BINARY_DIR) + "/lib/fovea/test-plugins"; }
 inline std::string bad_plugin_dir() { return std::string(FOVEA_BINARY_DIR) + "/lib/fovea/bad-plugins"; }
-/// The fovea command as a shell command prefix, with the test plug-ins on its FOVEA_PLUGIN_PATH.
-inline std::string fovea_cli() {
-  return "FOVEA_PLUGIN_PATH=" + test_plugin_dir() + " " + std::string(FOVEA_BINARY_DIR) + "/bin/fovea";
-}
-/// The fovea command as a user runs it: real plug-ins only.
-inline std::string fovea_cli_without_test_plugins() { return std::string(FOVEA_BINARY_DIR) + "/bin/fovea"; }
+/// Every test process puts the test plug-ins on FOVEA_PLUGIN_PATH (unless it is set already), so
+/// the `fovea` commands it starts, by a shell or by exec, load them too.
+inline const bool kTestPluginPathSet = setenv("FOVEA_PLUGIN_PATH", test_plugin_dir().c_str(), 0) == 0;
+/// The fovea command (its path: usable by exec as well as in a shell command).
+inline std::string fovea_cli() { return std::string(FOVEA_BINARY_DIR) + "/bin/fovea"; }
+/// The fovea command as a user runs it, without the test plug-ins (a shell command prefix).
+inline std::string fovea_cli_without_test_plugins() { return "env -u FOVEA_PLUGIN_PATH " + fovea_cli(); }
 inline std::string graphs_dir() { return std::string(FOVEA_SOURCE_DIR) + "/tests/graphs"; }
 
 /// Loads the real plug-ins and the tests' own.
