@@ -40,8 +40,17 @@ void register_type_objects() {
 
 std::unique_ptr<eprosima::fastdds::dds::TopicDataType> make_type_support(std::string_view name) {
   register_type_objects();
-#define FOVEA_MESSAGE(T) \
-  if (name == MessageTraits<T>::name) return std::make_unique<T##PubSubType>();
+  // Endpoints announce the complete TypeObject (PID_TYPE_OBJECT), not XTypes 1.3's type
+  // information (PID_TYPE_INFORMATION): Cyclone DDS 0.10 refuses every endpoint whose discovery
+  // data holds Fast DDS 2.9's type information ("pid 75 (TYPE_INFORMATION) invalid") and never
+  // matches it (tests/cyclone), while the TypeObject gives fovea's tools the same description.
+#define FOVEA_MESSAGE(T)                                  \
+  if (name == MessageTraits<T>::name) {                   \
+    auto support = std::make_unique<T##PubSubType>();     \
+    support->auto_fill_type_information(false);           \
+    support->auto_fill_type_object(true);                 \
+    return support;                                       \
+  }
 #include "fovea/msg/messages.def"
 #undef FOVEA_MESSAGE
   return nullptr;

@@ -79,8 +79,11 @@ class RawType final : public fdds::TopicDataType {
     // Unbounded: a ceiling for the history's reallocations, far above any fovea message.
     m_typeSize = bounded_ ? max_bytes : 64u * 1024u * 1024u;
     m_isGetKeyDefined = keyed;
-    // Endpoints announce the type information this process knows for the name (fovea's types:
-    // identical to the original endpoints'), or none (then matching is by name).
+    // Endpoints announce what fovea's own announce (msg::make_type_support): the TypeObject this
+    // process knows for the name, not the type information; none for another type (then
+    // matching is by name).
+    auto_fill_type_information(false);
+    auto_fill_type_object(true);
   }
 
   bool serialize(void* data, rtps::SerializedPayload_t* payload) override {
