@@ -6,6 +6,7 @@
 #include <chrono>
 #include <cstdio>
 #include <memory>
+#include <set>
 #include <string>
 
 #include "fovea/shm_reclaim.hpp"
@@ -41,6 +42,12 @@ int shm_clean(const ShmCleanOptions& o) {
   shm::ReclaimOptions options;
   options.dry_run = o.dry_run;
   options.grace_s = o.grace_s;
+  // The files first, then the processes (shm::ReclaimOptions::listed_before).
+  std::set<std::string> listed;
+  for (const auto& entry : std::filesystem::directory_iterator(o.dir, ec)) {
+    listed.insert(entry.path().filename().string());
+  }
+  options.listed_before = &listed;
   const double now_s =
       std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
   const shm::ReclaimReport report = shm::reclaim(o.dir, shm::read_system(o.dir), options, now_s);

@@ -302,6 +302,11 @@ ReclaimReport reclaim(const std::string& dir, const SystemView& system,
         report.files.push_back(std::move(f));
         continue;
       }
+      if (options.listed_before != nullptr && options.listed_before->count(name) == 0) {
+        f.reason = "kept: created after the processes were read";
+        report.files.push_back(std::move(f));
+        continue;
+      }
       // The owner maps its file for as long as it lives; a live process with the same pid bits
       // that does not map it is another process (the pid was reused, or only its low bits match).
       std::vector<int> mappers;
@@ -401,9 +406,11 @@ ReclaimReport reclaim_dev_shm(const ReclaimOptions& options) {
     // Reading every process costs a few milliseconds; a directory without Fast DDS files
     // (the usual case) is answered without it.
     bool any = false;
+    std::set<std::string> listed;
     if (DIR* d = opendir(dir.c_str())) {
       while (const dirent* e = readdir(d)) {
         const std::string name = e->d_name;
+        if (starts_with(name, kDataSharingPrefix)) listed.insert(name);
         if (starts_with(name, kDataSharingPrefix) || transport_group(name)) any = true;
       }
       closedir(d);
@@ -411,7 +418,12 @@ ReclaimReport reclaim_dev_shm(const ReclaimOptions& options) {
     if (!any) return {};
     const double now_s =
         std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
-    return reclaim(dir, read_system(dir), options, now_s);
+    // The directory is listed before the processes are read (fds first, then maps): a file in the
+    // listing was open or mapped by a live owner when its process was read.
+    const SystemView system = read_system(dir);
+    ReclaimOptions only_listed = options;
+    only_listed.listed_before = &listed;
+    return reclaim(dir, system, only_listed, now_s);
   } catch (const std::exception&) {
     return {};
   }

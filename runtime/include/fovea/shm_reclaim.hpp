@@ -60,6 +60,11 @@ SystemView read_system(const std::string& dir);
 struct ReclaimOptions {
   double grace_s = 5.0;  ///< files changed less than this long ago are kept
   bool dry_run = false;  ///< decide and report, remove nothing
+  /// When set, only data-sharing files of these names may be removed: the names listed before
+  /// the processes were read. A file created after that (its owner had not opened it when its
+  /// maps and fds were read) would look ownerless; removing one broke a live graph's data
+  /// sharing when another fovea process started (suite_run_test: "Failed to open segment").
+  const std::set<std::string>* listed_before = nullptr;
 };
 
 /// What happened to one file.
