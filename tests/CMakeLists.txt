@@ -87,6 +87,9 @@ add_dependencies(bridge_test fovea)
 # joint commands (domains 210-213).
 fovea_add_gtest(replay_test SOURCES replay_test.cpp LIBS ${test_libs} fovea_mcap fovea_msgs LABELS control TIMEOUT 600)
 add_dependencies(replay_test fovea)
+# Its lockstep recording must match the head before the head's first tick: alone, not beside other
+# tests' processes on 2 cores (with -j2 under a parallel build it once missed the first ticks).
+set_tests_properties(replay_test PROPERTIES RUN_SERIAL TRUE)
 # Reclaiming what dead Fast DDS processes left in /dev/shm (issue 12 §3): rules on a fake folder,
 # then real graph processes, one killed with -9 (domains 196 and 197).
 fovea_add_gtest(shm_reclaim_test SOURCES shm_reclaim_test.cpp LIBS ${test_libs} TIMEOUT 180)

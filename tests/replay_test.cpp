@@ -158,7 +158,9 @@ void record_camera(const std::string& images, int domain) {
   });
   const double frames = static_cast<double>(counts[eye_topic]);
   const double span_s = static_cast<double>(last - first) / 1e9;
-  EXPECT_GE(frames, 150) << "6 s at 30 Hz";
+  // The camera runs 6 s from its start; how much of that is recorded depends on how long discovery
+  // took (96 frames once on a loaded machine). What must hold is the rate and no drop.
+  EXPECT_GE(frames, 60) << "6 s at 30 Hz, less the start";
   if (span_s > 0) {
     EXPECT_NEAR(frames / span_s, 30, 3);
   }
