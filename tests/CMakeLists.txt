@@ -77,7 +77,10 @@ add_subdirectory(cyclone)
 fovea_add_gtest(observe_test SOURCES observe_test.cpp LIBS ${test_libs} TIMEOUT 180)
 add_dependencies(observe_test fovea test_pattern_camera test_image_sink)
 # Issue 11: the topic tools (the real fovea binary) against running graphs (domains 205-209).
-fovea_add_gtest(topic_tools_test SOURCES topic_tools_test.cpp LIBS ${test_libs} ${OpenCV_LIBS} TIMEOUT 300)
+# Labelled rate: fovea hz is checked against 640x480 stereo at 30 and 100 Hz, a rate the
+# sanitizers' slowdown does not let the test camera keep; the sanitizer run leaves it out.
+fovea_add_gtest(topic_tools_test SOURCES topic_tools_test.cpp LIBS ${test_libs} ${OpenCV_LIBS} TIMEOUT 300
+  LABELS rate)
 add_dependencies(topic_tools_test fovea test_pattern_camera test_image_sink test_shifted_image fovea_logpolar zdf)
 set_tests_properties(topic_tools_test PROPERTIES RUN_SERIAL TRUE)
 # fovea bridge end to end: sim_head's graph, the bridge and Foxglove's node client (issue 11 §2).
@@ -85,7 +88,8 @@ fovea_add_gtest(bridge_test SOURCES bridge_test.cpp LIBS ${test_libs} TIMEOUT 18
 add_dependencies(bridge_test fovea)
 # fovea record and replay: 30 Hz stereo recorded without drops, lockstep replay reproduces the
 # joint commands (domains 210-213).
-fovea_add_gtest(replay_test SOURCES replay_test.cpp LIBS ${test_libs} fovea_mcap fovea_msgs LABELS control TIMEOUT 600)
+# Labelled rate as well: recording is checked to keep up with 30 Hz stereo.
+fovea_add_gtest(replay_test SOURCES replay_test.cpp LIBS ${test_libs} fovea_mcap fovea_msgs LABELS "control;rate" TIMEOUT 600)
 add_dependencies(replay_test fovea)
 # Its lockstep recording must match the head before the head's first tick: alone, not beside other
 # tests' processes on 2 cores (with -j2 under a parallel build it once missed the first ticks).
