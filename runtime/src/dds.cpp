@@ -286,15 +286,15 @@ bool WriterPort::publish_copy(const void* sample) noexcept {
   return true;
 }
 
-std::size_t WriterPort::matched_readers() const {
-  // Fast DDS 2.9's get_matched_subscriptions lists nothing (it always answered 0 here); the
-  // publication-matched status counts the readers.
+std::size_t matched_reader_count(eprosima::fastdds::dds::DataWriter& writer) {
   eprosima::fastdds::dds::PublicationMatchedStatus status;
-  if (writer_->get_publication_matched_status(status) != eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK) {
+  if (writer.get_publication_matched_status(status) != eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK) {
     return 0;
   }
   return static_cast<std::size_t>(std::max(status.current_count, 0));
 }
+
+std::size_t WriterPort::matched_readers() const { return matched_reader_count(*writer_); }
 
 // ---------------------------------------------------------------------------------------------
 ReaderPort::ReaderPort(Session& session, const std::string& topic, const std::string& type,

@@ -45,6 +45,10 @@ struct SessionOptions {
 
 class Session;
 
+/// Readers matched to a writer now, from its publication-matched status (Fast DDS 2.9's
+/// get_matched_subscriptions lists none).
+std::size_t matched_reader_count(eprosima::fastdds::dds::DataWriter& writer);
+
 /// Names a participant for discovery: `name` (fovea: "fovea/<graph>/<process>") and the host name
 /// and OS process id as properties, which `fovea topics` shows. Also the discovery timing every
 /// fovea participant uses.

@@ -475,12 +475,7 @@ class RawWriterImpl final : public RawWriter {
                                            static_cast<std::uint32_t>(source_ns % 1'000'000'000));
     return ok(writer_->write_w_timestamp(&sample_, fdds::HANDLE_NIL, stamp));
   }
-  std::size_t matched_readers() const override {
-    // get_matched_subscriptions() is not implemented in Fast DDS 2.9 (it lists nothing).
-    fdds::PublicationMatchedStatus status;
-    writer_->get_publication_matched_status(status);
-    return static_cast<std::size_t>(std::max(0, status.current_count));
-  }
+  std::size_t matched_readers() const override { return dds::matched_reader_count(*writer_); }
 
  private:
   std::shared_ptr<ParticipantLifetime> lifetime_;
