@@ -30,47 +30,7 @@ namespace {
 
 using namespace std::chrono_literals;
 
-// `fovea` with arguments, in its own process; stopped with SIGINT when the object goes.
-class FoveaProcess {
- public:
-  explicit FoveaProcess(std::vector<std::string> args) {
-    args.insert(args.begin(), test::fovea_cli());
-    pid_ = fork();
-    if (pid_ == 0) {
-      std::vector<char*> argv;
-      for (auto& a : args) argv.push_back(a.data());
-      argv.push_back(nullptr);
-      execv(argv[0], argv.data());
-      _exit(127);
-    }
-  }
-  ~FoveaProcess() { stop(); }
-  /// Exit code once the process ended by itself within `timeout`, or -1.
-  int wait(std::chrono::seconds timeout) {
-    const auto until = std::chrono::steady_clock::now() + timeout;
-    while (pid_ > 0 && std::chrono::steady_clock::now() < until) {
-      int status = 0;
-      if (waitpid(pid_, &status, WNOHANG) == pid_) {
-        pid_ = -1;
-        return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-      }
-      std::this_thread::sleep_for(50ms);
-    }
-    return -1;
-  }
-  void stop() {
-    if (pid_ <= 0) return;
-    kill(pid_, SIGINT);
-    if (wait(20s) < 0 && pid_ > 0) {
-      kill(pid_, SIGKILL);
-      waitpid(pid_, nullptr, 0);
-    }
-    pid_ = -1;
-  }
-
- private:
-  pid_t pid_ = -1;
-};
+using test::FoveaProcess;
 
 bool wait_for(const std::function<bool()>& condition, std::chrono::seconds timeout = 30s) {
   const auto until = std::chrono::steady_clock::now() + timeout;

@@ -1,6 +1,11 @@
 #pragma once
 // Helpers shared by the runtime's tests.
 
+#include <sys/wait.h>
+#include <unistd.h>
+#include <csignal>
+#include <chrono>
+#include <thread>
 #include <array>
 #include <cstdio>
 #include <cstdlib>
@@ -34,6 +39,48 @@ inline void load_plugins(PluginRegistry& registry) {
   registry.load_dir(plugin_dir());
   registry.load_dir(test_plugin_dir());
 }
+
+// `fovea` with arguments, in its own process; stopped with SIGINT when the object goes.
+class FoveaProcess {
+ public:
+  explicit FoveaProcess(std::vector<std::string> args) {
+    args.insert(args.begin(), fovea_cli());
+    pid_ = fork();
+    if (pid_ == 0) {
+      std::vector<char*> argv;
+      for (auto& a : args) argv.push_back(a.data());
+      argv.push_back(nullptr);
+      execv(argv[0], argv.data());
+      _exit(127);
+    }
+  }
+  ~FoveaProcess() { stop(); }
+  /// Exit code once the process ended by itself within `timeout`, or -1.
+  int wait(std::chrono::seconds timeout) {
+    const auto until = std::chrono::steady_clock::now() + timeout;
+    while (pid_ > 0 && std::chrono::steady_clock::now() < until) {
+      int status = 0;
+      if (waitpid(pid_, &status, WNOHANG) == pid_) {
+        pid_ = -1;
+        return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    }
+    return -1;
+  }
+  void stop() {
+    if (pid_ <= 0) return;
+    kill(pid_, SIGINT);
+    if (wait(std::chrono::seconds(20)) < 0 && pid_ > 0) {
+      kill(pid_, SIGKILL);
+      waitpid(pid_, nullptr, 0);
+    }
+    pid_ = -1;
+  }
+
+ private:
+  pid_t pid_ = -1;
+};
 
 /// A fresh temporary folder, removed when the object goes.
 class TempDir {

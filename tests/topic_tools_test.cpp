@@ -20,34 +20,7 @@ namespace {
 
 using namespace std::chrono_literals;
 
-// `fovea` with arguments in its own process, stopped with SIGINT when the object goes.
-class Graph {
- public:
-  explicit Graph(std::vector<std::string> args) {
-    args.insert(args.begin(), test::fovea_cli());
-    pid_ = fork();
-    if (pid_ == 0) {
-      std::vector<char*> argv;
-      for (auto& a : args) argv.push_back(a.data());
-      argv.push_back(nullptr);
-      execv(argv[0], argv.data());
-      _exit(127);
-    }
-  }
-  ~Graph() {
-    if (pid_ <= 0) return;
-    kill(pid_, SIGINT);
-    for (int i = 0; i < 400; ++i) {
-      if (waitpid(pid_, nullptr, WNOHANG) == pid_) return;
-      std::this_thread::sleep_for(50ms);
-    }
-    kill(pid_, SIGKILL);
-    waitpid(pid_, nullptr, 0);
-  }
-
- private:
-  pid_t pid_ = -1;
-};
+using Graph = test::FoveaProcess;  // `fovea` in its own process, stopped with SIGINT
 
 std::string cli() { return test::fovea_cli(); }
 std::string pipeline(const std::string& args = "") {
