@@ -48,9 +48,22 @@ function(fovea_add_test_plugin name)
 endfunction()
 
 # fovea_add_gtest(NAME SOURCES ... [LIBS ...] [LABELS ...]): a GoogleTest executable run by ctest.
+#
+# Tests labelled `loop` (whole graphs closed over DDS for many seconds) or `rate` (a stream checked
+# at its frame rate) are not built in a sanitizer build: the 2-3x slowdown changes what they
+# measure, and their code runs sanitized in the unit and pipeline tests. The executable is still
+# defined (excluded from `all`) so that add_dependencies() on it holds.
 function(fovea_add_gtest name)
   cmake_parse_arguments(A "" "TIMEOUT" "SOURCES;LIBS;LABELS" ${ARGN})
-  add_executable(${name} ${A_SOURCES})
+  set(skip FALSE)
+  if(FOVEA_SANITIZE AND ("loop" IN_LIST A_LABELS OR "rate" IN_LIST A_LABELS))
+    set(skip TRUE)
+  endif()
+  if(skip)
+    add_executable(${name} EXCLUDE_FROM_ALL ${A_SOURCES})
+  else()
+    add_executable(${name} ${A_SOURCES})
+  endif()
   target_compile_options(${name} PRIVATE ${FOVEA_WARNINGS})
   target_link_libraries(${name} PRIVATE GTest::gtest GTest::gtest_main ${A_LIBS})
   target_compile_definitions(${name} PRIVATE
@@ -60,8 +73,10 @@ function(fovea_add_gtest name)
   if(NOT A_TIMEOUT)
     set(A_TIMEOUT 300)
   endif()
-  add_test(NAME ${name} COMMAND ${name})
-  set_tests_properties(${name} PROPERTIES TIMEOUT ${A_TIMEOUT} LABELS "${A_LABELS}")
+  if(NOT skip)
+    add_test(NAME ${name} COMMAND ${name})
+    set_tests_properties(${name} PROPERTIES TIMEOUT ${A_TIMEOUT} LABELS "${A_LABELS}")
+  endif()
 endfunction()
 
 # fovea_add_bench(NAME SOURCES ... [LIBS ...]): a Google Benchmark executable in bin/.

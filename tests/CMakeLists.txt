@@ -53,19 +53,21 @@ endforeach()
 set_tests_properties(cli_test PROPERTIES RUN_SERIAL TRUE)
 fovea_add_gtest(head_test SOURCES head_test.cpp LIBS ${test_libs} fovea_hal_sim_core)
 add_dependencies(head_test fovea)
-fovea_add_gtest(closed_loop_test SOURCES closed_loop_test.cpp LIBS ${test_libs} LABELS control TIMEOUT 900)
+fovea_add_gtest(closed_loop_test SOURCES closed_loop_test.cpp LIBS ${test_libs} LABELS "control;loop" TIMEOUT 900)
 add_dependencies(closed_loop_test fovea)
 fovea_add_gtest(fixation_test SOURCES fixation_test.cpp
-  LIBS ${test_libs} fovea_hal_sim_suite_core LABELS control TIMEOUT 900)
+  LIBS ${test_libs} fovea_hal_sim_suite_core LABELS "control;loop" TIMEOUT 900)
 add_dependencies(fixation_test fovea)
-fovea_add_gtest(realtime_loop_test SOURCES realtime_loop_test.cpp LIBS ${test_libs} LABELS control TIMEOUT 300)
+fovea_add_gtest(realtime_loop_test SOURCES realtime_loop_test.cpp LIBS ${test_libs} LABELS "control;loop" TIMEOUT 300)
 
 add_dependencies(realtime_loop_test fovea)
-set_tests_properties(realtime_loop_test PROPERTIES RUN_SERIAL TRUE)
+if(TEST realtime_loop_test)  # not in a sanitizer build (fovea_add_gtest)
+  set_tests_properties(realtime_loop_test PROPERTIES RUN_SERIAL TRUE)
+endif()
 fovea_add_gtest(control_test SOURCES control_test.cpp LIBS ${test_libs} fovea_hal_sim_core LABELS control TIMEOUT 120)
 add_dependencies(control_test fovea)
 # Issue 10's scenario suite through the CLI: generated scenarios, played in lockstep, scored.
-fovea_add_gtest(suite_run_test SOURCES suite_run_test.cpp LIBS ${test_libs} LABELS control TIMEOUT 900)
+fovea_add_gtest(suite_run_test SOURCES suite_run_test.cpp LIBS ${test_libs} LABELS "control;loop" TIMEOUT 900)
 add_dependencies(suite_run_test fovea)
 
 # Issue 11 §4: Fast DDS statistics for Fast DDS Monitor, and Cyclone DDS interop.
@@ -82,7 +84,9 @@ add_dependencies(observe_test fovea test_pattern_camera test_image_sink)
 fovea_add_gtest(topic_tools_test SOURCES topic_tools_test.cpp LIBS ${test_libs} ${OpenCV_LIBS} TIMEOUT 300
   LABELS rate)
 add_dependencies(topic_tools_test fovea test_pattern_camera test_image_sink test_shifted_image fovea_logpolar zdf)
-set_tests_properties(topic_tools_test PROPERTIES RUN_SERIAL TRUE)
+if(TEST topic_tools_test)  # not in a sanitizer build (fovea_add_gtest)
+  set_tests_properties(topic_tools_test PROPERTIES RUN_SERIAL TRUE)
+endif()
 # fovea bridge end to end: sim_head's graph, the bridge and Foxglove's node client (issue 11 §2).
 fovea_add_gtest(bridge_test SOURCES bridge_test.cpp LIBS ${test_libs} TIMEOUT 180)
 add_dependencies(bridge_test fovea)
@@ -93,7 +97,9 @@ fovea_add_gtest(replay_test SOURCES replay_test.cpp LIBS ${test_libs} fovea_mcap
 add_dependencies(replay_test fovea)
 # Its lockstep recording must match the head before the head's first tick: alone, not beside other
 # tests' processes on 2 cores (with -j2 under a parallel build it once missed the first ticks).
-set_tests_properties(replay_test PROPERTIES RUN_SERIAL TRUE)
+if(TEST replay_test)  # not in a sanitizer build (fovea_add_gtest)
+  set_tests_properties(replay_test PROPERTIES RUN_SERIAL TRUE)
+endif()
 # Reclaiming what dead Fast DDS processes left in /dev/shm (issue 12 §3): rules on a fake folder,
 # then real graph processes, one killed with -9 (domains 196 and 197).
 fovea_add_gtest(shm_reclaim_test SOURCES shm_reclaim_test.cpp LIBS ${test_libs} TIMEOUT 180)
