@@ -103,11 +103,12 @@ void box_sum(const In* image, int w, int h, int block, std::uint16_t* column,
 // left eye's patch of side `side` around (x, y) with the right eye's along x, over integer shifts
 // within `radius` of `guess`, and a parabola through the peak and its neighbours. Returns false
 // (leaving `disparity`) where the patch does not fit or the peak is at the edge of the search.
-bool refine_disparity(const cv::Mat& left, const cv::Mat& right, int x, int y, int side,
+bool refine_disparity(const cv::Mat& left, const cv::Mat& right, int x, int y, int dy, int side,
                       double guess, int radius, double& disparity) noexcept {
   const int half = side / 2;
   const int g = static_cast<int>(std::lround(guess));
   if (y - half < 0 || y + half >= left.rows || x - half < 0 || x + half >= left.cols ||
+      y + dy - half < 0 || y + dy + half >= right.rows ||
       x - half - (g + radius) < 0 || x + half - (g - radius) >= left.cols) {
     return false;
   }
@@ -131,7 +132,7 @@ bool refine_disparity(const cv::Mat& left, const cv::Mat& right, int x, int y, i
     double sr = 0, srr = 0, slr = 0;
     for (int v = -half; v <= half; ++v) {
       const std::uint8_t* l = left.ptr<std::uint8_t>(y + v) + x;
-      const std::uint8_t* r = right.ptr<std::uint8_t>(y + v) + x - s;
+      const std::uint8_t* r = right.ptr<std::uint8_t>(y + dy + v) + x - s;
       int a = 0, b = 0, c = 0;
       for (int u = -half; u <= half; ++u) {
         a += r[u];
@@ -161,16 +162,57 @@ Finder::Finder(const Config& config) : config_(config) {
   const int ds = config_.downscale;
   min_d_ = floor_div(config_.min_disparity_px, ds);
   num_d_ = ceil_div(config_.max_disparity_px, ds) - min_d_ + 1;
+  config_min_d_ = min_d_;
 }
 
-void Finder::prepare(const cv::Mat& image, cv::Mat& grey, cv::Mat& small,
-                     std::vector<std::uint8_t>& gradient) noexcept {
+namespace {
+
+// An image point (full-resolution px from the centre) of an eye turned by `turn_rad` about its
+// vertical axis, in the view of the same eye turned back to the parallel axes: the ray (x/f, y/f,
+// 1) rotated about y.
+cv::Point2d turned(double x, double y, double turn_rad, double f) noexcept {
+  const double c = std::cos(turn_rad), s = std::sin(turn_rad);
+  const double z = -(x / f) * s + c;
+  return {f * ((x / f) * c + s) / z, y / z};
+}
+
+}  // namespace
+
+Result Finder::find(const cv::Mat& left, const cv::Mat& right, const Eyes& eyes) noexcept {
+  if (!(eyes.focal_px > 0) || !std::isfinite(eyes.vergence_deg) ||
+      std::abs(eyes.vergence_deg) >= 90.0) {
+    return find(left, right);
+  }
+  rectified_ = true;
+  half_vergence_rad_ = eyes.vergence_deg * M_PI / 360.0;
+  focal_px_ = eyes.focal_px;
+  min_d_ = floor_div(-16, config_.downscale);
+  Result r = find_in_range(left, right);
+  rectified_ = false;
+  min_d_ = config_min_d_;
+  return r;
+}
+
+Result Finder::find(const cv::Mat& left, const cv::Mat& right) noexcept {
+  rectified_ = false;
+  min_d_ = config_min_d_;
+  return find_in_range(left, right);
+}
+
+void Finder::prepare(const cv::Mat& image, cv::Mat& grey, cv::Mat& small_view,
+                     std::vector<std::uint8_t>& gradient, double turn_rad) noexcept {
   const cv::Mat* src = &image;
   if (image.channels() == 3) {
     cv::cvtColor(image, grey, cv::COLOR_BGR2GRAY);
     src = &grey;
   }
-  cv::resize(*src, small, cv::Size(w_, h_), 0, 0, cv::INTER_AREA);
+  cv::resize(*src, small_view, cv::Size(w_, h_), 0, 0, cv::INTER_AREA);
+  const cv::Mat* view = &small_view;
+  if (rectified_) {
+    rectify(small_view, turn_rad);
+    view = &warped_;
+  }
+  const cv::Mat& small = *view;
   // x-Sobel, clamped to ±31 and offset to 0..62, as StereoBM's XSOBEL prefilter: matching
   // gradients, not grey levels, makes the cost blind to the eyes' different exposures.
   for (int y = 0; y < h_; ++y) {
@@ -186,7 +228,7 @@ void Finder::prepare(const cv::Mat& image, cv::Mat& grey, cv::Mat& small,
   }
 }
 
-Result Finder::find(const cv::Mat& left, const cv::Mat& right) noexcept {
+Result Finder::find_in_range(const cv::Mat& left, const cv::Mat& right) noexcept {
   Result result;
   if (left.empty() || left.size() != right.size() || left.type() != right.type() ||
       (left.type() != CV_8UC3 && left.type() != CV_8UC1) ||
@@ -218,8 +260,11 @@ Result Finder::find(const cv::Mat& left, const cv::Mat& right) noexcept {
       diff_.resize(n);
     }
     disparity_.create(h_, w_, CV_16SC1);
-    prepare(left, grey_l_, small_l_, grad_l_);
-    prepare(right, grey_r_, small_r_, grad_r_);
+    if (rectified_) warped_.create(h_, w_, CV_8UC1);
+    // The left eye is turned by +v/2 (towards the right eye), the right by -v/2: turning each
+    // back puts a point at infinity straight ahead at the centre of both views.
+    prepare(left, grey_l_, small_l_, grad_l_, half_vergence_rad_);
+    prepare(right, grey_r_, small_r_, grad_r_, -half_vergence_rad_);
   } catch (...) {  // cv::Exception or bad_alloc: a rejected pair, the per-frame path goes on
     return result;
   }
@@ -234,17 +279,78 @@ Result Finder::find(const cv::Mat& left, const cv::Mat& right) noexcept {
   const int side = 8 * config_.downscale - 1;
   for (std::size_t k = 0; k < result.count; ++k) {
     Candidate& c = result.candidates[k];
-    const int x = static_cast<int>(std::lround(c.x_px + (full_w_ - 1) / 2.0));
-    const int y = static_cast<int>(std::lround(c.y_px + (full_h_ - 1) / 2.0));
-    refine_disparity(gl, gr, x, y, side, c.disparity_px, 2 * config_.downscale, c.disparity_px);
+    c.right_y_px = c.y_px;
+    if (!rectified_) {
+      const int x = static_cast<int>(std::lround(c.x_px + (full_w_ - 1) / 2.0));
+      const int y = static_cast<int>(std::lround(c.y_px + (full_h_ - 1) / 2.0));
+      refine_disparity(gl, gr, x, y, 0, side, c.disparity_px, 2 * config_.downscale,
+                       c.disparity_px);
+      continue;
+    }
+    // Found in the rectified views: the centre in the left eye's own image, the matching point in
+    // the right's (its row differs away from the middle), their disparity refined along that row.
+    // The policy ranks by the rectified disparity (nearness); the refinement moves it alike.
+    const cv::Point2d l = turned(c.x_px, c.y_px, -half_vergence_rad_, focal_px_);
+    const cv::Point2d r = turned(c.x_px - c.disparity_px, c.y_px, half_vergence_rad_, focal_px_);
+    const int x = static_cast<int>(std::lround(l.x + (full_w_ - 1) / 2.0));
+    const int y = static_cast<int>(std::lround(l.y + (full_h_ - 1) / 2.0));
+    const int dy = static_cast<int>(std::lround(r.y - l.y));
+    double eyes_disparity = l.x - r.x;
+    const double coarse = eyes_disparity;
+    refine_disparity(gl, gr, x, y, dy, side, coarse, 2 * config_.downscale, eyes_disparity);
+    rank_key_[k] = c.disparity_px + (eyes_disparity - coarse);
+    c.x_px = l.x;
+    c.y_px = l.y;
+    c.disparity_px = eyes_disparity;
+    c.right_y_px = l.y + dy;
   }
-  std::sort(result.candidates.begin(), result.candidates.begin() + result.count,
-            [this](const Candidate& a, const Candidate& b) {
-              return ranks_before(a, b, config_.tie_disparity_px);
-            });
+  if (rectified_) {
+    // Sorted by the rectified disparities (the eyes' own grow towards the image sides).
+    for (std::size_t k = 0; k < result.count; ++k) order_[k] = k;
+    std::sort(order_.begin(), order_.begin() + result.count, [this, &result](std::size_t a, std::size_t b) {
+      Candidate ca = result.candidates[a], cb = result.candidates[b];
+      ca.disparity_px = rank_key_[a];
+      cb.disparity_px = rank_key_[b];
+      return ranks_before(ca, cb, config_.tie_disparity_px);
+    });
+    const std::array<Candidate, Result::kCapacity> found = result.candidates;
+    for (std::size_t k = 0; k < result.count; ++k) result.candidates[k] = found[order_[k]];
+  } else {
+    std::sort(result.candidates.begin(), result.candidates.begin() + result.count,
+              [this](const Candidate& a, const Candidate& b) {
+                return ranks_before(a, b, config_.tie_disparity_px);
+              });
+  }
   result.found = result.count > 0;
   if (result.found) result.best = result.candidates[0];
   return result;
+}
+
+// The small view of an eye turned by `turn_rad`, seen from the parallel axes: each pixel of the
+// rectified view samples the eye's view where its ray falls (bilinear, edges replicated, so that
+// what the eye did not see is flat and untextured: never matched). At the small resolution the
+// warp costs less than the resize before it.
+void Finder::rectify(const cv::Mat& small, double turn_rad) noexcept {
+  const double sx = static_cast<double>(full_w_) / w_, sy = static_cast<double>(full_h_) / h_;
+  const double cx = (full_w_ - 1) / 2.0, cy = (full_h_ - 1) / 2.0;
+  for (int v = 0; v < h_; ++v) {
+    std::uint8_t* out = warped_.ptr<std::uint8_t>(v);
+    const double y = (v + 0.5) * sy - 0.5 - cy;
+    for (int u = 0; u < w_; ++u) {
+      const double x = (u + 0.5) * sx - 0.5 - cx;
+      const cv::Point2d p = turned(x, y, -turn_rad, focal_px_);
+      const double us = std::clamp((p.x + cx + 0.5) / sx - 0.5, 0.0, w_ - 1.0);
+      const double vs = std::clamp((p.y + cy + 0.5) / sy - 0.5, 0.0, h_ - 1.0);
+      const int u0 = std::min(static_cast<int>(us), w_ - 2);
+      const int v0 = std::min(static_cast<int>(vs), h_ - 2);
+      const double a = us - u0, b = vs - v0;
+      const std::uint8_t* r0 = small.ptr<std::uint8_t>(v0);
+      const std::uint8_t* r1 = small.ptr<std::uint8_t>(v0 + 1);
+      const double top = r0[u0] + a * (r0[u0 + 1] - r0[u0]);
+      const double bottom = r1[u0] + a * (r1[u0 + 1] - r1[u0]);
+      out[u] = static_cast<std::uint8_t>(std::lround(top + b * (bottom - top)));
+    }
+  }
 }
 
 void Finder::match() noexcept {

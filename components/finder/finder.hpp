@@ -47,6 +47,7 @@ struct Candidate {
   double width_px = 0.0;      ///< bounding box, full-resolution px
   double height_px = 0.0;     ///< bounding box, full-resolution px
   double confidence = 0.0;    ///< share of the bounding box the region covers, [0, 1]
+  double right_y_px = 0.0;    ///< the centre's row in the right eye (y_px unless rectified)
 };
 
 /// What find() saw. `candidates[0, count)` are sorted by the policy; best == candidates[0].
@@ -64,6 +65,17 @@ struct Result {
 /// within `tie_disparity_px` of each other (on a grid of that step) by area.
 bool ranks_before(const Candidate& a, const Candidate& b, double tie_disparity_px) noexcept;
 
+/// What the search knows of the eyes: how far they are verged and their focal length. Verged
+/// eyes see a frontal plane with a disparity that grows towards the image sides and, away from the
+/// middle row and column, with vertical disparity (at 15 deg and f = 534 px, 37 px in the
+/// corners): block matching along rows then fails there, and its false matches outrank the
+/// target. With Eyes the pair is first rectified: each eye's view turned by half the vergence
+/// back to parallel optical axes, where a point at infinity has disparity 0 anywhere.
+struct Eyes {
+  double vergence_deg = 0.0;  ///< left eye - right eye (positive: converged)
+  double focal_px = 0.0;      ///< full-resolution px, > 0
+};
+
 class Finder {
  public:
   /// Throws std::invalid_argument for a bad config (the parameter is named).
@@ -72,6 +84,12 @@ class Finder {
   /// Searches a pair of the same size and type, CV_8UC3 (BGR) or CV_8UC1. Allocation-free after the
   /// first pair of a given size.
   Result find(const cv::Mat& left, const cv::Mat& right) noexcept;
+  /// The same on the pair rectified for `eyes` (see Eyes): regions and the policy's ranking are
+  /// those of the parallel views, searched from just beyond infinity (-16 px) over the config's
+  /// width (max - min); candidates are given back in the eyes' own images (x_px, y_px of the left,
+  /// disparity_px = x_left - x_right, right_y_px). An invalid `eyes` (focal_px <= 0) searches as
+  /// find(left, right).
+  Result find(const cv::Mat& left, const cv::Mat& right, const Eyes& eyes) noexcept;
 
   const Config& config() const noexcept { return config_; }
   /// The last low-resolution disparity map (CV_16S, 1/16 px, kInvalid where none), for diagnostics.
@@ -81,12 +99,20 @@ class Finder {
 
  private:
   void prepare(const cv::Mat& image, cv::Mat& grey, cv::Mat& small,
-               std::vector<std::uint8_t>& gradient) noexcept;
+               std::vector<std::uint8_t>& gradient, double turn_rad) noexcept;
+  void rectify(const cv::Mat& small, double turn_rad) noexcept;
+  Result find_in_range(const cv::Mat& left, const cv::Mat& right) noexcept;
   void match() noexcept;
   void segment(Result& result) noexcept;
 
   Config config_;
   int min_d_ = 0, num_d_ = 1;  // low-resolution disparity range [min_d_, min_d_ + num_d_)
+  int config_min_d_ = 0;       // min_d_ of the config's range
+  bool rectified_ = false;     // this search's pair is rectified (find with Eyes)
+  double half_vergence_rad_ = 0.0, focal_px_ = 0.0;
+  cv::Mat warped_;             // CV_8UC1, w_ x h_: one eye's small view, rectified
+  std::array<double, Result::kCapacity> rank_key_{};       // rectified disparities, by candidate
+  std::array<std::size_t, Result::kCapacity> order_{};     // candidates in the policy's order
   int w_ = 0, h_ = 0;          // low-resolution size
   cv::Mat grey_l_, grey_r_, small_l_, small_r_;
   std::vector<std::uint8_t> grad_l_, grad_r_;  // clamped x-gradients, 0..62 (31 = flat)

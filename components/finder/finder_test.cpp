@@ -120,6 +120,9 @@ class Scene {
   }
 
   const Object& object(std::size_t k) const { return objects_[k]; }
+  double vergence_deg() const {
+    return joints_[hal::index(hal::Joint::left_eye)] - joints_[hal::index(hal::Joint::right_eye)];
+  }
 
  private:
   std::vector<Object> objects_;
@@ -206,6 +209,37 @@ TEST(FinderScene, FindsATargetFartherThanFixation) {
   expect_found(r, t);
 }
 
+TEST(FinderScene, EyesVergedNearFindTheTargetInTheRectifiedPair) {
+  // Suite scenario 030: the head starts verged at 15 deg (0.8 m); the target (0.2 m) at 2.2 m is
+  // about 90 px beyond fixation, the building at 5 m 110 px at the centre, more than the fixed
+  // range's 128 px at the sides, and with vertical disparity in the corners: false matches there
+  // (a corner at -3 px) outrank the target. Rectified for the eyes' vergence, the target comes
+  // first, and is given back in the eyes' own images.
+  Scene scene({kBackground, {"fruits.jpg", {0.05, kEyeY + 0.12, 2.2}, 0.2}});
+  cv::Mat left, right;
+  scene.render({0.0, kEyeY, 0.8}, left, right);
+  EXPECT_NEAR(scene.vergence_deg(), 15.2, 0.3);
+  Finder f(Config{.max_disparity_px = 224});  // the patch tracker's range
+  const Truth t = truth(scene, 1);
+  print("the eyes' pair", f.find(left, right), t);
+  const Result r = f.find(left, right, Eyes{scene.vergence_deg(), hal::CameraIntrinsics{}.fx_px});
+  print("rectified", r, t);
+  EXPECT_LT(t.disparity_px, -60);
+  expect_found(r, t);
+  const cv::Point2d right_centre = scene.project(scene.object(1).centre_m, false);
+  // The right eye sees the centre on another row (vertical disparity): the seed goes there.
+  EXPECT_NEAR(r.best.right_y_px - r.best.y_px, right_centre.y - t.left.y, 1.0);
+  // A pair seen with parallel eyes needs no rectification: vergence 0 finds what find() does.
+  Scene parallel({kBackground, {"fruits.jpg", {0.1, kEyeY, 1.5}, 0.3}});
+  parallel.render({0.0, kEyeY, 1e4}, left, right);
+  const Result plain = f.find(left, right);
+  const Result zero = f.find(left, right, Eyes{0.0, hal::CameraIntrinsics{}.fx_px});
+  ASSERT_TRUE(plain.found);
+  ASSERT_TRUE(zero.found);
+  EXPECT_NEAR(zero.best.x_px, plain.best.x_px, 4.0);
+  EXPECT_NEAR(zero.best.disparity_px, plain.best.disparity_px, 1.0);
+}
+
 TEST(FinderScene, IgnoresASmallNearObjectAndAnUntexturedNearPlane) {
   // A 4 cm patch of texture at 0.7 m (about 30 x 30 px, below min_area_px) and a uniform grey
   // plane of 0.3 m at 0.8 m, both nearer than the target at 1.2 m.
@@ -267,6 +301,12 @@ TEST(Finder, FindDoesNotAllocateAfterTheFirstPair) {
   for (int k = 0; k < 3; ++k)
     ASSERT_TRUE(f.find(k % 2 ? right : left, k % 2 ? left : right).accepted);
   EXPECT_EQ(fovea::test::allocation_count() - before, 0);
+  // Rectified for the eyes' vergence: its view is allocated once too.
+  const Eyes eyes{scene.vergence_deg(), hal::CameraIntrinsics{}.fx_px};
+  ASSERT_TRUE(f.find(left, right, eyes).found);
+  const long rectified = fovea::test::allocation_count();
+  for (int k = 0; k < 3; ++k) ASSERT_TRUE(f.find(left, right, eyes).found);
+  EXPECT_EQ(fovea::test::allocation_count() - rectified, 0);
 }
 
 // ---- Real stereo: Middlebury's Aloe ------------------------------------------------------------

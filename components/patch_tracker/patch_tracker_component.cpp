@@ -225,7 +225,15 @@ class PatchTrackerComponent : public Component {
   // taken where it is in each eye (the right eye's centre is the left's moved by its disparity).
   Result search(const cv::Mat& left, const cv::Mat& right, const msg::Header& hdr,
                 const Gaze* gaze) noexcept {
-    const finder::Result f = finder_->find(left, right);
+    // With the eyes' vergence known the pair is searched rectified (finder::Eyes): verged eyes
+    // see the background at disparities beyond the fixed range, and vertical disparity in the
+    // corners, whose false matches outranked the target (suite 030: the head started verged at
+    // 14 deg and saccaded 25 deg to a corner of the background).
+    const finder::Result f =
+        gaze ? finder_->find(left, right,
+                             finder::Eyes{gaze->left_azimuth_deg - gaze->right_azimuth_deg,
+                                          focal_length_px_})
+             : finder_->find(left, right);
     searches_metric_.set(static_cast<double>(++searches_));
     msg::TargetCandidate c;
     finder::fill_candidate(c, hdr, f);
@@ -235,7 +243,7 @@ class PatchTrackerComponent : public Component {
     seed.left_x_px = f.best.x_px;
     seed.left_y_px = f.best.y_px;
     seed.right_x_px = f.best.x_px - f.best.disparity_px;
-    seed.right_y_px = f.best.y_px;
+    seed.right_y_px = f.best.right_y_px;
     const double side = template_fraction_ * std::min(f.best.width_px, f.best.height_px);
     seed.size_px = static_cast<int>(std::clamp(side, 16.0, 128.0));  // Seed's valid sides
     return tracker_->acquire(left, right, seed, gaze);
