@@ -136,6 +136,10 @@
       <param name="centroid_noise_deg" value="0.05" if="$(arg target)==patch"/>
       <param name="centroid_noise_deg" value="0.4" if="$(arg target)==centroid"/>
       <param name="flow_feedforward" value="false"/>
+      <!-- The simulated head's cameras sit 0.07 m in front of its pan and tilt axes (eye axes
+           0.05 m, optical centres 0.02 m more: hal/sim/head_kinematics.hpp); a real head's are
+           where its mechanics put them (tracker README: parallax). -->
+      <param name="camera_offset_m" value="0.07"/>
       <input port="target" topic="fovea/vision/target" if="$(arg mode)==reactive"/>
       <input port="target" topic="$(arg target_topic)" if="$(arg mode)==predictive"/>
       <input port="velocity" topic="fovea/vision/target_velocity" if="$(arg target)==centroid"/>

@@ -71,9 +71,11 @@ Pursuit run_pursuit(const std::string& target, const std::string& mode, int doma
 // Issue 5 section 4's pursuit targets, with the default graph (pan and tilt follow the patch
 // fixated at the start): rms <= 0.5 deg, max <= 2 deg, and prediction at least halving the
 // purely reactive tracker's rms (reactive: the same estimate low-passed to a proportional pull,
-// no Kalman; same gain). Lockstep runs repeat exactly (measured: predictive rms 0.152, max 1.58,
+// no Kalman; same gain). Lockstep runs repeat exactly (measured: predictive rms 0.155, max 1.58,
 // the start, when the target already moves at 31 deg/s and the head does not; in fovea 1.0;
-// reactive rms 1.93, max 2.52, in fovea 0.77; seeds 2 and 3 the same to 3 decimals).
+// reactive rms 2.08, max 2.62, in fovea 0.09. Before the tracker's parallax correction, whose
+// image offsets no longer count the cameras' 0.07 m in front of the axes as extra gain: 0.152
+// and 1.93).
 TEST(ClosedLoop, PursuitKeepsTheSinusoidalTargetInTheFovea) {
   const Pursuit predictive = run_pursuit("patch", "predictive", 65);
   const Pursuit reactive = run_pursuit("patch", "reactive", 66);

@@ -46,6 +46,8 @@ Tracker::Tracker(const Config& c) : config_(c) {
     throw std::invalid_argument(s.str());
   }
   require_in("focal_length_px", c.focal_length_px, 1.0, 1e5, "[1, 100000]");
+  require_in("camera_offset_m", c.camera_offset_m, 0.0, 1.0, "[0, 1]");
+  require_in("baseline_m", c.baseline_m, 1e-3, 10.0, "[0.001, 10]");
   require_in("position_gain_per_s", c.position_gain_per_s, 0.0, 1000.0, "[0, 1000]");
   require_in("max_velocity_deg_s", c.max_velocity_deg_s, 1e-3, 1e4, "[0.001, 10000]");
   require_in("actuation_latency_s", c.actuation_latency_s, 0.0, 1.0, "[0, 1]");
@@ -145,16 +147,25 @@ Eigen::Vector2d Tracker::extrapolate(const Axis& a, double dt) noexcept {
   return {a.x(0) + a.x(1) * dt + a.x(2) * ta * (dt - 0.5 * ta), a.x(1) + a.x(2) * ta};
 }
 
+double Tracker::parallax(double vergence_deg) const noexcept {
+  // Eyes verged by less than 0.1 deg (beyond 115 m at 0.2 m) look at infinity: no parallax.
+  if (config_.camera_offset_m <= 0.0 || !(vergence_deg > 0.1)) return 1.0;
+  const double distance_m = 0.5 * config_.baseline_m / std::tan(0.5 * vergence_deg / kDegPerRad);
+  return 1.0 + config_.camera_offset_m / distance_m;
+}
+
 void Tracker::observe(const Observation& o) noexcept {
   if (!o.target_valid || !std::isfinite(o.centroid_x_px) || !std::isfinite(o.centroid_y_px)) return;
   if (has_target_ && o.image_stamp_ns < state_ns_) return;  // out of order
   const double f = config_.focal_length_px;
   // The target direction: the gaze at the image plus the centroid's angle off the optical axis
-  // (image y points down, elevation up). Small-tilt approximation: the horizontal offset is taken
-  // as azimuth, exact at zero tilt.
+  // (image y points down, elevation up), divided by the parallax of cameras in front of the axes
+  // (camera_offset_m): the rotation that brings the target to the image centre. Small-tilt
+  // approximation: the horizontal offset is taken as azimuth, exact at zero tilt.
+  const double k = 1.0 / parallax(o.gaze.vergence_deg);
   const double az =
-      o.gaze.pan_deg + o.gaze.version_deg + std::atan(o.centroid_x_px / f) * kDegPerRad;
-  const double el = o.gaze.tilt_deg - std::atan(o.centroid_y_px / f) * kDegPerRad;
+      o.gaze.pan_deg + o.gaze.version_deg + k * std::atan(o.centroid_x_px / f) * kDegPerRad;
+  const double el = o.gaze.tilt_deg - k * std::atan(o.centroid_y_px / f) * kDegPerRad;
   // The flow is retinal slip: the target's rate is the gaze rate plus the slip.
   const bool saccade_blur =
       any_saccade_ && o.image_stamp_ns >= saccade_start_ns_ &&
@@ -164,9 +175,9 @@ void Tracker::observe(const Observation& o) noexcept {
       !saccade_blur &&
       std::hypot(o.flow_x_px_s, o.flow_y_px_s) / f * kDegPerRad <= config_.flow_max_slip_deg_s;
 
-  const double az_rate =
-      o.gaze.pan_velocity_deg_s + o.gaze.version_velocity_deg_s + o.flow_x_px_s / f * kDegPerRad;
-  const double el_rate = o.gaze.tilt_velocity_deg_s - o.flow_y_px_s / f * kDegPerRad;
+  const double az_rate = o.gaze.pan_velocity_deg_s + o.gaze.version_velocity_deg_s +
+                         k * o.flow_x_px_s / f * kDegPerRad;
+  const double el_rate = o.gaze.tilt_velocity_deg_s - k * o.flow_y_px_s / f * kDegPerRad;
 
   const double r_pos = config_.centroid_noise_deg * config_.centroid_noise_deg;
   const double r_rate = config_.flow_noise_deg_s * config_.flow_noise_deg_s;

@@ -34,6 +34,15 @@ struct Config {
   Mode mode = Mode::predictive;
   /// Focal length, px: centroid and flow (px, px/s) to angles (deg, deg/s).
   double focal_length_px = 534.0;
+  /// How far the cameras' optical centres sit in front of the pan and tilt axes, m [0, 1]. A
+  /// rotation by d then also moves the cameras sideways, and a target at distance D shifts in the
+  /// image by (1 + offset / D) d, not d: the image offset is divided by that factor (D from the
+  /// vergence and the baseline), so that the target's direction does not move with the head.
+  /// Without it, the pursuit loop's gain grows by the same factor for near targets, and at
+  /// 0.63 m (suite 031, 0.07 m offset) tilt oscillated at 5 Hz. 0: off.
+  double camera_offset_m = 0.0;
+  /// Between the eyes' vergence axes, m (0, 10]: the fixation distance from the vergence.
+  double baseline_m = 0.2;
   /// Pursuit: velocity = target rate + gain · (target − gaze), 1/s.
   double position_gain_per_s = 20.0;
   double max_velocity_deg_s = 150.0;
@@ -106,6 +115,7 @@ struct Gaze {
   double pan_deg = 0.0;
   double tilt_deg = 0.0;
   double version_deg = 0.0;
+  double vergence_deg = 0.0;  ///< left eye - right eye (the fixation distance, camera_offset_m)
   double pan_velocity_deg_s = 0.0;
   double tilt_velocity_deg_s = 0.0;
   double version_velocity_deg_s = 0.0;
@@ -169,6 +179,8 @@ class Tracker {
   const Config& config() const noexcept { return config_; }
 
  private:
+  /// The image shift of a target at the fixation distance per degree of head rotation.
+  double parallax(double vergence_deg) const noexcept;
   struct Axis {
     Eigen::Vector3d x = Eigen::Vector3d::Zero();
     Eigen::Matrix3d p = Eigen::Matrix3d::Zero();

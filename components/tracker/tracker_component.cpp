@@ -64,6 +64,18 @@ class TrackerComponent : public Component {
         .unit("px")
         .range(1, 100000)
         .doc("centroid and flow (px, px/s) to angles");
+    d.param<double>("camera_offset_m")
+        .default_value(c.camera_offset_m)
+        .unit("m")
+        .range(0, 1)
+        .doc("the cameras' optical centres in front of the pan and tilt axes: image offsets are "
+             "divided by 1 + offset / distance (distance from the vergence), the rotation that "
+             "centres a near target (0: off)");
+    d.param<double>("baseline_m")
+        .default_value(c.baseline_m)
+        .unit("m")
+        .range(0.001, 10)
+        .doc("between the eyes' vergence axes: the fixation distance from the vergence");
     d.param<double>("position_gain_per_s")
         .default_value(c.position_gain_per_s)
         .unit("1/s")
@@ -197,6 +209,8 @@ class TrackerComponent : public Component {
     c.model = ctx.param<std::string>("model") == "constant_velocity" ? Model::constant_velocity
                                                                      : Model::constant_acceleration;
     c.focal_length_px = ctx.param<double>("focal_length_px");
+    c.camera_offset_m = ctx.param<double>("camera_offset_m");
+    c.baseline_m = ctx.param<double>("baseline_m");
     c.position_gain_per_s = ctx.param<double>("position_gain_per_s");
     c.max_velocity_deg_s = ctx.param<double>("max_velocity_deg_s");
     c.actuation_latency_s = ctx.param<double>("actuation_latency_s");
@@ -352,6 +366,7 @@ class TrackerComponent : public Component {
     g.pan_deg = j->pan_deg();
     g.tilt_deg = j->tilt_deg();
     g.version_deg = (j->left_vergence_deg() + j->right_vergence_deg()) / 2.0;
+    g.vergence_deg = j->left_vergence_deg() - j->right_vergence_deg();
     g.pan_velocity_deg_s = j->pan_deg_s();
     g.tilt_velocity_deg_s = j->tilt_deg_s();
     g.version_velocity_deg_s = (j->left_vergence_deg_s() + j->right_vergence_deg_s()) / 2.0;

@@ -45,6 +45,12 @@ TEST(TrackerConfig, RejectsOutOfRangeParametersByName) {
   c = Config{};
   c.mode = static_cast<Mode>(7);
   EXPECT_THROW(Tracker{c}, std::invalid_argument);
+  c = Config{};
+  c.camera_offset_m = 1.5;
+  EXPECT_THROW(Tracker{c}, std::invalid_argument);
+  c = Config{};
+  c.baseline_m = 0.0;
+  EXPECT_THROW(Tracker{c}, std::invalid_argument);
 }
 
 // Target direction over time, deg and deg/s.
@@ -210,6 +216,36 @@ TEST(Tracker, PredictionHalvesThePursuitErrorOnASinusoid) {
       }
     }
   }
+}
+
+// Cameras 0.07 m in front of the tilt axis, a target fixed at 0.63 m straight ahead: tilting the
+// head up by 2 deg moves the cameras up by 0.07 m x 2 deg as well, so the target appears
+// (1 + 0.07 / 0.63) x 2 deg lower, not 2 deg. Divided by that parallax, the image offset says
+// where the target is: its direction stays where it was. Without the correction it moves 0.22 deg
+// against the head's motion (and the pursuit loop has that much more gain: suite 031 oscillated).
+TEST(Tracker, ImageOffsetsOfANearTargetAreCorrectedForTheCamerasOffset) {
+  const double distance_m = 0.63, offset_m = 0.07, baseline_m = 0.2;
+  const double vergence_deg = 2.0 * std::atan(0.5 * baseline_m / distance_m) / kRad;
+  const auto elevation_after_tilt = [&](double camera_offset_m) {
+    Config c;
+    c.camera_offset_m = camera_offset_m;
+    c.baseline_m = baseline_m;
+    c.saccade_threshold_deg = 0.0;  // pursuit only: the estimate is what is looked at
+    c.jump_gate_sigma = 0.0;
+    Tracker t(c);
+    Observation o;
+    o.target_valid = true;
+    o.gaze.vergence_deg = vergence_deg;
+    o.image_stamp_ns = kFrameNs;
+    t.observe(o);  // centred: elevation 0
+    o.image_stamp_ns = 2 * kFrameNs;
+    o.gaze.tilt_deg = 2.0;
+    o.centroid_y_px = kFocalPx * std::tan((1.0 + offset_m / distance_m) * 2.0 * kRad);
+    t.observe(o);
+    return t.elevation_state()(0);
+  };
+  EXPECT_NEAR(elevation_after_tilt(offset_m), 0.0, 0.01);
+  EXPECT_LT(elevation_after_tilt(0.0), -0.1);  // uncorrected: the target seems to move down
 }
 
 TEST(Tracker, PursuesInElevationWithTheRightSign) {
