@@ -33,6 +33,8 @@ constexpr int kLargeWriterDepth = 16;
 constexpr int kLargeWriterExtra = 4;
 constexpr int kLargeReaderDepth = 4;
 constexpr int kSmallDepth = 32;
+// UDP send and receive buffers of the default participant: two stereo pairs (see Session).
+constexpr std::uint32_t kSocketBufferBytes = 4 * 1024 * 1024;
 
 // ReturnCode_t's comparison operators are ambiguous under C++20's rewritten-operator rules.
 bool ok(const ReturnCode_t& rc) { return rc() == static_cast<std::uint32_t>(ReturnCode_t::RETCODE_OK); }
@@ -115,6 +117,13 @@ Session::Session(const SessionOptions& options) : reliable_readers_(options.reli
     discovery.leaseDuration_announcementperiod = eprosima::fastrtps::Duration_t(0, 500'000'000);
     discovery.initial_announcements.count = 10;
     discovery.initial_announcements.period = eprosima::fastrtps::Duration_t(0, 100'000'000);
+    // A stereo pair is 1.8 MB: 28 datagrams of 64 KB leave in one burst when a process on another
+    // host reads it. The kernel's default socket buffers (208 KB) overflowed at once: of about 850
+    // pairs the other host received 220-286 (issue 12; docs/multihost.md measures the options).
+    // Fast DDS gives these sizes to its built-in UDP transport; the kernel caps them at
+    // net.core.wmem_max / rmem_max. Shared memory and data sharing within a host do not use them.
+    qos.transport().send_socket_buffer_size = kSocketBufferBytes;
+    qos.transport().listen_socket_buffer_size = kSocketBufferBytes;
   }
   announce_identity(qos, options.participant_name);
   if (options.statistics) {
