@@ -188,6 +188,7 @@ class SimHeadComponent : public Component {
     timeouts_metric_ = ctx.metric("lockstep_timeouts");
     rejected_metric_ = ctx.metric("rejected_commands");
     clamped_metric_ = ctx.metric("clamped_commands");
+    watchdog_metric_ = ctx.metric("watchdog_stops");
   }
 
   void step(const Trigger& trigger) override {
@@ -328,7 +329,11 @@ class SimHeadComponent : public Component {
   // read and published at once.
   void publish_state(std::int64_t stamp_ns) {
     msg::JointState state;
-    fill_joint_state(head_->motors().state(), state);
+    const HeadState now = head_->motors().state();
+    fill_joint_state(now, state);
+    // Commands stopped for longer than the safety guard's watchdog (a vision process gone, the
+    // network down): the motors stopped; counted so that a run's report shows it.
+    watchdog_metric_.set(static_cast<double>(now.safety.watchdog_stops));
     state.hdr().stamp_ns(stamp_ns);
     state.hdr().delivered_ns(stamp_ns);
     state_out_.publish(state);
@@ -438,7 +443,7 @@ class SimHeadComponent : public Component {
   int warmup_frames_ = 3, warm_frames_ = 0;
   std::uint64_t frames_ = 0, delivered_ = 0, dropped_ = 0, timeouts_ = 0, ticks_ = 0;
   Metric frames_metric_, delivered_metric_, dropped_metric_, latency_metric_, time_metric_,
-      timeouts_metric_, rejected_metric_, clamped_metric_;
+      timeouts_metric_, rejected_metric_, clamped_metric_, watchdog_metric_;
 };
 
 }  // namespace fovea::hal::plugins
