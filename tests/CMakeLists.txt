@@ -64,6 +64,14 @@ add_dependencies(realtime_loop_test fovea)
 if(TEST realtime_loop_test)  # not in a sanitizer build (fovea_add_gtest)
   set_tests_properties(realtime_loop_test PROPERTIES RUN_SERIAL TRUE)
 endif()
+# Issue 12: head and vision of sim_tracking.xml on two hosts (network namespaces joined by a veth
+# pair, UDP between them, scripts/two-hosts), and the link going down during a run. Needs root;
+# skips without. Alone, so that its realtime loops are not slowed by other tests.
+fovea_add_gtest(multihost_test SOURCES multihost_test.cpp LIBS ${test_libs} LABELS loop TIMEOUT 300)
+add_dependencies(multihost_test fovea)
+if(TEST multihost_test)  # not in a sanitizer build (label loop)
+  set_tests_properties(multihost_test PROPERTIES RUN_SERIAL TRUE)
+endif()
 fovea_add_gtest(control_test SOURCES control_test.cpp LIBS ${test_libs} fovea_hal_sim_core LABELS control TIMEOUT 120)
 add_dependencies(control_test fovea)
 # Issue 10's scenario suite through the CLI: generated scenarios, played in lockstep, scored.

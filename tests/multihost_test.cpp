@@ -1,0 +1,348 @@
+// Issue 12: one graph across two hosts, and the network between them failing. config/sim_tracking.xml
+// runs as `fovea run ... --process head` on one host and `--process vision` on the other; the hosts
+// are two network namespaces joined by a veth pair, each process with its own /dev/shm, so DDS
+// must carry the 1.8 MB stereo pairs over UDP (scripts/two-hosts, docs/multihost.md). Each run is
+// held to a one-process run of the same graph made in the same test.
+//
+// Needs root (network namespaces); skips with a message without. Whatever the outcome, the
+// namespaces go with the TwoHosts object.
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cmath>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+#include <thread>
+
+#include "test_util.hpp"
+
+namespace fovea {
+namespace {
+
+const std::string kTwoHosts = FOVEA_SOURCE_DIR "/scripts/two-hosts";
+const std::string kGraph = FOVEA_SOURCE_DIR "/config/sim_tracking.xml";
+
+// A pair of hosts made by scripts/two-hosts, removed when the object goes.
+class TwoHosts {
+ public:
+  explicit TwoHosts(int pair) : pair_(std::to_string(pair)) {
+    const auto r = test::run_command(kTwoHosts + " up " + pair_);
+    ok_ = r.exit_code == 0;
+    error_ = r.output;
+  }
+  ~TwoHosts() { test::run_command(kTwoHosts + " down " + pair_); }
+  bool ok() const { return ok_; }
+  const std::string& error() const { return error_; }
+  /// `fovea` with `args` on `host` (head, vision): the argument list for test::FoveaProcess's
+  /// program, which is the script here.
+  std::vector<std::string> on(const std::string& host, std::vector<std::string> args) const {
+    std::vector<std::string> all = {"exec", pair_, host, test::fovea_cli()};
+    all.insert(all.end(), args.begin(), args.end());
+    return all;
+  }
+  /// Bytes the vision host received over the link so far (its veth end's counter), or -1.
+  double vision_rx_bytes() const {
+    const auto r = test::run_command("ip netns exec fovea-vision-" + pair_ + " cat /sys/class/net/fv" +
+                                     pair_ + "/statistics/rx_bytes");
+    return r.exit_code == 0 ? std::atof(r.output.c_str()) : -1;
+  }
+  bool link(const std::string& state) const {
+    return test::run_command(kTwoHosts + " link " + pair_ + " " + state).exit_code == 0;
+  }
+
+ private:
+  std::string pair_;
+  bool ok_ = false;
+  std::string error_;
+};
+
+// A program in its own process (the script, which execs fovea on its host in the same process),
+// stopped with SIGINT, then SIGKILL, when the object goes.
+class Process {
+ public:
+  Process(const std::string& program, std::vector<std::string> args) {
+    args.insert(args.begin(), program);
+    pid_ = fork();
+    if (pid_ == 0) {
+      std::vector<char*> argv;
+      for (auto& a : args) argv.push_back(a.data());
+      argv.push_back(nullptr);
+      execv(argv[0], argv.data());
+      _exit(127);
+    }
+  }
+  ~Process() { stop(); }
+  int wait(std::chrono::seconds timeout) {
+    const auto until = std::chrono::steady_clock::now() + timeout;
+    while (pid_ > 0 && std::chrono::steady_clock::now() < until) {
+      int status = 0;
+      if (waitpid(pid_, &status, WNOHANG) == pid_) {
+        pid_ = -1;
+        return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    }
+    return -1;
+  }
+  void stop() {
+    if (pid_ <= 0) return;
+    kill(pid_, SIGINT);
+    if (wait(std::chrono::seconds(20)) < 0 && pid_ > 0) {
+      kill(pid_, SIGKILL);
+      waitpid(pid_, nullptr, 0);
+    }
+    pid_ = -1;
+  }
+
+ private:
+  pid_t pid_ = -1;
+};
+
+nlohmann::json read_json(const std::string& file) {
+  std::ifstream in(file);
+  if (!in) return {};
+  return nlohmann::json::parse(in, nullptr, false);
+}
+
+// What a run is judged by: the evaluator's metrics (vision side), the head's frame counts.
+struct RunResult {
+  nlohmann::json vision, head;  // the reports (one report for both in a one-process run)
+  bool ok = false;
+  double metric(const char* name) const { return vision["metrics"].value(name, -1.0); }
+  double frames_sent() const { return head["metrics"].value("sim_frames_delivered", -1.0); }
+  // Stereo pairs the retina (the first reader of the stream) received.
+  double frames_received() const {
+    return vision["components"]["retina"].value("received", -1.0);
+  }
+  void print(const std::string& what) const {
+    std::cout << what << ": pairs sent " << frames_sent() << ", received " << frames_received()
+              << ", retina latency median "
+              << vision["components"]["retina"]["latency_us"].value("median", -1.0) << " us, gaze rms "
+              << metric("gaze_error_deg_rms") << " deg, in fovea " << metric("target_in_fovea_fraction")
+              << ", evaluated frames " << metric("evaluated_frames") << "\n";
+  }
+};
+
+std::vector<std::string> run_args(int domain, const std::string& report, const std::vector<std::string>& args) {
+  std::vector<std::string> all = {"run", kGraph, "--domain", std::to_string(domain), "--report", report};
+  for (const auto& a : args) {
+    all.push_back("--arg");
+    all.push_back(a);
+  }
+  return all;
+}
+
+// The whole graph in one OS process (on this machine: shared memory and data sharing).
+RunResult one_process(const test::TempDir& dir, const std::string& name, int domain, const std::vector<std::string>& args) {
+  const std::string report = dir.path() + "/" + name + ".json";
+  Process p(test::fovea_cli(), run_args(domain, report, args));
+  RunResult r;
+  r.ok = p.wait(std::chrono::seconds(150)) == 0;
+  r.vision = r.head = read_json(report);
+  return r;
+}
+
+// `head` on one host, `vision` on the other; `during` runs while the head runs. The vision process
+// starts first, so that it already listens when the head's first frames go out; it is stopped
+// (SIGINT, which writes its report) once the head's scenario has ended.
+RunResult two_hosts(const TwoHosts& hosts, const test::TempDir& dir, const std::string& name, int domain,
+              std::vector<std::string> args, const std::function<void()>& during = {}) {
+  const std::string prefix = dir.path() + "/" + name;
+  auto vision_args = run_args(domain, prefix + "-vision.json", args);
+  vision_args.insert(vision_args.end(), {"--process", "vision", "--output", prefix + "-vision"});
+  auto head_args = run_args(domain, prefix + "-head.json", args);
+  head_args.insert(head_args.end(), {"--process", "head", "--output", prefix + "-head"});
+  Process vision(kTwoHosts, hosts.on("vision", vision_args));
+  std::this_thread::sleep_for(std::chrono::seconds(1));
+  RunResult r;
+  {
+    Process head(kTwoHosts, hosts.on("head", head_args));
+    if (during) during();
+    r.ok = head.wait(std::chrono::seconds(150)) == 0;
+  }
+  vision.stop();
+  r.vision = read_json(prefix + "-vision.json");
+  r.head = read_json(prefix + "-head.json");
+  r.ok = r.ok && !r.vision.is_null() && !r.head.is_null();
+  return r;
+}
+
+bool can_make_hosts(std::string& why) {
+  if (geteuid() != 0) {
+    why = "needs root: network namespaces and veth pairs (scripts/two-hosts)";
+    return false;
+  }
+  if (test::run_command("ip netns list").exit_code != 0 ||
+      test::run_command("unshare --mount --propagation private true").exit_code != 0) {
+    why = "no 'ip netns' or mount namespaces here (iproute2, util-linux)";
+    return false;
+  }
+  return true;
+}
+
+// The issue's figures: on the system clock the vision side loses at most 5 % of the pairs and the
+// loop tracks as in one process (gaze rms within 1.5x); in lockstep the metrics are the same.
+TEST(MultiHost, HeadAndVisionOnTwoHostsTrackAsInOneProcess) {
+  std::string why;
+  if (!can_make_hosts(why)) GTEST_SKIP() << why;
+  TwoHosts hosts(160);
+  ASSERT_TRUE(hosts.ok()) << hosts.error();
+  test::TempDir dir;
+
+  const RunResult one = one_process(dir, "one", 160, {});
+  ASSERT_TRUE(one.ok) << "the one-process run failed";
+  one.print("one process, system clock");
+  const RunResult two = two_hosts(hosts, dir, "two", 161, {});
+  ASSERT_TRUE(two.ok) << "the two-host run failed";
+  two.print("two hosts, system clock");
+
+  const double lost = 1.0 - two.frames_received() / two.frames_sent();
+  std::cout << "two hosts: " << 100 * lost << " % of the pairs lost\n";
+  EXPECT_GT(two.frames_sent(), 100);
+  EXPECT_LE(lost, 0.05);
+  // Frames the evaluator scored: the head's pace, which a busy machine slows as much in one process.
+  EXPECT_GE(two.metric("evaluated_frames"), 0.8 * one.metric("evaluated_frames"));
+  EXPECT_LE(two.metric("gaze_error_deg_rms"), 1.5 * one.metric("gaze_error_deg_rms"));
+
+  // Lockstep: frame k+1 once both controllers answered frame k, over the network as in one
+  // process; a shorter scenario keeps the test short (the pair of runs at once: lockstep does not
+  // depend on the machine's speed).
+  std::string scenario;
+  {
+    std::ifstream in(FOVEA_SOURCE_DIR "/hal/sim/scenarios/sinusoid.xml");
+    std::stringstream text;
+    text << in.rdbuf();
+    scenario = text.str();
+    for (const std::string from : {"duration_s=\"10\"", "end_s=\"10\""}) {
+      const auto at = scenario.find(from);
+      ASSERT_NE(at, std::string::npos) << from;
+      scenario.replace(at, from.size(), from.substr(0, from.find('"')) + "\"3\"");
+      const auto again = scenario.find(from);
+      if (again != std::string::npos)
+        scenario.replace(again, from.size(), from.substr(0, from.find('"')) + "\"3\"");
+    }
+  }
+  const std::string short_scenario = dir.write("sinusoid_3s.xml", scenario);
+  const std::vector<std::string> lockstep = {"clock=lockstep", "scenario=" + short_scenario};
+  RunResult one_lockstep;
+  std::thread one_thread([&] { one_lockstep = one_process(dir, "one-lockstep", 162, lockstep); });
+  const RunResult two_lockstep = two_hosts(hosts, dir, "two-lockstep", 163, lockstep);
+  one_thread.join();
+  ASSERT_TRUE(one_lockstep.ok && two_lockstep.ok) << "a lockstep run failed";
+  one_lockstep.print("one process, lockstep");
+  two_lockstep.print("two hosts, lockstep");
+  EXPECT_EQ(two_lockstep.head["metrics"].value("lockstep_timeouts", -1.0), 0);
+  EXPECT_EQ(two_lockstep.frames_received(), two_lockstep.frames_sent());
+  EXPECT_GT(two_lockstep.metric("evaluated_frames"), 85);  // 3 s at 30 Hz
+  for (const char* m : {"evaluated_frames", "gaze_error_deg_rms", "gaze_error_deg_max",
+                        "target_in_fovea_fraction", "vergence_error_deg_rms", "patch_valid_frames"}) {
+    EXPECT_EQ(two_lockstep.metric(m), one_lockstep.metric(m)) << m;
+  }
+}
+
+// The link between the hosts goes down for a second in the middle of a run (issue 12 section 3):
+// no commands reach the head, whose watchdog stops it (200 ms, the HAL's SafetyGuard); when the link
+// returns, frames and commands flow again without anyone's help and the target is fixated again.
+TEST(MultiHost, TheHeadStopsWhileTheLinkIsDownAndTheLoopResumesWhenItReturns) {
+  std::string why;
+  if (!can_make_hosts(why)) GTEST_SKIP() << why;
+  TwoHosts hosts(161);
+  ASSERT_TRUE(hosts.ok()) << hosts.error();
+  test::TempDir dir;
+
+  // Down once 80 pairs crossed (the head's warm-up and about 2 s of tracking, however long the
+  // start took on a busy machine), for 1 s.
+  constexpr double kPairBytes = 2 * 640 * 480 * 3;
+  bool went_down = false, came_up = false;
+  const RunResult r = two_hosts(hosts, dir, "loss", 164, {}, [&] {
+    const auto give_up = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+    while (hosts.vision_rx_bytes() < 80 * kPairBytes && std::chrono::steady_clock::now() < give_up) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+    went_down = hosts.link("down");
+    std::this_thread::sleep_for(std::chrono::seconds(1));
+    came_up = hosts.link("up");
+  });
+  ASSERT_TRUE(went_down && came_up) << "scripts/two-hosts link failed";
+  ASSERT_TRUE(r.ok) << "the run failed";
+  r.print("two hosts, link down for 1 s");
+
+  // The head: stopped by its watchdog while no commands came.
+  const auto& head = r.head["metrics"];
+  std::cout << "head: watchdog stops " << head.value("watchdog_stops", -1.0) << "\n";
+  EXPECT_GE(head.value("watchdog_stops", -1.0), 1);
+  EXPECT_EQ(head.value("rejected_commands", -1.0), 0);
+
+  // The vision side, from the evaluator's per-frame record (run.csv: t_s, ..., gaze_azimuth_deg,
+  // ..., in_fovea): the gap the link left, frames evaluated after it, the gaze moving after it
+  // (only commands move the head: they arrive again), and the target in the fovea.
+  std::ifstream csv(dir.path() + "/loss-vision/run.csv");
+  ASSERT_TRUE(csv) << "no run.csv from the evaluator";
+  std::string line;
+  std::getline(csv, line);
+  std::vector<std::string> columns;
+  {
+    std::stringstream header(line);
+    for (std::string c; std::getline(header, c, ',');) columns.push_back(c);
+  }
+  const auto column = [&](const std::string& name) {
+    return static_cast<std::size_t>(std::find(columns.begin(), columns.end(), name) - columns.begin());
+  };
+  const std::size_t t_col = column("t_s"), fovea_col = column("in_fovea"),
+                    gaze_col = column("gaze_azimuth_deg");
+  ASSERT_LT(std::max({t_col, fovea_col, gaze_col}), columns.size()) << line;
+  struct Frame {
+    double t_s;
+    bool in_fovea;
+    double gaze_azimuth_deg;
+  };
+  std::vector<Frame> frames;
+  while (std::getline(csv, line)) {
+    std::vector<double> v;
+    std::stringstream row(line);
+    for (std::string c; std::getline(row, c, ',');) v.push_back(std::atof(c.c_str()));
+    if (v.size() >= columns.size()) frames.push_back({v[t_col], v[fovea_col] > 0.5, v[gaze_col]});
+  }
+  ASSERT_GT(frames.size(), 10u);
+  std::size_t gap_at = 1;  // the first frame after the longest gap
+  for (std::size_t i = 1; i < frames.size(); ++i) {
+    if (frames[i].t_s - frames[i - 1].t_s > frames[gap_at].t_s - frames[gap_at - 1].t_s) gap_at = i;
+  }
+  const double gap_s = frames[gap_at].t_s - frames[gap_at - 1].t_s, end_s = frames.back().t_s;
+  const auto fovea_fraction = [&](double from_s, double to_s) {
+    int n = 0, in = 0;
+    for (const Frame& f : frames) {
+      if (f.t_s < from_s || f.t_s >= to_s) continue;
+      ++n;
+      in += f.in_fovea;
+    }
+    return n == 0 ? 0.0 : static_cast<double>(in) / n;
+  };
+  const double before = fovea_fraction(0, frames[gap_at - 1].t_s);
+  const double last = fovea_fraction(end_s - 3, end_s + 1);
+  const std::size_t after = frames.size() - gap_at;
+  double gaze_min = 1e9, gaze_max = -1e9;
+  for (std::size_t i = gap_at; i < frames.size(); ++i) {
+    gaze_min = std::min(gaze_min, frames[i].gaze_azimuth_deg);
+    gaze_max = std::max(gaze_max, frames[i].gaze_azimuth_deg);
+  }
+  std::cout << "vision: longest gap in the evaluated frames " << gap_s << " s, at t = "
+            << frames[gap_at - 1].t_s << " s; " << after << " frames after it, the gaze moving over "
+            << gaze_max - gaze_min << " deg in azimuth; target in the fovea "
+            << 100 * before << " % of the frames before, " << 100 * last << " % in the last 3 s\n";
+  EXPECT_GE(gap_s, 0.7);  // the link was down for 1 s
+  EXPECT_GT(after, 60u);  // frames flowed again
+  EXPECT_GE(gaze_max - gaze_min, 2.0) << "the head did not move after the link returned";
+  // Re-fixation is judged against the same run before the link went down: a machine too busy to
+  // track at all (several builds on 2 cores: not even one process tracks then) cannot show it.
+  if (before < 0.5) {
+    GTEST_SKIP() << "the loop did not track before the link went down (target in the fovea in "
+                 << 100 * before << " % of the frames): the machine is too slow to judge re-fixation";
+  }
+  EXPECT_GE(last, 0.5 * before) << "the target was not fixated again after the link returned";
+}
+
+}  // namespace
+}  // namespace fovea
