@@ -1,8 +1,9 @@
-// Issue 12: one graph across two hosts, and the network between them failing. config/sim_tracking.xml
-// runs as `fovea run ... --process head` on one host and `--process vision` on the other; the hosts
-// are two network namespaces joined by a veth pair, each process with its own /dev/shm, so DDS
-// must carry the 1.8 MB stereo pairs over UDP (scripts/two-hosts, docs/multihost.md). Each run is
-// held to a one-process run of the same graph made in the same test.
+// Issue 12: one graph across two hosts, and the network between them failing.
+// config/sim_tracking.xml runs as `fovea run ... --process head` on one host and `--process vision`
+// on the other; the hosts are two network namespaces joined by a veth pair, each process with its
+// own /dev/shm, so DDS must carry the 1.8 MB stereo pairs over UDP (scripts/two-hosts,
+// docs/multihost.md). Each run is held to a one-process run of the same graph made in the same
+// test.
 //
 // Needs root (network namespaces); skips with a message without. Whatever the outcome, the
 // namespaces go with the TwoHosts object.
@@ -44,8 +45,8 @@ class TwoHosts {
   }
   /// Bytes the vision host received over the link so far (its veth end's counter), or -1.
   double vision_rx_bytes() const {
-    const auto r = test::run_command("ip netns exec fovea-vision-" + pair_ + " cat /sys/class/net/fv" +
-                                     pair_ + "/statistics/rx_bytes");
+    const auto r = test::run_command("ip netns exec fovea-vision-" + pair_ +
+                                     " cat /sys/class/net/fv" + pair_ + "/statistics/rx_bytes");
     return r.exit_code == 0 ? std::atof(r.output.c_str()) : -1;
   }
   bool link(const std::string& state) const {
@@ -113,20 +114,21 @@ struct RunResult {
   double metric(const char* name) const { return vision["metrics"].value(name, -1.0); }
   double frames_sent() const { return head["metrics"].value("sim_frames_delivered", -1.0); }
   // Stereo pairs the retina (the first reader of the stream) received.
-  double frames_received() const {
-    return vision["components"]["retina"].value("received", -1.0);
-  }
+  double frames_received() const { return vision["components"]["retina"].value("received", -1.0); }
   void print(const std::string& what) const {
     std::cout << what << ": pairs sent " << frames_sent() << ", received " << frames_received()
               << ", retina latency median "
-              << vision["components"]["retina"]["latency_us"].value("median", -1.0) << " us, gaze rms "
-              << metric("gaze_error_deg_rms") << " deg, in fovea " << metric("target_in_fovea_fraction")
-              << ", evaluated frames " << metric("evaluated_frames") << "\n";
+              << vision["components"]["retina"]["latency_us"].value("median", -1.0)
+              << " us, gaze rms " << metric("gaze_error_deg_rms") << " deg, in fovea "
+              << metric("target_in_fovea_fraction") << ", evaluated frames "
+              << metric("evaluated_frames") << "\n";
   }
 };
 
-std::vector<std::string> run_args(int domain, const std::string& report, const std::vector<std::string>& args) {
-  std::vector<std::string> all = {"run", kGraph, "--domain", std::to_string(domain), "--report", report};
+std::vector<std::string> run_args(int domain, const std::string& report,
+                                  const std::vector<std::string>& args) {
+  std::vector<std::string> all = {"run",      kGraph, "--domain", std::to_string(domain),
+                                  "--report", report};
   for (const auto& a : args) {
     all.push_back("--arg");
     all.push_back(a);
@@ -135,7 +137,8 @@ std::vector<std::string> run_args(int domain, const std::string& report, const s
 }
 
 // The whole graph in one OS process (on this machine: shared memory and data sharing).
-RunResult one_process(const test::TempDir& dir, const std::string& name, int domain, const std::vector<std::string>& args) {
+RunResult one_process(const test::TempDir& dir, const std::string& name, int domain,
+                      const std::vector<std::string>& args) {
   const std::string report = dir.path() + "/" + name + ".json";
   Process p(test::fovea_cli(), run_args(domain, report, args));
   RunResult r;
@@ -147,8 +150,9 @@ RunResult one_process(const test::TempDir& dir, const std::string& name, int dom
 // `head` on one host, `vision` on the other; `during` runs while the head runs. The vision process
 // starts first, so that it already listens when the head's first frames go out; it is stopped
 // (SIGINT, which writes its report) once the head's scenario has ended.
-RunResult two_hosts(const TwoHosts& hosts, const test::TempDir& dir, const std::string& name, int domain,
-              std::vector<std::string> args, const std::function<void()>& during = {}) {
+RunResult two_hosts(const TwoHosts& hosts, const test::TempDir& dir, const std::string& name,
+                    int domain, std::vector<std::string> args,
+                    const std::function<void()>& during = {}) {
   const std::string prefix = dir.path() + "/" + name;
   auto vision_args = run_args(domain, prefix + "-vision.json", args);
   vision_args.insert(vision_args.end(), {"--process", "vision", "--output", prefix + "-vision"});
@@ -202,7 +206,8 @@ TEST(MultiHost, HeadAndVisionOnTwoHostsTrackAsInOneProcess) {
   std::cout << "two hosts: " << 100 * lost << " % of the pairs lost\n";
   EXPECT_GT(two.frames_sent(), 100);
   EXPECT_LE(lost, 0.05);
-  // Frames the evaluator scored: the head's pace, which a busy machine slows as much in one process.
+  // Frames the evaluator scored: the head's pace, which a busy machine slows as much in one
+  // process.
   EXPECT_GE(two.metric("evaluated_frames"), 0.8 * one.metric("evaluated_frames"));
   EXPECT_LE(two.metric("gaze_error_deg_rms"), 1.5 * one.metric("gaze_error_deg_rms"));
 
@@ -236,15 +241,17 @@ TEST(MultiHost, HeadAndVisionOnTwoHostsTrackAsInOneProcess) {
   EXPECT_EQ(two_lockstep.head["metrics"].value("lockstep_timeouts", -1.0), 0);
   EXPECT_EQ(two_lockstep.frames_received(), two_lockstep.frames_sent());
   EXPECT_GT(two_lockstep.metric("evaluated_frames"), 85);  // 3 s at 30 Hz
-  for (const char* m : {"evaluated_frames", "gaze_error_deg_rms", "gaze_error_deg_max",
-                        "target_in_fovea_fraction", "vergence_error_deg_rms", "patch_valid_frames"}) {
+  for (const char* m :
+       {"evaluated_frames", "gaze_error_deg_rms", "gaze_error_deg_max", "target_in_fovea_fraction",
+        "vergence_error_deg_rms", "patch_valid_frames"}) {
     EXPECT_EQ(two_lockstep.metric(m), one_lockstep.metric(m)) << m;
   }
 }
 
 // The link between the hosts goes down for a second in the middle of a run (issue 12 section 3):
-// no commands reach the head, whose watchdog stops it (200 ms, the HAL's SafetyGuard); when the link
-// returns, frames and commands flow again without anyone's help and the target is fixated again.
+// no commands reach the head, whose watchdog stops it (200 ms, the HAL's SafetyGuard); when the
+// link returns, frames and commands flow again without anyone's help and the target is fixated
+// again.
 TEST(MultiHost, TheHeadStopsWhileTheLinkIsDownAndTheLoopResumesWhenItReturns) {
   std::string why;
   if (!can_make_hosts(why)) GTEST_SKIP() << why;
@@ -258,7 +265,8 @@ TEST(MultiHost, TheHeadStopsWhileTheLinkIsDownAndTheLoopResumesWhenItReturns) {
   bool went_down = false, came_up = false;
   const RunResult r = two_hosts(hosts, dir, "loss", 164, {}, [&] {
     const auto give_up = std::chrono::steady_clock::now() + std::chrono::seconds(60);
-    while (hosts.vision_rx_bytes() < 80 * kPairBytes && std::chrono::steady_clock::now() < give_up) {
+    while (hosts.vision_rx_bytes() < 80 * kPairBytes &&
+           std::chrono::steady_clock::now() < give_up) {
       std::this_thread::sleep_for(std::chrono::milliseconds(20));
     }
     went_down = hosts.link("down");
@@ -288,7 +296,8 @@ TEST(MultiHost, TheHeadStopsWhileTheLinkIsDownAndTheLoopResumesWhenItReturns) {
     for (std::string c; std::getline(header, c, ',');) columns.push_back(c);
   }
   const auto column = [&](const std::string& name) {
-    return static_cast<std::size_t>(std::find(columns.begin(), columns.end(), name) - columns.begin());
+    return static_cast<std::size_t>(std::find(columns.begin(), columns.end(), name) -
+                                    columns.begin());
   };
   const std::size_t t_col = column("t_s"), fovea_col = column("in_fovea"),
                     gaze_col = column("gaze_azimuth_deg");
@@ -328,10 +337,11 @@ TEST(MultiHost, TheHeadStopsWhileTheLinkIsDownAndTheLoopResumesWhenItReturns) {
     gaze_min = std::min(gaze_min, frames[i].gaze_azimuth_deg);
     gaze_max = std::max(gaze_max, frames[i].gaze_azimuth_deg);
   }
-  std::cout << "vision: longest gap in the evaluated frames " << gap_s << " s, at t = "
-            << frames[gap_at - 1].t_s << " s; " << after << " frames after it, the gaze moving over "
-            << gaze_max - gaze_min << " deg in azimuth; target in the fovea "
-            << 100 * before << " % of the frames before, " << 100 * last << " % in the last 3 s\n";
+  std::cout << "vision: longest gap in the evaluated frames " << gap_s
+            << " s, at t = " << frames[gap_at - 1].t_s << " s; " << after
+            << " frames after it, the gaze moving over " << gaze_max - gaze_min
+            << " deg in azimuth; target in the fovea " << 100 * before
+            << " % of the frames before, " << 100 * last << " % in the last 3 s\n";
   EXPECT_GE(gap_s, 0.7);  // the link was down for 1 s
   EXPECT_GT(after, 60u);  // frames flowed again
   EXPECT_GE(gaze_max - gaze_min, 2.0) << "the head did not move after the link returned";
@@ -339,7 +349,8 @@ TEST(MultiHost, TheHeadStopsWhileTheLinkIsDownAndTheLoopResumesWhenItReturns) {
   // track at all (several builds on 2 cores: not even one process tracks then) cannot show it.
   if (before < 0.5) {
     GTEST_SKIP() << "the loop did not track before the link went down (target in the fovea in "
-                 << 100 * before << " % of the frames): the machine is too slow to judge re-fixation";
+                 << 100 * before
+                 << " % of the frames): the machine is too slow to judge re-fixation";
   }
   EXPECT_GE(last, 0.5 * before) << "the target was not fixated again after the link returned";
 }
