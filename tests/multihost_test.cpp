@@ -362,8 +362,8 @@ TEST(MultiHost, TheHeadStopsWhileTheLinkIsDownAndTheLoopResumesWhenItReturns) {
             << " deg in azimuth; target in the fovea " << 100 * before
             << " % of the frames before, " << 100 * last << " % in the last 3 s\n";
   EXPECT_GE(gap_s, 0.7);  // the link was down for 1 s
-  EXPECT_GE(after,
-            10u);  // frames flowed again (a third of a second at 30 Hz; more on an idle machine)
+  // Frames flowed again: a third of a second of them at least (many more on an idle machine).
+  EXPECT_GE(after, 10u);
   EXPECT_GE(gaze_max - gaze_min, 2.0) << "the head did not move after the link returned";
   // Re-fixation is judged against the same run before the link went down: a machine too busy to
   // track at all (several builds on 2 cores: not even one process tracks then) cannot show it.
