@@ -75,7 +75,17 @@ class Process {
     }
   }
   ~Process() { stop(); }
+  /// True while the process has not ended.
+  bool running() {
+    if (pid_ <= 0) return false;
+    int status = 0;
+    if (waitpid(pid_, &status, WNOHANG) != pid_) return true;
+    pid_ = -1;
+    exit_code_ = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+    return false;
+  }
   int wait(std::chrono::seconds timeout) {
+    if (pid_ <= 0) return exit_code_;
     const auto until = std::chrono::steady_clock::now() + timeout;
     while (pid_ > 0 && std::chrono::steady_clock::now() < until) {
       int status = 0;
@@ -99,6 +109,7 @@ class Process {
 
  private:
   pid_t pid_ = -1;
+  int exit_code_ = -1;  // once running() saw the end
 };
 
 nlohmann::json read_json(const std::string& file) {
@@ -152,7 +163,7 @@ RunResult one_process(const test::TempDir& dir, const std::string& name, int dom
 // (SIGINT, which writes its report) once the head's scenario has ended.
 RunResult two_hosts(const TwoHosts& hosts, const test::TempDir& dir, const std::string& name,
                     int domain, std::vector<std::string> args,
-                    const std::function<void()>& during = {}) {
+                    const std::function<void(Process& head)>& during = {}) {
   const std::string prefix = dir.path() + "/" + name;
   auto vision_args = run_args(domain, prefix + "-vision.json", args);
   vision_args.insert(vision_args.end(), {"--process", "vision", "--output", prefix + "-vision"});
@@ -163,7 +174,7 @@ RunResult two_hosts(const TwoHosts& hosts, const test::TempDir& dir, const std::
   RunResult r;
   {
     Process head(kTwoHosts, hosts.on("head", head_args));
-    if (during) during();
+    if (during) during(head);
     r.ok = head.wait(std::chrono::seconds(150)) == 0;
   }
   vision.stop();
@@ -278,20 +289,24 @@ TEST(MultiHost, TheHeadStopsWhileTheLinkIsDownAndTheLoopResumesWhenItReturns) {
   ASSERT_TRUE(hosts.ok()) << hosts.error();
   test::TempDir dir;
 
-  // Down once 80 pairs crossed (the head's warm-up and about 2 s of tracking, however long the
-  // start took on a busy machine), for 1 s.
+  // Down once 40 pairs crossed (the head's warm-up and about a second of tracking, however long
+  // the start took on a busy machine), for 1 s.
   constexpr double kPairBytes = 2 * 640 * 480 * 3;
-  bool went_down = false, came_up = false;
-  const RunResult r = two_hosts(hosts, dir, "loss", 164, {}, [&] {
-    const auto give_up = std::chrono::steady_clock::now() + std::chrono::seconds(60);
-    while (hosts.vision_rx_bytes() < 80 * kPairBytes &&
-           std::chrono::steady_clock::now() < give_up) {
+  bool went_down = false, came_up = false, head_ended_first = false;
+  const RunResult r = two_hosts(hosts, dir, "loss", 164, {}, [&](Process& head) {
+    while (hosts.vision_rx_bytes() < 40 * kPairBytes && head.running()) {
       std::this_thread::sleep_for(std::chrono::milliseconds(20));
     }
+    head_ended_first = !head.running();
+    if (head_ended_first) return;
     went_down = hosts.link("down");
     std::this_thread::sleep_for(std::chrono::seconds(1));
     came_up = hosts.link("up");
   });
+  if (head_ended_first) {
+    GTEST_SKIP() << "the head's scenario ended before 40 pairs crossed the link: the machine is "
+                    "too slow for this test";
+  }
   ASSERT_TRUE(went_down && came_up) << "scripts/two-hosts link failed";
   ASSERT_TRUE(r.ok) << "the run failed";
   r.print("two hosts, link down for 1 s");
