@@ -87,6 +87,16 @@ void announce_identity(fdds::DomainParticipantQos& qos, const std::string& name)
   properties.emplace_back("fovea.pid", std::to_string(getpid()), true);
 }
 
+// A stereo pair is 1.8 MB: 28 datagrams of 64 KB leave in one burst when a process on another host
+// reads it. The kernel's default socket buffers (208 KB) overflowed at once: of about 850 pairs the
+// other host received 220-286 (issue 12; docs/multihost.md measures the options). Fast DDS gives
+// these sizes to its built-in UDP transport; the kernel caps them at net.core.wmem_max / rmem_max.
+// Shared memory and data sharing within a host do not use them.
+void large_sample_socket_buffers(fdds::DomainParticipantQos& qos) {
+  qos.transport().send_socket_buffer_size = kSocketBufferBytes;
+  qos.transport().listen_socket_buffer_size = kSocketBufferBytes;
+}
+
 // ---------------------------------------------------------------------------------------------
 Session::Session(const SessionOptions& options) : reliable_readers_(options.reliable_readers) {
   // Data-sharing pools of a process killed earlier stay in /dev/shm until someone removes them.
@@ -117,13 +127,7 @@ Session::Session(const SessionOptions& options) : reliable_readers_(options.reli
     discovery.leaseDuration_announcementperiod = eprosima::fastrtps::Duration_t(0, 500'000'000);
     discovery.initial_announcements.count = 10;
     discovery.initial_announcements.period = eprosima::fastrtps::Duration_t(0, 100'000'000);
-    // A stereo pair is 1.8 MB: 28 datagrams of 64 KB leave in one burst when a process on another
-    // host reads it. The kernel's default socket buffers (208 KB) overflowed at once: of about 850
-    // pairs the other host received 220-286 (issue 12; docs/multihost.md measures the options).
-    // Fast DDS gives these sizes to its built-in UDP transport; the kernel caps them at
-    // net.core.wmem_max / rmem_max. Shared memory and data sharing within a host do not use them.
-    qos.transport().send_socket_buffer_size = kSocketBufferBytes;
-    qos.transport().listen_socket_buffer_size = kSocketBufferBytes;
+    large_sample_socket_buffers(qos);
   }
   announce_identity(qos, options.participant_name);
   if (options.statistics) {

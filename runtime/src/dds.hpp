@@ -49,6 +49,10 @@ class Session;
 /// get_matched_subscriptions lists none).
 std::size_t matched_reader_count(eprosima::fastdds::dds::DataWriter& writer);
 
+/// UDP socket buffers for large samples read on another host (a 1.8 MB stereo pair): fovea's
+/// default participants (graph processes, observers) ask for them; docs/multihost.md.
+void large_sample_socket_buffers(eprosima::fastdds::dds::DomainParticipantQos& qos);
+
 /// Names a participant for discovery: `name` (fovea: "fovea/<graph>/<process>") and the host name
 /// and OS process id as properties, which `fovea topics` shows. Also the discovery timing every
 /// fovea participant uses.

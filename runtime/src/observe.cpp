@@ -507,6 +507,8 @@ Observer::Observer(const ObserverOptions& options) : impl_(std::make_unique<Impl
     throw std::runtime_error("cannot load Fast DDS profiles from " + options.profiles_file);
   }
   fdds::DomainParticipantQos qos = factory->get_default_participant_qos();
+  // fovea record or echo on another host than the camera's reads the stereo pairs over UDP.
+  dds::large_sample_socket_buffers(qos);
   dds::announce_identity(qos, options.name);
   fdds::StatusMask mask =
       fdds::StatusMask::none();  // discovery callbacks come regardless of the mask
