@@ -23,6 +23,9 @@
   <arg name="camera_latency_ms" default="40" doc="simulated camera: exposure to delivery (hal/README.md)"/>
   <arg name="camera_jitter_ms" default="5" doc="simulated camera: std-dev of that delay"/>
   <arg name="camera_drop_rate" default="0.01" doc="simulated camera: fraction of frames lost"/>
+  <arg name="width" default="640" doc="simulated camera: image width (px; bench/heads runs many heads at 160)"/>
+  <arg name="height" default="480" doc="simulated camera: image height (px)"/>
+  <arg name="focal_px" default="534" doc="simulated camera: focal length (px; 534 x width / 640 keeps the field of view)"/>
   <arg name="start_fixated" default="true" doc="simulated head: start fixating the target (else at the scenario's head pose)"/>
   <arg name="calibration" default="" doc="real head: fovea calibrate YAML"/>
   <clock source="topic" topic="fovea/clock" if="$(arg clock)==lockstep"/>
@@ -34,6 +37,9 @@
       <param name="seed" value="$(arg seed)"/>
       <param name="noise_sigma" value="1"/>
       <param name="start_fixated" value="$(arg start_fixated)"/>
+      <param name="width" value="$(arg width)"/>
+      <param name="height" value="$(arg height)"/>
+      <param name="focal_px" value="$(arg focal_px)"/>
       <param name="camera_latency_ms" value="$(arg camera_latency_ms)"/>
       <param name="camera_jitter_ms" value="$(arg camera_jitter_ms)"/>
       <param name="camera_drop_rate" value="$(arg camera_drop_rate)"/>

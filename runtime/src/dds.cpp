@@ -4,13 +4,17 @@
 #include <fastdds/dds/domain/DomainParticipantFactory.hpp>
 #include <fastdds/dds/subscriber/DataReaderListener.hpp>
 #include <fastdds/dds/subscriber/SampleInfo.hpp>
+#include <fastdds/rtps/attributes/ServerAttributes.h>
+#include <fastrtps/utils/IPLocator.h>
 #include <fastrtps/xmlparser/XMLProfileManager.h>
 
 #include <unistd.h>
 
 #include <algorithm>
+#include <cstdlib>
 #include <stdexcept>
 
+#include "fovea/graph.hpp"
 #include "fovea/msg/type_support.hpp"
 #include "observe_types.hpp"
 #include "fovea/shm_reclaim.hpp"
@@ -85,6 +89,37 @@ void announce_identity(fdds::DomainParticipantQos& qos, const std::string& name)
   properties.emplace_back("fovea.pid", std::to_string(getpid()), true);
 }
 
+std::string use_discovery_servers(fdds::DomainParticipantQos& qos, const std::string& servers,
+                                  bool super_client) {
+  std::string text = servers;
+  std::string from = "--discovery-server";
+  if (text.empty()) {
+    const char* env = std::getenv(kDiscoveryServerVariable);
+    if (env == nullptr || *env == 0) return {};
+    text = env;
+    from = kDiscoveryServerVariable;
+  }
+  std::vector<DiscoveryServer> parsed;
+  std::string error;
+  if (!parse_discovery_servers(text, parsed, error)) throw std::runtime_error(from + " " + error);
+  auto& discovery = qos.wire_protocol().builtin.discovery_config;
+  discovery.discoveryProtocol = super_client ? eprosima::fastrtps::rtps::DiscoveryProtocol_t::SUPER_CLIENT
+                                             : eprosima::fastrtps::rtps::DiscoveryProtocol_t::CLIENT;
+  discovery.m_DiscoveryServers.clear();
+  for (const auto& server : parsed) {
+    eprosima::fastdds::rtps::RemoteServerAttributes remote;
+    // `fastdds discovery -i ID` takes the GUID prefix of that id (ServerAttributes.h).
+    eprosima::fastdds::rtps::get_server_client_default_guidPrefix(server.id, remote.guidPrefix);
+    eprosima::fastrtps::rtps::Locator_t locator;
+    locator.kind = LOCATOR_KIND_UDPv4;
+    eprosima::fastrtps::rtps::IPLocator::setIPv4(locator, server.ip);
+    locator.port = static_cast<std::uint32_t>(server.port);
+    remote.metatrafficUnicastLocatorList.push_back(locator);
+    discovery.m_DiscoveryServers.push_back(remote);
+  }
+  return text;
+}
+
 // ---------------------------------------------------------------------------------------------
 Session::Session(const SessionOptions& options) : reliable_readers_(options.reliable_readers) {
   // Data-sharing pools of a process killed earlier stay in /dev/shm until someone removes them.
@@ -117,6 +152,7 @@ Session::Session(const SessionOptions& options) : reliable_readers_(options.reli
     discovery.initial_announcements.period = eprosima::fastrtps::Duration_t(0, 100'000'000);
   }
   announce_identity(qos, options.participant_name);
+  const std::string servers = use_discovery_servers(qos, options.discovery_server, /*super_client=*/false);
   if (options.statistics) {
     // Debian's Fast DDS is built with FASTDDS_STATISTICS: this property makes the participant
     // create one statistics writer per listed topic (Fast DDS Monitor reads them). All of them, so
@@ -127,7 +163,8 @@ Session::Session(const SessionOptions& options) : reliable_readers_(options.reli
   if (participant_ == nullptr) {
     throw std::runtime_error("cannot create the DDS participant on domain " + std::to_string(options.domain) +
                              (options.participant_profile.empty() ? "" : " with profile '" +
-                                                                             options.participant_profile + "'"));
+                                                                             options.participant_profile + "'") +
+                             (servers.empty() ? "" : " as a client of the Discovery Server " + servers));
   }
   publisher_ = participant_->create_publisher(fdds::PUBLISHER_QOS_DEFAULT);
   subscriber_ = participant_->create_subscriber(fdds::SUBSCRIBER_QOS_DEFAULT);
@@ -398,6 +435,12 @@ void ReaderPort::release(int slot_index) noexcept {
   slot.in_use = false;
   slot.sample = nullptr;
   slot.info = nullptr;
+}
+
+std::size_t ReaderPort::matched_writers() const {
+  fdds::SubscriptionMatchedStatus status;
+  if (!ok(reader_->get_subscription_matched_status(status))) return 0;
+  return static_cast<std::size_t>(std::max(status.current_count, 0));
 }
 
 bool ReaderPort::has_unread() const { return reader_->get_unread_count() > 0; }

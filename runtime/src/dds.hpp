@@ -41,6 +41,9 @@ struct SessionOptions {
   /// less than the next one, and a best-effort reader spares each hop the reliability protocol's
   /// thread wake-ups (bench/vision, bench/transport_bench).
   bool reliable_readers = false;
+  /// Fast DDS Discovery Servers ("IP:PORT[;IP:PORT...]") this participant is a client of; empty:
+  /// FOVEA_DISCOVERY_SERVER if set, else multicast discovery.
+  std::string discovery_server;
 };
 
 class Session;
@@ -53,6 +56,14 @@ std::size_t matched_reader_count(eprosima::fastdds::dds::DataWriter& writer);
 /// and OS process id as properties, which `fovea topics` shows. Also the discovery timing every
 /// fovea participant uses.
 void announce_identity(eprosima::fastdds::dds::DomainParticipantQos& qos, const std::string& name);
+
+/// Makes the participant a client of the Discovery Servers in `servers` (or, when empty, of those
+/// in FOVEA_DISCOVERY_SERVER; neither: nothing changes). A graph's participant is a CLIENT: the
+/// servers send it only the endpoints its own topics match, so heads in their own namespaces do
+/// not learn of each other's endpoints. A tool's is a SUPER_CLIENT: it is told of everything.
+/// Throws std::runtime_error naming what is wrong with the text. Returns the servers used ("").
+std::string use_discovery_servers(eprosima::fastdds::dds::DomainParticipantQos& qos,
+                                  const std::string& servers, bool super_client);
 
 class WriterPort final : public detail::WriterPort {
  public:
@@ -98,6 +109,8 @@ class ReaderPort final : public detail::ReaderPort {
   void set_active(bool active) { active_.store(active); }
   bool has_unread() const;
   const PortCounters& counters() const { return counters_; }
+  /// Number of writers currently matched, from the subscription-matched status.
+  std::size_t matched_writers() const;
 
  private:
   class Listener;

@@ -73,7 +73,12 @@ class Reader {
     FileScope scope{file, ++instances_, {}, &diagnostics_};
     resolve_args(scope, root, cli_args, /*from_cli=*/true, SourceLocation{});
     graph_.name = required(scope, root, "name");
-    check_attributes(scope, root, {"name"});
+    check_attributes(scope, root, {"name", "namespace"});
+    if (auto ns = optional(scope, root, "namespace")) {
+      graph_.topic_namespace = *ns;
+      graph_.namespace_where = scope.at(root);
+      if (auto why = namespace_error(*ns); !why.empty()) scope.error(root, "<graph> namespace " + why);
+    }
     for (const auto& a : declared_args_) graph_.args.push_back(a);
     graph_.arg_values = scope.args;
     stack_.push_back(canonical_or_given(file));
@@ -202,7 +207,8 @@ class Reader {
   }
 
   void read_dds(FileScope& scope, const tinyxml2::XMLElement* e) {
-    check_attributes(scope, e, {"profiles", "participant", "statistics", "if", "unless"});
+    check_attributes(scope, e,
+                     {"profiles", "participant", "statistics", "discovery_server", "if", "unless"});
     graph_.dds.where = scope.at(e);
     if (auto p = optional(scope, e, "profiles")) {
       fs::path path(*p);
@@ -220,6 +226,14 @@ class Reader {
       scope.error(e, "<dds> statistics = '" + statistics + "' is not one of: on, off");
     }
     graph_.dds.statistics = statistics == "on";
+    if (auto servers = optional(scope, e, "discovery_server")) {
+      std::vector<DiscoveryServer> parsed;
+      std::string why;
+      if (!parse_discovery_servers(*servers, parsed, why)) {
+        scope.error(e, "<dds> discovery_server " + why);
+      }
+      graph_.dds.discovery_server = *servers;
+    }
   }
 
   void read_include(FileScope& scope, const tinyxml2::XMLElement* e) {
@@ -440,6 +454,82 @@ class Reader {
 };
 
 }  // namespace
+
+bool parse_discovery_servers(const std::string& text, std::vector<DiscoveryServer>& out,
+                             std::string& error) {
+  out.clear();
+  const std::string valid = "; expected IP:PORT[;IP:PORT...], e.g. 127.0.0.1:11811";
+  if (text.empty()) {
+    error = "is empty" + valid;
+    return false;
+  }
+  std::size_t start = 0;
+  while (start <= text.size()) {
+    const std::size_t end = std::min(text.find(';', start), text.size());
+    const std::string item = text.substr(start, end - start);
+    const std::string quoted = "'" + item + "'";
+    const auto colon = item.rfind(':');
+    if (colon == std::string::npos) {
+      error = quoted + " has no port" + valid;
+      return false;
+    }
+    const std::string ip = item.substr(0, colon), port = item.substr(colon + 1);
+    int parts = 0;
+    bool ip_ok = true;
+    std::size_t p = 0;
+    while (ip_ok && p <= ip.size()) {
+      const std::size_t dot = std::min(ip.find('.', p), ip.size());
+      const std::string octet = ip.substr(p, dot - p);
+      ip_ok = !octet.empty() && octet.size() <= 3 &&
+              std::all_of(octet.begin(), octet.end(), [](char c) { return c >= '0' && c <= '9'; }) &&
+              std::stoi(octet) <= 255;
+      ++parts;
+      p = dot + 1;
+    }
+    if (!ip_ok || parts != 4) {
+      error = quoted + ": '" + ip + "' is not an IPv4 address (four numbers 0-255 joined by '.')" + valid;
+      return false;
+    }
+    const bool port_digits = !port.empty() && port.size() <= 5 &&
+                             std::all_of(port.begin(), port.end(), [](char c) { return c >= '0' && c <= '9'; });
+    const int port_number = port_digits ? std::stoi(port) : 0;
+    if (port_number < 1 || port_number > 65535) {
+      error = quoted + ": port '" + port + "' is not a number in [1, 65535]" + valid;
+      return false;
+    }
+    out.push_back({ip, port_number, static_cast<int>(out.size())});
+    if (end == text.size()) break;
+    start = end + 1;
+  }
+  return true;
+}
+
+std::string namespace_error(const std::string& ns) {
+  const std::string valid =
+      "; valid: segments of letters, digits and '_' (not starting with a digit) joined by '/', "
+      "e.g. head2 or lab/head2";
+  if (ns.empty()) return {};
+  constexpr std::size_t kMaxLength = 100;  // DDS topic names stay well inside Fast DDS's 255
+  if (ns.size() > kMaxLength) {
+    return "'" + ns + "' is longer than " + std::to_string(kMaxLength) + " characters";
+  }
+  std::size_t start = 0;
+  while (start <= ns.size()) {
+    const std::size_t end = std::min(ns.find('/', start), ns.size());
+    const std::string segment = ns.substr(start, end - start);
+    if (segment.empty()) return "'" + ns + "' has an empty segment (a leading, trailing or double '/')" + valid;
+    if (segment[0] >= '0' && segment[0] <= '9') {
+      return "'" + ns + "': segment '" + segment + "' starts with a digit" + valid;
+    }
+    for (char c : segment) {
+      const bool ok = (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') || c == '_';
+      if (!ok) return "'" + ns + "' contains '" + std::string(1, c) + "'" + valid;
+    }
+    if (end == ns.size()) break;
+    start = end + 1;
+  }
+  return {};
+}
 
 const ProcessSpec* GraphSpec::find_process(const std::string& name) const {
   for (const auto& p : processes) {

@@ -508,6 +508,7 @@ Observer::Observer(const ObserverOptions& options) : impl_(std::make_unique<Impl
   }
   fdds::DomainParticipantQos qos = factory->get_default_participant_qos();
   dds::announce_identity(qos, options.name);
+  dds::use_discovery_servers(qos, options.discovery_server, /*super_client=*/true);
   fdds::StatusMask mask =
       fdds::StatusMask::none();  // discovery callbacks come regardless of the mask
   impl_->participant = factory->create_participant(options.domain, qos, impl_.get(), mask);

@@ -121,6 +121,34 @@ class ComponentHost final : public Context {
     }
   }
 
+  /// Appends a line for each bound port matched to fewer endpoints than `readers` (expected
+  /// readers of a topic, for outputs) or `writers` (expected writers, for inputs) say.
+  void unmatched(const std::map<std::string, std::size_t>& readers,
+                 const std::map<std::string, std::size_t>& writers, std::vector<std::string>& out) const {
+    auto expected = [](const std::map<std::string, std::size_t>& m, const std::string& topic) {
+      const auto it = m.find(topic);
+      return it == m.end() ? std::size_t{0} : it->second;
+    };
+    for (std::size_t i = 0; i < readers_.size(); ++i) {
+      if (!readers_[i]) continue;
+      const std::string& topic = rc_.inputs[i].topic;
+      const std::size_t want = expected(writers, topic), have = readers_[i]->matched_writers();
+      if (have < want) {
+        out.push_back(rc_.name + " input '" + rc_.inputs[i].spec->name + "' on " + topic + ": " +
+                      std::to_string(have) + " of " + std::to_string(want) + " writers");
+      }
+    }
+    for (std::size_t i = 0; i < writers_.size(); ++i) {
+      if (!writers_[i]) continue;
+      const std::string& topic = rc_.outputs[i].topic;
+      const std::size_t want = expected(readers, topic), have = writers_[i]->matched_readers();
+      if (have < want) {
+        out.push_back(rc_.name + " output '" + rc_.outputs[i].spec->name + "' on " + topic + ": " +
+                      std::to_string(have) + " of " + std::to_string(want) + " readers");
+      }
+    }
+  }
+
   void configure() {
     component_ = rc_.plugin->info->create();
     state_ = msg::STATE_UNCONFIGURED;
@@ -507,7 +535,35 @@ struct GraphRunner::Impl {
   bool running = false;
   ShutdownRequest shutdown;
   Steady::time_point started;
+  Steady::time_point session_created;
   double ran_s = 0;
+  // From the participant's creation to every endpoint of this process matched to all those the
+  // whole graph binds to its topics (lockstep only: it waits for that before activating); < 0:
+  // not measured, or not reached.
+  double discovery_s = -1;
+  double discovered_at_unix_s = 0;  // the system clock then (for tools lining up several processes)
+  std::vector<std::string> discovery_unmatched;  // what was still missing when the wait gave up
+
+  // Endpoints of this process not yet matched to all the graph's endpoints of their topics: every
+  // binding in every process of the graph is one reader or writer, and in lockstep each OS process
+  // running the graph (all processes in one, or one each) has a clock reader too.
+  std::vector<std::string> unmatched_endpoints() const {
+    std::map<std::string, std::size_t> readers, writers;
+    for (const auto& p : graph.processes) {
+      for (const auto& c : p.components) {
+        for (const auto& b : c.inputs) ++readers[graph.resolve_topic(b.topic)];
+        for (const auto& b : c.outputs) ++writers[graph.resolve_topic(b.topic)];
+      }
+    }
+    const std::string clock_topic = graph.resolve_topic(graph.clock.topic);
+    if (clock_reader) readers[clock_topic] += process.empty() ? 1 : graph.processes.size();
+    std::vector<std::string> out;
+    for (const auto& h : hosts) h->unmatched(readers, writers, out);
+    if (clock_reader && clock_reader->matched_writers() < writers[clock_topic]) {
+      out.push_back("the graph clock's reader on " + clock_topic + ": no writer");
+    }
+    return out;
+  }
 
   void publish_status() {
     SystemClock wall;
@@ -530,6 +586,15 @@ struct GraphRunner::Impl {
     j["graph"] = graph.name;
     j["process"] = process.empty() ? "all" : process;
     j["clock"] = graph.clock.source;
+    j["namespace"] = graph.topic_namespace;
+    j["discovery_server"] = graph.dds.discovery_server;
+    if (discovery_s >= 0) {
+      j["discovery_s"] = discovery_s;
+      j["discovered_at_unix_s"] = discovered_at_unix_s;
+    } else {
+      j["discovery_s"] = nullptr;
+    }
+    if (!discovery_unmatched.empty()) j["discovery_unmatched"] = discovery_unmatched;
     j["wall_time_s"] = running ? std::chrono::duration<double>(Steady::now() - started).count() : ran_s;
     if (clock) j["graph_time_ns"] = clock->now_ns();
     nlohmann::json comps = nlohmann::json::object();
@@ -595,15 +660,20 @@ void GraphRunner::start() {
     so.profiles_file = m.graph.dds.profiles_file;
     so.participant_profile = m.graph.dds.participant_profile;
     so.statistics = m.graph.dds.statistics;
-    so.participant_name = "fovea/" + m.graph.name + (m.process.empty() ? "" : "/" + m.process);
+    // A namespaced graph's participants carry the namespace as its topics do: tools tell the heads apart.
+    so.participant_name = (m.graph.topic_namespace.empty() ? "" : m.graph.topic_namespace + "/") + "fovea/" +
+                          m.graph.name + (m.process.empty() ? "" : "/" + m.process);
     so.reliable_readers = m.graph.clock.source == "topic";
+    so.discovery_server = m.graph.dds.discovery_server;
+    m.session_created = Steady::now();
     m.session = std::make_unique<dds::Session>(so);
     if (m.graph.clock.source == "topic") {
       auto sim = std::make_unique<SimClock>();
       m.sim_clock = sim.get();
       m.clock = std::move(sim);
       m.clock_reader = std::make_unique<dds::ReaderPort>(
-          *m.session, m.graph.clock.topic, std::string(msg::MessageTraits<msg::ClockTick>::name), "", 0,
+          *m.session, m.graph.resolve_topic(m.graph.clock.topic), std::string(msg::MessageTraits<msg::ClockTick>::name),
+          "", 0,
           [&m](int) {
             detail::SampleMeta meta;
             int slot = -1;
@@ -618,7 +688,8 @@ void GraphRunner::start() {
     }
     if (m.options.status_period_s > 0) {
       m.status_writer = std::make_unique<dds::WriterPort>(
-          *m.session, "fovea/status", std::string(msg::MessageTraits<msg::ComponentStatus>::name), "", *m.clock);
+          *m.session, m.graph.resolve_topic("fovea/status"), std::string(msg::MessageTraits<msg::ComponentStatus>::name),
+          "", *m.clock);
     }
   } catch (const std::exception& e) {
     errors.push_back({m.graph.dds.where, std::string("DDS: ") + e.what()});
@@ -640,6 +711,29 @@ void GraphRunner::start() {
       errors.push_back({rc.where, who + ": configure failed: " + e.what()});
     }
     m.hosts.push_back(std::move(host));
+  }
+  if (errors.empty() && m.clock_reader) {
+    // Lockstep: the simulator's first frame must reach every controller, and their answers the
+    // simulator, or it waits answer_timeout_s and the run differs from one where discovery was
+    // quicker. Processes of one graph (or Discovery Server clients) usually match within a second
+    // or two; kDiscoveryLimit only bounds a graph whose other processes never come.
+    constexpr auto kDiscoveryLimit = std::chrono::seconds(60);
+    std::vector<std::string> missing = m.unmatched_endpoints();
+    while (!missing.empty() && Steady::now() - m.session_created < kDiscoveryLimit) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(5));
+      missing = m.unmatched_endpoints();
+    }
+    if (missing.empty()) {
+      m.discovery_s = std::chrono::duration<double>(Steady::now() - m.session_created).count();
+      m.discovered_at_unix_s =
+          std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
+    } else {
+      m.discovery_unmatched = missing;
+      std::cerr << "fovea: graph '" << m.graph.name << "': after " << kDiscoveryLimit.count()
+                << " s not every endpoint is matched; starting anyway (the simulator then waits for "
+                   "answers that may not come):\n";
+      for (const auto& line : missing) std::cerr << "  " << line << "\n";
+    }
   }
   if (errors.empty()) {
     for (auto& h : m.hosts) {

@@ -177,7 +177,7 @@ std::vector<ResolvedComponent> validate_graph(const GraphSpec& graph, const Plug
                                               "joint states only"});
         }
         auto& port = rc.inputs[static_cast<std::size_t>(spec - decl.inputs().data())];
-        port.topic = b.topic;
+        port.topic = graph.resolve_topic(b.topic);
         port.qos = b.qos;
         bind_topic(b.topic, spec->type_name, b.where, who + " input '" + b.port + "'");
         check_qos(b, qos.data_reader, "data_reader", who);
@@ -191,7 +191,7 @@ std::vector<ResolvedComponent> validate_graph(const GraphSpec& graph, const Plug
           continue;
         }
         auto& port = rc.outputs[static_cast<std::size_t>(spec - decl.outputs().data())];
-        port.topic = b.topic;
+        port.topic = graph.resolve_topic(b.topic);
         port.qos = b.qos;
         bind_topic(b.topic, spec->type_name, b.where, who + " output '" + b.port + "'");
         check_qos(b, qos.data_writer, "data_writer", who);

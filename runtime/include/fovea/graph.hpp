@@ -70,8 +70,31 @@ struct DdsSpec {
   std::string profiles_file;         ///< Fast DDS XML profiles (QoS, transports, DDS Security)
   std::string participant_profile;   ///< participant profile name in that file, or empty
   bool statistics = false;           ///< Fast DDS statistics topics on (for Fast DDS Monitor)
+  /// Fast DDS Discovery Servers, "IP:PORT[;IP:PORT...]" (the position in the list is the server's
+  /// id, `fastdds discovery -i ID`); empty: multicast discovery (or FOVEA_DISCOVERY_SERVER).
+  std::string discovery_server;
   SourceLocation where;
 };
+
+/// Environment variable naming the Discovery Servers ("IP:PORT[;IP:PORT...]") of every fovea
+/// participant, graphs' and tools', that is given none.
+inline constexpr const char* kDiscoveryServerVariable = "FOVEA_DISCOVERY_SERVER";
+
+/// One Fast DDS Discovery Server: where it listens and its id (`fastdds discovery -i ID`).
+struct DiscoveryServer {
+  std::string ip;  ///< IPv4, dotted quad
+  int port = 0;
+  int id = 0;
+};
+
+/// Parses "IP:PORT[;IP:PORT...]" (the form of ROS_DISCOVERY_SERVER: the position is the id).
+/// Returns false with `error` saying what is wrong and what would be valid.
+bool parse_discovery_servers(const std::string& text, std::vector<DiscoveryServer>& out,
+                             std::string& error);
+
+/// Empty when `ns` is a valid graph namespace ("" or segments of letters, digits and '_', not
+/// starting with a digit, joined by '/'), else what is wrong with it.
+std::string namespace_error(const std::string& ns);
 
 struct GraphSpec {
   std::string name;
@@ -81,8 +104,17 @@ struct GraphSpec {
   ClockSpec clock;
   DdsSpec dds;
   std::vector<ProcessSpec> processes;
+  /// Prefix of every topic of the graph (port bindings, the clock, fovea/status), so that several
+  /// instances share a DDS domain: "head2" makes fovea/head/stereo "head2/fovea/head/stereo".
+  /// From <graph namespace="...">, or fovea run --namespace; empty: none.
+  std::string topic_namespace;
+  SourceLocation namespace_where;
 
   const ProcessSpec* find_process(const std::string& name) const;
+  /// The DDS topic name of a topic written in the graph file: with the namespace in front.
+  std::string resolve_topic(const std::string& topic) const {
+    return topic_namespace.empty() ? topic : topic_namespace + "/" + topic;
+  }
 };
 
 /// Reads `file` with `--arg` values, following includes and substituting $(arg name). Never throws

@@ -89,6 +89,9 @@ struct ObserverOptions {
   int domain = 0;
   std::string name = "fovea/observer";  ///< participant name others see
   std::string profiles_file;            ///< Fast DDS XML profiles; empty: none
+  /// Fast DDS Discovery Servers, "IP:PORT[;IP:PORT...]": the observer is a SUPER_CLIENT of them
+  /// and so sees every participant. Empty: FOVEA_DISCOVERY_SERVER if set, else multicast.
+  std::string discovery_server;
 };
 
 /// A participant that watches a domain. Callbacks run on Fast DDS threads.
