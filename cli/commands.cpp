@@ -18,7 +18,23 @@
 #include "fovea/runtime.hpp"
 #include "fovea/validate.hpp"
 
+#include <CLI/CLI.hpp>
+
 namespace fovea::cli {
+
+void add_discovery_server_option(CLI::App* command) {
+  command->add_option_function<std::string>(
+      "--discovery-server",
+      [](const std::string& value) {
+        std::vector<DiscoveryServer> servers;
+        std::string error;
+        if (!parse_discovery_servers(value, servers, error)) {
+          throw CLI::ValidationError("--discovery-server", error);
+        }
+        setenv(kDiscoveryServerVariable, value.c_str(), 1);
+      },
+      "Fast DDS Discovery Server(s), IP:PORT[;IP:PORT...] (default: $FOVEA_DISCOVERY_SERVER, else multicast)");
+}
 
 void load_plugins(const CommonOptions& common, PluginRegistry& registry) {
   registry.load_dir(PluginRegistry::default_dir());
@@ -45,9 +61,16 @@ void print_diagnostics(const std::vector<Diagnostic>& diagnostics) {
 // Reads and validates a graph; prints every problem. Returns false if there was any.
 bool load_graph(const PluginRegistry& registry, const std::string& file, const std::string& process,
                 const std::map<std::string, std::string>& args, GraphSpec& graph,
-                std::vector<ResolvedComponent>& components) {
+                std::vector<ResolvedComponent>& components,
+                const std::optional<std::string>& topic_namespace = std::nullopt) {
   std::vector<Diagnostic> diagnostics;
   graph = read_graph(file, args, diagnostics);
+  if (topic_namespace) {
+    graph.topic_namespace = *topic_namespace;
+    if (auto why = namespace_error(*topic_namespace); !why.empty()) {
+      diagnostics.push_back({{}, "--namespace " + why});
+    }
+  }
   if (diagnostics.empty()) {
     const QosCatalog qos = read_qos_catalog(graph.dds.profiles_file, diagnostics);
     components = validate_graph(graph, registry, qos, process, diagnostics);
@@ -170,8 +193,17 @@ int run_graph(const CommonOptions& common, const RunArgs& run) {
   load_plugins(common, registry);
   GraphSpec graph;
   std::vector<ResolvedComponent> components;
-  if (!load_graph(registry, run.graph, run.process, run.args, graph, components)) return 1;
+  if (!run.discovery_server.empty()) {
+    std::vector<DiscoveryServer> servers;
+    std::string error;
+    if (!parse_discovery_servers(run.discovery_server, servers, error)) {
+      std::cerr << "--discovery-server " << error << "\n";
+      return 2;
+    }
+  }
+  if (!load_graph(registry, run.graph, run.process, run.args, graph, components, run.topic_namespace)) return 1;
   if (!run.dds_statistics.empty()) graph.dds.statistics = run.dds_statistics == "on";
+  if (!run.discovery_server.empty()) graph.dds.discovery_server = run.discovery_server;
 
   RunOptions options;
   options.domain = run.domain;
@@ -185,7 +217,10 @@ int run_graph(const CommonOptions& common, const RunArgs& run) {
     return 1;
   }
   std::cerr << "fovea: running graph '" << graph.name << "'"
-            << (run.process.empty() ? "" : " process '" + run.process + "'") << " on DDS domain " << run.domain
+            << (run.process.empty() ? "" : " process '" + run.process + "'")
+            << (graph.topic_namespace.empty() ? "" : " in namespace '" + graph.topic_namespace + "'")
+            << " on DDS domain " << run.domain
+            << (graph.dds.discovery_server.empty() ? "" : " via the Discovery Server " + graph.dds.discovery_server)
             << (run.for_s > 0 ? " for " + format_param(ParamValue(run.for_s)) + " s" : " until SIGINT/SIGTERM") << "\n";
 
   int signal_number = 0;

@@ -4,6 +4,7 @@
 #include <signal.h>
 
 #include <map>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -34,7 +35,13 @@ struct RunArgs {
   std::string output_dir;
   int domain = 0;
   std::string dds_statistics;  ///< "on" / "off": overrides the graph's <dds statistics>; empty: the graph's
+  std::optional<std::string> topic_namespace;  ///< overrides the graph's <graph namespace>
+  std::string discovery_server;  ///< overrides the graph's <dds discovery_server>; empty: the graph's
 };
+
+/// Adds --discovery-server IP:PORT[;IP:PORT...] to a tool's command: it checks the value and sets
+/// FOVEA_DISCOVERY_SERVER for this process, which every observer of the tool then uses.
+void add_discovery_server_option(CLI::App* command);
 
 /// Blocks SIGINT and SIGTERM in this thread, before any other thread exists, so that every DDS and
 /// component thread inherits the mask and the caller alone takes them (sigtimedwait on the set
@@ -60,7 +67,8 @@ bool parse_board(const std::string& text, int& cols, int& rows);
 
 /// fovea status: listens to fovea/status on `domain` for `for_s` seconds and prints the latest
 /// status of every component seen.
-int show_status(int domain, double for_s);
+/// With a namespace, the status of that graph instance (NS/fovea/status).
+int show_status(int domain, double for_s, const std::string& topic_namespace = "");
 /// Adds `experiment disparity-sweep | disparity-timing | disparity-at | scenario-suite | suite-run`
 /// to `app` (experiment.cpp).
 /// They run from CLI11 callbacks during parsing and end it with their exit code: 0, 1 when the

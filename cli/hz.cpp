@@ -85,7 +85,7 @@ std::int64_t now_ns() {
 
 int hz(int domain, const std::string& topic, double for_s, double wait_s, bool json) {
   block_shutdown_signals();
-  observe::Observer observer({.domain = domain, .name = "fovea/hz", .profiles_file = ""});
+  observe::Observer observer({.domain = domain, .name = "fovea/hz", .profiles_file = "", .discovery_server = ""});
   const auto info = wait_for_topic(observer, topic, wait_s);
   if (!info) {
     std::cerr << "fovea hz: " << missing_topic(observer, topic, domain, wait_s) << "\n";

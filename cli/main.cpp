@@ -2,6 +2,7 @@
 #include <CLI/CLI.hpp>
 
 #include "bridge.hpp"
+#include "fovea/graph.hpp"
 #include "commands.hpp"
 #include "topic_tools.hpp"
 
@@ -30,6 +31,12 @@ int main(int argc, char** argv) {
   run_cmd->add_option("--dds-statistics", run.dds_statistics,
                       "on: publish Fast DDS statistics topics for Fast DDS Monitor (default: the graph's <dds statistics>, off)")
       ->check(CLI::IsMember({"on", "off"}));
+  run_cmd->add_option("--namespace", run.topic_namespace,
+                      "prefix of every topic of the graph, so that several heads share a domain: head2 makes "
+                      "fovea/head/stereo head2/fovea/head/stereo (default: the graph's <graph namespace>, none)");
+  run_cmd->add_option("--discovery-server", run.discovery_server,
+                      "be a client of Fast DDS Discovery Server(s), IP:PORT[;IP:PORT...] (default: the graph's "
+                      "<dds discovery_server>, else $FOVEA_DISCOVERY_SERVER, else multicast)");
 
   std::string check_graph, check_process;
   std::vector<std::string> check_args;
@@ -52,9 +59,13 @@ int main(int argc, char** argv) {
 
   int status_domain = 0;
   double status_for_s = 2.0;
+  std::string status_namespace;
   auto* status_cmd = app.add_subcommand("status", "the components running on a DDS domain, from fovea/status");
   status_cmd->add_option("--domain", status_domain, "DDS domain id")->check(CLI::Range(0, 232));
   status_cmd->add_option("--for", status_for_s, "listen this long before printing (s)")->check(CLI::PositiveNumber);
+  status_cmd->add_option("--namespace", status_namespace, "the graph instance's namespace (reads NS/fovea/status)")
+      ->check([](const std::string& ns) { return fovea::namespace_error(ns); });
+  fovea::cli::add_discovery_server_option(status_cmd);
   fovea::cli::BridgeArgs bridge;
   auto* bridge_cmd = app.add_subcommand("bridge", "a Foxglove WebSocket server showing every topic of a DDS domain live");
   bridge_cmd->add_option("--port", bridge.port, "TCP port (0: any free one)")->check(CLI::Range(0, 65535));
@@ -64,6 +75,7 @@ int main(int argc, char** argv) {
       ->check(CLI::IsMember({"raw", "jpeg", "off"}));
   bridge_cmd->add_option("--jpeg-quality", bridge.jpeg_quality, "JPEG quality with --images jpeg")
       ->check(CLI::Range(1, 100));
+  fovea::cli::add_discovery_server_option(bridge_cmd);
   bridge_cmd->add_option("--for", bridge.for_s, "stop after this many seconds (default: until SIGINT/SIGTERM)")
       ->check(CLI::PositiveNumber);
   fovea::cli::add_experiment_commands(app, common);
@@ -86,7 +98,7 @@ int main(int argc, char** argv) {
     return fovea::cli::check_graph(common, check_graph, check_process, args);
   }
   if (*cal_cmd) return fovea::cli::calibrate(cal);
-  if (*status_cmd) return fovea::cli::show_status(status_domain, status_for_s);
+  if (*status_cmd) return fovea::cli::show_status(status_domain, status_for_s, status_namespace);
   if (*bridge_cmd) return fovea::cli::run_bridge(bridge);
   return fovea::cli::list_plugins(common, plugin_name);
 }

@@ -392,6 +392,7 @@ void add_record_command(CLI::App& app) {
   r->add_option("--for", o->for_s, "stop after this many seconds (default: until SIGINT/SIGTERM)")
       ->check(CLI::PositiveNumber);
   r->add_option("--domain", o->domain, "DDS domain id")->check(CLI::Range(0, 232));
+  add_discovery_server_option(r);
   r->add_option("--images", o->images,
                 "Foxglove image channels per eye of stereo topics: raw (beside the pair), jpeg "
                 "(instead of the "

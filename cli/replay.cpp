@@ -393,6 +393,7 @@ void add_replay_command(CLI::App& app) {
   r->add_option("--rate", o->rate, "speed: 1 as recorded, 2 twice as fast, 0 as fast as possible");
   r->add_flag("--loop", o->loop, "start again at the end, until SIGINT/SIGTERM");
   r->add_option("--domain", o->domain, "DDS domain id")->check(CLI::Range(0, 232));
+  add_discovery_server_option(r);
   r->add_flag("--lockstep", o->lockstep,
               "take a lockstep simulator's place: graph time from the recorded ClockTicks, and "
               "after each image "

@@ -28,24 +28,25 @@ const char* state_name(std::uint8_t s) {
 
 }  // namespace
 
-int show_status(int domain, double for_s) {
+int show_status(int domain, double for_s, const std::string& topic_namespace) {
+  const std::string topic = (topic_namespace.empty() ? "" : topic_namespace + "/") + "fovea/status";
   const std::string type(msg::MessageTraits<msg::ComponentStatus>::name);
   std::mutex mutex;
   std::map<std::string, nlohmann::json> latest;  // by graph/process/component
   try {
     const auto description = observe::describe_fovea_type(type);
     if (!description) throw std::runtime_error("no TypeObject registered for " + type);
-    observe::Observer observer({.domain = domain, .name = "fovea/status", .profiles_file = ""});
+    observe::Observer observer({.domain = domain, .name = "fovea/status", .profiles_file = "", .discovery_server = ""});
     // The status writers offer transient-local durability: the reader asks for it once they are
     // known, so it also gets the samples published before it joined.
     const auto until = std::chrono::steady_clock::now() + std::chrono::duration<double>(std::min(for_s, 1.0));
     while (std::chrono::steady_clock::now() < until) {
       bool found = false;
-      for (const auto& t : observer.topics()) found = found || (t.name == "fovea/status" && !t.writers.empty());
+      for (const auto& t : observer.topics()) found = found || (t.name == topic && !t.writers.empty());
       if (found) break;
       std::this_thread::sleep_for(std::chrono::milliseconds(20));
     }
-    auto reader = observer.subscribe("fovea/status", type, {.reliable = true, .depth = 1},
+    auto reader = observer.subscribe(topic, type, {.reliable = true, .depth = 1},
                                      [&](const observe::Sample& s) {
                                        nlohmann::json j;
                                        try {
@@ -67,7 +68,8 @@ int show_status(int domain, double for_s) {
   }
   std::lock_guard lock(mutex);
   if (latest.empty()) {
-    std::cout << "no fovea component published its status on domain " << domain << " within " << for_s << " s\n";
+    std::cout << "no fovea component published its status on " << topic << " on domain " << domain << " within "
+              << for_s << " s\n";
     return 0;
   }
   std::cout << std::left << std::setw(34) << "graph/process/component" << std::setw(22) << "plug-in" << std::setw(9)

@@ -80,7 +80,7 @@ std::string who(const observe::Endpoint& e) {
 
 int topics(int domain, double wait_s, bool json) {
   block_shutdown_signals();
-  observe::Observer observer({.domain = domain, .name = "fovea/topics", .profiles_file = ""});
+  observe::Observer observer({.domain = domain, .name = "fovea/topics", .profiles_file = "", .discovery_server = ""});
   wait_until([] { return false; }, wait_s);  // discovery for the time asked
   const auto list = observer.topics();
   if (json) {
@@ -143,6 +143,7 @@ void add_topic_commands(CLI::App& app) {
   const auto o = std::make_shared<Options>();
   auto add_domain = [o](CLI::App* c) {
     c->add_option("--domain", o->domain, "DDS domain id")->check(CLI::Range(0, 232));
+    add_discovery_server_option(c);
   };
 
   auto* t =

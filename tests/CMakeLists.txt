@@ -104,3 +104,7 @@ endif()
 # then real graph processes, one killed with -9 (domains 196 and 197).
 fovea_add_gtest(shm_reclaim_test SOURCES shm_reclaim_test.cpp LIBS ${test_libs} TIMEOUT 180)
 add_dependencies(shm_reclaim_test fovea)
+# Issue 12 §6: two simulated heads on one domain in their own namespaces, and split into processes
+# through a Fast DDS Discovery Server; each scores as when alone (domains 130-134).
+fovea_add_gtest(heads_test SOURCES heads_test.cpp LIBS ${test_libs} LABELS loop TIMEOUT 300)
+add_dependencies(heads_test fovea)

@@ -63,7 +63,7 @@ TEST_P(BrokenGraph, ReportsEveryErrorAtItsLine) {
 INSTANTIATE_TEST_SUITE_P(Graphs, BrokenGraph,
                          ::testing::Values("syntax.xml", "params.xml", "missing_param.xml",
                                            "plugins_ports.xml", "topics.xml", "structure.xml",
-                                           "vision_params.xml"),
+                                           "vision_params.xml", "heads.xml"),
                          [](const auto& info) {
                            std::string n = info.param;
                            return n.substr(0, n.find('.'));

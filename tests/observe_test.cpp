@@ -52,7 +52,7 @@ std::optional<observe::TopicInfo> find_topic(const observe::Observer& o, const s
 
 TEST(Observe, DiscoveryNamesTypeProcessHostAndComponentOfAGraphsPorts) {
   FoveaProcess cam({"run", pipeline_graph(), "--process", "cam", "--domain", "200", "--for", "60"});
-  observe::Observer observer({.domain = 200, .name = "fovea/observe-test", .profiles_file = ""});
+  observe::Observer observer({.domain = 200, .name = "fovea/observe-test", .profiles_file = "", .discovery_server = ""});
   std::atomic<int> callbacks{0};
   observer.on_topic([&](const observe::TopicInfo& t) {
     if (t.name == "fovea/test/stereo") callbacks.fetch_add(1);
@@ -85,7 +85,7 @@ TEST(Observe, DiscoveryNamesTypeProcessHostAndComponentOfAGraphsPorts) {
 
 TEST(Observe, RawReaderReceivesTheLoanedImagesOfAGraphWhole) {
   FoveaProcess cam({"run", pipeline_graph(), "--process", "cam", "--domain", "201", "--for", "60"});
-  observe::Observer observer({.domain = 201, .name = "fovea/observe-test", .profiles_file = ""});
+  observe::Observer observer({.domain = 201, .name = "fovea/observe-test", .profiles_file = "", .discovery_server = ""});
   std::mutex mutex;
   std::vector<std::vector<std::uint8_t>> samples;
   std::vector<observe::Sample> metas;
@@ -121,7 +121,7 @@ TEST(Observe, RawReaderReceivesTheLoanedImagesOfAGraphWhole) {
 
 TEST(Observe, RawReaderOfAKeyedTransientLocalTopicGetsEveryComponentsStatus) {
   FoveaProcess graph({"run", pipeline_graph(), "--domain", "202", "--for", "60"});
-  observe::Observer observer({.domain = 202, .name = "fovea/observe-test", .profiles_file = ""});
+  observe::Observer observer({.domain = 202, .name = "fovea/observe-test", .profiles_file = "", .discovery_server = ""});
   std::mutex mutex;
   std::set<std::string> components;
   ASSERT_TRUE(wait_for([&] { return find_topic(observer, "fovea/status").has_value(); }));
@@ -146,7 +146,7 @@ TEST(Observe, RawWriterFeedsTheTypedReaderOfAGraph) {
   const std::string report = dir.path() + "/sink.json";
   FoveaProcess sink({"run", pipeline_graph(), "--process", "sink", "--domain", "203", "--for", "12",
                      "--report", report});
-  observe::Observer observer({.domain = 203, .name = "fovea/replay-test", .profiles_file = ""});
+  observe::Observer observer({.domain = 203, .name = "fovea/replay-test", .profiles_file = "", .discovery_server = ""});
   auto writer = observer.advertise("fovea/test/stereo", "fovea::msg::StereoImage",
                                    observe::describe_fovea_type("fovea::msg::StereoImage"));
   ASSERT_TRUE(wait_for([&] {
@@ -177,7 +177,7 @@ TEST(Observe, RawWriterFeedsTheTypedReaderOfAGraph) {
 }
 
 TEST(Observe, ARawWriterRefusesASampleWithoutItsHeaderOrTooLargeForItsType) {
-  observe::Observer observer({.domain = 204, .name = "fovea/observe-test", .profiles_file = ""});
+  observe::Observer observer({.domain = 204, .name = "fovea/observe-test", .profiles_file = "", .discovery_server = ""});
   auto writer = observer.advertise("fovea/test/joint", "fovea::msg::JointCommand",
                                    observe::describe_fovea_type("fovea::msg::JointCommand"));
   const std::vector<std::uint8_t> tiny = {0, 1};
@@ -191,7 +191,7 @@ TEST(Observe, ARawWriterRefusesASampleWithoutItsHeaderOrTooLargeForItsType) {
 
 TEST(Observe, ReadersAndWritersMayOutliveTheirObserver) {
   auto observer = std::make_unique<observe::Observer>(
-      observe::ObserverOptions{.domain = 204, .name = "fovea/observe-test", .profiles_file = ""});
+      observe::ObserverOptions{.domain = 204, .name = "fovea/observe-test", .profiles_file = "", .discovery_server = ""});
   auto writer = observer->advertise("fovea/test/outlive", "fovea::msg::JointCommand");
   std::atomic<int> received{0};
   auto reader = observer->subscribe("fovea/test/outlive", "fovea::msg::JointCommand",
