@@ -538,11 +538,44 @@ struct GraphRunner::Impl {
   Steady::time_point session_created;
   double ran_s = 0;
   // From the participant's creation to every endpoint of this process matched to all those the
-  // whole graph binds to its topics (lockstep only: it waits for that before activating); < 0:
-  // not measured, or not reached.
+  // whole graph binds to its topics; < 0: not (yet) reached. Written by watch_discovery.
+  mutable std::mutex discovery_mutex;
   double discovery_s = -1;
   double discovered_at_unix_s = 0;  // the system clock then (for tools lining up several processes)
-  std::vector<std::string> discovery_unmatched;  // what was still missing when the wait gave up
+  std::vector<std::string> discovery_unmatched;  // what was still missing when the watch gave up
+  std::jthread discovery_thread;
+  // Processes of one graph (or Discovery Server clients) match within a second or two; the limit
+  // only bounds the watch (and a simulator's wait) when the graph's other processes never come.
+  static constexpr auto kDiscoveryLimit = std::chrono::seconds(60);
+
+  // Polls the matches until every endpoint is matched, the limit, or a stop; records the result.
+  bool watch_discovery(std::stop_token stop) {
+    std::vector<std::string> missing = unmatched_endpoints();
+    while (!missing.empty() && !stop.stop_requested() && Steady::now() - session_created < kDiscoveryLimit) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(5));
+      missing = unmatched_endpoints();
+    }
+    std::lock_guard lock(discovery_mutex);
+    if (missing.empty()) {
+      discovery_s = std::chrono::duration<double>(Steady::now() - session_created).count();
+      discovered_at_unix_s =
+          std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
+    } else if (!stop.stop_requested()) {
+      discovery_unmatched = missing;
+    }
+    return missing.empty();
+  }
+
+  // Whether a component of this process writes the graph's clock: the simulator's process.
+  bool writes_clock() const {
+    const std::string clock_topic = graph.resolve_topic(graph.clock.topic);
+    for (const auto& h : hosts) {
+      for (const auto& out : h->spec().outputs) {
+        if (out.topic == clock_topic) return true;
+      }
+    }
+    return false;
+  }
 
   // Endpoints of this process not yet matched to all the graph's endpoints of their topics: every
   // binding in every process of the graph is one reader or writer, and in lockstep each OS process
@@ -588,13 +621,16 @@ struct GraphRunner::Impl {
     j["clock"] = graph.clock.source;
     j["namespace"] = graph.topic_namespace;
     j["discovery_server"] = graph.dds.discovery_server;
-    if (discovery_s >= 0) {
-      j["discovery_s"] = discovery_s;
-      j["discovered_at_unix_s"] = discovered_at_unix_s;
-    } else {
-      j["discovery_s"] = nullptr;
+    {
+      std::lock_guard lock(discovery_mutex);
+      if (discovery_s >= 0) {
+        j["discovery_s"] = discovery_s;
+        j["discovered_at_unix_s"] = discovered_at_unix_s;
+      } else {
+        j["discovery_s"] = nullptr;
+      }
+      if (!discovery_unmatched.empty()) j["discovery_unmatched"] = discovery_unmatched;
     }
-    if (!discovery_unmatched.empty()) j["discovery_unmatched"] = discovery_unmatched;
     j["wall_time_s"] = running ? std::chrono::duration<double>(Steady::now() - started).count() : ran_s;
     if (clock) j["graph_time_ns"] = clock->now_ns();
     nlohmann::json comps = nlohmann::json::object();
@@ -614,6 +650,10 @@ struct GraphRunner::Impl {
 
   // Stops every component; they stay alive so their counters and metrics can still be read.
   void quiesce() {
+    if (discovery_thread.joinable()) {
+      discovery_thread.request_stop();
+      discovery_thread.join();
+    }
     if (status_thread.joinable()) {
       status_thread.request_stop();
       status_thread.join();
@@ -712,27 +752,22 @@ void GraphRunner::start() {
     }
     m.hosts.push_back(std::move(host));
   }
-  if (errors.empty() && m.clock_reader) {
-    // Lockstep: the simulator's first frame must reach every controller, and their answers the
-    // simulator, or it waits answer_timeout_s and the run differs from one where discovery was
-    // quicker. Processes of one graph (or Discovery Server clients) usually match within a second
-    // or two; kDiscoveryLimit only bounds a graph whose other processes never come.
-    constexpr auto kDiscoveryLimit = std::chrono::seconds(60);
-    std::vector<std::string> missing = m.unmatched_endpoints();
-    while (!missing.empty() && Steady::now() - m.session_created < kDiscoveryLimit) {
-      std::this_thread::sleep_for(std::chrono::milliseconds(5));
-      missing = m.unmatched_endpoints();
-    }
-    if (missing.empty()) {
-      m.discovery_s = std::chrono::duration<double>(Steady::now() - m.session_created).count();
-      m.discovered_at_unix_s =
-          std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
+  if (errors.empty()) {
+    if (m.clock_reader && m.writes_clock()) {
+      // Lockstep, the simulator's process: its first frame must reach every controller, and their
+      // answers the simulator, or it waits answer_timeout_s and the run differs from one where
+      // discovery was quicker. The other processes need not wait: nothing reaches them before the
+      // simulator starts, and a process fed by a replay (fovea replay --lockstep) must be running
+      // before the replay begins.
+      if (!m.watch_discovery({})) {
+        std::cerr << "fovea: graph '" << m.graph.name << "': after " << Impl::kDiscoveryLimit.count()
+                  << " s not every endpoint is matched; starting anyway (the simulator then waits for "
+                     "answers that may not come):\n";
+        for (const auto& line : m.discovery_unmatched) std::cerr << "  " << line << "\n";
+      }
     } else {
-      m.discovery_unmatched = missing;
-      std::cerr << "fovea: graph '" << m.graph.name << "': after " << kDiscoveryLimit.count()
-                << " s not every endpoint is matched; starting anyway (the simulator then waits for "
-                   "answers that may not come):\n";
-      for (const auto& line : missing) std::cerr << "  " << line << "\n";
+      // Measured only (the report's discovery_s).
+      m.discovery_thread = std::jthread([&m](std::stop_token stop) { m.watch_discovery(stop); });
     }
   }
   if (errors.empty()) {
