@@ -11,6 +11,7 @@
 
 #include <chrono>
 #include <fstream>
+#include <iterator>
 #include <memory>
 #include <string>
 #include <thread>
@@ -23,20 +24,43 @@
 namespace fovea {
 namespace {
 
-// Two heads, each with its own target: a circling target and one that jumps.
+// Two heads, each with its own target: a circling target and one that jumps. Their scenarios are
+// the shipped ones cut to their first kScenarioS seconds (SetUpTestSuite), to keep the test short.
 struct Head {
   std::string ns;
   std::string scenario;
   std::string seed;
 };
+constexpr const char* kScenarioS = "5";
+std::string scenario_dir;  // the cut copies
 const Head kHeadA{"head_a", "sinusoid.xml", "1"};
 const Head kHeadB{"lab/head_b", "jumps.xml", "2"};
 
 // The metrics a head is judged by (the evaluator's and the simulator's).
-const char* const kMetrics[] = {"gaze_error_deg_rms",          "gaze_error_deg_max",
-                                "target_in_fovea_fraction_tracking", "vergence_error_deg_rms",
-                                "sim_frames",                  "sim_frames_delivered",
-                                "tracker_saccades",            "losses"};
+const char* const kMetrics[] = {"gaze_error_deg_rms",
+                                "gaze_error_deg_max",
+                                "gaze_error_deg_rms_tracking",
+                                "target_in_fovea_fraction_tracking",
+                                "vergence_error_deg_rms",
+                                "sim_frames",
+                                "sim_frames_delivered",
+                                "tracker_saccades",
+                                "losses"};
+
+// The shipped scenario with duration_s set to kScenarioS (textures are found by name, not path).
+std::string cut_scenario(const std::string& name) {
+  std::ifstream in(std::string(FOVEA_SOURCE_DIR) + "/hal/sim/scenarios/" + name);
+  std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  const auto at = text.find("duration_s=\"");
+  EXPECT_NE(at, std::string::npos) << name << " has no duration_s";
+  if (at != std::string::npos) {
+    const auto end = text.find('"', at + 12);
+    text.replace(at + 12, end - at - 12, kScenarioS);
+  }
+  const std::string path = scenario_dir + "/" + name;
+  std::ofstream(path) << text;
+  return path;
+}
 
 std::vector<std::string> run_args(const Head& head, int domain, const std::string& report,
                                   const std::string& ns, const std::string& process = "",
@@ -46,8 +70,7 @@ std::vector<std::string> run_args(const Head& head, int domain, const std::strin
                                 "--arg",
                                 "clock=lockstep",
                                 "--arg",
-                                "scenario=" + std::string(FOVEA_SOURCE_DIR) + "/hal/sim/scenarios/" +
-                                    head.scenario,
+                                "scenario=" + scenario_dir + "/" + head.scenario,
                                 "--arg",
                                 "seed=" + head.seed,
                                 "--domain",
@@ -105,6 +128,9 @@ class Heads : public ::testing::Test {
   // Each head alone on its own domain, without a namespace: the reference runs.
   static void SetUpTestSuite() {
     dir_ = new test::TempDir();
+    scenario_dir = dir_->path();
+    cut_scenario(kHeadA.scenario);
+    cut_scenario(kHeadB.scenario);
     std::vector<std::unique_ptr<test::FoveaProcess>> runs;
     runs.push_back(std::make_unique<test::FoveaProcess>(run_args(kHeadA, 131, dir_->path() + "/a.json", "")));
     runs.push_back(std::make_unique<test::FoveaProcess>(run_args(kHeadB, 132, dir_->path() + "/b.json", "")));
@@ -133,9 +159,9 @@ nlohmann::json* Heads::alone_b_ = nullptr;
 // The references must be real tracking runs, or "equal" would say little.
 TEST_F(Heads, EachHeadAloneTracksItsTarget) {
   for (const auto* m : {alone_a_, alone_b_}) {
-    ASSERT_TRUE(m->contains("gaze_error_deg_rms"));
-    EXPECT_LT((*m)["gaze_error_deg_rms"].get<double>(), 2.0);
-    EXPECT_GT((*m)["target_in_fovea_fraction_tracking"].get<double>(), 0.9);
+    ASSERT_TRUE(m->contains("gaze_error_deg_rms_tracking"));
+    EXPECT_LT((*m)["gaze_error_deg_rms_tracking"].get<double>(), 1.0);  // outside the jumps' transients
+    EXPECT_GT((*m)["target_in_fovea_fraction_tracking"].get<double>(), 0.95);
     EXPECT_EQ((*m)["lockstep_timeouts"].get<double>(), 0);
   }
   // Different targets: their runs differ, so a head answering the other's frames would show.
@@ -199,15 +225,18 @@ TEST_F(Heads, TwoHeadsSplitIntoProcessesFindEachOtherThroughADiscoveryServer) {
   const std::string server = "127.0.0.1:" + std::to_string(port);
   DiscoveryServer discovery(port);
   test::TempDir out;
-  std::vector<std::unique_ptr<test::FoveaProcess>> runs;
+  std::vector<std::unique_ptr<test::FoveaProcess>> heads, visions;
   for (const auto* head : {&kHeadA, &kHeadB}) {
     const std::string base = out.path() + "/" + (head == &kHeadA ? "a" : "b");
-    for (const char* process : {"head", "vision"}) {
-      runs.push_back(std::make_unique<test::FoveaProcess>(
-          run_args(*head, 133, base + "_" + process + ".json", head->ns, process, server)));
-    }
+    heads.push_back(std::make_unique<test::FoveaProcess>(
+        run_args(*head, 133, base + "_head.json", head->ns, "head", server)));
+    visions.push_back(std::make_unique<test::FoveaProcess>(
+        run_args(*head, 133, base + "_vision.json", head->ns, "vision", server)));
   }
-  ASSERT_TRUE(wait_all(runs));
+  // The simulator's process ends with its scenario; a vision process runs until it is stopped
+  // (SIGINT: it shuts down in order and writes its report).
+  ASSERT_TRUE(wait_all(heads));
+  for (auto& v : visions) v->stop();
   for (const auto* head : {&kHeadA, &kHeadB}) {
     const std::string base = out.path() + "/" + (head == &kHeadA ? "a" : "b");
     const auto head_report = read_json(base + "_head.json");
