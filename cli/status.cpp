@@ -68,7 +68,8 @@ int show_status(int domain, double for_s, const std::string& topic_namespace) {
   }
   std::lock_guard lock(mutex);
   if (latest.empty()) {
-    std::cout << "no fovea component published its status on " << topic << " on domain " << domain << " within "
+    std::cout << "no fovea component published its status on domain " << domain
+              << (topic_namespace.empty() ? "" : " in namespace '" + topic_namespace + "' (" + topic + ")") << " within "
               << for_s << " s\n";
     return 0;
   }
