@@ -3,6 +3,7 @@
 #include <tinyxml2.h>
 
 #include <algorithm>
+#include <charconv>
 #include <filesystem>
 #include <set>
 #include <sstream>
@@ -256,7 +257,7 @@ class Reader {
   }
 
   void read_process(FileScope& scope, const tinyxml2::XMLElement* e) {
-    check_attributes(scope, e, {"name", "if", "unless"});
+    check_attributes(scope, e, {"name", "restart", "restart_backoff_ms", "max_restarts", "if", "unless"});
     const std::string name = required(scope, e, "name");
     ProcessSpec* process = nullptr;
     for (auto& p : graph_.processes) {
@@ -267,12 +268,14 @@ class Reader {
                          "); an included file may add components to a process, one file may not");
       return;
     }
-    if (process == nullptr) {
+    const bool first = process == nullptr;
+    if (first) {
       process = &graph_.processes.emplace_back();
       process->name = name;
       process->where = scope.at(e);
     }
     declared_in_[name] = scope.instance;
+    read_restart(scope, e, *process, first);
     for (auto* c = e->FirstChildElement(); c; c = c->NextSiblingElement()) {
       if (std::string_view(c->Name()) != "component") {
         scope.error(c, std::string("unknown element <") + c->Name() +
@@ -284,12 +287,54 @@ class Reader {
     }
   }
 
+  // restart, restart_backoff_ms, max_restarts: set where the process is first declared (an included
+  // file adding components to it may not change how it is supervised).
+  void read_restart(FileScope& scope, const tinyxml2::XMLElement* e, ProcessSpec& process, bool first) {
+    const auto policy = optional(scope, e, "restart");
+    const auto backoff = optional(scope, e, "restart_backoff_ms");
+    const auto max = optional(scope, e, "max_restarts");
+    if (!policy && !backoff && !max) return;
+    if (!first) {
+      scope.error(e, "process '" + process.name + "': restart attributes belong where the process is first declared (" +
+                         process.where.str() + ")");
+      return;
+    }
+    RestartSpec& r = process.restart;
+    r.where = scope.at(e);
+    if (policy) {
+      if (*policy == "never") r.policy = RestartPolicy::kNever;
+      else if (*policy == "on-failure") r.policy = RestartPolicy::kOnFailure;
+      else if (*policy == "always") r.policy = RestartPolicy::kAlways;
+      else scope.error(e, "process '" + process.name + "': restart = '" + *policy + "' is not one of: never, on-failure, always");
+    }
+    if (backoff) r.backoff_ms = parse_int(scope, e, "process '" + process.name + "': restart_backoff_ms", *backoff, 1, 600000).value_or(r.backoff_ms);
+    if (max) r.max_restarts = parse_int(scope, e, "process '" + process.name + "': max_restarts", *max, 0, 1000000).value_or(r.max_restarts);
+  }
+
+  // A whole decimal integer in [lo, hi], or an error naming `what` and the valid range.
+  static std::optional<int> parse_int(FileScope& scope, const tinyxml2::XMLElement* e, const std::string& what,
+                                      const std::string& text, int lo, int hi) {
+    long long v = 0;
+    const char* end = text.data() + text.size();
+    const auto [ptr, ec] = std::from_chars(text.data(), end, v);
+    if (text.empty() || ec != std::errc() || ptr != end || v < lo || v > hi) {
+      scope.error(e, what + " = '" + text + "' is not an integer in [" + std::to_string(lo) + ", " +
+                         std::to_string(hi) + "]");
+      return std::nullopt;
+    }
+    return static_cast<int>(v);
+  }
+
   void read_component(FileScope& scope, const tinyxml2::XMLElement* e, ProcessSpec& process) {
-    check_attributes(scope, e, {"name", "plugin", "if", "unless"});
+    check_attributes(scope, e, {"name", "plugin", "restart_after_errors", "if", "unless"});
     ComponentSpec spec;
     spec.name = required(scope, e, "name");
     spec.plugin = required(scope, e, "plugin");
     spec.where = scope.at(e);
+    if (auto n = optional(scope, e, "restart_after_errors")) {
+      spec.restart_after_errors =
+          parse_int(scope, e, "component '" + spec.name + "': restart_after_errors", *n, 0, 1000000).value_or(0);
+    }
     if (auto it = component_at_.find(spec.name); it != component_at_.end() && !spec.name.empty()) {
       scope.error(e, "component name '" + spec.name + "' is already used at " + it->second.str() +
                          "; names are unique in a graph");
@@ -440,6 +485,18 @@ class Reader {
 };
 
 }  // namespace
+
+const char* to_string(RestartPolicy policy) {
+  switch (policy) {
+    case RestartPolicy::kOnFailure:
+      return "on-failure";
+    case RestartPolicy::kAlways:
+      return "always";
+    case RestartPolicy::kNever:
+      break;
+  }
+  return "never";
+}
 
 const ProcessSpec* GraphSpec::find_process(const std::string& name) const {
   for (const auto& p : processes) {

@@ -177,6 +177,7 @@ class ComponentHost final : public Context {
     }
     std::lock_guard lock(step_mutex_);  // waits for a step running on a DDS thread
     active_ = false;
+    if (component_ == nullptr) return;  // a restart failed to configure it again
     guarded("deactivate", [&] { component_->deactivate(); });
     state_ = msg::STATE_INACTIVE;
   }
@@ -225,6 +226,7 @@ class ComponentHost final : public Context {
     j["published"] = c.published;
     j["dropped"] = c.dropped;
     j["errors"] = errors_.load();
+    j["restarts"] = restarts_.load();
     std::lock_guard lock(stats_mutex_);
     j["steps"] = latency_.count();
     j["steps_on_dds_thread"] = inline_steps_.load();
@@ -324,15 +326,52 @@ class ComponentHost final : public Context {
     return m;
   }
 
+  // Runs f; an exception is recorded as one error. True when f returned normally.
   template <class F>
-  void guarded(const char* what, F&& f) noexcept {
+  bool guarded(const char* what, F&& f) noexcept {
     try {
       f();
+      return true;
     } catch (const std::exception& e) {
       record_error(std::string(what) + ": " + e.what());
     } catch (...) {
       record_error(std::string(what) + ": unknown exception");
     }
+    return false;
+  }
+
+  // restart_after_errors: a component whose steps keep throwing may hold a broken state that only
+  // a fresh instance clears. It is destroyed, created, configured and activated again in place,
+  // under step_mutex_ (held by every caller of run_step), on the thread that ran the failing
+  // step: its ports, threads and counters stay, so its peers see no change in the graph. A
+  // restart that fails to configure leaves the component out (state error, steps skipped).
+  void restart_component() noexcept {
+    const auto n = restarts_.fetch_add(1) + 1;
+    // The first restarts are logged, then every 100th: one that fails at frame rate must not flood.
+    if (n <= 3 || n % 100 == 0) {
+      log("restarting after " + std::to_string(consecutive_errors_) +
+          " step errors in a row (restart_after_errors); restart " + std::to_string(n));
+    }
+    consecutive_errors_ = 0;
+    guarded("deactivate", [&] { component_->deactivate(); });
+    guarded("cleanup", [&] { component_->cleanup(); });
+    rc_.plugin->info->destroy(component_);
+    component_ = nullptr;
+    state_ = msg::STATE_UNCONFIGURED;
+    Component* fresh = nullptr;
+    const bool ok = guarded("restart", [&] {
+      fresh = rc_.plugin->info->create();
+      fresh->configure(*this);
+      fresh->activate();
+    });
+    if (ok) {
+      component_ = fresh;
+      state_ = msg::STATE_ACTIVE;
+      return;
+    }
+    if (fresh != nullptr) rc_.plugin->info->destroy(fresh);
+    state_ = msg::STATE_ERROR;
+    log("restart failed: the component stays stopped");
   }
 
   void record_error(const std::string& message) noexcept {
@@ -352,9 +391,15 @@ class ComponentHost final : public Context {
     // step that computes from one that waits or is preempted.
     const bool sample_cpu = cpu_tick_++ % kCpuSampleEvery == 0;
     const double cpu0_us = sample_cpu ? thread_cpu_us() : 0.0;
+    if (component_ == nullptr) return;  // a failed restart left it out
     const auto t0 = Steady::now();
-    guarded("step", [&] { component_->step(trigger); });
+    const bool ok = guarded("step", [&] { component_->step(trigger); });
     const auto elapsed = Steady::now() - t0;
+    if (ok) {
+      consecutive_errors_ = 0;
+    } else if (rc_.restart_after_errors > 0 && ++consecutive_errors_ >= rc_.restart_after_errors) {
+      restart_component();
+    }
     const double cpu_us = sample_cpu ? thread_cpu_us() - cpu0_us : 0.0;
     const std::int32_t score = fast_score_.load(std::memory_order_relaxed);
     fast_score_.store(elapsed <= kInlineStepBudget ? std::min(score + 1, 2 * kInlineScore)
@@ -480,6 +525,8 @@ class ComponentHost final : public Context {
   std::atomic<std::int32_t> fast_score_{0};  // written under step_mutex_
   std::atomic<std::uint64_t> inline_steps_{0};  // arrivals stepped on the DDS thread
   std::atomic<std::uint64_t> errors_{0};
+  int consecutive_errors_ = 0;  // step errors since the last good step (under step_mutex_)
+  std::atomic<std::uint64_t> restarts_{0};
   mutable std::mutex stats_mutex_;
   LatencyWindow latency_;
   LatencyWindow cpu_;  // CPU time of every kCpuSampleEvery-th step

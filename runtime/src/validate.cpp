@@ -115,6 +115,7 @@ std::vector<ResolvedComponent> validate_graph(const GraphSpec& graph, const Plug
       rc.name = c.name;
       rc.plugin = plugin;
       rc.where = c.where;
+      rc.restart_after_errors = c.restart_after_errors;
       const std::string who = "component '" + c.name + "'";
 
       // Parameters: every binding names a declared parameter with a valid value; every declared

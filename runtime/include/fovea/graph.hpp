@@ -40,15 +40,40 @@ struct PortBinding {
 struct ComponentSpec {
   std::string name;
   std::string plugin;
+  /// <component restart_after_errors="N">: after N step errors in a row the component is
+  /// re-created and configured again, its ports kept; 0 (the default): never.
+  int restart_after_errors = 0;
   std::vector<ParamBinding> params;
   std::vector<PortBinding> inputs;
   std::vector<PortBinding> outputs;
   SourceLocation where;
 };
 
+/// What `fovea launch` does when a process of the graph exits.
+enum class RestartPolicy {
+  kNever,      ///< leave it stopped (the default)
+  kOnFailure,  ///< start it again when it exits with a non-zero code or is killed by a signal
+  kAlways,     ///< start it again whenever it exits
+};
+
+/// "never", "on-failure" or "always".
+const char* to_string(RestartPolicy policy);
+
+/// <process restart="..." restart_backoff_ms="..." max_restarts="...">.
+struct RestartSpec {
+  RestartPolicy policy = RestartPolicy::kNever;
+  /// Wait before the first restart; doubled for each further restart in a row (capped by the
+  /// supervisor), back to this once the process stays up.
+  int backoff_ms = 500;
+  /// Restarts in a row (without the process staying up in between) before launch gives up on it.
+  int max_restarts = 10;
+  SourceLocation where;  ///< the <process> element that set it; empty file when defaulted
+};
+
 struct ProcessSpec {
   std::string name;
   std::vector<ComponentSpec> components;
+  RestartSpec restart;
   SourceLocation where;
 };
 

@@ -38,6 +38,7 @@ struct ResolvedComponent {
   std::vector<ResolvedPort> inputs;          ///< one per declared input
   std::vector<ResolvedPort> outputs;         ///< one per declared output
   double rate_hz = 0;                        ///< periodic components
+  int restart_after_errors = 0;              ///< ComponentSpec::restart_after_errors
   SourceLocation where;
 };
 
