@@ -1,6 +1,7 @@
 #include "commands.hpp"
 
 #include <signal.h>
+#include <unistd.h>
 
 #include <cerrno>
 #include <cstdlib>
@@ -42,7 +43,8 @@ void print_diagnostics(const std::vector<Diagnostic>& diagnostics) {
   for (const auto& d : diagnostics) std::cerr << d.str() << "\n";
 }
 
-// Reads and validates a graph; prints every problem. Returns false if there was any.
+}  // namespace
+
 bool load_graph(const PluginRegistry& registry, const std::string& file, const std::string& process,
                 const std::map<std::string, std::string>& args, GraphSpec& graph,
                 std::vector<ResolvedComponent>& components) {
@@ -63,6 +65,8 @@ bool load_graph(const PluginRegistry& registry, const std::string& file, const s
             << "; nothing was started\n";
   return false;
 }
+
+namespace {
 
 void print_plugin(const Plugin& p) {
   const Declaration& d = p.declaration;
@@ -187,6 +191,12 @@ int run_graph(const CommonOptions& common, const RunArgs& run) {
   std::cerr << "fovea: running graph '" << graph.name << "'"
             << (run.process.empty() ? "" : " process '" + run.process + "'") << " on DDS domain " << run.domain
             << (run.for_s > 0 ? " for " + format_param(ParamValue(run.for_s)) + " s" : " until SIGINT/SIGTERM") << "\n";
+  if (run.ready_fd >= 0) {
+    static constexpr char kReady[] = "ready\n";
+    // A supervisor that has gone away is no reason to stop: the write's error is ignored.
+    [[maybe_unused]] const ssize_t n = write(run.ready_fd, kReady, sizeof kReady - 1);
+    close(run.ready_fd);
+  }
 
   int signal_number = 0;
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(run.for_s);

@@ -13,6 +13,8 @@ class App;
 
 namespace fovea {
 class PluginRegistry;
+struct GraphSpec;
+struct ResolvedComponent;
 }
 
 namespace fovea::cli {
@@ -34,6 +36,9 @@ struct RunArgs {
   std::string output_dir;
   int domain = 0;
   std::string dds_statistics;  ///< "on" / "off": overrides the graph's <dds statistics>; empty: the graph's
+  /// >= 0: once every component is configured and active, "ready\n" is written to this file
+  /// descriptor and it is closed (how `fovea launch` knows a process started).
+  int ready_fd = -1;
 };
 
 /// Blocks SIGINT and SIGTERM in this thread, before any other thread exists, so that every DDS and
@@ -42,6 +47,25 @@ struct RunArgs {
 sigset_t block_shutdown_signals();
 
 int run_graph(const CommonOptions& common, const RunArgs& run);
+
+/// Reads and validates a graph (`process` only, or all when empty); prints every problem and
+/// returns false if there was any. What `run`, `check` and `launch` do before starting anything.
+bool load_graph(const PluginRegistry& registry, const std::string& file, const std::string& process,
+                const std::map<std::string, std::string>& args, GraphSpec& graph,
+                std::vector<ResolvedComponent>& components);
+
+struct LaunchArgs {
+  std::string graph;
+  std::map<std::string, std::string> args;
+  int domain = 0;
+  double for_s = -1;    ///< < 0: until SIGINT or SIGTERM
+  std::string log_dir;  ///< empty: a fresh folder (default_log_dir)
+  double grace_s = 10;  ///< SIGINT, then SIGKILL after this long
+};
+
+/// fovea launch: starts every process of the graph as a child `fovea run --process P`, all or
+/// none, and supervises them by their restart policies (launch.cpp).
+int launch_graph(const CommonOptions& common, const LaunchArgs& launch);
 int check_graph(const CommonOptions& common, const std::string& graph, const std::string& process,
                 const std::map<std::string, std::string>& args);
 int list_plugins(const CommonOptions& common, const std::string& name);
@@ -66,6 +90,9 @@ int show_status(int domain, double for_s);
 /// They run from CLI11 callbacks during parsing and end it with their exit code: 0, 1 when the
 /// experiment itself fails, 2 for bad input (one line naming the option and value, no files left).
 void add_experiment_commands(CLI::App& app, const CommonOptions& common);
+/// Adds `experiment soak` (soak.cpp) to the `experiment` subcommand: a graph under fovea launch
+/// for minutes on the system clock; RSS, drops and loop metrics, CSV and PNG.
+void add_soak_command(CLI::App& experiment, const CommonOptions& common);
 /// Adds `record` (record.cpp) and `replay` (replay.cpp): MCAP files of a domain's topics.
 void add_record_command(CLI::App& app);
 void add_replay_command(CLI::App& app);

@@ -31,6 +31,24 @@ int main(int argc, char** argv) {
                       "on: publish Fast DDS statistics topics for Fast DDS Monitor (default: the graph's <dds statistics>, off)")
       ->check(CLI::IsMember({"on", "off"}));
 
+  run_cmd->add_option("--ready-fd", run.ready_fd,
+                      "write 'ready' to this file descriptor once every component runs (for supervisors)")
+      ->check(CLI::NonNegativeNumber);
+
+  fovea::cli::LaunchArgs launch;
+  std::vector<std::string> launch_args;
+  auto* launch_cmd = app.add_subcommand(
+      "launch", "start every process of a graph, all or none, and supervise them (restart policies, logs)");
+  launch_cmd->add_option("graph", launch.graph, "graph XML file")->required();
+  launch_cmd->add_option("--arg", launch_args, "set a graph arg: name=value (repeatable)");
+  launch_cmd->add_option("--domain", launch.domain, "DDS domain id")->check(CLI::Range(0, 232));
+  launch_cmd->add_option("--for", launch.for_s, "stop after this many seconds (default: until SIGINT/SIGTERM)")
+      ->check(CLI::PositiveNumber);
+  launch_cmd->add_option("--log-dir", launch.log_dir,
+                         "folder for PROCESS.log files (default: a fresh one under $XDG_STATE_HOME/fovea/launch or ./fovea-logs)");
+  launch_cmd->add_option("--grace", launch.grace_s, "seconds from SIGINT to SIGKILL when stopping a process")
+      ->check(CLI::PositiveNumber);
+
   std::string check_graph, check_process;
   std::vector<std::string> check_args;
   auto* check_cmd = app.add_subcommand("check", "validate a graph: exit 0, or print every error and exit 1");
@@ -67,18 +85,23 @@ int main(int argc, char** argv) {
   bridge_cmd->add_option("--for", bridge.for_s, "stop after this many seconds (default: until SIGINT/SIGTERM)")
       ->check(CLI::PositiveNumber);
   fovea::cli::add_experiment_commands(app, common);
+  fovea::cli::add_soak_command(*app.get_subcommand("experiment"), common);
   fovea::cli::add_topic_commands(app);
   fovea::cli::add_record_command(app);
   fovea::cli::add_replay_command(app);
   fovea::cli::add_shm_clean_command(app);
 
   // --plugin-path may also follow the subcommand.
-  for (auto* sub : {run_cmd, check_cmd, plugins_cmd}) sub->fallthrough();
+  for (auto* sub : {run_cmd, launch_cmd, check_cmd, plugins_cmd}) sub->fallthrough();
   CLI11_PARSE(app, argc, argv);
 
   if (*run_cmd) {
     if (!fovea::cli::parse_args(run_args, run.args)) return 2;
     return fovea::cli::run_graph(common, run);
+  }
+  if (*launch_cmd) {
+    if (!fovea::cli::parse_args(launch_args, launch.args)) return 2;
+    return fovea::cli::launch_graph(common, launch);
   }
   if (*check_cmd) {
     std::map<std::string, std::string> args;

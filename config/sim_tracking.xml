@@ -8,6 +8,11 @@
        fovea run config/sim_tracking.xml                        # both in one OS process
        fovea run config/sim_tracking.xml --process head &       # or apart, here or on two hosts
        fovea run config/sim_tracking.xml --process vision
+       fovea launch config/sim_tracking.xml                     # both as children, supervised
+     Under fovea launch a process that crashes or is killed starts again (restart="on-failure"):
+     while vision is down the head's watchdog holds it still; a head that starts looking
+     elsewhere (start_fixated=false) is what a restarted vision process finds the target from
+     (docs/supervision.md).
      --arg clock=lockstep renders frame k+1 once both controllers answered frame k. -->
 <graph name="sim_tracking">
   <arg name="hal" default="sim" choices="sim real bench"
@@ -26,7 +31,7 @@
   <arg name="start_fixated" default="true" doc="simulated head: start fixating the target (else at the scenario's head pose)"/>
   <arg name="calibration" default="" doc="real head: fovea calibrate YAML"/>
   <clock source="topic" topic="fovea/clock" if="$(arg clock)==lockstep"/>
-  <process name="head">
+  <process name="head" restart="on-failure" restart_backoff_ms="500" max_restarts="10">
     <component name="head" plugin="sim_head" if="$(arg hal)==sim">
       <param name="scenario" value="$(arg scenario)"/>
       <param name="clock" value="$(arg clock)"/>
@@ -52,7 +57,7 @@
       <output port="joint_state" topic="fovea/head/joint_state"/>
     </component>
   </process>
-  <process name="vision">
+  <process name="vision" restart="on-failure" restart_backoff_ms="500" max_restarts="10">
     <component name="retina" plugin="logpolar">
       <input port="stereo" topic="fovea/head/stereo"/>
       <output port="logpolar" topic="fovea/vision/logpolar"/>

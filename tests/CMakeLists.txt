@@ -104,3 +104,13 @@ endif()
 # then real graph processes, one killed with -9 (domains 196 and 197).
 fovea_add_gtest(shm_reclaim_test SOURCES shm_reclaim_test.cpp LIBS ${test_libs} TIMEOUT 180)
 add_dependencies(shm_reclaim_test fovea)
+# Issue 12 §2: a component whose steps keep throwing is re-created in its process
+# (restart_after_errors; domains 100-101).
+fovea_add_gtest(restart_test SOURCES restart_test.cpp LIBS ${test_libs} TIMEOUT 120)
+add_dependencies(restart_test test_pattern_camera test_faulty test_image_sink)
+# Issue 12 §2-3: fovea launch (all-or-none start, restart policies, logs) and kill -9 of each
+# process of config/sim_tracking.xml (domains 102-105). Whole multi-process graphs: labelled loop,
+# and alone, so that nothing else on 2 cores delays the restarts it times or leaves /dev/shm files.
+fovea_add_gtest(launch_test SOURCES launch_test.cpp LIBS ${test_libs} TIMEOUT 300 LABELS loop)
+add_dependencies(launch_test fovea test_pattern_camera test_faulty test_image_sink)
+set_tests_properties(launch_test PROPERTIES RUN_SERIAL TRUE)

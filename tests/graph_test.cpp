@@ -63,11 +63,57 @@ TEST_P(BrokenGraph, ReportsEveryErrorAtItsLine) {
 INSTANTIATE_TEST_SUITE_P(Graphs, BrokenGraph,
                          ::testing::Values("syntax.xml", "params.xml", "missing_param.xml",
                                            "plugins_ports.xml", "topics.xml", "structure.xml",
-                                           "vision_params.xml"),
+                                           "vision_params.xml", "restart.xml"),
                          [](const auto& info) {
                            std::string n = info.param;
                            return n.substr(0, n.find('.'));
                          });
+
+TEST(Graph, RestartPolicies) {
+  test::TempDir dir;
+  const std::string file = dir.write("g.xml", R"(<graph name="g">
+  <arg name="policy" default="on-failure"/>
+  <process name="a" restart="$(arg policy)" restart_backoff_ms="250" max_restarts="3">
+    <component name="probe" plugin="test_periodic_probe" restart_after_errors="5"/>
+  </process>
+  <process name="b">
+    <component name="probe_b" plugin="test_periodic_probe"/>
+  </process>
+</graph>)");
+  std::vector<Diagnostic> diagnostics;
+  GraphSpec g = read_graph(file, {{"policy", "always"}}, diagnostics);
+  ASSERT_TRUE(diagnostics.empty()) << diagnostics.front().str();
+  const ProcessSpec* a = g.find_process("a");
+  const ProcessSpec* b = g.find_process("b");
+  ASSERT_TRUE(a && b);
+  EXPECT_EQ(a->restart.policy, RestartPolicy::kAlways);
+  EXPECT_EQ(a->restart.backoff_ms, 250);
+  EXPECT_EQ(a->restart.max_restarts, 3);
+  EXPECT_EQ(a->restart.where.line, 3);
+  EXPECT_EQ(a->components.at(0).restart_after_errors, 5);
+  EXPECT_EQ(b->restart.policy, RestartPolicy::kNever);  // the defaults
+  EXPECT_EQ(b->restart.backoff_ms, 500);
+  EXPECT_EQ(b->restart.max_restarts, 10);
+  EXPECT_EQ(b->components.at(0).restart_after_errors, 0);
+  EXPECT_STREQ(to_string(RestartPolicy::kOnFailure), "on-failure");
+
+  // An included file may add components to a process, not change how it is supervised.
+  dir.write("inc.xml", R"(<graph name="inc">
+  <process name="a" restart="never">
+    <component name="probe_c" plugin="test_periodic_probe"/>
+  </process>
+</graph>)");
+  const std::string top = dir.write("top.xml", R"(<graph name="top">
+  <process name="a" restart="always">
+    <component name="probe" plugin="test_periodic_probe"/>
+  </process>
+  <include file="inc.xml"/>
+</graph>)");
+  diagnostics.clear();
+  read_graph(top, {}, diagnostics);
+  ASSERT_EQ(diagnostics.size(), 1u);
+  EXPECT_EQ(diagnostics[0].str(), dir.path() + "/inc.xml:2: process 'a': restart attributes belong where the process is first declared (" + top + ":2)");
+}
 
 TEST(Graph, ArgsSubstituteAndIncludesMerge) {
   std::vector<Diagnostic> diagnostics;

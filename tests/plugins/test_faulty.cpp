@@ -1,4 +1,6 @@
-// A component that fails on purpose: in configure, or by throwing from every n-th step.
+// A component that fails on purpose: in configure, by throwing from every n-th step, or by
+// aborting its process (a crash, for the supervisor's tests).
+#include <cstdlib>
 #include <stdexcept>
 
 #include "fovea/component.hpp"
@@ -12,22 +14,30 @@ class Faulty : public Component {
     d.input<msg::StereoImage>("stereo", "each arrival runs one step");
     d.param<bool>("fail_configure").default_value(false).doc("throw from configure()");
     d.param<int>("throw_every").default_value(1).range(1, 1000000).doc("throw from every n-th step");
+    d.param<int>("abort_after_steps").default_value(0).range(0, 1000000)
+        .doc("abort the process (SIGABRT) at this step instead of throwing (0: never)");
   }
   void configure(Context& ctx) override {
     if (ctx.param<bool>("fail_configure")) throw std::runtime_error("configured to fail");
     in_ = ctx.input<msg::StereoImage>("stereo");
     every_ = ctx.param<int>("throw_every");
+    abort_after_ = ctx.param<int>("abort_after_steps");
     steps_ = ctx.metric("faulty_steps");
   }
   void step(const Trigger&) override {
     auto s = in_.take();
     steps_.set(static_cast<double>(++n_));
+    if (abort_after_ > 0) {
+      if (n_ >= abort_after_) std::abort();
+      return;
+    }
     if (n_ % every_ == 0) throw std::runtime_error("step " + std::to_string(n_) + " failed on purpose");
   }
 
  private:
   Input<msg::StereoImage> in_;
   int every_ = 1;
+  int abort_after_ = 0;
   long n_ = 0;
   Metric steps_;
 };

@@ -2,7 +2,7 @@
   <arg name="rate" default="10"/>
   <arg name="mode" default="fast" choices="slow steady"/> <!-- expect: arg 'mode' = 'fast' is not one of: slow, steady -->
   <proces name="typo"/> <!-- expect: unknown element <proces> in <graph>; valid elements: arg, clock, dds, include, process -->
-  <process name="p" colour="red"> <!-- expect: unknown attribute 'colour' on <process>; valid attributes: name, if, unless -->
+  <process name="p" colour="red"> <!-- expect: unknown attribute 'colour' on <process>; valid attributes: name, restart, restart_backoff_ms, max_restarts, if, unless -->
     <component name="probe" plugin="test_periodic_probe">
       <param name="rate_hz" value="$(arg rat)"/> <!-- expect: unknown arg 'rat'; declared args: mode, rate -->
     </component>
