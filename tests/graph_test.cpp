@@ -71,7 +71,7 @@ INSTANTIATE_TEST_SUITE_P(Graphs, BrokenGraph,
 
 TEST(Graph, RestartPolicies) {
   test::TempDir dir;
-  const std::string file = dir.write("g.xml", R"(<graph name="g">
+  const std::string file = dir.write("g.xml", R"xml(<graph name="g">
   <arg name="policy" default="on-failure"/>
   <process name="a" restart="$(arg policy)" restart_backoff_ms="250" max_restarts="3">
     <component name="probe" plugin="test_periodic_probe" restart_after_errors="5"/>
@@ -79,7 +79,7 @@ TEST(Graph, RestartPolicies) {
   <process name="b">
     <component name="probe_b" plugin="test_periodic_probe"/>
   </process>
-</graph>)");
+</graph>)xml");
   std::vector<Diagnostic> diagnostics;
   GraphSpec g = read_graph(file, {{"policy", "always"}}, diagnostics);
   ASSERT_TRUE(diagnostics.empty()) << diagnostics.front().str();
@@ -98,17 +98,17 @@ TEST(Graph, RestartPolicies) {
   EXPECT_STREQ(to_string(RestartPolicy::kOnFailure), "on-failure");
 
   // An included file may add components to a process, not change how it is supervised.
-  dir.write("inc.xml", R"(<graph name="inc">
+  dir.write("inc.xml", R"xml(<graph name="inc">
   <process name="a" restart="never">
     <component name="probe_c" plugin="test_periodic_probe"/>
   </process>
-</graph>)");
-  const std::string top = dir.write("top.xml", R"(<graph name="top">
+</graph>)xml");
+  const std::string top = dir.write("top.xml", R"xml(<graph name="top">
   <process name="a" restart="always">
     <component name="probe" plugin="test_periodic_probe"/>
   </process>
   <include file="inc.xml"/>
-</graph>)");
+</graph>)xml");
   diagnostics.clear();
   read_graph(top, {}, diagnostics);
   ASSERT_EQ(diagnostics.size(), 1u);
