@@ -386,8 +386,8 @@ class Supervisor {
     c.last_status = status;
     note(c, "process '" + c.name() + "' " + describe_exit(status));
     // A process killed (kill -9, a crash) leaves its Fast DDS files in /dev/shm; they go now
-    // rather than only when something starts next.
-    if (failed(status)) {
+    // rather than only when something starts next. One that exited deleted its own.
+    if (WIFSIGNALED(status)) {
       reclaim_shm();
       reclaim_at_ = Steady::now() + kTransportGrace;
     }
