@@ -9,8 +9,8 @@
 #include <unistd.h>
 
 #include <algorithm>
-#include <chrono>
 #include <cerrno>
+#include <chrono>
 #include <csignal>
 #include <cstdlib>
 #include <cstring>
@@ -82,7 +82,8 @@ struct Child {
 
 class Supervisor {
  public:
-  Supervisor(const CommonOptions& common, const LaunchArgs& args, const GraphSpec& graph, fs::path log_dir)
+  Supervisor(const CommonOptions& common, const LaunchArgs& args, const GraphSpec& graph,
+             fs::path log_dir)
       : common_(common), args_(args), log_dir_(std::move(log_dir)) {
     for (const auto& p : graph.processes) {
       auto& c = children_.emplace_back();
@@ -123,10 +124,13 @@ class Supervisor {
     }
     const auto start_deadline = Steady::now() + kStartTimeout;
     // Start-up: all or none.
-    while (!std::all_of(children_.begin(), children_.end(), [](const Child& c) { return c.ready; })) {
+    while (
+        !std::all_of(children_.begin(), children_.end(), [](const Child& c) { return c.ready; })) {
       if (Steady::now() > start_deadline) {
         for (auto& c : children_) {
-          if (!c.ready) say("process '" + c.name() + "' was not ready within " + std::to_string(kStartTimeout.count()) + " s");
+          if (!c.ready)
+            say("process '" + c.name() + "' was not ready within " +
+                std::to_string(kStartTimeout.count()) + " s");
         }
         say("stopping the processes that started; nothing is left running");
         stop_all();
@@ -147,9 +151,11 @@ class Supervisor {
       }
     }
     say("all " + std::to_string(children_.size()) + " processes are ready" +
-        (args_.for_s > 0 ? "; stopping in " + std::to_string(args_.for_s) + " s" : "; SIGINT or SIGTERM stops them"));
+        (args_.for_s > 0 ? "; stopping in " + std::to_string(args_.for_s) + " s"
+                         : "; SIGINT or SIGTERM stops them"));
 
-    const auto deadline = Steady::now() + std::chrono::duration_cast<Steady::duration>(std::chrono::duration<double>(args_.for_s));
+    const auto deadline = Steady::now() + std::chrono::duration_cast<Steady::duration>(
+                                              std::chrono::duration<double>(args_.for_s));
     for (;;) {
       auto wait = std::chrono::milliseconds(500);
       const auto now = Steady::now();
@@ -160,9 +166,15 @@ class Supervisor {
         }
         wait = std::min(wait, std::chrono::ceil<std::chrono::milliseconds>(deadline - now));
       }
-      if (reclaim_at_) wait = std::min(wait, std::max(std::chrono::milliseconds(0), std::chrono::ceil<std::chrono::milliseconds>(*reclaim_at_ - now)));
+      if (reclaim_at_)
+        wait = std::min(wait,
+                        std::max(std::chrono::milliseconds(0),
+                                 std::chrono::ceil<std::chrono::milliseconds>(*reclaim_at_ - now)));
       for (const auto& c : children_) {
-        if (c.restart_at) wait = std::min(wait, std::max(std::chrono::milliseconds(0), std::chrono::ceil<std::chrono::milliseconds>(*c.restart_at - now)));
+        if (c.restart_at)
+          wait = std::min(
+              wait, std::max(std::chrono::milliseconds(0),
+                             std::chrono::ceil<std::chrono::milliseconds>(*c.restart_at - now)));
       }
       if (const int s = wait_events(wait); s != 0) {
         say(std::string(strsignal(s)) + ": stopping every process");
@@ -178,14 +190,14 @@ class Supervisor {
           c.restart_at.reset();
           ++c.restarts;
           ++c.restarts_in_row;
-          say("restarting process '" + c.name() + "' (restart " + std::to_string(c.restarts) + ", " +
-              std::to_string(c.restarts_in_row) + " in a row)");
+          say("restarting process '" + c.name() + "' (restart " + std::to_string(c.restarts) +
+              ", " + std::to_string(c.restarts_in_row) + " in a row)");
           if (!spawn(c)) c.done = true;
         }
       }
       if (std::all_of(children_.begin(), children_.end(), [](const Child& c) { return c.done; })) {
-        const bool any_failed =
-            std::any_of(children_.begin(), children_.end(), [](const Child& c) { return failed(c.last_status); });
+        const bool any_failed = std::any_of(children_.begin(), children_.end(),
+                                            [](const Child& c) { return failed(c.last_status); });
         say("no process is left running");
         return any_failed ? 1 : 0;
       }
@@ -226,8 +238,15 @@ class Supervisor {
       close(out[1]);
       return false;
     }
-    std::vector<std::string> argv{self_, "run", args_.graph, "--process", c.name(), "--domain",
-                                  std::to_string(args_.domain), "--ready-fd", "3"};
+    std::vector<std::string> argv{self_,
+                                  "run",
+                                  args_.graph,
+                                  "--process",
+                                  c.name(),
+                                  "--domain",
+                                  std::to_string(args_.domain),
+                                  "--ready-fd",
+                                  "3"};
     for (const auto& [k, v] : args_.args) {
       argv.push_back("--arg");
       argv.push_back(k + "=" + v);
@@ -265,7 +284,8 @@ class Supervisor {
         dup2(ready[1], 3);
       }
       execv(cargv[0], cargv.data());
-      const std::string msg = std::string("cannot run ") + cargv[0] + ": " + std::strerror(errno) + "\n";
+      const std::string msg =
+          std::string("cannot run ") + cargv[0] + ": " + std::strerror(errno) + "\n";
       [[maybe_unused]] const ssize_t n = write(2, msg.data(), msg.size());
       _exit(127);
     }
@@ -290,7 +310,8 @@ class Supervisor {
       if (n > 0) {
         c.partial.append(buf, static_cast<std::size_t>(n));
         std::size_t start = 0;
-        for (std::size_t nl; (nl = c.partial.find('\n', start)) != std::string::npos; start = nl + 1) {
+        for (std::size_t nl; (nl = c.partial.find('\n', start)) != std::string::npos;
+             start = nl + 1) {
           emit(c, std::string_view(c.partial).substr(start, nl - start));
         }
         c.partial.erase(0, start);
@@ -353,13 +374,16 @@ class Supervisor {
     int stop_signal = 0;
     for (std::size_t i = 1; r > 0 && i < fds.size(); ++i) {
       if (fds[i].revents == 0) continue;
-      if (owners[i].second) read_ready(*owners[i].first);
-      else read_output(*owners[i].first);
+      if (owners[i].second)
+        read_ready(*owners[i].first);
+      else
+        read_output(*owners[i].first);
     }
     if (r > 0 && (fds[0].revents & POLLIN) != 0) {
       signalfd_siginfo info{};
       while (read(signal_fd_, &info, sizeof info) == static_cast<ssize_t>(sizeof info)) {
-        if (info.ssi_signo == SIGINT || info.ssi_signo == SIGTERM) stop_signal = static_cast<int>(info.ssi_signo);
+        if (info.ssi_signo == SIGINT || info.ssi_signo == SIGTERM)
+          stop_signal = static_cast<int>(info.ssi_signo);
       }
     }
     reap();
@@ -403,7 +427,8 @@ class Supervisor {
       c.restarts_in_row = 0;
     }
     const RestartSpec& r = c.spec->restart;
-    const bool restart = r.policy == RestartPolicy::kAlways || (r.policy == RestartPolicy::kOnFailure && failed(status));
+    const bool restart = r.policy == RestartPolicy::kAlways ||
+                         (r.policy == RestartPolicy::kOnFailure && failed(status));
     if (!restart) {
       note(c, "process '" + c.name() + "' stays stopped (restart=\"" + to_string(r.policy) + "\")");
       c.done = true;
@@ -419,11 +444,15 @@ class Supervisor {
     for (int i = 0; i < c.restarts_in_row && backoff < kMaxBackoff; ++i) backoff *= 2;
     backoff = std::min<std::chrono::milliseconds>(backoff, kMaxBackoff);
     c.restart_at = Steady::now() + backoff;
-    note(c, "process '" + c.name() + "' restarts in " + std::to_string(backoff.count()) + " ms (restart=\"" +
-                to_string(r.policy) + "\")");
+    note(c, "process '" + c.name() + "' restarts in " + std::to_string(backoff.count()) +
+                " ms (restart=\"" + to_string(r.policy) + "\")");
   }
 
-  bool started_all() const { return started_all_ || (started_all_ = std::all_of(children_.begin(), children_.end(), [](const Child& c) { return c.ready || c.restarts > 0; })); }
+  bool started_all() const {
+    return started_all_ ||
+           (started_all_ = std::all_of(children_.begin(), children_.end(),
+                                       [](const Child& c) { return c.ready || c.restarts > 0; }));
+  }
 
   static void reclaim_shm() {
     const shm::ReclaimReport report = shm::reclaim_dev_shm();
@@ -440,13 +469,16 @@ class Supervisor {
       c.restart_at.reset();
       if (c.running()) kill(c.pid, SIGINT);
     }
-    const auto grace_until = Steady::now() + std::chrono::duration_cast<Steady::duration>(std::chrono::duration<double>(args_.grace_s));
+    const auto grace_until = Steady::now() + std::chrono::duration_cast<Steady::duration>(
+                                                 std::chrono::duration<double>(args_.grace_s));
     bool killed = false;
-    while (std::any_of(children_.begin(), children_.end(), [](const Child& c) { return c.running(); })) {
+    while (std::any_of(children_.begin(), children_.end(),
+                       [](const Child& c) { return c.running(); })) {
       if (!killed && Steady::now() >= grace_until) {
         for (auto& c : children_) {
           if (c.running()) {
-            note(c, "process '" + c.name() + "' still runs " + format_seconds(args_.grace_s) + " after SIGINT: SIGKILL");
+            note(c, "process '" + c.name() + "' still runs " + format_seconds(args_.grace_s) +
+                        " after SIGINT: SIGKILL");
             kill(c.pid, SIGKILL);
           }
         }
@@ -475,7 +507,8 @@ class Supervisor {
 // when that exists (two launches in one second).
 fs::path default_log_dir(const std::string& graph) {
   const char* state = std::getenv("XDG_STATE_HOME");
-  const fs::path base = state != nullptr && *state != '\0' ? fs::path(state) / "fovea" / "launch" : fs::path("fovea-logs");
+  const fs::path base = state != nullptr && *state != '\0' ? fs::path(state) / "fovea" / "launch"
+                                                           : fs::path("fovea-logs");
   const std::time_t now = std::time(nullptr);
   std::tm tm{};
   localtime_r(&now, &tm);
@@ -507,10 +540,12 @@ int launch_graph(const CommonOptions& common, const LaunchArgs& launch) {
   std::vector<ResolvedComponent> components;
   if (!load_graph(registry, launch.graph, "", launch.args, graph, components)) return 1;
   if (graph.processes.empty()) {
-    std::cerr << launch.graph << ": graph '" << graph.name << "' has no <process>; nothing to launch\n";
+    std::cerr << launch.graph << ": graph '" << graph.name
+              << "' has no <process>; nothing to launch\n";
     return 1;
   }
-  const fs::path log_dir = launch.log_dir.empty() ? default_log_dir(graph.name) : fs::path(launch.log_dir);
+  const fs::path log_dir =
+      launch.log_dir.empty() ? default_log_dir(graph.name) : fs::path(launch.log_dir);
   std::error_code ec;
   fs::create_directories(log_dir, ec);
   if (ec || !fs::is_directory(log_dir)) {
@@ -525,7 +560,8 @@ int launch_graph(const CommonOptions& common, const LaunchArgs& launch) {
   }
   std::string names;
   for (const auto& p : graph.processes) {
-    names += (names.empty() ? "" : ", ") + p.name + " (restart=" + to_string(p.restart.policy) + ")";
+    names +=
+        (names.empty() ? "" : ", ") + p.name + " (restart=" + to_string(p.restart.policy) + ")";
   }
   say("graph '" + graph.name + "' on DDS domain " + std::to_string(launch.domain) + ": " + names +
       "; logs in " + fs::absolute(log_dir).string());

@@ -144,7 +144,8 @@ class LoopMeter {
     std::lock_guard lock(mutex_);
     ++frames_;
     const std::int64_t stamp = j["hdr"]["stamp_ns"].get<std::int64_t>();
-    truth_by_stamp_[stamp] = {j["fixation_pan_deg"].get<double>(), j["fixation_tilt_deg"].get<double>()};
+    truth_by_stamp_[stamp] = {j["fixation_pan_deg"].get<double>(),
+                              j["fixation_tilt_deg"].get<double>()};
     match(stamp);
     trim(truth_by_stamp_);
   }
@@ -163,7 +164,8 @@ class LoopMeter {
     const auto j = joints_by_stamp_.find(stamp);
     const auto t = truth_by_stamp_.find(stamp);
     if (j == joints_by_stamp_.end() || t == truth_by_stamp_.end()) return;
-    errors_.push_back({now_s(), std::hypot(j->second.first - t->second.first, j->second.second - t->second.second)});
+    errors_.push_back({now_s(), std::hypot(j->second.first - t->second.first,
+                                           j->second.second - t->second.second)});
     joints_by_stamp_.erase(j);
     truth_by_stamp_.erase(t);
   }
@@ -188,7 +190,8 @@ struct MinuteRow {
   double rms_deg = 0, p95_deg = 0, in_fovea = 0;
 };
 
-std::vector<MinuteRow> per_minute(const std::vector<LoopMeter::Error>& errors, double radius_deg, int minutes) {
+std::vector<MinuteRow> per_minute(const std::vector<LoopMeter::Error>& errors, double radius_deg,
+                                  int minutes) {
   std::vector<MinuteRow> rows;
   for (int m = 0; m < minutes; ++m) {
     std::vector<double> e;
@@ -207,17 +210,20 @@ std::vector<MinuteRow> per_minute(const std::vector<LoopMeter::Error>& errors, d
       r.rms_deg = std::sqrt(sq / static_cast<double>(e.size()));
       r.in_fovea = in / static_cast<double>(e.size());
       std::sort(e.begin(), e.end());
-      r.p95_deg = e[std::min(e.size() - 1, static_cast<std::size_t>(0.95 * static_cast<double>(e.size())))];
+      r.p95_deg =
+          e[std::min(e.size() - 1, static_cast<std::size_t>(0.95 * static_cast<double>(e.size())))];
     }
     rows.push_back(r);
   }
   return rows;
 }
 
-void plot(const fs::path& png, const std::vector<double>& t_min, const std::map<std::string, std::vector<double>>& rss,
+void plot(const fs::path& png, const std::vector<double>& t_min,
+          const std::map<std::string, std::vector<double>>& rss,
           const std::vector<LoopMeter::Error>& errors, double minutes) {
   cv::Mat canvas(720, 1000, CV_8UC3, cv::Scalar(255, 255, 255));
-  plot::title(canvas, "fovea soak: resident memory per process, and gaze error (10 s RMS)", {60, 30});
+  plot::title(canvas, "fovea soak: resident memory per process, and gaze error (10 s RMS)",
+              {60, 30});
   std::vector<const std::vector<double>*> series;
   for (const auto& [name, v] : rss) series.push_back(&v);
   auto [lo, hi] = plot::range_of(series, 0.1);
@@ -245,7 +251,8 @@ void plot(const fs::path& png, const std::vector<double>& t_min, const std::map<
     by.push_back(n > 0 ? std::sqrt(sq / n) : std::nan(""));
   }
   auto [elo, ehi] = plot::range_of({&by}, 0.1);
-  plot::Panel bottom{cv::Rect(90, 400, 860, 270), 0, minutes, std::min(0.0, elo), std::max(ehi, 0.5)};
+  plot::Panel bottom{cv::Rect(90, 400, 860, 270), 0, minutes, std::min(0.0, elo),
+                     std::max(ehi, 0.5)};
   bottom.draw(canvas, "time (min)", "gaze error RMS (deg)", 10, 5, 0, 2);
   bottom.line(canvas, bx, by, plot::colour(0), 2);
   plot::write_png(canvas, png.string());
@@ -253,7 +260,8 @@ void plot(const fs::path& png, const std::vector<double>& t_min, const std::map<
 
 int soak(const CommonOptions& common, const SoakOptions& o) {
   if (o.out.empty()) {
-    std::cerr << "fovea experiment soak: --out is required (a folder for soak.csv, minutes.csv, soak.png and the logs)\n";
+    std::cerr << "fovea experiment soak: --out is required (a folder for soak.csv, minutes.csv, "
+                 "soak.png and the logs)\n";
     return 2;
   }
   const fs::path out(o.out);
@@ -265,9 +273,17 @@ int soak(const CommonOptions& common, const SoakOptions& o) {
   }
   // The graph runs under fovea launch, as a user would run it; the system clock, and no simulated
   // camera drops, so that every drop counted is the system's own.
-  std::vector<std::string> argv{fs::read_symlink("/proc/self/exe").string(), "launch", o.graph, "--domain",
-                                std::to_string(o.domain), "--log-dir", (out / "logs").string(), "--arg",
-                                "clock=realtime", "--arg", "camera_drop_rate=0"};
+  std::vector<std::string> argv{fs::read_symlink("/proc/self/exe").string(),
+                                "launch",
+                                o.graph,
+                                "--domain",
+                                std::to_string(o.domain),
+                                "--log-dir",
+                                (out / "logs").string(),
+                                "--arg",
+                                "clock=realtime",
+                                "--arg",
+                                "camera_drop_rate=0"};
   for (const auto& a : o.args) {
     argv.push_back("--arg");
     argv.push_back(a);
@@ -296,7 +312,8 @@ int soak(const CommonOptions& common, const SoakOptions& o) {
   const auto ready_until = Steady::now() + std::chrono::seconds(120);
   while (slurp(console).find("processes are ready") == std::string::npos) {
     if (launch_ended(status) || Steady::now() > ready_until) {
-      std::cerr << "soak: the graph did not start; launch's output (" << console.string() << "):\n" << slurp(console);
+      std::cerr << "soak: the graph did not start; launch's output (" << console.string() << "):\n"
+                << slurp(console);
       if (Steady::now() > ready_until) kill(launch, SIGINT), waitpid(launch, &status, 0);
       return 1;
     }
@@ -329,9 +346,11 @@ int soak(const CommonOptions& common, const SoakOptions& o) {
       auto& v = rss[name];
       v.resize(t_min.size() - 1, std::nan(""));
       v.push_back(mb);
-      csv << s << "," << name << "," << info.first << "," << std::fixed << std::setprecision(2) << mb << "\n";
+      csv << s << "," << name << "," << info.first << "," << std::fixed << std::setprecision(2)
+          << mb << "\n";
     }
-    if (s % 60 == 0 && s > 0) std::cout << "soak: " << s / 60 << " of " << o.minutes << " min\n" << std::flush;
+    if (s % 60 == 0 && s > 0)
+      std::cout << "soak: " << s / 60 << " of " << o.minutes << " min\n" << std::flush;
   }
   for (auto& [name, v] : rss) v.resize(t_min.size(), std::nan(""));
   const auto errors = meter.errors();
@@ -363,34 +382,38 @@ int soak(const CommonOptions& common, const SoakOptions& o) {
         y.push_back(v[i]);
       }
     }
-    std::cout << "  " << std::left << std::setw(8) << name << std::right << " start " << std::setw(7) << first
-              << "  end " << std::setw(7) << last << "  max " << std::setw(7) << max << "  slope " << std::setw(6)
-              << slope(x, y) << " MB/min  started " << kids.at(name).second << "x\n";
+    std::cout << "  " << std::left << std::setw(8) << name << std::right << " start "
+              << std::setw(7) << first << "  end " << std::setw(7) << last << "  max "
+              << std::setw(7) << max << "  slope " << std::setw(6) << slope(x, y)
+              << " MB/min  started " << kids.at(name).second << "x\n";
   }
   std::uint64_t dropped = 0;
   std::cout << "components (final status: received, published, dropped, errors):\n";
   for (const auto& [name, st] : statuses) {
     dropped += st.dropped;
-    std::cout << "  " << std::left << std::setw(10) << name << std::setw(8) << st.process << std::right
-              << std::setw(9) << st.received << std::setw(9) << st.published << std::setw(7) << st.dropped
-              << std::setw(7) << st.errors << "\n";
+    std::cout << "  " << std::left << std::setw(10) << name << std::setw(8) << st.process
+              << std::right << std::setw(9) << st.received << std::setw(9) << st.published
+              << std::setw(7) << st.dropped << std::setw(7) << st.errors << "\n";
   }
   std::cout << "dropped (sum of the components' counters): " << dropped << "\n";
-  std::cout << "frames (ground truth samples seen): " << frames << " in " << t_min.back() * 60 << " s = "
-            << frames / std::max(1.0, t_min.back() * 60) << " Hz\n";
+  std::cout << "frames (ground truth samples seen): " << frames << " in " << t_min.back() * 60
+            << " s = " << frames / std::max(1.0, t_min.back() * 60) << " Hz\n";
   const auto rows = per_minute(errors, o.fovea_radius_deg, minutes);
   std::ofstream mcsv(out / "minutes.csv");
   mcsv << "minute,matched_frames,gaze_error_rms_deg,gaze_error_p95_deg,in_fovea_fraction\n";
-  std::cout << "loop per minute (gaze error: |joint pan, tilt - ground truth's fixating pan, tilt|):\n"
-            << "  minute  frames  rms_deg  p95_deg  in_fovea(<" << o.fovea_radius_deg << " deg)\n";
+  std::cout
+      << "loop per minute (gaze error: |joint pan, tilt - ground truth's fixating pan, tilt|):\n"
+      << "  minute  frames  rms_deg  p95_deg  in_fovea(<" << o.fovea_radius_deg << " deg)\n";
   for (const auto& r : rows) {
-    mcsv << r.minute << "," << r.matched << "," << r.rms_deg << "," << r.p95_deg << "," << r.in_fovea << "\n";
-    std::cout << "  " << std::setw(6) << r.minute << std::setw(8) << r.matched << std::setw(9) << r.rms_deg
-              << std::setw(9) << r.p95_deg << std::setw(10) << r.in_fovea << "\n";
+    mcsv << r.minute << "," << r.matched << "," << r.rms_deg << "," << r.p95_deg << ","
+         << r.in_fovea << "\n";
+    std::cout << "  " << std::setw(6) << r.minute << std::setw(8) << r.matched << std::setw(9)
+              << r.rms_deg << std::setw(9) << r.p95_deg << std::setw(10) << r.in_fovea << "\n";
   }
   plot(out / "soak.png", t_min, rss, errors, std::max(1.0, t_min.back()));
-  std::cout << "wrote " << (out / "soak.csv").string() << ", " << (out / "minutes.csv").string() << ", "
-            << (out / "soak.png").string() << "; launch's console in " << console.string() << "\n";
+  std::cout << "wrote " << (out / "soak.csv").string() << ", " << (out / "minutes.csv").string()
+            << ", " << (out / "soak.png").string() << "; launch's console in " << console.string()
+            << "\n";
   return ended ? 1 : 0;
 }
 
@@ -399,11 +422,14 @@ int soak(const CommonOptions& common, const SoakOptions& o) {
 void add_soak_command(CLI::App& experiment, const CommonOptions& common) {
   const auto o = std::make_shared<SoakOptions>();
   auto* s = experiment.add_subcommand(
-      "soak", "run a graph under fovea launch for minutes (system clock): memory, drops, loop metrics");
+      "soak",
+      "run a graph under fovea launch for minutes (system clock): memory, drops, loop metrics");
   s->add_option("--graph", o->graph, "graph file (default config/sim_tracking.xml)");
-  s->add_option("--arg", o->args, "name=value for the graph (repeatable; clock=realtime camera_drop_rate=0 are set)");
+  s->add_option("--arg", o->args,
+                "name=value for the graph (repeatable; clock=realtime camera_drop_rate=0 are set)");
   s->add_option("--minutes", o->minutes, "how long (default 10)")->check(CLI::PositiveNumber);
-  s->add_option("--out", o->out, "folder for soak.csv, minutes.csv, soak.png and the logs, required");
+  s->add_option("--out", o->out,
+                "folder for soak.csv, minutes.csv, soak.png and the logs, required");
   s->add_option("--domain", o->domain, "DDS domain (default 91)")->check(CLI::Range(0, 232));
   s->callback([o, &common] { throw CLI::RuntimeError(soak(common, *o)); });
 }

@@ -42,7 +42,9 @@ std::string read_file(const std::string& path) {
 
 int count_of(const std::string& hay, const std::string& needle) {
   int n = 0;
-  for (auto at = hay.find(needle); at != std::string::npos; at = hay.find(needle, at + needle.size())) ++n;
+  for (auto at = hay.find(needle); at != std::string::npos;
+       at = hay.find(needle, at + needle.size()))
+    ++n;
   return n;
 }
 
@@ -61,7 +63,8 @@ bool alive(pid_t pid) { return pid > 0 && kill(pid, 0) == 0; }
 // `fovea launch ARGS` in its own process, its console (stdout and stderr) in a file.
 class Launch {
  public:
-  Launch(std::vector<std::string> args, std::string console_file) : console_file_(std::move(console_file)) {
+  Launch(std::vector<std::string> args, std::string console_file)
+      : console_file_(std::move(console_file)) {
     args.insert(args.begin(), {test::fovea_cli(), "launch"});
     pid_ = fork();
     if (pid_ == 0) {
@@ -130,11 +133,14 @@ class Launch {
 TEST(Launch, AnInvalidGraphStartsNothing) {
   test::TempDir dir;
   const std::string graph = test::graphs_dir() + "/broken/restart.xml";
-  Launch launch({graph, "--domain", "102", "--log-dir", dir.path() + "/logs"}, dir.path() + "/console.txt");
+  Launch launch({graph, "--domain", "102", "--log-dir", dir.path() + "/logs"},
+                dir.path() + "/console.txt");
   ASSERT_EQ(launch.wait_exit(60s), 1) << launch.console();
   const std::string out = launch.console();
-  EXPECT_NE(out.find(graph + ":2: process 'a': restart = 'sometimes' is not one of: never, on-failure, always"),
-            std::string::npos)
+  EXPECT_NE(
+      out.find(graph +
+               ":2: process 'a': restart = 'sometimes' is not one of: never, on-failure, always"),
+      std::string::npos)
       << out;
   EXPECT_NE(out.find("nothing was started"), std::string::npos) << out;
   EXPECT_EQ(out.find("started (pid"), std::string::npos) << out;
@@ -163,11 +169,16 @@ TEST(Launch, AComponentThatFailsToConfigureStopsTheWholeLaunch) {
   Launch launch({graph, "--domain", "103", "--log-dir", logs}, dir.path() + "/console.txt");
   ASSERT_EQ(launch.wait_exit(90s), 1) << launch.console();
   const std::string out = launch.console();
-  // The child's own error, prefixed with its process, then launch's verdict; no restart at start-up.
-  EXPECT_NE(out.find("[bad] " + graph + ":11: component 'faulty' (plug-in 'test_faulty'): configure failed: configured to fail"),
-            std::string::npos)
+  // The child's own error, prefixed with its process, then launch's verdict; no restart at
+  // start-up.
+  EXPECT_NE(
+      out.find(
+          "[bad] " + graph +
+          ":11: component 'faulty' (plug-in 'test_faulty'): configure failed: configured to fail"),
+      std::string::npos)
       << out;
-  EXPECT_NE(out.find("process 'bad' failed to start: it exited with code 1"), std::string::npos) << out;
+  EXPECT_NE(out.find("process 'bad' failed to start: it exited with code 1"), std::string::npos)
+      << out;
   EXPECT_NE(out.find("nothing is left running"), std::string::npos) << out;
   EXPECT_EQ(out.find("restarting process"), std::string::npos) << out;
   EXPECT_EQ(out.find("processes are ready"), std::string::npos) << out;
@@ -175,7 +186,8 @@ TEST(Launch, AComponentThatFailsToConfigureStopsTheWholeLaunch) {
   const auto good = started_pids(out, "good");
   ASSERT_EQ(good.size(), 1u) << out;
   EXPECT_FALSE(alive(good[0]));
-  EXPECT_NE(read_file(logs + "/good.log").find("launch: process 'good' exited with code 0"), std::string::npos)
+  EXPECT_NE(read_file(logs + "/good.log").find("launch: process 'good' exited with code 0"),
+            std::string::npos)
       << read_file(logs + "/good.log");
   EXPECT_NE(read_file(logs + "/bad.log").find("configured to fail"), std::string::npos);
 }
@@ -209,12 +221,15 @@ TEST(Launch, ACrashedProcessRestartsWithBackoffUntilMaxRestartsWhileTheOtherRuns
   const std::string logs = dir.path() + "/logs";
   Launch launch({graph, "--domain", "104", "--log-dir", logs}, dir.path() + "/console.txt");
   ASSERT_TRUE(launch.wait_for("all 2 processes are ready", 1, 90s)) << launch.console();
-  ASSERT_TRUE(launch.wait_for("process 'crash' gave up: 2 restarts in a row (max_restarts=\"2\")", 1, 120s))
+  ASSERT_TRUE(
+      launch.wait_for("process 'crash' gave up: 2 restarts in a row (max_restarts=\"2\")", 1, 120s))
       << launch.console();
   std::string out = launch.console();
   EXPECT_EQ(count_of(out, "process 'crash' was killed by signal 6"), 3) << out;
   // The backoff doubles from restart_backoff_ms.
-  EXPECT_NE(out.find("process 'crash' restarts in 300 ms (restart=\"on-failure\")"), std::string::npos) << out;
+  EXPECT_NE(out.find("process 'crash' restarts in 300 ms (restart=\"on-failure\")"),
+            std::string::npos)
+      << out;
   EXPECT_NE(out.find("process 'crash' restarts in 600 ms"), std::string::npos) << out;
   EXPECT_EQ(started_pids(out, "crash").size(), 3u) << out;
   // The other process was never disturbed.
@@ -279,7 +294,8 @@ class LoopWatch {
   // When the loop first held the target in the fovea for `window` after `t` (pan and tilt within
   // `radius_deg` of the ground truth's fixating angles in every joint state of that window, at
   // least 10 of them), or nullopt. The target moves, so holding it that long takes pursuit.
-  std::optional<Steady::time_point> fixated_after(Steady::time_point t, std::chrono::milliseconds window,
+  std::optional<Steady::time_point> fixated_after(Steady::time_point t,
+                                                  std::chrono::milliseconds window,
                                                   double radius_deg = 2.0) const {
     std::lock_guard lock(mutex_);
     std::optional<Steady::time_point> run_start;
@@ -288,7 +304,8 @@ class LoopWatch {
       if (j.at < t) continue;
       const auto truth = truth_by_stamp_.find(j.stamp_ns);
       if (truth == truth_by_stamp_.end()) continue;
-      const double err = std::max(std::abs(j.pan - truth->second.first), std::abs(j.tilt - truth->second.second));
+      const double err =
+          std::max(std::abs(j.pan - truth->second.first), std::abs(j.tilt - truth->second.second));
       if (err >= radius_deg) {
         run_start.reset();
         run_samples = 0;
@@ -311,15 +328,18 @@ class LoopWatch {
       if (j.at < next) continue;
       const auto truth = truth_by_stamp_.find(j.stamp_ns);
       if (truth == truth_by_stamp_.end()) continue;
-      out << " " << std::fixed << std::setprecision(1) << std::chrono::duration<double>(j.at - t).count() << "s:"
-          << std::max(std::abs(j.pan - truth->second.first), std::abs(j.tilt - truth->second.second));
+      out << " " << std::fixed << std::setprecision(1)
+          << std::chrono::duration<double>(j.at - t).count() << "s:"
+          << std::max(std::abs(j.pan - truth->second.first),
+                      std::abs(j.tilt - truth->second.second));
       next = j.at + 500ms;
     }
     return out.str();
   }
 
   // Waits until fixated_after(t, window) holds, up to `timeout`.
-  std::optional<Steady::time_point> wait_fixated(Steady::time_point t, std::chrono::milliseconds window,
+  std::optional<Steady::time_point> wait_fixated(Steady::time_point t,
+                                                 std::chrono::milliseconds window,
                                                  std::chrono::seconds timeout) const {
     const auto until = Steady::now() + timeout;
     while (Steady::now() < until) {
@@ -346,7 +366,8 @@ class LoopWatch {
     const auto j = joint_type_->to_json(s.cdr);
     Joint joint{Steady::now(), j["hdr"]["stamp_ns"].get<std::int64_t>(), j["pan_deg"].get<double>(),
                 j["tilt_deg"].get<double>(), 0};
-    for (const char* v : {"pan_deg_s", "tilt_deg_s", "left_vergence_deg_s", "right_vergence_deg_s"}) {
+    for (const char* v :
+         {"pan_deg_s", "tilt_deg_s", "left_vergence_deg_s", "right_vergence_deg_s"}) {
       joint.speed_deg_s = std::max(joint.speed_deg_s, std::abs(j[v].get<double>()));
     }
     std::lock_guard lock(mutex_);
@@ -355,8 +376,8 @@ class LoopWatch {
   void on_truth(const observe::Sample& s) {
     const auto j = truth_type_->to_json(s.cdr);
     std::lock_guard lock(mutex_);
-    truth_by_stamp_[j["hdr"]["stamp_ns"].get<std::int64_t>()] = {j["fixation_pan_deg"].get<double>(),
-                                                                j["fixation_tilt_deg"].get<double>()};
+    truth_by_stamp_[j["hdr"]["stamp_ns"].get<std::int64_t>()] = {
+        j["fixation_pan_deg"].get<double>(), j["fixation_tilt_deg"].get<double>()};
   }
 
   observe::Observer observer_;
@@ -371,7 +392,8 @@ class LoopWatch {
 std::set<std::string> dev_shm_names() {
   std::set<std::string> names;
   std::error_code ec;
-  for (const auto& e : fs::directory_iterator("/dev/shm", ec)) names.insert(e.path().filename().string());
+  for (const auto& e : fs::directory_iterator("/dev/shm", ec))
+    names.insert(e.path().filename().string());
   return names;
 }
 
@@ -387,16 +409,18 @@ TEST(Launch, KillNineOfEachProcessOfSimTracking) {
   // vision process must, with the head left wherever it stopped (acquire=centre would take
   // whatever the stopped head looks at).
   auto watch = std::make_unique<LoopWatch>(105);
-  Launch launch({std::string(FOVEA_SOURCE_DIR) + "/config/sim_tracking.xml", "--arg", "clock=realtime", "--arg",
-                 "start_fixated=false", "--arg",
-                 "scenario=" + std::string(FOVEA_SOURCE_DIR) + "/tests/scenarios/endless_circle.xml", "--domain",
-                 "105", "--log-dir", logs},
-                dir.path() + "/console.txt");
+  Launch launch(
+      {std::string(FOVEA_SOURCE_DIR) + "/config/sim_tracking.xml", "--arg", "clock=realtime",
+       "--arg", "start_fixated=false", "--arg",
+       "scenario=" + std::string(FOVEA_SOURCE_DIR) + "/tests/scenarios/endless_circle.xml",
+       "--domain", "105", "--log-dir", logs},
+      dir.path() + "/console.txt");
   ASSERT_TRUE(launch.wait_for("all 2 processes are ready", 1, 90s)) << launch.console();
   const auto launched_at = Steady::now();
   ASSERT_TRUE(watch->wait_fixated(launched_at, kHeld, 30s))
       << "the loop never held the target in the fovea for 0.5 s\n"
-      << watch->trace_after(launched_at) << "\n" << launch.console();
+      << watch->trace_after(launched_at) << "\n"
+      << launch.console();
 
   for (const std::string victim : {"vision", "head"}) {
     SCOPED_TRACE("kill -9 of " + victim);
@@ -407,10 +431,12 @@ TEST(Launch, KillNineOfEachProcessOfSimTracking) {
     const int ready_before = count_of(out, "process '" + victim + "' is ready");
     const auto killed_at = Steady::now();
     ASSERT_EQ(kill(pid, SIGKILL), 0);
-    ASSERT_TRUE(launch.wait_for("process '" + victim + "' is ready", ready_before + 1, 60s)) << launch.console();
+    ASSERT_TRUE(launch.wait_for("process '" + victim + "' is ready", ready_before + 1, 60s))
+        << launch.console();
     const auto ready_at = Steady::now();
     out = launch.console();
-    EXPECT_NE(out.find("process '" + victim + "' was killed by signal 9"), std::string::npos) << out;
+    EXPECT_NE(out.find("process '" + victim + "' was killed by signal 9"), std::string::npos)
+        << out;
     // The other process kept running: the same one, never restarted.
     EXPECT_EQ(started_pids(out, other), other_pids) << out;
     EXPECT_TRUE(alive(other_pids.back()));
@@ -430,7 +456,8 @@ TEST(Launch, KillNineOfEachProcessOfSimTracking) {
     }
     // The restarted process rejoins: commands flow again within 2 s of it being ready...
     std::optional<Steady::time_point> command;
-    for (int i = 0; i < 200 && !(command = watch->first_command_after(ready_at)); ++i) std::this_thread::sleep_for(50ms);
+    for (int i = 0; i < 200 && !(command = watch->first_command_after(ready_at)); ++i)
+      std::this_thread::sleep_for(50ms);
     ASSERT_TRUE(command) << "no joint command after the restart\n" << launch.console();
     EXPECT_LE(std::chrono::duration<double>(*command - ready_at).count(), 2.0);
     // ... and the loop closes: the target held in the fovea again.
@@ -440,9 +467,11 @@ TEST(Launch, KillNineOfEachProcessOfSimTracking) {
                          << launch.console() << "\nvision.log:\n"
                          << read_file(logs + "/vision.log");
     const double refixated_s = std::chrono::duration<double>(*fixated - ready_at).count();
-    std::cout << "kill -9 " << victim << ": ready again " << std::chrono::duration<double>(ready_at - killed_at).count()
-              << " s after the kill; first command " << std::chrono::duration<double>(*command - ready_at).count()
-              << " s and re-fixation " << refixated_s << " s after ready\n";
+    std::cout << "kill -9 " << victim << ": ready again "
+              << std::chrono::duration<double>(ready_at - killed_at).count()
+              << " s after the kill; first command "
+              << std::chrono::duration<double>(*command - ready_at).count() << " s and re-fixation "
+              << refixated_s << " s after ready\n";
     EXPECT_LE(refixated_s, 10.0);
   }
 
@@ -454,7 +483,8 @@ TEST(Launch, KillNineOfEachProcessOfSimTracking) {
   // pids, and no file that appeared during the run is left ownerless.
   std::set<std::uint16_t> pids_low16;
   for (const char* p : {"head", "vision"}) {
-    for (pid_t pid : started_pids(out, p)) pids_low16.insert(static_cast<std::uint16_t>(pid & 0xffff));
+    for (pid_t pid : started_pids(out, p))
+      pids_low16.insert(static_cast<std::uint16_t>(pid & 0xffff));
   }
   for (const auto& name : dev_shm_names()) {
     if (auto ds = shm::parse_datasharing_name(name)) {
@@ -465,7 +495,8 @@ TEST(Launch, KillNineOfEachProcessOfSimTracking) {
   dry.dry_run = true;
   dry.grace_s = 0;
   for (const auto& f : shm::reclaim_dev_shm(dry).files) {
-    if (f.reason.starts_with("would remove") && shm_before.count(f.name) == 0) ADD_FAILURE() << "left in /dev/shm by a dead process: " << f.name;
+    if (f.reason.starts_with("would remove") && shm_before.count(f.name) == 0)
+      ADD_FAILURE() << "left in /dev/shm by a dead process: " << f.name;
   }
 }
 

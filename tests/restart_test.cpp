@@ -16,7 +16,8 @@ class ComponentRestart : public ::testing::Test {
  protected:
   void SetUp() override { test::load_plugins(registry_); }
 
-  std::vector<ResolvedComponent> resolve(const std::map<std::string, std::string>& args, GraphSpec& graph) {
+  std::vector<ResolvedComponent> resolve(const std::map<std::string, std::string>& args,
+                                         GraphSpec& graph) {
     std::vector<Diagnostic> diagnostics;
     graph = read_graph(test::graphs_dir() + "/faulty_restart.xml", args, diagnostics);
     auto rc = validate_graph(graph, registry_, {}, "", diagnostics);
@@ -55,7 +56,8 @@ TEST_F(ComponentRestart, ReCreatedAfterErrorsInARowWhileTheProcessRunsOn) {
   runner.start();
   const double sink_before = runner.report()["metrics"].value("sink_frames", 0.0);
   auto r = wait_for(runner, [](const nlohmann::json& j) {
-    return j["components"]["faulty"]["restarts"].get<int>() >= 3 && j["metrics"].value("sink_frames", 0.0) >= 20;
+    return j["components"]["faulty"]["restarts"].get<int>() >= 3 &&
+           j["metrics"].value("sink_frames", 0.0) >= 20;
   });
   runner.stop();
   r = runner.report();
@@ -84,10 +86,12 @@ TEST_F(ComponentRestart, ErrorsNotInARowOrNoPolicyKeepTheSameInstance) {
   {
     GraphRunner runner(graph, rc, "", options(101, out.path()));
     runner.start();
-    wait_for(runner, [](const nlohmann::json& j) { return j["metrics"].value("faulty_steps", 0.0) >= 20; });
+    wait_for(runner,
+             [](const nlohmann::json& j) { return j["metrics"].value("faulty_steps", 0.0) >= 20; });
     runner.stop();
     const auto r = runner.report();
-    EXPECT_GE(r["metrics"]["faulty_steps"].get<double>(), 20) << r.dump(2);  // one instance throughout
+    EXPECT_GE(r["metrics"]["faulty_steps"].get<double>(), 20)
+        << r.dump(2);  // one instance throughout
     EXPECT_GE(r["components"]["faulty"]["errors"].get<int>(), 9);
     EXPECT_EQ(r["components"]["faulty"]["restarts"].get<int>(), 0);
   }
@@ -95,12 +99,14 @@ TEST_F(ComponentRestart, ErrorsNotInARowOrNoPolicyKeepTheSameInstance) {
   rc = resolve({{"throw_every", "1"}, {"restart_after_errors", "0"}}, graph);
   GraphRunner runner(graph, rc, "", options(101, out.path()));
   runner.start();
-  wait_for(runner, [](const nlohmann::json& j) { return j["metrics"].value("faulty_steps", 0.0) >= 20; });
+  wait_for(runner,
+           [](const nlohmann::json& j) { return j["metrics"].value("faulty_steps", 0.0) >= 20; });
   runner.stop();
   const auto r = runner.report();
   EXPECT_GE(r["metrics"]["faulty_steps"].get<double>(), 20) << r.dump(2);
   EXPECT_EQ(r["components"]["faulty"]["restarts"].get<int>(), 0);
-  EXPECT_EQ(r["components"]["faulty"]["errors"].get<double>(), r["metrics"]["faulty_steps"].get<double>());
+  EXPECT_EQ(r["components"]["faulty"]["errors"].get<double>(),
+            r["metrics"]["faulty_steps"].get<double>());
 }
 
 }  // namespace
