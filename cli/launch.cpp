@@ -414,6 +414,7 @@ class Supervisor {
     if (WIFSIGNALED(status)) {
       reclaim_shm();
       reclaim_at_ = Steady::now() + kTransportGrace;
+      killed_any_ = true;
     }
     if (stopping_) {
       c.done = true;
@@ -490,6 +491,10 @@ class Supervisor {
     for (auto& c : children_) {
       if (c.out_fd >= 0) read_output(c);
     }
+    // The live processes kept writing to a killed one's transport ports until they stopped
+    // (until its DDS lease ran out), which kept those files within the reclaimer's grace: once
+    // nothing runs, they are reclaimed after it.
+    if (killed_any_) reclaim_at_ = Steady::now() + kTransportGrace;
   }
 
   const CommonOptions& common_;
@@ -499,6 +504,7 @@ class Supervisor {
   int signal_fd_ = -1;
   bool stopping_ = false;
   mutable bool started_all_ = false;
+  bool killed_any_ = false;  // a child was killed by a signal during this launch
   std::optional<Steady::time_point> reclaim_at_;  // a second reclaim after a process was killed
   const std::string self_ = fs::read_symlink("/proc/self/exe").string();
 };

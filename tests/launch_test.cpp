@@ -2,6 +2,7 @@
 // none started, restart policies with backoff, per-process logs; and kill -9 of each process of
 // config/sim_tracking.xml in turn while the loop runs. Domains 102-105.
 #include <fcntl.h>
+#include <sys/prctl.h>
 #include <sys/resource.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -68,6 +69,9 @@ class Launch {
     args.insert(args.begin(), {test::fovea_cli(), "launch"});
     pid_ = fork();
     if (pid_ == 0) {
+      // If the test process dies (Fast DDS once aborted it: see
+      // KillNineOfEachProcessOfSimTracking), launch stops the graph rather than leave it running.
+      prctl(PR_SET_PDEATHSIG, SIGTERM);
       const rlimit no_core{0, 0};  // test_faulty aborts its process on purpose
       setrlimit(RLIMIT_CORE, &no_core);
       const int fd = open(console_file_.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
@@ -400,6 +404,9 @@ std::set<std::string> dev_shm_names() {
 // The target moves 4.7 deg/s on its circle: keeping it within 2 deg for this long takes pursuit.
 constexpr auto kHeld = 500ms;
 
+// Known to fail now and then on Fast DDS 2.9: a process that shares memory with the one killed
+// (the other graph process, or this test's observer) may abort with boost's "Interprocess mutex
+// timeout when locking. Possible deadlock: owner died without unlocking?" (docs/supervision.md).
 TEST(Launch, KillNineOfEachProcessOfSimTracking) {
   test::TempDir dir;
   const std::set<std::string> shm_before = dev_shm_names();
