@@ -461,12 +461,15 @@ TEST(Launch, KillNineOfEachProcessOfSimTracking) {
       EXPECT_LT(fastest, 0.01) << "a joint moved at " << fastest << " deg/s while vision was down";
       EXPECT_LT(pan_max - pan_min, 0.01);
     }
-    // The restarted process rejoins: commands flow again within 2 s of it being ready...
+    // The restarted process rejoins: commands flow again soon after it is ready. A restarted
+    // vision process commands nothing until its patch tracker has found the target (vergence
+    // holds while the target is lost): discovery and the finder's search, measured 1.2 to 2.2 s
+    // on a loaded 2-core VM; 3 s leaves a margin above the 2 s for that search.
     std::optional<Steady::time_point> command;
     for (int i = 0; i < 200 && !(command = watch->first_command_after(ready_at)); ++i)
       std::this_thread::sleep_for(50ms);
     ASSERT_TRUE(command) << "no joint command after the restart\n" << launch.console();
-    EXPECT_LE(std::chrono::duration<double>(*command - ready_at).count(), 2.0);
+    EXPECT_LE(std::chrono::duration<double>(*command - ready_at).count(), 3.0);
     // ... and the loop closes: the target held in the fovea again.
     const auto fixated = watch->wait_fixated(ready_at, kHeld, 30s);
     ASSERT_TRUE(fixated) << "the target was not re-fixated after the restart\n"
