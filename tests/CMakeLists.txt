@@ -116,3 +116,15 @@ add_dependencies(shm_reclaim_test fovea)
 # through a Fast DDS Discovery Server; each scores as when alone (domains 130-134).
 fovea_add_gtest(heads_test SOURCES heads_test.cpp LIBS ${test_libs} LABELS loop TIMEOUT 300)
 add_dependencies(heads_test fovea)
+# Issue 12 §2: a component whose steps keep throwing is re-created in its process
+# (restart_after_errors; domains 100-101).
+fovea_add_gtest(restart_test SOURCES restart_test.cpp LIBS ${test_libs} TIMEOUT 120)
+add_dependencies(restart_test test_pattern_camera test_faulty test_image_sink)
+# Issue 12 §2-3: fovea launch (all-or-none start, restart policies, logs) and kill -9 of each
+# process of config/sim_tracking.xml (domains 102-105). Whole multi-process graphs: labelled loop,
+# and alone, so that nothing else on 2 cores delays the restarts it times or leaves /dev/shm files.
+fovea_add_gtest(launch_test SOURCES launch_test.cpp LIBS ${test_libs} TIMEOUT 300 LABELS loop)
+add_dependencies(launch_test fovea test_pattern_camera test_faulty test_image_sink)
+if(TEST launch_test)  # not in a sanitizer build (fovea_add_gtest)
+  set_tests_properties(launch_test PROPERTIES RUN_SERIAL TRUE)
+endif()
