@@ -25,6 +25,10 @@
   <arg name="camera_drop_rate" default="0.01" doc="simulated camera: fraction of frames lost"/>
   <arg name="start_fixated" default="true" doc="simulated head: start fixating the target (else at the scenario's head pose)"/>
   <arg name="calibration" default="" doc="real head: fovea calibrate YAML"/>
+  <arg name="security" default="" doc="DDS Security: a folder made by scripts/make-certs; each process authenticates as DIR/PROCESS (DIR/graph in one OS process); empty: off"/>
+  <!-- In an included file (bench/graphs/vision.xml) security is empty and this is skipped: the
+       including graph declares its own. -->
+  <dds security="$(arg security)" if="$(arg security)!="/>
   <clock source="topic" topic="fovea/clock" if="$(arg clock)==lockstep"/>
   <process name="head">
     <component name="head" plugin="sim_head" if="$(arg hal)==sim">

@@ -26,10 +26,10 @@ foreach(f ${FOVEA_IDL_FILES})
   list(APPEND generated ${outs})
 endforeach()
 
-add_library(fovea_msgs SHARED ${generated} registry.cpp cdr.cpp)
+add_library(fovea_msgs SHARED ${generated} registry.cpp cdr.cpp validate.cpp)
 target_include_directories(fovea_msgs PUBLIC
   ${CMAKE_CURRENT_BINARY_DIR}/gen
   ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(fovea_msgs PUBLIC fastrtps fastcdr)
 # registry.cpp and cdr.cpp are ours and warning-clean; the generated files are not ours to fix.
-set_source_files_properties(registry.cpp cdr.cpp PROPERTIES COMPILE_OPTIONS "${FOVEA_WARNINGS}")
+set_source_files_properties(registry.cpp cdr.cpp validate.cpp PROPERTIES COMPILE_OPTIONS "${FOVEA_WARNINGS}")

@@ -8,6 +8,8 @@
   <arg name="frames" default="300"/>
   <arg name="warmup" default="30"/>
   <arg name="target" default="patch" choices="patch centroid" doc="as config/sim_tracking.xml"/>
+  <arg name="security" default="" doc="DDS Security: a folder made by scripts/make-certs; each process authenticates as DIR/PROCESS (DIR/graph in one OS process); empty: off"/>
+  <dds security="$(arg security)" if="$(arg security)!="/>
   <include file="$(dir)/../../config/sim_tracking.xml">
     <arg name="hal" value="bench"/>
     <arg name="target" value="$(arg target)"/>

@@ -123,11 +123,15 @@ Session::Session(const SessionOptions& options) : reliable_readers_(options.reli
     // every chart of the monitor has data; PHYSICAL_DATA names the host and process.
     qos.properties().properties().emplace_back("fastdds.statistics", kStatisticsTopics);
   }
+  if (!options.security_dir.empty()) apply_security(qos, options.security_dir, options.security_identity);
   participant_ = factory->create_participant(options.domain, qos);
   if (participant_ == nullptr) {
     throw std::runtime_error("cannot create the DDS participant on domain " + std::to_string(options.domain) +
                              (options.participant_profile.empty() ? "" : " with profile '" +
-                                                                             options.participant_profile + "'"));
+                                                                             options.participant_profile + "'") +
+                             (options.security_dir.empty() ? "" : " with the DDS Security identity '" +
+                                                                      options.security_identity + "' of " +
+                                                                      options.security_dir));
   }
   publisher_ = participant_->create_publisher(fdds::PUBLISHER_QOS_DEFAULT);
   subscriber_ = participant_->create_subscriber(fdds::SUBSCRIBER_QOS_DEFAULT);
@@ -299,12 +303,14 @@ std::size_t WriterPort::matched_readers() const { return matched_reader_count(*w
 // ---------------------------------------------------------------------------------------------
 ReaderPort::ReaderPort(Session& session, const std::string& topic, const std::string& type,
                        const std::string& qos, int index, std::function<void(int)> on_data,
-                       const std::string& component)
+                       const std::string& component, const Clock* clock)
     : session_(session),
       index_(index),
       on_data_(std::move(on_data)),
       listener_(std::make_unique<Listener>(*this)),
-      slots_(std::make_unique<Slot[]>(kSlots)) {
+      slots_(std::make_unique<Slot[]>(kSlots)),
+      clock_(clock),
+      validator_(clock != nullptr ? msg::validator_for(type) : nullptr) {
   fdds::StatusMask mask = fdds::StatusMask::data_available() << fdds::StatusMask::sample_lost();
   fdds::DataReaderQos rqos = session.reader_qos(type, qos);
   if (!component.empty()) rqos.user_data().data_vec(observe::detail::component_user_data(component));
@@ -370,6 +376,16 @@ const void* ReaderPort::take(bool latest, detail::SampleMeta& meta, int& slot_in
     if (chosen < 0) {  // only state changes (a writer left): nothing to hand out
       reader_->return_loan(slot.data, slot.infos);
       continue;
+    }
+    // One check per message type for every reader (a foreign writer's sample included): a refused
+    // sample never reaches the component.
+    if (validator_ != nullptr) {
+      if (const char* why = validator_(slot.data.buffer()[chosen], clock_->now_ns())) {
+        counters_.rejected.fetch_add(1);
+        counters_.last_rejection.store(why);
+        reader_->return_loan(slot.data, slot.infos);
+        continue;
+      }
     }
     slot.sample = slot.data.buffer()[chosen];
     slot.info = &slot.infos[chosen];

@@ -20,6 +20,7 @@
 
 #include "fovea/clock.hpp"
 #include "fovea/detail/ports.hpp"
+#include "fovea/msg/validate.hpp"
 
 namespace fovea::dds {
 
@@ -27,6 +28,9 @@ namespace fovea::dds {
 struct PortCounters {
   std::atomic<std::uint64_t> samples{0};  ///< received (inputs) or published (outputs)
   std::atomic<std::uint64_t> dropped{0};  ///< lost, skipped, overwritten while held, or failed writes
+  /// Inputs: samples refused by msg::invalid_reason (malformed, NaN, stamps from the future).
+  std::atomic<std::uint64_t> rejected{0};
+  std::atomic<const char*> last_rejection{nullptr};  ///< why the last one was (a static string)
 };
 
 struct SessionOptions {
@@ -41,6 +45,10 @@ struct SessionOptions {
   /// less than the next one, and a best-effort reader spares each hop the reliability protocol's
   /// thread wake-ups (bench/vision, bench/transport_bench).
   bool reliable_readers = false;
+  /// DDS Security: the folder scripts/make-certs made, or empty for none.
+  std::string security_dir;
+  /// The identity in security_dir this participant authenticates as (security_dir/<identity>/).
+  std::string security_identity;
 };
 
 class Session;
@@ -53,6 +61,14 @@ std::size_t matched_reader_count(eprosima::fastdds::dds::DataWriter& writer);
 /// and OS process id as properties, which `fovea topics` shows. Also the discovery timing every
 /// fovea participant uses.
 void announce_identity(eprosima::fastdds::dds::DomainParticipantQos& qos, const std::string& name);
+
+/// Turns on DDS Security for a participant: Fast DDS's builtin PKI-DH authentication,
+/// Access-Permissions access control and AES-GCM-GMAC encryption, with the CAs and governance of
+/// `dir` and the certificate, key and permissions of `dir/<identity>/` (scripts/make-certs).
+/// Throws std::runtime_error naming the file that is missing or invalid (not PEM, not signed by
+/// its CA, expired, a key that does not match the certificate), before Fast DDS sees any of it.
+void apply_security(eprosima::fastdds::dds::DomainParticipantQos& qos, const std::string& dir,
+                    const std::string& identity);
 
 class WriterPort final : public detail::WriterPort {
  public:
@@ -87,8 +103,11 @@ class WriterPort final : public detail::WriterPort {
 class ReaderPort final : public detail::ReaderPort {
  public:
   /// `on_data` runs on a Fast DDS thread each time samples arrive (once armed with set_active).
+  /// With a `clock`, every sample is checked (msg::invalid_reason, stamps against that clock)
+  /// before take() hands it out; refused ones are counted (counters().rejected) and skipped.
   ReaderPort(Session& session, const std::string& topic, const std::string& type, const std::string& qos,
-             int index, std::function<void(int)> on_data, const std::string& component = "");
+             int index, std::function<void(int)> on_data, const std::string& component = "",
+             const Clock* clock = nullptr);
   ~ReaderPort() override;
   int index() const noexcept override { return index_; }
   const void* take(bool latest, detail::SampleMeta& meta, int& slot) noexcept override;
@@ -111,6 +130,8 @@ class ReaderPort final : public detail::ReaderPort {
   std::unique_ptr<Listener> listener_;
   eprosima::fastdds::dds::DataReader* reader_ = nullptr;
   std::unique_ptr<Slot[]> slots_;
+  const Clock* clock_ = nullptr;
+  msg::Validator validator_ = nullptr;
   static constexpr int kSlots = 4;
   // Last sequence number seen per writer, to count samples lost between them (gaps).
   struct WriterSeq {

@@ -202,7 +202,7 @@ class Reader {
   }
 
   void read_dds(FileScope& scope, const tinyxml2::XMLElement* e) {
-    check_attributes(scope, e, {"profiles", "participant", "statistics", "if", "unless"});
+    check_attributes(scope, e, {"profiles", "participant", "statistics", "security", "if", "unless"});
     graph_.dds.where = scope.at(e);
     if (auto p = optional(scope, e, "profiles")) {
       fs::path path(*p);
@@ -220,6 +220,23 @@ class Reader {
       scope.error(e, "<dds> statistics = '" + statistics + "' is not one of: on, off");
     }
     graph_.dds.statistics = statistics == "on";
+    // security="DIR" (usually $(arg security), given on the command line): relative to the
+    // working directory, as a path typed there is. Empty: DDS Security off.
+    if (auto dir = optional(scope, e, "security"); dir && !dir->empty()) {
+      graph_.dds.security_dir = fs::absolute(*dir).lexically_normal().string();
+      std::error_code ec;
+      if (!fs::is_directory(graph_.dds.security_dir, ec)) {
+        scope.error(e, "<dds> security folder '" + graph_.dds.security_dir +
+                           "' does not exist; scripts/make-certs DIR makes one");
+      } else {
+        for (const char* f : {"identity_ca.pem", "permissions_ca.pem", "governance.smime"}) {
+          if (!fs::is_regular_file(fs::path(graph_.dds.security_dir) / f, ec)) {
+            scope.error(e, "<dds> security folder '" + graph_.dds.security_dir + "' has no " + f +
+                               "; scripts/make-certs DIR makes it");
+          }
+        }
+      }
+    }
   }
 
   void read_include(FileScope& scope, const tinyxml2::XMLElement* e) {

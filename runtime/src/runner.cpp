@@ -107,7 +107,7 @@ class ComponentHost final : public Context {
       auto callback = triggers ? std::function<void(int)>([this](int index) { on_data(index); })
                               : std::function<void(int)>([](int) {});
       readers_.push_back(std::make_unique<dds::ReaderPort>(session_, in.topic, in.spec->type_name, in.qos,
-                                                           in.index, std::move(callback), rc_.name));
+                                                           in.index, std::move(callback), rc_.name, &clock_));
     }
     for (const auto& out : rc_.outputs) {
       if (out.topic.empty()) {
@@ -209,11 +209,12 @@ class ComponentHost final : public Context {
     s.received(c.received);
     s.published(c.published);
     s.dropped(c.dropped);
-    s.errors(errors_.load());
+    // Rejected input samples are errors of the component that would have read them (fovea status).
+    s.errors(errors_.load() + c.rejected);
     std::lock_guard lock(stats_mutex_);
     s.latency_median_us(static_cast<float>(latency_.quantile(0.5)));
     s.latency_p99_us(static_cast<float>(latency_.quantile(0.99)));
-    copy_name(s.last_error(), last_error_);
+    copy_name(s.last_error(), last_error_.empty() ? last_rejection() : last_error_);
   }
 
   nlohmann::json report() const {
@@ -224,7 +225,15 @@ class ComponentHost final : public Context {
     j["received"] = c.received;
     j["published"] = c.published;
     j["dropped"] = c.dropped;
-    j["errors"] = errors_.load();
+    j["errors"] = errors_.load() + c.rejected;
+    j["rejected"] = c.rejected;
+    for (std::size_t i = 0; i < readers_.size(); ++i) {
+      if (!readers_[i] || readers_[i]->counters().rejected.load() == 0) continue;
+      j["rejected_by_input"][rc_.inputs[i].spec->name] = {
+          {"count", readers_[i]->counters().rejected.load()},
+          {"last", readers_[i]->counters().last_rejection.load()}};
+    }
+    if (const std::string r = last_rejection(); !r.empty()) j["last_rejection"] = r;
     std::lock_guard lock(stats_mutex_);
     j["steps"] = latency_.count();
     j["steps_on_dds_thread"] = inline_steps_.load();
@@ -294,8 +303,20 @@ class ComponentHost final : public Context {
 
  private:
   struct Counts {
-    std::uint64_t received = 0, published = 0, dropped = 0;
+    std::uint64_t received = 0, published = 0, dropped = 0, rejected = 0;
   };
+
+  // "input 'command' (topic T): <why>" of the last input that refused a sample, or "".
+  std::string last_rejection() const {
+    for (std::size_t i = 0; i < readers_.size(); ++i) {
+      if (!readers_[i]) continue;
+      if (const char* why = readers_[i]->counters().last_rejection.load()) {
+        return "input '" + rc_.inputs[i].spec->name + "' (topic " + rc_.inputs[i].topic +
+               ") rejected a sample: " + why;
+      }
+    }
+    return "";
+  }
 
   Counts counts() const {
     Counts c;
@@ -303,6 +324,7 @@ class ComponentHost final : public Context {
       if (!r) continue;
       c.received += r->counters().samples.load();
       c.dropped += r->counters().dropped.load();
+      c.rejected += r->counters().rejected.load();
     }
     for (const auto& w : writers_) {
       if (!w) continue;
@@ -597,6 +619,8 @@ void GraphRunner::start() {
     so.statistics = m.graph.dds.statistics;
     so.participant_name = "fovea/" + m.graph.name + (m.process.empty() ? "" : "/" + m.process);
     so.reliable_readers = m.graph.clock.source == "topic";
+    so.security_dir = m.graph.dds.security_dir;
+    so.security_identity = security_identity(m.process);
     m.session = std::make_unique<dds::Session>(so);
     if (m.graph.clock.source == "topic") {
       auto sim = std::make_unique<SimClock>();

@@ -70,8 +70,17 @@ struct DdsSpec {
   std::string profiles_file;         ///< Fast DDS XML profiles (QoS, transports, DDS Security)
   std::string participant_profile;   ///< participant profile name in that file, or empty
   bool statistics = false;           ///< Fast DDS statistics topics on (for Fast DDS Monitor)
+  /// DDS Security on: the folder of scripts/make-certs (absolute); empty: off. Each process
+  /// authenticates as security_dir/<process>/ ("graph" when the whole graph runs in one).
+  std::string security_dir;
   SourceLocation where;
 };
+
+/// The identity a process of a secured graph authenticates as: its name, or "graph" for a whole
+/// graph in one OS process.
+inline std::string security_identity(const std::string& process) {
+  return process.empty() ? "graph" : process;
+}
 
 struct GraphSpec {
   std::string name;

@@ -89,6 +89,9 @@ struct ObserverOptions {
   int domain = 0;
   std::string name = "fovea/observer";  ///< participant name others see
   std::string profiles_file;            ///< Fast DDS XML profiles; empty: none
+  /// DDS Security: the folder of scripts/make-certs, to watch a secured graph; empty: none.
+  std::string security_dir;
+  std::string security_identity = "monitor";  ///< security_dir/<identity>/ is who it is
 };
 
 /// A participant that watches a domain. Callbacks run on Fast DDS threads.
