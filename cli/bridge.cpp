@@ -68,7 +68,7 @@ class Bridge {
   explicit Bridge(const BridgeArgs& args)
       : args_(args),
         server_(server_options(args)),
-        observer_(observe::ObserverOptions{args.domain, "fovea/bridge", ""}) {
+        observer_(observe::ObserverOptions{args.domain, "fovea/bridge", ""}, observe::ObserverSecurity(args.security)) {
     server_.set_subscription_handler([this](ChannelId, bool) { wake(); });
     observer_.on_topic([this](const observe::TopicInfo& info) {
       {

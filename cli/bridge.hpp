@@ -9,6 +9,7 @@ struct BridgeArgs {
   std::string host = "0.0.0.0";
   int port = 8765;
   int domain = 0;
+  std::string security;  ///< DDS Security folder (scripts/make-certs): its monitor identity
   std::string images = "raw";  ///< raw | jpeg | off: the stereo topics' image channels
   int jpeg_quality = 80;
   double for_s = -1;  ///< < 0: until SIGINT or SIGTERM

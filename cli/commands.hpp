@@ -60,7 +60,7 @@ bool parse_board(const std::string& text, int& cols, int& rows);
 
 /// fovea status: listens to fovea/status on `domain` for `for_s` seconds and prints the latest
 /// status of every component seen.
-int show_status(int domain, double for_s);
+int show_status(int domain, double for_s, const std::string& security);
 /// Adds `experiment disparity-sweep | disparity-timing | disparity-at | scenario-suite | suite-run`
 /// to `app` (experiment.cpp).
 /// They run from CLI11 callbacks during parsing and end it with their exit code: 0, 1 when the

@@ -11,9 +11,10 @@
 namespace fovea::cli::topic_tools {
 
 int echo(int domain, const std::string& topic, long count, double wait_s,
-         std::size_t summarise_over) {
+         std::size_t summarise_over, const std::string& security) {
   block_shutdown_signals();
-  observe::Observer observer({.domain = domain, .name = "fovea/echo", .profiles_file = ""});
+  observe::Observer observer({.domain = domain, .name = "fovea/echo", .profiles_file = ""},
+                            observe::ObserverSecurity(security));
   const auto info = wait_for_topic(observer, topic, wait_s);
   if (!info) {
     std::cerr << "fovea echo: " << missing_topic(observer, topic, domain, wait_s) << "\n";

@@ -83,9 +83,11 @@ std::int64_t now_ns() {
 
 }  // namespace
 
-int hz(int domain, const std::string& topic, double for_s, double wait_s, bool json) {
+int hz(int domain, const std::string& topic, double for_s, double wait_s, bool json,
+       const std::string& security) {
   block_shutdown_signals();
-  observe::Observer observer({.domain = domain, .name = "fovea/hz", .profiles_file = ""});
+  observe::Observer observer({.domain = domain, .name = "fovea/hz", .profiles_file = ""},
+                            observe::ObserverSecurity(security));
   const auto info = wait_for_topic(observer, topic, wait_s);
   if (!info) {
     std::cerr << "fovea hz: " << missing_topic(observer, topic, domain, wait_s) << "\n";

@@ -54,12 +54,19 @@ int main(int argc, char** argv) {
   double status_for_s = 2.0;
   auto* status_cmd = app.add_subcommand("status", "the components running on a DDS domain, from fovea/status");
   status_cmd->add_option("--domain", status_domain, "DDS domain id")->check(CLI::Range(0, 232));
+  std::string status_security;
+  status_cmd->add_option("--security", status_security,
+                         "DDS Security: watch a secured graph as the monitor identity of this folder "
+                         "(scripts/make-certs DIR)");
   status_cmd->add_option("--for", status_for_s, "listen this long before printing (s)")->check(CLI::PositiveNumber);
   fovea::cli::BridgeArgs bridge;
   auto* bridge_cmd = app.add_subcommand("bridge", "a Foxglove WebSocket server showing every topic of a DDS domain live");
   bridge_cmd->add_option("--port", bridge.port, "TCP port (0: any free one)")->check(CLI::Range(0, 65535));
   bridge_cmd->add_option("--host", bridge.host, "address to listen on");
   bridge_cmd->add_option("--domain", bridge.domain, "DDS domain id")->check(CLI::Range(0, 232));
+  bridge_cmd->add_option("--security", bridge.security,
+                         "DDS Security: watch a secured graph as the monitor identity of this folder "
+                         "(scripts/make-certs DIR)");
   bridge_cmd->add_option("--images", bridge.images, "stereo topics' per-eye image channels")
       ->check(CLI::IsMember({"raw", "jpeg", "off"}));
   bridge_cmd->add_option("--jpeg-quality", bridge.jpeg_quality, "JPEG quality with --images jpeg")
@@ -86,7 +93,7 @@ int main(int argc, char** argv) {
     return fovea::cli::check_graph(common, check_graph, check_process, args);
   }
   if (*cal_cmd) return fovea::cli::calibrate(cal);
-  if (*status_cmd) return fovea::cli::show_status(status_domain, status_for_s);
+  if (*status_cmd) return fovea::cli::show_status(status_domain, status_for_s, status_security);
   if (*bridge_cmd) return fovea::cli::run_bridge(bridge);
   return fovea::cli::list_plugins(common, plugin_name);
 }

@@ -40,6 +40,7 @@ struct RecordOptions {
   std::vector<std::string> types;  ///< TOPIC=TYPE: subscribed at once
   double for_s = -1;
   int domain = 0;
+  std::string security;
   std::string images = "raw";
   std::string compression = "zstd";
   int jpeg_quality = 90;
@@ -232,7 +233,7 @@ int record(const RecordOptions& o) {
   observe::ObserverOptions observer_options;
   observer_options.domain = o.domain;
   observer_options.name = "fovea/record";
-  observe::Observer observer(observer_options);
+  observe::Observer observer(observer_options, observe::ObserverSecurity(o.security));
   Queue queue(static_cast<std::size_t>(o.queue_mb * 1024 * 1024));
   std::deque<Stream> streams;  // stable addresses: callbacks hold them
   std::map<std::string, int> by_topic;
@@ -392,6 +393,9 @@ void add_record_command(CLI::App& app) {
   r->add_option("--for", o->for_s, "stop after this many seconds (default: until SIGINT/SIGTERM)")
       ->check(CLI::PositiveNumber);
   r->add_option("--domain", o->domain, "DDS domain id")->check(CLI::Range(0, 232));
+  r->add_option("--security", o->security,
+                "DDS Security: join a secured graph as the monitor identity of this folder "
+                "(scripts/make-certs DIR)");
   r->add_option("--images", o->images,
                 "Foxglove image channels per eye of stereo topics: raw (beside the pair), jpeg "
                 "(instead of the "

@@ -48,6 +48,7 @@ struct ReplayOptions {
   double rate = 1;
   bool loop = false;
   int domain = 0;
+  std::string security;
   bool lockstep = false;
   std::string answers;
   std::vector<std::string> gates;
@@ -201,7 +202,7 @@ int replay(const ReplayOptions& o) {
   observe::ObserverOptions observer_options;
   observer_options.domain = o.domain;
   observer_options.name = "fovea/replay";
-  observe::Observer observer(observer_options);
+  observe::Observer observer(observer_options, observe::ObserverSecurity(o.security));
   for (auto& out : outlets) {
     const auto& md = out.channel->metadata;
     const auto rel = md.find("dds_reliable");
@@ -393,6 +394,9 @@ void add_replay_command(CLI::App& app) {
   r->add_option("--rate", o->rate, "speed: 1 as recorded, 2 twice as fast, 0 as fast as possible");
   r->add_flag("--loop", o->loop, "start again at the end, until SIGINT/SIGTERM");
   r->add_option("--domain", o->domain, "DDS domain id")->check(CLI::Range(0, 232));
+  r->add_option("--security", o->security,
+                "DDS Security: join a secured graph as the monitor identity of this folder "
+                "(scripts/make-certs DIR)");
   r->add_flag("--lockstep", o->lockstep,
               "take a lockstep simulator's place: graph time from the recorded ClockTicks, and "
               "after each image "

@@ -28,14 +28,15 @@ const char* state_name(std::uint8_t s) {
 
 }  // namespace
 
-int show_status(int domain, double for_s) {
+int show_status(int domain, double for_s, const std::string& security) {
   const std::string type(msg::MessageTraits<msg::ComponentStatus>::name);
   std::mutex mutex;
   std::map<std::string, nlohmann::json> latest;  // by graph/process/component
   try {
     const auto description = observe::describe_fovea_type(type);
     if (!description) throw std::runtime_error("no TypeObject registered for " + type);
-    observe::Observer observer({.domain = domain, .name = "fovea/status", .profiles_file = ""});
+    observe::Observer observer({.domain = domain, .name = "fovea/status", .profiles_file = ""},
+                               observe::ObserverSecurity(security));
     // The status writers offer transient-local durability: the reader asks for it once they are
     // known, so it also gets the samples published before it joined.
     const auto until = std::chrono::steady_clock::now() + std::chrono::duration<double>(std::min(for_s, 1.0));

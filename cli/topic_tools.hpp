@@ -32,12 +32,14 @@ std::string missing_topic(const observe::Observer& observer, const std::string& 
 /// none) has passed; true when `done` ended the wait.
 bool wait_until(const std::function<bool()>& done, double limit_s);
 
-int topics(int domain, double wait_s, bool json);
+
+int topics(int domain, double wait_s, bool json, const std::string& security);
 int echo(int domain, const std::string& topic, long count, double wait_s,
-         std::size_t summarise_over);
-int hz(int domain, const std::string& topic, double for_s, double wait_s, bool json);
+         std::size_t summarise_over, const std::string& security);
+int hz(int domain, const std::string& topic, double for_s, double wait_s, bool json,
+       const std::string& security);
 int view(int domain, const std::string& topic, const std::string& out, bool blend,
-         const std::string& over, double wait_s);
+         const std::string& over, double wait_s, const std::string& security);
 
 }  // namespace topic_tools
 }  // namespace fovea::cli

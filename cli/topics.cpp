@@ -78,9 +78,10 @@ std::string who(const observe::Endpoint& e) {
 
 }  // namespace
 
-int topics(int domain, double wait_s, bool json) {
+int topics(int domain, double wait_s, bool json, const std::string& security) {
   block_shutdown_signals();
-  observe::Observer observer({.domain = domain, .name = "fovea/topics", .profiles_file = ""});
+  observe::Observer observer({.domain = domain, .name = "fovea/topics", .profiles_file = ""},
+                            observe::ObserverSecurity(security));
   wait_until([] { return false; }, wait_s);  // discovery for the time asked
   const auto list = observer.topics();
   if (json) {
@@ -139,10 +140,14 @@ void add_topic_commands(CLI::App& app) {
     std::string out;
     bool blend = false;
     std::string over;
+    std::string security;
   };
   const auto o = std::make_shared<Options>();
   auto add_domain = [o](CLI::App* c) {
     c->add_option("--domain", o->domain, "DDS domain id")->check(CLI::Range(0, 232));
+    c->add_option("--security", o->security,
+                  "DDS Security: watch a secured graph as the monitor identity of this folder "
+                  "(scripts/make-certs DIR)");
   };
 
   auto* t =
@@ -152,7 +157,7 @@ void add_topic_commands(CLI::App& app) {
       ->check(CLI::PositiveNumber);
   t->add_flag("--json", o->json, "print JSON instead of text");
   t->callback([o] {
-    finish("topics", [&] { return topic_tools::topics(o->domain, o->wait_s, o->json); });
+    finish("topics", [&] { return topic_tools::topics(o->domain, o->wait_s, o->json, o->security); });
   });
 
   auto* e = app.add_subcommand("echo", "one JSON line per sample of a topic (type from discovery)");
@@ -167,7 +172,8 @@ void add_topic_commands(CLI::App& app) {
   e->callback([o, e] {
     const double wait = e->count("--wait") > 0 ? o->wait_s : 5.0;
     finish("echo", [&] {
-      return topic_tools::echo(o->domain, o->topic, o->count, wait, o->summarise_over);
+      return topic_tools::echo(o->domain, o->topic, o->count, wait, o->summarise_over,
+                              o->security);
     });
   });
 
@@ -182,7 +188,7 @@ void add_topic_commands(CLI::App& app) {
   h->add_flag("--json", o->json, "print the totals as one JSON object, no progress lines");
   h->callback([o, h] {
     const double wait = h->count("--wait") > 0 ? o->wait_s : 5.0;
-    finish("hz", [&] { return topic_tools::hz(o->domain, o->topic, o->for_s, wait, o->json); });
+    finish("hz", [&] { return topic_tools::hz(o->domain, o->topic, o->for_s, wait, o->json, o->security); });
   });
 
   auto* v = app.add_subcommand("view", "one sample of an image topic as a PNG picture");
@@ -200,7 +206,8 @@ void add_topic_commands(CLI::App& app) {
   v->callback([o, v] {
     const double wait = v->count("--wait") > 0 ? o->wait_s : 5.0;
     finish("view",
-           [&] { return topic_tools::view(o->domain, o->topic, o->out, o->blend, o->over, wait); });
+           [&] { return topic_tools::view(o->domain, o->topic, o->out, o->blend, o->over, wait,
+                                     o->security); });
   });
 }
 

@@ -167,9 +167,10 @@ const std::string kMask(msg::MessageTraits<msg::LogPolarMask>::name);
 }  // namespace
 
 int view(int domain, const std::string& topic, const std::string& out, bool blend,
-         const std::string& over, double wait_s) {
+         const std::string& over, double wait_s, const std::string& security) {
   block_shutdown_signals();
-  observe::Observer observer({.domain = domain, .name = "fovea/view", .profiles_file = ""});
+  observe::Observer observer({.domain = domain, .name = "fovea/view", .profiles_file = ""},
+                            observe::ObserverSecurity(security));
   const auto info = wait_for_topic(observer, topic, wait_s);
   if (!info) {
     std::cerr << "fovea view: " << missing_topic(observer, topic, domain, wait_s) << "\n";

@@ -489,7 +489,8 @@ class RawWriterImpl final : public RawWriter {
 }  // namespace
 
 // --------------------------------------------------------------------------------------------
-Observer::Observer(const ObserverOptions& options) : impl_(std::make_unique<Impl>()) {
+Observer::Observer(const ObserverOptions& options, const ObserverSecurity& security)
+    : impl_(std::make_unique<Impl>()) {
   // FOVEA_DDS_LOG=warning or info shows why endpoints do not match (Fast DDS logs errors only by
   // default).
   if (const char* level = std::getenv("FOVEA_DDS_LOG")) {
@@ -508,18 +509,15 @@ Observer::Observer(const ObserverOptions& options) : impl_(std::make_unique<Impl
   }
   fdds::DomainParticipantQos qos = factory->get_default_participant_qos();
   dds::announce_identity(qos, options.name);
-  if (!options.security_dir.empty()) {
-    dds::apply_security(qos, options.security_dir, options.security_identity);
-  }
+  if (!security.dir.empty()) dds::apply_security(qos, security.dir, security.identity);
   fdds::StatusMask mask =
       fdds::StatusMask::none();  // discovery callbacks come regardless of the mask
   impl_->participant = factory->create_participant(options.domain, qos, impl_.get(), mask);
   if (impl_->participant == nullptr) {
     throw std::runtime_error(
         "cannot create a DDS participant on domain " + std::to_string(options.domain) +
-        (options.security_dir.empty() ? "" : " with the DDS Security identity '" +
-                                                 options.security_identity + "' of " +
-                                                 options.security_dir));
+        (security.dir.empty() ? "" : " with the DDS Security identity '" + security.identity +
+                                         "' of " + security.dir));
   }
   impl_->lifetime = std::make_shared<ParticipantLifetime>();
   impl_->lifetime->participant = impl_->participant;

@@ -16,6 +16,7 @@
 #include <memory>
 #include <span>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <nlohmann/json.hpp>
@@ -89,15 +90,23 @@ struct ObserverOptions {
   int domain = 0;
   std::string name = "fovea/observer";  ///< participant name others see
   std::string profiles_file;            ///< Fast DDS XML profiles; empty: none
-  /// DDS Security: the folder of scripts/make-certs, to watch a secured graph; empty: none.
-  std::string security_dir;
-  std::string security_identity = "monitor";  ///< security_dir/<identity>/ is who it is
+};
+
+/// DDS Security credentials of an observer, to watch a secured graph (docs/security.md).
+struct ObserverSecurity {
+  ObserverSecurity() = default;
+  explicit ObserverSecurity(std::string dir_, std::string identity_ = "monitor")
+      : dir(std::move(dir_)), identity(std::move(identity_)) {}
+  std::string dir;                   ///< a folder of scripts/make-certs; empty: no DDS Security
+  std::string identity = "monitor";  ///< the observer authenticates as dir/<identity>/
 };
 
 /// A participant that watches a domain. Callbacks run on Fast DDS threads.
 class Observer {
  public:
-  explicit Observer(const ObserverOptions& options);  // throws std::runtime_error
+  /// Throws std::runtime_error (with `security`: also for missing or invalid credentials, naming
+  /// the file).
+  explicit Observer(const ObserverOptions& options, const ObserverSecurity& security = {});
   ~Observer();
   Observer(const Observer&) = delete;
   Observer& operator=(const Observer&) = delete;
