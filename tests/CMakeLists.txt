@@ -104,3 +104,13 @@ endif()
 # then real graph processes, one killed with -9 (domains 196 and 197).
 fovea_add_gtest(shm_reclaim_test SOURCES shm_reclaim_test.cpp LIBS ${test_libs} TIMEOUT 180)
 add_dependencies(shm_reclaim_test fovea)
+# DDS Security (issue 12 §5): scripts/make-certs, the tracking graph secured as two processes on
+# the system clock, participants without valid credentials (domains 110-111). A whole graph for
+# ~25 s on wall-clock time: alone (as realtime_loop_test), and labelled loop.
+fovea_add_gtest(security_test SOURCES security_test.cpp LIBS ${test_libs} fovea_msgs TIMEOUT 180 LABELS loop)
+add_dependencies(security_test fovea)
+set_tests_properties(security_test PROPERTIES RUN_SERIAL TRUE)
+# Malformed samples from a foreign writer (issue 12 §4): the tracking graph's reader ports refuse
+# and count them (domain 112).
+fovea_add_gtest(malformed_test SOURCES malformed_test.cpp LIBS ${test_libs} fovea_msgs TIMEOUT 180)
+add_dependencies(malformed_test fovea)

@@ -1,0 +1,208 @@
+// DDS Security end to end (issue 12 §5): credentials from scripts/make-certs, the tracking graph
+// secured by one graph argument as two OS processes (head, vision) on the system clock, and
+// participants that do not belong: one without credentials, one whose certificate another CA
+// signed. Neither reads the stereo stream nor moves the head with its JointCommands, while the
+// secured loop keeps tracking; the same command from an identity the graph's CA signed does move
+// the head (so the refusal above is the security's doing). Domains 110-111.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <fstream>
+#include <functional>
+#include <mutex>
+#include <thread>
+
+#include <nlohmann/json.hpp>
+
+#include "fovea/msg/cdr.hpp"
+#include "fovea/observe.hpp"
+#include "test_util.hpp"
+
+namespace fovea {
+namespace {
+
+using namespace std::chrono_literals;
+using test::FoveaProcess;
+
+bool wait_for(const std::function<bool()>& condition, std::chrono::seconds timeout) {
+  const auto until = std::chrono::steady_clock::now() + timeout;
+  while (std::chrono::steady_clock::now() < until) {
+    if (condition()) return true;
+    std::this_thread::sleep_for(20ms);
+  }
+  return condition();
+}
+
+std::string make_certs() { return std::string(FOVEA_SOURCE_DIR) + "/scripts/make-certs"; }
+std::string tracking_graph() { return std::string(FOVEA_SOURCE_DIR) + "/config/sim_tracking.xml"; }
+
+// What a participant saw of the graph's head: stereo pairs and the pan joint's range.
+struct HeadWatch {
+  std::atomic<int> stereo{0};
+  std::atomic<int> joint_states{0};
+  std::mutex mutex;
+  double max_abs_pan_deg = 0;
+  double last_pan_deg = 0;
+  std::unique_ptr<observe::RawReader> stereo_reader, state_reader;
+
+  HeadWatch(observe::Observer& o) {
+    stereo_reader = o.subscribe("fovea/head/stereo", "fovea::msg::StereoImage", {},
+                                [this](const observe::Sample&) { stereo.fetch_add(1); });
+    state_reader = o.subscribe("fovea/head/joint_state", "fovea::msg::JointState", {.reliable = false, .depth = 8},
+                               [this](const observe::Sample& s) {
+                                 msg::JointState state;
+                                 if (!msg::from_cdr(s.cdr, state)) return;
+                                 std::lock_guard lock(mutex);
+                                 max_abs_pan_deg = std::max(max_abs_pan_deg, std::abs(state.pan_deg()));
+                                 last_pan_deg = state.pan_deg();
+                                 joint_states.fetch_add(1);
+                               });
+  }
+  void reset_pan() {
+    std::lock_guard lock(mutex);
+    max_abs_pan_deg = 0;
+  }
+  double max_abs_pan() {
+    std::lock_guard lock(mutex);
+    return max_abs_pan_deg;
+  }
+  double last_pan() {
+    std::lock_guard lock(mutex);
+    return last_pan_deg;
+  }
+};
+
+// Far outside where the head tracks sinusoid.xml's target (+-10 deg), inside its pan limits.
+std::vector<std::uint8_t> pan_command(double pan_deg) {
+  msg::JointCommand c;
+  c.mode(msg::MODE_POSITION);
+  c.joints(msg::JOINT_PAN);
+  c.pan(pan_deg);
+  return msg::to_cdr(c);
+}
+
+// Publishes `cdr` at 100 Hz for `duration`.
+void hammer(observe::RawWriter& writer, const std::vector<std::uint8_t>& cdr,
+            std::chrono::milliseconds duration) {
+  const auto until = std::chrono::steady_clock::now() + duration;
+  while (std::chrono::steady_clock::now() < until) {
+    writer.write(cdr, 0);
+    std::this_thread::sleep_for(10ms);
+  }
+}
+
+TEST(Security, MakeCertsIsIdempotentAndRefusesBadArguments) {
+  test::TempDir dir;
+  const auto first = test::run_command(make_certs() + " " + dir.path() + "/c --process head");
+  ASSERT_EQ(first.exit_code, 0) << first.output;
+  std::ifstream cert(dir.path() + "/c/head/cert.pem");
+  const std::string before((std::istreambuf_iterator<char>(cert)), {});
+  const auto again = test::run_command(make_certs() + " " + dir.path() + "/c --process head --process vision");
+  ASSERT_EQ(again.exit_code, 0) << again.output;
+  std::ifstream cert2(dir.path() + "/c/head/cert.pem");
+  EXPECT_EQ(before, std::string((std::istreambuf_iterator<char>(cert2)), {}));  // kept, not made anew
+  EXPECT_EQ(again.output.find("head/cert.pem"), std::string::npos) << again.output;
+  EXPECT_NE(again.output.find("vision/cert.pem"), std::string::npos) << again.output;
+  const auto bad = test::run_command(make_certs() + " " + dir.path() + "/c --process ../x");
+  EXPECT_EQ(bad.exit_code, 1);
+  EXPECT_NE(bad.output.find("--process '../x' is not a valid process name"), std::string::npos) << bad.output;
+}
+
+TEST(Security, MissingOrForeignCredentialsStopTheStartWithTheFileNamed) {
+  test::TempDir dir;
+  const std::string certs = dir.path() + "/certs", other = dir.path() + "/other";
+  ASSERT_EQ(test::run_command(make_certs() + " " + certs + " --process head").exit_code, 0);
+  ASSERT_EQ(test::run_command(make_certs() + " " + other + " --process head").exit_code, 0);
+  // No identity for the process.
+  auto r = test::run_command(test::fovea_cli() + " run " + tracking_graph() +
+                             " --process vision --domain 111 --for 5 --arg security=" + certs);
+  EXPECT_NE(r.exit_code, 0);
+  EXPECT_NE(r.output.find("no identity 'vision' in '" + certs + "'"), std::string::npos) << r.output;
+  // A certificate another CA signed.
+  std::filesystem::copy_file(other + "/head/cert.pem", certs + "/head/cert.pem",
+                             std::filesystem::copy_options::overwrite_existing);
+  r = test::run_command(test::fovea_cli() + " run " + tracking_graph() +
+                        " --process head --domain 111 --for 5 --arg security=" + certs);
+  EXPECT_NE(r.exit_code, 0);
+  EXPECT_NE(r.output.find("the certificate '" + certs + "/head/cert.pem' is not signed by the identity CA"),
+            std::string::npos)
+      << r.output;
+  // A folder that is not there: the graph's <dds> line is named.
+  r = test::run_command(test::fovea_cli() + " run " + tracking_graph() +
+                        " --process head --domain 111 --for 5 --arg security=" + dir.path() + "/none");
+  EXPECT_NE(r.exit_code, 0);
+  EXPECT_NE(r.output.find("sim_tracking.xml:"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("security folder '" + dir.path() + "/none' does not exist"), std::string::npos)
+      << r.output;
+}
+
+TEST(Security, ParticipantsWithoutValidCredentialsNeitherReadStereoNorMoveTheHead) {
+  test::TempDir dir;
+  const std::string certs = dir.path() + "/certs", foreign = dir.path() + "/foreign";
+  auto made = test::run_command(make_certs() + " " + certs);
+  ASSERT_EQ(made.exit_code, 0) << made.output;
+  made = test::run_command(make_certs() + " " + foreign + " --process intruder");
+  ASSERT_EQ(made.exit_code, 0) << made.output;
+
+  const std::string report = dir.path() + "/vision.json";
+  FoveaProcess head({"run", tracking_graph(), "--process", "head", "--domain", "110", "--for", "60",
+                     "--arg", "security=" + certs});
+  FoveaProcess vision({"run", tracking_graph(), "--process", "vision", "--domain", "110", "--for",
+                       "60", "--arg", "security=" + certs, "--report", report});
+
+  observe::Observer monitor({.domain = 110, .name = "fovea/security-test/monitor", .profiles_file = ""},
+                            observe::ObserverSecurity(certs));
+  HeadWatch by_monitor(monitor);
+  ASSERT_TRUE(wait_for([&] { return by_monitor.stereo.load() >= 10 && by_monitor.joint_states.load() >= 10; }, 30s))
+      << "the secured monitor saw " << by_monitor.stereo.load() << " stereo pairs and "
+      << by_monitor.joint_states.load() << " joint states";
+
+  observe::Observer plain({.domain = 110, .name = "fovea/security-test/plain", .profiles_file = ""});
+  observe::Observer intruder({.domain = 110, .name = "fovea/security-test/intruder", .profiles_file = ""},
+                             observe::ObserverSecurity(foreign, "intruder"));
+  HeadWatch by_plain(plain), by_intruder(intruder);
+  auto plain_writer = plain.advertise("fovea/head/joint_command", "fovea::msg::JointCommand");
+  auto intruder_writer = intruder.advertise("fovea/head/joint_command", "fovea::msg::JointCommand");
+
+  by_monitor.reset_pan();
+  const int stereo_before = by_monitor.stereo.load();
+  const auto command = pan_command(40.0);
+  std::thread t([&] { hammer(*intruder_writer, command, 6s); });
+  hammer(*plain_writer, command, 6s);
+  t.join();
+  const int stereo_during = by_monitor.stereo.load() - stereo_before;
+
+  // Neither found the graph: no stereo pair, no joint state, no reader for its commands, no topic.
+  EXPECT_EQ(by_plain.stereo.load(), 0);
+  EXPECT_EQ(by_plain.joint_states.load(), 0);
+  EXPECT_EQ(by_intruder.stereo.load(), 0);
+  EXPECT_EQ(by_intruder.joint_states.load(), 0);
+  EXPECT_EQ(plain_writer->matched_readers(), 0u);
+  EXPECT_EQ(intruder_writer->matched_readers(), 0u);
+  for (const auto& t : plain.topics()) EXPECT_TRUE(t.writers.empty() || t.name.rfind("fovea/", 0) != 0) << t.name;
+  // The head stayed where the loop keeps it (the target moves +-10 deg), far from 40 deg; and the
+  // loop ran at frame rate meanwhile (6 s at 30 Hz: 180 pairs; at least half of them).
+  EXPECT_LT(by_monitor.max_abs_pan(), 25.0);
+  EXPECT_GE(stereo_during, 90);
+
+  // The loop tracked: the evaluator's figures, with realtime_loop_test's bounds.
+  vision.stop();
+  std::ifstream in(report);
+  ASSERT_TRUE(in.good()) << "no report " << report;
+  const auto metrics = nlohmann::json::parse(in)["metrics"];
+  EXPECT_GE(metrics["evaluated_frames"].get<double>(), 150) << metrics.dump(2);
+  EXPECT_LE(metrics["gaze_error_deg_rms_tracking"].get<double>(), 6.0) << metrics.dump(2);
+
+  // With vision stopped, the same command from an identity of the graph's CA moves the head: the
+  // head obeyed no command above because none reached it.
+  auto allowed = monitor.advertise("fovea/head/joint_command", "fovea::msg::JointCommand");
+  ASSERT_TRUE(wait_for([&] { return allowed->matched_readers() > 0; }, 15s));
+  hammer(*allowed, command, 3s);
+  EXPECT_GT(by_monitor.last_pan(), 30.0);
+}
+
+}  // namespace
+}  // namespace fovea
