@@ -109,7 +109,9 @@ add_dependencies(shm_reclaim_test fovea)
 # ~25 s on wall-clock time: alone (as realtime_loop_test), and labelled loop.
 fovea_add_gtest(security_test SOURCES security_test.cpp LIBS ${test_libs} fovea_msgs TIMEOUT 180 LABELS loop)
 add_dependencies(security_test fovea)
-set_tests_properties(security_test PROPERTIES RUN_SERIAL TRUE)
+if(TEST security_test)  # not in a sanitizer build (fovea_add_gtest)
+  set_tests_properties(security_test PROPERTIES RUN_SERIAL TRUE)
+endif()
 # Malformed samples from a foreign writer (issue 12 §4): the tracking graph's reader ports refuse
 # and count them (domain 112).
 fovea_add_gtest(malformed_test SOURCES malformed_test.cpp LIBS ${test_libs} fovea_msgs TIMEOUT 180)
