@@ -31,6 +31,8 @@ using test::FoveaProcess;
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 constexpr double kInf = std::numeric_limits<double>::infinity();
+// hdr.seq of the joint states this test writes, which its own reader also receives.
+constexpr std::uint64_t kForeignSeq = 0xBADBADBAD;
 
 bool wait_for(const std::function<bool()>& condition, std::chrono::seconds timeout) {
   const auto until = std::chrono::steady_clock::now() + timeout;
@@ -89,8 +91,14 @@ TEST(Validate, EachMessageTypesCheckNamesTheField) {
 TEST(Malformed, AForeignWritersBadSamplesAreRejectedAndCountedAndTheHeadStaysInItsLimits) {
   test::TempDir dir;
   const std::string report = dir.path() + "/report.json";
+  // A static target for a minute (the shipped scenarios end within 20 s, and the head with them).
+  const std::string scenario = dir.write("still.xml", std::string(R"(<scenario name="still" duration_s="60" seed="1">
+  <background texture=")") + FOVEA_OPENCV_DATA + R"(/building.jpg" distance_m="5" width_m="12" height_m="9"/>
+  <target texture=")" + FOVEA_OPENCV_DATA + R"(/baboon.jpg" width_m="0.3" height_m="0.3" azimuth_deg="0" elevation_deg="0" depth_m="1.0"/>
+</scenario>
+)");
   FoveaProcess graph({"run", std::string(FOVEA_SOURCE_DIR) + "/config/sim_tracking.xml", "--domain", "112",
-                      "--for", "60", "--report", report});
+                      "--for", "60", "--report", report, "--arg", "scenario=" + scenario});
   observe::Observer foreign({.domain = 112, .name = "fovea/malformed-test", .profiles_file = ""});
 
   std::mutex mutex;
@@ -101,6 +109,7 @@ TEST(Malformed, AForeignWritersBadSamplesAreRejectedAndCountedAndTheHeadStaysInI
                                         [&](const observe::Sample& s) {
                                           msg::JointState st;
                                           if (!msg::from_cdr(s.cdr, st)) return;
+                                          if (st.hdr().seq() == kForeignSeq) return;  // our own
                                           std::lock_guard lock(mutex);
                                           ++states;
                                           all_finite = all_finite && std::isfinite(st.pan_deg()) &&
@@ -136,6 +145,7 @@ TEST(Malformed, AForeignWritersBadSamplesAreRejectedAndCountedAndTheHeadStaysInI
   nan_state.enabled(true);
   nan_state.homed(true);
   nan_state.pan_deg(kNaN);
+  nan_state.hdr().seq(kForeignSeq);
   msg::Disparity nan_disparity;
   nan_disparity.disparity_px(static_cast<float>(kNaN));
   nan_disparity.confidence(1);
@@ -143,7 +153,8 @@ TEST(Malformed, AForeignWritersBadSamplesAreRejectedAndCountedAndTheHeadStaysInI
   nan_target.valid(true);
   nan_target.azimuth_deg(static_cast<float>(kInf));
   nan_target.confidence(1);
-  // Beyond the head's pan limits (+-45 deg) but a possible angle: the head's SafetyGuard clamps it.
+  // Beyond the simulated head's limits (pan +-60 deg, tilt +-30) but possible angles: the head's
+  // SafetyGuard clamps them (hal/sim/sim_head_motors.cpp default_head_limits).
   const auto beyond_limits = msg::to_cdr(command(80, -80));
 
   for (int i = 0; i < 40; ++i) {
@@ -171,9 +182,9 @@ TEST(Malformed, AForeignWritersBadSamplesAreRejectedAndCountedAndTheHeadStaysInI
     std::lock_guard lock(mutex);
     EXPECT_TRUE(all_finite);
     // The head never left its limits (the clamped commands pushed it to them).
-    EXPECT_LE(max_abs_pan, 45.0 + 1e-9);
-    EXPECT_LE(max_abs_tilt, 45.0 + 1e-9);
-    EXPECT_GT(max_abs_pan, 30.0) << "the in-range part of the clamped commands did not reach the head";
+    EXPECT_LE(max_abs_pan, 60.0 + 1e-9);
+    EXPECT_LE(max_abs_tilt, 30.0 + 1e-9);
+    EXPECT_GT(max_abs_pan, 40.0) << "the in-range part of the clamped commands did not reach the head";
   }
   EXPECT_EQ(graph.wait(0s), -1) << "the graph's process ended during the malformed samples";
   graph.stop();

@@ -16,6 +16,9 @@
 #include <stdexcept>
 #include <string>
 
+#include <fastdds/rtps/transport/UDPv4TransportDescriptor.h>
+#include <fastdds/rtps/transport/shared_mem/SharedMemTransportDescriptor.h>
+
 #include "dds.hpp"
 
 namespace fovea::dds {
@@ -156,6 +159,24 @@ void apply_security(eprosima::fastdds::dds::DomainParticipantQos& qos, const std
   p.emplace_back("dds.sec.access.builtin.Access-Permissions.governance", file_uri(governance));
   p.emplace_back("dds.sec.access.builtin.Access-Permissions.permissions", file_uri(permissions));
   p.emplace_back("dds.sec.crypto.plugin", "builtin.AES-GCM-GMAC");
+
+  // Protected endpoints do not share data (no data-sharing pools: the reader would read the
+  // writer's plaintext in place), so a secured image travels by the shared-memory transport, whose
+  // default 512 KB segment lost most 1.8 MB stereo pairs here (a monitor received none, the vision
+  // side 1 pair in 3), or by UDP with 212 KB socket buffers (fastdds.md: half lost). Room for 8
+  // pairs in the segment and 4 MB socket buffers, unless a participant profile set transports.
+  auto& transport = qos.transport();
+  if (transport.use_builtin_transports && transport.user_transports.empty()) {
+    namespace rtps = eprosima::fastdds::rtps;
+    auto shm = std::make_shared<rtps::SharedMemTransportDescriptor>();
+    shm->segment_size(16 * 1024 * 1024);
+    auto udp = std::make_shared<rtps::UDPv4TransportDescriptor>();
+    udp->sendBufferSize = 4 * 1024 * 1024;
+    udp->receiveBufferSize = 4 * 1024 * 1024;
+    transport.use_builtin_transports = false;
+    transport.user_transports.push_back(shm);
+    transport.user_transports.push_back(udp);
+  }
 }
 
 }  // namespace fovea::dds
