@@ -34,7 +34,8 @@ const char* check_pair(const Image& s) {
   return nullptr;
 }
 
-const char* check_geometry(const RetinaGeometry& g, std::uint64_t channels, std::uint64_t capacity) {
+const char* check_geometry(const RetinaGeometry& g, std::uint64_t channels,
+                           std::uint64_t capacity) {
   if (std::uint64_t{g.rings()} * g.sectors() * channels > capacity) {
     return "geometry.rings * geometry.sectors * channels is larger than the cell arrays";
   }
@@ -67,7 +68,8 @@ const char* check_fields(const Disparity& s) {
   }
   if (s.channel_count() > s.channel_px().size()) return "channel_count is larger than 512";
   for (std::uint32_t i = 0; i < s.channel_count(); ++i) {
-    if (!all_finite(s.channel_px()[i], s.curve()[i])) return "channel_px or curve has a NaN or infinite value";
+    if (!all_finite(s.channel_px()[i], s.curve()[i]))
+      return "channel_px or curve has a NaN or infinite value";
   }
   return nullptr;
 }
@@ -110,7 +112,8 @@ const char* check_fields(const JointCommand& s) {
 }
 const char* check_fields(const JointState& s) {
   if (!all_finite(s.pan_deg(), s.tilt_deg(), s.left_vergence_deg(), s.right_vergence_deg(),
-                  s.pan_deg_s(), s.tilt_deg_s(), s.left_vergence_deg_s(), s.right_vergence_deg_s())) {
+                  s.pan_deg_s(), s.tilt_deg_s(), s.left_vergence_deg_s(),
+                  s.right_vergence_deg_s())) {
     return "a joint position or velocity is NaN or infinite";
   }
   return nullptr;
@@ -140,11 +143,11 @@ const char* invalid_reason(const T& sample, std::int64_t now_ns) noexcept {
 #undef FOVEA_MESSAGE
 
 Validator validator_for(std::string_view type_name) noexcept {
-#define FOVEA_MESSAGE(T)                                                           \
-  if (type_name == MessageTraits<T>::name) {                                       \
-    return [](const void* s, std::int64_t now_ns) noexcept {                       \
-      return invalid_reason(*static_cast<const T*>(s), now_ns);                    \
-    };                                                                             \
+#define FOVEA_MESSAGE(T)                                        \
+  if (type_name == MessageTraits<T>::name) {                    \
+    return [](const void* s, std::int64_t now_ns) noexcept {    \
+      return invalid_reason(*static_cast<const T*>(s), now_ns); \
+    };                                                          \
   }
 #include "fovea/msg/messages.def"
 #undef FOVEA_MESSAGE

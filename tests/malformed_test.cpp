@@ -65,8 +65,9 @@ TEST(Validate, EachMessageTypesCheckNamesTheField) {
   image->height(480);
   EXPECT_EQ(msg::invalid_reason(*image, 0), nullptr);
   image->width(641);  // 641 * 480 * 3 bytes do not fit
-  EXPECT_STREQ(msg::invalid_reason(*image, 0),
-               "width * height * channels is larger than the image arrays (640x480 BGR8; HD 1920x1080)");
+  EXPECT_STREQ(
+      msg::invalid_reason(*image, 0),
+      "width * height * channels is larger than the image arrays (640x480 BGR8; HD 1920x1080)");
   image->width(4'000'000'000u);  // no overflow of 32 bits either
   image->height(4'000'000'000u);
   EXPECT_NE(msg::invalid_reason(*image, 0), nullptr);
@@ -78,7 +79,8 @@ TEST(Validate, EachMessageTypesCheckNamesTheField) {
   EXPECT_NE(msg::invalid_reason(command(1e6), 0), nullptr);
   auto future = command(0);
   future.hdr().stamp_ns(system_ns() + 2'000'000'000);
-  EXPECT_STREQ(msg::invalid_reason(future, system_ns()), "hdr.stamp_ns is more than 1 s ahead of the reader's clock");
+  EXPECT_STREQ(msg::invalid_reason(future, system_ns()),
+               "hdr.stamp_ns is more than 1 s ahead of the reader's clock");
   EXPECT_EQ(msg::invalid_reason(future, 0), nullptr);  // a simulated clock that has not started
   msg::Disparity d;
   d.channel_count(513);
@@ -93,46 +95,55 @@ TEST(Malformed, AForeignWritersBadSamplesAreRejectedAndCountedAndTheHeadStaysInI
   test::TempDir dir;
   const std::string report = dir.path() + "/report.json";
   // A static target for a minute (the shipped scenarios end within 20 s, and the head with them).
-  const std::string scenario = dir.write("still.xml", std::string(R"(<scenario name="still" duration_s="60" seed="1">
-  <background texture=")") + FOVEA_OPENCV_DATA + R"(/building.jpg" distance_m="5" width_m="12" height_m="9"/>
-  <target texture=")" + FOVEA_OPENCV_DATA + R"(/baboon.jpg" width_m="0.3" height_m="0.3" azimuth_deg="0" elevation_deg="0" depth_m="1.0"/>
+  const std::string scenario = dir.write(
+      "still.xml",
+      std::string(R"(<scenario name="still" duration_s="60" seed="1">
+  <background texture=")") +
+          FOVEA_OPENCV_DATA + R"(/building.jpg" distance_m="5" width_m="12" height_m="9"/>
+  <target texture=")" +
+          FOVEA_OPENCV_DATA +
+          R"(/baboon.jpg" width_m="0.3" height_m="0.3" azimuth_deg="0" elevation_deg="0" depth_m="1.0"/>
 </scenario>
 )");
-  FoveaProcess graph({"run", std::string(FOVEA_SOURCE_DIR) + "/config/sim_tracking.xml", "--domain", "112",
-                      "--for", "60", "--report", report, "--arg", "scenario=" + scenario});
+  FoveaProcess graph({"run", std::string(FOVEA_SOURCE_DIR) + "/config/sim_tracking.xml", "--domain",
+                      "112", "--for", "60", "--report", report, "--arg", "scenario=" + scenario});
   observe::Observer foreign({.domain = 112, .name = "fovea/malformed-test", .profiles_file = ""});
 
   std::mutex mutex;
   double max_abs_pan = 0, max_abs_tilt = 0;
   int states = 0;
   bool all_finite = true;
-  auto state_reader = foreign.subscribe("fovea/head/joint_state", "fovea::msg::JointState", {.reliable = false, .depth = 8},
-                                        [&](const observe::Sample& s) {
-                                          msg::JointState st;
-                                          if (!msg::from_cdr(s.cdr, st)) return;
-                                          if (st.hdr().seq() == kForeignSeq) return;  // our own
-                                          std::lock_guard lock(mutex);
-                                          ++states;
-                                          all_finite = all_finite && std::isfinite(st.pan_deg()) &&
-                                                       std::isfinite(st.tilt_deg());
-                                          max_abs_pan = std::max(max_abs_pan, std::abs(st.pan_deg()));
-                                          max_abs_tilt = std::max(max_abs_tilt, std::abs(st.tilt_deg()));
-                                        });
+  auto state_reader = foreign.subscribe(
+      "fovea/head/joint_state", "fovea::msg::JointState", {.reliable = false, .depth = 8},
+      [&](const observe::Sample& s) {
+        msg::JointState st;
+        if (!msg::from_cdr(s.cdr, st)) return;
+        if (st.hdr().seq() == kForeignSeq) return;  // our own
+        std::lock_guard lock(mutex);
+        ++states;
+        all_finite = all_finite && std::isfinite(st.pan_deg()) && std::isfinite(st.tilt_deg());
+        max_abs_pan = std::max(max_abs_pan, std::abs(st.pan_deg()));
+        max_abs_tilt = std::max(max_abs_tilt, std::abs(st.tilt_deg()));
+      });
   auto stereo = foreign.advertise("fovea/head/stereo", "fovea::msg::StereoImage");
   auto commands = foreign.advertise("fovea/head/joint_command", "fovea::msg::JointCommand");
   auto joint_state = foreign.advertise("fovea/head/joint_state", "fovea::msg::JointState");
   auto disparity = foreign.advertise("fovea/vision/disparity", "fovea::msg::Disparity");
   auto target = foreign.advertise("fovea/vision/target_patch", "fovea::msg::TargetEstimate");
   // retina, patch and evaluator read stereo; vergence, patch, tracker and evaluator joint states.
-  ASSERT_TRUE(wait_for([&] {
-    return stereo->matched_readers() >= 3 && commands->matched_readers() >= 1 &&
-           joint_state->matched_readers() >= 4 && disparity->matched_readers() >= 1 &&
-           target->matched_readers() >= 2;
-  }, 30s));
-  ASSERT_TRUE(wait_for([&] {
-    std::lock_guard lock(mutex);
-    return states >= 10;
-  }, 30s));
+  ASSERT_TRUE(wait_for(
+      [&] {
+        return stereo->matched_readers() >= 3 && commands->matched_readers() >= 1 &&
+               joint_state->matched_readers() >= 4 && disparity->matched_readers() >= 1 &&
+               target->matched_readers() >= 2;
+      },
+      30s));
+  ASSERT_TRUE(wait_for(
+      [&] {
+        std::lock_guard lock(mutex);
+        return states >= 10;
+      },
+      30s));
 
   auto wide = std::make_unique<msg::StereoImage>();
   wide->width(10000);  // 10000 x 480 BGR8: far more than the arrays hold
@@ -195,9 +206,11 @@ TEST(Malformed, AForeignWritersBadSamplesAreRejectedAndCountedAndTheHeadStaysInI
   std::ifstream in(report);
   ASSERT_TRUE(in.good()) << "no report: the graph did not shut down cleanly";
   const auto parsed = nlohmann::json::parse(in, nullptr, /*allow_exceptions=*/false);
-  ASSERT_TRUE(parsed.is_object() && parsed.contains("components")) << "the report is not a run report";
+  ASSERT_TRUE(parsed.is_object() && parsed.contains("components"))
+      << "the report is not a run report";
   const auto components = parsed["components"];
-  for (const char* c : {"head", "retina", "patch", "vergence", "tracker"}) ASSERT_TRUE(components.contains(c)) << c;
+  for (const char* c : {"head", "retina", "patch", "vergence", "tracker"})
+    ASSERT_TRUE(components.contains(c)) << c;
   auto rejected = [&](const std::string& component, const std::string& input) -> std::uint64_t {
     const auto& c = components[component];
     if (!c.contains("rejected_by_input") || !c["rejected_by_input"].contains(input)) return 0;
@@ -211,8 +224,9 @@ TEST(Malformed, AForeignWritersBadSamplesAreRejectedAndCountedAndTheHeadStaysInI
   EXPECT_GE(rejected("vergence", "disparity"), 1u) << components["vergence"].dump(2);
   EXPECT_GE(rejected("tracker", "target"), 1u) << components["tracker"].dump(2);
   EXPECT_GE(components["head"]["errors"].get<std::uint64_t>(), rejected("head", "command"));
-  EXPECT_NE(components["head"].value("last_rejection", std::string()).find(
-                "input 'command' (topic fovea/head/joint_command)"),
+  EXPECT_NE(components["head"]
+                .value("last_rejection", std::string())
+                .find("input 'command' (topic fovea/head/joint_command)"),
             std::string::npos)
       << components["head"].dump(2);
 }

@@ -51,12 +51,13 @@ struct HeadWatch {
   HeadWatch(observe::Observer& o) {
     stereo_reader = o.subscribe("fovea/head/stereo", "fovea::msg::StereoImage", {},
                                 [this](const observe::Sample&) { stereo.fetch_add(1); });
-    state_reader = o.subscribe("fovea/head/joint_state", "fovea::msg::JointState", {.reliable = false, .depth = 8},
-                               [this](const observe::Sample& s) {
+    state_reader = o.subscribe("fovea/head/joint_state", "fovea::msg::JointState",
+                               {.reliable = false, .depth = 8}, [this](const observe::Sample& s) {
                                  msg::JointState state;
                                  if (!msg::from_cdr(s.cdr, state)) return;
                                  std::lock_guard lock(mutex);
-                                 max_abs_pan_deg = std::max(max_abs_pan_deg, std::abs(state.pan_deg()));
+                                 max_abs_pan_deg =
+                                     std::max(max_abs_pan_deg, std::abs(state.pan_deg()));
                                  last_pan_deg = state.pan_deg();
                                  joint_states.fetch_add(1);
                                });
@@ -100,15 +101,18 @@ TEST(Security, MakeCertsIsIdempotentAndRefusesBadArguments) {
   ASSERT_EQ(first.exit_code, 0) << first.output;
   std::ifstream cert(dir.path() + "/c/head/cert.pem");
   const std::string before((std::istreambuf_iterator<char>(cert)), {});
-  const auto again = test::run_command(make_certs() + " " + dir.path() + "/c --process head --process vision");
+  const auto again =
+      test::run_command(make_certs() + " " + dir.path() + "/c --process head --process vision");
   ASSERT_EQ(again.exit_code, 0) << again.output;
   std::ifstream cert2(dir.path() + "/c/head/cert.pem");
-  EXPECT_EQ(before, std::string((std::istreambuf_iterator<char>(cert2)), {}));  // kept, not made anew
+  EXPECT_EQ(before,
+            std::string((std::istreambuf_iterator<char>(cert2)), {}));  // kept, not made anew
   EXPECT_EQ(again.output.find("head/cert.pem"), std::string::npos) << again.output;
   EXPECT_NE(again.output.find("vision/cert.pem"), std::string::npos) << again.output;
   const auto bad = test::run_command(make_certs() + " " + dir.path() + "/c --process ../x");
   EXPECT_EQ(bad.exit_code, 1);
-  EXPECT_NE(bad.output.find("--process '../x' is not a valid process name"), std::string::npos) << bad.output;
+  EXPECT_NE(bad.output.find("--process '../x' is not a valid process name"), std::string::npos)
+      << bad.output;
 }
 
 TEST(Security, MissingOrForeignCredentialsStopTheStartWithTheFileNamed) {
@@ -120,22 +124,26 @@ TEST(Security, MissingOrForeignCredentialsStopTheStartWithTheFileNamed) {
   auto r = test::run_command(test::fovea_cli() + " run " + tracking_graph() +
                              " --process vision --domain 111 --for 5 --arg security=" + certs);
   EXPECT_NE(r.exit_code, 0);
-  EXPECT_NE(r.output.find("no identity 'vision' in '" + certs + "'"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("no identity 'vision' in '" + certs + "'"), std::string::npos)
+      << r.output;
   // A certificate another CA signed.
   std::filesystem::copy_file(other + "/head/cert.pem", certs + "/head/cert.pem",
                              std::filesystem::copy_options::overwrite_existing);
   r = test::run_command(test::fovea_cli() + " run " + tracking_graph() +
                         " --process head --domain 111 --for 5 --arg security=" + certs);
   EXPECT_NE(r.exit_code, 0);
-  EXPECT_NE(r.output.find("the certificate '" + certs + "/head/cert.pem' is not signed by the identity CA"),
+  EXPECT_NE(r.output.find("the certificate '" + certs +
+                          "/head/cert.pem' is not signed by the identity CA"),
             std::string::npos)
       << r.output;
   // A folder that is not there: the graph's <dds> line is named.
   r = test::run_command(test::fovea_cli() + " run " + tracking_graph() +
-                        " --process head --domain 111 --for 5 --arg security=" + dir.path() + "/none");
+                        " --process head --domain 111 --for 5 --arg security=" + dir.path() +
+                        "/none");
   EXPECT_NE(r.exit_code, 0);
   EXPECT_NE(r.output.find("sim_tracking.xml:"), std::string::npos) << r.output;
-  EXPECT_NE(r.output.find("security folder '" + dir.path() + "/none' does not exist"), std::string::npos)
+  EXPECT_NE(r.output.find("security folder '" + dir.path() + "/none' does not exist"),
+            std::string::npos)
       << r.output;
 }
 
@@ -151,21 +159,26 @@ TEST(Security, ParticipantsWithoutValidCredentialsNeitherReadStereoNorMoveTheHea
   // Lockstep: the head renders the next frame once the vision side answered, so the loop's figures
   // do not depend on how busy the machine is, and sinusoid.xml's 10 s last as long as the secured
   // loop takes (about 30 s here), long enough for the intruders.
-  FoveaProcess head({"run", tracking_graph(), "--process", "head", "--domain", "110", "--for", "120",
-                     "--arg", "clock=lockstep", "--arg", "security=" + certs});
+  FoveaProcess head({"run", tracking_graph(), "--process", "head", "--domain", "110", "--for",
+                     "120", "--arg", "clock=lockstep", "--arg", "security=" + certs});
   FoveaProcess vision({"run", tracking_graph(), "--process", "vision", "--domain", "110", "--for",
-                       "120", "--arg", "clock=lockstep", "--arg", "security=" + certs, "--report", report});
+                       "120", "--arg", "clock=lockstep", "--arg", "security=" + certs, "--report",
+                       report});
 
-  observe::Observer monitor({.domain = 110, .name = "fovea/security-test/monitor", .profiles_file = ""},
-                            observe::ObserverSecurity(certs));
+  observe::Observer monitor(
+      {.domain = 110, .name = "fovea/security-test/monitor", .profiles_file = ""},
+      observe::ObserverSecurity(certs));
   HeadWatch by_monitor(monitor);
-  ASSERT_TRUE(wait_for([&] { return by_monitor.stereo.load() >= 10 && by_monitor.joint_states.load() >= 10; }, 30s))
+  ASSERT_TRUE(wait_for(
+      [&] { return by_monitor.stereo.load() >= 10 && by_monitor.joint_states.load() >= 10; }, 30s))
       << "the secured monitor saw " << by_monitor.stereo.load() << " stereo pairs and "
       << by_monitor.joint_states.load() << " joint states";
 
-  observe::Observer plain({.domain = 110, .name = "fovea/security-test/plain", .profiles_file = ""});
-  observe::Observer intruder({.domain = 110, .name = "fovea/security-test/intruder", .profiles_file = ""},
-                             observe::ObserverSecurity(foreign, "intruder"));
+  observe::Observer plain(
+      {.domain = 110, .name = "fovea/security-test/plain", .profiles_file = ""});
+  observe::Observer intruder(
+      {.domain = 110, .name = "fovea/security-test/intruder", .profiles_file = ""},
+      observe::ObserverSecurity(foreign, "intruder"));
   HeadWatch by_plain(plain), by_intruder(intruder);
   auto plain_writer = plain.advertise("fovea/head/joint_command", "fovea::msg::JointCommand");
   auto intruder_writer = intruder.advertise("fovea/head/joint_command", "fovea::msg::JointCommand");
@@ -185,7 +198,8 @@ TEST(Security, ParticipantsWithoutValidCredentialsNeitherReadStereoNorMoveTheHea
   EXPECT_EQ(by_intruder.joint_states.load(), 0);
   EXPECT_EQ(plain_writer->matched_readers(), 0u);
   EXPECT_EQ(intruder_writer->matched_readers(), 0u);
-  for (const auto& t : plain.topics()) EXPECT_TRUE(t.writers.empty() || t.name.rfind("fovea/", 0) != 0) << t.name;
+  for (const auto& t : plain.topics())
+    EXPECT_TRUE(t.writers.empty() || t.name.rfind("fovea/", 0) != 0) << t.name;
   // The head stayed where the loop keeps it (the target moves +-10 deg), far from 40 deg; and the
   // loop kept running meanwhile.
   EXPECT_LT(by_monitor.max_abs_pan(), 25.0);
