@@ -28,7 +28,8 @@ const char* state_name(std::uint8_t s) {
 
 }  // namespace
 
-int show_status(int domain, double for_s, const std::string& topic_namespace) {
+int show_status(int domain, double for_s, const std::string& topic_namespace,
+                const std::string& security) {
   const std::string topic = (topic_namespace.empty() ? "" : topic_namespace + "/") + "fovea/status";
   const std::string type(msg::MessageTraits<msg::ComponentStatus>::name);
   std::mutex mutex;
@@ -36,7 +37,8 @@ int show_status(int domain, double for_s, const std::string& topic_namespace) {
   try {
     const auto description = observe::describe_fovea_type(type);
     if (!description) throw std::runtime_error("no TypeObject registered for " + type);
-    observe::Observer observer({.domain = domain, .name = "fovea/status", .profiles_file = "", .discovery_server = ""});
+    observe::Observer observer({.domain = domain, .name = "fovea/status", .profiles_file = "", .discovery_server = ""},
+                              observe::ObserverSecurity(security));
     // The status writers offer transient-local durability: the reader asks for it once they are
     // known, so it also gets the samples published before it joined.
     const auto until = std::chrono::steady_clock::now() + std::chrono::duration<double>(std::min(for_s, 1.0));

@@ -33,6 +33,10 @@
   <arg name="focal_px" default="534" doc="simulated camera: focal length (px; 534 x width / 640 keeps the field of view)"/>
   <arg name="start_fixated" default="true" doc="simulated head: start fixating the target (else at the scenario's head pose)"/>
   <arg name="calibration" default="" doc="real head: fovea calibrate YAML"/>
+  <arg name="security" default="" doc="DDS Security: a folder made by scripts/make-certs; each process authenticates as DIR/PROCESS (DIR/graph in one OS process); empty: off"/>
+  <!-- In an included file (bench/graphs/vision.xml) security is empty and this is skipped: the
+       including graph declares its own. -->
+  <dds security="$(arg security)" if="$(arg security)!="/>
   <clock source="topic" topic="fovea/clock" if="$(arg clock)==lockstep"/>
   <process name="head" restart="on-failure" restart_backoff_ms="500" max_restarts="10">
     <component name="head" plugin="sim_head" if="$(arg hal)==sim">

@@ -98,6 +98,9 @@ struct DdsSpec {
   /// Fast DDS Discovery Servers, "IP:PORT[;IP:PORT...]" (the position in the list is the server's
   /// id, `fastdds discovery -i ID`); empty: multicast discovery (or FOVEA_DISCOVERY_SERVER).
   std::string discovery_server;
+  /// DDS Security on: the folder of scripts/make-certs (absolute); empty: off. Each process
+  /// authenticates as security_dir/<process>/ ("graph" when the whole graph runs in one).
+  std::string security_dir;
   SourceLocation where;
 };
 
@@ -120,6 +123,12 @@ bool parse_discovery_servers(const std::string& text, std::vector<DiscoveryServe
 /// Empty when `ns` is a valid graph namespace ("" or segments of letters, digits and '_', not
 /// starting with a digit, joined by '/'), else what is wrong with it.
 std::string namespace_error(const std::string& ns);
+
+/// The identity a process of a secured graph authenticates as: its name, or "graph" for a whole
+/// graph in one OS process.
+inline std::string security_identity(const std::string& process) {
+  return process.empty() ? "graph" : process;
+}
 
 struct GraphSpec {
   std::string name;

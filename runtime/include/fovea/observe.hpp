@@ -16,6 +16,7 @@
 #include <memory>
 #include <span>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <nlohmann/json.hpp>
@@ -94,10 +95,21 @@ struct ObserverOptions {
   std::string discovery_server;
 };
 
+/// DDS Security credentials of an observer, to watch a secured graph (docs/security.md).
+struct ObserverSecurity {
+  ObserverSecurity() = default;
+  explicit ObserverSecurity(std::string dir_, std::string identity_ = "monitor")
+      : dir(std::move(dir_)), identity(std::move(identity_)) {}
+  std::string dir;                   ///< a folder of scripts/make-certs; empty: no DDS Security
+  std::string identity = "monitor";  ///< the observer authenticates as dir/<identity>/
+};
+
 /// A participant that watches a domain. Callbacks run on Fast DDS threads.
 class Observer {
  public:
-  explicit Observer(const ObserverOptions& options);  // throws std::runtime_error
+  /// Throws std::runtime_error (with `security`: also for missing or invalid credentials, naming
+  /// the file).
+  explicit Observer(const ObserverOptions& options, const ObserverSecurity& security = {});
   ~Observer();
   Observer(const Observer&) = delete;
   Observer& operator=(const Observer&) = delete;
