@@ -64,7 +64,7 @@ void print_diagnostics(const std::vector<Diagnostic>& diagnostics) {
 bool load_graph(const PluginRegistry& registry, const std::string& file, const std::string& process,
                 const std::map<std::string, std::string>& args, GraphSpec& graph,
                 std::vector<ResolvedComponent>& components,
-                const std::optional<std::string>& topic_namespace = std::nullopt) {
+                const std::optional<std::string>& topic_namespace) {
   std::vector<Diagnostic> diagnostics;
   graph = read_graph(file, args, diagnostics);
   if (topic_namespace) {

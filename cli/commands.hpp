@@ -57,9 +57,11 @@ int run_graph(const CommonOptions& common, const RunArgs& run);
 
 /// Reads and validates a graph (`process` only, or all when empty); prints every problem and
 /// returns false if there was any. What `run`, `check` and `launch` do before starting anything.
+/// `topic_namespace` overrides the graph's <graph namespace> (fovea run --namespace).
 bool load_graph(const PluginRegistry& registry, const std::string& file, const std::string& process,
                 const std::map<std::string, std::string>& args, GraphSpec& graph,
-                std::vector<ResolvedComponent>& components);
+                std::vector<ResolvedComponent>& components,
+                const std::optional<std::string>& topic_namespace = std::nullopt);
 
 struct LaunchArgs {
   std::string graph;

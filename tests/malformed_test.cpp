@@ -107,7 +107,7 @@ TEST(Malformed, AForeignWritersBadSamplesAreRejectedAndCountedAndTheHeadStaysInI
 )");
   FoveaProcess graph({"run", std::string(FOVEA_SOURCE_DIR) + "/config/sim_tracking.xml", "--domain",
                       "112", "--for", "60", "--report", report, "--arg", "scenario=" + scenario});
-  observe::Observer foreign({.domain = 112, .name = "fovea/malformed-test", .profiles_file = ""});
+  observe::Observer foreign({.domain = 112, .name = "fovea/malformed-test", .profiles_file = "", .discovery_server = ""});
 
   std::mutex mutex;
   double max_abs_pan = 0, max_abs_tilt = 0;

@@ -166,7 +166,7 @@ TEST(Security, ParticipantsWithoutValidCredentialsNeitherReadStereoNorMoveTheHea
                        report});
 
   observe::Observer monitor(
-      {.domain = 110, .name = "fovea/security-test/monitor", .profiles_file = ""},
+      {.domain = 110, .name = "fovea/security-test/monitor", .profiles_file = "", .discovery_server = ""},
       observe::ObserverSecurity(certs));
   HeadWatch by_monitor(monitor);
   ASSERT_TRUE(wait_for(
@@ -175,9 +175,9 @@ TEST(Security, ParticipantsWithoutValidCredentialsNeitherReadStereoNorMoveTheHea
       << by_monitor.joint_states.load() << " joint states";
 
   observe::Observer plain(
-      {.domain = 110, .name = "fovea/security-test/plain", .profiles_file = ""});
+      {.domain = 110, .name = "fovea/security-test/plain", .profiles_file = "", .discovery_server = ""});
   observe::Observer intruder(
-      {.domain = 110, .name = "fovea/security-test/intruder", .profiles_file = ""},
+      {.domain = 110, .name = "fovea/security-test/intruder", .profiles_file = "", .discovery_server = ""},
       observe::ObserverSecurity(foreign, "intruder"));
   HeadWatch by_plain(plain), by_intruder(intruder);
   auto plain_writer = plain.advertise("fovea/head/joint_command", "fovea::msg::JointCommand");
