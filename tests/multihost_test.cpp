@@ -59,58 +59,8 @@ class TwoHosts {
   std::string error_;
 };
 
-// A program in its own process (the script, which execs fovea on its host in the same process),
-// stopped with SIGINT, then SIGKILL, when the object goes.
-class Process {
- public:
-  Process(const std::string& program, std::vector<std::string> args) {
-    args.insert(args.begin(), program);
-    pid_ = fork();
-    if (pid_ == 0) {
-      std::vector<char*> argv;
-      for (auto& a : args) argv.push_back(a.data());
-      argv.push_back(nullptr);
-      execv(argv[0], argv.data());
-      _exit(127);
-    }
-  }
-  ~Process() { stop(); }
-  /// True while the process has not ended.
-  bool running() {
-    if (pid_ <= 0) return false;
-    int status = 0;
-    if (waitpid(pid_, &status, WNOHANG) != pid_) return true;
-    pid_ = -1;
-    exit_code_ = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-    return false;
-  }
-  int wait(std::chrono::seconds timeout) {
-    if (pid_ <= 0) return exit_code_;
-    const auto until = std::chrono::steady_clock::now() + timeout;
-    while (pid_ > 0 && std::chrono::steady_clock::now() < until) {
-      int status = 0;
-      if (waitpid(pid_, &status, WNOHANG) == pid_) {
-        pid_ = -1;
-        return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-      }
-      std::this_thread::sleep_for(std::chrono::milliseconds(50));
-    }
-    return -1;
-  }
-  void stop() {
-    if (pid_ <= 0) return;
-    kill(pid_, SIGINT);
-    if (wait(std::chrono::seconds(20)) < 0 && pid_ > 0) {
-      kill(pid_, SIGKILL);
-      waitpid(pid_, nullptr, 0);
-    }
-    pid_ = -1;
-  }
-
- private:
-  pid_t pid_ = -1;
-  int exit_code_ = -1;  // once running() saw the end
-};
+// The script execs fovea on its host in the same process: stopping it stops fovea.
+using Process = test::ChildProcess;
 
 nlohmann::json read_json(const std::string& file) {
   std::ifstream in(file);

@@ -40,11 +40,12 @@ inline void load_plugins(PluginRegistry& registry) {
   registry.load_dir(test_plugin_dir());
 }
 
-// `fovea` with arguments, in its own process; stopped with SIGINT when the object goes.
-class FoveaProcess {
+// A program with arguments in its own process; stopped with SIGINT, then SIGKILL after 20 s, when
+// the object goes.
+class ChildProcess {
  public:
-  explicit FoveaProcess(std::vector<std::string> args) {
-    args.insert(args.begin(), fovea_cli());
+  ChildProcess(const std::string& program, std::vector<std::string> args) {
+    args.insert(args.begin(), program);
     pid_ = fork();
     if (pid_ == 0) {
       std::vector<char*> argv;
@@ -54,15 +55,28 @@ class FoveaProcess {
       _exit(127);
     }
   }
-  ~FoveaProcess() { stop(); }
+  ChildProcess(const ChildProcess&) = delete;
+  ChildProcess& operator=(const ChildProcess&) = delete;
+  ~ChildProcess() { stop(); }
+  /// True while the process has not ended.
+  bool running() {
+    if (pid_ <= 0) return false;
+    int status = 0;
+    if (waitpid(pid_, &status, WNOHANG) != pid_) return true;
+    pid_ = -1;
+    exit_code_ = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+    return false;
+  }
   /// Exit code once the process ended by itself within `timeout`, or -1.
   int wait(std::chrono::seconds timeout) {
+    if (pid_ <= 0) return exit_code_;
     const auto until = std::chrono::steady_clock::now() + timeout;
     while (pid_ > 0 && std::chrono::steady_clock::now() < until) {
       int status = 0;
       if (waitpid(pid_, &status, WNOHANG) == pid_) {
         pid_ = -1;
-        return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+        exit_code_ = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+        return exit_code_;
       }
       std::this_thread::sleep_for(std::chrono::milliseconds(50));
     }
@@ -80,6 +94,13 @@ class FoveaProcess {
 
  private:
   pid_t pid_ = -1;
+  int exit_code_ = -1;  // once running() or wait() saw the end
+};
+
+// `fovea` with arguments, in its own process.
+class FoveaProcess : public ChildProcess {
+ public:
+  explicit FoveaProcess(std::vector<std::string> args) : ChildProcess(fovea_cli(), std::move(args)) {}
 };
 
 /// A fresh temporary folder, removed when the object goes.
