@@ -275,7 +275,7 @@ class LoopWatch {
   struct Joint {
     Steady::time_point at;
     std::int64_t stamp_ns;
-    double pan, tilt, speed_deg_s;  // speed: the largest of the four joints' velocities
+    double pan, tilt, speed_deg_s;  // pan: the gaze's (pan + version); speed: the largest joint's
   };
 
   std::vector<Joint> joints_between(Steady::time_point from, Steady::time_point to) const {
@@ -295,8 +295,8 @@ class LoopWatch {
     return std::nullopt;
   }
 
-  // When the loop first held the target in the fovea for `window` after `t` (pan and tilt within
-  // `radius_deg` of the ground truth's fixating angles in every joint state of that window, at
+  // When the loop first held the target in the fovea for `window` after `t` (gaze azimuth and tilt
+  // within `radius_deg` of the ground truth's fixating angles in every joint state of that window, at
   // least 10 of them), or nullopt. The target moves, so holding it that long takes pursuit.
   std::optional<Steady::time_point> fixated_after(Steady::time_point t,
                                                   std::chrono::milliseconds window,
@@ -368,8 +368,12 @@ class LoopWatch {
 
   void on_joint(const observe::Sample& s) {
     const auto j = joint_type_->to_json(s.cdr);
-    Joint joint{Steady::now(), j["hdr"]["stamp_ns"].get<std::int64_t>(), j["pan_deg"].get<double>(),
-                j["tilt_deg"].get<double>(), 0};
+    // Where the eyes look: pan plus the eyes' version (a restarted vision process may fixate with
+    // the eyes turned: pan alone was 2.3 deg off while the gaze was on the target).
+    const double version =
+        0.5 * (j["left_vergence_deg"].get<double>() + j["right_vergence_deg"].get<double>());
+    Joint joint{Steady::now(), j["hdr"]["stamp_ns"].get<std::int64_t>(),
+                j["pan_deg"].get<double>() + version, j["tilt_deg"].get<double>(), 0};
     for (const char* v :
          {"pan_deg_s", "tilt_deg_s", "left_vergence_deg_s", "right_vergence_deg_s"}) {
       joint.speed_deg_s = std::max(joint.speed_deg_s, std::abs(j[v].get<double>()));
@@ -380,8 +384,10 @@ class LoopWatch {
   void on_truth(const observe::Sample& s) {
     const auto j = truth_type_->to_json(s.cdr);
     std::lock_guard lock(mutex_);
+    const double version = 0.5 * (j["fixation_left_vergence_deg"].get<double>() +
+                                  j["fixation_right_vergence_deg"].get<double>());
     truth_by_stamp_[j["hdr"]["stamp_ns"].get<std::int64_t>()] = {
-        j["fixation_pan_deg"].get<double>(), j["fixation_tilt_deg"].get<double>()};
+        j["fixation_pan_deg"].get<double>() + version, j["fixation_tilt_deg"].get<double>()};
   }
 
   observe::Observer observer_;
