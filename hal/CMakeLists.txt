@@ -7,7 +7,7 @@ find_package(Threads REQUIRED)
 
 fovea_add_core(hal
   SOURCES core/strings.cpp core/safety.cpp calibration/calibration.cpp
-  LIBS ${OpenCV_LIBS})
+  LIBS ${OpenCV_LIBS} tinyxml2::tinyxml2)
 target_include_directories(fovea_hal_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 
 fovea_add_gtest(hal_core_test

@@ -7,6 +7,7 @@
 #include <fstream>
 #include <sstream>
 #include <stdexcept>
+#include <tinyxml2.h>
 
 #include "fovea/hal/detail/validate.hpp"
 
@@ -129,6 +130,17 @@ StereoCalibration read_calibration_storage(const std::string& path) {
   if (const auto nul = text.find('\0'); nul != std::string::npos) {
     throw std::runtime_error(path + ": not a text file (a NUL byte at offset " +
                              std::to_string(nul) + ")");
+  }
+  // The same parser crashes on XML that is not well formed (calibration_fuzz: an unterminated
+  // "<?xml" inside an element's text, a NULL read). XML (OpenCV writes it for a name ending .xml)
+  // is checked by tinyxml2 first, which reports where it breaks; YAML goes to OpenCV as it is.
+  if (const auto first = text.find_first_not_of(" \t\r\n"); first != std::string::npos &&
+                                                               text[first] == '<') {
+    tinyxml2::XMLDocument doc;
+    if (doc.Parse(text.data(), text.size()) != tinyxml2::XML_SUCCESS) {
+      throw std::runtime_error(path + ":" + std::to_string(doc.ErrorLineNum()) +
+                               ": not well-formed XML (" + doc.ErrorName() + ")");
+    }
   }
   cv::FileStorage fs(text, cv::FileStorage::READ | cv::FileStorage::MEMORY);
   if (!fs.isOpened()) throw std::runtime_error(path + ": not a calibration file OpenCV can read");

@@ -160,6 +160,31 @@ TEST(StereoCalibrate, ReadRefusesNulBytesBeforeOpenCvParses) {
   std::filesystem::remove(path);
 }
 
+// Found by tests/fuzz/calibration_fuzz: OpenCV 4.6's XML parser read NULL on an unterminated
+// "<?xml" inside an element. XML is checked by tinyxml2 first, which names the line; a
+// well-formed XML calibration (OpenCV writes one for a name ending .xml) is still read.
+TEST(StereoCalibrate, ReadRefusesMalformedXmlBeforeOpenCvParsesAndReadsWellFormedXml) {
+  const std::string path = temp_path("broken.xml");
+  std::ofstream(path) << "<?xml version=\"1.0\"?>\n<opencv_storage>\n<image_width>640</image_width>\n"
+                         "<K1 type_id=\"opencv-matrix\"><?xml version=\n";
+  try {
+    read_calibration(path);
+    ADD_FAILURE() << "accepted malformed XML";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find(path + ":"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("not well-formed XML"), std::string::npos) << e.what();
+  }
+  std::filesystem::remove(path);
+  // The same calibration written as XML by OpenCV reads as the YAML one does.
+  const StereoCalibration& c = opencv_doc_calibration();
+  const std::string xml = temp_path("good.xml");
+  write_calibration(xml, c);
+  const StereoCalibration back = read_calibration(xml);
+  EXPECT_EQ(back.image_size, c.image_size);
+  EXPECT_LT(cv::norm(back.K1, c.K1), 1e-9);
+  std::filesystem::remove(xml);
+}
+
 TEST(StereoCalibrate, RejectsBadInput) {
   EXPECT_THROW(stereo_calibrate({"a.jpg"}, {}, 9, 6, 0.025), std::invalid_argument);
   EXPECT_THROW(stereo_calibrate({}, {}, 1, 6, 0.025), std::invalid_argument);
