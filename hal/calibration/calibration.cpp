@@ -138,8 +138,8 @@ StereoCalibration read_calibration_storage(const std::string& path) {
                                                                text[first] == '<') {
     tinyxml2::XMLDocument doc;
     if (doc.Parse(text.data(), text.size()) != tinyxml2::XML_SUCCESS) {
-      throw std::runtime_error(path + ":" + std::to_string(doc.ErrorLineNum()) +
-                               ": not well-formed XML (" + doc.ErrorName() + ")");
+      throw std::runtime_error(path + ": not well-formed XML at line " +
+                               std::to_string(doc.ErrorLineNum()) + " (" + doc.ErrorName() + ")");
     }
   }
   cv::FileStorage fs(text, cv::FileStorage::READ | cv::FileStorage::MEMORY);

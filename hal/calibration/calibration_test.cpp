@@ -103,6 +103,7 @@ TEST(StereoCalibrate, ReadRejectsUnparsableFilesAndNonFiniteValuesNamingTheFile)
     }
   }
   StereoCalibration c = opencv_doc_calibration();
+  c.K1 = c.K1.clone();  // a cv::Mat copy shares its data: the NaN would go into the shared one
   c.K1.at<double>(0, 2) = std::numeric_limits<double>::quiet_NaN();
   write_calibration(path, c);
   try {
@@ -172,7 +173,8 @@ TEST(StereoCalibrate, ReadRefusesMalformedXmlBeforeOpenCvParsesAndReadsWellForme
     ADD_FAILURE() << "accepted malformed XML";
   } catch (const std::runtime_error& e) {
     EXPECT_NE(std::string(e.what()).find(path + ":"), std::string::npos) << e.what();
-    EXPECT_NE(std::string(e.what()).find("not well-formed XML"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("not well-formed XML at line 4"), std::string::npos)
+        << e.what();
   }
   std::filesystem::remove(path);
   // The same calibration written as XML by OpenCV reads as the YAML one does.
