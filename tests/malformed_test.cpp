@@ -35,14 +35,7 @@ constexpr double kInf = std::numeric_limits<double>::infinity();
 // hdr.seq of the joint states this test writes, which its own reader also receives.
 constexpr std::uint64_t kForeignSeq = 0xBADBADBAD;
 
-bool wait_for(const std::function<bool()>& condition, std::chrono::seconds timeout) {
-  const auto until = std::chrono::steady_clock::now() + timeout;
-  while (std::chrono::steady_clock::now() < until) {
-    if (condition()) return true;
-    std::this_thread::sleep_for(20ms);
-  }
-  return condition();
-}
+using test::wait_for;
 
 std::int64_t system_ns() {
   return std::chrono::duration_cast<std::chrono::nanoseconds>(

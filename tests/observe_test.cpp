@@ -32,14 +32,7 @@ using namespace std::chrono_literals;
 
 using test::FoveaProcess;
 
-bool wait_for(const std::function<bool()>& condition, std::chrono::seconds timeout = 30s) {
-  const auto until = std::chrono::steady_clock::now() + timeout;
-  while (std::chrono::steady_clock::now() < until) {
-    if (condition()) return true;
-    std::this_thread::sleep_for(20ms);
-  }
-  return condition();
-}
+using test::wait_for;
 
 std::string pipeline_graph() { return test::graphs_dir() + "/pipeline.xml"; }
 

@@ -27,14 +27,7 @@ namespace {
 using namespace std::chrono_literals;
 using test::FoveaProcess;
 
-bool wait_for(const std::function<bool()>& condition, std::chrono::seconds timeout) {
-  const auto until = std::chrono::steady_clock::now() + timeout;
-  while (std::chrono::steady_clock::now() < until) {
-    if (condition()) return true;
-    std::this_thread::sleep_for(20ms);
-  }
-  return condition();
-}
+using test::wait_for;
 
 std::string make_certs() { return std::string(FOVEA_SOURCE_DIR) + "/scripts/make-certs"; }
 std::string tracking_graph() { return std::string(FOVEA_SOURCE_DIR) + "/config/sim_tracking.xml"; }

@@ -10,6 +10,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <functional>
 #include <fstream>
 #include <map>
 #include <set>
@@ -38,6 +39,17 @@ inline std::string graphs_dir() { return std::string(FOVEA_SOURCE_DIR) + "/tests
 inline void load_plugins(PluginRegistry& registry) {
   registry.load_dir(plugin_dir());
   registry.load_dir(test_plugin_dir());
+}
+
+/// Polls `condition` every 20 ms until it holds or `timeout` passes; its last value.
+inline bool wait_for(const std::function<bool()>& condition,
+                     std::chrono::seconds timeout = std::chrono::seconds(30)) {
+  const auto until = std::chrono::steady_clock::now() + timeout;
+  while (std::chrono::steady_clock::now() < until) {
+    if (condition()) return true;
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  return condition();
 }
 
 // A program with arguments in its own process; stopped with SIGINT, then SIGKILL after 20 s, when
