@@ -85,7 +85,12 @@
       <!-- A false match (confidence about 0.1, t = 5.2 s of sinusoid.xml) once turned the eyes
            3.4 deg off; the ZDF then lost the target and pan overshot by 3.6 deg. -->
       <param name="min_confidence" value="0.2"/>
-      <input port="disparity" topic="fovea/vision/disparity"/>
+      <!-- The report's disparity of the fovea (log-polar channels) with the centroid; with the
+           patch, the patch's own disparity in the two eyes: the tracked object's, to a tenth of
+           a pixel, where the fovea's mixes in whatever else it covers (an occluder crossing, the
+           background beside a small target). -->
+      <input port="disparity" topic="fovea/vision/disparity" if="$(arg target)==centroid"/>
+      <input port="disparity" topic="fovea/vision/patch_disparity" if="$(arg target)==patch"/>
       <input port="joint_state" topic="fovea/head/joint_state"/>
       <param name="hold_while_target_lost" value="true" if="$(arg target)==patch"/>
       <input port="target" topic="$(arg target_topic)"/>
@@ -133,6 +138,7 @@
       <input port="joint_state" topic="fovea/head/joint_state"/>
       <output port="target" topic="fovea/vision/target_patch"/>
       <output port="candidate" topic="fovea/vision/candidate"/>
+      <output port="disparity" topic="fovea/vision/patch_disparity"/>
 
     </component>
     <component name="lowpass" plugin="lowpass">

@@ -1,10 +1,10 @@
 fovea_add_core(patch_tracker
   SOURCES patch_tracker.cpp
-  LIBS ${OpenCV_LIBS})
+  LIBS fovea_finder_core ${OpenCV_LIBS})
 
 fovea_add_gtest(patch_tracker_test
   SOURCES patch_tracker_test.cpp
-  LIBS fovea_patch_tracker_core
+  LIBS fovea_patch_tracker_core fovea_hal_sim_suite_core fovea_hal_sim_core
   LABELS control
   TIMEOUT 120)
 

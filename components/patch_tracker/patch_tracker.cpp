@@ -2,8 +2,8 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstdio>
 #include <cstdint>
+#include <cstdio>
 #include <numbers>
 #include <opencv2/core/hal/intrin.hpp>
 #include <opencv2/imgproc.hpp>
@@ -23,6 +23,29 @@ constexpr double kRescaleMargin = 0.01;
 // The largest template side, also after resizing: window_dot sums side² products of up to 255²
 // in 32 bits (128² · 255² = 1.07e9 < 2³¹).
 constexpr int kMaxTemplatePx = 128;
+// Two eyes' matches farther apart than this from their predictions, px, are not of one object.
+constexpr double kEyesDisagreePx = 12.0;
+// The smallest template, px, and the most the base patch is shrunk to make one: a target taken at
+// 0.5 m and gone to 3 m (the suite's depth range) is a sixth of its size. (Shrinking loses none of
+// what the smaller target shows; enlarging past 2x would invent detail, and stays limited.)
+constexpr int kMinTemplatePx = 16;
+constexpr int kMaxShrink = 6;
+
+// The finder as re-centring uses it: half resolution (the acquisition's quarter puts the centre
+// 5 px off as the median of generated scenes, this 2 px), around the patch's disparity only,
+// and every region a candidate (relief and extent are what the acquisition ranks by; here the
+// region is the one under the patch, whatever its surround).
+finder::Config local_finder_config() {
+  finder::Config c;
+  c.downscale = 2;
+  c.min_disparity_px = -48;
+  c.max_disparity_px = 48;
+  c.min_relief_px = 0.0;
+  c.max_extent_fraction = 1.0;
+  return c;
+}
+// A region is the patch's when its disparity is within this of the patch's, px.
+constexpr double kRegionDisparityPx = 4.0;
 
 template <typename T>
 void require_in(const char* name, T value, T lo, T hi, const char* range) {
@@ -125,11 +148,15 @@ void validate(const Config& c) {
   require_in("focal_length_px", c.focal_length_px, 1.0, 1e5, "[1, 100000]");
   require_in("redetect_min_score", c.redetect_min_score, -1.0, 1.0, "[-1, 1]");
   require_in("max_disparity_change_px", c.max_disparity_change_px, 0.0, 10000.0, "[0, 10000]");
+  require_in("same_depth_disparity_px", c.same_depth_disparity_px, 0.0, 10000.0, "[0, 10000]");
   require_in("recentre_every_frames", c.recentre_every_frames, 0, 1000, "[0, 1000]");
   require_in("recentre_rate_px", c.recentre_rate_px, 0.01, 100.0, "[0.01, 100]");
 }
 
-PatchTracker::PatchTracker(const Config& config) : config_(config) { validate(config_); }
+PatchTracker::PatchTracker(const Config& config)
+    : config_(config), local_finder_(local_finder_config()) {
+  validate(config_);
+}
 
 void PatchTracker::reset() noexcept {
   for (Eye& e : eyes_) e.acquired = false;
@@ -221,7 +248,9 @@ bool PatchTracker::rescale(Eye& eye, const Match& m) noexcept {
   double best = m.score;
   int best_size = now;
   for (const int size : {now - 4, now + 4}) {
-    if (size < p / 2 || size > std::min(2 * p, kMaxTemplatePx)) continue;
+    if (size < std::max(kMinTemplatePx, p / kMaxShrink) || size > std::min(2 * p, kMaxTemplatePx)) {
+      continue;
+    }
     resample_base(eye, size, eye.candidate);
     const cv::Point2d tl = target - reference_at(eye, size);
     // ±kRefineRadiusPx around where the candidate's reference point meets the match's, within
@@ -310,10 +339,13 @@ PatchTracker::Match PatchTracker::locate(Eye& eye, const cv::Mat& image,
 
 bool PatchTracker::search_whole(Eye& eye, const cv::Mat& image, cv::Point2d& tl) noexcept {
   // The template's quarter level against the whole image at quarter resolution (a 160 x 120 map
-  // for VGA): every position, the same sums as the local search's coarsest level.
-  const cv::Mat& tpl = eye.tpl[kLevels - 1];
+  // for VGA), or its half level at half resolution for a template under 48 px (at a quarter, a
+  // 40 px template is 10 px, and its peak comes and goes with the sampling phase): every
+  // position, the same sums as the local search's coarsest level.
+  const int level = eye.tpl[0].cols >= 48 ? kLevels - 1 : 1;
+  const cv::Mat& tpl = eye.tpl[level];
   to_grey(image, eye.whole_grey);
-  const int shrink = 1 << (kLevels - 1);
+  const int shrink = 1 << level;
   cv::resize(eye.whole_grey, eye.whole_small,
              cv::Size(eye.whole_grey.cols / shrink, eye.whole_grey.rows / shrink), 0, 0,
              cv::INTER_AREA);
@@ -343,7 +375,7 @@ bool PatchTracker::redetect(const cv::Mat& left, const cv::Mat& right, Match fou
   Match best[2];
   for (const double k : kScales) {
     const int size = static_cast<int>(std::lround(now * k / 4.0)) * 4;
-    if (k != 1.0 && (size == now || size < std::max(16, base / 2) ||
+    if (k != 1.0 && (size == now || size < std::max(kMinTemplatePx, base / kMaxShrink) ||
                      size > std::min(2 * base, kMaxTemplatePx))) {
       continue;
     }
@@ -356,13 +388,19 @@ bool PatchTracker::redetect(const cv::Mat& left, const cv::Mat& right, Match fou
       for (int i = 0; i < 2; ++i) again[i] = locate(eyes_[i], *images[i], tl[i]);
     }
     for (int i = 0; i < 2; ++i) eyes_[i].last_tl = kept_tl[i];
-    // One object: both eyes, well matched, on one row, at a disparity near the last one.
+    // One object: both eyes, well matched, on one row, at a disparity near the last one; or
+    // matched less well (min_score) but at the last depth, on the same row to a few pixels.
     const double score = std::min(again[0].score, again[1].score);
+    const double rows = std::abs(again[0].offset.y - again[1].offset.y);
+    const double depth_change =
+        has_disparity_ ? std::abs(again[0].offset.x - again[1].offset.x - last_disparity_px_) : 1e9;
+    const bool same_depth = depth_change <= config_.same_depth_disparity_px &&
+                            rows <= config_.max_row_disagreement_px / 4;
     const bool agree =
-        again[0].valid && again[1].valid && score >= config_.redetect_min_score &&
-        std::abs(again[0].offset.y - again[1].offset.y) <= config_.max_row_disagreement_px &&
-        (!has_disparity_ || std::abs(again[0].offset.x - again[1].offset.x - last_disparity_px_) <=
-                                config_.max_disparity_change_px);
+        again[0].valid && again[1].valid &&
+        (same_depth ||
+         (score >= config_.redetect_min_score && rows <= config_.max_row_disagreement_px &&
+          (!has_disparity_ || depth_change <= config_.max_disparity_change_px)));
     if (agree && score > best_score) {
       best_score = score;
       best_size = size;
@@ -405,167 +443,71 @@ Result PatchTracker::acquire(const cv::Mat& left, const cv::Mat& right, const Se
     }
     remember_gaze(eyes_[i], gaze, i == 0);
   }
+  recentre_ = seed.recentre;
   r.valid = true;
   r.acquired = true;
   r.score = 1.0;
   r.eyes = 2;
   r.x_px = (seed.left_x_px + seed.right_x_px) / 2.0;
   r.y_px = (seed.left_y_px + seed.right_y_px) / 2.0;
+  r.disparity_px = seed.left_x_px - seed.right_x_px;
+  r.weaker_score = 1.0;
   return r;
 }
 
 bool PatchTracker::object_centre(const cv::Mat& left, const cv::Mat& right, const Match& l,
                                  const Match& r, cv::Point2d& correction) {
   // A window around the patch, twice the template each side or more (an object that reached the
-  // last window's edge gets a window twice as large), measured at half resolution (a quarter
-  // beyond 128 px each side); the right eye's is wider by kShiftPx each side, for the other
-  // shifts a pixel is compared at.
+  // last window's edge gets a window twice as large). The right eye's is the same window shifted
+  // by the patch's disparity (whole pixels), so that the object lies near disparity 0 in it; both
+  // are clipped alike, to whole finder pixels.
   const cv::Point2d centre((left.cols - 1) / 2.0, (left.rows - 1) / 2.0);
   const int half = std::clamp(std::max(eyes_[0].tpl[0].cols * 2, window_half_px_), 48, 320);
-  const int s = half > 128 ? 4 : 2;  // full-resolution pixels per measured pixel
-  const int kShiftPx = 8 * s;
   const cv::Point2d at[2] = {centre + l.offset, centre + r.offset};
-  const cv::Rect rect[2] = {
-      cv::Rect(static_cast<int>(std::lround(at[0].x)) - half,
-               static_cast<int>(std::lround(at[0].y)) - half, 2 * half, 2 * half),
-      cv::Rect(static_cast<int>(std::lround(at[1].x)) - half - kShiftPx,
-               static_cast<int>(std::lround(at[1].y)) - half, 2 * half + 2 * kShiftPx, 2 * half)};
-  // Both windows clipped alike (the shift between them stays the disparity), in the left
-  // window's coordinates.
-  const cv::Rect bounds(0, 0, left.cols, left.rows);
-  const cv::Rect clip[2] = {rect[0] & bounds, rect[1] & bounds};
-  const int x0 = std::max(clip[0].x - rect[0].x, clip[1].x - rect[1].x);
-  const int y0 = std::max(clip[0].y - rect[0].y, clip[1].y - rect[1].y);
-  int x1 = std::min(clip[0].br().x - rect[0].x, clip[1].br().x - rect[1].x - 2 * kShiftPx);
-  int y1 = std::min(clip[0].br().y - rect[0].y, clip[1].br().y - rect[1].y);
-  if (x1 - x0 < 32 || y1 - y0 < 32) return false;
-  x1 -= (x1 - x0) % s;  // whole measured pixels
-  y1 -= (y1 - y0) % s;
-  const cv::Rect roi[2] = {cv::Rect(rect[0].x + x0, rect[0].y + y0, x1 - x0, y1 - y0),
-                           cv::Rect(rect[1].x + x0, rect[1].y + y0, x1 - x0 + 2 * kShiftPx, y1 - y0)};
-  const cv::Mat* images[2] = {&left, &right};
-  for (int i = 0; i < 2; ++i) {
-    to_grey((*images[i])(roi[i]), window_[i]);
-    cv::resize(window_[i], small_[i], cv::Size(), 1.0 / s, 1.0 / s, cv::INTER_AREA);
-    small_[i].convertTo(small_[i], CV_32F);
-  }
-  // Normalised correlation of 5 x 5 neighbourhoods from box-filtered moments, at the patch's
-  // disparity and at shifts of ±2 to ±8 measured px from it. A pixel is the object's
-  // when it correlates at the patch's disparity and better there than at any other shift: a
-  // background of vertical stripes correlates at many shifts, and would otherwise widen it.
-  const int margin = kShiftPx / s;  // measured pixels
-  const cv::Size box(5, 5);
-  const cv::Size size = small_[0].size();
-  cv::boxFilter(small_[0], moments_[0], CV_32F, box);
-  cv::boxFilter(small_[0].mul(small_[0]), moments_[1], CV_32F, box);
-  cv::boxFilter(small_[1], moments_[2], CV_32F, box);
-  cv::boxFilter(small_[1].mul(small_[1]), moments_[3], CV_32F, box);
-  constexpr float kMinVariance = 4.0f;  // grey levels²: untextured neighbourhoods say nothing
-  constexpr float kMinCorrelation = 0.7f;
-  best_other_.create(size, CV_32F);
-  best_other_.setTo(-1.0f);
-  for (int shift = -margin; shift <= margin; shift += 2) {
-    const cv::Rect shifted(margin + shift, 0, size.width, size.height);
-    cv::multiply(small_[0], small_[1](shifted), product_);
-    cv::boxFilter(product_, moments_[4], CV_32F, box);
-    const cv::Mat mr = moments_[2](shifted), srr = moments_[3](shifted);
-    cv::Mat& out = shift == 0 ? ncc_ : ncc_other_;
-    out.create(size, CV_32F);
-    for (int y = 0; y < size.height; ++y) {
-      const float* ml = moments_[0].ptr<float>(y);
-      const float* sll = moments_[1].ptr<float>(y);
-      const float* mry = mr.ptr<float>(y);
-      const float* srry = srr.ptr<float>(y);
-      const float* slr = moments_[4].ptr<float>(y);
-      float* o = out.ptr<float>(y);
-      for (int x = 0; x < size.width; ++x) {
-        const float vl = sll[x] - ml[x] * ml[x], vr = srry[x] - mry[x] * mry[x];
-        o[x] = vl > kMinVariance && vr > kMinVariance
-                   ? (slr[x] - ml[x] * mry[x]) / std::sqrt(vl * vr)
-                   : -1.0f;
-      }
+  const int ax = static_cast<int>(std::lround(at[0].x)),
+            ay = static_cast<int>(std::lround(at[0].y));
+  const int dx = static_cast<int>(std::lround(at[1].x)) - ax;
+  const int dy = static_cast<int>(std::lround(at[1].y)) - ay;
+  const int x0 = std::max({ax - half, 0, -dx}),
+            x1 = std::min({ax + half, left.cols, left.cols - dx});
+  const int y0 = std::max({ay - half, 0, -dy}),
+            y1 = std::min({ay + half, left.rows, left.rows - dy});
+  const int ds = local_finder_.config().downscale;
+  const int w = (x1 - x0) / ds * ds, h = (y1 - y0) / ds * ds;
+  if (w < 64 || h < 64) return false;
+  const cv::Rect window(x0, y0, w, h);
+  const finder::Result found = local_finder_.find(left(window), right(window + cv::Point(dx, dy)));
+  // The reference point in the window's coordinates (from its centre, as the finder's), and its
+  // disparity there (what the whole-pixel shift left).
+  const cv::Point2d ref = at[0] - cv::Point2d(x0 + (w - 1) / 2.0, y0 + (h - 1) / 2.0);
+  const double residual = (at[0].x - at[1].x) + dx;
+  // The region under the patch: at its disparity, its box around the reference point; of several
+  // (a region inside another's box), the one whose centre is nearest.
+  const finder::Candidate* best = nullptr;
+  double nearest = 1e18;
+  for (std::size_t k = 0; k < found.count; ++k) {
+    const finder::Candidate& c = found.candidates[k];
+    if (std::abs(c.disparity_px - residual) > kRegionDisparityPx) continue;
+    if (std::abs(ref.x - c.x_px) > c.width_px / 2 || std::abs(ref.y - c.y_px) > c.height_px / 2) {
+      continue;
     }
-    if (shift != 0) cv::max(best_other_, ncc_other_, best_other_);
-  }
-  mask_.create(size, CV_8U);
-  for (int y = 0; y < size.height; ++y) {
-    const float* c = ncc_.ptr<float>(y);
-    const float* b = best_other_.ptr<float>(y);
-    std::uint8_t* m = mask_.ptr<std::uint8_t>(y);
-    for (int x = 0; x < size.width; ++x) m[x] = c[x] > kMinCorrelation && c[x] > b[x] ? 255 : 0;
-  }
-  const int n = cv::connectedComponentsWithStats(mask_, labels_, stats_, centroids_, 8, CV_32S);
-  // The component under the patch's reference point (or the nearest one within 3 px).
-  const cv::Point ref(static_cast<int>(std::lround(static_cast<double>(half - x0) / s)),
-                      static_cast<int>(std::lround(static_cast<double>(half - y0) / s)));
-  int label = 0;
-  for (int d = 0; d <= 3 && label == 0; ++d) {
-    for (int dy = -d; dy <= d && label == 0; ++dy) {
-      for (int dx = -d; dx <= d && label == 0; ++dx) {
-        const cv::Point p = ref + cv::Point(dx, dy);
-        if (p.x >= 0 && p.y >= 0 && p.x < labels_.cols && p.y < labels_.rows) {
-          label = labels_.at<int>(p);
-        }
-      }
+    const double e = std::hypot(c.x_px - ref.x, c.y_px - ref.y);
+    if (e < nearest) {
+      nearest = e;
+      best = &c;
     }
   }
-  if (label <= 0 || label >= n) return false;
-  const int bx = stats_.at<int>(label, cv::CC_STAT_LEFT), by = stats_.at<int>(label, cv::CC_STAT_TOP);
-  const int bw = stats_.at<int>(label, cv::CC_STAT_WIDTH), bh = stats_.at<int>(label, cv::CC_STAT_HEIGHT);
-  const int area = stats_.at<int>(label, cv::CC_STAT_AREA);
-  const int tpl_small = eyes_[0].tpl[0].cols / s;  // the template's side in measured pixels
-  // Too little of the object correlates to trust its extent, or it reaches the window's edge
-  // (larger than the window, or clipped by the image): its centre is not known.
-  if (area < tpl_small * tpl_small / 2) return false;
-  if (bx <= 0 || by <= 0 || bx + bw >= mask_.cols || by + bh >= mask_.rows) {
+  if (best == nullptr) return false;
+  // Reaching the window's edge, the region may go on beyond it: its centre is not known.
+  const double margin = ds;
+  if (best->x_px - best->width_px / 2 <= -(w - 1) / 2.0 + margin ||
+      best->x_px + best->width_px / 2 >= (w - 1) / 2.0 - margin ||
+      best->y_px - best->height_px / 2 <= -(h - 1) / 2.0 + margin ||
+      best->y_px + best->height_px / 2 >= (h - 1) / 2.0 - margin) {
     window_half_px_ = std::min(2 * half, 320);
     return false;
   }
-  // The extent from the median of the rows' first and last pixels (and the columns'): its
-  // outermost pixels come and go with stray matches of the background along its edges, and
-  // untextured parts leave holes inside it, which a bounding box or a percentile of its pixels
-  // would follow.
-  first_.clear();
-  last_.clear();
-  for (int y = by; y < by + bh; ++y) {
-    const int* row = labels_.ptr<int>(y);
-    int lo = -1, hi = -1;
-    for (int x = bx; x < bx + bw; ++x) {
-      if (row[x] != label) continue;
-      if (lo < 0) lo = x;
-      hi = x;
-    }
-    if (lo >= 0) {
-      first_.push_back(lo);
-      last_.push_back(hi);
-    }
-  }
-  const auto median = [](std::vector<int>& v) {
-    std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2), v.end());
-    return static_cast<double>(v[v.size() / 2]);
-  };
-  const double centre_x = 0.5 * (median(first_) + median(last_));
-  first_.clear();
-  last_.clear();
-  for (int x = bx; x < bx + bw; ++x) {
-    int lo = -1, hi = -1;
-    for (int y = by; y < by + bh; ++y) {
-      if (labels_.at<int>(y, x) != label) continue;
-      if (lo < 0) lo = y;
-      hi = y;
-    }
-    if (lo >= 0) {
-      first_.push_back(lo);
-      last_.push_back(hi);
-    }
-  }
-  const double centre_y = 0.5 * (median(first_) + median(last_));
-  // At full resolution, relative to the reference point (which lies a fraction of a pixel off the
-  // window's centre, the window having whole-pixel corners).
-  const double ref_x = half - x0 + (at[0].x - std::lround(at[0].x));
-  const double ref_y = half - y0 + (at[0].y - std::lround(at[0].y));
-  correction.x = s * centre_x + 0.5 * (s - 1) - ref_x;
-  correction.y = s * centre_y + 0.5 * (s - 1) - ref_y;
+  correction = cv::Point2d(best->x_px, best->y_px) - ref;
   return true;
 }
 
@@ -590,18 +532,29 @@ Result PatchTracker::track(const cv::Mat& left, const cv::Mat& right, const Gaze
   const cv::Mat* images[2] = {&left, &right};
   if (!eyes_[0].acquired || !eyes_[1].acquired) {
     if (!config_.acquire_at_centre) return r;
-    const Seed centre{0.0, 0.0, 0.0, 0.0, config_.patch_px};
+    const Seed centre{0.0, 0.0, 0.0, 0.0, config_.patch_px, false};
     return acquire(left, right, centre, gaze);
   }
   Match found[2];
+  cv::Point2d around[2];
   for (int i = 0; i < 2; ++i) {
     Eye& eye = eyes_[i];
-    const cv::Point2d around =
-        gaze == nullptr ? eye.last_tl
-                        : predicted_tl(eye, *images[i],
-                                       i == 0 ? gaze->left_azimuth_deg : gaze->right_azimuth_deg,
-                                       gaze->elevation_deg);
-    found[i] = locate(eye, *images[i], around);
+    around[i] = gaze == nullptr
+                    ? eye.last_tl
+                    : predicted_tl(eye, *images[i],
+                                   i == 0 ? gaze->left_azimuth_deg : gaze->right_azimuth_deg,
+                                   gaze->elevation_deg);
+    found[i] = locate(eye, *images[i], around[i]);
+  }
+  // One object moves alike in both eyes from where each eye's prediction put it (a step in depth
+  // between two pairs parts them by a few pixels): when the eyes disagree by more, one of them
+  // matched something else (an occluder crossing one eye's view first, a look-alike), and the
+  // weaker match is dropped rather than averaged in.
+  if (found[0].valid && found[1].valid) {
+    const cv::Point2d moved = (found[0].tl - around[0]) - (found[1].tl - around[1]);
+    if (std::abs(moved.x) > kEyesDisagreePx || std::abs(moved.y) > kEyesDisagreePx) {
+      found[found[0].score < found[1].score ? 0 : 1].valid = false;
+    }
   }
   // Neither eye near its prediction: the target jumped, was hidden and is back elsewhere, or
   // stepped in depth. The whole image, each eye, at the template's size and then at sizes a depth
@@ -625,7 +578,9 @@ Result PatchTracker::track(const cv::Mat& left, const cv::Mat& right, const Gaze
   if (found[0].valid && found[1].valid) {
     last_disparity_px_ = found[0].offset.x - found[1].offset.x;
     has_disparity_ = true;
-    if (config_.recentre_every_frames > 0 && !r.redetected &&
+    r.disparity_px = last_disparity_px_;  // re-centring below moves both eyes' points alike
+    r.weaker_score = std::min(found[0].score, found[1].score);
+    if (recentre_ && config_.recentre_every_frames > 0 && !r.redetected &&
         ++since_recentre_ >= config_.recentre_every_frames) {
       since_recentre_ = 0;
       cv::Point2d correction;
@@ -646,8 +601,8 @@ Result PatchTracker::track(const cv::Mat& left, const cv::Mat& right, const Gaze
         const double side = eye.base.cols - 1.0;
         const cv::Point2d raw = eye.base_reference + correction * scale;
         const cv::Point2d measured(std::clamp(raw.x, 0.0, side), std::clamp(raw.y, 0.0, side));
-        centre_base_ = has_centre_ ? centre_base_ + kCentreAveraging * (measured - centre_base_)
-                                   : measured;
+        centre_base_ =
+            has_centre_ ? centre_base_ + kCentreAveraging * (measured - centre_base_) : measured;
         has_centre_ = true;
       }
     }

@@ -1,9 +1,12 @@
 // Foveal patch tracking: the appearance of what the eyes fixate, found again in each new pair.
 #pragma once
 
+#include <limits>
 #include <vector>
 
 #include <opencv2/core.hpp>
+
+#include "finder/finder.hpp"
 
 namespace fovea::patch_tracker {
 
@@ -31,6 +34,12 @@ struct Config {
   /// ... and a disparity (left x − right x) this close to the target's last one, px: the same
   /// depth, give or take a step (2 m to 1.4 m is 21 px at the default head).
   double max_disparity_change_px = 48.0;
+  /// A whole-image find at the target's last depth (disparity within this of the last one, px, and
+  /// rows within a quarter of max_row_disagreement_px) needs only min_score: a target that jumped
+  /// 9.5 deg off-axis at one depth (generated scenario 004 of seed 10) scored 0.749 in both eyes,
+  /// 0.3 px from its last disparity, and was lost; a look-alike elsewhere in the scene is rarely at
+  /// the target's depth to a few pixels in both eyes. 0: every find needs redetect_min_score.
+  double same_depth_disparity_px = 6.0;
   /// Focal length of the eyes, px: the head's own motion (Gaze) to image motion.
   double focal_length_px = 534.0;
   /// Without a seed, take the template around the image centre on the first pair and after a loss
@@ -39,17 +48,14 @@ struct Config {
   /// A valid match below this score also tries the template 4 px larger and smaller (the target
   /// came nearer or went away) and keeps the size that matches best. 0: the size never changes.
   double rescale_below = 0.9;
-  /// Every this many pairs matched in both eyes, measure the fixated object's extent at the
-  /// patch's disparity (pixels whose 5 x 5 neighbourhoods correlate between the eyes at that
-  /// shift better than at other shifts, connected to the patch) and move the tracked point toward
-  /// the centre of that extent, at most `recentre_rate_px` a pair. 0: never (the default). A
-  /// template seeded off the object's centre (the finder's region is biased toward the background
-  /// at depth edges) keeps the gaze off centre for good (0.75 deg in generated scenario 012 of
-  /// seed 10; 0.63 with this, from 0.83 RMS), but what correlates is the textured part of the
-  /// object, not its outline: on sinusoid.xml's target it pulled a template taken at the centre
-  /// 1.5 deg away (RMS 0.152 -> 1.47 deg), and in scenario 009 of seed 10 2 deg off the centre
-  /// of a large near target that it had fixated within 0.3 deg without.
-  int recentre_every_frames = 0;
+  /// Every this many pairs matched in both eyes, find the object the patch lies on (the finder's
+  /// regions of one disparity, at half resolution in a window around the patch: see
+  /// components/finder) and move the tracked point toward the centre of its extent, at most
+  /// `recentre_rate_px` a pair and never off the template. 0: never. A template seeded where the
+  /// acquisition's search put the object (a quarter-resolution region, 0.5 deg off its centre
+  /// as the median of generated scenes, up to 1.7 deg) otherwise keeps the gaze off its centre
+  /// for good.
+  int recentre_every_frames = 6;
   double recentre_rate_px = 1.0;
 };
 
@@ -71,6 +77,10 @@ struct Seed {
   double left_x_px = 0.0, left_y_px = 0.0;
   double right_x_px = 0.0, right_y_px = 0.0;
   int size_px = 64;
+  /// The seed is an estimate of where the object is (a search's region): re-centring
+  /// (recentre_every_frames) refines it toward the object's centre. False: the seed is the very
+  /// point to track (the fixation point of a head that starts fixating its target), kept as is.
+  bool recentre = true;
 };
 
 /// Where the fixated patch is in one pair.
@@ -84,23 +94,27 @@ struct Result {
   bool redetected = false;  ///< found by the whole-image search (it was not near its prediction)
   int rescaled = 0;         ///< eyes whose template changed size in this pair
   int missed = 0;           ///< pairs in a row without a valid match (0 when valid)
+  /// x_left - x_right of the reference point, px, when both eyes matched (else NaN): the patch's
+  /// disparity, positive when it is nearer than the eyes' fixation point.
+  double disparity_px = std::numeric_limits<double>::quiet_NaN();
+  double weaker_score = 0.0;  ///< the worse eye's score when both matched, else 0
 };
 
 /// The fixated patch of each eye, tracked by normalised cross-correlation (as cv::matchTemplate's
 /// TM_CCOEFF_NORMED), coarse to fine: a quarter-resolution search over ±search_px around the last
 /// match, then the half- and full-resolution peaks within ±2 px of the level above, and a
 /// parabola through the last for sub-pixel precision. The search starts where the head's own motion
-/// since the last match (Gaze) has moved the patch; when neither eye finds it there, the whole image
-/// is searched (at the template's size and the sizes a depth step gives). The template is taken at a
-/// Seed (acquire(): a target found by a search of the pair) or, with acquire_at_centre, around the
-/// image centre (the fixation point) on the first pair and after `reacquire_frames` pairs without a
-/// match. It is not renewed while it matches, so the estimate does not drift (renewing it
-/// where it matched whenever the score fell below 0.75-0.85 drifted: issue 5's depth-ramp scenario,
-/// RMS 0.77-1.01 deg against 0.74). The reference point is the image centre at the time of the
-/// template: the result is where that point of the target is now. A target that comes nearer grows
-/// in the image and matches worse: below `rescale_below` the template is also tried 4 px larger and
-/// smaller (resampled from the patch as acquired, around the same reference point) and the better
-/// size kept.
+/// since the last match (Gaze) has moved the patch; when neither eye finds it there, the whole
+/// image is searched (at the template's size and the sizes a depth step gives). The template is
+/// taken at a Seed (acquire(): a target found by a search of the pair) or, with acquire_at_centre,
+/// around the image centre (the fixation point) on the first pair and after `reacquire_frames`
+/// pairs without a match. It is not renewed while it matches, so the estimate does not drift
+/// (renewing it where it matched whenever the score fell below 0.75-0.85 drifted: issue 5's
+/// depth-ramp scenario, RMS 0.77-1.01 deg against 0.74). The reference point is the image centre at
+/// the time of the template: the result is where that point of the target is now. A target that
+/// comes nearer grows in the image and matches worse: below `rescale_below` the template is also
+/// tried 4 px larger and smaller (resampled from the patch as acquired, around the same reference
+/// point) and the better size kept.
 class PatchTracker {
  public:
   explicit PatchTracker(const Config& config);
@@ -172,8 +186,8 @@ class PatchTracker {
   Match locate(Eye& eye, const cv::Mat& image, cv::Point2d around) noexcept;
   void to_grey(const cv::Mat& src, cv::Mat& dst) noexcept;
   /// The centre of the object the patch lies on, as an offset of the left eye's reference point
-  /// (px), from the extent at zero residual disparity; false when it cannot be measured (too
-  /// little of it correlates, or it reaches past the window measured).
+  /// (px): the extent of the finder's region under the patch, in a window around it; false when
+  /// none is there or it reaches the window's edge (the next window is larger).
   bool object_centre(const cv::Mat& left, const cv::Mat& right, const Match& l, const Match& r,
                      cv::Point2d& correction);
   /// Moves both eyes' reference points by `delta` px (image coordinates).
@@ -186,14 +200,13 @@ class PatchTracker {
   double last_disparity_px_ = 0.0;  // left x - right x of the last match in both eyes
   bool has_disparity_ = false;
   int since_recentre_ = 0;
+  bool recentre_ = false;  // this template's seed is refined (Seed::recentre)
   // The object's centre in the left template's base coordinates (averaged measures).
   static constexpr double kCentreAveraging = 0.25;
   bool has_centre_ = false;
   int window_half_px_ = 0;  // the extent's window, px each side (0: from the template's size)
   cv::Point2d centre_base_{0.0, 0.0};
-  cv::Mat window_[2], small_[2], moments_[5], product_, ncc_, ncc_other_, best_other_;
-  cv::Mat mask_, labels_, stats_, centroids_;
-  std::vector<int> first_, last_;
+  finder::Finder local_finder_;
 };
 
 }  // namespace fovea::patch_tracker

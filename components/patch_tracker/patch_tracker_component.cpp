@@ -15,6 +15,7 @@
 // search is also published on `candidate`. The head need not start fixated, and a lost target is
 // looked for again instead of replaced by whatever the eyes happen to look at.
 #include <algorithm>
+#include <cmath>
 #include <optional>
 #include <string>
 
@@ -45,6 +46,11 @@ class PatchTrackerComponent : public Component {
         "confidence = match score; velocity fields 0");
     d.output<msg::TargetCandidate>(
         "candidate", "each search of a pair for a target, stamped like it (valid = found)");
+    d.output<msg::Disparity>(
+        "disparity",
+        "the patch's disparity in each pair (METHOD_PATCH, x_left - x_right of its point; "
+        "confidence = the weaker eye's score, 0 with disparity 0 unless both eyes matched), for "
+        "vergence on the tracked object itself");
     d.param<std::string>("acquire")
         .default_value("centre")
         .choices({"centre", "finder"})
@@ -105,6 +111,13 @@ class PatchTrackerComponent : public Component {
         .unit("px")
         .range(0, 10000)
         .doc("a whole-image find needs a disparity this close to the target's last one");
+    d.param<double>("same_depth_disparity_px")
+        .default_value(c.same_depth_disparity_px)
+        .unit("px")
+        .range(0, 10000)
+        .doc(
+            "a whole-image find this close to the last disparity (and on one row) needs only "
+            "min_score");
 
     d.param<double>("rescale_below")
         .default_value(c.rescale_below)
@@ -114,8 +127,9 @@ class PatchTrackerComponent : public Component {
     d.param<int>("recentre_every_frames")
         .default_value(c.recentre_every_frames)
         .range(0, 1000)
-        .doc("every this many pairs, measure the fixated object's extent at the patch's disparity "
-             "and move the tracked point toward its centre (0 = never)");
+        .doc(
+            "every this many pairs, measure the fixated object's extent at the patch's disparity "
+            "and move the tracked point toward its centre (0 = never)");
     d.param<double>("recentre_rate_px")
         .default_value(c.recentre_rate_px)
         .unit("px")
@@ -143,6 +157,7 @@ class PatchTrackerComponent : public Component {
     c.max_row_disagreement_px = ctx.param<double>("max_row_disagreement_px");
     c.redetect_min_score = ctx.param<double>("redetect_min_score");
     c.max_disparity_change_px = ctx.param<double>("max_disparity_change_px");
+    c.same_depth_disparity_px = ctx.param<double>("same_depth_disparity_px");
     c.focal_length_px = ctx.param<double>("focal_length_px");
     first_at_centre_ = ctx.param<std::string>("acquire") == "centre";
     c.acquire_at_centre = false;  // this adapter decides where templates come from
@@ -155,6 +170,7 @@ class PatchTrackerComponent : public Component {
     patch_px_ = c.patch_px;
     joints_in_ = ctx.input<msg::JointState>("joint_state");
     candidate_out_ = ctx.output<msg::TargetCandidate>("candidate");
+    disparity_out_ = ctx.output<msg::Disparity>("disparity");
     template_fraction_ = ctx.param<double>("template_fraction");
     focal_length_px_ = c.focal_length_px;
     patch_area_px_ = static_cast<double>(c.patch_px) * c.patch_px;
@@ -198,7 +214,8 @@ class PatchTrackerComponent : public Component {
     Result r = tracker_->track(left, right, gaze_ptr);
     if (!r.valid && !tracker_->acquired()) {
       if (first_at_centre_ && acquisitions_ == 0) {
-        r = tracker_->acquire(left, right, Seed{0.0, 0.0, 0.0, 0.0, patch_px_}, gaze_ptr);
+        // The fixation point itself is what to track: not refined toward an object's centre.
+        r = tracker_->acquire(left, right, Seed{0.0, 0.0, 0.0, 0.0, patch_px_, false}, gaze_ptr);
       } else {
         r = search(left, right, image->hdr(), gaze_ptr);
       }
@@ -212,6 +229,15 @@ class PatchTrackerComponent : public Component {
                             r.valid ? patch_area_px_ : 0.0, std::max(0.0, r.score),
                             focal_length_px_);
     out_.publish(t);
+    msg::Disparity d;
+    d.hdr(image->hdr());
+    d.method(msg::METHOD_PATCH);
+    const bool both = std::isfinite(r.disparity_px);
+    d.disparity_px(both ? static_cast<float>(r.disparity_px) : 0.0f);
+    d.normalized(both ? static_cast<float>(r.disparity_px / left.cols) : 0.0f);
+    d.confidence(both ? static_cast<float>(std::max(0.0, r.weaker_score)) : 0.0f);
+    d.channel_count(0);
+    disparity_out_.publish(d);
     if (r.valid) valid_metric_.set(static_cast<double>(++valid_));
     if (r.acquired) acquired_metric_.set(static_cast<double>(++acquisitions_));
     if (r.redetected) redetected_metric_.set(static_cast<double>(++redetections_));
@@ -230,9 +256,9 @@ class PatchTrackerComponent : public Component {
     // corners, whose false matches outranked the target (suite 030: the head started verged at
     // 14 deg and saccaded 25 deg to a corner of the background).
     const finder::Result f =
-        gaze ? finder_->find(left, right,
-                             finder::Eyes{gaze->left_azimuth_deg - gaze->right_azimuth_deg,
-                                          focal_length_px_})
+        gaze ? finder_->find(
+                   left, right,
+                   finder::Eyes{gaze->left_azimuth_deg - gaze->right_azimuth_deg, focal_length_px_})
              : finder_->find(left, right);
     searches_metric_.set(static_cast<double>(++searches_));
     msg::TargetCandidate c;
@@ -255,6 +281,7 @@ class PatchTrackerComponent : public Component {
   components::JointHistory joints_;
   Sample<msg::StereoImage> held_;  // the newest pair, until its joint state is in
   Output<msg::TargetCandidate> candidate_out_;
+  Output<msg::Disparity> disparity_out_;
   std::optional<finder::Finder> finder_;
   bool first_at_centre_ = true;
   int patch_px_ = 64;

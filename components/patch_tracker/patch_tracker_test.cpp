@@ -1,8 +1,15 @@
 // The patch tracker on real photographs from opencv-doc, moved by known amounts.
 #include "patch_tracker/patch_tracker.hpp"
 
+#include "finder/finder.hpp"
+#include "hal/sim/scenario.hpp"
+#include "hal/sim/scenario_suite.hpp"
+#include "hal/sim/sim_head_motors.hpp"
+#include "hal/sim/sim_stereo_camera.hpp"
+
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <iostream>
 #include <opencv2/imgcodecs.hpp>
@@ -10,6 +17,7 @@
 #include <stdexcept>
 #include <string>
 #include <tuple>
+#include <vector>
 
 namespace fovea::patch_tracker {
 namespace {
@@ -59,6 +67,31 @@ TEST(PatchTracker, GivesTheMeanOfBothEyesAndWorksOnGrey) {
   ASSERT_TRUE(r.valid);
   EXPECT_NEAR(r.x_px, 5.0, 0.15);
   EXPECT_NEAR(r.y_px, 2.0, 0.15);
+  EXPECT_NEAR(r.disparity_px, -2.0, 0.15);  // x_left - x_right of the patch's point
+  EXPECT_GT(r.weaker_score, 0.9);
+}
+
+TEST(PatchTracker, DropsAnEyeWhoseMatchMovedUnlikeTheOthers) {
+  // One object moves alike in both eyes. Here the right eye's view moved 25 px further than the
+  // left's (what an occluder crossing one eye first, or a look-alike, gives), and matched a little
+  // worse (noise): it is dropped, not averaged in.
+  const cv::Mat baboon = photo("baboon.jpg");
+  PatchTracker t(Config{});
+  ASSERT_TRUE(t.track(baboon, baboon).acquired);
+  cv::Mat right = moved(baboon, 30.0, 0.0), noise(right.size(), right.type());
+  cv::randn(noise, cv::Scalar::all(0), cv::Scalar::all(12));
+  right += noise;
+  const Result r = t.track(moved(baboon, 5.0, 0.0), right);
+  ASSERT_TRUE(r.valid);
+  EXPECT_EQ(r.eyes, 1);
+  EXPECT_NEAR(r.x_px, 5.0, 0.2);
+  EXPECT_TRUE(std::isnan(r.disparity_px));
+  // Moving alike (5 and 9 px: a step in depth between two pairs), both are kept.
+  PatchTracker u(Config{});
+  ASSERT_TRUE(u.track(baboon, baboon).acquired);
+  const Result both = u.track(moved(baboon, 5.0, 0.0), moved(baboon, 9.0, 0.0));
+  EXPECT_EQ(both.eyes, 2);
+  EXPECT_NEAR(both.disparity_px, -4.0, 0.2);
 }
 
 TEST(PatchTracker, FollowsAPatchFarBeyondTheSearchRadiusFrameByFrame) {
@@ -118,6 +151,51 @@ TEST(PatchTracker, ATargetComingNearerIsFollowedByResizingTheTemplate) {
   EXPECT_EQ(fixed_rescaled, 0);
   EXPECT_TRUE(fixed_worst_px < 0.0 || fixed_worst_px > 2.0 * worst_px)
       << fixed_worst_px << " px, score " << fixed_score;
+}
+
+TEST(PatchTracker, ATargetGoingAwayIsFollowedDownToAQuarterOfItsTemplate) {
+  // 3 % smaller each frame, to 0.3 of the size at acquisition (a target taken at 0.5 m gone to
+  // 1.7 m): the template shrinks past half its acquired size (the old limit) and keeps it.
+  const cv::Mat baboon = photo("baboon.jpg");
+  PatchTracker t(Config{});
+  ASSERT_TRUE(t.track(baboon, baboon).acquired);
+  double worst_px = 0.0;
+  Result r;
+  for (int k = 1; k <= 40; ++k) {
+    const double s = std::pow(0.97, k);
+    r = t.track(scaled(baboon, s, 0.0, 0.0), scaled(baboon, s, 0.0, 0.0));
+    ASSERT_TRUE(r.valid) << "lost at scale " << s;
+    worst_px = std::max(worst_px, std::hypot(r.x_px, r.y_px));
+  }
+  std::cout << "shrunk to 0.30: worst error " << worst_px << " px, score " << r.score << "\n";
+  EXPECT_LT(worst_px, 1.0);
+  EXPECT_GT(r.score, 0.85);
+}
+
+TEST(PatchTracker, AJumpedTargetAtItsOwnDepthNeedsOnlyMinScore) {
+  // The whole-image search after a jump: a find at the target's last disparity needs min_score,
+  // a find elsewhere in depth redetect_min_score. The thresholds are set around what a blurred
+  // view of the jumped target scores, so that only the disparity decides.
+  const cv::Mat baboon = photo("baboon.jpg");
+  cv::Mat blurred;
+  cv::GaussianBlur(baboon, blurred, cv::Size(0, 0), 2.0);
+  Config c;
+  c.min_score = 0.5;
+  c.redetect_min_score = 0.995;
+  PatchTracker same(c);
+  ASSERT_TRUE(same.track(baboon, baboon).acquired);
+  ASSERT_NEAR(same.track(baboon, baboon).disparity_px, 0.0, 0.1);  // its depth, seen by both
+  const Result found = same.track(moved(blurred, 120.0, 60.0), moved(blurred, 122.0, 60.0));
+  ASSERT_TRUE(found.valid);
+  EXPECT_TRUE(found.redetected);
+  EXPECT_LT(found.weaker_score, c.redetect_min_score);
+  EXPECT_NEAR(found.x_px, 121.0, 0.5);
+  // The same view 20 px nearer in the right eye: another depth, and not good enough for it.
+  PatchTracker other(c);
+  ASSERT_TRUE(other.track(baboon, baboon).acquired);
+  ASSERT_TRUE(other.track(baboon, baboon).valid);
+  const Result lost = other.track(moved(blurred, 120.0, 60.0), moved(blurred, 100.0, 60.0));
+  EXPECT_FALSE(lost.valid);
 }
 
 TEST(PatchTracker, LosesAPatchThatIsGoneAndTakesANewTemplateLater) {
@@ -276,6 +354,72 @@ TEST(PatchTracker, MovesATemplateSeededOffTheObjectsCentreTowardItsCentre) {
       }
     }
   }
+}
+
+// The median of v (sorted in place).
+double median(std::vector<double>& v) {
+  std::sort(v.begin(), v.end());
+  return v[v.size() / 2];
+}
+
+TEST(PatchTracker, RecentresOnTheObjectsCentreInGeneratedScenes) {
+  // Twenty generated scenes (suite seed 10, as bench/scenario_suite plays), each rendered with the
+  // head fixating its target exactly, so that the target's centre is at the image centre of both
+  // eyes. The template is seeded where the acquisition's search (the finder at its defaults, a
+  // quarter resolution) puts the target, as after any acquisition; then the same pair is tracked
+  // with re-centring, and the tracked point ends nearer the target's centre.
+  const hal::sim::HeadKinematics kinematics{hal::sim::HeadGeometry{}};
+  finder::Config acquisition;
+  acquisition.min_disparity_px = -200;
+  acquisition.max_disparity_px = 200;
+  finder::Finder search(acquisition);
+  std::vector<double> seeded, recentred;
+  for (int index = 0; index < 20; ++index) {
+    const hal::sim::Scenario scenario = hal::sim::parse_scenario(
+        hal::sim::generate_scenario(10, index), "suite-10-" + std::to_string(index), "");
+    const std::int64_t t_ns = 2'000'000'000;
+    const hal::sim::GroundTruth truth =
+        hal::sim::ground_truth(scenario, kinematics, t_ns, hal::PerJoint<double>{});
+    hal::sim::ServoConfig servo;
+    servo.initial_position_deg = truth.fixation.joints_deg;
+    const hal::sim::SimHeadMotors motors(servo);
+    hal::sim::SimCameraConfig camera;
+    camera.effects.noise_sigma = 1.0;
+    hal::sim::SimStereoCamera cameras(camera, kinematics, scenario, motors);
+    hal::StereoFrame frame;
+    frame.allocate(cameras.info());
+    ASSERT_TRUE(cameras.grab(t_ns, frame));
+    const finder::Result found =
+        search.find(frame.left, frame.right, finder::Eyes{truth.fixation.vergence_deg, 534.0});
+    // The candidate on the target: the one nearest the centre (a distractor may rank first).
+    const finder::Candidate* on = nullptr;
+    for (std::size_t k = 0; k < found.count; ++k) {
+      const finder::Candidate& c = found.candidates[k];
+      if (on == nullptr || std::hypot(c.x_px, c.y_px) < std::hypot(on->x_px, on->y_px)) on = &c;
+    }
+    if (on == nullptr || std::hypot(on->x_px, on->y_px) > 40.0) continue;  // not seen whole
+    Config c;
+    c.recentre_every_frames = 1;
+    PatchTracker t(c);
+    const int side =
+        static_cast<int>(std::clamp(0.6 * std::min(on->width_px, on->height_px), 16.0, 128.0));
+    const Result first =
+        t.acquire(frame.left, frame.right,
+                  Seed{on->x_px, on->y_px, on->x_px - on->disparity_px, on->right_y_px, side});
+    ASSERT_TRUE(first.valid) << index;
+    Result r;
+    for (int k = 0; k < 40; ++k) r = t.track(frame.left, frame.right);
+    ASSERT_TRUE(r.valid) << index;
+    seeded.push_back(std::hypot(first.x_px, first.y_px));
+    recentred.push_back(std::hypot(r.x_px, r.y_px));
+  }
+  ASSERT_GE(seeded.size(), 15u);
+  const double seeded_px = median(seeded), recentred_px = median(recentred);
+  std::cout << seeded.size() << " scenes: the seed " << seeded_px << " px off the target's centre"
+            << " (median; worst " << seeded.back() << "), re-centred " << recentred_px
+            << " px (worst " << recentred.back() << ")\n";
+  EXPECT_LT(recentred_px, 3.0);
+  EXPECT_LT(recentred_px, 0.7 * seeded_px);
 }
 
 TEST(PatchTracker, RejectsBadImagesAndParameters) {
