@@ -241,10 +241,25 @@ void PatchTracker::set_size(Eye& eye, int size_px) noexcept {
 }
 
 bool PatchTracker::rescale(Eye& eye, const Match& m) noexcept {
-  const int p = eye.base.cols;
   const int now = eye.tpl[0].cols;
   const cv::Point2d target = m.tl + eye.reference;  // the reference point in the image
   const cv::Rect region(eye.roi_tl, eye.grey[0].size());
+  // Grown to twice the patch as acquired, the template would only blur further: a target that
+  // came nearer than half its distance at acquisition (generated scenario 032 of seed 10: 2 m to
+  // 0.68 m) was lost there. The patch is taken again where it matched, at the size it has now
+  // (the object seen at the resolution it now offers), its reference point kept.
+  if (now + 4 > 2 * eye.base.cols && now + 4 <= kMaxTemplatePx) {
+    const cv::Point tl(static_cast<int>(std::lround(m.tl.x)),
+                       static_cast<int>(std::lround(m.tl.y)));
+    const cv::Rect patch(tl - region.tl(), cv::Size(now, now));
+    if ((patch & cv::Rect(cv::Point(0, 0), region.size())) == patch) {
+      eye.grey[0](patch).copyTo(eye.base);
+      eye.base_reference = target - cv::Point2d(tl);
+      set_size(eye, now);
+      if (&eye == &eyes_[0]) has_centre_ = false;  // its average was in the old patch's pixels
+    }
+  }
+  const int p = eye.base.cols;
   double best = m.score;
   int best_size = now;
   for (const int size : {now - 4, now + 4}) {
@@ -337,7 +352,7 @@ PatchTracker::Match PatchTracker::locate(Eye& eye, const cv::Mat& image,
   return m;
 }
 
-bool PatchTracker::search_whole(Eye& eye, const cv::Mat& image, cv::Point2d& tl) noexcept {
+int PatchTracker::search_whole(Eye& eye, const cv::Mat& image, cv::Point2d tl[kPeaks]) noexcept {
   // The template's quarter level against the whole image at quarter resolution (a 160 x 120 map
   // for VGA), or its half level at half resolution for a template under 48 px (at a quarter, a
   // 40 px template is 10 px, and its peak comes and goes with the sampling phase): every
@@ -349,23 +364,34 @@ bool PatchTracker::search_whole(Eye& eye, const cv::Mat& image, cv::Point2d& tl)
   cv::resize(eye.whole_grey, eye.whole_small,
              cv::Size(eye.whole_grey.cols / shrink, eye.whole_grey.rows / shrink), 0, 0,
              cv::INTER_AREA);
-  if (eye.whole_small.cols < tpl.cols || eye.whole_small.rows < tpl.rows) return false;
+  if (eye.whole_small.cols < tpl.cols || eye.whole_small.rows < tpl.rows) return 0;
   ncc_map(eye.whole_small, tpl, eye.sum, eye.sqsum, eye.scores);
-  double best = 0.0;
-  cv::Point peak;
-  cv::minMaxLoc(eye.scores, nullptr, &best, nullptr, &peak);
   // The coarse score is lower than the refined one (the template's detail is gone at a quarter):
-  // accept a coarse peak somewhat below min_score and let the refined match decide.
+  // accept a coarse peak somewhat below min_score and let the refined match decide. Several
+  // peaks, not the best alone: at a quarter a noisy look-alike (what one eye sees where the
+  // target was) can outscore the target itself, which refining tells apart.
   constexpr double kCoarseSlack = 0.15;
-  if (!std::isfinite(best) || best < config_.min_score - kCoarseSlack) return false;
-  tl = cv::Point2d(peak.x * shrink, peak.y * shrink);
-  return true;
+  const int clear = std::max(1, tpl.cols / 2);
+  int count = 0;
+  for (; count < kPeaks; ++count) {
+    double best = 0.0;
+    cv::Point peak;
+    cv::minMaxLoc(eye.scores, nullptr, &best, nullptr, &peak);
+    if (!std::isfinite(best) || best < config_.min_score - kCoarseSlack) break;
+    tl[count] = cv::Point2d(peak.x * shrink, peak.y * shrink);
+    const cv::Rect around(peak.x - clear, peak.y - clear, 2 * clear + 1, 2 * clear + 1);
+    eye.scores(around & cv::Rect(0, 0, eye.scores.cols, eye.scores.rows)).setTo(-1.0f);
+  }
+  return count;
 }
 
-bool PatchTracker::redetect(const cv::Mat& left, const cv::Mat& right, Match found[2]) noexcept {
-  // A size step of 1.4 (a target at 2 m stepping to 1.4 m) in either direction, then 2: the
-  // coarse search at a size more than about 20 % off does not find the target.
-  constexpr double kScales[] = {1.0, 1.0 / 1.4, 1.4, 0.5, 2.0};
+bool PatchTracker::redetect(const cv::Mat& left, const cv::Mat& right, const Gaze* gaze,
+                            Match found[2]) noexcept {
+  // A size step of 1.4 (a target at 2 m stepping to 1.4 m) in either direction, then 2 and 2.8:
+  // the coarse search at a size more than about 20 % off does not find the target, and the
+  // suite's depths (0.5-3 m) step by up to 6 (032 of seed 10: 0.68 m to 2.64 m). Past 2 the
+  // template must keep 24 px: a 16 px one matched some corner of another photograph at 0.79.
+  constexpr double kScales[] = {1.0, 1.0 / 1.4, 1.4, 0.5, 2.0, 1.0 / 2.8, 2.8};
   const cv::Mat* images[2] = {&left, &right};
   const int now = eyes_[0].tpl[0].cols;
   const int base = eyes_[0].base.cols;
@@ -375,39 +401,60 @@ bool PatchTracker::redetect(const cv::Mat& left, const cv::Mat& right, Match fou
   Match best[2];
   for (const double k : kScales) {
     const int size = static_cast<int>(std::lround(now * k / 4.0)) * 4;
+    const bool far_step = k < 0.5 || k > 2.0;
     if (k != 1.0 && (size == now || size < std::max(kMinTemplatePx, base / kMaxShrink) ||
-                     size > std::min(2 * base, kMaxTemplatePx))) {
+                     size > std::min(2 * base, kMaxTemplatePx) || (far_step && size < 24))) {
       continue;
     }
-    Match again[2];
-    cv::Point2d tl[2];
     for (int i = 0; i < 2; ++i) {
       if (eyes_[i].tpl[0].cols != size) set_size(eyes_[i], size);
     }
-    if (search_whole(eyes_[0], left, tl[0]) && search_whole(eyes_[1], right, tl[1])) {
-      for (int i = 0; i < 2; ++i) again[i] = locate(eyes_[i], *images[i], tl[i]);
+    // Each eye's peaks, refined.
+    Match again[2][kPeaks];
+    int peaks[2] = {0, 0};
+    for (int i = 0; i < 2; ++i) {
+      cv::Point2d tl[kPeaks];
+      peaks[i] = search_whole(eyes_[i], *images[i], tl);
+      for (int j = 0; j < peaks[i]; ++j) again[i][j] = locate(eyes_[i], *images[i], tl[j]);
+      eyes_[i].last_tl = kept_tl[i];
     }
-    for (int i = 0; i < 2; ++i) eyes_[i].last_tl = kept_tl[i];
-    // One object: both eyes, well matched, on one row, at a disparity near the last one; or
-    // matched less well (min_score) but at the last depth, on the same row to a few pixels.
-    const double score = std::min(again[0].score, again[1].score);
-    const double rows = std::abs(again[0].offset.y - again[1].offset.y);
-    const double depth_change =
-        has_disparity_ ? std::abs(again[0].offset.x - again[1].offset.x - last_disparity_px_) : 1e9;
-    const bool same_depth = depth_change <= config_.same_depth_disparity_px &&
-                            rows <= config_.max_row_disagreement_px / 4;
-    const bool agree =
-        again[0].valid && again[1].valid &&
-        (same_depth ||
-         (score >= config_.redetect_min_score && rows <= config_.max_row_disagreement_px &&
-          (!has_disparity_ || depth_change <= config_.max_disparity_change_px)));
-    if (agree && score > best_score) {
-      best_score = score;
-      best_size = size;
-      best[0] = again[0];
-      best[1] = again[1];
-      if (k == 1.0) break;  // found at its own size: no other size is tried
+    // One object: both eyes, well matched, on one row, at the disparity its size says (a depth
+    // step from D to D/s makes the target s times larger and moves its disparity by about
+    // f v (s - 1), v the eyes' vergence: 96 px for 0.6 m to 1.3 m at 19 deg); or matched less
+    // well (min_score) but at its last depth and size, on the same row to a few pixels. Of the
+    // pairs of peaks that are, the best matched.
+    const double vergence_rad =
+        gaze == nullptr
+            ? 0.0
+            : (gaze->left_azimuth_deg - gaze->right_azimuth_deg) * std::numbers::pi / 180.0;
+    const double scale = static_cast<double>(size) / now;
+    const double expected = config_.focal_length_px * vergence_rad * (scale - 1.0);
+    bool found_here = false;
+    for (int a = 0; a < peaks[0]; ++a) {
+      for (int b = 0; b < peaks[1]; ++b) {
+        const Match& l = again[0][a];
+        const Match& r = again[1][b];
+        const double score = std::min(l.score, r.score);
+        const double rows = std::abs(l.offset.y - r.offset.y);
+        const double change = l.offset.x - r.offset.x - last_disparity_px_;
+        const bool same_depth = has_disparity_ && size == now &&
+                                std::abs(change) <= config_.same_depth_disparity_px &&
+                                rows <= config_.max_row_disagreement_px / 4;
+        const bool agree =
+            l.valid && r.valid &&
+            (same_depth ||
+             (score >= config_.redetect_min_score && rows <= config_.max_row_disagreement_px &&
+              (!has_disparity_ || std::abs(change - expected) <= config_.max_disparity_change_px)));
+        if (agree && score > best_score) {
+          best_score = score;
+          best_size = size;
+          best[0] = l;
+          best[1] = r;
+          found_here = true;
+        }
+      }
     }
+    if (found_here && k == 1.0) break;  // found at its own size: no other size is tried
   }
   if (best_size == 0) {
     for (int i = 0; i < 2; ++i) {
@@ -559,8 +606,13 @@ Result PatchTracker::track(const cv::Mat& left, const cv::Mat& right, const Gaze
   // Neither eye near its prediction: the target jumped, was hidden and is back elsewhere, or
   // stepped in depth. The whole image, each eye, at the template's size and then at sizes a depth
   // step gives.
-  if (!found[0].valid && !found[1].valid && config_.redetect) {
-    r.redetected = redetect(left, right, found);
+  // So also when one eye alone holds a weak match: after a jump one eye's search may settle on a
+  // look-alike near the prediction (0.72, generated scenario 007 of seed 10, for 25 pairs while
+  // the target was elsewhere). A confident single eye (the other occluded) is kept.
+  const bool weak_single = found[0].valid != found[1].valid &&
+                           std::max(found[0].score, found[1].score) < config_.redetect_min_score;
+  if (((!found[0].valid && !found[1].valid) || weak_single) && config_.redetect) {
+    r.redetected = redetect(left, right, gaze, found);
   }
   cv::Point2d sum(0.0, 0.0);
   for (int i = 0; i < 2; ++i) {

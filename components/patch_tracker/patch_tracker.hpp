@@ -31,8 +31,10 @@ struct Config {
   /// the background (generated scenario 012 of seed 10) was fixated for the rest of the run; at
   /// 0.8 targets that jumped off-axis (seen obliquely) were not found again (scenario 004).
   double redetect_min_score = 0.75;
-  /// ... and a disparity (left x − right x) this close to the target's last one, px: the same
-  /// depth, give or take a step (2 m to 1.4 m is 21 px at the default head).
+  /// ... and a disparity (left x − right x) this close to the target's last one, px, moved by what
+  /// the size found says of its depth step when the eyes' vergence is known (Gaze): f v (s - 1)
+  /// for a target s times larger, v the vergence (rad). 2 m to 1.4 m is 21 px at the default
+  /// head; 0.6 m to 1.3 m, 96 px, which the size's prediction takes to within 10.
   double max_disparity_change_px = 48.0;
   /// A whole-image find at the target's last depth (disparity within this of the last one, px, and
   /// rows within a quarter of max_row_disagreement_px) needs only min_score: a target that jumped
@@ -166,12 +168,18 @@ class PatchTracker {
   /// last match's top-left (image coordinates).
   cv::Point2d predicted_tl(const Eye& eye, const cv::Mat& image, double azimuth_deg,
                            double elevation_deg) const noexcept;
-  /// The best position of eye's template in the whole image, quarter resolution, as a top-left
-  /// in full-resolution image coordinates; false if none scores min_score.
-  bool search_whole(Eye& eye, const cv::Mat& image, cv::Point2d& tl) noexcept;
+  /// The best positions of eye's template in the whole image, quarter resolution, as top-lefts
+  /// in full-resolution image coordinates (none scoring near min_score counts).
+  /// Up to kPeaks of them, best first, each at least half the template from the others; returns
+  /// how many.
+  static constexpr int kPeaks = 3;
+  int search_whole(Eye& eye, const cv::Mat& image, cv::Point2d tl[kPeaks]) noexcept;
   /// The whole-image search of both eyes at the template's size and at the sizes a depth step
   /// gives; on success the templates take the size found and `found` the matches.
-  bool redetect(const cv::Mat& left, const cv::Mat& right, Match found[2]) noexcept;
+  /// `gaze`, when given, says the eyes' vergence: a find at another size must then be at the
+  /// disparity that size's depth step gives.
+  bool redetect(const cv::Mat& left, const cv::Mat& right, const Gaze* gaze,
+                Match found[2]) noexcept;
   static void remember_gaze(Eye& eye, const Gaze* gaze, bool left) noexcept;
   /// Builds eye's template pyramid from its base patch scaled to `size_px` square.
   void set_size(Eye& eye, int size_px) noexcept;

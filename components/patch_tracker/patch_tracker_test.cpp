@@ -12,6 +12,7 @@
 #include <algorithm>
 #include <cmath>
 #include <iostream>
+#include <numbers>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <stdexcept>
@@ -21,6 +22,10 @@
 
 namespace fovea::patch_tracker {
 namespace {
+
+// Grey levels of noise that leave a 160 px crop of baboon.jpg matching its own template just above
+// min_score (0.7).
+constexpr double kLookAlikeNoise = 32.0;
 
 cv::Mat photo(const std::string& name) {
   cv::Mat m = cv::imread(std::string(FOVEA_OPENCV_DATA) + "/" + name, cv::IMREAD_COLOR);
@@ -196,6 +201,90 @@ TEST(PatchTracker, AJumpedTargetAtItsOwnDepthNeedsOnlyMinScore) {
   ASSERT_TRUE(other.track(baboon, baboon).valid);
   const Result lost = other.track(moved(blurred, 120.0, 60.0), moved(blurred, 100.0, 60.0));
   EXPECT_FALSE(lost.valid);
+}
+
+TEST(PatchTracker, ATargetComingNearerThanHalfItsDistanceIsTakenAgainAtItsNewSize) {
+  // 3 % larger each frame to 2.8x (2 m to 0.7 m): past twice the patch as acquired the template
+  // is taken again where it matched, and the target stays found where it is.
+  const cv::Mat baboon = photo("baboon.jpg");
+  Config c;
+  c.patch_px = 32;
+  PatchTracker t(c);
+  ASSERT_TRUE(t.track(baboon, baboon).acquired);
+  double worst_px = 0.0;
+  Result r;
+  int k = 1;
+  for (; std::pow(1.03, k) < 2.8; ++k) {
+    const cv::Mat m = scaled(baboon, std::pow(1.03, k), 0.5 * k, 0.0);
+    r = t.track(m, m);
+    ASSERT_TRUE(r.valid) << "lost at scale " << std::pow(1.03, k);
+    worst_px = std::max(worst_px, std::hypot(r.x_px - 0.5 * k, r.y_px));
+  }
+  std::cout << "grown 2.8x from a 32 px patch: worst error " << worst_px << " px, score " << r.score
+            << "\n";
+  EXPECT_LT(worst_px, 1.5);
+  EXPECT_GT(r.score, 0.8);
+}
+
+TEST(PatchTracker, ATargetThatSteppedInDepthIsFoundAtTheDisparityItsSizeSays) {
+  // A jump with a depth step that doubles the target: with the eyes verged at 10 deg its
+  // disparity moves by about f v (2 - 1) = 93 px, beyond the 48 px a find at the same size may
+  // stray, but what its size says. Without the vergence (no Gaze) the same find is refused.
+  const cv::Mat baboon = photo("baboon.jpg");
+  const Gaze verged{5.0, -5.0, 0.0};
+  const double shift = 534.0 * 10.0 * std::numbers::pi / 180.0;  // f v (s - 1), s = 2
+  const cv::Mat left = scaled(baboon, 2.0, 150.0, 20.0);
+  const cv::Mat right = scaled(baboon, 2.0, 150.0 - shift, 20.0);
+  PatchTracker t(Config{});
+  ASSERT_TRUE(t.track(baboon, baboon, &verged).acquired);
+  ASSERT_TRUE(t.track(baboon, baboon, &verged).valid);
+  const Result r = t.track(left, right, &verged);
+  ASSERT_TRUE(r.valid);
+  EXPECT_TRUE(r.redetected);
+  EXPECT_NEAR(r.disparity_px, shift, 1.0);
+  EXPECT_NEAR(r.x_px, 150.0 - shift / 2.0, 1.0);
+  PatchTracker blind(Config{});
+  ASSERT_TRUE(blind.track(baboon, baboon).acquired);
+  ASSERT_TRUE(blind.track(baboon, baboon).valid);
+  EXPECT_FALSE(blind.track(left, right).valid);
+}
+
+TEST(PatchTracker, OneEyesWeakMatchDoesNotHoldTheTargetWhereItWas) {
+  // After a jump the left eye finds a degraded look-alike where the target was (its match just
+  // above min_score), the right eye nothing there: the whole image is searched all the same, and
+  // the target is found where it went, in both eyes.
+  const cv::Mat baboon = photo("baboon.jpg"), building = photo("building.jpg");
+  const cv::Rect crop(240, 160, 160, 160);  // around the image centre, where the template is
+  PatchTracker t(Config{});
+  ASSERT_TRUE(t.track(baboon, baboon).acquired);
+  ASSERT_TRUE(t.track(baboon, baboon).valid);
+  cv::Mat left = building.clone(), right = building.clone();
+  baboon(crop).copyTo(left(crop + cv::Point(150, 40)));
+  baboon(crop).copyTo(right(crop + cv::Point(150, 40)));
+  cv::Mat look_alike = baboon(crop).clone(), noise(crop.size(), CV_16SC3);
+  cv::RNG rng(7);
+  rng.fill(noise, cv::RNG::NORMAL, 0, kLookAlikeNoise);
+  cv::Mat wide;
+  look_alike.convertTo(wide, CV_16SC3);
+  wide += noise;
+  wide.convertTo(look_alike, CV_8UC3);
+  look_alike.copyTo(left(crop));
+  // What the left eye alone sees where the target was: a valid match, but a weak one.
+  Config no_search;
+  no_search.redetect = false;
+  PatchTracker alone(no_search);
+  ASSERT_TRUE(alone.track(baboon, baboon).acquired);
+  const Result held = alone.track(left, right);
+  ASSERT_TRUE(held.valid);
+  EXPECT_EQ(held.eyes, 1);
+  EXPECT_LT(std::hypot(held.x_px, held.y_px), 2.0);
+  EXPECT_LT(held.score, no_search.redetect_min_score);
+  const Result r = t.track(left, right);
+  ASSERT_TRUE(r.valid);
+  EXPECT_TRUE(r.redetected);
+  EXPECT_EQ(r.eyes, 2);
+  EXPECT_NEAR(r.x_px, 150.0, 0.5);
+  EXPECT_NEAR(r.y_px, 40.0, 0.5);
 }
 
 TEST(PatchTracker, LosesAPatchThatIsGoneAndTakesANewTemplateLater) {
