@@ -74,7 +74,7 @@ TEST(Graph, RestartPolicies) {
   const std::string file = dir.write("g.xml", R"xml(<graph name="g">
   <arg name="policy" default="on-failure"/>
   <process name="a" restart="$(arg policy)" restart_backoff_ms="250" max_restarts="3">
-    <component name="probe" plugin="test_periodic_probe" restart_after_errors="5"/>
+    <component name="probe" plugin="test_periodic_probe" restart_after_errors="5" nice="7"/>
   </process>
   <process name="b">
     <component name="probe_b" plugin="test_periodic_probe"/>
@@ -91,10 +91,12 @@ TEST(Graph, RestartPolicies) {
   EXPECT_EQ(a->restart.max_restarts, 3);
   EXPECT_EQ(a->restart.where.line, 3);
   EXPECT_EQ(a->components.at(0).restart_after_errors, 5);
+  EXPECT_EQ(a->components.at(0).nice, 7);
   EXPECT_EQ(b->restart.policy, RestartPolicy::kNever);  // the defaults
   EXPECT_EQ(b->restart.backoff_ms, 500);
   EXPECT_EQ(b->restart.max_restarts, 10);
   EXPECT_EQ(b->components.at(0).restart_after_errors, 0);
+  EXPECT_EQ(b->components.at(0).nice, 0);
   EXPECT_STREQ(to_string(RestartPolicy::kOnFailure), "on-failure");
 
   // An included file may add components to a process, not change how it is supervised.

@@ -3,6 +3,8 @@
 
 #include <thread>
 
+#include <sys/resource.h>
+
 #include "fovea/runtime.hpp"
 #include "test_util.hpp"
 
@@ -130,6 +132,32 @@ TEST_F(Pipeline, AConfigureFailureStartsNothing) {
   }
   // That nothing is left in /dev/shm after a failed start is checked by cli_test, in a /dev/shm of
   // its own.
+}
+
+// <component nice="N">: the component's own thread runs at that nice value, its neighbour's at the
+// process's.
+TEST_F(Pipeline, AComponentsThreadsRunAtItsNiceValue) {
+  test::TempDir dir;
+  const std::string file = dir.write("nice.xml", R"xml(<graph name="nice">
+  <process name="p">
+    <component name="low" plugin="test_periodic_probe" nice="7"><param name="rate_hz" value="50"/></component>
+  </process>
+</graph>)xml");
+  GraphSpec graph;
+  auto rc = resolve(file, {}, graph);
+  ASSERT_EQ(rc.size(), 1u);
+  EXPECT_EQ(rc[0].nice, 7);
+  const int process_nice = ::getpriority(PRIO_PROCESS, 0);
+  GraphRunner runner(graph, rc, "", options(45, dir.path()));
+  runner.start();
+  for (int i = 0; i < 100 && runner.report()["metrics"].value("probe_steps", 0.0) < 3; ++i) {
+    std::this_thread::sleep_for(20ms);
+  }
+  runner.stop();
+  const auto report = runner.report();
+  ASSERT_GE(report["metrics"].value("probe_steps", 0.0), 3) << report.dump(2);
+  EXPECT_EQ(report["metrics"]["probe_thread_nice"].get<double>(), 7);
+  EXPECT_EQ(::getpriority(PRIO_PROCESS, 0), process_nice);  // this thread is untouched
 }
 
 TEST_F(Pipeline, ASimulatedClockPacesPeriodicComponents) {

@@ -357,7 +357,7 @@ class Reader {
   }
 
   void read_component(FileScope& scope, const tinyxml2::XMLElement* e, ProcessSpec& process) {
-    check_attributes(scope, e, {"name", "plugin", "restart_after_errors", "if", "unless"});
+    check_attributes(scope, e, {"name", "plugin", "restart_after_errors", "nice", "if", "unless"});
     ComponentSpec spec;
     spec.name = required(scope, e, "name");
     spec.plugin = required(scope, e, "plugin");
@@ -365,6 +365,10 @@ class Reader {
     if (auto n = optional(scope, e, "restart_after_errors")) {
       spec.restart_after_errors =
           parse_int(scope, e, "component '" + spec.name + "': restart_after_errors", *n, 0, 1000000).value_or(0);
+    }
+    if (auto n = optional(scope, e, "nice")) {
+      spec.nice =
+          parse_int(scope, e, "component '" + spec.name + "': nice", *n, -20, 19).value_or(0);
     }
     if (auto it = component_at_.find(spec.name); it != component_at_.end() && !spec.name.empty()) {
       scope.error(e, "component name '" + spec.name + "' is already used at " + it->second.str() +

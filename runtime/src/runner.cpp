@@ -1,5 +1,6 @@
 #include <algorithm>
 #include <atomic>
+#include <cerrno>
 #include <chrono>
 #include <cstring>
 #include <ctime>
@@ -8,6 +9,10 @@
 #include <iostream>
 #include <mutex>
 #include <thread>
+
+#include <sys/resource.h>
+#include <sys/syscall.h>
+#include <unistd.h>
 
 #include "clocks.hpp"
 #include "dds.hpp"
@@ -257,6 +262,13 @@ class ComponentHost final : public Context {
     j["errors"] = errors_.load() + c.rejected;
     j["restarts"] = restarts_.load();
     j["rejected"] = c.rejected;
+    // Per input: what a reader of several topics received of each (a stereo stream beside its
+    // joint states), and what it dropped (lost in transit, or older samples a take_latest skipped).
+    for (std::size_t i = 0; i < readers_.size(); ++i) {
+      if (!readers_[i]) continue;
+      j["inputs"][rc_.inputs[i].spec->name] = {{"received", readers_[i]->counters().samples.load()},
+                                               {"dropped", readers_[i]->counters().dropped.load()}};
+    }
     for (std::size_t i = 0; i < readers_.size(); ++i) {
       if (!readers_[i] || readers_[i]->counters().rejected.load() == 0) continue;
       j["rejected_by_input"][rc_.inputs[i].spec->name] = {
@@ -494,7 +506,20 @@ class ComponentHost final : public Context {
 
   // The hand-off is one atomic word: atomic::wait spins briefly before it sleeps on a futex, which
   // keeps the wake-up cost of this extra hop small (bench/transport_bench).
+  // <component nice="N">: this thread (the component's own, not Fast DDS's) at that nice value.
+  // Linux keeps the nice value per thread; a value the process may not take (below 0 without
+  // CAP_SYS_NICE) is said once and the thread runs at the process's.
+  void apply_nice() noexcept {
+    if (rc_.nice == 0) return;
+    const auto tid = static_cast<id_t>(::syscall(SYS_gettid));
+    if (::setpriority(PRIO_PROCESS, tid, rc_.nice) != 0) {
+      const int e = errno;
+      log("nice " + std::to_string(rc_.nice) + " not applied: " + std::strerror(e));
+    }
+  }
+
   void run_dispatch(std::stop_token stop) noexcept {
+    apply_nice();
     std::stop_callback wake(stop, [this] {
       pending_.fetch_or(kStopBit, std::memory_order_release);
       pending_.notify_one();
@@ -527,6 +552,7 @@ class ComponentHost final : public Context {
   }
 
   void run_periodic(std::stop_token stop) noexcept {
+    apply_nice();
     const auto period_ns = static_cast<std::int64_t>(1e9 / rc_.rate_hz);
     static const SystemClock wall;
     const Clock& pace = rc_.plugin->declaration.pacing() == Declaration::Pacing::kWallClock

@@ -116,6 +116,7 @@ std::vector<ResolvedComponent> validate_graph(const GraphSpec& graph, const Plug
       rc.plugin = plugin;
       rc.where = c.where;
       rc.restart_after_errors = c.restart_after_errors;
+      rc.nice = c.nice;
       const std::string who = "component '" + c.name + "'";
 
       // Parameters: every binding names a declared parameter with a valid value; every declared

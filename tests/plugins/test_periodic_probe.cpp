@@ -1,4 +1,9 @@
-// A periodic component that counts its steps and records graph time, to check pacing.
+// A periodic component that counts its steps and records graph time, to check pacing, and the nice
+// value of the thread its steps run on (<component nice>).
+#include <sys/resource.h>
+#include <sys/syscall.h>
+#include <unistd.h>
+
 #include "fovea/component.hpp"
 
 namespace fovea::test {
@@ -13,14 +18,16 @@ class PeriodicProbe : public Component {
   void configure(Context& ctx) override {
     steps_ = ctx.metric("probe_steps");
     last_ = ctx.metric("probe_last_graph_time_s");
+    nice_ = ctx.metric("probe_thread_nice");
   }
   void step(const Trigger& t) override {
     steps_.set(static_cast<double>(++n_));
     last_.set(static_cast<double>(t.now_ns) / 1e9);
+    nice_.set(::getpriority(PRIO_PROCESS, static_cast<id_t>(::syscall(SYS_gettid))));
   }
 
  private:
-  Metric steps_, last_;
+  Metric steps_, last_, nice_;
   long n_ = 0;
 };
 

@@ -43,6 +43,12 @@ struct ComponentSpec {
   /// <component restart_after_errors="N">: after N step errors in a row the component is
   /// re-created and configured again, its ports kept; 0 (the default): never.
   int restart_after_errors = 0;
+  /// <component nice="N">: the component's own threads (the one that runs its triggered steps,
+  /// its periodic thread) run at this nice value, [-20, 19]: a component that only feeds what
+  /// people watch need not slow the control path on a machine with few cores. 0 (the default):
+  /// the process's. Below 0 needs CAP_SYS_NICE. Short steps that run on Fast DDS's thread run at
+  /// that thread's.
+  int nice = 0;
   std::vector<ParamBinding> params;
   std::vector<PortBinding> inputs;
   std::vector<PortBinding> outputs;

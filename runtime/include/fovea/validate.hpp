@@ -39,6 +39,7 @@ struct ResolvedComponent {
   std::vector<ResolvedPort> outputs;         ///< one per declared output
   double rate_hz = 0;                        ///< periodic components
   int restart_after_errors = 0;              ///< ComponentSpec::restart_after_errors
+  int nice = 0;                              ///< ComponentSpec::nice
   SourceLocation where;
 };
 
