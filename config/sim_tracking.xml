@@ -68,11 +68,28 @@
     </component>
   </process>
   <process name="vision" restart="on-failure" restart_backoff_ms="500" max_restarts="10">
-    <component name="retina" plugin="logpolar">
+    <!-- The report's retina and disparity. With the centroid they are the control path; with the
+         patch they feed only what people watch (vergence reads the patch's own disparity), and
+         at nice 19 they slow the control path less on 2 cores: bench/vision, patch, idle
+         machine, StereoImage to the later command, median 1.50 ms at nice 0, 1.24 at 10, 1.11
+         at 19 (pan/tilt 0.93), 0.72-0.84 without them. -->
+    <component name="retina" plugin="logpolar" if="$(arg target)==centroid">
       <input port="stereo" topic="fovea/head/stereo"/>
       <output port="logpolar" topic="fovea/vision/logpolar"/>
     </component>
-    <component name="disparity" plugin="disparity">
+    <component name="retina" plugin="logpolar" nice="19" if="$(arg target)==patch">
+      <input port="stereo" topic="fovea/head/stereo"/>
+      <output port="logpolar" topic="fovea/vision/logpolar"/>
+    </component>
+    <component name="disparity" plugin="disparity" if="$(arg target)==centroid">
+      <param name="min_disparity_px" value="-200"/>
+      <param name="max_disparity_px" value="200"/>
+      <param name="refine_radius_px" value="4"/>
+      <param name="eccentricity_sigma_px" value="20"/>
+      <input port="logpolar" topic="fovea/vision/logpolar"/>
+      <output port="disparity" topic="fovea/vision/disparity"/>
+    </component>
+    <component name="disparity" plugin="disparity" nice="19" if="$(arg target)==patch">
       <param name="min_disparity_px" value="-200"/>
       <param name="max_disparity_px" value="200"/>
       <param name="refine_radius_px" value="4"/>

@@ -61,13 +61,13 @@ TEST(Fixation, JumpsAreFollowedBySaccadesAndRefixated) {
 
 // The sinusoid of issue 5 through a camera 40 ms late: the tracker acts at each image's delivery
 // with the joints of that time (Header.delivered_ns), so a lockstep run repeats exactly. Measured:
-// rms 0.306 deg, max 2.98 (the start: the target already moves at 31 deg/s), 0.213 after
-// acquisition; ideal camera 0.152 / 1.58 (closed_loop_test).
+// rms 0.293 deg (0.306 before session 7), max 2.98 (the start: the target already moves at 31
+// deg/s), 0.192 after acquisition; ideal camera 0.155 / 1.58 (closed_loop_test).
 TEST(Fixation, PursuitThroughACameraFortyMillisecondsLateRepeatsExactly) {
   const auto a = run_tracking({}, 191);
   const auto b = run_tracking({}, 192);
   const auto& m = a["metrics"];
-  EXPECT_LE(m["gaze_error_deg_rms"].get<double>(), 0.35);
+  EXPECT_LE(m["gaze_error_deg_rms"].get<double>(), 0.32);
   EXPECT_LE(m["gaze_error_deg_max"].get<double>(), 3.2);
   EXPECT_GE(m["target_in_fovea_fraction_tracking"].get<double>(), 0.99);
   EXPECT_GT(m["sim_frames_dropped"].get<double>(), 0);
@@ -81,14 +81,12 @@ TEST(Fixation, PursuitThroughACameraFortyMillisecondsLateRepeatsExactly) {
 // textured object (components/finder), and the head saccades there.
 TEST(Fixation, GeneratedScenesAreAcquiredFromANonFixatedStart) {
   test::TempDir suite;
-  hal::sim::write_suite(suite.path(), 10, 24);
+  hal::sim::write_suite(suite.path(), 10, 32);
   const auto scenario = [&](const char* name) { return suite.path() + "/" + name; };
   // 011: two jumps (11.2, 14.1 deg), pursuit 22 deg/s, target at 2.5 m, two distractors (one
-  // moving), start 12.2 deg off. Measured: acquired at 0.17 s; re-fixations 0.32 / 0.43 s; rms
-  // 0.74 deg; in the fovea 0.996; vergence rms 0.08 deg; no loss. (0.18 / 0.20 s before the
-  // tracker's parallax correction, camera_offset_m: the runs differ by one frame 0.23 s after the
-  // first jump, 2.00 deg off instead of 1.91, just outside the 2 deg fovea, which restarts the
-  // 0.3 s the evaluator waits before it counts the target re-fixated.)
+  // moving), start 12.2 deg off. Measured (session 7, the seed re-centred on the object, vergence
+  // on the patch's disparity): acquired at 0.17 s; re-fixations 0.20 / 0.23 s; rms 0.41 deg (0.74
+  // before re-centring); in the fovea 1.0; vergence rms 0.076 deg; no loss.
   {
     const auto r =
         run_tracking({{"scenario", scenario("011.xml")}, {"start_fixated", "false"}}, 193);
@@ -96,15 +94,16 @@ TEST(Fixation, GeneratedScenesAreAcquiredFromANonFixatedStart) {
     EXPECT_GE(m["acquire_s"].get<double>(), 0);
     EXPECT_LE(m["acquire_s"].get<double>(), 0.3);
     EXPECT_EQ(m["refixations_failed"].get<double>(), 0);
-    EXPECT_LE(m["refixation_s_max"].get<double>(), 0.5);
-    EXPECT_LE(m["gaze_error_deg_rms_tracking"].get<double>(), 0.8);
-    EXPECT_GE(m["target_in_fovea_fraction_tracking"].get<double>(), 0.98);
-    EXPECT_LE(m["vergence_error_deg_rms_tracking"].get<double>(), 0.15);
+    EXPECT_LE(m["refixation_s_max"].get<double>(), 0.35);
+    EXPECT_LE(m["gaze_error_deg_rms_tracking"].get<double>(), 0.5);
+    EXPECT_GE(m["target_in_fovea_fraction_tracking"].get<double>(), 0.99);
+    EXPECT_LE(m["vergence_error_deg_rms_tracking"].get<double>(), 0.12);
     EXPECT_EQ(m["losses"].get<double>(), 0);
   }
   // 023: no jumps, pursuit 8 deg/s, a random walk, two distractors, an occluder in front of the
   // target for 0.22 s, start 9.7 deg off: the occluder does not take the fixation. Measured:
-  // acquired at 0.17 s; rms 0.29 deg; in the fovea 1.0 (7 frames occluded); no loss.
+  // acquired at 0.17 s; rms 0.23 deg (0.29 before re-centring); in the fovea 1.0 (7 frames
+  // occluded); no loss.
   {
     const auto r =
         run_tracking({{"scenario", scenario("023.xml")}, {"start_fixated", "false"}}, 194);
@@ -112,9 +111,26 @@ TEST(Fixation, GeneratedScenesAreAcquiredFromANonFixatedStart) {
     EXPECT_GT(m["occluded_frames"].get<double>(), 0);
     EXPECT_GE(m["acquire_s"].get<double>(), 0);
     EXPECT_LE(m["acquire_s"].get<double>(), 0.3);
-    EXPECT_LE(m["gaze_error_deg_rms_tracking"].get<double>(), 0.35);
+    EXPECT_LE(m["gaze_error_deg_rms_tracking"].get<double>(), 0.3);
     EXPECT_GE(m["target_in_fovea_fraction_tracking"].get<double>(), 0.99);
     EXPECT_EQ(m["losses"].get<double>(), 0);
+  }
+  // 031: the target at 0.6 m steps back to 1.3 m (its image halves, its disparity moves 96 px),
+  // then jumps 8.5 and 6.8 deg, with a depth ramp to 2.1 m and an occluder. The whole-image search
+  // judges a find at the smaller size by the disparity that size says (before, both jumps were
+  // never re-fixated: rms 30.7 deg, 2 losses). Measured: re-fixations 0.25 / 0.33 s; no loss; in
+  // the fovea 0.84 (the depth steps' transients); rms 2.15 deg; vergence rms 0.19 deg.
+  {
+    const auto r =
+        run_tracking({{"scenario", scenario("031.xml")}, {"start_fixated", "false"}}, 188);
+    const auto& m = r["metrics"];
+    EXPECT_EQ(m["jumps"].get<double>(), 2);
+    EXPECT_EQ(m["refixations_failed"].get<double>(), 0);
+    EXPECT_LE(m["refixation_s_max"].get<double>(), 0.5);
+    EXPECT_EQ(m["losses"].get<double>(), 0);
+    EXPECT_GE(m["target_in_fovea_fraction_tracking"].get<double>(), 0.8);
+    EXPECT_LE(m["gaze_error_deg_rms_tracking"].get<double>(), 2.6);
+    EXPECT_LE(m["vergence_error_deg_rms_tracking"].get<double>(), 0.3);
   }
 }
 

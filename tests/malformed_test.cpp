@@ -121,7 +121,8 @@ TEST(Malformed, AForeignWritersBadSamplesAreRejectedAndCountedAndTheHeadStaysInI
   auto stereo = foreign.advertise("fovea/head/stereo", "fovea::msg::StereoImage");
   auto commands = foreign.advertise("fovea/head/joint_command", "fovea::msg::JointCommand");
   auto joint_state = foreign.advertise("fovea/head/joint_state", "fovea::msg::JointState");
-  auto disparity = foreign.advertise("fovea/vision/disparity", "fovea::msg::Disparity");
+  // The disparity vergence reads in the default (patch) scheme: the patch's own.
+  auto disparity = foreign.advertise("fovea/vision/patch_disparity", "fovea::msg::Disparity");
   auto target = foreign.advertise("fovea/vision/target_patch", "fovea::msg::TargetEstimate");
   // retina, patch and evaluator read stereo; vergence, patch, tracker and evaluator joint states.
   ASSERT_TRUE(wait_for(

@@ -74,12 +74,16 @@ struct RunResult {
   bool ok = false;
   double metric(const char* name) const { return vision["metrics"].value(name, -1.0); }
   double frames_sent() const { return head["metrics"].value("sim_frames_delivered", -1.0); }
-  // Stereo pairs the retina (the first reader of the stream) received.
-  double frames_received() const { return vision["components"]["retina"].value("received", -1.0); }
+  // Stereo pairs the patch tracker (the control path's reader of the stream) received on its
+  // `stereo` input. (The retina runs at nice 19 with the patch scheme, feeding only what people
+  // watch, and may skip pairs.)
+  double frames_received() const {
+    return vision["components"]["patch"]["inputs"]["stereo"].value("received", -1.0);
+  }
   void print(const std::string& what) const {
     std::cout << what << ": pairs sent " << frames_sent() << ", received " << frames_received()
-              << ", retina latency median "
-              << vision["components"]["retina"]["latency_us"].value("median", -1.0)
+              << ", patch latency median "
+              << vision["components"]["patch"]["latency_us"].value("median", -1.0)
               << " us, gaze rms " << metric("gaze_error_deg_rms") << " deg, in fovea "
               << metric("target_in_fovea_fraction") << ", evaluated frames "
               << metric("evaluated_frames") << "\n";

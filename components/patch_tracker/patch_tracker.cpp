@@ -429,6 +429,14 @@ bool PatchTracker::redetect(const cv::Mat& left, const cv::Mat& right, const Gaz
             : (gaze->left_azimuth_deg - gaze->right_azimuth_deg) * std::numbers::pi / 180.0;
     const double scale = static_cast<double>(size) / now;
     const double expected = config_.focal_length_px * vergence_rad * (scale - 1.0);
+    // At another size the prediction is only as good as the size steps are fine (a fifth of the
+    // size, a fifth of f v s), and the far background, which a shrunk template can match, lies at
+    // about -f v: 30 % of the prediction, 16 px at least, keeps it out (in a run over two hosts a
+    // background look-alike took the fixation after a 1 s outage). Without the vergence, or at
+    // the same size, max_disparity_change_px.
+    const double tolerance = gaze != nullptr && size != now
+                                 ? std::max(16.0, 0.3 * std::abs(expected))
+                                 : config_.max_disparity_change_px;
     bool found_here = false;
     for (int a = 0; a < peaks[0]; ++a) {
       for (int b = 0; b < peaks[1]; ++b) {
@@ -444,7 +452,7 @@ bool PatchTracker::redetect(const cv::Mat& left, const cv::Mat& right, const Gaz
             l.valid && r.valid &&
             (same_depth ||
              (score >= config_.redetect_min_score && rows <= config_.max_row_disagreement_px &&
-              (!has_disparity_ || std::abs(change - expected) <= config_.max_disparity_change_px)));
+              (!has_disparity_ || std::abs(change - expected) <= tolerance)));
         if (agree && score > best_score) {
           best_score = score;
           best_size = size;
