@@ -7,24 +7,29 @@ set(gen_dir ${CMAKE_CURRENT_BINARY_DIR}/gen/fovea/msg)
 set(idl_dir ${CMAKE_CURRENT_SOURCE_DIR}/fovea/msg)
 file(MAKE_DIRECTORY ${gen_dir})
 
+# One fastddsgen run for every file, with a temporary folder of this tree's own. Run once per file,
+# ninja -j2 ran two at a time, and they raced: a file that includes common.idl also writes
+# common.{h,cxx,...} (truncating them while the other run wrote them), and each run preprocesses
+# into TEMP/<file>.idl.cc, by default in /tmp, shared with every other build on the machine (an
+# ASan build once read an empty common.idl: "mismatched input '<EOF>'").
 set(generated)
 set(idl_paths)
 foreach(f ${FOVEA_IDL_FILES})
   list(APPEND idl_paths ${idl_dir}/${f}.idl)
+  list(APPEND generated ${gen_dir}/${f}.h ${gen_dir}/${f}.cxx
+                        ${gen_dir}/${f}PubSubTypes.h ${gen_dir}/${f}PubSubTypes.cxx
+                        ${gen_dir}/${f}TypeObject.h ${gen_dir}/${f}TypeObject.cxx)
 endforeach()
-foreach(f ${FOVEA_IDL_FILES})
-  set(outs ${gen_dir}/${f}.h ${gen_dir}/${f}.cxx
-           ${gen_dir}/${f}PubSubTypes.h ${gen_dir}/${f}PubSubTypes.cxx
-           ${gen_dir}/${f}TypeObject.h ${gen_dir}/${f}TypeObject.cxx)
-  add_custom_command(
-    OUTPUT ${outs}
-    COMMAND ${FASTDDSGEN} -typeobject -replace -d ${gen_dir} -I ${idl_dir} ${idl_dir}/${f}.idl
-    # fastddsgen exits 0 on some parse errors; the missing outputs then fail the build.
-    DEPENDS ${idl_paths}
-    COMMENT "fastddsgen ${f}.idl"
-    VERBATIM)
-  list(APPEND generated ${outs})
-endforeach()
+set(gen_tmp ${CMAKE_CURRENT_BINARY_DIR}/gen-tmp)
+string(REPLACE ";" " " idl_names "${FOVEA_IDL_FILES}")
+add_custom_command(
+  OUTPUT ${generated}
+  COMMAND ${CMAKE_COMMAND} -E make_directory ${gen_tmp}
+  COMMAND ${FASTDDSGEN} -typeobject -replace -t ${gen_tmp} -d ${gen_dir} -I ${idl_dir} ${idl_paths}
+  # fastddsgen exits 0 on some parse errors; the missing outputs then fail the build.
+  DEPENDS ${idl_paths}
+  COMMENT "fastddsgen ${idl_names}"
+  VERBATIM)
 
 add_library(fovea_msgs SHARED ${generated} registry.cpp cdr.cpp validate.cpp)
 target_include_directories(fovea_msgs PUBLIC
