@@ -399,6 +399,9 @@ bool PatchTracker::redetect(const cv::Mat& left, const cv::Mat& right, const Gaz
   int best_size = 0;
   double best_score = -1.0;
   Match best[2];
+  const double vergence_rad = gaze == nullptr ? 0.0
+                                              : (gaze->left_azimuth_deg - gaze->right_azimuth_deg) *
+                                                    std::numbers::pi / 180.0;
   for (const double k : kScales) {
     const int size = static_cast<int>(std::lround(now * k / 4.0)) * 4;
     const bool far_step = k < 0.5 || k > 2.0;
@@ -423,10 +426,6 @@ bool PatchTracker::redetect(const cv::Mat& left, const cv::Mat& right, const Gaz
     // f v (s - 1), v the eyes' vergence: 96 px for 0.6 m to 1.3 m at 19 deg); or matched less
     // well (min_score) but at its last depth and size, on the same row to a few pixels. Of the
     // pairs of peaks that are, the best matched.
-    const double vergence_rad =
-        gaze == nullptr
-            ? 0.0
-            : (gaze->left_azimuth_deg - gaze->right_azimuth_deg) * std::numbers::pi / 180.0;
     const double scale = static_cast<double>(size) / now;
     const double expected = config_.focal_length_px * vergence_rad * (scale - 1.0);
     // At another size the prediction is only as good as the size steps are fine (a fifth of the
@@ -486,7 +485,7 @@ Result PatchTracker::acquire(const cv::Mat& left, const cv::Mat& right, const Se
   if (!type_ok || left.cols < config_.patch_px + 8 || left.rows < config_.patch_px + 8) return r;
   reset();
   size_ = left.size();
-  const int size = std::clamp(seed.size_px - seed.size_px % 4, 16, kMaxTemplatePx);
+  const int size = std::clamp(seed.size_px - seed.size_px % 4, kMinTemplatePx, kMaxTemplatePx);
   const cv::Point2d centre((left.cols - 1) / 2.0, (left.rows - 1) / 2.0);
   const cv::Point2d at[2] = {centre + cv::Point2d(seed.left_x_px, seed.left_y_px),
                              centre + cv::Point2d(seed.right_x_px, seed.right_y_px)};
