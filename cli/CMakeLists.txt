@@ -3,7 +3,7 @@
 # It sees DDS only through the runtime's public headers (fovea/observe.hpp for the topic tools).
 add_executable(fovea main.cpp commands.cpp calibrate.cpp status.cpp experiment.cpp
   topics.cpp echo.cpp hz.cpp view.cpp bridge.cpp record.cpp replay.cpp
-  shm_clean.cpp launch.cpp soak.cpp)
+  shm_clean.cpp launch.cpp soak.cpp crash_report.cpp)
 target_compile_options(fovea PRIVATE ${FOVEA_WARNINGS})
 target_include_directories(fovea PRIVATE ${CLI11_INCLUDE_DIR} ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(fovea PRIVATE fovea_runtime fovea_hal_core fovea_disparity_core

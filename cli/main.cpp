@@ -4,6 +4,7 @@
 #include "bridge.hpp"
 #include "fovea/graph.hpp"
 #include "commands.hpp"
+#include "crash_report.hpp"
 #include "topic_tools.hpp"
 
 namespace fovea::cli {
@@ -12,6 +13,7 @@ void add_shm_clean_command(CLI::App& app);
 }  // namespace fovea::cli
 
 int main(int argc, char** argv) {
+  fovea::cli::install_crash_report();
   CLI::App app{"fovea: active vision for robotic stereo heads, built from plug-in components on DDS"};
   app.require_subcommand(1);
   fovea::cli::CommonOptions common;

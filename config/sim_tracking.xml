@@ -74,10 +74,14 @@
          machine, StereoImage to the later command, median 1.50 ms at nice 0, 1.24 at 10, 1.11
          at 19 (pan/tilt 0.93), 0.72-0.84 without them. -->
     <component name="retina" plugin="logpolar" if="$(arg target)==centroid">
+      <param name="width_px" value="$(arg width)"/>
+      <param name="height_px" value="$(arg height)"/>
       <input port="stereo" topic="fovea/head/stereo"/>
       <output port="logpolar" topic="fovea/vision/logpolar"/>
     </component>
     <component name="retina" plugin="logpolar" nice="19" if="$(arg target)==patch">
+      <param name="width_px" value="$(arg width)"/>
+      <param name="height_px" value="$(arg height)"/>
       <input port="stereo" topic="fovea/head/stereo"/>
       <output port="logpolar" topic="fovea/vision/logpolar"/>
     </component>

@@ -18,8 +18,6 @@
 
 namespace fovea::msg {
 
-namespace {
-
 // The complete and minimal TypeObjects of every message, in Fast DDS's factory, before any writer
 // or reader exists: endpoints announce them in discovery (their type information is filled from
 // the factory), so tools learn the types from the wire. The generated data classes register them
@@ -35,8 +33,6 @@ void register_type_objects() {
     registersimTypes();
   });
 }
-
-}  // namespace
 
 std::unique_ptr<eprosima::fastdds::dds::TopicDataType> make_type_support(std::string_view name) {
   register_type_objects();

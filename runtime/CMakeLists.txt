@@ -11,6 +11,7 @@ add_library(fovea_runtime SHARED
   src/observe.cpp
   src/observe_types.cpp
   src/shm_reclaim.cpp
+  src/pool_pins.cpp
   src/security.cpp)
 target_compile_options(fovea_runtime PRIVATE ${FOVEA_WARNINGS})
 target_include_directories(fovea_runtime PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)

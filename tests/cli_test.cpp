@@ -9,11 +9,7 @@
 namespace fovea {
 namespace {
 
-nlohmann::json read_json(const std::string& path) {
-  std::ifstream in(path);
-  EXPECT_TRUE(in.good()) << "no report at " << path;
-  return in.good() ? nlohmann::json::parse(in) : nlohmann::json();
-}
+using test::read_json;
 
 TEST(Cli, PluginsListsEveryPluginAndDocumentsOne) {
   auto r = test::run_command(test::fovea_cli() + " plugins");
@@ -80,6 +76,7 @@ TEST(Cli, RunsAGraphSplitAcrossTwoOsProcesses) {
   ASSERT_EQ(r.exit_code, 0) << r.output;
   const auto sink = read_json(dir.path() + "/sink.json");
   const auto cam = read_json(dir.path() + "/cam.json");
+  ASSERT_TRUE(sink.is_object() && cam.is_object()) << "no report of each process in " << dir.path();
   EXPECT_EQ(sink["process"], "sink");
   EXPECT_EQ(cam["process"], "cam");
   EXPECT_EQ(cam["components"]["camera"]["published"].get<int>(), 60);
@@ -109,6 +106,7 @@ TEST(Cli, SigtermAndSigintShutDownCleanlyLeavingNothingInDevShm) {
     EXPECT_EQ(r.exit_code, 0) << sig << "\n" << r.output;
     EXPECT_NE(r.output.find("shutting down"), std::string::npos) << r.output;
     const auto j = read_json(report);
+    ASSERT_TRUE(j.is_object()) << sig << ": no report at " << report;
     EXPECT_GT(j["metrics"]["sink_frames"].get<double>(), 0) << sig;
     for (const auto& f : leftover) ADD_FAILURE() << sig << ": left in /dev/shm: " << f;
   }

@@ -83,11 +83,7 @@ std::vector<std::string> run_args(const Head& head, int domain, const std::strin
   return args;
 }
 
-nlohmann::json read_json(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) return {};
-  return nlohmann::json::parse(in, nullptr, /*allow_exceptions=*/false);
-}
+using test::read_json;
 
 // Waits for every process to end by itself; false (with a failure) if one did not, or failed.
 bool wait_all(std::vector<std::unique_ptr<test::FoveaProcess>>& processes) {

@@ -62,11 +62,7 @@ class TwoHosts {
 // The script execs fovea on its host in the same process: stopping it stops fovea.
 using Process = test::ChildProcess;
 
-nlohmann::json read_json(const std::string& file) {
-  std::ifstream in(file);
-  if (!in) return {};
-  return nlohmann::json::parse(in, nullptr, false);
-}
+using test::read_json;
 
 // What a run is judged by: the evaluator's metrics (vision side), the head's frame counts.
 struct RunResult {

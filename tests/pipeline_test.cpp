@@ -220,6 +220,95 @@ TEST_F(Pipeline, ASlowReaderNeverSeesAnOverwrittenSample) {
       << sink.dump(2);
 }
 
+// A component holding a loaned image when the writer's process ends reads it to the end: Fast DDS
+// unmaps the departed writer's pool at once, and the runtime's own mapping of it keeps the held
+// sample readable (runtime/src/pool_pins.hpp). Before, the sink died of SIGSEGV here, and in CI the
+// vision process did when `fovea replay` exited.
+TEST_F(Pipeline, AHeldSampleStaysReadableWhenItsWritersProcessEnds) {
+  test::TempDir dir;
+  const std::string file = dir.write("g.xml", R"(<graph name="held">
+  <process name="camera">
+    <component name="camera" plugin="test_pattern_camera">
+      <param name="fps" value="5"/>
+      <output port="stereo" topic="fovea/t/held"/>
+    </component>
+  </process>
+  <process name="sink">
+    <component name="sink" plugin="test_image_sink">
+      <param name="work_ms" value="700"/>
+      <input port="stereo" topic="fovea/t/held"/>
+    </component>
+  </process>
+</graph>
+)");
+  const std::string report_file = dir.path() + "/sink.json";
+  test::FoveaProcess sink({"--plugin-path", test::test_plugin_dir(), "run", file, "--process", "sink",
+                           "--domain", "36", "--for", "7", "--report", report_file});
+  std::this_thread::sleep_for(1500ms);
+  {
+    // 2 s of frames; the sink works 700 ms on each, so it holds one nearly all the time, also
+    // when the camera's process ends and deletes its writer.
+    test::FoveaProcess camera({"--plugin-path", test::test_plugin_dir(), "run", file, "--process",
+                               "camera", "--domain", "36", "--for", "2"});
+    ASSERT_EQ(camera.wait(30s), 0);
+  }
+  ASSERT_EQ(sink.wait(30s), 0) << "the sink did not end by itself (a signal, or hung)";
+  const auto report = test::read_json(report_file);
+  ASSERT_TRUE(report.contains("metrics")) << "no report at " << report_file;
+  const auto& m = report["metrics"];
+  EXPECT_GE(m["sink_frames"].get<double>(), 2) << report.dump(2);
+  EXPECT_EQ(m["sink_zero_copy"].get<double>(), 1) << "the sink read in the camera's pool";
+  // 5 frames a second against 1.4 taken: the pool never wraps under a held sample, so each one
+  // read after 700 ms, the last one after its writer was gone, is the whole pattern.
+  EXPECT_EQ(m["sink_corrupt"].get<double>(), 0) << report.dump(2);
+}
+
+// Fast DDS maps a writer's pool once for each reader matched with it; the runtime maps each of
+// those once too, not once per sample. (Keyed by writer alone, two sinks of one image made it look
+// the pool up in /proc/self/maps and map 20 MB again on nearly every frame: 6629 lookups in one
+// heads_test run, whose lockstep answers came late enough to change its metrics.)
+TEST_F(Pipeline, TwoReadersOfOneWriterPinItsPoolOnceEach) {
+  test::TempDir dir;
+  const std::string file = dir.write("g.xml", R"(<graph name="two_readers">
+  <process name="all">
+    <component name="camera" plugin="test_pattern_camera">
+      <param name="fps" value="100"/>
+      <param name="frames" value="60"/>
+      <output port="stereo" topic="fovea/t/two_readers"/>
+    </component>
+    <component name="a" plugin="test_image_sink">
+      <param name="prefix" value="a"/>
+      <input port="stereo" topic="fovea/t/two_readers"/>
+    </component>
+    <component name="b" plugin="test_image_sink">
+      <param name="prefix" value="b"/>
+      <input port="stereo" topic="fovea/t/two_readers"/>
+    </component>
+  </process>
+</graph>
+)");
+  GraphSpec graph;
+  auto rc = resolve(file, {}, graph);
+  test::TempDir out;
+  GraphRunner runner(graph, rc, "", options(28, out.path()));
+  runner.start();
+  for (int i = 0; i < 100; ++i) {
+    const auto m = runner.report()["metrics"];
+    if (m.value("a_frames", 0.0) >= 60 && m.value("b_frames", 0.0) >= 60) break;
+    std::this_thread::sleep_for(50ms);
+  }
+  const auto report = runner.report();
+  runner.stop();
+  for (const char* sink : {"a", "b"}) {
+    const std::string p = sink;
+    EXPECT_EQ(report["metrics"][p + "_frames"].get<double>(), 60) << report.dump(2);
+    EXPECT_EQ(report["metrics"][p + "_corrupt"].get<double>(), 0);
+    EXPECT_EQ(report["metrics"][p + "_zero_copy"].get<double>(), 1);
+  }
+  EXPECT_EQ(report["held_sample_pools"]["lookups"].get<int>(), 2) << report.dump(2);
+  EXPECT_EQ(report["held_sample_pools"]["mapped"].get<int>(), 2);
+}
+
 // Readers of a graph on the system clock are best effort, of a graph on a simulator's clock
 // reliable (lockstep needs every sample); writers always offer reliability, so a reliable reader,
 // here the lockstep graph's (a DDS tool's would be the same), matches them and gets the images.

@@ -17,6 +17,8 @@
 #include <string>
 #include <vector>
 
+#include <nlohmann/json.hpp>
+
 #include "fovea/graph.hpp"
 #include "fovea/loader.hpp"
 #include "fovea/validate.hpp"
@@ -136,6 +138,13 @@ class TempDir {
  private:
   std::string path_;
 };
+
+/// The JSON document in `path` (a run's report); null when the file is missing or not JSON.
+inline nlohmann::json read_json(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) return {};
+  return nlohmann::json::parse(in, nullptr, /*allow_exceptions=*/false);
+}
 
 /// Output and exit code of a shell command.
 struct CommandResult {

@@ -107,6 +107,13 @@ class LogPolarComponent : public Component {
         .unit("px")
         .range(-1, 16383)
         .doc("retina centre; -1 = image centre");
+    d.param<int>("width_px")
+        .default_value(0)
+        .unit("px")
+        .range(0, 16384)
+        .doc("image size the tables are built for at configure (0: on the first frame; another "
+             "size rebuilds them)");
+    d.param<int>("height_px").default_value(0).unit("px").range(0, 16384).doc("see width_px");
     d.param<bool>("parallel_eyes")
         .default_value(false)
         .doc("map the right eye on a second thread of this component while the step maps the left");
@@ -145,6 +152,11 @@ class LogPolarComponent : public Component {
           (mono_ ? "" : ", or encoding mono8"));
     }
     rejected_ = ctx.metric(std::string(ctx.name()) + "_rejected_frames");
+    // Built here, on the runtime's thread, rather than in the first step: at nice 19 on a busy
+    // machine that step got so little CPU that it was still building when the graph was asked to
+    // stop, and the stop waited for it (malformed_test, 20 s, with both cores busy).
+    const int w = ctx.param<int>("width_px"), h = ctx.param<int>("height_px");
+    if (w > 0 && h > 0) build_tables(w, h);
   }
 
   void step(const Trigger&) override {
@@ -158,16 +170,11 @@ class LogPolarComponent : public Component {
       rejected_.set(static_cast<double>(++rejected_count_));
       return;
     }
-    // Tables depend on the image size: built on the first frame and when the size changes (a
-    // configure-time cost; steady state allocates nothing). A centre outside the image throws
-    // here, naming the parameter; the runtime counts it and keeps it as the last error.
+    // Tables for another size than they were built for (at configure, or on the first frame): a
+    // centre outside the image throws here; the runtime counts it and keeps it as the last error.
     if (!retina_ || retina_->width_px() != static_cast<int>(w) ||
         retina_->height_px() != static_cast<int>(h)) {
-      retina_.reset();
-      retina_.emplace(static_cast<int>(w), static_cast<int>(h), geometry_, centre_x_px_,
-                      centre_y_px_);
-      left_bgr_.create(retina_->map_size(), CV_32FC3);
-      right_bgr_.create(retina_->map_size(), CV_32FC3);
+      build_tables(static_cast<int>(w), static_cast<int>(h));
     }
     auto out = out_.loan();
     if (!out) return;
@@ -212,6 +219,15 @@ class LogPolarComponent : public Component {
   }
 
  private:
+  // Tables depend on the image size (a configure-time cost; steady state allocates nothing). A
+  // centre outside the image throws, naming the parameter.
+  void build_tables(int w, int h) {
+    retina_.reset();
+    retina_.emplace(w, h, geometry_, centre_x_px_, centre_y_px_);
+    left_bgr_.create(retina_->map_size(), CV_32FC3);
+    right_bgr_.create(retina_->map_size(), CV_32FC3);
+  }
+
   Input<msg::StereoImage> in_;
   Output<msg::LogPolarStereoImage> out_;
   Geometry geometry_;

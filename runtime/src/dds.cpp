@@ -63,7 +63,8 @@ class LoanedCollection final : public fdds::LoanableCollection {
 struct ReaderPort::Slot {
   LoanedCollection data;
   fdds::SampleInfoSeq infos;
-  const void* sample = nullptr;
+  const void* sample = nullptr;  // what the component reads: through `pin` when the pool is pinned
+  std::shared_ptr<const PoolMapping> pin;
   const fdds::SampleInfo* info = nullptr;
   bool in_use = false;
 };
@@ -136,6 +137,8 @@ std::string use_discovery_servers(fdds::DomainParticipantQos& qos, const std::st
 Session::Session(const SessionOptions& options) : reliable_readers_(options.reliable_readers) {
   // Data-sharing pools of a process killed earlier stay in /dev/shm until someone removes them.
   shm::reclaim_before_participant();
+  // Before the participant exists, so that no discovery thread reads the factory while it fills.
+  msg::register_type_objects();
   auto* factory = fdds::DomainParticipantFactory::get_instance();
   // Same-process readers take samples from the writer's data-sharing pool instead of a copy made
   // by intra-process delivery: no copy of an image between components of one process.
@@ -274,8 +277,18 @@ fdds::DataReaderQos Session::reader_qos(const std::string& type_name, const std:
     }
     return qos;
   }
-  apply_defaults(qos, is_status_type(type_name), type(type_name)->m_typeSize > kLargeSampleBytes, kLargeReaderDepth,
-                 reliable_readers_);
+  const bool large = type(type_name)->m_typeSize > kLargeSampleBytes;
+  apply_defaults(qos, is_status_type(type_name), large, kLargeReaderDepth, reliable_readers_);
+  if (large) {
+    // A loaned sample keeps its place in the reader's pool until the loan returns, and a take of
+    // the latest loans all that waited: room for as many again, so that a sample arriving while a
+    // component holds loans is never refused for want of one. Debian's Fast DDS 2.9.1 spins for
+    // ever on a data-sharing sample its reader refused (fixed upstream in 2026, eProsima/Fast-DDS
+    // PR 6490): measured here, malformed_test's graph with a core at 100 % and its stop hung in
+    // DataSharingListener::stop().
+    auto& limits = qos.resource_limits();
+    limits.max_samples = limits.max_samples_per_instance = limits.allocated_samples = 2 * kLargeReaderDepth;
+  }
   return qos;
 }
 
@@ -360,7 +373,8 @@ ReaderPort::ReaderPort(Session& session, const std::string& topic, const std::st
       listener_(std::make_unique<Listener>(*this)),
       slots_(std::make_unique<Slot[]>(kSlots)),
       clock_(clock),
-      validator_(clock != nullptr ? msg::validator_for(type) : nullptr) {
+      validator_(clock != nullptr ? msg::validator_for(type) : nullptr),
+      sample_bytes_(session.type(type)->m_typeSize) {
   fdds::StatusMask mask = fdds::StatusMask::data_available() << fdds::StatusMask::sample_lost();
   fdds::DataReaderQos rqos = session.reader_qos(type, qos);
   if (!component.empty()) rqos.user_data().data_vec(observe::detail::component_user_data(component));
@@ -427,17 +441,22 @@ const void* ReaderPort::take(bool latest, detail::SampleMeta& meta, int& slot_in
       reader_->return_loan(slot.data, slot.infos);
       continue;
     }
+    // From here on the sample is read through the runtime's own mapping of the writer's pool,
+    // which outlives the writer (pool_pins.hpp).
+    auto pinned = session_.pins().pin(slot.data.buffer()[chosen], sample_bytes_,
+                                      slot.infos[chosen].sample_identity.writer_guid());
     // One check per message type for every reader (a foreign writer's sample included): a refused
     // sample never reaches the component.
     if (validator_ != nullptr) {
-      if (const char* why = validator_(slot.data.buffer()[chosen], clock_->now_ns())) {
+      if (const char* why = validator_(pinned.sample, clock_->now_ns())) {
         counters_.rejected.fetch_add(1);
         counters_.last_rejection.store(why);
         reader_->return_loan(slot.data, slot.infos);
         continue;
       }
     }
-    slot.sample = slot.data.buffer()[chosen];
+    slot.sample = pinned.sample;
+    slot.pin = std::move(pinned.pin);
     slot.info = &slot.infos[chosen];
     slot.in_use = true;
     counters_.samples.fetch_add(1);
@@ -462,6 +481,7 @@ void ReaderPort::release(int slot_index) noexcept {
   if (!reader_->is_sample_valid(slot.sample, slot.info)) counters_.dropped.fetch_add(1);
   reader_->return_loan(slot.data, slot.infos);
   slot.in_use = false;
+  slot.pin.reset();
   slot.sample = nullptr;
   slot.info = nullptr;
 }
@@ -472,6 +492,18 @@ std::size_t ReaderPort::matched_writers() const {
   return static_cast<std::size_t>(std::max(status.current_count, 0));
 }
 
-bool ReaderPort::has_unread() const { return reader_->get_unread_count() > 0; }
+bool ReaderPort::has_unread() const {
+  // Not get_unread_count(): Debian's Fast DDS 2.9.1 is built with assertions, and that call asserts
+  // that the RTPS reader's count of unread samples equals its history's, which they need not be
+  // (measured: malformed_test's graph aborted in get_unread_count, during the foreign writer's
+  // samples and at shutdown). A loaned read of one untaken sample, handed back at once, asks the
+  // history itself; it marks that sample read, which nothing here looks at (take() takes any).
+  LoanedCollection data;
+  fdds::SampleInfoSeq infos;
+  auto rcdbg = reader_->read(data, infos, 1);
+  if (!ok(rcdbg)) { if (rcdbg() != 11u) std::fprintf(stderr, "HASUNREAD rc %u\n", (unsigned)rcdbg()); return false; }
+  reader_->return_loan(data, infos);
+  return true;
+}
 
 }  // namespace fovea::dds

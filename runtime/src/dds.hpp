@@ -21,6 +21,7 @@
 #include "fovea/clock.hpp"
 #include "fovea/detail/ports.hpp"
 #include "fovea/msg/validate.hpp"
+#include "pool_pins.hpp"
 
 namespace fovea::dds {
 
@@ -148,6 +149,7 @@ class ReaderPort final : public detail::ReaderPort {
   std::unique_ptr<Slot[]> slots_;
   const Clock* clock_ = nullptr;
   msg::Validator validator_ = nullptr;
+  std::size_t sample_bytes_ = 0;  // of the type's largest sample (pool_pins.hpp)
   static constexpr int kSlots = 4;
   // Last sequence number seen per writer, to count samples lost between them (gaps).
   struct WriterSeq {
@@ -174,9 +176,12 @@ class Session {
   /// fovea's default writer / reader QoS for a type, or the named profile's.
   eprosima::fastdds::dds::DataWriterQos writer_qos(const std::string& type, const std::string& profile);
   eprosima::fastdds::dds::DataReaderQos reader_qos(const std::string& type, const std::string& profile);
+  /// The second mappings of the writers' pools that readers' loans point into.
+  PoolPins& pins() { return pins_; }
 
  private:
   std::mutex mutex_;
+  PoolPins pins_;  // every ReaderPort, and so every held pin, goes before its Session
   bool reliable_readers_ = false;
   eprosima::fastdds::dds::DomainParticipant* participant_ = nullptr;
   eprosima::fastdds::dds::Publisher* publisher_ = nullptr;

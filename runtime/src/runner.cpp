@@ -202,6 +202,7 @@ class ComponentHost final : public Context {
     for (auto& r : readers_) {
       if (r) r->set_active(false);
     }
+    restore_priority();
     for (auto* t : {&periodic_, &dispatcher_}) {
       if (t->joinable()) {
         t->request_stop();
@@ -512,9 +513,28 @@ class ComponentHost final : public Context {
   void apply_nice() noexcept {
     if (rc_.nice == 0) return;
     const auto tid = static_cast<id_t>(::syscall(SYS_gettid));
+    errno = 0;
+    const int before = ::getpriority(PRIO_PROCESS, tid);
+    if (errno == 0) base_nice_.store(before);
     if (::setpriority(PRIO_PROCESS, tid, rc_.nice) != 0) {
       const int e = errno;
       log("nice " + std::to_string(rc_.nice) + " not applied: " + std::strerror(e));
+      return;
+    }
+    for (auto& t : niced_tids_) {
+      pid_t none = 0;
+      if (t.compare_exchange_strong(none, static_cast<pid_t>(tid))) break;
+    }
+  }
+
+  // Before a stop waits for the component's threads: back at the nice value they started with.
+  // A step at nice 19 on a busy machine (one that built its tables on the first frame) got so
+  // little CPU that the stop waited 20 s for it (malformed_test with both cores busy). Going back
+  // down needs CAP_SYS_NICE or RLIMIT_NICE; without them the stop waits as before.
+  void restore_priority() noexcept {
+    for (auto& t : niced_tids_) {
+      const pid_t tid = t.exchange(0);
+      if (tid > 0) (void)::setpriority(PRIO_PROCESS, static_cast<id_t>(tid), base_nice_.load());
     }
   }
 
@@ -585,6 +605,8 @@ class ComponentHost final : public Context {
   std::mutex step_mutex_;
   bool active_ = false;
   std::atomic<std::uint8_t> state_{msg::STATE_UNCONFIGURED};
+  std::atomic<pid_t> niced_tids_[2] = {0, 0};  // the threads apply_nice() reniced
+  std::atomic<int> base_nice_{0};
   std::jthread periodic_;
   std::jthread dispatcher_;
   static constexpr std::uint64_t kStopBit = std::uint64_t{1} << 63;
@@ -740,6 +762,11 @@ struct GraphRunner::Impl {
     }
     j["components"] = comps;
     j["metrics"] = metrics;
+    if (session) {
+      // The runtime's own mappings of writers' data-sharing pools (runtime/src/pool_pins.hpp).
+      j["held_sample_pools"] = {{"mapped", session->pins().mapped()},
+                                {"lookups", session->pins().lookups()}};
+    }
     return j;
   }
 
