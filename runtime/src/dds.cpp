@@ -500,8 +500,7 @@ bool ReaderPort::has_unread() const {
   // history itself; it marks that sample read, which nothing here looks at (take() takes any).
   LoanedCollection data;
   fdds::SampleInfoSeq infos;
-  auto rcdbg = reader_->read(data, infos, 1);
-  if (!ok(rcdbg)) { if (rcdbg() != 11u) std::fprintf(stderr, "HASUNREAD rc %u\n", (unsigned)rcdbg()); return false; }
+  if (!ok(reader_->read(data, infos, 1))) return false;
   reader_->return_loan(data, infos);
   return true;
 }

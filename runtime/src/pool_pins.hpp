@@ -33,7 +33,6 @@ class PoolMapping {
   PoolMapping(const PoolMapping&) = delete;
   PoolMapping& operator=(const PoolMapping&) = delete;
   bool ok() const { return base_ != nullptr; }
-  const std::byte* base() const { return base_; }
   /// The sample `bytes` long at `offset`, its pages' tables made.
   const void* at(std::size_t offset, std::size_t bytes) const noexcept;
   const std::string& path() const { return path_; }
