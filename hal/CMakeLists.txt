@@ -18,7 +18,7 @@ fovea_add_gtest(hal_core_test
 fovea_add_core(hal_sim
   SOURCES sim/head_kinematics.cpp sim/eye_renderer.cpp sim/scenario.cpp
           sim/sim_head_motors.cpp sim/sim_stereo_camera.cpp sim/sim_head.cpp
-          sim/camera_timing.cpp
+          sim/camera_timing.cpp sim/render_worker.cpp
   LIBS fovea_hal_core Eigen3::Eigen tinyxml2::tinyxml2 ${OpenCV_LIBS})
 
 fovea_add_gtest(hal_sim_test

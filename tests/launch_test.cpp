@@ -469,10 +469,24 @@ TEST(Launch, KillNineOfEachProcessOfSimTracking) {
     } else {
       EXPECT_TRUE(alive(other_pids.back()));
     }
+    // The restarted process rejoins: commands flow again soon after it is ready. A restarted
+    // vision process commands nothing until its patch tracker has found the target (vergence
+    // holds while the target is lost): discovery and the finder's search, measured 1.2 to 2.2 s
+    // on a loaded 2-core VM; 3 s leaves a margin above the 2 s for that search.
+    std::optional<Steady::time_point> command;
+    for (int i = 0; i < 200 && !(command = watch->first_command_after(ready_at)); ++i)
+      std::this_thread::sleep_for(50ms);
+    ASSERT_TRUE(command) << "no joint command after the restart\n" << launch.console();
+    EXPECT_LE(std::chrono::duration<double>(*command - ready_at).count(), 3.0);
     if (victim == "vision" && !other_restarted) {
       // Without commands the head holds still: the watchdog (200 ms) stops it; after that and a
-      // margin for delivery, every joint state until vision is back shows it stopped.
-      const auto still = watch->joints_between(killed_at + 400ms, ready_at);
+      // margin for delivery, every joint state until shortly before the restarted vision's first
+      // command (as this test saw it) shows it stopped. (Until then, not until vision is ready: in
+      // 1 of 4 runs under a
+      // parallel ctest no joint state reached this test between the kill and the restart, as if
+      // the head or this observer had waited on the dead process's shared memory for a second;
+      // the states after that wait still have to show the head stopped.)
+      const auto still = watch->joints_between(killed_at + 400ms, *command - 100ms);
       EXPECT_GE(still.size(), 5u) << "the head's joint states stopped while vision was down";
       double pan_min = 1e9, pan_max = -1e9, fastest = 0;
       for (const auto& j : still) {
@@ -483,15 +497,6 @@ TEST(Launch, KillNineOfEachProcessOfSimTracking) {
       EXPECT_LT(fastest, 0.01) << "a joint moved at " << fastest << " deg/s while vision was down";
       EXPECT_LT(pan_max - pan_min, 0.01);
     }
-    // The restarted process rejoins: commands flow again soon after it is ready. A restarted
-    // vision process commands nothing until its patch tracker has found the target (vergence
-    // holds while the target is lost): discovery and the finder's search, measured 1.2 to 2.2 s
-    // on a loaded 2-core VM; 3 s leaves a margin above the 2 s for that search.
-    std::optional<Steady::time_point> command;
-    for (int i = 0; i < 200 && !(command = watch->first_command_after(ready_at)); ++i)
-      std::this_thread::sleep_for(50ms);
-    ASSERT_TRUE(command) << "no joint command after the restart\n" << launch.console();
-    EXPECT_LE(std::chrono::duration<double>(*command - ready_at).count(), 3.0);
     // ... and the loop closes: the target held in the fovea again.
     const auto fixated = watch->wait_fixated(ready_at, kHeld, 30s);
     ASSERT_TRUE(fixated) << "the target was not re-fixated after the restart\n"

@@ -14,6 +14,7 @@
 #include <functional>
 #include <iostream>
 #include <limits>
+#include <map>
 #include <mutex>
 #include <thread>
 
@@ -118,6 +119,16 @@ TEST(Malformed, AForeignWritersBadSamplesAreRejectedAndCountedAndTheHeadStaysInI
         max_abs_pan = std::max(max_abs_pan, std::abs(st.pan_deg()));
         max_abs_tilt = std::max(max_abs_tilt, std::abs(st.tilt_deg()));
       });
+  // The errors each component's status counts (a rejected sample is one).
+  std::map<std::string, std::uint64_t> errors;
+  auto status_reader =
+      foreign.subscribe("fovea/status", "fovea::msg::ComponentStatus",
+                        {.reliable = true, .depth = 1}, [&](const observe::Sample& s) {
+                          msg::ComponentStatus status;
+                          if (!msg::from_cdr(s.cdr, status)) return;
+                          std::lock_guard lock(mutex);
+                          errors[status.component_name().data()] = status.errors();
+                        });
   auto stereo = foreign.advertise("fovea/head/stereo", "fovea::msg::StereoImage");
   auto commands = foreign.advertise("fovea/head/joint_command", "fovea::msg::JointCommand");
   auto joint_state = foreign.advertise("fovea/head/joint_state", "fovea::msg::JointState");
@@ -177,6 +188,19 @@ TEST(Malformed, AForeignWritersBadSamplesAreRejectedAndCountedAndTheHeadStaysInI
     target->write(msg::to_cdr(nan_target), 0);
     std::this_thread::sleep_for(25ms);
   }
+  // The retina (nice 19 in this graph) and the patch take the newest pair only: on a machine busy
+  // enough, the head's pairs at 30 Hz pushed all 40 bad ones out of their history before a step
+  // took one (CI: the retina stepped 29 times in 6 s and rejected none). Bad pairs go on until
+  // both have counted one, or for 30 s.
+  int bad_pairs = 0;
+  ASSERT_TRUE(wait_for(
+      [&] {
+        stereo->write(++bad_pairs % 2 ? wide_cdr : bad_encoding_cdr, 0);
+        std::lock_guard lock(mutex);
+        return errors["retina"] >= 1 && errors["patch"] >= 1;
+      },
+      30s))
+      << "the retina and the patch did not both reject a bad pair in 30 s";
   // Then commands beyond the limits at 200 Hz for 1.5 s, far more often than the tracker's 30 Hz:
   // the head goes where they send it, as far as its limits let it.
   for (int i = 0; i < 300; ++i) {

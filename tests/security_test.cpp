@@ -166,6 +166,11 @@ TEST(Security, ParticipantsWithoutValidCredentialsNeitherReadStereoNorMoveTheHea
       [&] { return by_monitor.stereo.load() >= 10 && by_monitor.joint_states.load() >= 10; }, 30s))
       << "the secured monitor saw " << by_monitor.stereo.load() << " stereo pairs and "
       << by_monitor.joint_states.load() << " joint states";
+  // The graph's own identity is let in where the others will not be: its command writer matches the
+  // head's reader (vergence's and the tracker's too). Checked while the head surely runs: a
+  // lockstep run of sinusoid.xml may end before the intruders are done (12 s for the whole test).
+  auto allowed = monitor.advertise("fovea/head/joint_command", "fovea::msg::JointCommand");
+  EXPECT_TRUE(wait_for([&] { return allowed->matched_readers() > 0; }, 15s));
 
   observe::Observer plain(
       {.domain = 110, .name = "fovea/security-test/plain", .profiles_file = "", .discovery_server = ""});
@@ -197,10 +202,6 @@ TEST(Security, ParticipantsWithoutValidCredentialsNeitherReadStereoNorMoveTheHea
   // loop kept running meanwhile.
   EXPECT_LT(by_monitor.max_abs_pan(), 25.0);
   EXPECT_GE(stereo_during, 20);
-  // The graph's own identity is let in where the others were not: its command writer matches the
-  // head's reader (vergence's and the tracker's too).
-  auto allowed = monitor.advertise("fovea/head/joint_command", "fovea::msg::JointCommand");
-  EXPECT_TRUE(wait_for([&] { return allowed->matched_readers() > 0; }, 15s));
 
   // The loop tracked: the head ends with its scenario, then the vision side's evaluator reports.
   // Measured: secured alone 0.21 deg RMS, 100 % in the fovea, as plain; in this test, beside the

@@ -9,7 +9,9 @@
 // itself (ClockTick on `clock`), jumping from event (exposure, delivery) to event, and after
 // delivering frame k waits for `answers` commands stamped with frame k's stamp (or
 // answer_timeout_s), as fast as the machine allows, and identically on every run with the same
-// seed.
+// seed. On the system clock the frames are rendered on a thread of their own (sim::RenderWorker),
+// with the joints read at the exposure, as a camera reads out while its driver goes on: the step
+// thread applies commands, publishes joint states and delivers frames on time meanwhile.
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -17,6 +19,7 @@
 
 #include "hal/plugins/head_io.hpp"
 #include "hal/sim/camera_timing.hpp"
+#include "hal/sim/render_worker.hpp"
 #include "hal/sim/sim_head.hpp"
 
 namespace fovea::hal::plugins {
@@ -176,8 +179,11 @@ class SimHeadComponent : public Component {
     timing_ = std::make_unique<sim::CameraTiming>(timing);
     // Deliveries are in order and at most max_delay after their exposure, so no more frames than
     // this are ever held at once in lockstep; realtime drops a frame if a late tick overfills it.
-    held_.resize(static_cast<std::size_t>(timing_->max_delay_ns() / period_ns_) + 2);
+    // On the system clock a frame is held while it renders too, and the machine may fall behind.
+    held_.resize(static_cast<std::size_t>(timing_->max_delay_ns() / period_ns_) +
+                 (lockstep_ ? 2 : 4));
     for (HeldFrame& h : held_) h.frame.allocate(head_->camera().info());
+    if (!lockstep_) renderer_ = std::make_unique<sim::RenderWorker>(head_->camera(), held_.size());
     latency_histogram_.assign(kLatencyBins, 0);
 
     frames_metric_ = ctx.metric("sim_frames");
@@ -209,6 +215,7 @@ class SimHeadComponent : public Component {
     StereoFrame frame;
     std::int64_t stamp_ns = 0;     // exposure, graph time
     std::int64_t delivery_ns = 0;  // graph time
+    std::uint64_t render = 0;      // its RenderWorker number (0: rendered at the exposure)
   };
 
   // Lockstep graph time of scenario time 0. Not 0 itself: the runtime stamps a sample stamped 0
@@ -251,6 +258,7 @@ class SimHeadComponent : public Component {
 
   void step_realtime(const Trigger& trigger) {
     drain_commands();
+    deliver_due();
     if (trigger.kind != Trigger::Kind::kPeriod) return;
     const std::int64_t now = ctx_->clock().now_ns();
     if (next_exposure_ns_ < 0) next_exposure_ns_ = now;
@@ -276,7 +284,18 @@ class SimHeadComponent : public Component {
       next_exposure_ns_ += period_ns_;
       if (next_exposure_ns_ <= now) next_exposure_ns_ = now + period_ns_;
     }
-    while (held_count_ > 0 && front().delivery_ns <= now) deliver(now);
+    deliver_due();
+  }
+
+  // Realtime: delivers the held frames whose time has come and whose render is done, each at the
+  // time it goes out. A render that takes longer than the latency delays its frame, as a slow
+  // readout would.
+  void deliver_due() {
+    while (held_count_ > 0 && renderer_->completed() >= front().render) {
+      const std::int64_t now = ctx_->clock().now_ns();
+      if (front().delivery_ns > now) return;
+      deliver(now);
+    }
   }
 
   // Lockstep: graph time moves to `graph_ns` (a ClockTick) and the motors with it.
@@ -308,14 +327,20 @@ class SimHeadComponent : public Component {
   // evaluator scores the scenario from its start.
   void expose(std::int64_t t_ns, std::int64_t stamp_ns) {
     const sim::FrameTiming fate = timing_->next(stamp_ns);
-    const bool full = held_count_ == held_.size();
-    if (fate.dropped || full) {
+    // When all are held, the next slot is the oldest held frame's: left alone.
+    HeldFrame* h =
+        held_count_ < held_.size() ? &held_[(held_first_ + held_count_) % held_.size()] : nullptr;
+    std::uint64_t render = 0;
+    // A render queue is never fuller than the held frames (each held frame renders at most once).
+    if (!fate.dropped && h != nullptr && renderer_)
+      render = renderer_->submit(t_ns, positions_deg(head_->motors().state()), h->frame);
+    if (fate.dropped || h == nullptr || (renderer_ && render == 0)) {
       dropped_metric_.set(static_cast<double>(++dropped_));
     } else {
-      HeldFrame& h = held_[(held_first_ + held_count_) % held_.size()];
-      head_->camera().grab(t_ns, h.frame);
-      h.stamp_ns = stamp_ns;
-      h.delivery_ns = fate.delivery_ns;
+      if (!renderer_) head_->camera().grab(t_ns, h->frame);
+      h->render = render;
+      h->stamp_ns = stamp_ns;
+      h->delivery_ns = fate.delivery_ns;
       ++held_count_;
     }
     publish_state(stamp_ns);
@@ -444,6 +469,8 @@ class SimHeadComponent : public Component {
   std::uint64_t frames_ = 0, delivered_ = 0, dropped_ = 0, timeouts_ = 0, ticks_ = 0;
   Metric frames_metric_, delivered_metric_, dropped_metric_, latency_metric_, time_metric_,
       timeouts_metric_, rejected_metric_, clamped_metric_, watchdog_metric_;
+  // Realtime only. Last: it renders into held_ and with head_'s camera, so it stops first.
+  std::unique_ptr<sim::RenderWorker> renderer_;
 };
 
 }  // namespace fovea::hal::plugins

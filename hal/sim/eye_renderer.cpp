@@ -54,6 +54,20 @@ EyeRenderer::EyeRenderer(const CameraIntrinsics& k, const ImageEffects& effects,
   cv::undistortPoints(pixels, normalised, cv::Mat(k.camera_matrix()),
                       cv::Mat(1, 5, CV_64F, const_cast<double*>(k.distortion.data())));
   rays_ = cv::Mat(k.height_px, k.width_px, CV_32FC2, normalised.data()).clone();
+  constexpr float kInf = std::numeric_limits<float>::infinity();
+  row_y_.assign(static_cast<std::size_t>(k.height_px), {kInf, -kInf});
+  col_x_.assign(static_cast<std::size_t>(k.width_px), {kInf, -kInf});
+  for (int v = 0; v < k.height_px; ++v) {
+    const cv::Vec2f* ray = rays_.ptr<cv::Vec2f>(v);
+    for (int u = 0; u < k.width_px; ++u) {
+      auto& [y_lo, y_hi] = row_y_[static_cast<std::size_t>(v)];
+      auto& [x_lo, x_hi] = col_x_[static_cast<std::size_t>(u)];
+      y_lo = std::min(y_lo, ray[u][1]);
+      y_hi = std::max(y_hi, ray[u][1]);
+      x_lo = std::min(x_lo, ray[u][0]);
+      x_hi = std::max(x_hi, ray[u][0]);
+    }
+  }
 
   depth_.create(k.height_px, k.width_px, CV_32FC1);
   owner_.create(k.height_px, k.width_px, CV_8UC1);
@@ -61,8 +75,43 @@ EyeRenderer::EyeRenderer(const CameraIntrinsics& k, const ImageEffects& effects,
     map_x_[i].create(k.height_px, k.width_px, CV_32FC1);
     map_y_[i].create(k.height_px, k.width_px, CV_32FC1);
   }
-  noise_.create(k.height_px, k.width_px, CV_16SC3);
-  wide_.create(k.height_px, k.width_px, CV_16SC3);
+  if (effects.noise_sigma > 0.0) {
+    noise_table_.create(k.height_px + kNoiseMargin, k.width_px + kNoiseMargin, CV_16SC3);
+    rng_.fill(noise_table_, cv::RNG::NORMAL, 0.0, effects.noise_sigma);
+  }
+}
+
+cv::Rect EyeRenderer::reach(const TexturedPlane& plane, const Eigen::Matrix3d& camera_from_world,
+                            const Eigen::Vector3d& origin) const noexcept {
+  const cv::Rect all(0, 0, intrinsics_.width_px, intrinsics_.height_px);
+  // A convex quad in front of the camera projects inside the box of its corners' projections.
+  double x_lo = std::numeric_limits<double>::infinity(), x_hi = -x_lo, y_lo = x_lo, y_hi = -x_lo;
+  for (const double a : {-0.5, 0.5}) {
+    for (const double b : {-0.5, 0.5}) {
+      const Eigen::Vector3d corner =
+          camera_from_world * (plane.center_m - origin + a * plane.width_m * plane.right_unit +
+                               b * plane.height_m * plane.up_unit);
+      if (!(corner.z() > 1e-9)) return all;
+      x_lo = std::min(x_lo, corner.x() / corner.z());
+      x_hi = std::max(x_hi, corner.x() / corner.z());
+      y_lo = std::min(y_lo, corner.y() / corner.z());
+      y_hi = std::max(y_hi, corner.y() / corner.z());
+    }
+  }
+  const auto first_last = [](const std::vector<std::pair<float, float>>& ranges, double lo,
+                             double hi) {
+    int first = -1, last = -2;
+    for (std::size_t i = 0; i < ranges.size(); ++i) {
+      if (ranges[i].first > hi || ranges[i].second < lo) continue;
+      if (first < 0) first = static_cast<int>(i);
+      last = static_cast<int>(i);
+    }
+    return std::pair{first, last};
+  };
+  const auto [u0, u1] = first_last(col_x_, x_lo, x_hi);
+  const auto [v0, v1] = first_last(row_y_, y_lo, y_hi);
+  if (u0 < 0 || v0 < 0) return {};
+  return {u0, v0, u1 - u0 + 1, v1 - v0 + 1};
 }
 
 void EyeRenderer::render(std::span<const TexturedPlane> planes,
@@ -78,10 +127,14 @@ void EyeRenderer::render(std::span<const TexturedPlane> planes,
   const Eigen::Matrix3d camera_from_world = world_from_camera.linear().transpose();
   const Eigen::Vector3d origin = world_from_camera.translation();
   std::array<int, kMaxPlanes> level_of{};
-
+  std::array<cv::Rect, kMaxPlanes> roi{};
   for (std::size_t i = 0; i < count; ++i) {
     const TexturedPlane& plane = planes[i];
     if (!usable(plane)) continue;
+    // Only the pixels the plane can reach are tested, sampled and composited: a target or a
+    // distractor covers a small part of the image, the background all of it.
+    roi[i] = reach(plane, camera_from_world, origin);
+    if (roi[i].empty()) continue;
     // A plane point is top_left + a W right - b H up, (a, b) in [0, 1]^2; in the camera
     // frame X_c = M (a, b, 1). A pixel's ray r = (x_n, y_n, 1) hits it where X_c = r / h_2
     // with h = M^-1 r: h_2 > 0 means in front, and 1 / h_2 is the depth.
@@ -106,13 +159,14 @@ void EyeRenderer::render(std::span<const TexturedPlane> planes,
     const float tex_cols = static_cast<float>(tex.cols);
     const float tex_rows = static_cast<float>(tex.rows);
 
-    for (int v = 0; v < rows; ++v) {
+    const cv::Rect r = roi[i];
+    for (int v = r.y; v < r.y + r.height; ++v) {
       const cv::Vec2f* ray = rays_.ptr<cv::Vec2f>(v);
       float* depth = depth_.ptr<float>(v);
       std::uint8_t* owner = owner_.ptr<std::uint8_t>(v);
       float* mx = map_x_[i].ptr<float>(v);
       float* my = map_y_[i].ptr<float>(v);
-      for (int u = 0; u < cols; ++u) {
+      for (int u = r.x; u < r.x + r.width; ++u) {
         const float x = ray[u][0];
         const float y = ray[u][1];
         const float h2 = h(2, 0) * x + h(2, 1) * y + h(2, 2);
@@ -127,9 +181,14 @@ void EyeRenderer::render(std::span<const TexturedPlane> planes,
         depth[u] = z;
         owner[u] = static_cast<std::uint8_t>(i);
         // Clamped inside the texture: BORDER_TRANSPARENT skips a bilinear sample that
-        // straddles the border, which would leave a seam of empty colour around the plane.
-        mx[u] = std::clamp(a * tex_cols - 0.5f, 0.0f, tex_cols - 1.0f);
-        my[u] = std::clamp(b * tex_rows - 0.5f, 0.0f, tex_rows - 1.0f);
+        // straddles the border, which would leave a seam of empty colour around the plane. A
+        // sample at the last texel itself straddles it too (its right neighbour has weight 0, but
+        // is outside), and remap rounds to 1/32 px: the last 1/16 texel is kept clear. (At
+        // cols - 1 the plane's last half-texel was left empty, 1/16 of an 8-texel plane's width:
+        // eye_renderer_test, APlaneCoversExactlyThePixelsWhoseRaysHitIt.)
+        constexpr float kEdge = 1.0f + 1.0f / 16.0f;
+        mx[u] = std::clamp(a * tex_cols - 0.5f, 0.0f, tex_cols - kEdge);
+        my[u] = std::clamp(b * tex_rows - 0.5f, 0.0f, tex_rows - kEdge);
       }
     }
   }
@@ -138,25 +197,26 @@ void EyeRenderer::render(std::span<const TexturedPlane> planes,
   // that BORDER_TRANSPARENT leaves the pixel alone.
   for (std::size_t i = 0; i < count; ++i) {
     const TexturedPlane& plane = planes[i];
-    if (!usable(plane)) continue;
-    for (int v = 0; v < rows; ++v) {
+    const cv::Rect r = roi[i];
+    if (!usable(plane) || r.empty()) continue;
+    for (int v = r.y; v < r.y + r.height; ++v) {
       const std::uint8_t* owner = owner_.ptr<std::uint8_t>(v);
       float* mx = map_x_[i].ptr<float>(v);
-      for (int u = 0; u < cols; ++u)
+      for (int u = r.x; u < r.x + r.width; ++u)
         if (owner[u] != i) mx[u] = -1e6f;
     }
-    cv::remap(plane.texture->levels[static_cast<std::size_t>(level_of[i])], out, map_x_[i],
-              map_y_[i], cv::INTER_LINEAR, cv::BORDER_TRANSPARENT);
+    cv::Mat dst = out(r);
+    cv::remap(plane.texture->levels[static_cast<std::size_t>(level_of[i])], dst, map_x_[i](r),
+              map_y_[i](r), cv::INTER_LINEAR, cv::BORDER_TRANSPARENT);
   }
 
   if (effects_.blur_sigma_px > 0.0) {
     cv::GaussianBlur(out, out, cv::Size(0, 0), effects_.blur_sigma_px);
   }
   if (effects_.noise_sigma > 0.0) {
-    rng_.fill(noise_, cv::RNG::NORMAL, 0.0, effects_.noise_sigma);
-    out.convertTo(wide_, CV_16SC3);
-    cv::add(wide_, noise_, wide_);
-    wide_.convertTo(out, CV_8UC3);
+    const int dx = rng_.uniform(0, kNoiseMargin + 1);
+    const int dy = rng_.uniform(0, kNoiseMargin + 1);
+    cv::add(out, noise_table_(cv::Rect(dx, dy, cols, rows)), out, cv::noArray(), CV_8UC3);
   }
 }
 

@@ -58,11 +58,24 @@ class EyeRenderer {
   CameraIntrinsics intrinsics_;
   ImageEffects effects_;
   cv::RNG rng_;
+  /// The pixels a plane can cover: the rows and columns whose rays reach the bounding box of its
+  /// corners' normalised coordinates (all of the image when a corner is behind the camera).
+  cv::Rect reach(const TexturedPlane& plane, const Eigen::Matrix3d& camera_from_world,
+                 const Eigen::Vector3d& origin) const noexcept;
+
   cv::Mat rays_;   // CV_32FC2: normalised image coordinates of each pixel's ray
+  // The range of each row's normalised y and each column's normalised x (distortion bends them).
+  std::vector<std::pair<float, float>> row_y_, col_x_;
   cv::Mat depth_;  // CV_32FC1: nearest hit so far
   cv::Mat owner_;  // CV_8UC1: index of the nearest plane
   std::array<cv::Mat, kMaxPlanes> map_x_, map_y_;
-  cv::Mat noise_, wide_;  // CV_16SC3 scratch for the noise
+  // Gaussian noise drawn once (CV_16SC3, kNoiseMargin px wider and taller than the image); each
+  // frame adds a window of it at a random offset. Drawing 0.9 M normals per eye and frame cost
+  // about as much as the render (hal_render_bench, 640x480, in one run: 11.7-15.6 ms an eye with
+  // noise, 7.8-8.8 without; with the table and reach(): 6.3-8.4 ms), and on the system clock the
+  // head, at 36 ms a pair, rendered below 30 Hz.
+  static constexpr int kNoiseMargin = 64;
+  cv::Mat noise_table_;
 };
 
 }  // namespace fovea::hal::sim

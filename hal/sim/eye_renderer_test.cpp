@@ -135,6 +135,67 @@ TEST(EyeRenderer, NoiseIsSeededAndHasTheRequestedSpread) {
   EXPECT_NEAR(stddev[0], 5.0, 0.3);
 }
 
+// The renderer tests and samples only the pixels a plane can reach (from its corners): a plane
+// partly out of view, tilted, through a strongly distorting lens covers exactly the pixels whose
+// rays hit it, as an independent ray cast from OpenCV's undistortion says.
+TEST(EyeRenderer, APlaneCoversExactlyThePixelsWhoseRaysHitIt) {
+  CameraIntrinsics k;
+  k.distortion = {-0.3, 0.1, 0.0, 0.0, 0.0};
+  const TexturePyramid white = TexturePyramid::build(cv::Mat(8, 8, CV_8UC3, cv::Scalar::all(255)));
+  const double yaw = 35.0 * CV_PI / 180.0;
+  const TexturedPlane plane{&white,
+                            Eigen::Vector3d(0.45, 0.3, 1.0),
+                            Eigen::Vector3d(std::cos(yaw), 0.0, std::sin(yaw)),
+                            -Eigen::Vector3d::UnitY(),
+                            0.5,
+                            0.4};
+  EyeRenderer renderer(k, {.empty_bgr = cv::Scalar(0, 0, 0)}, 1);
+  cv::Mat image;
+  renderer.render(std::span(&plane, 1), Eigen::Isometry3d::Identity(), image);
+
+  std::vector<cv::Point2f> pixels, rays;
+  for (int v = 0; v < k.height_px; ++v)
+    for (int u = 0; u < k.width_px; ++u) pixels.emplace_back(u, v);
+  cv::undistortPoints(pixels, rays, cv::Mat(k.camera_matrix()),
+                      cv::Mat(1, 5, CV_64F, k.distortion.data()));
+  const Eigen::Vector3d normal = plane.right_unit.cross(plane.up_unit);
+  int hits = 0, wrong = 0;
+  for (std::size_t i = 0; i < pixels.size(); ++i) {
+    const Eigen::Vector3d ray(rays[i].x, rays[i].y, 1.0);
+    const double s = normal.dot(plane.center_m) / normal.dot(ray);
+    const Eigen::Vector3d offset = s * ray - plane.center_m;
+    const bool hit = s > 0.0 && std::abs(offset.dot(plane.right_unit)) < plane.width_m / 2 &&
+                     std::abs(offset.dot(plane.up_unit)) < plane.height_m / 2;
+    const cv::Vec3b px = image.at<cv::Vec3b>(cvRound(pixels[i].y), cvRound(pixels[i].x));
+    hits += hit;
+    wrong += hit != (px[0] > 0);
+  }
+  ASSERT_GT(hits, 20000);                         // a good part of the plane is in view...
+  ASSERT_LT(hits, k.width_px * k.height_px / 3);  // ...and a good part out of it
+  // Pixels on the plane's edge may fall either way (float against double); measured: none. (Before
+  // the last 1/16 texel was kept clear of the border, the last half-texel column and row were
+  // empty: 1536 pixels here.)
+  EXPECT_LE(wrong, 20) << "of " << hits << " pixels the plane covers";
+}
+
+TEST(EyeRenderer, NoiseDiffersFromFrameToFrame) {
+  const TexturePyramid grey = TexturePyramid::build(cv::Mat(8, 8, CV_8UC3, cv::Scalar::all(128)));
+  TexturedPlane wall{
+      &grey, Eigen::Vector3d(0, 0, 2), Eigen::Vector3d::UnitX(), -Eigen::Vector3d::UnitY(), 20, 20};
+  CameraIntrinsics k;
+  EyeRenderer renderer(k, {.noise_sigma = 3.0}, 7);
+  std::vector<cv::Mat> frames(4);
+  for (cv::Mat& f : frames) renderer.render(std::span(&wall, 1), Eigen::Isometry3d::Identity(), f);
+  for (std::size_t i = 1; i < frames.size(); ++i) {
+    cv::Mat diff;
+    cv::absdiff(frames[i], frames[i - 1], diff);
+    // Independent noise of sigma 3 in both: their difference has a spread of 3 sqrt(2).
+    cv::Scalar mean, stddev;
+    cv::meanStdDev(frames[i].reshape(1) - frames[i - 1].reshape(1) + 128, mean, stddev);
+    EXPECT_NEAR(stddev[0], 3.0 * std::sqrt(2.0), 0.5) << "frame " << i;
+  }
+}
+
 TEST(EyeRenderer, BlurSoftensEdges) {
   Board board(1.0, 0.8, 0.0);
   CameraIntrinsics k;

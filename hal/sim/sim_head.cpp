@@ -21,11 +21,8 @@ SimHead::SimHead(const SimHeadConfig& config, Scenario scenario)
       camera_(std::make_unique<SimStereoCamera>(config.camera, kinematics_, scenario_, *motors_)) {}
 
 GroundTruth SimHead::ground_truth(std::int64_t now_ns) const noexcept {
-  const HeadState state = motors_->state();
-  PerJoint<double> q{};
-  for (Joint j : kAllJoints) q[index(j)] = state.joints[index(j)].position_deg;
-  GroundTruth truth =
-      sim::ground_truth(scenario_, kinematics_, now_ns - config_.camera.start_ns, q);
+  GroundTruth truth = sim::ground_truth(scenario_, kinematics_, now_ns - config_.camera.start_ns,
+                                        positions_deg(motors_->state()));
   truth.stamp_ns = now_ns;
   return truth;
 }

@@ -1,5 +1,10 @@
 #include "hal/sim/sim_head.hpp"
 
+#include <chrono>
+#include <thread>
+
+#include "hal/sim/render_worker.hpp"
+
 #include <gtest/gtest.h>
 
 #include <memory>
@@ -53,6 +58,40 @@ TEST(SimHead, FixatingTheGroundTruthGivesZeroDisparityAtTheCentre) {
   for (std::int64_t t = 1501 * kMs; t <= 1800 * kMs; t += kMs) head.motors().update(t);
   ASSERT_TRUE(head.camera().grab(1800 * kMs, frame));
   EXPECT_LT(centre_match(frame.left, frame.right, 0), 0.6);
+}
+
+// On the system clock sim_head renders on a RenderWorker with the joints read at the exposure:
+// the frames are those the camera renders itself from the same joints, in the order submitted,
+// whatever the motors do meanwhile.
+TEST(SimHead, TheRenderWorkerRendersWithTheJointsOfTheExposureInOrder) {
+  SimHeadConfig c = config_for("sinusoid.xml");
+  c.camera.effects.noise_sigma = 2.0;  // the noise streams must advance in the same order
+  SimHead on_worker(c), in_place(c);
+  fixate(on_worker, 0, 400 * kMs);
+  std::vector<PerJoint<double>> joints;
+  std::vector<StereoFrame> frames(3), expected(3);
+  {
+    RenderWorker worker(on_worker.camera(), 2);
+    std::uint64_t last = 0;
+    for (int i = 0; i < 3; ++i) {
+      joints.push_back(positions_deg(on_worker.motors().state()));
+      std::uint64_t n = 0;
+      while ((n = worker.submit((400 + 33 * i) * kMs, joints.back(), frames[i])) == 0)
+        std::this_thread::sleep_for(std::chrono::milliseconds(1));  // two wait at most
+      EXPECT_EQ(n, last + 1);
+      last = n;
+      // The head moves on while the frame renders.
+      fixate(on_worker, (401 + 33 * i) * kMs, (433 + 33 * i) * kMs);
+    }
+    while (worker.completed() < 3) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  }
+  for (int i = 0; i < 3; ++i) {
+    in_place.camera().render((400 + 33 * i) * kMs, joints[i], expected[i]);
+    EXPECT_EQ(cv::norm(frames[i].left, expected[i].left, cv::NORM_INF), 0.0) << i;
+    EXPECT_EQ(cv::norm(frames[i].right, expected[i].right, cv::NORM_INF), 0.0) << i;
+  }
+  EXPECT_GT(cv::norm(frames[0].left, frames[2].left, cv::NORM_INF), 0.0);
+  EXPECT_THROW(RenderWorker(in_place.camera(), 0), std::invalid_argument);
 }
 
 TEST(SimHead, GroundTruthFollowsTheScript) {

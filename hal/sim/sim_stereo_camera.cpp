@@ -84,6 +84,12 @@ SimStereoCamera::SimStereoCamera(const SimCameraConfig& config, const HeadKinema
 }
 
 bool SimStereoCamera::grab(std::int64_t now_ns, StereoFrame& frame) noexcept {
+  render(now_ns, positions_deg(motors_.state()), frame);
+  return true;
+}
+
+void SimStereoCamera::render(std::int64_t now_ns, const PerJoint<double>& joints_deg,
+                             StereoFrame& frame) noexcept {
   const std::int64_t t = now_ns - config_.start_ns;
   const HeadGeometry& g = kinematics_.geometry();
   std::array<TexturedPlane, EyeRenderer::kMaxPlanes> planes;
@@ -99,16 +105,12 @@ bool SimStereoCamera::grab(std::int64_t now_ns, StereoFrame& frame) noexcept {
   for (std::size_t i = 0; i < objects_.size(); ++i)
     planes[count++] = plane_of(scenario_.objects[i], &objects_[i], t);
 
-  const HeadState state = motors_.state();
-  PerJoint<double> q{};
-  for (Joint j : kAllJoints) q[index(j)] = state.joints[index(j)].position_deg;
   frame.allocate(info_);
   const std::span<const TexturedPlane> scene(planes.data(), count);
-  left_.render(scene, kinematics_.camera_pose(q, true), frame.left);
-  right_.render(scene, kinematics_.camera_pose(q, false), frame.right);
+  left_.render(scene, kinematics_.camera_pose(joints_deg, true), frame.left);
+  right_.render(scene, kinematics_.camera_pose(joints_deg, false), frame.right);
   frame.left_stamp_ns = frame.right_stamp_ns = now_ns;
   frame.sequence = status_.frames++;
-  return true;
 }
 
 }  // namespace fovea::hal::sim

@@ -56,6 +56,10 @@ class SimStereoCamera final : public StereoCamera {
   const StereoCameraInfo& info() const noexcept override { return info_; }
   /// Renders the scene at `now_ns` from the motors' current state; both stamps are now_ns.
   bool grab(std::int64_t now_ns, StereoFrame& frame) noexcept override;
+  /// Renders the scene at `now_ns` seen with the joints at `joints_deg` (read at the exposure),
+  /// without reading the motors: what a render on another thread than the motors' uses
+  /// (RenderWorker). One caller at a time: the eyes' noise streams are the camera's.
+  void render(std::int64_t now_ns, const PerJoint<double>& joints_deg, StereoFrame& frame) noexcept;
   const CameraStatus& status() const noexcept override { return status_; }
 
  private:

@@ -58,6 +58,13 @@ struct HeadState {
   SafetyCounters safety{};
 };
 
+/// Every joint's position in `state`, deg.
+inline PerJoint<double> positions_deg(const HeadState& state) noexcept {
+  PerJoint<double> q{};
+  for (Joint j : kAllJoints) q[index(j)] = state.joints[index(j)].position_deg;
+  return q;
+}
+
 enum class CommandResult {
   accepted,
   clamped,  ///< accepted after clamping into the limits
