@@ -12,10 +12,10 @@ namespace {
 using test::run_to_end;
 
 // The head renders at 30 Hz of wall time whatever the vision side does, and stamps with the
-// system clock. Timing varies from run to run, so the bounds are loose. With an ideal camera
-// (issue 5): rms 0.53-0.55 deg, max 2.1-2.8, in fovea 0.99 (before: the head did not move at all,
-// its stamps were scenario time; then the Kalman loop oscillated until the tracker waited for each
-// frame's joint state and the gain was 20/s).
+// system clock. Timing varies from run to run; the bounds are about twice the measured figures
+// (below). With an ideal camera (issue 5): rms 0.53-0.55 deg, max 2.1-2.8, in fovea 0.99 (before:
+// the head did not move at all, its stamps were scenario time; then the Kalman loop oscillated
+// until the tracker waited for each frame's joint state and the gain was 20/s).
 TEST(RealtimeLoop, TheDefaultGraphTracksOnTheSystemClock) {
 #if defined(__SANITIZE_ADDRESS__)
   // ASan makes every step 2-3x slower, so the loop runs with more delay than the graph is tuned
@@ -38,19 +38,20 @@ TEST(RealtimeLoop, TheDefaultGraphTracksOnTheSystemClock) {
   EXPECT_LE(m["patch_acquisitions"].get<double>(), 3);
 
   // Issue 10: the simulated camera delivers 40 ms after the exposure (5 ms jitter, 1 % lost), as a
-  // real one does. On the system clock the loop is far from lockstep's 0.21 deg (fixation_test):
-  // catch-up saccades, and the camera delivers 53-64 ms late (the render shares sim_head's tick).
-  // Measured on an idle machine, seven runs: fixated by 1.4-7.4 s (the target moves at 31 deg/s
-  // from the start), then rms 0.55-3.0 deg, 3 to 17 saccades, vergence rms 0.11-1.46 deg. The
-  // bounds say that the loop closes and does not run away, not how well it tracks: issue 10 keeps
-  // the system clock's targets open (bench/scenario_suite measures them).
+  // real one does, and the head starts off the target. Until session 10 the head rendered on its
+  // step thread and every delivery waited behind the next render (53-79 ms late, 216-290 frames
+  // in 10 s): acquired by 1.4-7.4 s or never, rms 0.55-28.6 deg, up to 41 saccades. With the
+  // render on its own thread (hal/README.md, camera timing), measured on an idle machine in seven
+  // runs: acquired in 0.20-0.46 s, tracking rms 0.25-0.78 deg, whole-run rms 0.48-0.90 deg, in
+  // the fovea 0.96-0.99 of the frames, 0-1 saccades, vergence rms 0.05-0.18 deg; with the second
+  // core kept busy (three runs): 0.20-0.46 s, 0.31-0.38 deg, 0.55-0.79 deg, 1.00 of the tracking
+  // frames. The bounds are the issue's acquisition target and about twice those figures.
   EXPECT_GE(m["acquire_s"].get<double>(), 0) << m.dump(2);
-  EXPECT_LE(m["acquire_s"].get<double>(), 9.0) << m.dump(2);
-  EXPECT_LE(m["gaze_error_deg_rms_tracking"].get<double>(), 6.0) << m.dump(2);
-  // 0.267 once on an idle machine (session 6), within the spread of the runs above.
-  EXPECT_GE(m["target_in_fovea_fraction_tracking"].get<double>(), 0.2);
-  EXPECT_LE(m["gaze_error_deg_rms"].get<double>(), 10.0);
-  EXPECT_LE(m["vergence_error_deg_rms"].get<double>(), 3.0);
+  EXPECT_LE(m["acquire_s"].get<double>(), 1.5) << m.dump(2);
+  EXPECT_LE(m["gaze_error_deg_rms_tracking"].get<double>(), 1.5) << m.dump(2);
+  EXPECT_GE(m["target_in_fovea_fraction_tracking"].get<double>(), 0.85) << m.dump(2);
+  EXPECT_LE(m["gaze_error_deg_rms"].get<double>(), 2.0) << m.dump(2);
+  EXPECT_LE(m["vergence_error_deg_rms"].get<double>(), 0.5) << m.dump(2);
 }
 
 }  // namespace

@@ -74,6 +74,8 @@ EyeRenderer::EyeRenderer(const CameraIntrinsics& k, const ImageEffects& effects,
   for (std::size_t i = 0; i < kMaxPlanes; ++i) {
     map_x_[i].create(k.height_px, k.width_px, CV_32FC1);
     map_y_[i].create(k.height_px, k.width_px, CV_32FC1);
+    map_x_[i].setTo(0.0f);  // finite from the start: entries no plane wins are read as they are
+    map_y_[i].setTo(0.0f);
   }
   if (effects.noise_sigma > 0.0) {
     noise_table_.create(k.height_px + kNoiseMargin, k.width_px + kNoiseMargin, CV_16SC3);
@@ -170,8 +172,8 @@ void EyeRenderer::render(std::span<const TexturedPlane> planes,
         const float x = ray[u][0];
         const float y = ray[u][1];
         const float h2 = h(2, 0) * x + h(2, 1) * y + h(2, 2);
-        mx[u] = -1.0f;
-        my[u] = -1.0f;
+        // A pixel this plane does not win keeps its old map entry: the pass below sends every
+        // pixel another plane (or none) owns outside the texture.
         if (!(h2 > 0.0f)) continue;
         const float a = (h(0, 0) * x + h(0, 1) * y + h(0, 2)) / h2;
         const float b = (h(1, 0) * x + h(1, 1) * y + h(1, 2)) / h2;
