@@ -30,6 +30,12 @@
 namespace fovea {
 namespace {
 
+std::int64_t system_ns() {
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(
+             std::chrono::system_clock::now().time_since_epoch())
+      .count();
+}
+
 namespace fs = std::filesystem;
 using namespace std::chrono_literals;
 using Steady = std::chrono::steady_clock;
@@ -278,11 +284,13 @@ class LoopWatch {
     double pan, tilt, speed_deg_s;  // pan: the gaze's (pan + version); speed: the largest joint's
   };
 
-  std::vector<Joint> joints_between(Steady::time_point from, Steady::time_point to) const {
+  // By the head's own stamps (the system clock on this graph's clock): when it read its joints,
+  // however late the sample reached this observer.
+  std::vector<Joint> joints_stamped_between(std::int64_t from_ns, std::int64_t to_ns) const {
     std::lock_guard lock(mutex_);
     std::vector<Joint> out;
     for (const auto& j : joints_log_) {
-      if (j.at >= from && j.at <= to) out.push_back(j);
+      if (j.stamp_ns >= from_ns && j.stamp_ns <= to_ns) out.push_back(j);
     }
     return out;
   }
@@ -444,10 +452,12 @@ TEST(Launch, KillNineOfEachProcessOfSimTracking) {
     const int ready_before = count_of(out, "process '" + victim + "' is ready");
     const int other_ready_before = count_of(out, "process '" + other + "' is ready");
     const auto killed_at = Steady::now();
+    const std::int64_t killed_ns = system_ns();
     ASSERT_EQ(kill(pid, SIGKILL), 0);
     ASSERT_TRUE(launch.wait_for("process '" + victim + "' is ready", ready_before + 1, 60s))
         << launch.console();
     const auto ready_at = Steady::now();
+    const std::int64_t ready_ns = system_ns();
     out = launch.console();
     EXPECT_NE(out.find("process '" + victim + "' was killed by signal 9"), std::string::npos)
         << out;
@@ -480,13 +490,12 @@ TEST(Launch, KillNineOfEachProcessOfSimTracking) {
     EXPECT_LE(std::chrono::duration<double>(*command - ready_at).count(), 3.0);
     if (victim == "vision" && !other_restarted) {
       // Without commands the head holds still: the watchdog (200 ms) stops it; after that and a
-      // margin for delivery, every joint state until shortly before the restarted vision's first
-      // command (as this test saw it) shows it stopped. (Until then, not until vision is ready: in
-      // 1 of 4 runs under a
-      // parallel ctest no joint state reached this test between the kill and the restart, as if
-      // the head or this observer had waited on the dead process's shared memory for a second;
-      // the states after that wait still have to show the head stopped.)
-      const auto still = watch->joints_between(killed_at + 400ms, *command - 100ms);
+      // margin, every joint state the head read until vision was ready again shows it stopped.
+      // Chosen by the states' stamps, not by when they arrived here: in 1 of 4 runs under a
+      // parallel ctest none arrived between the kill and the restart, as if this observer had
+      // waited on the dead process's shared memory for a second. (Until the restarted vision's
+      // first command as this test saw it was no better: the head had its commands first.)
+      const auto still = watch->joints_stamped_between(killed_ns + 400'000'000, ready_ns);
       EXPECT_GE(still.size(), 5u) << "the head's joint states stopped while vision was down";
       double pan_min = 1e9, pan_max = -1e9, fastest = 0;
       for (const auto& j : still) {
