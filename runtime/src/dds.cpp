@@ -280,14 +280,19 @@ fdds::DataReaderQos Session::reader_qos(const std::string& type_name, const std:
   const bool large = type(type_name)->m_typeSize > kLargeSampleBytes;
   apply_defaults(qos, is_status_type(type_name), large, kLargeReaderDepth, reliable_readers_);
   if (large) {
-    // A loaned sample keeps its place in the reader's pool until the loan returns, and a take of
-    // the latest loans all that waited: room for as many again, so that a sample arriving while a
-    // component holds loans is never refused for want of one. Debian's Fast DDS 2.9.1 spins for
-    // ever on a data-sharing sample its reader refused (fixed upstream in 2026, eProsima/Fast-DDS
-    // PR 6490): measured here, malformed_test's graph with a core at 100 % and its stop hung in
-    // DataSharingListener::stop().
+    // A loaned sample keeps its place in the reader's history until the loan returns, and a take
+    // of the latest loans all that waited (up to the depth) for as long as the component holds
+    // the one it kept: a component holding kSlots samples holds up to kSlots x depth loans, and
+    // the history keeps up to depth unread ones besides. Room for all of them, so that a sample
+    // is never refused for want of a place: Debian's Fast DDS 2.9.1 spins for ever on a
+    // data-sharing sample its reader refused (fixed upstream in 2026, eProsima/Fast-DDS PR 6490),
+    // and the stop then hangs in DataSharingListener::stop() (gdb; malformed_test's graph with a
+    // core at 100 %: 1 of 3 runs with twice the depth). Allocated at twice the depth; the rest
+    // only if ever needed (a reader without data sharing holds payloads of the type's size).
     auto& limits = qos.resource_limits();
-    limits.max_samples = limits.max_samples_per_instance = limits.allocated_samples = 2 * kLargeReaderDepth;
+    limits.max_samples = limits.max_samples_per_instance =
+        (ReaderPort::kSlots + 1) * kLargeReaderDepth;
+    limits.allocated_samples = 2 * kLargeReaderDepth;
   }
   return qos;
 }

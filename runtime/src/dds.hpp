@@ -117,6 +117,8 @@ class WriterPort final : public detail::WriterPort {
 
 class ReaderPort final : public detail::ReaderPort {
  public:
+  /// Samples a component may hold from one port at once (each a loan).
+  static constexpr int kSlots = 4;
   /// `on_data` runs on a Fast DDS thread each time samples arrive (once armed with set_active).
   /// With a `clock`, every sample is checked (msg::invalid_reason, stamps against that clock)
   /// before take() hands it out; refused ones are counted (counters().rejected) and skipped.
@@ -150,7 +152,6 @@ class ReaderPort final : public detail::ReaderPort {
   const Clock* clock_ = nullptr;
   msg::Validator validator_ = nullptr;
   std::size_t sample_bytes_ = 0;  // of the type's largest sample (pool_pins.hpp)
-  static constexpr int kSlots = 4;
   // Last sequence number seen per writer, to count samples lost between them (gaps).
   struct WriterSeq {
     eprosima::fastrtps::rtps::GUID_t guid;

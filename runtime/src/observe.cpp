@@ -447,8 +447,7 @@ class RawWriterImpl final : public RawWriter {
     qos.durability().kind =
         transient_local ? fdds::TRANSIENT_LOCAL_DURABILITY_QOS : fdds::VOLATILE_DURABILITY_QOS;
     qos.history().kind = fdds::KEEP_LAST_HISTORY_QOS;
-    // Large samples: a history and pool like fovea's own writers (dds.cpp), so that readers of
-    // its data-sharing pool keep a sample intact as long as they do with a graph's camera.
+    // Large samples: a history like fovea's own writers' (dds.cpp).
     const bool large = bounded && max_bytes > 64 * 1024;
     const int depth = transient_local ? 1 : large ? 16 : 32;
     qos.history().depth = depth;
@@ -459,7 +458,12 @@ class RawWriterImpl final : public RawWriter {
     if (large) qos.resource_limits().extra_samples = 4;
     qos.endpoint().history_memory_policy =
         bounded ? rtps::PREALLOCATED_WITH_REALLOC_MEMORY_MODE : rtps::DYNAMIC_REUSABLE_MEMORY_MODE;
-    if (!bounded) qos.data_sharing().off();
+    // Never data sharing: a tool's samples (replay, bridge, a test's foreign writer) reach a graph
+    // through a transport, copied into each reader's own history. Shared from this process's pool,
+    // a sample a busy reader could not take was refused, and Debian's Fast DDS 2.9.1 then spins
+    // on it for ever (dds.cpp, reader limits): malformed_test's graph hung in its stop in 1 of 6
+    // runs with a core busy, and in a fresh clone's ctest.
+    qos.data_sharing().off();
     writer_ = publisher->create_datawriter(topic, qos);
     if (writer_ == nullptr) {
       throw std::runtime_error("cannot create a writer on topic '" + topic->get_name() + "'");
