@@ -280,15 +280,15 @@ fdds::DataReaderQos Session::reader_qos(const std::string& type_name, const std:
   const bool large = type(type_name)->m_typeSize > kLargeSampleBytes;
   apply_defaults(qos, is_status_type(type_name), large, kLargeReaderDepth, reliable_readers_);
   if (large) {
-    // A loaned sample keeps its place in the reader's history until the loan returns, and a take
-    // of the latest loans all that waited (up to the depth) for as long as the component holds
-    // the one it kept: a component holding kSlots samples holds up to kSlots x depth loans, and
-    // the history keeps up to depth unread ones besides. Room for all of them, so that a sample
-    // is never refused for want of a place: Debian's Fast DDS 2.9.1 spins for ever on a
-    // data-sharing sample its reader refused (fixed upstream in 2026, eProsima/Fast-DDS PR 6490),
-    // and the stop then hangs in DataSharingListener::stop() (gdb; malformed_test's graph with a
-    // core at 100 %: 1 of 3 runs with twice the depth). Allocated at twice the depth; the rest
-    // only if ever needed (a reader without data sharing holds payloads of the type's size).
+    // A loaned sample keeps its place in the reader's history until the loan returns: a
+    // component may hold kSlots samples of a port (take() loans one at a time), and the history
+    // keeps up to depth unread ones besides. Room for all of them, so that a sample is never
+    // refused for want of a place: Debian's Fast DDS 2.9.1 spins for ever on a data-sharing
+    // sample its reader refused (fixed upstream in 2026, eProsima/Fast-DDS PR 6490), and the
+    // stop then hangs in DataSharingListener::stop() (gdb: process_new_data; malformed_test's
+    // graph with a core at 100 % hung in 1 of 3 runs while a take of the latest loaned all that
+    // waited and the limits were twice the depth). Allocated at twice the depth; the rest only if
+    // ever needed (a reader without data sharing holds payloads of the type's size).
     auto& limits = qos.resource_limits();
     limits.max_samples = limits.max_samples_per_instance =
         (ReaderPort::kSlots + 1) * kLargeReaderDepth;
@@ -433,16 +433,24 @@ const void* ReaderPort::take(bool latest, detail::SampleMeta& meta, int& slot_in
   if (free_slot < 0) return nullptr;  // every slot holds a loan: the component must release some
   Slot& slot = slots_[free_slot];
   for (;;) {
-    const std::int32_t max = latest ? fdds::LENGTH_UNLIMITED : 1;
-    if (!ok(reader_->take(slot.data, slot.infos, max))) return nullptr;
+    // One sample per take, also for the latest: a loan keeps its sample in the reader's history
+    // until it returns, and a take of all that waited, held by a component for the one it kept,
+    // filled a keep-last history with loans, so that the next sample was refused (Debian's Fast
+    // DDS 2.9.1 then spins for ever on a data-sharing sample: reader limits above). An older
+    // sample goes back at once.
+    if (!ok(reader_->take(slot.data, slot.infos, 1))) return nullptr;
     int chosen = -1;
     for (fdds::LoanableCollection::size_type i = 0; i < slot.infos.length(); ++i) {
       if (!slot.infos[i].valid_data) continue;
       note_sequence(slot.infos[i]);
-      if (chosen >= 0) counters_.dropped.fetch_add(1);  // an older sample skipped by take_latest
       chosen = i;
     }
     if (chosen < 0) {  // only state changes (a writer left): nothing to hand out
+      reader_->return_loan(slot.data, slot.infos);
+      continue;
+    }
+    if (latest && has_unread()) {  // an older sample skipped by take_latest
+      counters_.dropped.fetch_add(1);
       reader_->return_loan(slot.data, slot.infos);
       continue;
     }
