@@ -19,12 +19,15 @@ Evaluator::Evaluator(const Config& config, std::size_t expected_samples)
   if (!(config.fovea_radius_deg > 0)) {
     throw std::invalid_argument("fovea_radius_deg = " + std::to_string(config.fovea_radius_deg) + " must be > 0");
   }
-  for (const auto& [name, value] : {std::pair{"hold_s", config.hold_s}, {"transient_s", config.transient_s},
-                                     {"loss_s", config.loss_s}}) {
+  for (const auto& [name, value] : {std::pair{"hold_s", config.hold_s},
+                                    {"transient_s", config.transient_s},
+                                    {"loss_s", config.loss_s},
+                                    {"depth_step_m_s", config.depth_step_m_s}}) {
     if (!(value >= 0)) throw std::invalid_argument(std::string(name) + " = " + std::to_string(value) + " must be >= 0");
   }
   records_.reserve(expected_samples);
   fixation_vergence_.reserve(expected_samples);
+  target_range_m_.reserve(expected_samples);
 }
 
 double Evaluator::eye_error_deg(const hal::PerJoint<double>& joints_deg, const Eigen::Vector3d& target_m,
@@ -51,6 +54,7 @@ void Evaluator::add(const Sample& s) {
                       s.fixation_joints_deg[index(Joint::tilt)],
                       std::max(left, right) < config_.fovea_radius_deg, s.target_jumps, s.target_occluded});
   fixation_vergence_.push_back(s.fixation_vergence_deg);
+  target_range_m_.push_back(s.target_m.norm());
 }
 
 Metrics Evaluator::metrics() const {
@@ -150,7 +154,17 @@ void Evaluator::fixation_metrics(Metrics& m) const {
     m.refixation_s_max = *std::max_element(refixated.begin(), refixated.end());
   }
 
-  // Transients: [t, t + transient_s) after each jump; for vergence also after each depth step.
+  // Transients: [t, t + transient_s) after each jump and each step of the target's distance (the
+  // eyes' direction to it jumps too); for vergence also after each step of the fixation vergence.
+  std::vector<std::size_t> gaze_steps = jump_at;
+  for (std::size_t i = 1; i < n; ++i) {
+    const double dt = records_[i].t_s - records_[i - 1].t_s;
+    if (dt > 0 &&
+        std::abs(target_range_m_[i] - target_range_m_[i - 1]) > config_.depth_step_m_s * dt) {
+      gaze_steps.push_back(i);
+      ++m.depth_steps;
+    }
+  }
   auto within = [&](const std::vector<std::size_t>& starts, double t) {
     for (std::size_t i : starts) {
       const double t0 = records_[i].t_s;
@@ -175,7 +189,7 @@ void Evaluator::fixation_metrics(Metrics& m) const {
   for (std::size_t i = 0; i < n; ++i) {
     const Record& r = records_[i];
     m.occluded_frames += r.target_occluded;
-    if (i < acquired || within(jump_at, r.t_s)) {
+    if (i < acquired || within(gaze_steps, r.t_s)) {
       end_stretch();  // a jump's transient breaks a stretch: the jump is scored by re-fixation
       continue;
     }

@@ -31,6 +31,11 @@ struct Config {
   double step_threshold_deg = 0.5;  ///< a jump of the fixation vergence between frames is a step
   double hold_s = 0.3;              ///< fixated: the target stays in the fovea this long
   double transient_s = 0.5;         ///< left out of tracking after each jump (and depth step)
+  /// The target's distance changing faster than this between two frames is a depth step, m/s:
+  /// the eyes sit ahead of and above the pan and tilt axes, so the direction they must look in
+  /// jumps with it (1.3 -> 2.4 m: 3.6 deg of tilt), and the gaze metrics leave out its transient as
+  /// a jump's. The suite's depth ramps are at most 2.5 m/s, its steps 0.3 m or more in one frame.
+  double depth_step_m_s = 4.0;
   double loss_s = 0.5;              ///< out of the fovea longer than this while tracking: a loss
 };
 
@@ -49,6 +54,7 @@ struct Metrics {
   // measure (never acquired, no jump re-fixated, no tracking samples).
   double acquire_s = kNever;  ///< first time from which the target stays in the fovea for hold_s
   std::size_t jumps = 0;      ///< increments of the ground truth's jump count
+  std::size_t depth_steps = 0;  ///< steps of the target's distance (Config::depth_step_m_s)
   double refixation_s_median = kNever, refixation_s_max = kNever;  ///< over re-fixated jumps
   std::size_t refixations_failed = 0;  ///< jumps not re-fixated before the next one or the end
   std::vector<double> refixations_s;   ///< per jump, kNever for a failure
@@ -97,6 +103,7 @@ class Evaluator {
   hal::sim::HeadKinematics kinematics_;
   std::vector<Record> records_;
   std::vector<double> fixation_vergence_;
+  std::vector<double> target_range_m_;  // the target's distance from the base origin, per record
 };
 
 }  // namespace fovea::evaluator

@@ -33,6 +33,11 @@ class EvaluatorComponent : public Component {
         .unit("s")
         .range(0, 10)
         .doc("left out of the tracking metrics after each jump and depth step");
+    d.param<double>("depth_step_m_s")
+        .default_value(4.0)
+        .unit("m/s")
+        .range(0.01, 1000)
+        .doc("the target's distance changing faster than this between two frames is a depth step");
     d.param<double>("loss_s").default_value(0.5).unit("s").range(0, 10).doc(
         "out of the fovea longer than this while tracking: a loss");
     d.param<double>("blend_every_s").default_value(0).unit("s").range(0, 60)
@@ -52,16 +57,31 @@ class EvaluatorComponent : public Component {
     c.hold_s = ctx.param<double>("hold_s");
     c.transient_s = ctx.param<double>("transient_s");
     c.loss_s = ctx.param<double>("loss_s");
+    c.depth_step_m_s = ctx.param<double>("depth_step_m_s");
     evaluator_ = std::make_unique<Evaluator>(c, 1 << 16);
     blend_every_ns_ = static_cast<std::int64_t>(ctx.param<double>("blend_every_s") * 1e9);
     plots_ = ctx.param<bool>("plots");
-    for (const char* name : {"vergence_error_deg_final", "vergence_error_deg_rms", "vergence_settle_s",
-                             "vergence_overshoot_pct", "gaze_error_deg_rms", "gaze_error_deg_max",
-                             "target_in_fovea_fraction", "evaluated_frames", "acquire_s", "jumps",
-                             "refixation_s_median", "refixation_s_max", "refixations_failed",
-                             "gaze_error_deg_rms_tracking", "gaze_error_deg_max_tracking",
-                             "target_in_fovea_fraction_tracking", "vergence_error_deg_rms_tracking",
-                             "tracking_frames", "losses", "occluded_frames"}) {
+    for (const char* name : {"vergence_error_deg_final",
+                             "vergence_error_deg_rms",
+                             "vergence_settle_s",
+                             "vergence_overshoot_pct",
+                             "gaze_error_deg_rms",
+                             "gaze_error_deg_max",
+                             "target_in_fovea_fraction",
+                             "evaluated_frames",
+                             "acquire_s",
+                             "jumps",
+                             "refixation_s_median",
+                             "refixation_s_max",
+                             "refixations_failed",
+                             "gaze_error_deg_rms_tracking",
+                             "gaze_error_deg_max_tracking",
+                             "target_in_fovea_fraction_tracking",
+                             "vergence_error_deg_rms_tracking",
+                             "tracking_frames",
+                             "losses",
+                             "occluded_frames",
+                             "depth_steps"}) {
       metrics_.push_back(ctx.metric(name));
     }
   }
@@ -106,9 +126,14 @@ class EvaluatorComponent : public Component {
 
   void deactivate() override {
     const Metrics m = evaluator_->metrics();
-    const double values[] = {m.vergence_error_deg_final, m.vergence_error_deg_rms, m.vergence_settle_s,
-                             m.vergence_overshoot_pct,   m.gaze_error_deg_rms,     m.gaze_error_deg_max,
-                             m.target_in_fovea_fraction, static_cast<double>(m.samples),
+    const double values[] = {m.vergence_error_deg_final,
+                             m.vergence_error_deg_rms,
+                             m.vergence_settle_s,
+                             m.vergence_overshoot_pct,
+                             m.gaze_error_deg_rms,
+                             m.gaze_error_deg_max,
+                             m.target_in_fovea_fraction,
+                             static_cast<double>(m.samples),
                              m.acquire_s,
                              static_cast<double>(m.jumps),
                              m.refixation_s_median,
@@ -120,8 +145,9 @@ class EvaluatorComponent : public Component {
                              m.vergence_error_deg_rms_tracking,
                              static_cast<double>(m.tracking_samples),
                              static_cast<double>(m.losses),
-                             static_cast<double>(m.occluded_frames)};
-    static_assert(std::size(values) == 20, "one value per metric declared in configure");
+                             static_cast<double>(m.occluded_frames),
+                             static_cast<double>(m.depth_steps)};
+    static_assert(std::size(values) == 21, "one value per metric declared in configure");
     for (std::size_t i = 0; i < metrics_.size(); ++i) metrics_[i].set(values[i]);
     if (plots_ && m.samples > 0) evaluator_->write_outputs(ctx_->output_dir());
     if (!blends_.empty()) write_blend_sheet();

@@ -184,5 +184,35 @@ TEST_F(FixationMetrics, VergenceTrackingLeavesOutDepthStepTransientsAndOcclusion
   EXPECT_EQ(m.occluded_frames, 6u);
 }
 
+TEST_F(FixationMetrics, TheGazeLeavesOutADepthStepsTransientButNotARampsOrWhatFollows) {
+  // 1 m -> 2 m in one frame at t = 1 s, the gaze 3 deg off for 0.3 s (the eyes' direction to the
+  // target jumped); then a ramp 2 m -> 0.8 m over 1 s from t = 2 s (1.2 m/s), the gaze 1 deg off
+  // during it; 3 deg off again from t = 3.8 s (0.1 s: no loss).
+  frames(0, 30, [&](double t) { add(t, 0); });
+  frames(30, 39, [&](double t) { add(t, 3, 0, 0, 2.0); });
+  frames(39, 60, [&](double t) { add(t, 0, 0, 0, 2.0); });
+  frames(60, 90, [&](double t) { add(t, 1, 0, 0, 2.0 - 1.2 * (t - 2.0)); });
+  frames(90, 114, [&](double t) { add(t, 0, 0, 0, 0.8); });
+  frames(114, 117, [&](double t) { add(t, 3, 0, 0, 0.8); });
+  frames(117, 120, [&](double t) { add(t, 0, 0, 0, 0.8); });
+  const Metrics m = evaluator_.metrics();
+  EXPECT_EQ(m.depth_steps, 1u);
+  EXPECT_EQ(m.jumps, 0u);
+  EXPECT_EQ(m.tracking_samples, 120u - 15u);  // the step's 0.5 s
+  // What is left: the ramp's 30 frames about 1 deg off and the 3 frames 3 deg off at 3.8 s.
+  const double expected = std::sqrt((30 * 1.0 + 3 * 9.0) / 105.0);
+  EXPECT_NEAR(m.gaze_error_deg_rms_tracking, expected, 0.05);
+  EXPECT_NEAR(m.target_in_fovea_fraction_tracking, 102.0 / 105, 1e-12);
+  Config slow = config_;
+  slow.depth_step_m_s = 1.0;  // now the ramp is steps too
+  Evaluator e(slow);
+  for (int i = 0; i < 90; ++i) {
+    const double t = i / 30.0;
+    e.add(fixated(t, i < 30 ? 1.0 : (i < 60 ? 2.0 : 2.0 - 1.2 * (t - 2.0)), 0, kinematics_));
+  }
+  EXPECT_EQ(e.metrics().depth_steps,
+            1u + 29u);  // the step and each frame of the ramp after its first
+}
+
 }  // namespace
 }  // namespace fovea::evaluator

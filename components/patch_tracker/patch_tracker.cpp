@@ -25,6 +25,10 @@ constexpr double kRescaleMargin = 0.01;
 constexpr int kMaxTemplatePx = 128;
 // Two eyes' matches farther apart than this from their predictions, px, are not of one object.
 constexpr double kEyesDisagreePx = 12.0;
+// The coarse score is lower than the refined one (the template's detail is gone at a quarter):
+// a coarse peak this much below min_score is still refined; and a confirmed find's weaker eye
+// (Config::confirm_score) may score this much below it.
+constexpr double kCoarseSlack = 0.15;
 // The smallest template, px, and the most the base patch is shrunk to make one: a target taken at
 // 0.5 m and gone to 3 m (the suite's depth range) is a sixth of its size. (Shrinking loses none of
 // what the smaller target shows; enlarging past 2x would invent detail, and stays limited.)
@@ -149,6 +153,7 @@ void validate(const Config& c) {
   require_in("redetect_min_score", c.redetect_min_score, -1.0, 1.0, "[-1, 1]");
   require_in("max_disparity_change_px", c.max_disparity_change_px, 0.0, 10000.0, "[0, 10000]");
   require_in("same_depth_disparity_px", c.same_depth_disparity_px, 0.0, 10000.0, "[0, 10000]");
+  require_in("confirm_score", c.confirm_score, 0.0, 1.0, "[0, 1]");
   require_in("recentre_every_frames", c.recentre_every_frames, 0, 1000, "[0, 1000]");
   require_in("recentre_rate_px", c.recentre_rate_px, 0.01, 100.0, "[0.01, 100]");
 }
@@ -366,11 +371,9 @@ int PatchTracker::search_whole(Eye& eye, const cv::Mat& image, cv::Point2d tl[kP
              cv::INTER_AREA);
   if (eye.whole_small.cols < tpl.cols || eye.whole_small.rows < tpl.rows) return 0;
   ncc_map(eye.whole_small, tpl, eye.sum, eye.sqsum, eye.scores);
-  // The coarse score is lower than the refined one (the template's detail is gone at a quarter):
-  // accept a coarse peak somewhat below min_score and let the refined match decide. Several
-  // peaks, not the best alone: at a quarter a noisy look-alike (what one eye sees where the
-  // target was) can outscore the target itself, which refining tells apart.
-  constexpr double kCoarseSlack = 0.15;
+  // Coarse peaks down to kCoarseSlack below min_score; the refined match decides. Several peaks,
+  // not the best alone: at a quarter a noisy look-alike (what one eye sees where the target was)
+  // can outscore the target itself, which refining tells apart.
   const int clear = std::max(1, tpl.cols / 2);
   int count = 0;
   for (; count < kPeaks; ++count) {
@@ -452,7 +455,14 @@ bool PatchTracker::redetect(const cv::Mat& left, const cv::Mat& right, const Gaz
             (same_depth ||
              (score >= config_.redetect_min_score && rows <= config_.max_row_disagreement_px &&
               (!has_disparity_ || std::abs(change - expected) <= tolerance)));
-        if (agree && score > best_score) {
+        // One eye sure of it, the other near it at the target's own depth and size: the target
+        // seen turned by one eye (verged eyes looking off-axis).
+        const bool confirmed = !agree && config_.confirm_score > 0.0 && has_disparity_ &&
+                               size == now && std::max(l.score, r.score) >= config_.confirm_score &&
+                               score >= config_.min_score - kCoarseSlack &&
+                               rows <= config_.max_row_disagreement_px &&
+                               std::abs(change) <= config_.same_depth_disparity_px;
+        if ((agree || confirmed) && score > best_score) {
           best_score = score;
           best_size = size;
           best[0] = l;
@@ -469,10 +479,17 @@ bool PatchTracker::redetect(const cv::Mat& left, const cv::Mat& right, const Gaz
     }
     return false;
   }
+  const cv::Point2d centre((left.cols - 1) / 2.0, (left.rows - 1) / 2.0);
   for (int i = 0; i < 2; ++i) {
     if (eyes_[i].tpl[0].cols != best_size) set_size(eyes_[i], best_size);
     eyes_[i].last_tl = best[i].tl;
     found[i] = best[i];
+    // The weaker eye of a confirmed find: its template again, where it matched, the reference
+    // point where it was found (so the estimate does not step).
+    if (!best[i].valid && take_template(eyes_[i], *images[i], centre + best[i].offset, best_size)) {
+      found[i].valid = true;
+      if (i == 0) has_centre_ = false;  // the re-centring's average is in the old base's terms
+    }
   }
   return true;
 }

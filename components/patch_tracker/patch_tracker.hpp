@@ -42,6 +42,13 @@ struct Config {
   /// 0.3 px from its last disparity, and was lost; a look-alike elsewhere in the scene is rarely at
   /// the target's depth to a few pixels in both eyes. 0: every find needs redetect_min_score.
   double same_depth_disparity_px = 6.0;
+  /// A whole-image find at the target's last depth (as same_depth_disparity_px) with one eye at
+  /// this score or better and the other within 0.15 below min_score (on rows within
+  /// max_row_disagreement_px) is the target, and the weaker eye's template is taken again where it
+  /// matched: off-axis, verged eyes see the target turned in the image, one eye more than the
+  /// other (generated scenario 018 of seed 10: 14 deg away at 1 m, the left eye 0.93, the right
+  /// 0.70 on a row 4.6 px lower; the target was lost for 0.4 s after each jump). 0: never.
+  double confirm_score = 0.85;
   /// Focal length of the eyes, px: the head's own motion (Gaze) to image motion.
   double focal_length_px = 534.0;
   /// Without a seed, take the template around the image centre on the first pair and after a loss

@@ -119,6 +119,12 @@ class PatchTrackerComponent : public Component {
             "a whole-image find this close to the last disparity (and on one row) needs only "
             "min_score");
 
+    d.param<double>("confirm_score")
+        .default_value(c.confirm_score)
+        .range(0, 1)
+        .doc(
+            "a whole-image find at the target's last depth and size with one eye this sure and "
+            "the other within 0.15 below min_score is the target (0 = never)");
     d.param<double>("rescale_below")
         .default_value(c.rescale_below)
         .range(0, 1)
@@ -158,6 +164,7 @@ class PatchTrackerComponent : public Component {
     c.redetect_min_score = ctx.param<double>("redetect_min_score");
     c.max_disparity_change_px = ctx.param<double>("max_disparity_change_px");
     c.same_depth_disparity_px = ctx.param<double>("same_depth_disparity_px");
+    c.confirm_score = ctx.param<double>("confirm_score");
     c.focal_length_px = ctx.param<double>("focal_length_px");
     first_at_centre_ = ctx.param<std::string>("acquire") == "centre";
     c.acquire_at_centre = false;  // this adapter decides where templates come from

@@ -511,6 +511,73 @@ TEST(PatchTracker, RecentresOnTheObjectsCentreInGeneratedScenes) {
   EXPECT_LT(recentred_px, 0.7 * seeded_px);
 }
 
+// Verged eyes looking off-axis see a target turned in the image, one eye more than the other:
+// generated scenario 018 of seed 10 (graffiti, 1 m away) jumps 14 deg down and right at 2.38 s;
+// there the left eye's template matches at 0.93 and the right's at 0.70, 4.6 px lower. The left
+// eye's sure match with the right's at the target's last depth is the target (confirm_score):
+// found in the first pair after the jump, the right eye's template taken again. Without it the
+// target was lost until the template was forgotten, 0.4 s later.
+TEST(PatchTracker, AJumpedTargetOneEyeSeesTurnedIsConfirmedByTheOther) {
+  const hal::sim::HeadKinematics kinematics{hal::sim::HeadGeometry{}};
+  const hal::sim::Scenario scenario =
+      hal::sim::parse_scenario(hal::sim::generate_scenario(10, 18), "suite-10-18", "");
+  const std::int64_t before_ns = 2'300'000'000, after_ns = 2'400'000'000;
+  const hal::sim::GroundTruth truth =
+      hal::sim::ground_truth(scenario, kinematics, before_ns, hal::PerJoint<double>{});
+  ASSERT_EQ(
+      hal::sim::ground_truth(scenario, kinematics, after_ns, hal::PerJoint<double>{}).target_jumps,
+      truth.target_jumps + 1);
+  const hal::PerJoint<double>& q = truth.fixation.joints_deg;  // the head stays there
+  hal::sim::ServoConfig servo;
+  servo.initial_position_deg = q;
+  const hal::sim::SimHeadMotors motors(servo);
+  hal::sim::SimCameraConfig camera;
+  camera.effects.noise_sigma = 1.0;
+  hal::sim::SimStereoCamera cameras(camera, kinematics, scenario, motors);
+  hal::StereoFrame frame;
+  frame.allocate(cameras.info());
+  const Gaze gaze{q[0] + q[2], q[0] + q[3], q[1]};
+  // Where the target's centre is in the left eye, px from the image centre.
+  auto truth_left = [&](std::int64_t t_ns) {
+    const Eigen::Vector3d c = kinematics.camera_pose(q, true).inverse() *
+                              hal::sim::ground_truth(scenario, kinematics, t_ns, q).target_m;
+    const hal::CameraIntrinsics k;
+    return cv::Point2d(k.fx_px * c.x() / c.z(), k.fy_px * c.y() / c.z());
+  };
+  for (const double confirm : {0.0, Config{}.confirm_score}) {
+    Config c;
+    c.confirm_score = confirm;
+    c.recentre_every_frames = 0;
+    PatchTracker t(c);
+    ASSERT_TRUE(cameras.grab(before_ns, frame));
+    ASSERT_TRUE(
+        t.acquire(frame.left, frame.right, Seed{0.0, 0.0, 0.0, 0.0, 68, false}, &gaze).valid);
+    ASSERT_TRUE(cameras.grab(before_ns + 33'333'333, frame));  // tracked once: its disparity
+    ASSERT_EQ(t.track(frame.left, frame.right, &gaze).eyes, 2);
+    ASSERT_TRUE(cameras.grab(after_ns, frame));
+    const Result r = t.track(frame.left, frame.right, &gaze);
+    if (confirm == 0.0) {
+      EXPECT_FALSE(r.valid) << "the scene no longer shows the case";
+      continue;
+    }
+    ASSERT_TRUE(r.valid);
+    EXPECT_TRUE(r.redetected);
+    EXPECT_EQ(r.eyes, 2);
+    const cv::Point2d at = truth_left(after_ns);
+    // The tracked point is the fixation point at acquisition, the target's centre then: it moved
+    // with the target (the mean of both eyes is within a few px of the left eye's view).
+    EXPECT_NEAR(r.x_px, at.x, 6.0);
+    EXPECT_NEAR(r.y_px, at.y, 6.0);
+    // And both eyes follow it from there, the right one with its new template.
+    ASSERT_TRUE(cameras.grab(after_ns + 33'333'333, frame));
+    const Result next = t.track(frame.left, frame.right, &gaze);
+    ASSERT_TRUE(next.valid);
+    EXPECT_FALSE(next.redetected);
+    EXPECT_EQ(next.eyes, 2);
+    EXPECT_GT(next.weaker_score, 0.9);
+  }
+}
+
 TEST(PatchTracker, RejectsBadImagesAndParameters) {
   PatchTracker t(Config{});
   const cv::Mat small(40, 40, CV_8UC3, cv::Scalar::all(0));
@@ -547,6 +614,9 @@ TEST(PatchTracker, RejectsBadImagesAndParameters) {
   c = Config{};
   c.rescale_below = -0.5;
   EXPECT_NE(message(c).find("'rescale_below' = -0.5 is out of range [0, 1]"), std::string::npos);
+  c = Config{};
+  c.confirm_score = 1.5;
+  EXPECT_NE(message(c).find("'confirm_score' = 1.5 is out of range [0, 1]"), std::string::npos);
 }
 
 }  // namespace
