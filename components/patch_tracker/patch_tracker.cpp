@@ -29,6 +29,25 @@ constexpr double kEyesDisagreePx = 12.0;
 // a coarse peak this much below min_score is still refined; and a confirmed find's weaker eye
 // (Config::confirm_score) may score this much below it.
 constexpr double kCoarseSlack = 0.15;
+constexpr double kRadPerDeg = std::numbers::pi / 180.0;
+// Below this target vergence (beyond 20 m with a 0.2 m baseline) the distance is not measured well
+// enough to scale the template by (Config::scale_with_depth).
+constexpr double kMinVergenceRad = 0.01;
+// The most the target's distance may change from one pair to the next and be followed
+// (Config::scale_with_depth): the suite's fastest depth ramps, 2.5 m/s at 1 m, change it by 8 %
+// a pair at 30 Hz; its depth steps (0.3 m or more, within 0.5-3 m), by 10 % or more.
+constexpr double kMaxDepthRatioStep = 0.1;
+// A template at the largest size is taken again when the target has grown by this factor.
+constexpr double kRetakeGrowth = 1.03;
+// A template warped by more than this is taken again once the target is within kLandedPx of the
+// image centre and matched at kRetakeScore (Config::perspective).
+constexpr double kRetakeWarp = 0.03;
+constexpr double kLandedPx = 24.0;
+constexpr double kRetakeScore = 0.9;
+// A template is warped again when its view's warp changed by more than this (Config::perspective):
+// at 1 % the template was warped again every few pairs of sinusoid.xml's pursuit (the eyes' roll
+// on the tilting head), each time resampled, and the gaze RMS rose from 0.154 to 0.166 deg.
+constexpr double kWarpStep = 0.02;
 // The smallest template, px, and the most the base patch is shrunk to make one: a target taken at
 // 0.5 m and gone to 3 m (the suite's depth range) is a sixth of its size. (Shrinking loses none of
 // what the smaller target shows; enlarging past 2x would invent detail, and stays limited.)
@@ -170,6 +189,7 @@ void PatchTracker::reset() noexcept {
   since_recentre_ = 0;
   has_centre_ = false;
   window_half_px_ = 0;
+  target_vergence_rad_ = std::numeric_limits<double>::quiet_NaN();
 }
 
 void PatchTracker::to_grey(const cv::Mat& src, cv::Mat& dst) noexcept {
@@ -188,7 +208,12 @@ bool PatchTracker::take_template(Eye& eye, const cv::Mat& image, cv::Point2d cen
   if (tl.x < 0 || tl.y < 0 || tl.x + p > image.cols || tl.y + p > image.rows) return false;
   to_grey(image(cv::Rect(tl.x, tl.y, p, p)), eye.base);
   eye.base_reference = centre - cv::Point2d(tl);
+  eye.base_at = cv::Point2d(tl) + cv::Point2d((p - 1) / 2.0, (p - 1) / 2.0) -
+                cv::Point2d((image.cols - 1) / 2.0, (image.rows - 1) / 2.0);
+  eye.base_turn = eye.turn;
+  eye.warp = cv::Matx22d::eye();
   set_size(eye, p);
+  eye.size_exact = p;
   eye.last_tl = cv::Point2d(tl);
   eye.acquired = true;
   return true;
@@ -206,7 +231,6 @@ cv::Point2d PatchTracker::predicted_tl(const Eye& eye, const cv::Mat& image, dou
   if (!eye.has_gaze) return eye.last_tl;
   // The patch's reference point seen at angle atan(x / f) off the optical axis; an eye that turned
   // by δ sees it at atan(x / f) − δ (right positive; image y down, elevation up).
-  constexpr double kRadPerDeg = std::numbers::pi / 180.0;
   const double f = config_.focal_length_px;
   const cv::Point2d centre((image.cols - 1) / 2.0, (image.rows - 1) / 2.0);
   const cv::Point2d at = eye.last_tl + eye.reference - centre;
@@ -220,20 +244,101 @@ cv::Point2d PatchTracker::predicted_tl(const Eye& eye, const cv::Mat& image, dou
   return eye.last_tl + (now - at);
 }
 
+namespace {
+
+// How a small upright patch facing the eye looks at `at` (px from the image centre) to an eye
+// turned by `turn` (world from eye; eye axes x right, y down, z forward, the world's those of the
+// eye at zero joints, y down): the image displacement per unit move of the patch along its
+// horizontal and its up axis, at unit distance. A template's pixels map by the ratio of two views.
+cv::Matx22d view_at(const cv::Point2d& at, double focal_px, const cv::Matx33d& turn) noexcept {
+  const cv::Vec3d d = cv::normalize(cv::Vec3d(at.x / focal_px, at.y / focal_px, 1.0));
+  const cv::Vec3d up = turn.t() * cv::Vec3d(0.0, -1.0, 0.0);  // the world's up, in eye axes
+  cv::Vec3d h = up.cross(d);
+  const double n = cv::norm(h);
+  if (n < 1e-6) return cv::Matx22d::eye() * focal_px;  // looking straight up or down
+  h /= n;
+  const cv::Vec3d v = d.cross(h);
+  const double k = focal_px / (d[2] * d[2]);
+  return cv::Matx22d(k * (h[0] * d[2] - d[0] * h[2]), k * (v[0] * d[2] - d[0] * v[2]),
+                     k * (h[1] * d[2] - d[1] * h[2]), k * (v[1] * d[2] - d[1] * v[2]));
+}
+
+// The eye's turn on a pan-tilt head: pan (right positive) about the vertical, tilt (up positive)
+// about the turned horizontal, then the eye's own angle (right positive) about its tilted vertical.
+cv::Matx33d eye_turn(double pan_deg, double tilt_deg, double eye_deg) noexcept {
+  auto yaw = [](double a) {
+    return cv::Matx33d(std::cos(a), 0, std::sin(a), 0, 1, 0, -std::sin(a), 0, std::cos(a));
+  };
+  const double t = tilt_deg * kRadPerDeg;
+  const cv::Matx33d pitch(1, 0, 0, 0, std::cos(t), -std::sin(t), 0, std::sin(t), std::cos(t));
+  return yaw(pan_deg * kRadPerDeg) * pitch * yaw(eye_deg * kRadPerDeg);
+}
+
+bool is_identity(const cv::Matx22d& w) noexcept { return w == cv::Matx22d::eye(); }
+
+}  // namespace
+
 void PatchTracker::resample_base(const Eye& eye, int size_px, cv::Mat& out) const noexcept {
   const int p = eye.base.cols;
+  cv::Mat& sized = is_identity(eye.warp) ? out : eye.warped;
   if (size_px == p) {
-    eye.base.copyTo(out);
+    eye.base.copyTo(sized);
   } else {
-    cv::resize(eye.base, out, cv::Size(size_px, size_px), 0, 0,
+    cv::resize(eye.base, sized, cv::Size(size_px, size_px), 0, 0,
                size_px < p ? cv::INTER_AREA : cv::INTER_LINEAR);
+  }
+  if (is_identity(eye.warp)) return;
+  // The view's warp about the template's centre; what it pulls from beyond the patch's edge (a
+  // shrink) repeats the edge.
+  const double c = (size_px - 1) / 2.0;
+  const cv::Matx22d& w = eye.warp;
+  const cv::Point2d shift =
+      cv::Point2d(c, c) - cv::Point2d(w(0, 0) * c + w(0, 1) * c, w(1, 0) * c + w(1, 1) * c);
+  const cv::Matx23d a(w(0, 0), w(0, 1), shift.x, w(1, 0), w(1, 1), shift.y);
+  cv::warpAffine(sized, out, a, cv::Size(size_px, size_px), cv::INTER_LINEAR, cv::BORDER_REPLICATE);
+}
+
+cv::Point2d PatchTracker::to_base(const Eye& eye, const cv::Point2d& template_px) const noexcept {
+  const double scale = static_cast<double>(eye.base.cols) / eye.tpl[0].cols;
+  const cv::Matx21d v = eye.warp.inv() * cv::Matx21d(template_px.x, template_px.y);
+  return cv::Point2d(v(0), v(1)) * scale;
+}
+
+void PatchTracker::set_turns(const Gaze* gaze) noexcept {
+  for (int i = 0; i < 2; ++i) {
+    if (gaze == nullptr) {
+      eyes_[i].turn = cv::Matx33d::eye();
+      continue;
+    }
+    const double azimuth = i == 0 ? gaze->left_azimuth_deg : gaze->right_azimuth_deg;
+    const double pan = std::isfinite(gaze->pan_deg)
+                           ? gaze->pan_deg
+                           : 0.5 * (gaze->left_azimuth_deg + gaze->right_azimuth_deg);
+    eyes_[i].turn = eye_turn(pan, gaze->elevation_deg, azimuth - pan);
   }
 }
 
+void PatchTracker::look_from(Eye& eye, const cv::Point2d& at) noexcept {
+  if (!config_.perspective) return;
+  const double f = config_.focal_length_px;
+  const cv::Matx22d w = view_at(at, f, eye.turn) * view_at(eye.base_at, f, eye.base_turn).inv();
+  double change = 0.0;
+  for (int i = 0; i < 4; ++i) change = std::max(change, std::abs(w.val[i] - eye.warp.val[i]));
+  if (change <= kWarpStep) return;
+  eye.warp = w;
+  set_size(eye, eye.tpl[0].cols);
+}
+
 cv::Point2d PatchTracker::reference_at(const Eye& eye, int size_px) const noexcept {
-  // Pixel centres scale about the patch's corner: u' + 1/2 = (u + 1/2) · size / p.
+  // Pixel centres scale about the patch's corner: u' + 1/2 = (u + 1/2) · size / p; the warp turns
+  // the result about the template's centre.
   const double k = static_cast<double>(size_px) / eye.base.cols;
-  return (eye.base_reference + cv::Point2d(0.5, 0.5)) * k - cv::Point2d(0.5, 0.5);
+  const cv::Point2d sized =
+      (eye.base_reference + cv::Point2d(0.5, 0.5)) * k - cv::Point2d(0.5, 0.5);
+  if (is_identity(eye.warp)) return sized;
+  const double c = (size_px - 1) / 2.0;
+  const cv::Matx21d v = eye.warp * cv::Matx21d(sized.x - c, sized.y - c);
+  return cv::Point2d(c + v(0), c + v(1));
 }
 
 void PatchTracker::set_size(Eye& eye, int size_px) noexcept {
@@ -253,17 +358,7 @@ bool PatchTracker::rescale(Eye& eye, const Match& m) noexcept {
   // came nearer than half its distance at acquisition (generated scenario 032 of seed 10: 2 m to
   // 0.68 m) was lost there. The patch is taken again where it matched, at the size it has now
   // (the object seen at the resolution it now offers), its reference point kept.
-  if (now + 4 > 2 * eye.base.cols && now + 4 <= kMaxTemplatePx) {
-    const cv::Point tl(static_cast<int>(std::lround(m.tl.x)),
-                       static_cast<int>(std::lround(m.tl.y)));
-    const cv::Rect patch(tl - region.tl(), cv::Size(now, now));
-    if ((patch & cv::Rect(cv::Point(0, 0), region.size())) == patch) {
-      eye.grey[0](patch).copyTo(eye.base);
-      eye.base_reference = target - cv::Point2d(tl);
-      set_size(eye, now);
-      if (&eye == &eyes_[0]) has_centre_ = false;  // its average was in the old patch's pixels
-    }
-  }
+  if (now + 4 > 2 * eye.base.cols && now + 4 <= kMaxTemplatePx) retake(eye, m);
   const int p = eye.base.cols;
   double best = m.score;
   int best_size = now;
@@ -291,8 +386,53 @@ bool PatchTracker::rescale(Eye& eye, const Match& m) noexcept {
   }
   if (best_size == now) return false;
   set_size(eye, best_size);
+  eye.size_exact = best_size;
   eye.last_tl = target - eye.reference;  // the next search starts where the match was
   return true;
+}
+
+bool PatchTracker::retake(Eye& eye, const Match& m) noexcept {
+  const int now = eye.tpl[0].cols;
+  const cv::Point2d target = m.tl + eye.reference;  // the reference point in the image
+  const cv::Rect region(eye.roi_tl, eye.grey[0].size());
+  const cv::Point tl(static_cast<int>(std::lround(m.tl.x)), static_cast<int>(std::lround(m.tl.y)));
+  const cv::Rect patch(tl - region.tl(), cv::Size(now, now));
+  if ((patch & cv::Rect(cv::Point(0, 0), region.size())) != patch) return false;
+  eye.grey[0](patch).copyTo(eye.base);
+  eye.base_reference = target - cv::Point2d(tl);
+  eye.base_at = cv::Point2d(tl) + cv::Point2d((now - 1) / 2.0, (now - 1) / 2.0) -
+                cv::Point2d((size_.width - 1) / 2.0, (size_.height - 1) / 2.0);
+  eye.base_turn = eye.turn;
+  eye.warp = cv::Matx22d::eye();
+  set_size(eye, now);
+  eye.last_tl = target - eye.reference;
+  if (&eye == &eyes_[0]) has_centre_ = false;  // its average was in the old patch's pixels
+  return true;
+}
+
+int PatchTracker::follow_depth(Eye& eye, const Match& m, double ratio) noexcept {
+  eye.size_exact *= ratio;
+  const int now = eye.tpl[0].cols;
+  const int p = eye.base.cols;
+  const int want = static_cast<int>(std::lround(eye.size_exact / 4.0)) * 4;
+  // Past what the base can give (twice its side), or grown past the largest template by 3 % (a
+  // 128 px template of fine texture 8 % smaller than the view fell from 0.95 to 0.69 in four
+  // pairs): the patch again, as the target now looks.
+  if ((want > 2 * p && now == std::min(2 * p, kMaxTemplatePx)) ||
+      (now == kMaxTemplatePx && eye.size_exact > kRetakeGrowth * kMaxTemplatePx)) {
+    if (retake(eye, m) && now == kMaxTemplatePx) eye.size_exact = now;
+  }
+  const int base = eye.base.cols;
+  const int size = std::clamp(want, std::max(kMinTemplatePx, base / kMaxShrink),
+                              std::min(2 * base, kMaxTemplatePx));
+  // A whole step of 4 px past the template's size before it changes: the distance's noise (the
+  // disparity's, a few tenths of a pixel) flipped a size near a rounding edge from pair to pair,
+  // and the estimate with it (sinusoid.xml at 1 m: gaze RMS 0.154 -> 0.197 deg).
+  if (size == eye.tpl[0].cols || std::abs(eye.size_exact - eye.tpl[0].cols) < 4.0) return 0;
+  const cv::Point2d target = m.tl + eye.reference;
+  set_size(eye, size);
+  eye.last_tl = target - eye.reference;  // the next search starts where the match was
+  return 1;
 }
 
 PatchTracker::Match PatchTracker::locate(Eye& eye, const cv::Mat& image,
@@ -482,6 +622,7 @@ bool PatchTracker::redetect(const cv::Mat& left, const cv::Mat& right, const Gaz
   const cv::Point2d centre((left.cols - 1) / 2.0, (left.rows - 1) / 2.0);
   for (int i = 0; i < 2; ++i) {
     if (eyes_[i].tpl[0].cols != best_size) set_size(eyes_[i], best_size);
+    eyes_[i].size_exact = best_size;
     eyes_[i].last_tl = best[i].tl;
     found[i] = best[i];
     // The weaker eye of a confirmed find: its template again, where it matched, the reference
@@ -502,6 +643,7 @@ Result PatchTracker::acquire(const cv::Mat& left, const cv::Mat& right, const Se
   if (!type_ok || left.cols < config_.patch_px + 8 || left.rows < config_.patch_px + 8) return r;
   reset();
   size_ = left.size();
+  set_turns(gaze);
   const int size = std::clamp(seed.size_px - seed.size_px % 4, kMinTemplatePx, kMaxTemplatePx);
   const cv::Point2d centre((left.cols - 1) / 2.0, (left.rows - 1) / 2.0);
   const cv::Point2d at[2] = {centre + cv::Point2d(seed.left_x_px, seed.left_y_px),
@@ -515,6 +657,10 @@ Result PatchTracker::acquire(const cv::Mat& left, const cv::Mat& right, const Se
     remember_gaze(eyes_[i], gaze, i == 0);
   }
   recentre_ = seed.recentre;
+  if (gaze != nullptr) {
+    target_vergence_rad_ = (gaze->left_azimuth_deg - gaze->right_azimuth_deg) * kRadPerDeg +
+                           (seed.left_x_px - seed.right_x_px) / config_.focal_length_px;
+  }
   r.valid = true;
   r.acquired = true;
   r.score = 1.0;
@@ -584,8 +730,7 @@ bool PatchTracker::object_centre(const cv::Mat& left, const cv::Mat& right, cons
 
 void PatchTracker::shift_reference(const cv::Point2d& delta) noexcept {
   for (Eye& eye : eyes_) {
-    const double scale = static_cast<double>(eye.base.cols) / eye.tpl[0].cols;
-    eye.base_reference += delta * scale;
+    eye.base_reference += to_base(eye, delta);
     eye.reference += delta;
   }
 }
@@ -601,6 +746,7 @@ Result PatchTracker::track(const cv::Mat& left, const cv::Mat& right, const Gaze
     size_ = left.size();
   }
   const cv::Mat* images[2] = {&left, &right};
+  set_turns(gaze);
   if (!eyes_[0].acquired || !eyes_[1].acquired) {
     if (!config_.acquire_at_centre) return r;
     const Seed centre{0.0, 0.0, 0.0, 0.0, config_.patch_px, false};
@@ -615,6 +761,10 @@ Result PatchTracker::track(const cv::Mat& left, const cv::Mat& right, const Gaze
                     : predicted_tl(eye, *images[i],
                                    i == 0 ? gaze->left_azimuth_deg : gaze->right_azimuth_deg,
                                    gaze->elevation_deg);
+    // The template as the target looks where it is predicted (Config::perspective).
+    look_from(eye, around[i] +
+                       cv::Point2d((eye.tpl[0].cols - 1) / 2.0, (eye.tpl[0].rows - 1) / 2.0) -
+                       cv::Point2d((images[i]->cols - 1) / 2.0, (images[i]->rows - 1) / 2.0));
     found[i] = locate(eye, *images[i], around[i]);
   }
   // One object moves alike in both eyes from where each eye's prediction put it (a step in depth
@@ -652,6 +802,22 @@ Result PatchTracker::track(const cv::Mat& left, const cv::Mat& right, const Gaze
     ++r.eyes;
   }
   if (found[0].valid && found[1].valid) {
+    // Landed (Config::perspective): a template warped far from the view it was taken in is taken
+    // again, as the target looks now that it is centred; the warp's approximations (an upright
+    // patch facing the eye) and the edge it repeats where it shrinks are gone with it.
+    if (config_.perspective && !r.redetected) {
+      for (int i = 0; i < 2; ++i) {
+        const Eye& eye = eyes_[i];
+        double warped = 0.0;
+        for (int k = 0; k < 4; ++k) {
+          warped = std::max(warped, std::abs(eye.warp.val[k] - cv::Matx22d::eye().val[k]));
+        }
+        if (warped > kRetakeWarp && found[i].score >= kRetakeScore &&
+            std::hypot(found[i].offset.x, found[i].offset.y) < kLandedPx) {
+          retake(eyes_[i], found[i]);
+        }
+      }
+    }
     last_disparity_px_ = found[0].offset.x - found[1].offset.x;
     has_disparity_ = true;
     r.disparity_px = last_disparity_px_;  // re-centring below moves both eyes' points alike
@@ -670,12 +836,11 @@ Result PatchTracker::track(const cv::Mat& left, const cv::Mat& right, const Gaze
       }
       if (measured) {
         const Eye& eye = eyes_[0];
-        const double scale = static_cast<double>(eye.base.cols) / eye.tpl[0].cols;
         // Never off the template: what it was taken of is the object, and a measure that would
         // take the tracked point further (another object at the same depth beside it, a
         // background that correlates) would walk it off the target.
         const double side = eye.base.cols - 1.0;
-        const cv::Point2d raw = eye.base_reference + correction * scale;
+        const cv::Point2d raw = eye.base_reference + to_base(eye, correction);
         const cv::Point2d measured(std::clamp(raw.x, 0.0, side), std::clamp(raw.y, 0.0, side));
         centre_base_ =
             has_centre_ ? centre_base_ + kCentreAveraging * (measured - centre_base_) : measured;
@@ -685,14 +850,32 @@ Result PatchTracker::track(const cv::Mat& left, const cv::Mat& right, const Gaze
     // Toward the object's centre a little each pair: a step of the estimate would read as a jump.
     if (has_centre_) {
       const Eye& eye = eyes_[0];
-      const double scale = static_cast<double>(eye.base.cols) / eye.tpl[0].cols;
-      const cv::Point2d to_go = (centre_base_ - eye.base_reference) * (1.0 / scale);
+      const double scale = static_cast<double>(eye.tpl[0].cols) / eye.base.cols;
+      const cv::Matx21d v = eye.warp * cv::Matx21d(centre_base_.x - eye.base_reference.x,
+                                                   centre_base_.y - eye.base_reference.y);
+      const cv::Point2d to_go = cv::Point2d(v(0), v(1)) * scale;
       const double norm = std::hypot(to_go.x, to_go.y);
       if (norm > 0.5) {
         const cv::Point2d step = to_go * (std::min(norm, config_.recentre_rate_px) / norm);
         shift_reference(step);
         sum += 2.0 * step;  // both eyes' reference points moved
       }
+    }
+    // The template's size for the next pair, from the target's distance now.
+    if (config_.scale_with_depth && gaze != nullptr && !r.redetected) {
+      const double vergence = (gaze->left_azimuth_deg - gaze->right_azimuth_deg) * kRadPerDeg +
+                              last_disparity_px_ / config_.focal_length_px;
+      if (std::isfinite(target_vergence_rad_) && vergence > kMinVergenceRad &&
+          target_vergence_rad_ > kMinVergenceRad) {
+        // A step (a depth step, or a match on something else) is not followed: the whole-image
+        // search sizes a step, and a size from a false match would lose the target for good
+        // (suite 012 of seed 10, 1.4 m to 2.4 m in one pair).
+        const double ratio = std::tan(vergence / 2.0) / std::tan(target_vergence_rad_ / 2.0);
+        if (std::abs(ratio - 1.0) <= kMaxDepthRatioStep) {
+          for (int i = 0; i < 2; ++i) r.rescaled += follow_depth(eyes_[i], found[i], ratio);
+        }
+      }
+      target_vergence_rad_ = vergence;
     }
   }
   if (r.eyes == 0) {

@@ -66,6 +66,23 @@ struct Config {
   /// for good.
   int recentre_every_frames = 6;
   double recentre_rate_px = 1.0;
+  /// Warp each eye's template for how the target looks where it is predicted: as an upright patch
+  /// facing the eye, seen by an eye on a pan-tilt head (Gaze). Off-axis such a patch is stretched
+  /// (sec²θ along the image radius, sec θ across it, θ off the optical axis) and, with the head
+  /// tilted, turned; so a template taken off-axis (every acquisition by a search: the target is
+  /// where the eyes do not yet look) no longer matched once the saccade had centred it: taken 15 to
+  /// 20 deg off-axis in five generated scenes of seed 10, the centred target scored 0.54-0.68
+  /// (invalid) in four. False: the template is used as taken (images that are not views: the
+  /// tests' photographs moved by known amounts).
+  bool perspective = true;
+  /// Follow the target's distance with the template's size: with the eyes' vergence known (Gaze)
+  /// and both eyes matched, the target's own vergence is the eyes' plus its disparity over the
+  /// focal length, and the template grows or shrinks by the ratio of its tangents from one pair to
+  /// the next (the distance's inverse). Trying 4 px larger or smaller only when the score falls
+  /// (rescale_below) fell behind a target coming nearer fast: suite 016 of seed 10, 2.0 m to 0.9 m
+  /// in 1.5 s, was lost at 0.9 m with the head fixating it exactly. Past twice the patch as taken
+  /// (or at the largest template) the patch is taken again where it matched.
+  bool scale_with_depth = true;
 };
 
 /// Throws std::invalid_argument naming the first parameter out of range.
@@ -78,6 +95,10 @@ struct Gaze {
   double left_azimuth_deg = 0.0;
   double right_azimuth_deg = 0.0;
   double elevation_deg = 0.0;
+  /// The pan joint alone, deg (each eye turns on the tilted head: its azimuth less pan is the
+  /// eye's own angle); NaN: unknown, taken as the eyes' mean azimuth. It orients each eye about
+  /// its optical axis for Config::perspective.
+  double pan_deg = std::numeric_limits<double>::quiet_NaN();
 };
 
 /// Where to take a new template: its centre in each eye, px from the image centre (x right, y
@@ -151,6 +172,14 @@ class PatchTracker {
     bool acquired = false;
     cv::Mat base;                ///< the grey patch as acquired, patch_px square
     cv::Point2d base_reference;  ///< the image centre at acquisition, in base coordinates
+    /// Where base's centre was in the image when taken, px from the image centre, and how the eye
+    /// was turned then (world from eye): the view its pixels show (Config::perspective).
+    cv::Point2d base_at;
+    cv::Matx33d base_turn = cv::Matx33d::eye();
+    cv::Matx33d turn = cv::Matx33d::eye();  ///< how the eye is turned for this pair (Gaze)
+    /// The template's pixels from base's, about their centres, beside the size's scale: the
+    /// view at the predicted position from the view at base_at (identity without perspective).
+    cv::Matx22d warp = cv::Matx22d::eye();
     cv::Mat tpl[3];              ///< the template at its current size: full, half, quarter
     cv::Point2d reference;       ///< base_reference at the current size
     cv::Point roi_tl;            ///< where grey[0] starts in the image (the last search)
@@ -160,6 +189,8 @@ class PatchTracker {
     bool has_gaze = false;
     cv::Mat grey[3], scores, sum, sqsum, candidate;  ///< per-pair buffers, reused
     cv::Mat whole_grey, whole_small;                 ///< the whole-image search's
+    mutable cv::Mat warped;   ///< the base at the template's size, before its warp
+    double size_exact = 0.0;  ///< the template's side as the target's distance says, px
   };
   struct Match {
     bool valid = false;
@@ -188,15 +219,28 @@ class PatchTracker {
   bool redetect(const cv::Mat& left, const cv::Mat& right, const Gaze* gaze,
                 Match found[2]) noexcept;
   static void remember_gaze(Eye& eye, const Gaze* gaze, bool left) noexcept;
+  /// Both eyes' turn for this pair (identity without a gaze).
+  void set_turns(const Gaze* gaze) noexcept;
   /// Builds eye's template pyramid from its base patch scaled to `size_px` square.
   void set_size(Eye& eye, int size_px) noexcept;
   /// eye's base patch resampled to `size_px` square.
   void resample_base(const Eye& eye, int size_px, cv::Mat& out) const noexcept;
   /// The reference point (base_reference) in the coordinates of the base resampled to `size_px`.
   cv::Point2d reference_at(const Eye& eye, int size_px) const noexcept;
+  /// A displacement in the template's pixels as one in base's (the inverse of scale and warp).
+  cv::Point2d to_base(const Eye& eye, const cv::Point2d& template_px) const noexcept;
+  /// With Config::perspective: the warp for a template whose centre is predicted at `at` (px from
+  /// the image centre); rebuilds the template when it changed by more than 1 %.
+  void look_from(Eye& eye, const cv::Point2d& at) noexcept;
   /// Tries the template 4 px larger and smaller at match m (from locate); true if one matched
   /// better and is now the template.
   bool rescale(Eye& eye, const Match& m) noexcept;
+  /// Takes eye's base again where m matched, at the template's size, the reference point kept;
+  /// false when the patch is not inside the region last searched.
+  bool retake(Eye& eye, const Match& m) noexcept;
+  /// Config::scale_with_depth: the template at size_exact times `ratio` (m: this pair's match);
+  /// 1 when its size changed.
+  int follow_depth(Eye& eye, const Match& m, double ratio) noexcept;
   /// The template searched within ±search_px of `around` (a top-left, image coordinates).
   Match locate(Eye& eye, const cv::Mat& image, cv::Point2d around) noexcept;
   void to_grey(const cv::Mat& src, cv::Mat& dst) noexcept;
@@ -213,6 +257,9 @@ class PatchTracker {
   cv::Size size_;
   int missed_ = 0;
   double last_disparity_px_ = 0.0;  // left x - right x of the last match in both eyes
+  // The target's vergence (the eyes' plus its disparity), rad, at the last match in both eyes with
+  // a gaze (Config::scale_with_depth); NaN when not known.
+  double target_vergence_rad_ = std::numeric_limits<double>::quiet_NaN();
   bool has_disparity_ = false;
   int since_recentre_ = 0;
   bool recentre_ = false;  // this template's seed is refined (Seed::recentre)

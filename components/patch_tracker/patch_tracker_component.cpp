@@ -125,6 +125,16 @@ class PatchTrackerComponent : public Component {
         .doc(
             "a whole-image find at the target's last depth and size with one eye this sure and "
             "the other within 0.15 below min_score is the target (0 = never)");
+    d.param<bool>("scale_with_depth")
+        .default_value(c.scale_with_depth)
+        .doc(
+            "the template's size follows the target's distance, from the eyes' vergence and its "
+            "disparity (needs joint_state)");
+    d.param<bool>("perspective")
+        .default_value(c.perspective)
+        .doc(
+            "warp the template for how an upright patch facing the eye looks where the target is "
+            "predicted (off-axis it is stretched and turned; needs joint_state for the turn)");
     d.param<double>("rescale_below")
         .default_value(c.rescale_below)
         .range(0, 1)
@@ -165,6 +175,8 @@ class PatchTrackerComponent : public Component {
     c.max_disparity_change_px = ctx.param<double>("max_disparity_change_px");
     c.same_depth_disparity_px = ctx.param<double>("same_depth_disparity_px");
     c.confirm_score = ctx.param<double>("confirm_score");
+    c.perspective = ctx.param<bool>("perspective");
+    c.scale_with_depth = ctx.param<bool>("scale_with_depth");
     c.focal_length_px = ctx.param<double>("focal_length_px");
     first_at_centre_ = ctx.param<std::string>("acquire") == "centre";
     c.acquire_at_centre = false;  // this adapter decides where templates come from
@@ -216,6 +228,7 @@ class PatchTrackerComponent : public Component {
       gaze.left_azimuth_deg = j->pan_deg() + j->left_vergence_deg();
       gaze.right_azimuth_deg = j->pan_deg() + j->right_vergence_deg();
       gaze.elevation_deg = j->tilt_deg();
+      gaze.pan_deg = j->pan_deg();
       gaze_ptr = &gaze;
     }
     Result r = tracker_->track(left, right, gaze_ptr);

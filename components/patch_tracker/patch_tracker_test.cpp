@@ -311,9 +311,11 @@ TEST(PatchTracker, LosesAPatchThatIsGoneAndTakesANewTemplateLater) {
 TEST(PatchTracker, FindsATargetThatJumpedAnywhereInTheImage) {
   const cv::Mat baboon = photo("baboon.jpg");
   Config c;
+  c.perspective = false;  // the photograph moved, not a view of it off-axis
   c.redetect = false;
   PatchTracker without(c);
-  PatchTracker with(Config{});
+  c.redetect = true;
+  PatchTracker with(c);
   ASSERT_TRUE(without.track(baboon, baboon).acquired);
   ASSERT_TRUE(with.track(baboon, baboon).acquired);
   const cv::Mat jumped = moved(baboon, 121.0, -63.0);
@@ -536,7 +538,7 @@ TEST(PatchTracker, AJumpedTargetOneEyeSeesTurnedIsConfirmedByTheOther) {
   hal::sim::SimStereoCamera cameras(camera, kinematics, scenario, motors);
   hal::StereoFrame frame;
   frame.allocate(cameras.info());
-  const Gaze gaze{q[0] + q[2], q[0] + q[3], q[1]};
+  const Gaze gaze{q[0] + q[2], q[0] + q[3], q[1], q[0]};
   // Where the target's centre is in the left eye, px from the image centre.
   auto truth_left = [&](std::int64_t t_ns) {
     const Eigen::Vector3d c = kinematics.camera_pose(q, true).inverse() *
@@ -575,6 +577,134 @@ TEST(PatchTracker, AJumpedTargetOneEyeSeesTurnedIsConfirmedByTheOther) {
     EXPECT_FALSE(next.redetected);
     EXPECT_EQ(next.eyes, 2);
     EXPECT_GT(next.weaker_score, 0.9);
+  }
+}
+
+// A search finds the target where the eyes do not look yet, and the template is taken there; the
+// saccade then centres it. Seen off-axis by a verged eye on a tilted head the target is stretched
+// and turned against its centred view: the first ten generated scenes of seed 10 whose target the
+// finder finds with the head turned 15 and 20 deg of pan (and a third of that in tilt) away from
+// fixating it at 5.2 s; the template seeded where the finder puts it, then the same instant seen
+// with the head fixating the target.
+TEST(PatchTracker, ATemplateTakenOffAxisMatchesTheTargetOnceCentred) {
+  const hal::sim::HeadKinematics kinematics{hal::sim::HeadGeometry{}};
+  finder::Config acquisition;
+  acquisition.max_disparity_px = 224;
+  finder::Finder search(acquisition);
+  hal::sim::SimCameraConfig camera;
+  camera.effects.noise_sigma = 1.0;
+  hal::StereoFrame frame;
+  std::vector<double> plain, warped;  // the weaker eye's score once centred (0: lost)
+  for (int index = 0; index < 40 && warped.size() < 10; ++index) {
+    const hal::sim::Scenario scenario = hal::sim::parse_scenario(
+        hal::sim::generate_scenario(10, index), "suite-10-" + std::to_string(index), "");
+    const std::int64_t t_ns = 5'200'000'000;
+    const hal::PerJoint<double> fixating =
+        hal::sim::ground_truth(scenario, kinematics, t_ns, hal::PerJoint<double>{})
+            .fixation.joints_deg;
+    auto seen = [&](const hal::PerJoint<double>& q) {
+      hal::sim::ServoConfig servo;
+      servo.initial_position_deg = q;
+      const hal::sim::SimHeadMotors motors(servo);
+      hal::sim::SimStereoCamera cameras(camera, kinematics, scenario, motors);
+      frame.allocate(cameras.info());
+      EXPECT_TRUE(cameras.grab(t_ns, frame));
+      return Gaze{q[0] + q[2], q[0] + q[3], q[1], q[0]};
+    };
+    for (const double off_deg : {15.0, 20.0}) {
+      hal::PerJoint<double> away = fixating;
+      away[0] += off_deg;
+      away[1] -= off_deg / 3.0;
+      const Gaze before = seen(away);
+      const finder::Result f =
+          search.find(frame.left, frame.right, finder::Eyes{away[2] - away[3], 534.0});
+      // Its best candidate the target, off-axis (a distractor may rank first).
+      if (!f.found || std::hypot(f.best.x_px, f.best.y_px) < 150.0) continue;
+      const finder::Candidate& on = f.best;
+      const int side =
+          static_cast<int>(std::clamp(0.6 * std::min(on.width_px, on.height_px), 16.0, 128.0));
+      const Seed seed{on.x_px, on.y_px, on.x_px - on.disparity_px, on.right_y_px, side};
+      PatchTracker trackers[2] = {PatchTracker(Config{}), PatchTracker(Config{})};
+      Config c;
+      c.perspective = false;
+      trackers[0] = PatchTracker(c);
+      const cv::Mat left = frame.left.clone(), right = frame.right.clone();
+      for (PatchTracker& t : trackers) ASSERT_TRUE(t.acquire(left, right, seed, &before).valid);
+      const Gaze after = seen(fixating);
+      for (int k = 0; k < 2; ++k) {
+        const Result r = trackers[k].track(frame.left, frame.right, &after);
+        (k == 0 ? plain : warped).push_back(r.eyes == 2 ? r.weaker_score : 0.0);
+        std::cout << "scene " << index << ", " << off_deg << " deg off, "
+                  << (k == 0 ? "as taken" : "warped") << ": eyes " << r.eyes << ", weaker "
+                  << r.weaker_score << ", at (" << r.x_px << ", " << r.y_px << ")\n";
+        // Where it is: the seed's point on the target, near the centre the head fixates (the
+        // finder's box centre is off the target's by up to about 30 px this far off-axis).
+        if (k == 1 && r.valid) {
+          EXPECT_LT(std::hypot(r.x_px, r.y_px), 35.0) << index;
+        }
+      }
+    }
+  }
+  ASSERT_GE(warped.size(), 10u);
+  auto lost = [](const std::vector<double>& v) { return std::count(v.begin(), v.end(), 0.0); };
+  const auto lost_plain = lost(plain), lost_warped = lost(warped);
+  std::cout << warped.size() << " views: in both eyes once centred, as taken "
+            << plain.size() - lost_plain << ", warped " << warped.size() - lost_warped
+            << "; the weaker eye's score warped, median " << median(warped) << "\n";
+  // Measured: 5 of 11 as taken, 10 of 11 warped (the one left: scene 1 at 20 deg, one eye's view
+  // cut by the image edge), median 0.90.
+  EXPECT_LE(lost_warped, 1);
+  EXPECT_GE(lost_plain, 4);
+  EXPECT_GT(median(warped), 0.85);
+}
+
+// A target coming nearer fast: generated scenario 016 of seed 10, 2.0 m to 0.88 m in 1.5 s (its
+// image 2.3 times larger), seen by a head that fixates it exactly in every pair. Trying 4 px
+// larger or smaller only when the score falls behind lost it at 0.9 m; the size that follows the
+// target's vergence (the eyes' plus its disparity) keeps it, and past the largest template the
+// patch is taken again as the target now looks.
+TEST(PatchTracker, ATargetComingNearerFastIsFollowedByItsDistance) {
+  const hal::sim::HeadKinematics kinematics{hal::sim::HeadGeometry{}};
+  const hal::sim::Scenario scenario =
+      hal::sim::parse_scenario(hal::sim::generate_scenario(10, 16), "suite-10-16", "");
+  const hal::sim::SimHeadMotors motors(hal::sim::ServoConfig{});
+  hal::sim::SimCameraConfig camera;
+  camera.effects.noise_sigma = 1.0;
+  hal::sim::SimStereoCamera cameras(camera, kinematics, scenario, motors);
+  hal::StereoFrame frame;
+  frame.allocate(cameras.info());
+  for (const bool follow : {false, true}) {
+    Config c;
+    c.scale_with_depth = follow;
+    PatchTracker t(c);
+    int lost = 0;
+    double worst_px = 0.0;
+    Result r;
+    for (int k = 0; k < 60; ++k) {  // 4.0 s to 6.0 s; the ramp is 4.31-5.83 s
+      const std::int64_t t_ns = 4'000'000'000 + k * 33'333'333LL;
+      const hal::PerJoint<double> q =
+          hal::sim::ground_truth(scenario, kinematics, t_ns, hal::PerJoint<double>{})
+              .fixation.joints_deg;
+      cameras.render(t_ns, q, frame);
+      const Gaze g{q[0] + q[2], q[0] + q[3], q[1], q[0]};
+      r = k == 0 ? t.acquire(frame.left, frame.right, Seed{0, 0, 0, 0, 64, false}, &g)
+                 : t.track(frame.left, frame.right, &g);
+      if (r.eyes < 2) {
+        ++lost;
+      } else {
+        worst_px = std::max(worst_px, std::hypot(r.x_px, r.y_px));  // the target's centre is at 0
+      }
+    }
+    std::cout << (follow ? "following the distance" : "4 px steps when the score falls")
+              << ": pairs not matched in both eyes " << lost << " of 60, the tracked point at most "
+              << worst_px << " px off\n";
+    if (follow) {
+      EXPECT_EQ(lost, 0);
+      EXPECT_LT(worst_px,
+                8.0);  // the patches taken again past 128 px drift a little (measured 6.2)
+    } else {
+      EXPECT_GT(lost, 0) << "the scene no longer shows the case";
+    }
   }
 }
 
