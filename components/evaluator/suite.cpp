@@ -421,7 +421,7 @@ void write_scoreboard(const std::string& dir, const std::vector<ScenarioScore>& 
     if (t.gaze_rms_p95_deg > 0)
       gaze_lines.insert(gaze_lines.begin(), {t.gaze_rms_p95_deg, "95th pct. target"});
     draw_panel(canvas, box(0),
-               "Gaze RMS outside the 0.5 s after each jump (median " +
+               "Gaze RMS outside 0.5 s after each jump or depth step (median " +
                    fixed(s.gaze_rms_tracking.median, 3) + " deg)",
                "deg",
                {{column([](const ScenarioScore& r) { return r.gaze_error_deg_rms_tracking; }),
@@ -449,7 +449,7 @@ void write_scoreboard(const std::string& dir, const std::vector<ScenarioScore>& 
           }),
           plot::colour(1), cv::MARKER_SQUARE}},
         refix_lines, n, false, {"per-scenario median", "slowest jump"});
-    draw_panel(canvas, box(3), "Target in the fovea after acquisition, outside jump transients",
+    draw_panel(canvas, box(3), "Target in the fovea after acquisition, outside those transients",
                "fraction",
                {{column([](const ScenarioScore& r) { return r.target_in_fovea_fraction_tracking; }),
                  plot::colour(4), cv::MARKER_CROSS}},
