@@ -410,11 +410,23 @@ int soak(const CommonOptions& common, const SoakOptions& o) {
     std::cout << "  " << std::setw(6) << r.minute << std::setw(8) << r.matched << std::setw(9)
               << r.rms_deg << std::setw(9) << r.p95_deg << std::setw(10) << r.in_fovea << "\n";
   }
+  // A minute without frames is a failed soak, whatever its memory says (a scenario that ended, a
+  // head that stopped).
+  std::vector<int> idle;
+  for (const auto& r : rows) {
+    if (r.matched == 0) idle.push_back(r.minute);
+  }
+  if (!idle.empty()) {
+    std::cout << "soak: FAILED: no frames in " << idle.size() << " of " << rows.size()
+              << " minutes (from minute " << idle.front()
+              << "): the head stopped producing them (a scenario shorter than the soak? bench/soak "
+                 "plays tests/scenarios/endless_circle.xml, which has no end)\n";
+  }
   plot(out / "soak.png", t_min, rss, errors, std::max(1.0, t_min.back()));
   std::cout << "wrote " << (out / "soak.csv").string() << ", " << (out / "minutes.csv").string()
             << ", " << (out / "soak.png").string() << "; launch's console in " << console.string()
             << "\n";
-  return ended ? 1 : 0;
+  return ended || !idle.empty() ? 1 : 0;
 }
 
 }  // namespace
