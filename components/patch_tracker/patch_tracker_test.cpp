@@ -513,6 +513,47 @@ TEST(PatchTracker, RecentresOnTheObjectsCentreInGeneratedScenes) {
   EXPECT_LT(recentred_px, 0.7 * seeded_px);
 }
 
+// A generated scene of suite seed 10 as the simulator's cameras render it (1 grey level of noise)
+// with the joints each pair is seen at, and the joints that fixate its target.
+class SuiteScene {
+ public:
+  explicit SuiteScene(int index)
+      : scenario_(hal::sim::parse_scenario(hal::sim::generate_scenario(10, index),
+                                           "suite-10-" + std::to_string(index), "")),
+        cameras_(camera(), kinematics_, scenario_, motors_) {
+    frame_.allocate(cameras_.info());
+  }
+  const hal::StereoFrame& render(std::int64_t t_ns, const hal::PerJoint<double>& q) {
+    cameras_.render(t_ns, q, frame_);
+    return frame_;
+  }
+  hal::sim::GroundTruth truth(std::int64_t t_ns, const hal::PerJoint<double>& q = {}) const {
+    return hal::sim::ground_truth(scenario_, kinematics_, t_ns, q);
+  }
+  hal::PerJoint<double> fixating(std::int64_t t_ns) const {
+    return truth(t_ns).fixation.joints_deg;
+  }
+  // Where the target's centre is in the left eye seen at joints q, px from the image centre.
+  cv::Point2d target_in_left(std::int64_t t_ns, const hal::PerJoint<double>& q) const {
+    const Eigen::Vector3d c = kinematics_.camera_pose(q, true).inverse() * truth(t_ns, q).target_m;
+    const hal::CameraIntrinsics k;
+    return {k.fx_px * c.x() / c.z(), k.fy_px * c.y() / c.z()};
+  }
+  static Gaze gaze(const hal::PerJoint<double>& q) { return {q[0] + q[2], q[0] + q[3], q[1], q[0]}; }
+
+ private:
+  static hal::sim::SimCameraConfig camera() {
+    hal::sim::SimCameraConfig c;
+    c.effects.noise_sigma = 1.0;
+    return c;
+  }
+  hal::sim::HeadKinematics kinematics_{hal::sim::HeadGeometry{}};
+  hal::sim::Scenario scenario_;
+  hal::sim::SimHeadMotors motors_{hal::sim::ServoConfig{}};  // not read: render() is given joints
+  hal::sim::SimStereoCamera cameras_;
+  hal::StereoFrame frame_;
+};
+
 // Verged eyes looking off-axis see a target turned in the image, one eye more than the other:
 // generated scenario 018 of seed 10 (graffiti, 1 m away) jumps 14 deg down and right at 2.38 s;
 // there the left eye's template matches at 0.93 and the right's at 0.70, 4.6 px lower. The left
@@ -520,44 +561,23 @@ TEST(PatchTracker, RecentresOnTheObjectsCentreInGeneratedScenes) {
 // found in the first pair after the jump, the right eye's template taken again. Without it the
 // target was lost until the template was forgotten, 0.4 s later.
 TEST(PatchTracker, AJumpedTargetOneEyeSeesTurnedIsConfirmedByTheOther) {
-  const hal::sim::HeadKinematics kinematics{hal::sim::HeadGeometry{}};
-  const hal::sim::Scenario scenario =
-      hal::sim::parse_scenario(hal::sim::generate_scenario(10, 18), "suite-10-18", "");
+  SuiteScene scene(18);
   const std::int64_t before_ns = 2'300'000'000, after_ns = 2'400'000'000;
-  const hal::sim::GroundTruth truth =
-      hal::sim::ground_truth(scenario, kinematics, before_ns, hal::PerJoint<double>{});
-  ASSERT_EQ(
-      hal::sim::ground_truth(scenario, kinematics, after_ns, hal::PerJoint<double>{}).target_jumps,
-      truth.target_jumps + 1);
-  const hal::PerJoint<double>& q = truth.fixation.joints_deg;  // the head stays there
-  hal::sim::ServoConfig servo;
-  servo.initial_position_deg = q;
-  const hal::sim::SimHeadMotors motors(servo);
-  hal::sim::SimCameraConfig camera;
-  camera.effects.noise_sigma = 1.0;
-  hal::sim::SimStereoCamera cameras(camera, kinematics, scenario, motors);
-  hal::StereoFrame frame;
-  frame.allocate(cameras.info());
-  const Gaze gaze{q[0] + q[2], q[0] + q[3], q[1], q[0]};
-  // Where the target's centre is in the left eye, px from the image centre.
-  auto truth_left = [&](std::int64_t t_ns) {
-    const Eigen::Vector3d c = kinematics.camera_pose(q, true).inverse() *
-                              hal::sim::ground_truth(scenario, kinematics, t_ns, q).target_m;
-    const hal::CameraIntrinsics k;
-    return cv::Point2d(k.fx_px * c.x() / c.z(), k.fy_px * c.y() / c.z());
-  };
+  ASSERT_EQ(scene.truth(after_ns).target_jumps, scene.truth(before_ns).target_jumps + 1);
+  const hal::PerJoint<double> q = scene.fixating(before_ns);  // the head stays there
+  const Gaze gaze = SuiteScene::gaze(q);
   for (const double confirm : {0.0, Config{}.confirm_score}) {
     Config c;
     c.confirm_score = confirm;
     c.recentre_every_frames = 0;
     PatchTracker t(c);
-    ASSERT_TRUE(cameras.grab(before_ns, frame));
+    const hal::StereoFrame* frame = &scene.render(before_ns, q);
     ASSERT_TRUE(
-        t.acquire(frame.left, frame.right, Seed{0.0, 0.0, 0.0, 0.0, 68, false}, &gaze).valid);
-    ASSERT_TRUE(cameras.grab(before_ns + 33'333'333, frame));  // tracked once: its disparity
-    ASSERT_EQ(t.track(frame.left, frame.right, &gaze).eyes, 2);
-    ASSERT_TRUE(cameras.grab(after_ns, frame));
-    const Result r = t.track(frame.left, frame.right, &gaze);
+        t.acquire(frame->left, frame->right, Seed{0.0, 0.0, 0.0, 0.0, 68, false}, &gaze).valid);
+    frame = &scene.render(before_ns + 33'333'333, q);  // tracked once: its disparity
+    ASSERT_EQ(t.track(frame->left, frame->right, &gaze).eyes, 2);
+    frame = &scene.render(after_ns, q);
+    const Result r = t.track(frame->left, frame->right, &gaze);
     if (confirm == 0.0) {
       EXPECT_FALSE(r.valid) << "the scene no longer shows the case";
       continue;
@@ -565,14 +585,14 @@ TEST(PatchTracker, AJumpedTargetOneEyeSeesTurnedIsConfirmedByTheOther) {
     ASSERT_TRUE(r.valid);
     EXPECT_TRUE(r.redetected);
     EXPECT_EQ(r.eyes, 2);
-    const cv::Point2d at = truth_left(after_ns);
+    const cv::Point2d at = scene.target_in_left(after_ns, q);
     // The tracked point is the fixation point at acquisition, the target's centre then: it moved
     // with the target (the mean of both eyes is within a few px of the left eye's view).
     EXPECT_NEAR(r.x_px, at.x, 6.0);
     EXPECT_NEAR(r.y_px, at.y, 6.0);
     // And both eyes follow it from there, the right one with its new template.
-    ASSERT_TRUE(cameras.grab(after_ns + 33'333'333, frame));
-    const Result next = t.track(frame.left, frame.right, &gaze);
+    frame = &scene.render(after_ns + 33'333'333, q);
+    const Result next = t.track(frame->left, frame->right, &gaze);
     ASSERT_TRUE(next.valid);
     EXPECT_FALSE(next.redetected);
     EXPECT_EQ(next.eyes, 2);
@@ -587,35 +607,20 @@ TEST(PatchTracker, AJumpedTargetOneEyeSeesTurnedIsConfirmedByTheOther) {
 // fixating it at 5.2 s; the template seeded where the finder puts it, then the same instant seen
 // with the head fixating the target.
 TEST(PatchTracker, ATemplateTakenOffAxisMatchesTheTargetOnceCentred) {
-  const hal::sim::HeadKinematics kinematics{hal::sim::HeadGeometry{}};
   finder::Config acquisition;
   acquisition.max_disparity_px = 224;
   finder::Finder search(acquisition);
-  hal::sim::SimCameraConfig camera;
-  camera.effects.noise_sigma = 1.0;
-  hal::StereoFrame frame;
   std::vector<double> plain, warped;  // the weaker eye's score once centred (0: lost)
   for (int index = 0; index < 40 && warped.size() < 10; ++index) {
-    const hal::sim::Scenario scenario = hal::sim::parse_scenario(
-        hal::sim::generate_scenario(10, index), "suite-10-" + std::to_string(index), "");
+    SuiteScene scene(index);
     const std::int64_t t_ns = 5'200'000'000;
-    const hal::PerJoint<double> fixating =
-        hal::sim::ground_truth(scenario, kinematics, t_ns, hal::PerJoint<double>{})
-            .fixation.joints_deg;
-    auto seen = [&](const hal::PerJoint<double>& q) {
-      hal::sim::ServoConfig servo;
-      servo.initial_position_deg = q;
-      const hal::sim::SimHeadMotors motors(servo);
-      hal::sim::SimStereoCamera cameras(camera, kinematics, scenario, motors);
-      frame.allocate(cameras.info());
-      EXPECT_TRUE(cameras.grab(t_ns, frame));
-      return Gaze{q[0] + q[2], q[0] + q[3], q[1], q[0]};
-    };
+    const hal::PerJoint<double> fixating = scene.fixating(t_ns);
     for (const double off_deg : {15.0, 20.0}) {
       hal::PerJoint<double> away = fixating;
       away[0] += off_deg;
       away[1] -= off_deg / 3.0;
-      const Gaze before = seen(away);
+      const Gaze before = SuiteScene::gaze(away);
+      const hal::StereoFrame& frame = scene.render(t_ns, away);
       const finder::Result f =
           search.find(frame.left, frame.right, finder::Eyes{away[2] - away[3], 534.0});
       // Its best candidate the target, off-axis (a distractor may rank first).
@@ -630,9 +635,10 @@ TEST(PatchTracker, ATemplateTakenOffAxisMatchesTheTargetOnceCentred) {
       trackers[0] = PatchTracker(c);
       const cv::Mat left = frame.left.clone(), right = frame.right.clone();
       for (PatchTracker& t : trackers) ASSERT_TRUE(t.acquire(left, right, seed, &before).valid);
-      const Gaze after = seen(fixating);
+      const Gaze after = SuiteScene::gaze(fixating);
+      const hal::StereoFrame& centred = scene.render(t_ns, fixating);
       for (int k = 0; k < 2; ++k) {
-        const Result r = trackers[k].track(frame.left, frame.right, &after);
+        const Result r = trackers[k].track(centred.left, centred.right, &after);
         (k == 0 ? plain : warped).push_back(r.eyes == 2 ? r.weaker_score : 0.0);
         std::cout << "scene " << index << ", " << off_deg << " deg off, "
                   << (k == 0 ? "as taken" : "warped") << ": eyes " << r.eyes << ", weaker "
@@ -664,15 +670,7 @@ TEST(PatchTracker, ATemplateTakenOffAxisMatchesTheTargetOnceCentred) {
 // target's vergence (the eyes' plus its disparity) keeps it, and past the largest template the
 // patch is taken again as the target now looks.
 TEST(PatchTracker, ATargetComingNearerFastIsFollowedByItsDistance) {
-  const hal::sim::HeadKinematics kinematics{hal::sim::HeadGeometry{}};
-  const hal::sim::Scenario scenario =
-      hal::sim::parse_scenario(hal::sim::generate_scenario(10, 16), "suite-10-16", "");
-  const hal::sim::SimHeadMotors motors(hal::sim::ServoConfig{});
-  hal::sim::SimCameraConfig camera;
-  camera.effects.noise_sigma = 1.0;
-  hal::sim::SimStereoCamera cameras(camera, kinematics, scenario, motors);
-  hal::StereoFrame frame;
-  frame.allocate(cameras.info());
+  SuiteScene scene(16);
   for (const bool follow : {false, true}) {
     Config c;
     c.scale_with_depth = follow;
@@ -682,11 +680,9 @@ TEST(PatchTracker, ATargetComingNearerFastIsFollowedByItsDistance) {
     Result r;
     for (int k = 0; k < 60; ++k) {  // 4.0 s to 6.0 s; the ramp is 4.31-5.83 s
       const std::int64_t t_ns = 4'000'000'000 + k * 33'333'333LL;
-      const hal::PerJoint<double> q =
-          hal::sim::ground_truth(scenario, kinematics, t_ns, hal::PerJoint<double>{})
-              .fixation.joints_deg;
-      cameras.render(t_ns, q, frame);
-      const Gaze g{q[0] + q[2], q[0] + q[3], q[1], q[0]};
+      const hal::PerJoint<double> q = scene.fixating(t_ns);
+      const hal::StereoFrame& frame = scene.render(t_ns, q);
+      const Gaze g = SuiteScene::gaze(q);
       r = k == 0 ? t.acquire(frame.left, frame.right, Seed{0, 0, 0, 0, 64, false}, &g)
                  : t.track(frame.left, frame.right, &g);
       if (r.eyes < 2) {
