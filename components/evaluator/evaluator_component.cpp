@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <array>
+#include <utility>
 #include <cmath>
 
 #include "evaluator/evaluator.hpp"
@@ -61,29 +62,7 @@ class EvaluatorComponent : public Component {
     evaluator_ = std::make_unique<Evaluator>(c, 1 << 16);
     blend_every_ns_ = static_cast<std::int64_t>(ctx.param<double>("blend_every_s") * 1e9);
     plots_ = ctx.param<bool>("plots");
-    for (const char* name : {"vergence_error_deg_final",
-                             "vergence_error_deg_rms",
-                             "vergence_settle_s",
-                             "vergence_overshoot_pct",
-                             "gaze_error_deg_rms",
-                             "gaze_error_deg_max",
-                             "target_in_fovea_fraction",
-                             "evaluated_frames",
-                             "acquire_s",
-                             "jumps",
-                             "refixation_s_median",
-                             "refixation_s_max",
-                             "refixations_failed",
-                             "gaze_error_deg_rms_tracking",
-                             "gaze_error_deg_max_tracking",
-                             "target_in_fovea_fraction_tracking",
-                             "vergence_error_deg_rms_tracking",
-                             "tracking_frames",
-                             "losses",
-                             "occluded_frames",
-                             "depth_steps"}) {
-      metrics_.push_back(ctx.metric(name));
-    }
+    for (const auto& [name, value] : reported(Metrics{})) metrics_.push_back(ctx.metric(name));
   }
 
   void step(const Trigger&) override {
@@ -126,34 +105,39 @@ class EvaluatorComponent : public Component {
 
   void deactivate() override {
     const Metrics m = evaluator_->metrics();
-    const double values[] = {m.vergence_error_deg_final,
-                             m.vergence_error_deg_rms,
-                             m.vergence_settle_s,
-                             m.vergence_overshoot_pct,
-                             m.gaze_error_deg_rms,
-                             m.gaze_error_deg_max,
-                             m.target_in_fovea_fraction,
-                             static_cast<double>(m.samples),
-                             m.acquire_s,
-                             static_cast<double>(m.jumps),
-                             m.refixation_s_median,
-                             m.refixation_s_max,
-                             static_cast<double>(m.refixations_failed),
-                             m.gaze_error_deg_rms_tracking,
-                             m.gaze_error_deg_max_tracking,
-                             m.target_in_fovea_fraction_tracking,
-                             m.vergence_error_deg_rms_tracking,
-                             static_cast<double>(m.tracking_samples),
-                             static_cast<double>(m.losses),
-                             static_cast<double>(m.occluded_frames),
-                             static_cast<double>(m.depth_steps)};
-    static_assert(std::size(values) == 21, "one value per metric declared in configure");
-    for (std::size_t i = 0; i < metrics_.size(); ++i) metrics_[i].set(values[i]);
+    const auto values = reported(m);
+    for (std::size_t i = 0; i < metrics_.size(); ++i) metrics_[i].set(values[i].second);
     if (plots_ && m.samples > 0) evaluator_->write_outputs(ctx_->output_dir());
     if (!blends_.empty()) write_blend_sheet();
   }
 
  private:
+  // The metrics the run report gets, by name: configure declares them, deactivate sets them.
+  static std::array<std::pair<const char*, double>, 21> reported(const Metrics& m) {
+    const auto n = [](std::size_t v) { return static_cast<double>(v); };
+    return {{{"vergence_error_deg_final", m.vergence_error_deg_final},
+             {"vergence_error_deg_rms", m.vergence_error_deg_rms},
+             {"vergence_settle_s", m.vergence_settle_s},
+             {"vergence_overshoot_pct", m.vergence_overshoot_pct},
+             {"gaze_error_deg_rms", m.gaze_error_deg_rms},
+             {"gaze_error_deg_max", m.gaze_error_deg_max},
+             {"target_in_fovea_fraction", m.target_in_fovea_fraction},
+             {"evaluated_frames", n(m.samples)},
+             {"acquire_s", m.acquire_s},
+             {"jumps", n(m.jumps)},
+             {"refixation_s_median", m.refixation_s_median},
+             {"refixation_s_max", m.refixation_s_max},
+             {"refixations_failed", n(m.refixations_failed)},
+             {"gaze_error_deg_rms_tracking", m.gaze_error_deg_rms_tracking},
+             {"gaze_error_deg_max_tracking", m.gaze_error_deg_max_tracking},
+             {"target_in_fovea_fraction_tracking", m.target_in_fovea_fraction_tracking},
+             {"vergence_error_deg_rms_tracking", m.vergence_error_deg_rms_tracking},
+             {"tracking_frames", n(m.tracking_samples)},
+             {"losses", n(m.losses)},
+             {"occluded_frames", n(m.occluded_frames)},
+             {"depth_steps", n(m.depth_steps)}}};
+  }
+
   struct JointsAt {
     std::int64_t stamp_ns = -1;
     hal::PerJoint<double> joints{};
