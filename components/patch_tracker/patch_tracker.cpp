@@ -200,6 +200,15 @@ void PatchTracker::to_grey(const cv::Mat& src, cv::Mat& dst) noexcept {
   }
 }
 
+void PatchTracker::viewed_from(Eye& eye, cv::Point tl, cv::Size image) noexcept {
+  const int p = eye.base.cols;
+  eye.base_at = cv::Point2d(tl) + cv::Point2d((p - 1) / 2.0, (p - 1) / 2.0) -
+                cv::Point2d((image.width - 1) / 2.0, (image.height - 1) / 2.0);
+  eye.base_turn = eye.turn;
+  eye.warp = cv::Matx22d::eye();
+  set_size(eye, p);
+}
+
 bool PatchTracker::take_template(Eye& eye, const cv::Mat& image, cv::Point2d centre,
                                  int size_px) noexcept {
   const int p = size_px;
@@ -208,11 +217,7 @@ bool PatchTracker::take_template(Eye& eye, const cv::Mat& image, cv::Point2d cen
   if (tl.x < 0 || tl.y < 0 || tl.x + p > image.cols || tl.y + p > image.rows) return false;
   to_grey(image(cv::Rect(tl.x, tl.y, p, p)), eye.base);
   eye.base_reference = centre - cv::Point2d(tl);
-  eye.base_at = cv::Point2d(tl) + cv::Point2d((p - 1) / 2.0, (p - 1) / 2.0) -
-                cv::Point2d((image.cols - 1) / 2.0, (image.rows - 1) / 2.0);
-  eye.base_turn = eye.turn;
-  eye.warp = cv::Matx22d::eye();
-  set_size(eye, p);
+  viewed_from(eye, tl, image.size());
   eye.size_exact = p;
   eye.last_tl = cv::Point2d(tl);
   eye.acquired = true;
@@ -276,6 +281,13 @@ cv::Matx33d eye_turn(double pan_deg, double tilt_deg, double eye_deg) noexcept {
 
 bool is_identity(const cv::Matx22d& w) noexcept { return w == cv::Matx22d::eye(); }
 
+// The largest difference between two warps' entries.
+double largest_difference(const cv::Matx22d& a, const cv::Matx22d& b) noexcept {
+  double d = 0.0;
+  for (int i = 0; i < 4; ++i) d = std::max(d, std::abs(a.val[i] - b.val[i]));
+  return d;
+}
+
 }  // namespace
 
 void PatchTracker::resample_base(const Eye& eye, int size_px, cv::Mat& out) const noexcept {
@@ -322,9 +334,7 @@ void PatchTracker::look_from(Eye& eye, const cv::Point2d& at) noexcept {
   if (!config_.perspective) return;
   const double f = config_.focal_length_px;
   const cv::Matx22d w = view_at(at, f, eye.turn) * view_at(eye.base_at, f, eye.base_turn).inv();
-  double change = 0.0;
-  for (int i = 0; i < 4; ++i) change = std::max(change, std::abs(w.val[i] - eye.warp.val[i]));
-  if (change <= kWarpStep) return;
+  if (largest_difference(w, eye.warp) <= kWarpStep) return;
   eye.warp = w;
   set_size(eye, eye.tpl[0].cols);
 }
@@ -400,11 +410,7 @@ bool PatchTracker::retake(Eye& eye, const Match& m) noexcept {
   if ((patch & cv::Rect(cv::Point(0, 0), region.size())) != patch) return false;
   eye.grey[0](patch).copyTo(eye.base);
   eye.base_reference = target - cv::Point2d(tl);
-  eye.base_at = cv::Point2d(tl) + cv::Point2d((now - 1) / 2.0, (now - 1) / 2.0) -
-                cv::Point2d((size_.width - 1) / 2.0, (size_.height - 1) / 2.0);
-  eye.base_turn = eye.turn;
-  eye.warp = cv::Matx22d::eye();
-  set_size(eye, now);
+  viewed_from(eye, tl, size_);
   eye.last_tl = target - eye.reference;
   if (&eye == &eyes_[0]) has_centre_ = false;  // its average was in the old patch's pixels
   return true;
@@ -807,12 +813,8 @@ Result PatchTracker::track(const cv::Mat& left, const cv::Mat& right, const Gaze
     // patch facing the eye) and the edge it repeats where it shrinks are gone with it.
     if (config_.perspective && !r.redetected) {
       for (int i = 0; i < 2; ++i) {
-        const Eye& eye = eyes_[i];
-        double warped = 0.0;
-        for (int k = 0; k < 4; ++k) {
-          warped = std::max(warped, std::abs(eye.warp.val[k] - cv::Matx22d::eye().val[k]));
-        }
-        if (warped > kRetakeWarp && found[i].score >= kRetakeScore &&
+        if (largest_difference(eyes_[i].warp, cv::Matx22d::eye()) > kRetakeWarp &&
+            found[i].score >= kRetakeScore &&
             std::hypot(found[i].offset.x, found[i].offset.y) < kLandedPx) {
           retake(eyes_[i], found[i]);
         }

@@ -235,6 +235,9 @@ class PatchTracker {
   /// Tries the template 4 px larger and smaller at match m (from locate); true if one matched
   /// better and is now the template.
   bool rescale(Eye& eye, const Match& m) noexcept;
+  /// The base just copied from the image at `tl`: its view is this pair's (no warp), and the
+  /// template is rebuilt at its size.
+  void viewed_from(Eye& eye, cv::Point tl, cv::Size image) noexcept;
   /// Takes eye's base again where m matched, at the template's size, the reference point kept;
   /// false when the patch is not inside the region last searched.
   bool retake(Eye& eye, const Match& m) noexcept;
