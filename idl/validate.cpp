@@ -67,9 +67,10 @@ const char* check_fields(const Disparity& s) {
     return "disparity_px, normalized or confidence is NaN or infinite";
   }
   if (s.channel_count() > s.channel_px().size()) return "channel_count is larger than 512";
+  // A channel that was not scored has NaN in the curve (vision.idl); the sample is valid.
   for (std::uint32_t i = 0; i < s.channel_count(); ++i) {
-    if (!all_finite(s.channel_px()[i], s.curve()[i]))
-      return "channel_px or curve has a NaN or infinite value";
+    if (!std::isfinite(s.channel_px()[i])) return "channel_px has a NaN or infinite value";
+    if (std::isinf(s.curve()[i])) return "curve has an infinite value";
   }
   return nullptr;
 }

@@ -79,6 +79,17 @@ TEST(Validate, EachMessageTypesCheckNamesTheField) {
   msg::Disparity d;
   d.channel_count(513);
   EXPECT_STREQ(msg::invalid_reason(d, 0), "channel_count is larger than 512");
+  // A channel the estimator did not score carries NaN in the curve (vision.idl): a valid sample,
+  // which the disparity component sends for a view with few matching cells. Rejecting it left a
+  // lockstep vergence controller without its frame's disparity (lockstep_timeouts).
+  d.channel_count(2);
+  d.curve()[1] = static_cast<float>(kNaN);
+  EXPECT_EQ(msg::invalid_reason(d, 0), nullptr);
+  d.curve()[1] = static_cast<float>(kInf);
+  EXPECT_STREQ(msg::invalid_reason(d, 0), "curve has an infinite value");
+  d.curve()[1] = 0.5f;
+  d.channel_px()[0] = static_cast<float>(kNaN);
+  EXPECT_STREQ(msg::invalid_reason(d, 0), "channel_px has a NaN or infinite value");
   ASSERT_NE(msg::validator_for("fovea::msg::JointState"), nullptr);
   msg::JointState s;
   s.tilt_deg_s(kNaN);
