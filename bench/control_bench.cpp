@@ -5,14 +5,16 @@
 // core, without the log-polar mapping and the disparity (another branch): issue 5 asks for
 // >= 500 stereo pairs/s, i.e. <= 2 ms per frame for all of it. BM_WholeGraphFrame adds what the
 // logpolar and disparity components do (both BGR eyes mapped, NCC disparity on the grey maps) and
-// the adapters' BGR -> grey channel mean: the whole graph's work per stereo pair, one thread, with
-// target=centroid. BM_PatchGraphFrame is the default graph's (target=patch).
+// the adapters' BGR -> grey channel mean, and the patch tracker that guides the centroid
+// (centroid::Guide): the whole graph's work per stereo pair, one thread, with target=centroid.
+// BM_PatchGraphFrame is the default graph's (target=patch).
 #include <benchmark/benchmark.h>
 
 #include <opencv2/imgproc.hpp>
 #include <vector>
 
 #include "centroid/centroid.hpp"
+#include "centroid/guide.hpp"
 #include "disparity/disparity.hpp"
 #include "hal/sim/head_kinematics.hpp"
 #include "hal/sim/sim_head.hpp"
@@ -222,6 +224,9 @@ void BM_WholeGraphFrame(benchmark::State& state) {
   zdf::Filter filter(retina, zc);
   optical_flow::NormalFlow flow(retina, optical_flow::Config{});
   centroid::Centroid centroid(retina, centroid::Config{});
+  centroid::Guide guide(centroid::GuideConfig{});
+  patch_tracker::PatchTracker patch{patch_tracker::Config{}};
+  patch.track(f.left_bgr[0], f.right_bgr[0]);  // the template, from the first pair
   lowpass::LowPass lp_x(0.03), lp_y(0.03);
   tracker::Tracker track(tracker::Config{});
   vergence::Controller verge(vergence::Config{});
@@ -244,8 +249,14 @@ void BM_WholeGraphFrame(benchmark::State& state) {
     const auto v = flow.estimate(previous_mask);
     filter.apply(left, right, mask);
     const auto c = centroid.compute(mask);
-    track.observe(observation(now, c.valid, lp_x.update(c.x_px, kPeriodNs),
-                              lp_y.update(c.y_px, kPeriodNs), v));
+    const auto p = patch.track(f.left_bgr[k], f.right_bgr[k]);
+    const centroid::TargetPx zdf{c.valid, c.x_px, c.y_px, c.area_px, c.confidence};
+    const centroid::TargetPx guided{p.valid, p.x_px, p.y_px, 0.0, p.score};
+    const centroid::TargetPx& chosen =
+        guide.choose(zdf, guided) == centroid::Source::guide ? guided : zdf;
+    benchmark::DoNotOptimize(v);  // the flow is measured for watching; the tracker does not read it
+    track.observe(observation(now, chosen.valid, lp_x.update(chosen.x_px, kPeriodNs),
+                              lp_y.update(chosen.y_px, kPeriodNs), optical_flow::Velocity{}));
     auto cmd = track.command(tracker::Gaze{}, now);
     benchmark::DoNotOptimize(cmd);
     benchmark::DoNotOptimize(vc);

@@ -1,9 +1,10 @@
 <!-- Fixation and tracking on the simulated head (report sections 3 to 5): vergence from disparity
      channels; pan and tilt follow the patch fixated at the start (patch_tracker), or, with
      --arg target=centroid, the report's scheme: the centroid of the zero-disparity filter's mask,
-     with optical flow. Either way a Kalman filter predicts (--arg mode=reactive: none) and far
-     targets get saccades. The zero-disparity filter, flow and centroid run only for
-     target=centroid: nothing else reads them, and on 2 cores they would slow the rest.
+     guided by the patch tracker, which acquires the target and finds it again (centroid README:
+     guide). Either way a Kalman filter predicts (--arg mode=reactive: none) and far targets get
+     saccades. The zero-disparity filter, flow and centroid run only for target=centroid: nothing
+     else reads them, and on 2 cores they would slow the rest.
      The head (camera, motors) and the vision and control side are two processes:
        fovea run config/sim_tracking.xml                        # both in one OS process
        fovea run config/sim_tracking.xml --process head &       # or apart, here or on two hosts
@@ -22,7 +23,7 @@
   <arg name="mode" default="predictive" choices="predictive reactive"
        doc="tracker: predictive (Kalman; with target=centroid also the flow) or reactive"/>
   <arg name="target" default="patch" choices="patch centroid"
-       doc="what pan and tilt follow: the patch fixated at the start (patch_tracker), or the ZDF mask's centroid (the report's scheme)"/>
+       doc="what pan and tilt follow: the patch tracker's target, or the ZDF mask's centroid (the report's scheme) guided by it"/>
   <arg name="target_topic" default="fovea/vision/target_$(arg target)" doc="(derived from target)"/>
   <arg name="seed" default="1"/>
   <arg name="camera_latency_ms" default="40" doc="simulated camera: exposure to delivery (hal/README.md)"/>
@@ -113,7 +114,7 @@
       <input port="disparity" topic="fovea/vision/disparity" if="$(arg target)==centroid"/>
       <input port="disparity" topic="fovea/vision/patch_disparity" if="$(arg target)==patch"/>
       <input port="joint_state" topic="fovea/head/joint_state"/>
-      <param name="hold_while_target_lost" value="true" if="$(arg target)==patch"/>
+      <param name="hold_while_target_lost" value="true"/>
       <input port="target" topic="$(arg target_topic)"/>
       <output port="command" topic="fovea/head/joint_command"/>
 
@@ -127,7 +128,10 @@
       <input port="logpolar" topic="fovea/vision/logpolar"/>
       <output port="mask" topic="fovea/vision/zdf_mask"/>
     </component>
-    <component name="flow" if="$(arg target)==centroid" plugin="optical_flow">
+    <!-- The flow is for watching: the tracker does not read it (centroid README: guide; on seed
+         10's suite it sent the gaze to the pan limit after acquisitions, with or without a gate
+         after saccades), so it runs at nice 19. -->
+    <component name="flow" if="$(arg target)==centroid" plugin="optical_flow" nice="19">
       <input port="logpolar" topic="fovea/vision/logpolar"/>
       <input port="mask" topic="fovea/vision/zdf_mask"/>
       <output port="velocity" topic="fovea/vision/target_velocity"/>
@@ -139,6 +143,11 @@
       <param name="cluster_dilation_cells" value="3"/>
       <param name="extent_trim_cells" value="6"/>
       <input port="mask" topic="fovea/vision/zdf_mask"/>
+      <!-- The patch tracker guides it (centroid README: guide): it acquires the target from a
+           start that is not fixated, follows jumps and finds the target again, where the mask
+           marks whatever lies at the eyes' depth; the mask's centroid is what pan and tilt follow
+           while it agrees with the patch's. -->
+      <input port="guide" topic="fovea/vision/target_patch"/>
       <output port="target" topic="fovea/vision/target_centroid"/>
     </component>
     <!-- What pan and tilt follow ($(arg target)): the patch the eyes fixate at the start, found
@@ -149,7 +158,7 @@
          Kalman: issue 5's "purely reactive" tracker that prediction must halve. Predictive: the
          Kalman filter is the filter, so the tracker reads the estimate unfiltered (a low-pass in
          front of it only adds lag, and its hop latency: bench/vision). -->
-    <component name="patch" plugin="patch_tracker" if="$(arg target)==patch">
+    <component name="patch" plugin="patch_tracker">
       <input port="stereo" topic="fovea/head/stereo"/>
       <!-- A head that starts fixating its target takes the template at the image centre (what it
            fixates); otherwise, and after every loss either way, at the nearest large textured
@@ -169,14 +178,16 @@
     <!-- One pursuit gain for both modes: 20/s with the patch (30/s oscillated in realtime, where
          rendering and processing put about a frame between image and command; lockstep RMS 0.152
          deg at 20/s, 0.156 at 30/s), 30/s with the centroid. centroid_noise_deg is the
-         measurement's scatter about the target: the patch's ~0.05 deg, the extent centroid's ~3-4
-         px (tracker README). -->
+         measurement's scatter about the target: the patch's ~0.05 deg; the extent centroid's ~10
+         px from image to image about the small targets of the generated suites (centroid README:
+         probe), where 0.4 deg (~3-4 px, the baboon of sinusoid.xml) let that scatter through to
+         the head (8 of seed 10's scenarios: gaze RMS 0.8-2.4 deg at 0.4, 0.5-1.5 at 2.0). -->
     <component name="tracker" plugin="tracker">
       <param name="mode" value="$(arg mode)"/>
       <param name="position_gain_per_s" value="20" if="$(arg target)==patch"/>
       <param name="position_gain_per_s" value="30" if="$(arg target)==centroid"/>
       <param name="centroid_noise_deg" value="0.05" if="$(arg target)==patch"/>
-      <param name="centroid_noise_deg" value="0.4" if="$(arg target)==centroid"/>
+      <param name="centroid_noise_deg" value="2.0" if="$(arg target)==centroid"/>
       <param name="flow_feedforward" value="false"/>
       <!-- The simulated head's cameras sit 0.07 m in front of its pan and tilt axes (eye axes
            0.05 m, optical centres 0.02 m more: hal/sim/head_kinematics.hpp); a real head's are
@@ -184,7 +195,6 @@
       <param name="camera_offset_m" value="0.07"/>
       <input port="target" topic="fovea/vision/target" if="$(arg mode)==reactive"/>
       <input port="target" topic="$(arg target_topic)" if="$(arg mode)==predictive"/>
-      <input port="velocity" topic="fovea/vision/target_velocity" if="$(arg target)==centroid"/>
       <input port="joint_state" topic="fovea/head/joint_state"/>
       <output port="command" topic="fovea/head/joint_command"/>
     </component>

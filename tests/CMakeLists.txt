@@ -2,6 +2,10 @@
 add_library(fovea_allocation_counter STATIC support/allocation_counter.cpp)
 target_compile_options(fovea_allocation_counter PRIVATE ${FOVEA_WARNINGS})
 target_include_directories(fovea_allocation_counter PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/support)
+# The suite's generated scenes rendered at given joints: the offline harness of tracking cores.
+add_library(fovea_suite_scene INTERFACE)
+target_include_directories(fovea_suite_scene INTERFACE ${CMAKE_CURRENT_SOURCE_DIR}/support)
+target_link_libraries(fovea_suite_scene INTERFACE fovea_hal_sim_suite_core fovea_hal_sim_core)
 
 # Test plug-ins: real shared libraries loaded by the real loader, from their own folder
 # (lib/fovea/test-plugins) so that they do not show among a user's plug-ins.

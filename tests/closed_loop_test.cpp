@@ -115,11 +115,12 @@ TEST(ClosedLoop, APatchComingNearerStaysFixated) {
   EXPECT_LE(std::abs(m["vergence_error_deg_final"].get<double>()), 0.25);
 }
 
-// The report's scheme (--arg target=centroid): the ZDF mask's centroid, with optical flow in the
-// Kalman filter. It keeps the target in the fovea and prediction halves the reactive error, but
-// its rms is above 0.5 deg (tracker README: the extent centroid reads this target ~0.4 deg high,
-// and the flow lags a frame). Measured: predictive rms 0.674, max 1.19, in fovea 1.0; reactive
-// rms 1.76, max 3.55, in fovea 0.82; seeds 2 and 3: predictive 0.70-0.72, max 1.3-1.8.
+// The report's scheme (--arg target=centroid): the ZDF mask's centroid, guided by the patch
+// tracker (centroid README: guide), the tracker's measurement noise 2 deg, no flow. It keeps the
+// target in the fovea and prediction halves the reactive error, but its rms is above 0.5 deg
+// (tracker README: the extent centroid reads this target ~0.4 deg high). Measured: predictive rms
+// 0.597, max 1.90, in fovea 1.0; reactive rms 1.79, max 2.55, in fovea 0.74. (Unguided, with the
+// flow in the Kalman filter and 0.4 deg of noise: predictive 0.674 / 1.19, reactive 1.76 / 3.55.)
 TEST(ClosedLoop, TheReportsCentroidSchemeTracksTheSinusoidToo) {
   const Pursuit predictive = run_pursuit("centroid", "predictive", 140);
   const Pursuit reactive = run_pursuit("centroid", "reactive", 141);

@@ -134,5 +134,51 @@ TEST(Fixation, GeneratedScenesAreAcquiredFromANonFixatedStart) {
   }
 }
 
+// The report's scheme on the same generated scenes (--arg target=centroid): pan and tilt follow
+// the zero-disparity mask's centroid, guided by the patch tracker, which acquires the target and
+// finds it again (components/centroid README: guide). Before the guide the scheme acquired none of
+// seed 10's 40 scenarios from a start that was not fixated, and from a fixated one it ran to the
+// joint limits in 6 of 8 (gaze RMS 33-68 deg). Measured, 011: acquired at 0.17 s; re-fixations
+// 0.20 / 0.23 s; rms 0.82 deg; in the fovea 0.99; vergence rms 0.08 deg (the report's log-polar
+// disparity); the mask's centroid published for 211 of 267 images. 023: acquired at 0.17 s; rms
+// 0.43 deg; in the fovea 1.0 (7 frames occluded); the mask's for 216 of 228. No loss in either.
+TEST(Fixation, TheReportsCentroidSchemeGuidedByThePatchAcquiresAndRefixatesGeneratedScenes) {
+  test::TempDir suite;
+  hal::sim::write_suite(suite.path(), 10, 24);
+  const auto run = [&](const char* name, int domain) {
+    return run_tracking({{"scenario", suite.path() + "/" + name},
+                         {"start_fixated", "false"},
+                         {"target", "centroid"}},
+                        domain);
+  };
+  {
+    const auto r = run("011.xml", 198);
+    const auto& m = r["metrics"];
+    EXPECT_GE(m["acquire_s"].get<double>(), 0);
+    EXPECT_LE(m["acquire_s"].get<double>(), 0.3);
+    EXPECT_EQ(m["refixations_failed"].get<double>(), 0);
+    EXPECT_LE(m["refixation_s_max"].get<double>(), 0.35);
+    EXPECT_LE(m["gaze_error_deg_rms_tracking"].get<double>(), 1.0);
+    EXPECT_GE(m["target_in_fovea_fraction_tracking"].get<double>(), 0.97);
+    EXPECT_LE(m["vergence_error_deg_rms_tracking"].get<double>(), 0.15);
+    EXPECT_EQ(m["losses"].get<double>(), 0);
+    // The mask's centroid, not the guide, is what the head followed most of the time.
+    EXPECT_GE(m["centroid_zdf_frames"].get<double>(),
+              3 * m["centroid_guided_frames"].get<double>());
+  }
+  {
+    const auto r = run("023.xml", 199);
+    const auto& m = r["metrics"];
+    EXPECT_GT(m["occluded_frames"].get<double>(), 0);
+    EXPECT_GE(m["acquire_s"].get<double>(), 0);
+    EXPECT_LE(m["acquire_s"].get<double>(), 0.3);
+    EXPECT_LE(m["gaze_error_deg_rms_tracking"].get<double>(), 0.6);
+    EXPECT_GE(m["target_in_fovea_fraction_tracking"].get<double>(), 0.98);
+    EXPECT_EQ(m["losses"].get<double>(), 0);
+    EXPECT_GE(m["centroid_zdf_frames"].get<double>(),
+              10 * m["centroid_guided_frames"].get<double>());
+  }
+}
+
 }  // namespace
 }  // namespace fovea

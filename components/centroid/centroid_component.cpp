@@ -2,10 +2,20 @@
 // per mask, stamped like it. Angles from the focal length: azimuth = atan(x / f), elevation =
 // -atan(y / f) (image y points down), relative to the eye's optical axis. The image velocity is
 // not known here (optical_flow measures it): those fields are 0.
+//
+// With `guide` connected (another tracking scheme's TargetEstimate of the same images: the patch
+// tracker, which finds the target by itself), each mask's centroid waits for the guide's estimate
+// of its image (or a newer one: a guide that skipped the image) and guide.hpp chooses which of
+// the two is published: the mask's while it holds the target, the guide's to acquire it, to follow
+// a jump and to find it again.
+#include <algorithm>
+#include <array>
 #include <memory>
+#include <optional>
 #include <string>
 
 #include "centroid/centroid.hpp"
+#include "centroid/guide.hpp"
 #include "common/logpolar_io.hpp"
 #include "common/target_io.hpp"
 #include "fovea/component.hpp"
@@ -51,6 +61,22 @@ class CentroidComponent : public Component {
         .unit("px")
         .range(1, 100000)
         .doc("focal length of the eye cameras: centroid to angles");
+    d.input<msg::TargetEstimate>(
+        "guide",
+        "optional: another scheme's estimate of the same images (the patch tracker), which "
+        "acquires the target and finds it again; the mask's centroid is published while it "
+        "agrees with it");
+    const GuideConfig g;
+    d.param<double>("agree_px")
+        .default_value(g.agree_px)
+        .unit("px")
+        .range(0.001, 1e4)
+        .doc("guide: the mask's centroid holds the target while this close to the guide's");
+    d.param<int>("coast_frames")
+        .default_value(g.coast_frames)
+        .unit("images")
+        .range(0, 1000)
+        .doc("guide: images the mask's centroid goes on alone while the guide is not valid");
   }
 
   void configure(Context& ctx) override {
@@ -64,6 +90,8 @@ class CentroidComponent : public Component {
     config_.min_area_px = ctx.param<double>("min_area_px");
     config_.half_confidence_area_px = ctx.param<double>("half_confidence_area_px");
     focal_length_px_ = ctx.param<double>("focal_length_px");
+    guide_in_ = ctx.input<msg::TargetEstimate>("guide");
+    guide_.emplace(GuideConfig{ctx.param<double>("agree_px"), ctx.param<int>("coast_frames")});
     const logpolar::Retina probe(64, 48);
     const Centroid check(probe, config_);  // a bad parameter stops the graph from starting
     const std::string prefix(ctx.name());
@@ -71,28 +99,83 @@ class CentroidComponent : public Component {
     x_metric_ = ctx.metric(prefix + "_x_px");
     y_metric_ = ctx.metric(prefix + "_y_px");
     area_metric_ = ctx.metric(prefix + "_area_px");
+    zdf_frames_metric_ = ctx.metric(prefix + "_zdf_frames");
+    guided_frames_metric_ = ctx.metric(prefix + "_guided_frames");
   }
 
   void step(const Trigger&) override {
+    while (auto g = guide_in_.take()) {
+      GuideSlot& slot = guides_[next_guide_++ % guides_.size()];
+      slot.stamp_ns = g->hdr().stamp_ns();
+      slot.estimate = {g->valid(), g->centroid_x_px(), g->centroid_y_px(), g->area_px(),
+                       g->confidence()};
+      newest_guide_ns_ = std::max(newest_guide_ns_, slot.stamp_ns);
+    }
     while (auto m = in_.take_latest()) {
       if (!ready_for(m->geometry())) continue;
       const cv::Mat mask(map_size_, CV_8UC1, const_cast<std::uint8_t*>(m->cells().data()));
       const Result r = centroid_->compute(mask);
       if (!m.still_valid()) continue;
-      msg::TargetEstimate t;
-      components::fill_target(t, m->hdr(), r.valid, r.x_px, r.y_px, r.area_px, r.confidence,
-                              focal_length_px_);
-      out_.publish(t);
       if (r.valid) {
         valid_metric_.set(static_cast<double>(++valid_));
         x_metric_.set(r.x_px);
         y_metric_.set(r.y_px);
       }
       area_metric_.set(r.area_px);
+      const TargetPx zdf{r.valid, r.x_px, r.y_px, r.area_px, r.confidence};
+      if (!guide_in_.connected()) {
+        publish(m->hdr(), zdf);
+        continue;
+      }
+      if (queued_ == pending_.size()) {  // full: the oldest cannot wait any longer
+        answer(pending_[first_++ % pending_.size()]);
+        --queued_;
+      }
+      pending_[(first_ + queued_++) % pending_.size()] = {m->hdr(), zdf};
+    }
+    // Answered in order once the guide's estimate of the image (or a newer one) is in.
+    while (queued_ > 0 && newest_guide_ns_ >= pending_[first_ % pending_.size()].hdr.stamp_ns()) {
+      answer(pending_[first_++ % pending_.size()]);
+      --queued_;
     }
   }
 
  private:
+  struct GuideSlot {
+    std::int64_t stamp_ns = -1;
+    TargetPx estimate;
+  };
+  struct Pending {
+    msg::Header hdr;
+    TargetPx zdf;
+  };
+
+  // The guide's estimate of the image stamped `stamp_ns`, else of the newest image before it
+  // (the guide skipped this one), else none.
+  TargetPx guide_at(std::int64_t stamp_ns) const noexcept {
+    const GuideSlot* best = nullptr;
+    for (const GuideSlot& g : guides_) {
+      if (g.stamp_ns < 0 || g.stamp_ns > stamp_ns) continue;
+      if (best == nullptr || g.stamp_ns > best->stamp_ns) best = &g;
+    }
+    return best != nullptr ? best->estimate : TargetPx{};
+  }
+
+  void answer(const Pending& p) noexcept {
+    const TargetPx guide = guide_at(p.hdr.stamp_ns());
+    const Source s = guide_->choose(p.zdf, guide);
+    if (s == Source::zdf) zdf_frames_metric_.set(static_cast<double>(++zdf_frames_));
+    if (s == Source::guide) guided_frames_metric_.set(static_cast<double>(++guided_frames_));
+    publish(p.hdr, s == Source::zdf ? p.zdf : s == Source::guide ? guide : TargetPx{});
+  }
+
+  void publish(const msg::Header& hdr, const TargetPx& e) noexcept {
+    msg::TargetEstimate t;
+    components::fill_target(t, hdr, e.valid, e.x_px, e.y_px, e.valid ? e.area_px : 0.0,
+                            e.valid ? e.confidence : 0.0, focal_length_px_);
+    out_.publish(t);
+  }
+
   // Rebuilds retina and centroid tables for a new geometry (allocates; steady state does not).
   bool ready_for(const msg::RetinaGeometry& g) {
     if (centroid_ && components::same_geometry(g, geometry_)) return true;
@@ -116,6 +199,15 @@ class CentroidComponent : public Component {
   Context* ctx_ = nullptr;
   Input<msg::LogPolarMask> in_;
   Output<msg::TargetEstimate> out_;
+  Input<msg::TargetEstimate> guide_in_;
+  std::optional<Guide> guide_;
+  std::array<GuideSlot, 8> guides_{};
+  std::size_t next_guide_ = 0;
+  std::int64_t newest_guide_ns_ = -1;
+  std::array<Pending, 4> pending_{};
+  std::size_t first_ = 0, queued_ = 0;
+  std::uint64_t zdf_frames_ = 0, guided_frames_ = 0;
+  Metric zdf_frames_metric_, guided_frames_metric_;
   Config config_;
   double focal_length_px_ = 534.0;
   std::unique_ptr<Centroid> centroid_;

@@ -2,17 +2,22 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <atomic>
+#include <cmath>
 #include <cstdlib>
+#include <iostream>
 #include <new>
 #include <numbers>
 #include <opencv2/imgproc.hpp>
 #include <stdexcept>
 #include <string>
+#include <vector>
 
-#include "hal/sim/sim_head.hpp"
-#include "zdf/zdf.hpp"
 #include "allocation_counter.hpp"
+#include "hal/sim/sim_head.hpp"
+#include "suite_scene.hpp"
+#include "zdf/zdf.hpp"
 
 // Allocations are counted by tests/support/allocation_counter (linked into this test).
 
@@ -199,6 +204,77 @@ TEST(Centroid, OfTheZdfMaskFollowsTheTargetOnTheSimulatedHead) {
     }
     EXPECT_GT(r.confidence, 0.8);
   }
+}
+
+// What the report's scheme measures on scenes nobody tuned for: the 40 generated scenarios of suite
+// seed 10, the head fixating the target exactly every 0.5 s (the target unoccluded), and the next
+// pair 1/30 s later; ZDF and extent centroid as config/sim_tracking.xml sets them. The centroid's
+// error from the target's centre is the measurement the tracker gets (centroid README: guide):
+// measured, a median of 3.5 px over the scenes' medians, 14 px at their 90th percentile (a
+// small low-texture target, background at a similar depth in the same cluster; worst 65 px), 75 %
+// of the pairs within 12 px, and 9.1 px (1 deg) RMS from one pair to the next with the head still
+// (the camera's noise moves the cluster's outermost cells). The tracker's centroid_noise_deg (2.0
+// in the graph) and the guide's agree_px (12) are set from these.
+TEST(Centroid, OnTheSuitesScenesTheExtentScattersAboutTheFixatedTarget) {
+  const logpolar::Retina retina(640, 480);
+  zdf::Filter zdf(
+      retina,
+      zdf::Config{.quality_threshold = 2.0, .similarity_s0 = 4.0, .min_orientation_ratio = 1.0});
+  Centroid centroid(
+      retina,
+      Config{.estimate = Estimate::extent, .cluster_dilation_cells = 3, .extent_trim_cells = 6});
+  cv::Mat grey, left, right, mask;
+  auto measure = [&](test::SuiteScene& scene, std::int64_t t_ns, const hal::PerJoint<double>& q) {
+    const hal::StereoFrame& f = scene.render(t_ns, q);
+    // The zdf component's grey: the mean of the channels (common/logpolar_io.hpp).
+    cv::Mat maps[2];
+    for (int eye = 0; eye < 2; ++eye) {
+      cv::Mat bgr;
+      retina.map(eye == 0 ? f.left : f.right, bgr);
+      cv::transform(bgr, maps[eye], cv::Matx13f(1.0f / 3, 1.0f / 3, 1.0f / 3));
+    }
+    EXPECT_TRUE(zdf.apply(maps[0], maps[1], mask));
+    return centroid.compute(mask);
+  };
+  std::vector<double> scene_medians, steps;
+  int frames = 0, valid = 0, within_agree = 0;
+  for (int index = 0; index < 40; ++index) {
+    test::SuiteScene scene(index);
+    std::vector<double> errors;
+    for (double t_s = 0.3; t_s < scene.duration_s(); t_s += 0.5) {
+      const auto t_ns = static_cast<std::int64_t>(t_s * 1e9);
+      const hal::PerJoint<double> q = scene.fixating(t_ns);
+      if (scene.truth(t_ns, q).target_occluded) continue;
+      ++frames;
+      const Result a = measure(scene, t_ns, q);
+      const Result b = measure(scene, t_ns + 33'333'333, q);  // the head has not moved
+      if (!a.valid) continue;
+      ++valid;
+      const cv::Point2d truth = scene.target_in_left(t_ns, q);
+      const double e = std::hypot(a.x_px - truth.x, a.y_px - truth.y);
+      errors.push_back(e);
+      within_agree += e <= 12.0;
+      if (b.valid) steps.push_back(std::hypot(b.x_px - a.x_px, b.y_px - a.y_px));
+    }
+    ASSERT_FALSE(errors.empty()) << index;
+    std::nth_element(errors.begin(), errors.begin() + errors.size() / 2, errors.end());
+    scene_medians.push_back(errors[errors.size() / 2]);
+  }
+  std::sort(scene_medians.begin(), scene_medians.end());
+  double step_ms = 0.0;
+  for (const double d : steps) step_ms += d * d / steps.size();
+  const double median_px = scene_medians[scene_medians.size() / 2];
+  const double p90_px = scene_medians[scene_medians.size() * 9 / 10];
+  const double step_rms_px = std::sqrt(step_ms / 2.0);  // per pair, from differences of two
+  std::cout << frames << " fixated pairs, " << valid << " valid; error from the target's centre: "
+            << "scenes' median " << median_px << " px, 90th percentile " << p90_px << " px, worst "
+            << scene_medians.back() << " px; within 12 px " << within_agree
+            << "; pair-to-pair scatter " << step_rms_px << " px RMS\n";
+  EXPECT_GE(valid, 0.95 * frames);
+  EXPECT_LE(median_px, 5.0);
+  EXPECT_LE(p90_px, 20.0);
+  EXPECT_GE(within_agree, 0.6 * valid);
+  EXPECT_LE(step_rms_px, 12.0);
 }
 
 }  // namespace

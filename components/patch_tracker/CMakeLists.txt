@@ -4,7 +4,7 @@ fovea_add_core(patch_tracker
 
 fovea_add_gtest(patch_tracker_test
   SOURCES patch_tracker_test.cpp
-  LIBS fovea_patch_tracker_core fovea_hal_sim_suite_core fovea_hal_sim_core
+  LIBS fovea_patch_tracker_core fovea_suite_scene
   LABELS control
   TIMEOUT 120)
 

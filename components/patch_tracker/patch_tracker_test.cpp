@@ -6,6 +6,7 @@
 #include "hal/sim/scenario_suite.hpp"
 #include "hal/sim/sim_head_motors.hpp"
 #include "hal/sim/sim_stereo_camera.hpp"
+#include "suite_scene.hpp"
 
 #include <gtest/gtest.h>
 
@@ -513,46 +514,10 @@ TEST(PatchTracker, RecentresOnTheObjectsCentreInGeneratedScenes) {
   EXPECT_LT(recentred_px, 0.7 * seeded_px);
 }
 
-// A generated scene of suite seed 10 as the simulator's cameras render it (1 grey level of noise)
-// with the joints each pair is seen at, and the joints that fixate its target.
-class SuiteScene {
- public:
-  explicit SuiteScene(int index)
-      : scenario_(hal::sim::parse_scenario(hal::sim::generate_scenario(10, index),
-                                           "suite-10-" + std::to_string(index), "")),
-        cameras_(camera(), kinematics_, scenario_, motors_) {
-    frame_.allocate(cameras_.info());
-  }
-  const hal::StereoFrame& render(std::int64_t t_ns, const hal::PerJoint<double>& q) {
-    cameras_.render(t_ns, q, frame_);
-    return frame_;
-  }
-  hal::sim::GroundTruth truth(std::int64_t t_ns, const hal::PerJoint<double>& q = {}) const {
-    return hal::sim::ground_truth(scenario_, kinematics_, t_ns, q);
-  }
-  hal::PerJoint<double> fixating(std::int64_t t_ns) const {
-    return truth(t_ns).fixation.joints_deg;
-  }
-  // Where the target's centre is in the left eye seen at joints q, px from the image centre.
-  cv::Point2d target_in_left(std::int64_t t_ns, const hal::PerJoint<double>& q) const {
-    const Eigen::Vector3d c = kinematics_.camera_pose(q, true).inverse() * truth(t_ns, q).target_m;
-    const hal::CameraIntrinsics k;
-    return {k.fx_px * c.x() / c.z(), k.fy_px * c.y() / c.z()};
-  }
-  static Gaze gaze(const hal::PerJoint<double>& q) { return {q[0] + q[2], q[0] + q[3], q[1], q[0]}; }
+using test::SuiteScene;
 
- private:
-  static hal::sim::SimCameraConfig camera() {
-    hal::sim::SimCameraConfig c;
-    c.effects.noise_sigma = 1.0;
-    return c;
-  }
-  hal::sim::HeadKinematics kinematics_{hal::sim::HeadGeometry{}};
-  hal::sim::Scenario scenario_;
-  hal::sim::SimHeadMotors motors_{hal::sim::ServoConfig{}};  // not read: render() is given joints
-  hal::sim::SimStereoCamera cameras_;
-  hal::StereoFrame frame_;
-};
+// The tracker's gaze at joints q (pan, tilt, left and right eye).
+Gaze gaze_at(const hal::PerJoint<double>& q) { return {q[0] + q[2], q[0] + q[3], q[1], q[0]}; }
 
 // Verged eyes looking off-axis see a target turned in the image, one eye more than the other:
 // generated scenario 018 of seed 10 (graffiti, 1 m away) jumps 14 deg down and right at 2.38 s;
@@ -565,7 +530,7 @@ TEST(PatchTracker, AJumpedTargetOneEyeSeesTurnedIsConfirmedByTheOther) {
   const std::int64_t before_ns = 2'300'000'000, after_ns = 2'400'000'000;
   ASSERT_EQ(scene.truth(after_ns).target_jumps, scene.truth(before_ns).target_jumps + 1);
   const hal::PerJoint<double> q = scene.fixating(before_ns);  // the head stays there
-  const Gaze gaze = SuiteScene::gaze(q);
+  const Gaze gaze = gaze_at(q);
   for (const double confirm : {0.0, Config{}.confirm_score}) {
     Config c;
     c.confirm_score = confirm;
@@ -619,7 +584,7 @@ TEST(PatchTracker, ATemplateTakenOffAxisMatchesTheTargetOnceCentred) {
       hal::PerJoint<double> away = fixating;
       away[0] += off_deg;
       away[1] -= off_deg / 3.0;
-      const Gaze before = SuiteScene::gaze(away);
+      const Gaze before = gaze_at(away);
       const hal::StereoFrame& frame = scene.render(t_ns, away);
       const finder::Result f =
           search.find(frame.left, frame.right, finder::Eyes{away[2] - away[3], 534.0});
@@ -635,7 +600,7 @@ TEST(PatchTracker, ATemplateTakenOffAxisMatchesTheTargetOnceCentred) {
       trackers[0] = PatchTracker(c);
       const cv::Mat left = frame.left.clone(), right = frame.right.clone();
       for (PatchTracker& t : trackers) ASSERT_TRUE(t.acquire(left, right, seed, &before).valid);
-      const Gaze after = SuiteScene::gaze(fixating);
+      const Gaze after = gaze_at(fixating);
       const hal::StereoFrame& centred = scene.render(t_ns, fixating);
       for (int k = 0; k < 2; ++k) {
         const Result r = trackers[k].track(centred.left, centred.right, &after);
@@ -682,7 +647,7 @@ TEST(PatchTracker, ATargetComingNearerFastIsFollowedByItsDistance) {
       const std::int64_t t_ns = 4'000'000'000 + k * 33'333'333LL;
       const hal::PerJoint<double> q = scene.fixating(t_ns);
       const hal::StereoFrame& frame = scene.render(t_ns, q);
-      const Gaze g = SuiteScene::gaze(q);
+      const Gaze g = gaze_at(q);
       r = k == 0 ? t.acquire(frame.left, frame.right, Seed{0, 0, 0, 0, 64, false}, &g)
                  : t.track(frame.left, frame.right, &g);
       if (r.eyes < 2) {
