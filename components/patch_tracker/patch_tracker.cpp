@@ -773,13 +773,21 @@ Result PatchTracker::track(const cv::Mat& left, const cv::Mat& right, const Gaze
                        cv::Point2d((images[i]->cols - 1) / 2.0, (images[i]->rows - 1) / 2.0));
     found[i] = locate(eye, *images[i], around[i]);
   }
-  // One object moves alike in both eyes from where each eye's prediction put it (a step in depth
-  // between two pairs parts them by a few pixels): when the eyes disagree by more, one of them
-  // matched something else (an occluder crossing one eye's view first, a look-alike), and the
-  // weaker match is dropped rather than averaged in.
+  // One object moves alike in both eyes from where each eye's prediction put it: when the eyes
+  // disagree by more, one of them matched something else (an occluder crossing one eye's view
+  // first, a look-alike), and the weaker match is dropped rather than averaged in. Alike but for
+  // its disparity: a target moving in depth parts them along x by the change of its disparity,
+  // which is followed up to kMaxDepthRatioStep of its vergence from one pair to the next (22 px
+  // at 0.53 m). Suite 029 of seed 10, 0.53 m away and receding at 1.2 m/s, parted them by 16 px
+  // in the first pair of its ramp, both eyes matching at 0.95 with the head fixating it exactly,
+  // and one eye was dropped there and for the rest of the run.
   if (found[0].valid && found[1].valid) {
     const cv::Point2d moved = (found[0].tl - around[0]) - (found[1].tl - around[1]);
-    if (std::abs(moved.x) > kEyesDisagreePx || std::abs(moved.y) > kEyesDisagreePx) {
+    const double depth_px =
+        std::isfinite(target_vergence_rad_) && target_vergence_rad_ > 0.0
+            ? kMaxDepthRatioStep * target_vergence_rad_ * config_.focal_length_px
+            : 0.0;
+    if (std::abs(moved.x) > kEyesDisagreePx + depth_px || std::abs(moved.y) > kEyesDisagreePx) {
       found[found[0].score < found[1].score ? 0 : 1].valid = false;
     }
   }

@@ -669,6 +669,38 @@ TEST(PatchTracker, ATargetComingNearerFastIsFollowedByItsDistance) {
   }
 }
 
+// A near target receding fast moves apart in the two eyes by the change of its disparity, which
+// the eyes' turn does not predict: generated scenario 029 of seed 10, fruits 0.53 m away ramping
+// to 2.8 m at 1.2 m/s from 0.67 s, the head fixating it exactly. In the ramp's first pair both
+// eyes matched at 0.95, 16 px apart from their predictions along x, and the left eye's match was
+// dropped as "something else" (more than 12 px) then and in every pair after it, so the loop ran
+// on one eye and lost the target (2 losses in the suite). Measured now: both eyes in all 33 pairs,
+// the tracked point at most 1.3 px off.
+TEST(PatchTracker, ANearTargetRecedingFastStaysMatchedInBothEyes) {
+  SuiteScene scene(29);
+  PatchTracker t{Config{}};
+  int single = 0;
+  double worst_px = 0.0;
+  for (int k = 0; k < 34; ++k) {  // 0.5 s to 1.6 s
+    const std::int64_t t_ns = 500'000'000 + k * 33'333'333LL;
+    const hal::PerJoint<double> q = scene.fixating(t_ns);
+    const hal::StereoFrame& frame = scene.render(t_ns, q);
+    const Gaze g = gaze_at(q);
+    const Result r = k == 0 ? t.acquire(frame.left, frame.right, Seed{0, 0, 0, 0, 64, false}, &g)
+                            : t.track(frame.left, frame.right, &g);
+    ASSERT_TRUE(r.valid) << k;
+    if (k == 0) continue;
+    single += r.eyes < 2;
+    worst_px = std::max(worst_px, std::hypot(r.x_px, r.y_px));  // the target's centre is at 0
+  }
+  const double receded_m = scene.truth(1'600'000'000).target.range_m;
+  std::cout << "receding to " << receded_m << " m: pairs matched in one eye only " << single
+            << " of 33, the tracked point at most " << worst_px << " px off\n";
+  ASSERT_GT(receded_m, 1.5) << "the scene no longer shows the case";
+  EXPECT_EQ(single, 0);
+  EXPECT_LT(worst_px, 3.0);
+}
+
 TEST(PatchTracker, RejectsBadImagesAndParameters) {
   PatchTracker t(Config{});
   const cv::Mat small(40, 40, CV_8UC3, cv::Scalar::all(0));
