@@ -4,7 +4,7 @@
      guided by the patch tracker, which acquires the target and finds it again (centroid README:
      guide). Either way a Kalman filter predicts (--arg mode=reactive: none) and far targets get
      saccades. The zero-disparity filter, flow and centroid run only for target=centroid: nothing
-     else reads them, and on 2 cores they would slow the rest.
+     else reads them (the flow is only watched), and on 2 cores they would slow the rest.
      The head (camera, motors) and the vision and control side are two processes:
        fovea run config/sim_tracking.xml                        # both in one OS process
        fovea run config/sim_tracking.xml --process head &       # or apart, here or on two hosts
@@ -21,7 +21,7 @@
   <arg name="clock" default="realtime" choices="realtime lockstep"/>
   <arg name="scenario" default="$(dir)/../hal/sim/scenarios/sinusoid.xml"/>
   <arg name="mode" default="predictive" choices="predictive reactive"
-       doc="tracker: predictive (Kalman; with target=centroid also the flow) or reactive"/>
+       doc="tracker: predictive (Kalman) or reactive"/>
   <arg name="target" default="patch" choices="patch centroid"
        doc="what pan and tilt follow: the patch tracker's target, or the ZDF mask's centroid (the report's scheme) guided by it"/>
   <arg name="target_topic" default="fovea/vision/target_$(arg target)" doc="(derived from target)"/>
@@ -128,9 +128,9 @@
       <input port="logpolar" topic="fovea/vision/logpolar"/>
       <output port="mask" topic="fovea/vision/zdf_mask"/>
     </component>
-    <!-- The flow is for watching: the tracker does not read it (centroid README: guide; on seed
-         10's suite it sent the gaze to the pan limit after acquisitions, with or without a gate
-         after saccades), so it runs at nice 19. -->
+    <!-- The flow is for watching: the tracker does not read it (centroid README: guide; on 8 of
+         seed 10's scenarios it drove the head to a joint limit, with or without a gate after
+         saccades), so it runs at nice 19. -->
     <component name="flow" if="$(arg target)==centroid" plugin="optical_flow" nice="19">
       <input port="logpolar" topic="fovea/vision/logpolar"/>
       <input port="mask" topic="fovea/vision/zdf_mask"/>
@@ -180,7 +180,7 @@
          deg at 20/s, 0.156 at 30/s), 30/s with the centroid. centroid_noise_deg is the
          measurement's scatter about the target: the patch's ~0.05 deg; the extent centroid's ~10
          px from image to image about the small targets of the generated suites (centroid README:
-         probe), where 0.4 deg (~3-4 px, the baboon of sinusoid.xml) let that scatter through to
+         guide), where 0.4 deg (~3-4 px, the baboon of sinusoid.xml) let that scatter through to
          the head (8 of seed 10's scenarios: gaze RMS 0.8-2.4 deg at 0.4, 0.5-1.5 at 2.0). -->
     <component name="tracker" plugin="tracker">
       <param name="mode" value="$(arg mode)"/>
