@@ -14,11 +14,12 @@ struct TargetPx {
 };
 
 struct GuideConfig {
-  /// The mask's centroid holds the target while it is within this of the guide's estimate, px. The
-  /// extent centroid scatters by ~10 px from image to image about a small target and is biased by
-  /// up to ~15 px where the target's texture has its edges (centroid README: suite probe); a
+  /// The mask's centroid holds the target while it is within this of the guide's estimate, px. On
+  /// the suite's scenes, fixated exactly, the extent centroid moves 9 px RMS from one image to the
+  /// next and is within 12 px of the target's centre in 75 % of them (centroid README: guide); a
   /// target the mask does not hold (another depth, another object winning the largest cluster)
-  /// is further off.
+  /// is further off. At 24 px the two sources differed by up to 2.6 deg when the published one
+  /// changed, and the tracker took each change for a jump (suite 006 of seed 10: 19 saccades).
   double agree_px = 12.0;
   /// With the guide unsure (its estimate not valid: an occluder, a change of appearance), the
   /// mask's centroid alone goes on for at most this many images while it stays within agree_px
