@@ -138,10 +138,11 @@ TEST(Fixation, GeneratedScenesAreAcquiredFromANonFixatedStart) {
 // the zero-disparity mask's centroid, guided by the patch tracker, which acquires the target and
 // finds it again (components/centroid README: guide). Before the guide the scheme acquired none of
 // the 14 scenarios of seed 10 it was run on from a start that was not fixated, and from a fixated
-// one it ran to the joint limits in 7 of 8 (gaze RMS 33-68 deg where measured). Measured, 011: acquired at 0.17 s; re-fixations
-// 0.20 / 0.23 s; rms 0.82 deg; in the fovea 0.99; vergence rms 0.08 deg (the report's log-polar
-// disparity); the mask's centroid published for 211 of 267 images. 023: acquired at 0.17 s; rms
-// 0.43 deg; in the fovea 1.0 (7 frames occluded); the mask's for 216 of 228. No loss in either.
+// one it ran to the joint limits in 7 of 8 (gaze RMS 33-68 deg where measured). Measured, 011:
+// acquired at 0.17 s; re-fixations 0.20 / 0.23 s; rms 0.82 deg; in the fovea 0.99; vergence rms
+// 0.08 deg (the report's log-polar disparity); the mask's centroid published for 211 of 267 images.
+// 023: acquired at 0.17 s; rms 0.43 deg; in the fovea 1.0 (7 frames occluded); the mask's for 216
+// of 228. No loss in either.
 TEST(Fixation, TheReportsCentroidSchemeGuidedByThePatchAcquiresAndRefixatesGeneratedScenes) {
   test::TempDir suite;
   hal::sim::write_suite(suite.path(), 10, 24);
