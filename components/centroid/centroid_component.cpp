@@ -17,6 +17,7 @@
 #include "centroid/centroid.hpp"
 #include "centroid/guide.hpp"
 #include "common/logpolar_io.hpp"
+#include "common/stamped_ring.hpp"
 #include "common/target_io.hpp"
 #include "fovea/component.hpp"
 
@@ -105,11 +106,8 @@ class CentroidComponent : public Component {
 
   void step(const Trigger&) override {
     while (auto g = guide_in_.take()) {
-      GuideSlot& slot = guides_[next_guide_++ % guides_.size()];
-      slot.stamp_ns = g->hdr().stamp_ns();
-      slot.estimate = {g->valid(), g->centroid_x_px(), g->centroid_y_px(), g->area_px(),
-                       g->confidence()};
-      newest_guide_ns_ = std::max(newest_guide_ns_, slot.stamp_ns);
+      guides_.add(g->hdr().stamp_ns(), TargetPx{g->valid(), g->centroid_x_px(), g->centroid_y_px(),
+                                                g->area_px(), g->confidence()});
     }
     while (auto m = in_.take_latest()) {
       if (!ready_for(m->geometry())) continue;
@@ -134,35 +132,24 @@ class CentroidComponent : public Component {
       pending_[(first_ + queued_++) % pending_.size()] = {m->hdr(), zdf};
     }
     // Answered in order once the guide's estimate of the image (or a newer one) is in.
-    while (queued_ > 0 && newest_guide_ns_ >= pending_[first_ % pending_.size()].hdr.stamp_ns()) {
+    while (queued_ > 0 &&
+           guides_.newest_ns() >= pending_[first_ % pending_.size()].hdr.stamp_ns()) {
       answer(pending_[first_++ % pending_.size()]);
       --queued_;
     }
   }
 
  private:
-  struct GuideSlot {
-    std::int64_t stamp_ns = -1;
-    TargetPx estimate;
-  };
   struct Pending {
     msg::Header hdr;
     TargetPx zdf;
   };
 
-  // The guide's estimate of the image stamped `stamp_ns`, else of the newest image before it
-  // (the guide skipped this one), else none.
-  TargetPx guide_at(std::int64_t stamp_ns) const noexcept {
-    const GuideSlot* best = nullptr;
-    for (const GuideSlot& g : guides_) {
-      if (g.stamp_ns < 0 || g.stamp_ns > stamp_ns) continue;
-      if (best == nullptr || g.stamp_ns > best->stamp_ns) best = &g;
-    }
-    return best != nullptr ? best->estimate : TargetPx{};
-  }
-
   void answer(const Pending& p) noexcept {
-    const TargetPx guide = guide_at(p.hdr.stamp_ns());
+    // The guide's estimate of the image, else of the newest one before it (the guide skipped this
+    // one), else none.
+    const TargetPx* g = guides_.at(p.hdr.stamp_ns());
+    const TargetPx guide = g != nullptr ? *g : TargetPx{};
     const Source s = guide_->choose(p.zdf, guide);
     if (s == Source::zdf) zdf_frames_metric_.set(static_cast<double>(++zdf_frames_));
     if (s == Source::guide) guided_frames_metric_.set(static_cast<double>(++guided_frames_));
@@ -201,9 +188,7 @@ class CentroidComponent : public Component {
   Output<msg::TargetEstimate> out_;
   Input<msg::TargetEstimate> guide_in_;
   std::optional<Guide> guide_;
-  std::array<GuideSlot, 8> guides_{};
-  std::size_t next_guide_ = 0;
-  std::int64_t newest_guide_ns_ = -1;
+  components::StampedRing<TargetPx, 8> guides_;  // the guide's estimates, by their image's stamp
   std::array<Pending, 4> pending_{};
   std::size_t first_ = 0, queued_ = 0;
   std::uint64_t zdf_frames_ = 0, guided_frames_ = 0;

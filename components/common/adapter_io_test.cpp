@@ -9,9 +9,10 @@
 #include <stdexcept>
 #include <string>
 
+#include "allocation_counter.hpp"
 #include "common/joint_history.hpp"
 #include "common/logpolar_io.hpp"
-#include "allocation_counter.hpp"
+#include "common/stamped_ring.hpp"
 
 // Allocations are counted by tests/support/allocation_counter (linked into this test).
 
@@ -127,6 +128,21 @@ TEST(JointHistory, FindsTheStateOfAStampOrTheNewestBeforeIt) {
   EXPECT_EQ(h.at(1e9)->pan_deg(), static_cast<double>(states.size() - 1));
   // Older than everything kept (the first 5 were overwritten): the oldest kept.
   EXPECT_EQ(h.at(0)->pan_deg(), 5.0);
+}
+
+TEST(StampedRing, GivesTheValueOfAStampOrTheNewestBeforeItAndNoneBeforeAll) {
+  StampedRing<int, 4> r;
+  EXPECT_EQ(r.at(0), nullptr);
+  EXPECT_EQ(r.newest_ns(), -1);
+  for (int i = 1; i <= 6; ++i) r.add(i * 100, i);  // 100 and 200 are overwritten
+  EXPECT_EQ(r.newest_ns(), 600);
+  EXPECT_EQ(*r.at(400), 4);  // exact stamp
+  EXPECT_EQ(*r.at(450), 4);  // a skipped image: the one before
+  EXPECT_EQ(*r.at(1000), 6);
+  EXPECT_EQ(r.at(250), nullptr);  // older than everything kept: none
+  r.add(500, 50);                 // late, out of order: the newest stamp stays
+  EXPECT_EQ(r.newest_ns(), 600);
+  EXPECT_EQ(*r.at(500), 5);  // the first kept of two equal stamps (300 was overwritten)
 }
 
 }  // namespace

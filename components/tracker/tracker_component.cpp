@@ -28,6 +28,7 @@
 #include <string>
 
 #include "common/joint_history.hpp"
+#include "common/stamped_ring.hpp"
 #include "fovea/component.hpp"
 #include "tracker/tracker.hpp"
 
@@ -249,13 +250,8 @@ class TrackerComponent : public Component {
   void step(const Trigger& trigger) override {
     joints_.drain(joints_in_);
     while (auto v = velocity_in_.take()) {
-      Velocity& slot = velocities_[next_velocity_++ % velocities_.size()];
-      slot.stamp_ns = v->hdr().stamp_ns();
-      slot.since_ns = v->since_ns();
-      slot.valid = v->valid();
-      slot.x_px_s = v->velocity_x_px_s();
-      slot.y_px_s = v->velocity_y_px_s();
-      newest_velocity_ns_ = std::max(newest_velocity_ns_, slot.stamp_ns);
+      velocities_.add(v->hdr().stamp_ns(), Velocity{v->hdr().stamp_ns(), v->since_ns(), v->valid(),
+                                                    v->velocity_x_px_s(), v->velocity_y_px_s()});
     }
     while (auto t = target_in_.take()) {
       if (queued_ == pending_.size()) {  // full: the oldest cannot wait any longer
@@ -306,7 +302,7 @@ class TrackerComponent : public Component {
   bool inputs_in(const Target& t) const noexcept {
     const std::int64_t stamp_ns = t.stamp_ns;
     const std::int64_t joints_ns = simulated_ ? std::max(stamp_ns, t.delivered_ns) : stamp_ns;
-    const bool velocity = !velocity_in_.connected() || newest_velocity_ns_ >= stamp_ns;
+    const bool velocity = !velocity_in_.connected() || velocities_.newest_ns() >= stamp_ns;
     const bool joints = !joints_in_.connected() ||
                         (!joints_.empty() && joints_.latest().hdr().stamp_ns() >= joints_ns);
     return velocity && joints;
@@ -321,7 +317,7 @@ class TrackerComponent : public Component {
     o.target_valid = t.valid;
     o.centroid_x_px = t.x_px;
     o.centroid_y_px = t.y_px;
-    const Velocity* v = velocity_at(stamp_ns);
+    const Velocity* v = velocities_.at(stamp_ns);  // else the newest before it
     if (velocity_in_.connected() && (v == nullptr || v->stamp_ns != stamp_ns)) {
       unpaired_metric_.set(static_cast<double>(++unpaired_));
     }
@@ -390,25 +386,13 @@ class TrackerComponent : public Component {
     g.version_velocity_deg_s = (version_b - version_a) / dt_s;
   }
 
-  // The velocity of the frame stamped `stamp_ns`, else the newest one before it.
-  const Velocity* velocity_at(std::int64_t stamp_ns) const noexcept {
-    const Velocity* best = nullptr;
-    for (const Velocity& v : velocities_) {
-      if (v.stamp_ns < 0 || v.stamp_ns > stamp_ns) continue;
-      if (best == nullptr || v.stamp_ns > best->stamp_ns) best = &v;
-    }
-    return best;
-  }
-
   Input<msg::TargetEstimate> target_in_;
   Input<msg::ImageVelocity> velocity_in_;
   Input<msg::JointState> joints_in_;
   Output<msg::JointCommand> command_out_;
   std::unique_ptr<Tracker> tracker_;
   components::JointHistory joints_;
-  std::array<Velocity, 8> velocities_{};
-  std::size_t next_velocity_ = 0;
-  std::int64_t newest_velocity_ns_ = -1;
+  components::StampedRing<Velocity, 8> velocities_;  // the flow of each frame, by its stamp
   std::array<Target, 8> pending_{};  // targets waiting for their velocity and joints, FIFO
   std::size_t first_ = 0, queued_ = 0;
   bool pursuit_as_position_ = false;

@@ -21,6 +21,7 @@
 #include <string>
 
 #include "common/joint_history.hpp"
+#include "common/stamped_ring.hpp"
 #include "fovea/component.hpp"
 #include "vergence/vergence.hpp"
 
@@ -152,13 +153,12 @@ class VergenceComponent : public Component {
   void step(const Trigger&) override {
     joints_.drain(joints_in_);
     while (auto t = target_in_.take()) {
-      Target& slot = targets_[next_target_++ % targets_.size()];
-      slot.stamp_ns = t->hdr().stamp_ns();
       seen_target_ = seen_target_ || t->valid();
-      slot.off_centre =
+      // Whether the set-point holds for this target's image: valid and off the centre, or lost.
+      const bool off_centre =
           t->valid() ? std::hypot(t->centroid_x_px(), t->centroid_y_px()) > hold_off_target_px_
                      : hold_while_lost_ && seen_target_;
-      newest_target_ns_ = std::max(newest_target_ns_, slot.stamp_ns);
+      off_centre_.add(t->hdr().stamp_ns(), off_centre);
     }
     while (auto d = disparity_in_.take()) {
       if (queued_ == pending_.size()) {  // full: the oldest cannot wait any longer
@@ -175,7 +175,7 @@ class VergenceComponent : public Component {
       const bool joints_in =
           !joints_in_.connected() ||
           (!joints_.empty() && joints_.latest().hdr().stamp_ns() >= front.stamp_ns);
-      const bool target_in = !target_in_.connected() || newest_target_ns_ >= front.stamp_ns;
+      const bool target_in = !target_in_.connected() || off_centre_.newest_ns() >= front.stamp_ns;
       if (queued_ == 1 && ((wait_for_joints_ && !joints_in) || !target_in)) break;
       answer(front);
       ++first_;
@@ -184,10 +184,6 @@ class VergenceComponent : public Component {
   }
 
  private:
-  struct Target {
-    std::int64_t stamp_ns = -1;
-    bool off_centre = false;
-  };
   struct Pending {
     std::int64_t stamp_ns = 0;
     double normalized = 0.0;
@@ -196,12 +192,8 @@ class VergenceComponent : public Component {
 
   // Whether the target of `stamp_ns` (else the newest one before it) is valid and off the centre.
   bool target_off_centre(std::int64_t stamp_ns) const noexcept {
-    const Target* best = nullptr;
-    for (const Target& t : targets_) {
-      if (t.stamp_ns < 0 || t.stamp_ns > stamp_ns) continue;
-      if (best == nullptr || t.stamp_ns > best->stamp_ns) best = &t;
-    }
-    return best != nullptr && best->off_centre;
+    const bool* off = off_centre_.at(stamp_ns);
+    return off != nullptr && *off;
   }
 
   void answer(const Pending& p) noexcept {
@@ -238,9 +230,7 @@ class VergenceComponent : public Component {
   Input<msg::Disparity> disparity_in_;
   Input<msg::JointState> joints_in_;
   Input<msg::TargetEstimate> target_in_;
-  std::array<Target, 8> targets_{};
-  std::size_t next_target_ = 0;
-  std::int64_t newest_target_ns_ = -1;
+  components::StampedRing<bool, 8> off_centre_;  // per target's stamp
   double hold_off_target_px_ = 48.0;
   bool hold_while_lost_ = false, seen_target_ = false;
 
