@@ -284,15 +284,33 @@ class LoopWatch {
     double pan, tilt, speed_deg_s;  // pan: the gaze's (pan + version); speed: the largest joint's
   };
 
-  // By the head's own stamps (the system clock on this graph's clock): when it read its joints,
-  // however late the sample reached this observer.
-  std::vector<Joint> joints_stamped_between(std::int64_t from_ns, std::int64_t to_ns) const {
-    std::lock_guard lock(mutex_);
-    std::vector<Joint> out;
-    for (const auto& j : joints_log_) {
-      if (j.stamp_ns >= from_ns && j.stamp_ns <= to_ns) out.push_back(j);
+  // The head's states stamped from `from_ns` on, in stamp order (the head's own stamps, the
+  // system clock on this graph's clock: when it read its joints, however late the sample reached
+  // this observer), up to the first in which a joint moves faster than `moving_deg_s`; and that
+  // one's stamp, if one has arrived.
+  struct StillRun {
+    std::vector<Joint> still;
+    std::optional<std::int64_t> moved_ns;
+  };
+  StillRun joints_still_from(std::int64_t from_ns, double moving_deg_s) const {
+    std::vector<Joint> after;
+    {
+      std::lock_guard lock(mutex_);
+      for (const auto& j : joints_log_) {
+        if (j.stamp_ns >= from_ns) after.push_back(j);
+      }
     }
-    return out;
+    std::sort(after.begin(), after.end(),
+              [](const Joint& a, const Joint& b) { return a.stamp_ns < b.stamp_ns; });
+    StillRun run;
+    for (const auto& j : after) {
+      if (j.speed_deg_s >= moving_deg_s) {
+        run.moved_ns = j.stamp_ns;
+        break;
+      }
+      run.still.push_back(j);
+    }
+    return run;
   }
 
   std::optional<Steady::time_point> first_command_after(Steady::time_point t) const {
@@ -489,21 +507,28 @@ TEST(Launch, KillNineOfEachProcessOfSimTracking) {
     ASSERT_TRUE(command) << "no joint command after the restart\n" << launch.console();
     EXPECT_LE(std::chrono::duration<double>(*command - ready_at).count(), 3.0);
     if (victim == "vision" && !other_restarted) {
-      // Without commands the head holds still: the watchdog (200 ms) stops it; after that and a
-      // margin, every joint state the head read until vision was ready again shows it stopped.
-      // Chosen by the states' stamps, not by when they arrived here: in 1 of 4 runs under a
-      // parallel ctest none arrived between the kill and the restart, as if this observer had
-      // waited on the dead process's shared memory for a second. (Until the restarted vision's
-      // first command as this test saw it was no better: the head had its commands first.)
-      const auto still = watch->joints_stamped_between(killed_ns + 400'000'000, ready_ns);
-      EXPECT_GE(still.size(), 5u) << "the head's joint states stopped while vision was down";
-      double pan_min = 1e9, pan_max = -1e9, fastest = 0;
-      for (const auto& j : still) {
+      // Without commands the head holds still: the watchdog (200 ms) stops it, and after that
+      // and a margin it does not move again before vision is ready again (its first command
+      // comes later still). Judged by the head's stamps, not by when samples arrived here: this
+      // observer shares memory with the killed process too, and in some runs under a parallel
+      // ctest it received nothing for about a second after the kill (in one CI run nothing
+      // stamped in the 0.4 s up to the restart); nor by the commands this observer saw, which
+      // it may discover later than the head does (in one run here the head had turned to the
+      // target 0.3 s before this observer's first command).
+      auto run = watch->joints_still_from(killed_ns + 400'000'000, 0.01);
+      for (int i = 0; i < 40 && !run.moved_ns; ++i) {  // the state after the command may be late
+        std::this_thread::sleep_for(50ms);
+        run = watch->joints_still_from(killed_ns + 400'000'000, 0.01);
+      }
+      ASSERT_TRUE(run.moved_ns) << "the head never moved again after the restart";
+      EXPECT_GE(*run.moved_ns, ready_ns) << "the head moved " << (ready_ns - *run.moved_ns) * 1e-9
+                                         << " s before vision was ready again";
+      EXPECT_GE(run.still.size(), 5u) << "no joint state showed the head stopped";
+      double pan_min = 1e9, pan_max = -1e9;
+      for (const auto& j : run.still) {
         pan_min = std::min(pan_min, j.pan);
         pan_max = std::max(pan_max, j.pan);
-        fastest = std::max(fastest, j.speed_deg_s);
       }
-      EXPECT_LT(fastest, 0.01) << "a joint moved at " << fastest << " deg/s while vision was down";
       EXPECT_LT(pan_max - pan_min, 0.01);
     }
     // ... and the loop closes: the target held in the fovea again.
