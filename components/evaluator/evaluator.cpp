@@ -11,8 +11,266 @@
 
 namespace fovea::evaluator {
 
-Evaluator::Evaluator(const Config& config, std::size_t expected_samples)
-    : config_(config), kinematics_(config.geometry) {
+namespace {
+
+double median_of(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  const std::size_t n = v.size();
+  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+}
+
+}  // namespace
+
+// --- Series ----------------------------------------------------------------------------------
+
+void Series::merge(Point& into, const Point& later) {
+  auto larger = [](double a, double b) { return std::abs(b) > std::abs(a) ? b : a; };
+  into.vergence_error_deg = larger(into.vergence_error_deg, later.vergence_error_deg);
+  into.gaze_error_deg = larger(into.gaze_error_deg, later.gaze_error_deg);
+}
+
+void Series::add(const Record& r) {
+  const Point p{r.t_s,
+                r.fixation_azimuth_deg,
+                r.fixation_elevation_deg,
+                r.gaze_azimuth_deg,
+                r.gaze_elevation_deg,
+                r.vergence_error_deg,
+                r.gaze_error_deg};
+  if (open_frames_ == 0) {
+    open_ = p;
+  } else {
+    merge(open_, p);
+  }
+  if (++open_frames_ < stride_) return;
+  points_.push_back(open_);
+  open_frames_ = 0;
+  if (points_.size() < kMaxPoints) return;
+  // Full: every two points become one, each standing for twice the frames.
+  for (std::size_t i = 0; i < points_.size() / 2; ++i) {
+    Point p2 = points_[2 * i];
+    merge(p2, points_[2 * i + 1]);
+    points_[i] = p2;
+  }
+  points_.resize(points_.size() / 2);
+  stride_ *= 2;
+}
+
+std::vector<Series::Point> Series::points() const {
+  std::vector<Point> out = points_;
+  if (open_frames_ > 0) out.push_back(open_);
+  return out;
+}
+
+// --- Score -----------------------------------------------------------------------------------
+
+void Score::add(const Record& r) {
+  const double t = r.t_s;
+  ++m_.samples;
+  sum_v_ += r.vergence_error_deg * r.vergence_error_deg;
+  sum_g_ += r.gaze_error_deg * r.gaze_error_deg;
+  m_.gaze_error_deg_max = std::max(m_.gaze_error_deg_max, r.gaze_error_deg);
+  // In the fovea: both eyes, not their mean, have the target within the radius.
+  if (r.in_fovea) ++in_fovea_;
+  m_.vergence_error_deg_final = r.vergence_error_deg;
+  m_.occluded_frames += r.target_occluded;
+
+  // Steps: of the fixation vergence (a target jump in depth), of the target's direction (the
+  // ground truth's jump count) and of its distance (faster than depth_step_m_s: the eyes' direction
+  // to it jumps too).
+  bool jumped = false;
+  if (!has_previous_) {
+    t_first_ = t;
+    t_step_ = t;
+  } else {
+    if (std::abs(r.fixation_vergence_deg - fixation_vergence_previous_) >
+        config_.step_threshold_deg) {
+      stepped_ = true;
+      t_step_ = t;
+      step_size_ = r.fixation_vergence_deg - fixation_vergence_previous_;
+      worst_overshoot_ = 0;
+      outside_seen_ = awaiting_inside_ = false;
+      vergence_step_s_ = t;
+    }
+    if (r.target_jumps > jumps_previous_) {
+      jumped = true;
+      ++m_.jumps;
+      gaze_step_s_ = t;
+    }
+    const double dt = t - t_previous_;
+    if (dt > 0 && std::abs(r.target_range_m - range_previous_) > config_.depth_step_m_s * dt) {
+      ++m_.depth_steps;
+      gaze_step_s_ = t;
+    }
+  }
+  has_previous_ = true;
+  t_previous_ = t;
+  fixation_vergence_previous_ = r.fixation_vergence_deg;
+  range_previous_ = r.target_range_m;
+  jumps_previous_ = r.target_jumps;
+
+  // Settled: the first frame after the last one outside the band since the step.
+  if (std::abs(r.vergence_error_deg) >= config_.settle_band_deg) {
+    outside_seen_ = awaiting_inside_ = true;
+  } else if (awaiting_inside_) {
+    inside_after_outside_s_ = t;
+    awaiting_inside_ = false;
+  }
+  if (stepped_) {
+    const double sign = step_size_ > 0 ? 1.0 : -1.0;
+    worst_overshoot_ =
+        std::max(worst_overshoot_, (r.vergence_deg - r.fixation_vergence_deg) * sign);
+  }
+
+  // A jump closes the ones before it: a stretch that begins from now on re-fixates this one.
+  if (jumped) {
+    for (auto it = pending_.begin(); it != pending_.end();) {
+      it->closed = true;
+      if (std::isnan(it->from_s)) {
+        m_.refixations_s[it->k] = Metrics::kNever;
+        it = pending_.erase(it);
+      } else {
+        ++it;
+      }
+    }
+    pending_.push_back({m_.refixations_s.size(), t, false, NAN});
+    m_.refixations_s.push_back(Metrics::kNever);
+  }
+
+  // Fixated from a frame: the target stays in the fovea from it for hold_s. A small tolerance:
+  // frame stamps in whole nanoseconds make 9 frames at 30 Hz 0.29999... s.
+  const Tracked f{t,
+                  r.gaze_error_deg,
+                  r.vergence_error_deg,
+                  r.in_fovea,
+                  t >= gaze_step_s_ && t < gaze_step_s_ + config_.transient_s,
+                  t >= vergence_step_s_ && t < vergence_step_s_ + config_.transient_s};
+  const double hold = config_.hold_s - 1e-6;
+  if (r.in_fovea) {
+    if (!in_stretch_) stretch_from_s_ = t;
+    in_stretch_ = true;
+    for (auto it = pending_.begin(); it != pending_.end();) {
+      if (std::isnan(it->from_s) && !it->closed) it->from_s = std::max(stretch_from_s_, it->t_s);
+      if (!std::isnan(it->from_s) && t - it->from_s >= hold) {
+        m_.refixations_s[it->k] = it->from_s - it->t_s;
+        it = pending_.erase(it);
+      } else {
+        ++it;
+      }
+    }
+  } else {
+    in_stretch_ = false;
+    for (auto it = pending_.begin(); it != pending_.end();) {
+      it->from_s = NAN;
+      if (it->closed) {  // re-fixated by no stretch begun before the next jump
+        it = pending_.erase(it);
+      } else {
+        ++it;
+      }
+    }
+  }
+
+  // Tracking: after acquisition (the first frame from which the target is fixated) and outside
+  // every jump's and depth step's transient.
+  if (acquired_) {
+    track(f);
+    return;
+  }
+  if (!r.in_fovea) {
+    held_back_.clear();  // before acquisition
+    return;
+  }
+  held_back_.push_back(f);
+  if (t - stretch_from_s_ >= hold) {
+    acquired_ = true;
+    m_.acquire_s = stretch_from_s_ - t_first_;
+    for (const Tracked& h : held_back_) track(h);
+    held_back_.clear();
+    held_back_.shrink_to_fit();
+  }
+}
+
+void Score::end_out_stretch() {
+  if (out_ && out_last_s_ - out_since_s_ > config_.loss_s) ++m_.losses;
+  out_ = false;
+}
+
+void Score::track(const Tracked& f) {
+  if (f.gaze_transient) {
+    end_out_stretch();  // a jump's transient breaks a stretch: the jump is scored by re-fixation
+    return;
+  }
+  ++m_.tracking_samples;
+  sum_g_tracking_ += f.gaze_error_deg * f.gaze_error_deg;
+  m_.gaze_error_deg_max_tracking = std::max(m_.gaze_error_deg_max_tracking, f.gaze_error_deg);
+  if (f.in_fovea) {
+    ++in_fovea_tracking_;
+    end_out_stretch();
+  } else {
+    if (!out_) out_since_s_ = f.t_s;
+    out_ = true;
+    out_last_s_ = f.t_s;
+  }
+  if (!f.vergence_transient) {
+    sum_v_tracking_ += f.vergence_error_deg * f.vergence_error_deg;
+    ++vergence_samples_;
+  }
+}
+
+void Score::close() {
+  Metrics& m = m_;
+  if (m.samples == 0) {
+    m = Metrics{};
+    return;
+  }
+  const auto n = static_cast<double>(m.samples);
+  m.vergence_error_deg_rms = std::sqrt(sum_v_ / n);
+  m.gaze_error_deg_rms = std::sqrt(sum_g_ / n);
+  m.target_in_fovea_fraction = static_cast<double>(in_fovea_) / n;
+  if (!outside_seen_) {
+    m.vergence_settle_s = 0;
+  } else if (!awaiting_inside_) {
+    m.vergence_settle_s = inside_after_outside_s_ - t_step_;
+  }
+  if (stepped_) m.vergence_overshoot_pct = 100.0 * worst_overshoot_ / std::abs(step_size_);
+  // Jumps still waiting are not re-fixated: the run ended first.
+  pending_.clear();
+  std::vector<double> refixated;
+  for (double r : m.refixations_s) {
+    if (r < 0) {
+      ++m.refixations_failed;
+    } else {
+      refixated.push_back(r);
+    }
+  }
+  if (!refixated.empty()) {
+    m.refixation_s_median = median_of(refixated);
+    m.refixation_s_max = *std::max_element(refixated.begin(), refixated.end());
+  }
+  end_out_stretch();
+  if (m.tracking_samples > 0) {
+    const auto t = static_cast<double>(m.tracking_samples);
+    m.gaze_error_deg_rms_tracking = std::sqrt(sum_g_tracking_ / t);
+    m.target_in_fovea_fraction_tracking = static_cast<double>(in_fovea_tracking_) / t;
+  } else {
+    m.gaze_error_deg_max_tracking = Metrics::kNever;
+  }
+  if (vergence_samples_ > 0) {
+    m.vergence_error_deg_rms_tracking =
+        std::sqrt(sum_v_tracking_ / static_cast<double>(vergence_samples_));
+  }
+}
+
+Metrics Score::finish() const {
+  Score s = *this;
+  s.close();
+  return s.m_;
+}
+
+// --- Evaluator -------------------------------------------------------------------------------
+
+Evaluator::Evaluator(const Config& config)
+    : config_(config), kinematics_(config.geometry), score_(config) {
   if (!(config.settle_band_deg > 0)) {
     throw std::invalid_argument("settle_band_deg = " + std::to_string(config.settle_band_deg) + " must be > 0");
   }
@@ -25,10 +283,9 @@ Evaluator::Evaluator(const Config& config, std::size_t expected_samples)
                                     {"depth_step_m_s", config.depth_step_m_s}}) {
     if (!(value >= 0)) throw std::invalid_argument(std::string(name) + " = " + std::to_string(value) + " must be >= 0");
   }
-  records_.reserve(expected_samples);
-  fixation_vergence_.reserve(expected_samples);
-  target_range_m_.reserve(expected_samples);
 }
+
+Evaluator::~Evaluator() = default;
 
 double Evaluator::eye_error_deg(const hal::PerJoint<double>& joints_deg, const Eigen::Vector3d& target_m,
                                 bool left) const {
@@ -39,7 +296,7 @@ double Evaluator::eye_error_deg(const hal::PerJoint<double>& joints_deg, const E
   return std::acos(std::clamp(axis.dot(to_target), -1.0, 1.0)) * 180.0 / M_PI;
 }
 
-void Evaluator::add(const Sample& s) {
+Record Evaluator::record(const Sample& s) const {
   using hal::Joint;
   using hal::index;
   const double vergence = s.joints_deg[index(Joint::left_eye)] - s.joints_deg[index(Joint::right_eye)];
@@ -48,196 +305,53 @@ void Evaluator::add(const Sample& s) {
   auto azimuth = [](const hal::PerJoint<double>& j) {
     return j[index(Joint::pan)] + 0.5 * (j[index(Joint::left_eye)] + j[index(Joint::right_eye)]);
   };
-  records_.push_back({s.t_s, vergence, vergence - s.fixation_vergence_deg, 0.5 * (left + right),
-                      std::max(left, right), s.target_azimuth_deg, s.target_elevation_deg, azimuth(s.joints_deg),
-                      s.joints_deg[index(Joint::tilt)], azimuth(s.fixation_joints_deg),
-                      s.fixation_joints_deg[index(Joint::tilt)],
-                      std::max(left, right) < config_.fovea_radius_deg, s.target_jumps, s.target_occluded});
-  fixation_vergence_.push_back(s.fixation_vergence_deg);
-  target_range_m_.push_back(s.target_m.norm());
+  return {s.t_s,
+          vergence,
+          vergence - s.fixation_vergence_deg,
+          0.5 * (left + right),
+          std::max(left, right),
+          s.target_azimuth_deg,
+          s.target_elevation_deg,
+          azimuth(s.joints_deg),
+          s.joints_deg[index(Joint::tilt)],
+          azimuth(s.fixation_joints_deg),
+          s.fixation_joints_deg[index(Joint::tilt)],
+          std::max(left, right) < config_.fovea_radius_deg,
+          s.target_jumps,
+          s.target_occluded,
+          s.fixation_vergence_deg,
+          s.target_m.norm()};
 }
 
-Metrics Evaluator::metrics() const {
-  Metrics m;
-  m.samples = records_.size();
-  if (records_.empty()) return m;
-  double sum_v = 0, sum_g = 0;
-  std::size_t in_fovea = 0;
-  for (const Record& r : records_) {
-    sum_v += r.vergence_error_deg * r.vergence_error_deg;
-    sum_g += r.gaze_error_deg * r.gaze_error_deg;
-    m.gaze_error_deg_max = std::max(m.gaze_error_deg_max, r.gaze_error_deg);
-    // In the fovea: both eyes, not their mean, have the target within the radius.
-    if (r.in_fovea) ++in_fovea;
-  }
-  const auto n = static_cast<double>(records_.size());
-  m.vergence_error_deg_rms = std::sqrt(sum_v / n);
-  m.gaze_error_deg_rms = std::sqrt(sum_g / n);
-  m.vergence_error_deg_final = records_.back().vergence_error_deg;
-  m.target_in_fovea_fraction = static_cast<double>(in_fovea) / n;
-
-  // The last step of the fixation vergence (a target jump in depth), or the start.
-  std::size_t step = 0;
-  for (std::size_t i = 1; i < fixation_vergence_.size(); ++i) {
-    if (std::abs(fixation_vergence_[i] - fixation_vergence_[i - 1]) > config_.step_threshold_deg) step = i;
-  }
-  const double t_step = records_[step].t_s;
-  std::size_t last_outside = records_.size();  // none
-  for (std::size_t i = step; i < records_.size(); ++i) {
-    if (std::abs(records_[i].vergence_error_deg) >= config_.settle_band_deg) last_outside = i;
-  }
-  if (last_outside == records_.size()) {
-    m.vergence_settle_s = 0;
-  } else if (last_outside + 1 < records_.size()) {
-    m.vergence_settle_s = records_[last_outside + 1].t_s - t_step;
-  }
-  if (step > 0) {
-    const double before = fixation_vergence_[step - 1], after = fixation_vergence_[step];
-    const double size = after - before, sign = size > 0 ? 1.0 : -1.0;
-    double worst = 0;
-    for (std::size_t i = step; i < records_.size(); ++i) {
-      worst = std::max(worst, (records_[i].vergence_deg - fixation_vergence_[i]) * sign);
-    }
-    m.vergence_overshoot_pct = 100.0 * worst / std::abs(size);
-  }
-  fixation_metrics(m);
-  return m;
+void Evaluator::stream_csv(const std::string& path) {
+  auto csv = std::make_unique<std::ofstream>(path);
+  *csv << "t_s,vergence_deg,vergence_error_deg,gaze_error_deg,target_azimuth_deg,"
+          "target_elevation_deg,gaze_azimuth_deg,gaze_elevation_deg,fixation_azimuth_deg,"
+          "fixation_elevation_deg,target_jumps,target_occluded,in_fovea\n";
+  if (!*csv) throw std::runtime_error("cannot write '" + path + "'");
+  csv_path_ = path;
+  csv_ = std::move(csv);
 }
 
-namespace {
-
-double median_of(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  const std::size_t n = v.size();
-  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+void Evaluator::add(const Sample& sample) {
+  const Record r = record(sample);
+  score_.add(r);
+  series_.add(r);
+  if (!csv_) return;
+  *csv_ << r.t_s << ',' << r.vergence_deg << ',' << r.vergence_error_deg << ',' << r.gaze_error_deg
+        << ',' << r.target_azimuth_deg << ',' << r.target_elevation_deg << ',' << r.gaze_azimuth_deg
+        << ',' << r.gaze_elevation_deg << ',' << r.fixation_azimuth_deg << ','
+        << r.fixation_elevation_deg << ',' << r.target_jumps << ',' << int(r.target_occluded) << ','
+        << int(r.in_fovea) << '\n';
 }
 
-}  // namespace
-
-void Evaluator::fixation_metrics(Metrics& m) const {
-  const std::size_t n = records_.size();
-  // held_until[i]: the last time of the stretch of in-fovea samples that starts at i (or -inf), so
-  // "stays in the fovea for hold_s from sample i" is held_until[i] - t_i >= hold_s.
-  std::vector<double> held_until(n, -INFINITY);
-  for (std::size_t i = n; i-- > 0;) {
-    if (!records_[i].in_fovea) continue;
-    held_until[i] = i + 1 < n && records_[i + 1].in_fovea ? held_until[i + 1] : records_[i].t_s;
-  }
-  // A small tolerance: frame stamps in whole nanoseconds make 9 frames at 30 Hz 0.29999... s.
-  auto held = [&](std::size_t i) { return held_until[i] - records_[i].t_s >= config_.hold_s - 1e-6; };
-
-  std::size_t acquired = n;
-  for (std::size_t i = 0; i < n && acquired == n; ++i) {
-    if (held(i)) acquired = i;
-  }
-  if (acquired < n) m.acquire_s = records_[acquired].t_s - records_.front().t_s;
-
-  // Jumps: where the ground truth's count goes up. Each is re-fixated at the first sample after it,
-  // before the next jump, from which the target stays in the fovea for hold_s.
-  std::vector<std::size_t> jump_at;
-  for (std::size_t i = 1; i < n; ++i) {
-    if (records_[i].target_jumps > records_[i - 1].target_jumps) jump_at.push_back(i);
-  }
-  m.jumps = jump_at.size();
-  std::vector<double> refixated;
-  for (std::size_t k = 0; k < jump_at.size(); ++k) {
-    const std::size_t end = k + 1 < jump_at.size() ? jump_at[k + 1] : n;
-    double r = Metrics::kNever;
-    for (std::size_t i = jump_at[k]; i < end && r < 0; ++i) {
-      if (held(i)) r = records_[i].t_s - records_[jump_at[k]].t_s;
-    }
-    m.refixations_s.push_back(r);
-    if (r < 0) ++m.refixations_failed; else refixated.push_back(r);
-  }
-  if (!refixated.empty()) {
-    m.refixation_s_median = median_of(refixated);
-    m.refixation_s_max = *std::max_element(refixated.begin(), refixated.end());
-  }
-
-  // Transients: [t, t + transient_s) after each jump and each step of the target's distance (the
-  // eyes' direction to it jumps too); for vergence also after each step of the fixation vergence.
-  std::vector<std::size_t> gaze_steps = jump_at;
-  for (std::size_t i = 1; i < n; ++i) {
-    const double dt = records_[i].t_s - records_[i - 1].t_s;
-    if (dt > 0 &&
-        std::abs(target_range_m_[i] - target_range_m_[i - 1]) > config_.depth_step_m_s * dt) {
-      gaze_steps.push_back(i);
-      ++m.depth_steps;
-    }
-  }
-  auto within = [&](const std::vector<std::size_t>& starts, double t) {
-    for (std::size_t i : starts) {
-      const double t0 = records_[i].t_s;
-      if (t >= t0 && t < t0 + config_.transient_s) return true;
-    }
-    return false;
-  };
-  std::vector<std::size_t> depth_steps;
-  for (std::size_t i = 1; i < n; ++i) {
-    if (std::abs(fixation_vergence_[i] - fixation_vergence_[i - 1]) > config_.step_threshold_deg) {
-      depth_steps.push_back(i);
-    }
-  }
-  double sum_g = 0, max_g = 0, sum_v = 0;
-  std::size_t in_fovea = 0, vergence_samples = 0;
-  bool out = false;  // in a stretch of tracking samples out of the fovea
-  double out_since = 0, out_last = 0;
-  auto end_stretch = [&] {
-    if (out && out_last - out_since > config_.loss_s) ++m.losses;
-    out = false;
-  };
-  for (std::size_t i = 0; i < n; ++i) {
-    const Record& r = records_[i];
-    m.occluded_frames += r.target_occluded;
-    if (i < acquired || within(gaze_steps, r.t_s)) {
-      end_stretch();  // a jump's transient breaks a stretch: the jump is scored by re-fixation
-      continue;
-    }
-    ++m.tracking_samples;
-    sum_g += r.gaze_error_deg * r.gaze_error_deg;
-    max_g = std::max(max_g, r.gaze_error_deg);
-    if (r.in_fovea) {
-      ++in_fovea;
-      end_stretch();
-    } else {
-      if (!out) out_since = r.t_s;
-      out = true;
-      out_last = r.t_s;
-    }
-    if (!within(depth_steps, r.t_s)) {
-      sum_v += r.vergence_error_deg * r.vergence_error_deg;
-      ++vergence_samples;
-    }
-  }
-  end_stretch();
-  if (m.tracking_samples > 0) {
-    const auto t = static_cast<double>(m.tracking_samples);
-    m.gaze_error_deg_rms_tracking = std::sqrt(sum_g / t);
-    m.gaze_error_deg_max_tracking = max_g;
-    m.target_in_fovea_fraction_tracking = static_cast<double>(in_fovea) / t;
-  }
-  if (vergence_samples > 0) {
-    m.vergence_error_deg_rms_tracking = std::sqrt(sum_v / static_cast<double>(vergence_samples));
-  }
-}
-
-void Evaluator::write_outputs(const std::string& dir) const {
-  {
-    const std::string path = dir + "/run.csv";
-    std::ofstream csv(path);
-    csv << "t_s,vergence_deg,vergence_error_deg,gaze_error_deg,target_azimuth_deg,target_elevation_deg,"
-           "gaze_azimuth_deg,gaze_elevation_deg,fixation_azimuth_deg,fixation_elevation_deg,target_jumps,"
-           "target_occluded,in_fovea\n";
-    for (const Record& r : records_) {
-      csv << r.t_s << ',' << r.vergence_deg << ',' << r.vergence_error_deg << ',' << r.gaze_error_deg << ','
-          << r.target_azimuth_deg << ',' << r.target_elevation_deg << ',' << r.gaze_azimuth_deg << ','
-          << r.gaze_elevation_deg << ',' << r.fixation_azimuth_deg << ',' << r.fixation_elevation_deg << ','
-          << r.target_jumps << ',' << int(r.target_occluded) << ',' << int(r.in_fovea) << '\n';
-    }
-    if (!csv) throw std::runtime_error("cannot write '" + path + "'");
+void Evaluator::write_outputs(const std::string& dir) {
+  if (csv_) {
+    csv_->flush();
+    if (!*csv_) throw std::runtime_error("cannot write '" + csv_path_ + "'");
   }
   std::vector<double> t, taz, tel, gaz, gel, verr, gerr;
-  for (const Record& r : records_) {
+  for (const Series::Point& r : series_.points()) {
     t.push_back(r.t_s);
     taz.push_back(r.fixation_azimuth_deg);
     tel.push_back(r.fixation_elevation_deg);

@@ -3,7 +3,10 @@
 // settling, gaze error, time with the target in the fovea; plots of the run. Simulation only:
 // it is the one reader of ground truth, so no controller's score depends on what it may not see.
 
+#include <cmath>
+#include <fstream>
 #include <limits>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -80,30 +83,115 @@ struct Record {
   bool in_fovea;  ///< both eyes within fovea_radius_deg of the target
   unsigned target_jumps;
   bool target_occluded;
+  double fixation_vergence_deg;  ///< Sample::fixation_vergence_deg
+  double target_range_m;         ///< the target's distance from the base origin
+};
+
+/// What the plots show of a run, at most kMaxPoints points however long it is: each point stands
+/// for `stride` consecutive frames, the first one's angles and the largest error of them all (so a
+/// one-frame spike stays in the plot). Runs up to kMaxPoints frames (2 min 16 s at 30 Hz) are
+/// plotted frame by frame.
+class Series {
+ public:
+  static constexpr std::size_t kMaxPoints = 4096;
+  struct Point {
+    double t_s, fixation_azimuth_deg, fixation_elevation_deg, gaze_azimuth_deg, gaze_elevation_deg,
+        vergence_error_deg, gaze_error_deg;
+  };
+  void add(const Record& r);
+  /// The points so far, the last one possibly standing for fewer than `stride` frames.
+  std::vector<Point> points() const;
+  std::size_t stride() const { return stride_; }
+
+ private:
+  static void merge(Point& into, const Point& later);
+  std::vector<Point> points_;
+  Point open_{};
+  std::size_t open_frames_ = 0;  // frames in open_
+  std::size_t stride_ = 1;
+};
+
+/// The metrics of a run, computed as frames come (a run of any length in constant memory): what
+/// a definition needs of the future (whether the target stays in the fovea for hold_s from a
+/// frame) is waited for, and the frames it decides (the tracking frames before acquisition) are
+/// held back until then, at most hold_s of them.
+class Score {
+ public:
+  explicit Score(const Config& config) : config_(config) {}
+  void add(const Record& r);
+  /// The metrics as if the run ended after the last frame added.
+  Metrics finish() const;
+
+ private:
+  struct Tracked {  // a frame as the tracking metrics read it
+    double t_s, gaze_error_deg, vergence_error_deg;
+    bool in_fovea, gaze_transient, vergence_transient;
+  };
+  struct Jump {
+    std::size_t k;  // its index in Metrics::refixations_s
+    double t_s;     // its first frame's time
+    bool closed;    // the next jump came: only a stretch begun before it can re-fixate it
+    double from_s;  // the first frame of the current stretch at or after the jump, or NaN
+  };
+  void track(const Tracked& f);  // a frame after acquisition
+  void end_out_stretch();
+  void close();  // what the end of the run decides
+
+  Config config_;
+  Metrics m_;
+  // The whole run.
+  double sum_v_ = 0, sum_g_ = 0;
+  std::size_t in_fovea_ = 0;
+  bool has_previous_ = false;
+  double t_first_ = 0, t_previous_ = 0, fixation_vergence_previous_ = 0, range_previous_ = 0;
+  unsigned jumps_previous_ = 0;
+  // Settling and overshoot, from the last step of the fixation vergence (or the start).
+  double t_step_ = 0, step_size_ = 0, worst_overshoot_ = 0;
+  bool stepped_ = false, outside_seen_ = false, awaiting_inside_ = false;
+  double inside_after_outside_s_ = 0;  // the first frame after the last one outside the band
+  // Stretches of frames in the fovea; acquisition and re-fixations.
+  bool in_stretch_ = false;
+  double stretch_from_s_ = 0;
+  bool acquired_ = false;
+  std::vector<Tracked> held_back_;  // the current stretch's frames, before acquisition
+  std::vector<Jump> pending_;       // jumps not yet re-fixated nor failed
+  // Transients: the last jump or depth step, the last step of the fixation vergence.
+  double gaze_step_s_ = -INFINITY, vergence_step_s_ = -INFINITY;
+  // Tracking.
+  double sum_g_tracking_ = 0, sum_v_tracking_ = 0;
+  std::size_t in_fovea_tracking_ = 0, vergence_samples_ = 0;
+  bool out_ = false;  // in a stretch of tracking frames out of the fovea
+  double out_since_s_ = 0, out_last_s_ = 0;
 };
 
 class Evaluator {
  public:
   /// Throws std::invalid_argument for non-positive bands or radii, or negative durations.
-  explicit Evaluator(const Config& config, std::size_t expected_samples = 4096);
+  explicit Evaluator(const Config& config);
+  ~Evaluator();
+  /// Opens run.csv at `path`: from the next frame on, each frame's record is a line of it, written
+  /// as it comes. Throws std::runtime_error naming the file if it cannot be written.
+  void stream_csv(const std::string& path);
   void add(const Sample& sample);
-  Metrics metrics() const;
-  const std::vector<Record>& records() const { return records_; }
+  Metrics metrics() const { return score_.finish(); }
+  /// The frame's record (its eyes' errors from the head's kinematics).
+  Record record(const Sample& sample) const;
   /// Angle between an eye's optical axis and the direction from that eye to the target.
   double eye_error_deg(const hal::PerJoint<double>& joints_deg, const Eigen::Vector3d& target_m, bool left) const;
+  const Series& series() const { return series_; }
 
-  /// gaze.png (target and gaze azimuth and elevation over time), vergence_error.png and run.csv in
-  /// `dir`. Throws std::runtime_error naming a file that cannot be written.
-  void write_outputs(const std::string& dir) const;
+  /// gaze.png (target and gaze azimuth and elevation over time) and vergence_error.png in `dir`,
+  /// and completes run.csv (stream_csv). Throws std::runtime_error naming a file that cannot be
+  /// written.
+  void write_outputs(const std::string& dir);
 
  private:
-  void fixation_metrics(Metrics& m) const;  // acquisition, jumps, tracking, losses
-
   Config config_;
   hal::sim::HeadKinematics kinematics_;
-  std::vector<Record> records_;
-  std::vector<double> fixation_vergence_;
-  std::vector<double> target_range_m_;  // the target's distance from the base origin, per record
+  Score score_;
+  Series series_;
+  std::string csv_path_;
+  std::unique_ptr<std::ofstream> csv_;  // stream_csv's
 };
 
 }  // namespace fovea::evaluator

@@ -59,9 +59,12 @@ class EvaluatorComponent : public Component {
     c.transient_s = ctx.param<double>("transient_s");
     c.loss_s = ctx.param<double>("loss_s");
     c.depth_step_m_s = ctx.param<double>("depth_step_m_s");
-    evaluator_ = std::make_unique<Evaluator>(c, 1 << 16);
+    evaluator_ = std::make_unique<Evaluator>(c);
     blend_every_ns_ = static_cast<std::int64_t>(ctx.param<double>("blend_every_s") * 1e9);
     plots_ = ctx.param<bool>("plots");
+    // run.csv as the run goes: a run of any length in constant memory, and its frames on disk if
+    // it ends badly.
+    if (plots_) evaluator_->stream_csv(ctx.output_dir() + "/run.csv");
     for (const auto& [name, value] : reported(Metrics{})) metrics_.push_back(ctx.metric(name));
   }
 
