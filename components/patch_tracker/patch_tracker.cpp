@@ -186,6 +186,7 @@ void PatchTracker::reset() noexcept {
   for (Eye& e : eyes_) e.acquired = false;
   missed_ = 0;
   has_disparity_ = false;
+  depth_step_ = false;
   since_recentre_ = 0;
   has_centre_ = false;
   window_half_px_ = 0;
@@ -535,7 +536,7 @@ int PatchTracker::search_whole(Eye& eye, const cv::Mat& image, cv::Point2d tl[kP
 }
 
 bool PatchTracker::redetect(const cv::Mat& left, const cv::Mat& right, const Gaze* gaze,
-                            Match found[2]) noexcept {
+                            Match found[2], bool depth_step) noexcept {
   // A size step of 1.4 (a target at 2 m stepping to 1.4 m) in either direction, then 2 and 2.8:
   // the coarse search at a size more than about 20 % off does not find the target, and the
   // suite's depths (0.5-3 m) step by up to 6 (032 of seed 10: 0.68 m to 2.64 m). Past 2 the
@@ -575,7 +576,12 @@ bool PatchTracker::redetect(const cv::Mat& left, const cv::Mat& right, const Gaz
     // f v (s - 1), v the eyes' vergence: 96 px for 0.6 m to 1.3 m at 19 deg); or matched less
     // well (min_score) but at its last depth and size, on the same row to a few pixels. Of the
     // pairs of peaks that are, the best matched.
-    const double scale = static_cast<double>(size) / now;
+    // The scale against the target's size now, which a template at its smallest or largest
+    // size no longer is: the 16 px template of suite 029 (seed 10) at 2.8 m stood for a 12 px
+    // target, and at 24 px found it, stepped to 1.45 m, at 39 px of disparity change, twice what
+    // 24 / 16 predicted.
+    const double exact = eyes_[0].size_exact > 0.0 ? eyes_[0].size_exact : now;
+    const double scale = size == now ? 1.0 : size / exact;
     const double expected = config_.focal_length_px * vergence_rad * (scale - 1.0);
     // At another size the prediction is only as good as the size steps are fine (a fifth of the
     // size, a fifth of f v s), and the far background, which a shrunk template can match, lies at
@@ -617,7 +623,10 @@ bool PatchTracker::redetect(const cv::Mat& left, const cv::Mat& right, const Gaz
         }
       }
     }
-    if (found_here && k == 1.0) break;  // found at its own size: no other size is tried
+    // Found at its own size: no other size is tried. Unless the match stepped in depth: then the
+    // best of every size (a target that stepped is better matched at its new size, a look-alike
+    // at another depth no better than where it was matched).
+    if (found_here && k == 1.0 && !depth_step) break;
   }
   if (best_size == 0) {
     for (int i = 0; i < 2; ++i) {
@@ -741,6 +750,20 @@ void PatchTracker::shift_reference(const cv::Point2d& delta) noexcept {
   }
 }
 
+double PatchTracker::vergence_of(const Gaze& gaze, double disparity_px) const noexcept {
+  return (gaze.left_azimuth_deg - gaze.right_azimuth_deg) * kRadPerDeg +
+         disparity_px / config_.focal_length_px;
+}
+
+double PatchTracker::depth_ratio(const Gaze& gaze, double disparity_px) const noexcept {
+  const double vergence = vergence_of(gaze, disparity_px);
+  if (!std::isfinite(target_vergence_rad_) || vergence <= kMinVergenceRad ||
+      target_vergence_rad_ <= kMinVergenceRad) {
+    return std::numeric_limits<double>::quiet_NaN();
+  }
+  return std::tan(vergence / 2.0) / std::tan(target_vergence_rad_ / 2.0);
+}
+
 Result PatchTracker::track(const cv::Mat& left, const cv::Mat& right, const Gaze* gaze) noexcept {
   Result r;
   const bool type_ok = (left.type() == CV_8UC3 || left.type() == CV_8UC1) &&
@@ -801,7 +824,20 @@ Result PatchTracker::track(const cv::Mat& left, const cv::Mat& right, const Gaze
                            std::max(found[0].score, found[1].score) < config_.redetect_min_score;
   if (((!found[0].valid && !found[1].valid) || weak_single) && config_.redetect) {
     r.redetected = redetect(left, right, gaze, found);
+  } else if (depth_step_ && config_.redetect) {
+    // The last pair matched at another depth: the target stepped in depth (and is larger or
+    // smaller now), or both eyes matched something else at another depth. Suite 029 of seed
+    // 10: its target stepped from 2.8 m to 1.45 m, and the 16 px template it had shrunk to
+    // matched a patch of the background (5.9 m) at 0.96 in one eye and 0.83 in the other, near
+    // where the target had been; the target itself, twice as large, matched worse. What the
+    // whole image shows at the step's sizes is taken; else the local match, at its new depth.
+    r.redetected = redetect(left, right, gaze, found, true);
+    if (!r.redetected) {
+      for (int i = 0; i < 2; ++i) found[i] = locate(eyes_[i], *images[i], around[i]);
+    }
   }
+  const bool after_step = depth_step_;
+  depth_step_ = false;
   cv::Point2d sum(0.0, 0.0);
   for (int i = 0; i < 2; ++i) {
     Match& m = found[i];
@@ -828,7 +864,18 @@ Result PatchTracker::track(const cv::Mat& left, const cv::Mat& right, const Gaze
         }
       }
     }
-    last_disparity_px_ = found[0].offset.x - found[1].offset.x;
+    const double disparity = found[0].offset.x - found[1].offset.x;
+    // A match in both eyes at another depth than the target's (more than a pair's depth change
+    // away): not taken as the target's depth until the next pair has searched for a step.
+    if (config_.redetect && !r.redetected && !after_step && gaze != nullptr &&
+        std::abs(depth_ratio(*gaze, disparity) - 1.0) > kMaxDepthRatioStep) {
+      depth_step_ = true;
+      r.eyes = 0;
+      r.valid = false;
+      r.missed = missed_;  // not a miss, nor a match to act on
+      return r;
+    }
+    last_disparity_px_ = disparity;
     has_disparity_ = true;
     r.disparity_px = last_disparity_px_;  // re-centring below moves both eyes' points alike
     r.weaker_score = std::min(found[0].score, found[1].score);
@@ -872,20 +919,16 @@ Result PatchTracker::track(const cv::Mat& left, const cv::Mat& right, const Gaze
       }
     }
     // The template's size for the next pair, from the target's distance now.
-    if (config_.scale_with_depth && gaze != nullptr && !r.redetected) {
-      const double vergence = (gaze->left_azimuth_deg - gaze->right_azimuth_deg) * kRadPerDeg +
-                              last_disparity_px_ / config_.focal_length_px;
-      if (std::isfinite(target_vergence_rad_) && vergence > kMinVergenceRad &&
-          target_vergence_rad_ > kMinVergenceRad) {
-        // A step (a depth step, or a match on something else) is not followed: the whole-image
-        // search sizes a step, and a size from a false match would lose the target for good
-        // (suite 012 of seed 10, 1.4 m to 2.4 m in one pair).
-        const double ratio = std::tan(vergence / 2.0) / std::tan(target_vergence_rad_ / 2.0);
-        if (std::abs(ratio - 1.0) <= kMaxDepthRatioStep) {
-          for (int i = 0; i < 2; ++i) r.rescaled += follow_depth(eyes_[i], found[i], ratio);
-        }
+    if (config_.scale_with_depth && gaze != nullptr) {
+      // A step (a depth step, or a match on something else) is not followed: the whole-image
+      // search sizes a step, and a size from a false match would lose the target for good
+      // (suite 012 of seed 10, 1.4 m to 2.4 m in one pair). A find of that search is at the
+      // size it was found at.
+      const double ratio = depth_ratio(*gaze, last_disparity_px_);  // NaN: not known
+      if (!r.redetected && std::abs(ratio - 1.0) <= kMaxDepthRatioStep) {
+        for (int i = 0; i < 2; ++i) r.rescaled += follow_depth(eyes_[i], found[i], ratio);
       }
-      target_vergence_rad_ = vergence;
+      target_vergence_rad_ = vergence_of(*gaze, last_disparity_px_);
     }
   }
   if (r.eyes == 0) {

@@ -215,10 +215,16 @@ class PatchTracker {
   /// The whole-image search of both eyes at the template's size and at the sizes a depth step
   /// gives; on success the templates take the size found and `found` the matches.
   /// `gaze`, when given, says the eyes' vergence: a find at another size must then be at the
-  /// disparity that size's depth step gives.
-  bool redetect(const cv::Mat& left, const cv::Mat& right, const Gaze* gaze,
-                Match found[2]) noexcept;
+  /// disparity that size's depth step gives. `depth_step`: the last pair's match in both eyes
+  /// stepped in depth; then every size is tried and the best find taken.
+  bool redetect(const cv::Mat& left, const cv::Mat& right, const Gaze* gaze, Match found[2],
+                bool depth_step = false) noexcept;
   static void remember_gaze(Eye& eye, const Gaze* gaze, bool left) noexcept;
+  /// The vergence, rad, of a point at `disparity_px` seen with `gaze`.
+  double vergence_of(const Gaze& gaze, double disparity_px) const noexcept;
+  /// The target's distance before over after a match at `disparity_px` seen with `gaze` (NaN when
+  /// either vergence is unknown or too small to tell: kMinVergenceRad).
+  double depth_ratio(const Gaze& gaze, double disparity_px) const noexcept;
   /// Both eyes' turn for this pair (identity without a gaze).
   void set_turns(const Gaze* gaze) noexcept;
   /// Builds eye's template pyramid from its base patch scaled to `size_px` square.
@@ -264,6 +270,10 @@ class PatchTracker {
   // a gaze (Config::scale_with_depth); NaN when not known.
   double target_vergence_rad_ = std::numeric_limits<double>::quiet_NaN();
   bool has_disparity_ = false;
+  // The last pair's match in both eyes was at a depth more than kMaxDepthRatioStep from the
+  // target's (last_disparity_px_ and target_vergence_rad_ are still the target's): this pair
+  // searches the whole image at the sizes that depth step gives.
+  bool depth_step_ = false;
   int since_recentre_ = 0;
   bool recentre_ = false;  // this template's seed is refined (Seed::recentre)
   // The object's centre in the left template's base coordinates (averaged measures).

@@ -701,6 +701,51 @@ TEST(PatchTracker, ANearTargetRecedingFastStaysMatchedInBothEyes) {
   EXPECT_LT(worst_px, 3.0);
 }
 
+// Suite 029 of seed 10 again: the target has receded to 2.8 m, where the template, taken at
+// 0.53 m, is at its smallest (16 px, for a target now 12 px across), and steps to 1.45 m at
+// 4.2931 s, its image twice as large and 34 px away (the eyes sit ahead of the pan axis). The
+// head holds still from the step on. The small template matched a patch of the background near
+// where the target had been (0.96 in one eye, 0.83 in the other) and followed it from then on;
+// a match at another depth than the target's now makes the next pair search the whole image at
+// every size, and the target, at its new size, matches better.
+TEST(PatchTracker, ATargetSteppingNearerIsFoundAtItsNewSizeNotALookAlikeAtTheOldOne) {
+  SuiteScene scene(29);
+  PatchTracker t{Config{}};
+  constexpr std::int64_t kStepNs = 4'293'100'000;
+  hal::PerJoint<double> held{};
+  int after = 0, on_target = 0;
+  for (int k = 0;; ++k) {
+    const std::int64_t t_ns = 500'000'000 + k * 33'333'333LL;
+    if (t_ns > 4'800'000'000) break;
+    hal::PerJoint<double> q = scene.fixating(t_ns);
+    if (t_ns < kStepNs) {
+      held = q;
+    } else {
+      q = held;
+    }
+    const hal::StereoFrame& frame = scene.render(t_ns, q);
+    const Gaze g = gaze_at(q);
+    const Result r = k == 0 ? t.acquire(frame.left, frame.right, Seed{0, 0, 0, 0, 64, false}, &g)
+                            : t.track(frame.left, frame.right, &g);
+    if (t_ns < kStepNs) continue;
+    // From the third pair after the step: both eyes on the target, at its disparity.
+    if (++after < 3) continue;
+    const cv::Point2d left = scene.target_in(true, t_ns, q),
+                      right = scene.target_in(false, t_ns, q);
+    const bool on = r.valid && r.eyes == 2 && std::abs(r.x_px - 0.5 * (left.x + right.x)) < 2.0 &&
+                    std::abs(r.y_px - left.y) < 2.0 &&
+                    std::abs(r.disparity_px - (left.x - right.x)) < 2.0;
+    on_target += on;
+    EXPECT_TRUE(on) << t_ns * 1e-9 << " s: valid " << r.valid << ", eyes " << r.eyes << ", at "
+                    << r.x_px << ", " << r.y_px << " px, disparity " << r.disparity_px
+                    << "; the target at " << 0.5 * (left.x + right.x) << ", " << left.y
+                    << " px, disparity " << left.x - right.x;
+  }
+  ASSERT_GT(scene.truth(4'200'000'000).target.range_m, 2.7) << "the scene no longer shows the case";
+  ASSERT_LT(scene.truth(4'400'000'000).target.range_m, 1.5) << "the scene no longer shows the case";
+  EXPECT_EQ(on_target, after - 2);
+}
+
 TEST(PatchTracker, RejectsBadImagesAndParameters) {
   PatchTracker t(Config{});
   const cv::Mat small(40, 40, CV_8UC3, cv::Scalar::all(0));

@@ -38,11 +38,14 @@ class SuiteScene {
   hal::PerJoint<double> fixating(std::int64_t t_ns) const {
     return truth(t_ns).fixation.joints_deg;
   }
-  /// Where the target's centre is in the left eye seen at joints q, px from the image centre.
-  cv::Point2d target_in_left(std::int64_t t_ns, const hal::PerJoint<double>& q) const {
-    const Eigen::Vector3d c = kinematics_.camera_pose(q, true).inverse() * truth(t_ns, q).target_m;
+  /// Where the target's centre is in one eye seen at joints q, px from the image centre.
+  cv::Point2d target_in(bool left, std::int64_t t_ns, const hal::PerJoint<double>& q) const {
+    const Eigen::Vector3d c = kinematics_.camera_pose(q, left).inverse() * truth(t_ns, q).target_m;
     const hal::CameraIntrinsics k;
     return {k.fx_px * c.x() / c.z(), k.fy_px * c.y() / c.z()};
+  }
+  cv::Point2d target_in_left(std::int64_t t_ns, const hal::PerJoint<double>& q) const {
+    return target_in(true, t_ns, q);
   }
   double duration_s() const { return scenario_.duration_s; }
 
