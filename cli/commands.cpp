@@ -4,15 +4,17 @@
 #include <unistd.h>
 
 #include <cerrno>
-#include <cstdlib>
 #include <chrono>
 #include <cstdio>
+#include <cstdlib>
 #include <ctime>
 #include <filesystem>
 #include <fstream>
+#include <future>
 #include <iomanip>
 #include <iostream>
 #include <sstream>
+#include <thread>
 
 #include "fovea/graph.hpp"
 #include "fovea/loader.hpp"
@@ -255,21 +257,42 @@ int run_graph(const CommonOptions& common, const RunArgs& run) {
   if (const std::string why = runner.shutdown_requested(); !why.empty()) {
     std::cerr << "fovea: " << why << ": shutting down\n";
   }
-  runner.stop();
+  runner.finish();
 
+  int code = 0;
   if (!run.report.empty()) {
     const fs::path report(run.report);
     std::error_code ec;
     if (report.has_parent_path()) fs::create_directories(report.parent_path(), ec);
     std::ofstream out(report);
     out << std::setw(2) << runner.report() << "\n";
+    out.close();
     if (!out) {
       std::cerr << "fovea: cannot write the report to " << run.report << "\n";
-      return 1;
+      code = 1;
+    } else {
+      std::cerr << "fovea: report written to " << run.report << "\n";
     }
-    std::cerr << "fovea: report written to " << run.report << "\n";
   }
-  return 0;
+  // Deleting the DDS entities. Fast DDS 2.9 can hang there: a data-sharing listener's thread that
+  // misses its stop, joined for ever (tests/malformed_test under AddressSanitizer, about 1 run in
+  // 3 beside shm_reclaim_test). Everything of the run is written by now, so after
+  // kTeardownLimit the process ends without waiting; what it leaves in /dev/shm the next
+  // process's start reclaims (docs/supervision.md).
+  constexpr auto kTeardownLimit = std::chrono::seconds(10);
+  std::promise<void> released;
+  std::future<void> teardown = released.get_future();
+  std::thread watchdog([&teardown, code, kTeardownLimit] {
+    if (teardown.wait_for(kTeardownLimit) == std::future_status::ready) return;
+    std::cerr << "fovea: the DDS entities were not deleted within "
+              << std::chrono::seconds(kTeardownLimit).count()
+              << " s (Fast DDS's data-sharing listener): exiting without them\n";
+    std::_Exit(code);
+  });
+  runner.stop();
+  released.set_value();
+  watchdog.join();
+  return code;
 }
 
 }  // namespace fovea::cli

@@ -925,7 +925,7 @@ void GraphRunner::start() {
   }
 }
 
-void GraphRunner::stop() {
+void GraphRunner::finish() {
   Impl& m = *impl_;
   if (!m.running) return;
   m.running = false;
@@ -934,7 +934,11 @@ void GraphRunner::stop() {
   // Components may set their final metrics when deactivated: the report is taken after that,
   // and before the hosts go.
   m.final_report = m.build_report();
-  m.release();
+}
+
+void GraphRunner::stop() {
+  finish();
+  impl_->release();
 }
 
 nlohmann::json GraphRunner::report() const {

@@ -41,7 +41,10 @@ class GraphRunner {
 
   /// Creates the DDS entities and configures, then activates, every component. All or nothing.
   void start();
-  /// Deactivates and cleans up every component and deletes the DDS entities. Idempotent.
+  /// Deactivates and cleans up every component and takes the final report (report()); the DDS
+  /// entities stay until stop(). Idempotent.
+  void finish();
+  /// finish(), then deletes the DDS entities. Idempotent.
   void stop();
   /// Per component: received, published, dropped, errors, steps, latency median and p99 (µs); and
   /// the "metrics" components set.
