@@ -535,6 +535,12 @@ int PatchTracker::search_whole(Eye& eye, const cv::Mat& image, cv::Point2d tl[kP
   return count;
 }
 
+cv::Point2d PatchTracker::centre_offset(const cv::Mat& image, const cv::Point2d& tl,
+                                        int size_px) noexcept {
+  return tl + cv::Point2d((size_px - 1) / 2.0, (size_px - 1) / 2.0) -
+         cv::Point2d((image.cols - 1) / 2.0, (image.rows - 1) / 2.0);
+}
+
 bool PatchTracker::redetect(const cv::Mat& left, const cv::Mat& right, const Gaze* gaze,
                             Match found[2], bool depth_step) noexcept {
   // A size step of 1.4 (a target at 2 m stepping to 1.4 m) in either direction, then 2 and 2.8:
@@ -546,8 +552,12 @@ bool PatchTracker::redetect(const cv::Mat& left, const cv::Mat& right, const Gaz
   const int now = eyes_[0].tpl[0].cols;
   const int base = eyes_[0].base.cols;
   cv::Point2d kept_tl[2] = {eyes_[0].last_tl, eyes_[1].last_tl};
+  // The whole image is searched with the template as it looks where it was predicted; each peak
+  // is refined with it as it looks there.
+  const cv::Matx22d kept_warp[2] = {eyes_[0].warp, eyes_[1].warp};
   int best_size = 0;
   double best_score = -1.0;
+  bool best_same_depth = false;
   Match best[2];
   const double vergence_rad = gaze == nullptr ? 0.0
                                               : (gaze->left_azimuth_deg - gaze->right_azimuth_deg) *
@@ -560,7 +570,10 @@ bool PatchTracker::redetect(const cv::Mat& left, const cv::Mat& right, const Gaz
       continue;
     }
     for (int i = 0; i < 2; ++i) {
-      if (eyes_[i].tpl[0].cols != size) set_size(eyes_[i], size);
+      if (eyes_[i].tpl[0].cols != size || eyes_[i].warp != kept_warp[i]) {
+        eyes_[i].warp = kept_warp[i];
+        set_size(eyes_[i], size);
+      }
     }
     // Each eye's peaks, refined.
     Match again[2][kPeaks];
@@ -568,7 +581,11 @@ bool PatchTracker::redetect(const cv::Mat& left, const cv::Mat& right, const Gaz
     for (int i = 0; i < 2; ++i) {
       cv::Point2d tl[kPeaks];
       peaks[i] = search_whole(eyes_[i], *images[i], tl);
-      for (int j = 0; j < peaks[i]; ++j) again[i][j] = locate(eyes_[i], *images[i], tl[j]);
+      for (int j = 0; j < peaks[i]; ++j) {
+        // Each peak refined with the template as the target looks there (Config::perspective).
+        look_from(eyes_[i], centre_offset(*images[i], tl[j], size));
+        again[i][j] = locate(eyes_[i], *images[i], tl[j]);
+      }
       eyes_[i].last_tl = kept_tl[i];
     }
     // One object: both eyes, well matched, on one row, at the disparity its size says (a depth
@@ -620,17 +637,23 @@ bool PatchTracker::redetect(const cv::Mat& left, const cv::Mat& right, const Gaz
           best[0] = l;
           best[1] = r;
           found_here = true;
+          best_same_depth = has_disparity_ && std::abs(change) <= config_.same_depth_disparity_px;
         }
       }
     }
-    // Found at its own size: no other size is tried. Unless the match stepped in depth: then the
-    // best of every size (a target that stepped is better matched at its new size, a look-alike
-    // at another depth no better than where it was matched).
-    if (found_here && k == 1.0 && !depth_step) break;
+    // Found at its own size and the target's depth: no other size is tried. Found at another
+    // depth, or after a match that stepped in depth: the best of every size, since a target that
+    // stepped is better matched at its new size and a look-alike at another depth is not. Suite
+    // 029 of seed 10, 2.8 m to 1.45 m: at its 16 px a patch of the background 180 px below, 22 px
+    // farther, matched at 0.85 and took the fixation; the target at 24 px matches at 0.95.
+    if (found_here && k == 1.0 && !depth_step && best_same_depth) break;
   }
   if (best_size == 0) {
     for (int i = 0; i < 2; ++i) {
-      if (eyes_[i].tpl[0].cols != now) set_size(eyes_[i], now);
+      if (eyes_[i].tpl[0].cols != now || eyes_[i].warp != kept_warp[i]) {
+        eyes_[i].warp = kept_warp[i];
+        set_size(eyes_[i], now);
+      }
     }
     return false;
   }
@@ -638,6 +661,13 @@ bool PatchTracker::redetect(const cv::Mat& left, const cv::Mat& right, const Gaz
   for (int i = 0; i < 2; ++i) {
     if (eyes_[i].tpl[0].cols != best_size) set_size(eyes_[i], best_size);
     eyes_[i].size_exact = best_size;
+    // The template warped for where it was found, and matched there again (the last peak
+    // refined may have been another's).
+    look_from(eyes_[i], centre_offset(*images[i], best[i].tl, best_size));
+    if (best[i].valid) {
+      const Match m = locate(eyes_[i], *images[i], best[i].tl);
+      if (m.valid) best[i] = m;
+    }
     eyes_[i].last_tl = best[i].tl;
     found[i] = best[i];
     // The weaker eye of a confirmed find: its template again, where it matched, the reference
@@ -791,9 +821,7 @@ Result PatchTracker::track(const cv::Mat& left, const cv::Mat& right, const Gaze
                                    i == 0 ? gaze->left_azimuth_deg : gaze->right_azimuth_deg,
                                    gaze->elevation_deg);
     // The template as the target looks where it is predicted (Config::perspective).
-    look_from(eye, around[i] +
-                       cv::Point2d((eye.tpl[0].cols - 1) / 2.0, (eye.tpl[0].rows - 1) / 2.0) -
-                       cv::Point2d((images[i]->cols - 1) / 2.0, (images[i]->rows - 1) / 2.0));
+    look_from(eye, centre_offset(*images[i], around[i], eye.tpl[0].cols));
     found[i] = locate(eye, *images[i], around[i]);
   }
   // One object moves alike in both eyes from where each eye's prediction put it: when the eyes

@@ -220,6 +220,9 @@ class PatchTracker {
   bool redetect(const cv::Mat& left, const cv::Mat& right, const Gaze* gaze, Match found[2],
                 bool depth_step = false) noexcept;
   static void remember_gaze(Eye& eye, const Gaze* gaze, bool left) noexcept;
+  /// The centre of a `size_px` square at top-left `tl`, from the image's centre.
+  static cv::Point2d centre_offset(const cv::Mat& image, const cv::Point2d& tl,
+                                   int size_px) noexcept;
   /// The vergence, rad, of a point at `disparity_px` seen with `gaze`.
   double vergence_of(const Gaze& gaze, double disparity_px) const noexcept;
   /// The target's distance before over after a match at `disparity_px` seen with `gaze` (NaN when

@@ -188,6 +188,7 @@ TEST(PatchTracker, AJumpedTargetAtItsOwnDepthNeedsOnlyMinScore) {
   Config c;
   c.min_score = 0.5;
   c.redetect_min_score = 0.995;
+  c.perspective = false;  // a photograph moved, not a view
   PatchTracker same(c);
   ASSERT_TRUE(same.track(baboon, baboon).acquired);
   ASSERT_NEAR(same.track(baboon, baboon).disparity_px, 0.0, 0.1);  // its depth, seen by both
@@ -293,6 +294,7 @@ TEST(PatchTracker, LosesAPatchThatIsGoneAndTakesANewTemplateLater) {
   const cv::Mat building = photo("building.jpg");
   Config c;
   c.reacquire_frames = 3;
+  c.perspective = false;  // photographs, not views
   PatchTracker t(c);
   ASSERT_TRUE(t.track(baboon, baboon).acquired);
   for (int k = 0; k < 3; ++k) {
@@ -520,49 +522,92 @@ using test::SuiteScene;
 Gaze gaze_at(const hal::PerJoint<double>& q) { return {q[0] + q[2], q[0] + q[3], q[1], q[0]}; }
 
 // Verged eyes looking off-axis see a target turned in the image, one eye more than the other:
-// generated scenario 018 of seed 10 (graffiti, 1 m away) jumps 14 deg down and right at 2.38 s;
-// there the left eye's template matches at 0.93 and the right's at 0.70, 4.6 px lower. The left
-// eye's sure match with the right's at the target's last depth is the target (confirm_score):
-// found in the first pair after the jump, the right eye's template taken again. Without it the
-// target was lost until the template was forgotten, 0.4 s later.
+// generated scenario 018 of seed 10 (graffiti, 1 m away) jumps 14 deg down and right at 2.38 s.
+// With its template as taken (perspective off) the left eye's matches there at 0.93 and the
+// right's at 0.70, 4.6 px lower; the left eye's sure match with the right's at the target's last
+// depth is the target (confirm_score): found in the first pair after the jump, the right eye's
+// template taken again. Without it the target was lost until the template was forgotten, 0.4 s
+// later. With each whole-image peak refined by the template as the target looks there
+// (perspective, the default) both eyes match well and it is found without confirm_score too.
 TEST(PatchTracker, AJumpedTargetOneEyeSeesTurnedIsConfirmedByTheOther) {
   SuiteScene scene(18);
   const std::int64_t before_ns = 2'300'000'000, after_ns = 2'400'000'000;
   ASSERT_EQ(scene.truth(after_ns).target_jumps, scene.truth(before_ns).target_jumps + 1);
   const hal::PerJoint<double> q = scene.fixating(before_ns);  // the head stays there
   const Gaze gaze = gaze_at(q);
-  for (const double confirm : {0.0, Config{}.confirm_score}) {
-    Config c;
-    c.confirm_score = confirm;
-    c.recentre_every_frames = 0;
-    PatchTracker t(c);
-    const hal::StereoFrame* frame = &scene.render(before_ns, q);
-    ASSERT_TRUE(
-        t.acquire(frame->left, frame->right, Seed{0.0, 0.0, 0.0, 0.0, 68, false}, &gaze).valid);
-    frame = &scene.render(before_ns + 33'333'333, q);  // tracked once: its disparity
-    ASSERT_EQ(t.track(frame->left, frame->right, &gaze).eyes, 2);
-    frame = &scene.render(after_ns, q);
-    const Result r = t.track(frame->left, frame->right, &gaze);
-    if (confirm == 0.0) {
-      EXPECT_FALSE(r.valid) << "the scene no longer shows the case";
-      continue;
+  for (const bool perspective : {false, true}) {
+    for (const double confirm : {0.0, Config{}.confirm_score}) {
+      SCOPED_TRACE(std::string("perspective ") + (perspective ? "on" : "off") + ", confirm_score " +
+                   std::to_string(confirm));
+      Config c;
+      c.confirm_score = confirm;
+      c.perspective = perspective;
+      c.recentre_every_frames = 0;
+      PatchTracker t(c);
+      const hal::StereoFrame* frame = &scene.render(before_ns, q);
+      ASSERT_TRUE(
+          t.acquire(frame->left, frame->right, Seed{0.0, 0.0, 0.0, 0.0, 68, false}, &gaze).valid);
+      frame = &scene.render(before_ns + 33'333'333, q);  // tracked once: its disparity
+      ASSERT_EQ(t.track(frame->left, frame->right, &gaze).eyes, 2);
+      frame = &scene.render(after_ns, q);
+      const Result r = t.track(frame->left, frame->right, &gaze);
+      if (!perspective && confirm == 0.0) {
+        EXPECT_FALSE(r.valid) << "the scene no longer shows the case";
+        continue;
+      }
+      ASSERT_TRUE(r.valid);
+      EXPECT_TRUE(r.redetected);
+      EXPECT_EQ(r.eyes, 2);
+      const cv::Point2d at = scene.target_in_left(after_ns, q);
+      // The tracked point is the fixation point at acquisition, the target's centre then: it
+      // moved with the target (the mean of both eyes is within a few px of the left eye's view).
+      EXPECT_NEAR(r.x_px, at.x, 6.0);
+      EXPECT_NEAR(r.y_px, at.y, 6.0);
+      // And both eyes follow it from there (the right one with its new template when confirmed).
+      frame = &scene.render(after_ns + 33'333'333, q);
+      const Result next = t.track(frame->left, frame->right, &gaze);
+      ASSERT_TRUE(next.valid);
+      EXPECT_FALSE(next.redetected);
+      EXPECT_EQ(next.eyes, 2);
+      EXPECT_GT(next.weaker_score, 0.9);
     }
-    ASSERT_TRUE(r.valid);
-    EXPECT_TRUE(r.redetected);
-    EXPECT_EQ(r.eyes, 2);
-    const cv::Point2d at = scene.target_in_left(after_ns, q);
-    // The tracked point is the fixation point at acquisition, the target's centre then: it moved
-    // with the target (the mean of both eyes is within a few px of the left eye's view).
-    EXPECT_NEAR(r.x_px, at.x, 6.0);
-    EXPECT_NEAR(r.y_px, at.y, 6.0);
-    // And both eyes follow it from there, the right one with its new template.
-    frame = &scene.render(after_ns + 33'333'333, q);
-    const Result next = t.track(frame->left, frame->right, &gaze);
-    ASSERT_TRUE(next.valid);
-    EXPECT_FALSE(next.redetected);
-    EXPECT_EQ(next.eyes, 2);
-    EXPECT_GT(next.weaker_score, 0.9);
   }
+}
+
+// Suite 018 of seed 10 again, its second jump (17 deg, at 4.53 s) with the head held where it
+// fixated the target before it: 178 px left and 62 px up of the centre, the graffiti seen 18 deg
+// off-axis. Refined with the template as taken, its whole-image peak scored 0.58 and 0.62 (invalid)
+// and the loop coasted for 0.55 s in the wrong direction (the scenario's gaze RMS was 3.4 deg);
+// refined with the template warped for where the peak is, it scores 0.90 and 0.92 in the first
+// pair after the jump.
+TEST(PatchTracker, AJumpedTargetSeenOffAxisIsFoundByItsViewThere) {
+  SuiteScene scene(18);
+  constexpr std::int64_t kJumpNs = 4'534'900'000;
+  PatchTracker t{Config{}};
+  hal::PerJoint<double> held{};
+  int k = 0;
+  for (std::int64_t t_ns = 2'900'000'000; t_ns < kJumpNs; t_ns += 33'333'333, ++k) {
+    held = scene.fixating(t_ns);
+    const hal::StereoFrame& frame = scene.render(t_ns, held);
+    const Gaze g = gaze_at(held);
+    const Result r = k == 0 ? t.acquire(frame.left, frame.right, Seed{0, 0, 0, 0, 64, false}, &g)
+                            : t.track(frame.left, frame.right, &g);
+    ASSERT_TRUE(r.valid) << t_ns * 1e-9;
+  }
+  const std::int64_t after_ns = kJumpNs + 30'000'000;
+  ASSERT_EQ(scene.truth(after_ns).target_jumps, scene.truth(kJumpNs - 40'000'000).target_jumps + 1);
+  const hal::StereoFrame& frame = scene.render(after_ns, held);
+  const Gaze g = gaze_at(held);
+  const Result r = t.track(frame.left, frame.right, &g);
+  const cv::Point2d left = scene.target_in(true, after_ns, held);
+  const cv::Point2d right = scene.target_in(false, after_ns, held);
+  ASSERT_GT(std::hypot(left.x, left.y), 150.0) << "the scene no longer shows the case";
+  ASSERT_TRUE(r.valid);
+  EXPECT_TRUE(r.redetected);
+  EXPECT_EQ(r.eyes, 2);
+  EXPECT_GT(r.weaker_score, 0.85);
+  EXPECT_NEAR(r.x_px, 0.5 * (left.x + right.x), 4.0);
+  EXPECT_NEAR(r.y_px, left.y, 4.0);
 }
 
 // A search finds the target where the eyes do not look yet, and the template is taken there; the
