@@ -87,6 +87,26 @@ double slope(const std::vector<double>& x, const std::vector<double>& y) {
   return n < 2 || d == 0 ? std::nan("") : (n * sxy - sx * sy) / d;
 }
 
+// Growth of y from each whole minute of t_min to the next, after the first minute: a leak grows in
+// every minute, a pool that fills once in one. NaN samples are skipped.
+std::vector<double> minute_growth(const std::vector<double>& t_min, const std::vector<double>& y) {
+  std::vector<double> at_minute;  // y at the last sample of each whole minute from minute 1 on
+  int minute = 1;
+  double last = std::nan("");
+  for (std::size_t i = 0; i < y.size(); ++i) {
+    while (t_min[i] > minute) {
+      if (!std::isnan(last)) at_minute.push_back(last);
+      ++minute;
+    }
+    if (!std::isnan(y[i])) last = y[i];
+  }
+  if (!std::isnan(last) && t_min.back() >= minute - 1e-9) at_minute.push_back(last);
+  std::vector<double> growth;
+  for (std::size_t m = 1; m < at_minute.size(); ++m)
+    growth.push_back(at_minute[m] - at_minute[m - 1]);
+  return growth;
+}
+
 // Gaze error samples: joint states matched with the ground truth of the same frame (one stamp).
 class LoopMeter {
  public:
@@ -368,7 +388,8 @@ int soak(const CommonOptions& common, const SoakOptions& o) {
   std::cout << std::fixed << std::setprecision(2);
   std::cout << "\nsoak: " << (t_min.empty() ? 0 : t_min.back()) << " min on the system clock"
             << (ended ? " (launch ended early: see " + console.string() + ")" : "") << "\n";
-  std::cout << "memory (VmRSS, MB; slope by least squares after the first minute):\n";
+  std::cout << "memory (VmRSS, MB; slope by least squares after the first minute; minutes that "
+               "grew by more than 0.05 MB, and the median growth per minute, after the first):\n";
   for (const auto& [name, v] : rss) {
     std::vector<double> x, y;
     double first = std::nan(""), last = std::nan(""), max = 0;
@@ -384,8 +405,16 @@ int soak(const CommonOptions& common, const SoakOptions& o) {
     }
     std::cout << "  " << std::left << std::setw(8) << name << std::right << " start "
               << std::setw(7) << first << "  end " << std::setw(7) << last << "  max "
-              << std::setw(7) << max << "  slope " << std::setw(6) << slope(x, y)
-              << " MB/min  started " << kids.at(name).second << "x\n";
+              << std::setw(7) << max << "  slope " << std::setw(6) << slope(x, y) << " MB/min";
+    std::vector<double> growth = minute_growth(t_min, v);
+    if (!growth.empty()) {
+      const auto grew =
+          std::count_if(growth.begin(), growth.end(), [](double g) { return g > 0.05; });
+      std::nth_element(growth.begin(), growth.begin() + growth.size() / 2, growth.end());
+      std::cout << "  grew in " << grew << " of " << growth.size() << " min, median "
+                << growth[growth.size() / 2] << " MB/min";
+    }
+    std::cout << "  started " << kids.at(name).second << "x\n";
   }
   std::uint64_t dropped = 0;
   std::cout << "components (final status: received, published, dropped, errors):\n";
