@@ -1,13 +1,15 @@
 #include "hal/calibration/calibration.hpp"
 
+#include <tinyxml2.h>
+#include <cmath>
+#include <fstream>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
-#include <cmath>
-#include <fstream>
 #include <sstream>
 #include <stdexcept>
-#include <tinyxml2.h>
+#include <string>
+#include <string_view>
 
 #include "fovea/hal/detail/validate.hpp"
 
@@ -194,11 +196,17 @@ StereoCalibration read_calibration_storage(const std::string& path) {
 
 StereoCalibration read_calibration(const std::string& path) {
   // OpenCV reports a file it cannot parse (empty, truncated, not YAML/XML/JSON) and a node of the
-  // wrong kind with cv::Exception; the contract here is std::runtime_error naming the file.
+  // wrong kind with cv::Exception, and its YAML parser let std::length_error out on a mangled
+  // matrix (calibration_fuzz); the contract here is std::runtime_error naming the file.
   try {
     return read_calibration_storage(path);
+  } catch (const std::runtime_error& e) {
+    if (std::string_view(e.what()).rfind(path + ": ", 0) == 0) throw;  // this reader's own
+    throw std::runtime_error(path + ": not a calibration file OpenCV can read (" + e.what() + ")");
   } catch (const cv::Exception& e) {
     throw std::runtime_error(path + ": not a calibration file OpenCV can read (" + e.err + ")");
+  } catch (const std::exception& e) {
+    throw std::runtime_error(path + ": not a calibration file OpenCV can read (" + e.what() + ")");
   }
 }
 

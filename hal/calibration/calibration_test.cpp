@@ -121,6 +121,22 @@ TEST(StereoCalibrate, ReadRejectsUnparsableFilesAndNonFiniteValuesNamingTheFile)
   std::filesystem::remove(path);
 }
 
+// Found by tests/fuzz/calibration_fuzz (a fresh clone's bounded run, session 13): OpenCV 4.6's
+// YAML parser threw std::length_error (basic_string::_M_create), which is no cv::Exception, out of
+// cv::FileStorage's constructor on a mangled matrix ("   :csol 3", "T: !!e-03 ]").
+TEST(StereoCalibrate, ReadTurnsEveryParserFailureIntoAnErrorNamingTheFile) {
+  const std::string path = std::string(FOVEA_SOURCE_DIR) +
+                           "/tests/fuzz/regressions/calibration_fuzz/yaml_tag_length_error.yaml";
+  try {
+    read_calibration(path);
+    ADD_FAILURE() << "accepted " << path;
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find(path + ": not a calibration file OpenCV can read"),
+              std::string::npos)
+        << e.what();
+  }
+}
+
 // Found by tests/fuzz/calibration_fuzz (a timeout): OpenCV allocated and zeroed what a matrix
 // header asked for before reading its data.
 TEST(StereoCalibrate, ReadChecksMatrixHeadersBeforeOpenCvAllocates) {
