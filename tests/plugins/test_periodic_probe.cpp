@@ -23,7 +23,9 @@ class PeriodicProbe : public Component {
   void step(const Trigger& t) override {
     steps_.set(static_cast<double>(++n_));
     last_.set(static_cast<double>(t.now_ns) / 1e9);
-    nice_.set(::getpriority(PRIO_PROCESS, static_cast<id_t>(::syscall(SYS_gettid))));
+    // The first step's: a stop puts the thread back at the process's nice value before it ends,
+    // and a last step may run after that (pipeline_test read 0 for 7 once in a fresh clone's run).
+    if (n_ == 1) nice_.set(::getpriority(PRIO_PROCESS, static_cast<id_t>(::syscall(SYS_gettid))));
   }
 
  private:
