@@ -559,9 +559,16 @@ bool PatchTracker::redetect(const cv::Mat& left, const cv::Mat& right, const Gaz
   double best_score = -1.0;
   bool best_same_depth = false;
   Match best[2];
-  const double vergence_rad = gaze == nullptr ? 0.0
-                                              : (gaze->left_azimuth_deg - gaze->right_azimuth_deg) *
-                                                    std::numbers::pi / 180.0;
+  const double vergence_rad = gaze == nullptr ? 0.0 : vergence_of(*gaze, 0.0);
+  // Both eyes' templates back at `size` as they look where they were predicted.
+  auto as_predicted = [&](int size) {
+    for (int i = 0; i < 2; ++i) {
+      if (eyes_[i].tpl[0].cols != size || eyes_[i].warp != kept_warp[i]) {
+        eyes_[i].warp = kept_warp[i];
+        set_size(eyes_[i], size);
+      }
+    }
+  };
   for (const double k : kScales) {
     const int size = static_cast<int>(std::lround(now * k / 4.0)) * 4;
     const bool far_step = k < 0.5 || k > 2.0;
@@ -569,12 +576,7 @@ bool PatchTracker::redetect(const cv::Mat& left, const cv::Mat& right, const Gaz
                      size > std::min(2 * base, kMaxTemplatePx) || (far_step && size < 24))) {
       continue;
     }
-    for (int i = 0; i < 2; ++i) {
-      if (eyes_[i].tpl[0].cols != size || eyes_[i].warp != kept_warp[i]) {
-        eyes_[i].warp = kept_warp[i];
-        set_size(eyes_[i], size);
-      }
-    }
+    as_predicted(size);
     // Each eye's peaks, refined.
     Match again[2][kPeaks];
     int peaks[2] = {0, 0};
@@ -649,12 +651,7 @@ bool PatchTracker::redetect(const cv::Mat& left, const cv::Mat& right, const Gaz
     if (found_here && k == 1.0 && !depth_step && best_same_depth) break;
   }
   if (best_size == 0) {
-    for (int i = 0; i < 2; ++i) {
-      if (eyes_[i].tpl[0].cols != now || eyes_[i].warp != kept_warp[i]) {
-        eyes_[i].warp = kept_warp[i];
-        set_size(eyes_[i], now);
-      }
-    }
+    as_predicted(now);
     return false;
   }
   const cv::Point2d centre((left.cols - 1) / 2.0, (left.rows - 1) / 2.0);
