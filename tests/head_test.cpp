@@ -3,6 +3,9 @@
 
 #include <chrono>
 #include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <opencv2/imgcodecs.hpp>
 #include <thread>
 
 #include "fovea/runtime.hpp"
@@ -197,8 +200,10 @@ TEST_F(Head, TheEvaluatorScoresARunAgainstGroundTruthAndPlotsIt) {
       std::to_string(fix.joints_deg[hal::index(hal::Joint::tilt)]);  // the eyes sit above the base
   const std::string graph = test::graphs_dir() + "/sim_eval_lockstep.xml";
   test::TempDir out;
-  auto good = run(graph, {{"vergence_deg", std::to_string(fixation)}, {"tilt_deg", tilt}}, 58, 60s,
-                  nullptr, out.path());
+  auto good = run(
+      graph,
+      {{"vergence_deg", std::to_string(fixation)}, {"tilt_deg", tilt}, {"blend_every_s", "0.2"}},
+      58, 60s, nullptr, out.path());
   const auto& m = good["metrics"];
   EXPECT_EQ(m["evaluated_frames"].get<double>(), 151) << good.dump(2);
   EXPECT_NEAR(m["vergence_error_deg_final"].get<double>(), 0, 0.05);
@@ -212,6 +217,25 @@ TEST_F(Head, TheEvaluatorScoresARunAgainstGroundTruthAndPlotsIt) {
        {"gaze.png", "vergence_error.png", "run.csv", "blended_sequence.png", "blend_000.png"}) {
     EXPECT_TRUE(std::filesystem::exists(out.path() + "/" + f)) << f;
   }
+  // A blended image every 0.2 s of the 5 s run (at the first frame 0.2 s after the last: every
+  // 7th), each in its own file; the sheet holds at most 12 of them (4 columns, 3 rows of half-size
+  // images), spread over the run.
+  std::size_t blends = 0;
+  for (const auto& e : std::filesystem::directory_iterator(out.path())) {
+    blends += e.path().filename().string().starts_with("blend_");
+  }
+  EXPECT_GE(blends, 20u);
+  for (std::size_t i = 0; i < blends; ++i) {
+    char name[32];
+    std::snprintf(name, sizeof name, "/blend_%03zu.png", i);
+    EXPECT_TRUE(std::filesystem::exists(out.path() + name)) << name;
+  }
+  const cv::Mat first = cv::imread(out.path() + "/blend_000.png");
+  const cv::Mat sheet = cv::imread(out.path() + "/blended_sequence.png");
+  ASSERT_FALSE(first.empty() || sheet.empty());
+  EXPECT_EQ(sheet.cols, 4 * (first.cols / 2));
+  EXPECT_GT(sheet.rows, first.rows);  // more than 8 images: the first 13 thinned to 7, then more
+  EXPECT_LE(sheet.rows, 3 * (first.rows / 2));
 
   // Two degrees too converged: the error stays, and never settles.
   auto bad = run(

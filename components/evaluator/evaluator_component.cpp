@@ -167,14 +167,22 @@ class EvaluatorComponent : public Component {
     cv::addWeighted(left, 0.5, right, 0.5, 0, blended);
     if (!s.still_valid()) return;
     char name[64];
-    std::snprintf(name, sizeof name, "/blend_%03zu.png", blends_.size());
+    std::snprintf(name, sizeof name, "/blend_%03llu.png",
+                  static_cast<unsigned long long>(written_));
     plot::write_png(blended, ctx_->output_dir() + name);
+    // The sheet: every stride-th image, the stride doubled (every other one dropped) whenever it
+    // would hold more than kSheetImages, so that it spans the whole run in constant memory.
+    if (written_++ % sheet_stride_ != 0) return;
     cv::putText(blended, plot::number(seconds_since_start(s->hdr().stamp_ns()), 2) + " s", {10, 30},
                 cv::FONT_HERSHEY_SIMPLEX, 0.9, cv::Scalar(255, 255, 255), 2, cv::LINE_AA);
-    if (blends_.size() < 12) {
-      cv::Mat small;
-      cv::resize(blended, small, {w / 2, h / 2}, 0, 0, cv::INTER_AREA);
-      blends_.push_back(small);
+    cv::Mat small;
+    cv::resize(blended, small, {w / 2, h / 2}, 0, 0, cv::INTER_AREA);
+    blends_.push_back(small);
+    if (blends_.size() > kSheetImages) {
+      std::size_t kept = 0;
+      for (std::size_t i = 0; i < blends_.size(); i += 2) blends_[kept++] = blends_[i];
+      blends_.resize(kept);
+      sheet_stride_ *= 2;
     }
   }
 
@@ -203,7 +211,10 @@ class EvaluatorComponent : public Component {
   std::uint64_t unmatched_ = 0;
   std::int64_t blend_every_ns_ = 0, next_blend_ns_ = 0;
   bool plots_ = true;
-  std::vector<cv::Mat> blends_;
+  static constexpr std::size_t kSheetImages = 12;
+  std::vector<cv::Mat> blends_;  // the sheet's, at most kSheetImages
+  std::uint64_t written_ = 0;    // blend_NNN.png written
+  std::uint64_t sheet_stride_ = 1;
   std::vector<Metric> metrics_;
 };
 
