@@ -132,7 +132,7 @@ class LoopMeter {
   };
   struct Status {
     std::string process;
-    std::uint64_t received = 0, published = 0, dropped = 0, errors = 0;
+    std::uint64_t received = 0, published = 0, dropped = 0, skipped = 0, errors = 0;
   };
 
   std::vector<Error> errors() const {
@@ -177,6 +177,7 @@ class LoopMeter {
     st.received = j["received"].get<std::uint64_t>();
     st.published = j["published"].get<std::uint64_t>();
     st.dropped = j["dropped"].get<std::uint64_t>();
+    st.skipped = j["skipped"].get<std::uint64_t>();
     st.errors = j["errors"].get<std::uint64_t>();
   }
 
@@ -416,15 +417,22 @@ int soak(const CommonOptions& common, const SoakOptions& o) {
     }
     std::cout << "  started " << kids.at(name).second << "x\n";
   }
-  std::uint64_t dropped = 0;
-  std::cout << "components (final status: received, published, dropped, errors):\n";
+  std::uint64_t dropped = 0, skipped = 0;
+  std::cout << "components (final status: received, published, dropped, of them skipped, "
+               "errors):\n";
   for (const auto& [name, st] : statuses) {
     dropped += st.dropped;
+    skipped += st.skipped;
     std::cout << "  " << std::left << std::setw(10) << name << std::setw(8) << st.process
               << std::right << std::setw(9) << st.received << std::setw(9) << st.published
-              << std::setw(7) << st.dropped << std::setw(7) << st.errors << "\n";
+              << std::setw(7) << st.dropped << std::setw(7) << st.skipped << std::setw(7)
+              << st.errors << "\n";
   }
-  std::cout << "dropped (sum of the components' counters): " << dropped << "\n";
+  // Skipped: an older sample a newest-only read passed over for a newer one (the evaluator's
+  // blended images read the stereo stream that way by design; a vision component under load
+  // would too). The rest were lost: in transit, overwritten while held, or failed writes.
+  std::cout << "dropped (sum of the components' counters): " << dropped << ": skipped by "
+            << "newest-only reads " << skipped << ", lost " << dropped - skipped << "\n";
   std::cout << "frames (ground truth samples seen): " << frames << " in " << t_min.back() * 60
             << " s = " << frames / std::max(1.0, t_min.back() * 60) << " Hz\n";
   const auto rows = per_minute(errors, o.fovea_radius_deg, minutes);

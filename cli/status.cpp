@@ -75,17 +75,22 @@ int show_status(int domain, double for_s, const std::string& topic_namespace,
               << for_s << " s\n";
     return 0;
   }
-  std::cout << std::left << std::setw(34) << "graph/process/component" << std::setw(22) << "plug-in" << std::setw(9)
-            << "state" << std::right << std::setw(10) << "received" << std::setw(10) << "published" << std::setw(9)
-            << "dropped" << std::setw(8) << "errors" << std::setw(12) << "median_us" << std::setw(10) << "p99_us"
+  std::cout << std::left << std::setw(34) << "graph/process/component" << std::setw(22) << "plug-in"
+            << std::setw(9) << "state" << std::right << std::setw(10) << "received" << std::setw(10)
+            << "published" << std::setw(9) << "dropped" << std::setw(9) << "skipped" << std::setw(8)
+            << "errors" << std::setw(12) << "median_us" << std::setw(10) << "p99_us"
             << "  last error\n";
   for (const auto& [key, s] : latest) {
-    std::cout << std::left << std::setw(34) << key << std::setw(22) << s["plugin_name"].get<std::string>()
-              << std::setw(9) << state_name(s["state"].get<std::uint8_t>()) << std::right << std::setw(10)
-              << s["received"].get<std::uint64_t>() << std::setw(10) << s["published"].get<std::uint64_t>()
-              << std::setw(9) << s["dropped"].get<std::uint64_t>() << std::setw(8) << s["errors"].get<std::uint64_t>()
-              << std::setw(12) << std::fixed << std::setprecision(1) << s["latency_median_us"].get<double>()
-              << std::setw(10) << s["latency_p99_us"].get<double>() << "  " << s["last_error"].get<std::string>()
+    std::cout << std::left << std::setw(34) << key << std::setw(22)
+              << s["plugin_name"].get<std::string>() << std::setw(9)
+              << state_name(s["state"].get<std::uint8_t>()) << std::right << std::setw(10)
+              << s["received"].get<std::uint64_t>() << std::setw(10)
+              << s["published"].get<std::uint64_t>() << std::setw(9)
+              << s["dropped"].get<std::uint64_t>() << std::setw(9)
+              << s["skipped"].get<std::uint64_t>() << std::setw(8)
+              << s["errors"].get<std::uint64_t>() << std::setw(12) << std::fixed
+              << std::setprecision(1) << s["latency_median_us"].get<double>() << std::setw(10)
+              << s["latency_p99_us"].get<double>() << "  " << s["last_error"].get<std::string>()
               << "\n";
   }
   return 0;

@@ -192,6 +192,12 @@ TEST_F(Pipeline, ASlowReaderNeverSeesAnOverwrittenSample) {
       <param name="work_ms" value="40"/>
       <input port="stereo" topic="fovea/t/stereo"/>
     </component>
+    <component name="newest" plugin="test_image_sink">
+      <param name="work_ms" value="40"/>
+      <param name="newest_only" value="true"/>
+      <param name="prefix" value="newest"/>
+      <input port="stereo" topic="fovea/t/stereo"/>
+    </component>
   </process>
 </graph>
 )");
@@ -207,6 +213,14 @@ TEST_F(Pipeline, ASlowReaderNeverSeesAnOverwrittenSample) {
   EXPECT_GT(report["metrics"]["sink_frames"].get<double>(), 10);
   EXPECT_EQ(report["metrics"]["sink_corrupt"].get<double>(), 0) << report.dump(2);
   EXPECT_GT(report["components"]["sink"]["dropped"].get<int>(), 0);
+  // Those were lost (overwritten in its history while it worked), not skipped: it reads every
+  // sample it has. A newest-only reader skips the older ones it has, and says so apart.
+  EXPECT_EQ(report["components"]["sink"]["skipped"].get<int>(), 0);
+  const auto& newest = report["components"]["newest"];
+  EXPECT_GT(newest["skipped"].get<int>(), 0) << newest.dump(2);
+  EXPECT_GE(newest["dropped"].get<int>(), newest["skipped"].get<int>());
+  EXPECT_EQ(newest["inputs"]["stereo"]["skipped"], newest["skipped"]);
+  EXPECT_EQ(report["metrics"]["newest_corrupt"].get<double>(), 0);
   // A slow step never runs on (and blocks) the DDS thread.
   EXPECT_EQ(report["components"]["sink"]["steps_on_dds_thread"].get<int>(), 0);
   // Its steps mostly sleep (40 ms per frame): a tenth of their wall time at most is CPU time

@@ -451,6 +451,7 @@ const void* ReaderPort::take(bool latest, detail::SampleMeta& meta, int& slot_in
     }
     if (latest && has_unread()) {  // an older sample skipped by take_latest
       counters_.dropped.fetch_add(1);
+      counters_.skipped.fetch_add(1);
       reader_->return_loan(slot.data, slot.infos);
       continue;
     }

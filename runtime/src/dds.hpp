@@ -29,6 +29,8 @@ namespace fovea::dds {
 struct PortCounters {
   std::atomic<std::uint64_t> samples{0};  ///< received (inputs) or published (outputs)
   std::atomic<std::uint64_t> dropped{0};  ///< lost, skipped, overwritten while held, or failed writes
+  /// Inputs: of the dropped, the older samples a take_latest skipped (newest-only by design).
+  std::atomic<std::uint64_t> skipped{0};
   /// Inputs: samples refused by msg::invalid_reason (malformed, NaN, stamps from the future).
   std::atomic<std::uint64_t> rejected{0};
   std::atomic<const char*> last_rejection{nullptr};  ///< why the last one was (a static string)

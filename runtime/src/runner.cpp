@@ -244,6 +244,7 @@ class ComponentHost final : public Context {
     s.received(c.received);
     s.published(c.published);
     s.dropped(c.dropped);
+    s.skipped(c.skipped);
     // Rejected input samples are errors of the component that would have read them (fovea status).
     s.errors(errors_.load() + c.rejected);
     std::lock_guard lock(stats_mutex_);
@@ -260,15 +261,18 @@ class ComponentHost final : public Context {
     j["received"] = c.received;
     j["published"] = c.published;
     j["dropped"] = c.dropped;
+    j["skipped"] = c.skipped;  // of the dropped: older samples a take_latest skipped
     j["errors"] = errors_.load() + c.rejected;
     j["restarts"] = restarts_.load();
     j["rejected"] = c.rejected;
     // Per input: what a reader of several topics received of each (a stereo stream beside its
-    // joint states), and what it dropped (lost in transit, or older samples a take_latest skipped).
+    // joint states), and what it dropped (lost in transit, or older samples a take_latest skipped:
+    // "skipped", newest-only by design).
     for (std::size_t i = 0; i < readers_.size(); ++i) {
       if (!readers_[i]) continue;
       j["inputs"][rc_.inputs[i].spec->name] = {{"received", readers_[i]->counters().samples.load()},
-                                               {"dropped", readers_[i]->counters().dropped.load()}};
+                                               {"dropped", readers_[i]->counters().dropped.load()},
+                                               {"skipped", readers_[i]->counters().skipped.load()}};
     }
     for (std::size_t i = 0; i < readers_.size(); ++i) {
       if (!readers_[i] || readers_[i]->counters().rejected.load() == 0) continue;
@@ -346,7 +350,7 @@ class ComponentHost final : public Context {
 
  private:
   struct Counts {
-    std::uint64_t received = 0, published = 0, dropped = 0, rejected = 0;
+    std::uint64_t received = 0, published = 0, dropped = 0, skipped = 0, rejected = 0;
   };
 
   // "input 'command' (topic T): <why>" of the last input that refused a sample, or "".
@@ -367,6 +371,7 @@ class ComponentHost final : public Context {
       if (!r) continue;
       c.received += r->counters().samples.load();
       c.dropped += r->counters().dropped.load();
+      c.skipped += r->counters().skipped.load();
       c.rejected += r->counters().rejected.load();
     }
     for (const auto& w : writers_) {

@@ -33,10 +33,14 @@ class ImageSink : public Component {
     d.param<bool>("check").default_value(true).doc("verify the test pattern of every frame");
     d.param<std::string>("prefix").default_value("sink").doc("prefix of this sink's metric names");
     d.param<double>("work_ms").default_value(0).unit("ms").range(0, 1000).doc("time spent on each frame (a slow reader)");
+    d.param<bool>("newest_only")
+        .default_value(false)
+        .doc("read only the newest frame of each step (take_latest)");
   }
   void configure(Context& ctx) override {
     in_ = ctx.input<msg::StereoImage>("stereo");
     check_ = ctx.param<bool>("check");
+    newest_only_ = ctx.param<bool>("newest_only");
     work_ = std::chrono::microseconds(static_cast<long>(ctx.param<double>("work_ms") * 1000));
     const std::string prefix = ctx.param<std::string>("prefix");
     frames_metric_ = ctx.metric(prefix + "_frames");
@@ -49,7 +53,8 @@ class ImageSink : public Component {
     latencies_.reserve(1 << 16);
   }
   void step(const Trigger&) override {
-    while (auto s = in_.take()) {
+    for (auto s = newest_only_ ? in_.take_latest() : in_.take(); s;
+         s = newest_only_ ? Sample<msg::StereoImage>() : in_.take()) {
       const std::int64_t now = clock_->now_ns();
       if (frames_ == 0) zero_copy_metric_.set(in_data_sharing_segment(&*s) ? 1 : 0);
       // A slow reader holds the loan while it works; the pattern is checked after the work, when an
@@ -81,6 +86,7 @@ class ImageSink : public Component {
 
  private:
   Input<msg::StereoImage> in_;
+  bool newest_only_ = false;
   bool check_ = true;
   std::chrono::microseconds work_{0};
   const Clock* clock_ = nullptr;
