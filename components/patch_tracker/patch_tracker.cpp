@@ -69,6 +69,9 @@ finder::Config local_finder_config() {
 }
 // A region is the patch's when its disparity is within this of the patch's, px.
 constexpr double kRegionDisparityPx = 4.0;
+// A lost target found again at a search's candidate (reacquire()) is matched at the candidate's
+// disparity to within this, px: the candidate's is a region's, at a quarter resolution.
+constexpr double kCandidateDisparityPx = 16.0;
 
 template <typename T>
 void require_in(const char* name, T value, T lo, T hi, const char* range) {
@@ -166,6 +169,7 @@ void validate(const Config& c) {
   require_in("search_px", c.search_px, 4, 256, "[4, 256]");
   require_in("min_score", c.min_score, -1.0, 1.0, "[-1, 1]");
   require_in("reacquire_frames", c.reacquire_frames, 1, 1000, "[1, 1000]");
+  require_in("forget_frames", c.forget_frames, 0, 1000, "[0, 1000]");
   require_in("rescale_below", c.rescale_below, 0.0, 1.0, "[0, 1]");
   require_in("max_row_disagreement_px", c.max_row_disagreement_px, 0.0, 1000.0, "[0, 1000]");
   require_in("focal_length_px", c.focal_length_px, 1.0, 1e5, "[1, 100000]");
@@ -442,11 +446,11 @@ int PatchTracker::follow_depth(Eye& eye, const Match& m, double ratio) noexcept 
   return 1;
 }
 
-PatchTracker::Match PatchTracker::locate(Eye& eye, const cv::Mat& image,
-                                         cv::Point2d around) noexcept {
+PatchTracker::Match PatchTracker::locate(Eye& eye, const cv::Mat& image, cv::Point2d around,
+                                         int radius_px) noexcept {
   Match m;
   const int p = eye.tpl[0].cols;  // the template's current size
-  const int s = config_.search_px;
+  const int s = radius_px < 0 ? config_.search_px : radius_px;
   // The search region: the predicted top-left ± search_px, inside the image.
   if (!(std::abs(around.x) < 1e6 && std::abs(around.y) < 1e6)) return m;
   const int px = static_cast<int>(std::lround(around.x));
@@ -714,6 +718,80 @@ Result PatchTracker::acquire(const cv::Mat& left, const cv::Mat& right, const Se
   return r;
 }
 
+Result PatchTracker::reacquire(const cv::Mat& left, const cv::Mat& right, const Seed& seed,
+                               const Gaze* gaze) noexcept {
+  Result r;
+  if (!lost() || left.size() != size_ || right.size() != size_ || right.type() != left.type()) {
+    return r;
+  }
+  set_turns(gaze);
+  const cv::Mat* images[2] = {&left, &right};
+  const int now = eyes_[0].tpl[0].cols;
+  const cv::Matx22d kept_warp[2] = {eyes_[0].warp, eyes_[1].warp};
+  const cv::Point2d kept_tl[2] = {eyes_[0].last_tl, eyes_[1].last_tl};
+  // The size the target has at the candidate's distance: its template's side as its distance was
+  // (size_exact) times the ratio of the distances, the inverse of the vergences'.
+  const double disparity = seed.left_x_px - seed.right_x_px;
+  int size = now;
+  double size_exact = eyes_[0].size_exact > 0.0 ? eyes_[0].size_exact : now;
+  if (gaze != nullptr && std::isfinite(target_vergence_rad_) &&
+      target_vergence_rad_ > kMinVergenceRad) {
+    const double v = vergence_of(*gaze, disparity);
+    if (!(v > kMinVergenceRad)) return r;  // beyond the distances told apart: not the target
+    size_exact *= std::tan(v / 2.0) / std::tan(target_vergence_rad_ / 2.0);
+    const int base = eyes_[0].base.cols;
+    const int lo = std::max(kMinTemplatePx, base / kMaxShrink);
+    const int hi = std::min(2 * base, kMaxTemplatePx);
+    if (size_exact < lo - 2.0 || size_exact > hi + 2.0) return r;  // a size it cannot be matched at
+    size = std::clamp(static_cast<int>(std::lround(size_exact / 4.0)) * 4, lo, hi);
+  }
+  const cv::Point2d centre((left.cols - 1) / 2.0, (left.rows - 1) / 2.0);
+  const cv::Point2d at[2] = {cv::Point2d(seed.left_x_px, seed.left_y_px),
+                             cv::Point2d(seed.right_x_px, seed.right_y_px)};
+  const int radius = std::max(config_.search_px, seed.size_px);
+  Match m[2];
+  for (int i = 0; i < 2; ++i) {
+    Eye& eye = eyes_[i];
+    if (eye.tpl[0].cols != size) set_size(eye, size);
+    look_from(eye, at[i] - (eye.reference - cv::Point2d((size - 1) / 2.0, (size - 1) / 2.0)));
+    m[i] = locate(eye, *images[i], centre + at[i] - eye.reference, radius);
+  }
+  const double found_disparity = m[0].offset.x - m[1].offset.x;
+  const bool agree = m[0].valid && m[1].valid &&
+                     std::min(m[0].score, m[1].score) >= config_.redetect_min_score &&
+                     std::abs(m[0].offset.y - m[1].offset.y) <= config_.max_row_disagreement_px &&
+                     std::abs(found_disparity - disparity) <= kCandidateDisparityPx;
+  if (!agree) {
+    for (int i = 0; i < 2; ++i) {  // still lost, as it was
+      if (eyes_[i].tpl[0].cols != now || eyes_[i].warp != kept_warp[i]) {
+        eyes_[i].warp = kept_warp[i];
+        set_size(eyes_[i], now);
+      }
+      eyes_[i].last_tl = kept_tl[i];
+    }
+    return r;
+  }
+  for (int i = 0; i < 2; ++i) {
+    eyes_[i].size_exact = size_exact;
+    remember_gaze(eyes_[i], gaze, i == 0);
+  }
+  missed_ = 0;
+  depth_step_ = false;
+  last_disparity_px_ = found_disparity;
+  has_disparity_ = true;
+  if (gaze != nullptr) target_vergence_rad_ = vergence_of(*gaze, found_disparity);
+  r.valid = true;
+  r.redetected = true;
+  r.eyes = 2;
+  r.score = std::max(m[0].score, m[1].score);
+  r.weaker_score = std::min(m[0].score, m[1].score);
+  r.x_px = (m[0].offset.x + m[1].offset.x) / 2.0;
+  r.y_px = (m[0].offset.y + m[1].offset.y) / 2.0;
+  r.disparity_px = found_disparity;
+  r.rescaled = size != now ? 2 : 0;
+  return r;
+}
+
 bool PatchTracker::object_centre(const cv::Mat& left, const cv::Mat& right, const Match& l,
                                  const Match& r, cv::Point2d& correction) {
   // A window around the patch, twice the template each side or more (an object that reached the
@@ -958,7 +1036,7 @@ Result PatchTracker::track(const cv::Mat& left, const cv::Mat& right, const Gaze
   }
   if (r.eyes == 0) {
     r.missed = ++missed_;
-    if (missed_ >= config_.reacquire_frames) reset();
+    if (missed_ >= config_.reacquire_frames + config_.forget_frames) reset();
     return r;
   }
   missed_ = 0;

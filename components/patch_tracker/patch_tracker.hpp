@@ -20,6 +20,19 @@ struct Config {
   /// occluder; at 30 a target that stepped from 2.6 to 1.1 m (scenario 003 of seed 10, 2.4 times
   /// larger and 60 px of disparity away) was fixated again only after 1.2 s.
   int reacquire_frames = 12;
+  /// After reacquire_frames pairs without a match the target is lost (lost()), but not yet
+  /// forgotten: for at most this many pairs more its templates are kept and the whole image is
+  /// still searched for it, while a search of each pair may find it again at one of its candidates
+  /// (reacquire()): patch_tracker's component takes a candidate that looks like the target before
+  /// the acquisition policy's first, and that one only when none does. Seed 11's suite scenario
+  /// 015 on the system clock: the target, approaching, was hidden by the nearer occluder crossing
+  /// it; forgotten after 12 pairs, the nearest large textured object was the occluder, and the head
+  /// followed it to the pan limit. Waiting out the whole time for a candidate that looks like it
+  /// lost targets that the policy finds (scenario 003 of seed 10: a target that came six times
+  /// nearer than its 36 px template can be matched at); so did waiting while the policy's first
+  /// was nearer than the target and in front of it (an approaching target is that too).
+  /// 0: forgotten at once.
+  int forget_frames = 30;
   /// When the search near the prediction fails, search the whole image for the template (quarter
   /// resolution, then refined): a target that jumped, or that reappears after an occlusion, is
   /// found again instead of lost.
@@ -162,9 +175,21 @@ class PatchTracker {
   Result acquire(const cv::Mat& left, const cv::Mat& right, const Seed& seed,
                  const Gaze* gaze = nullptr) noexcept;
 
+  /// While lost(): whether the lost target is at `seed` (one candidate of a search of this pair:
+  /// its centre in each eye; its size_px the search's radius about it, at least search_px). Each
+  /// eye's template is tried at the size the candidate's disparity gives the target's distance
+  /// (with `gaze`; else at its size), warped for the candidate's place, and must match in both eyes
+  /// at redetect_min_score, on one row, at the candidate's disparity. Then the result is valid and
+  /// redetected, as track()'s, and the target is tracked from there; else it is invalid and the
+  /// target still lost. Not lost: invalid.
+  Result reacquire(const cv::Mat& left, const cv::Mat& right, const Seed& seed,
+                   const Gaze* gaze = nullptr) noexcept;
+
   /// Forgets the templates: the next pair is acquired.
   void reset() noexcept;
   bool acquired() const noexcept { return eyes_[0].acquired; }
+  /// No match for reacquire_frames pairs, the templates kept (Config::forget_frames).
+  bool lost() const noexcept { return acquired() && missed_ >= config_.reacquire_frames; }
   int missed() const noexcept { return missed_; }
 
  private:
@@ -253,8 +278,9 @@ class PatchTracker {
   /// Config::scale_with_depth: the template at size_exact times `ratio` (m: this pair's match);
   /// 1 when its size changed.
   int follow_depth(Eye& eye, const Match& m, double ratio) noexcept;
-  /// The template searched within ±search_px of `around` (a top-left, image coordinates).
-  Match locate(Eye& eye, const cv::Mat& image, cv::Point2d around) noexcept;
+  /// The template searched within ±radius_px (search_px when negative) of `around` (a top-left,
+  /// image coordinates).
+  Match locate(Eye& eye, const cv::Mat& image, cv::Point2d around, int radius_px = -1) noexcept;
   void to_grey(const cv::Mat& src, cv::Mat& dst) noexcept;
   /// The centre of the object the patch lies on, as an offset of the left eye's reference point
   /// (px): the extent of the finder's region under the patch, in a window around it; false when

@@ -2,7 +2,7 @@
 // answered with one TargetEstimate stamped like it: where the patch the eyes fixated is now, in
 // px from the image centre (the mean of both eyes), in the same form as the ZDF centroid's, so
 // that tracker and lowpass read either. The template is taken from the first pair (the head is
-// fixating what it is to track) and again after reacquire_frames pairs without a match.
+// fixating what it is to track) and again once a lost target is forgotten (forget_frames).
 //
 // With joint_state connected, each pair is combined with the joints of its own stamp (sim_head and
 // real heads publish them at the exposure): the search starts where the head's own motion since the
@@ -13,7 +13,9 @@
 // match) each pair is searched whole for the nearest large textured object (components/finder,
 // the acquisition policy), and the templates are taken where it is in each eye, at its size; each
 // search is also published on `candidate`. The head need not start fixated, and a lost target is
-// looked for again instead of replaced by whatever the eyes happen to look at.
+// looked for again instead of replaced by whatever the eyes happen to look at. While a lost target
+// is not yet forgotten (forget_frames), a candidate that looks like it is taken first; the policy's
+// first only when none does.
 #include <algorithm>
 #include <cmath>
 #include <optional>
@@ -93,7 +95,14 @@ class PatchTrackerComponent : public Component {
         .range(1, 1000)
         .doc(
             "pairs without a valid match (near its prediction nor anywhere) after which the "
-            "template is forgotten and a new one taken");
+            "target is lost: the pair is searched (the finder), and a candidate that looks like it "
+            "is taken before the policy's first");
+    d.param<int>("forget_frames")
+        .default_value(c.forget_frames)
+        .range(0, 1000)
+        .doc(
+            "pairs a lost target's templates are kept while searches find no candidate (the "
+            "whole image is searched for it); a candidate that looks like it is taken first");
     d.param<bool>("redetect")
         .default_value(c.redetect)
         .doc("search the whole image for the template when it is not near its prediction");
@@ -166,6 +175,7 @@ class PatchTrackerComponent : public Component {
     c.search_px = ctx.param<int>("search_px");
     c.min_score = ctx.param<double>("min_score");
     c.reacquire_frames = ctx.param<int>("reacquire_frames");
+    c.forget_frames = ctx.param<int>("forget_frames");
     c.rescale_below = ctx.param<double>("rescale_below");
     c.recentre_every_frames = ctx.param<int>("recentre_every_frames");
     c.recentre_rate_px = ctx.param<double>("recentre_rate_px");
@@ -232,7 +242,7 @@ class PatchTrackerComponent : public Component {
       gaze_ptr = &gaze;
     }
     Result r = tracker_->track(left, right, gaze_ptr);
-    if (!r.valid && !tracker_->acquired()) {
+    if (!r.valid && (!tracker_->acquired() || tracker_->lost())) {
       if (first_at_centre_ && acquisitions_ == 0) {
         // The fixation point itself is what to track: not refined toward an object's centre.
         r = tracker_->acquire(left, right, Seed{0.0, 0.0, 0.0, 0.0, patch_px_, false}, gaze_ptr);
@@ -285,6 +295,21 @@ class PatchTrackerComponent : public Component {
     finder::fill_candidate(c, hdr, f);
     candidate_out_.publish(c);
     if (!f.found) return {};
+    if (tracker_->lost()) {
+      // The lost target's templates are still kept (forget_frames): a candidate that looks like
+      // it at its depth is taken before the policy's first (the occluder that hid it, in front).
+      for (std::size_t k = 0; k < f.count; ++k) {
+        const finder::Candidate& c = f.candidates[k];
+        Seed at;
+        at.left_x_px = c.x_px;
+        at.left_y_px = c.y_px;
+        at.right_x_px = c.x_px - c.disparity_px;
+        at.right_y_px = c.right_y_px;
+        at.size_px = static_cast<int>(std::min(64.0, std::max(c.width_px, c.height_px) / 4.0));
+        const Result r = tracker_->reacquire(left, right, at, gaze);
+        if (r.valid) return r;
+      }
+    }
     Seed seed;
     seed.left_x_px = f.best.x_px;
     seed.left_y_px = f.best.y_px;

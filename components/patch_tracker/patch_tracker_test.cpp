@@ -294,19 +294,86 @@ TEST(PatchTracker, LosesAPatchThatIsGoneAndTakesANewTemplateLater) {
   const cv::Mat building = photo("building.jpg");
   Config c;
   c.reacquire_frames = 3;
+  c.forget_frames = 2;
   c.perspective = false;  // photographs, not views
   PatchTracker t(c);
   ASSERT_TRUE(t.track(baboon, baboon).acquired);
-  for (int k = 0; k < 3; ++k) {
+  for (int k = 0; k < 5; ++k) {
     const Result r = t.track(building, building);
     EXPECT_FALSE(r.valid) << k;
     EXPECT_LT(r.score, c.min_score);
+    EXPECT_EQ(t.lost(), k >= 2 && k < 4) << k;  // lost after 3 misses, forgotten after 5
   }
   const Result again = t.track(building, building);
   EXPECT_TRUE(again.valid && again.acquired);
   const Result r = t.track(moved(building, 3.0, 0.0), moved(building, 3.0, 0.0));
   ASSERT_TRUE(r.valid);
   EXPECT_NEAR(r.x_px, 3.0, 0.15);
+}
+
+// Issue 10, seed 11's suite scenario 015 on the system clock: a target hidden long enough to be
+// lost is looked for at a search's candidates, and only one that looks like it at its depth is
+// taken: not the nearer occluder that hid it (the nearest, which the acquisition's policy takes),
+// and the target at the size its new distance gives (twice as near: twice the template).
+TEST(PatchTracker, ALostTargetIsTakenAgainOnlyAtACandidateThatLooksLikeIt) {
+  const cv::Mat building = photo("building.jpg");
+  const cv::Mat baboon = photo("baboon.jpg");
+  const cv::Mat fruits = photo("fruits.jpg");
+  // Each object a square crop of a photograph, pasted centred at `at` px from the image centre in
+  // the left eye and `disparity` px further left in the right; the background at disparity 0.
+  struct Object {
+    const cv::Mat* photo;
+    int side;
+    cv::Point at;
+    int disparity;
+  };
+  const auto pair = [&](std::initializer_list<Object> objects, cv::Mat& left, cv::Mat& right) {
+    left = building.clone();
+    right = building.clone();
+    for (const Object& o : objects) {
+      cv::Mat crop;
+      cv::resize((*o.photo)(cv::Rect(160, 80, 320, 320)), crop, cv::Size(o.side, o.side), 0, 0,
+                 cv::INTER_AREA);
+      const cv::Point tl = cv::Point(320 - o.side / 2, 240 - o.side / 2) + o.at;
+      crop.copyTo(left(cv::Rect(tl, crop.size())));
+      crop.copyTo(right(cv::Rect(tl - cv::Point(o.disparity, 0), crop.size())));
+    }
+  };
+  Config c;
+  c.acquire_at_centre = false;
+  c.perspective = false;  // pasted photographs, not views
+  const Gaze parallel;    // the eyes' axes parallel: a disparity of d px is a vergence of d / f
+  cv::Mat left, right;
+  pair({{&baboon, 96, {0, 0}, 20}}, left, right);
+  PatchTracker t(c);
+  ASSERT_TRUE(t.acquire(left, right, Seed{0.5, 0.5, -19.5, 0.5, 48}, &parallel).valid);
+  ASSERT_TRUE(t.track(left, right, &parallel).valid);
+  EXPECT_FALSE(t.reacquire(left, right, Seed{0.5, 0.5, -19.5, 0.5, 48}, &parallel).valid)
+      << "not lost";
+  pair({}, left, right);
+  for (int k = 0; k < c.reacquire_frames; ++k) EXPECT_FALSE(t.track(left, right, &parallel).valid);
+  ASSERT_TRUE(t.lost());
+  // Twice as near (disparity 40, twice the size) elsewhere, and a nearer occluder.
+  pair({{&baboon, 192, {100, 40}, 40}, {&fruits, 160, {-150, -60}, 70}}, left, right);
+  const Result occluder =
+      t.reacquire(left, right, Seed{-149.5, -59.5, -219.5, -59.5, 80}, &parallel);
+  EXPECT_FALSE(occluder.valid);
+  EXPECT_TRUE(t.lost());
+  const Result r = t.reacquire(left, right, Seed{100.5, 40.5, 60.5, 40.5, 96}, &parallel);
+  ASSERT_TRUE(r.valid);
+  EXPECT_TRUE(r.redetected);
+  EXPECT_FALSE(t.lost());
+  EXPECT_NEAR(r.x_px, 80.5, 1.0);  // the template's centre: the object's, the mean of both eyes
+  EXPECT_NEAR(r.y_px, 40.5, 1.0);
+  EXPECT_NEAR(r.disparity_px, 40.0, 1.0);
+  EXPECT_GT(r.weaker_score, 0.9) << "at the size its distance gives";
+  // Then tracked from there, at that size.
+  pair({{&baboon, 192, {103, 42}, 40}, {&fruits, 160, {-150, -60}, 70}}, left, right);
+  const Result next = t.track(left, right, &parallel);
+  ASSERT_TRUE(next.valid);
+  EXPECT_FALSE(next.redetected);
+  EXPECT_NEAR(next.x_px, 83.5, 1.0);
+  EXPECT_NEAR(next.y_px, 42.5, 1.0);
 }
 
 // Issue 10: a target that jumps further than the search radius is found again by the
@@ -830,6 +897,9 @@ TEST(PatchTracker, RejectsBadImagesAndParameters) {
   c = Config{};
   c.confirm_score = 1.5;
   EXPECT_NE(message(c).find("'confirm_score' = 1.5 is out of range [0, 1]"), std::string::npos);
+  c = Config{};
+  c.forget_frames = -1;
+  EXPECT_NE(message(c).find("'forget_frames' = -1 is out of range [0, 1000]"), std::string::npos);
 }
 
 }  // namespace
