@@ -83,6 +83,15 @@ std::string PluginRegistry::load_file(const std::string& path) {
     dlclose(handle);
     return error;
   }
+  // A plug-in stays mapped for the life of the process (RTLD_NODELETE; dlclose only drops the
+  // handle): its code and thread-local storage can outlive the registry (thread-exit destructors,
+  // worker threads of the libraries it pulled in, such as OpenCV's TBB pool). Unmapped, they left
+  // a dangling dynamic-TLS entry in the threads that had used them: LeakSanitizer's scan at exit
+  // crashed on it ("Tracer caught signal 11", graph_test under ASan, which loads and closes the
+  // plug-ins once per registry).
+  if (void* pinned = dlopen(path.c_str(), RTLD_NOW | RTLD_LOCAL | RTLD_NOLOAD | RTLD_NODELETE)) {
+    dlclose(pinned);
+  }
   plugins_.push_back(std::move(plugin));
   handles_.push_back(handle);
   return {};
