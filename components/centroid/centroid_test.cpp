@@ -16,6 +16,7 @@
 
 #include "allocation_counter.hpp"
 #include "hal/sim/sim_head.hpp"
+#include "serial_opencv.hpp"
 #include "suite_scene.hpp"
 #include "zdf/zdf.hpp"
 
@@ -136,6 +137,7 @@ TEST(CentroidConfig, RejectsBadClusterAndExtentParameters) {
 }
 
 TEST(Centroid, ClustersAndExtentDoNotAllocate) {
+  const fovea::test::SerialOpenCv serial;  // every allocation on this thread, and counted
   const logpolar::Retina retina(320, 240);
   Centroid centroid(retina, Config{.estimate = Estimate::extent, .cluster_dilation_cells = 3});
   const cv::Mat mask = disk_mask(retina, {170, 110}, 30) | disk_mask(retina, {40, 40}, 8);
@@ -146,6 +148,7 @@ TEST(Centroid, ClustersAndExtentDoNotAllocate) {
 }
 
 TEST(Centroid, ComputeDoesNotAllocate) {
+  const fovea::test::SerialOpenCv serial;
   const logpolar::Retina retina(320, 240);
   Centroid centroid(retina, Config{});
   const cv::Mat mask = disk_mask(retina, {170, 110}, 20);

@@ -14,8 +14,9 @@
 #include <string>
 #include <vector>
 
-#include "disparity/experiments.hpp"
 #include "allocation_counter.hpp"
+#include "disparity/experiments.hpp"
+#include "serial_opencv.hpp"
 
 // Allocations are counted by tests/support/allocation_counter (linked into this test).
 
@@ -192,6 +193,7 @@ TEST(Estimator, WeightedAndWindowedPathsMatchTheScalarReference) {
 }
 
 TEST(Estimator, SteadyStateEstimateAllocatesNothing) {
+  const fovea::test::SerialOpenCv serial;  // every allocation on this thread, and counted
   const cv::Mat left = photo("baboon.jpg", {640, 480});
   const cv::Mat right = shifted(left, 12.0);
   cv::Mat left_grey;

@@ -14,6 +14,7 @@
 #include "allocation_counter.hpp"
 #include "hal/sim/eye_renderer.hpp"
 #include "hal/sim/head_kinematics.hpp"
+#include "serial_opencv.hpp"
 
 namespace fovea::finder {
 namespace {
@@ -292,15 +293,7 @@ TEST(FinderScene, GreyInputGivesTheSameCandidate) {
 }
 
 TEST(Finder, FindDoesNotAllocateAfterTheFirstPair) {
-  // OpenCV's pool threads allocate buffers of their own the first time each takes part in one of
-  // its parallel loops, which under load can fall in the measured calls rather than the first
-  // (3 allocations in a fresh clone's ASan run, with another test beside it). Run serially, every
-  // allocation find() makes is on this thread, and counted.
-  struct Serial {
-    int threads = cv::getNumThreads();
-    Serial() { cv::setNumThreads(1); }
-    ~Serial() { cv::setNumThreads(threads); }
-  } serial;
+  const fovea::test::SerialOpenCv serial;  // every allocation on this thread, and counted
   Scene scene({kBackground, {"baboon.jpg", {0.0, kEyeY, 1.0}, 0.3}});
   cv::Mat left, right;
   scene.render({0.0, kEyeY, 2.0}, left, right);

@@ -9,9 +9,10 @@
 #include <stdexcept>
 #include <string>
 
-#include "hal/sim/sim_head.hpp"
-#include "zdf/zdf.hpp"
 #include "allocation_counter.hpp"
+#include "hal/sim/sim_head.hpp"
+#include "serial_opencv.hpp"
+#include "zdf/zdf.hpp"
 
 // Allocations are counted by tests/support/allocation_counter (linked into this test).
 
@@ -193,6 +194,7 @@ TEST(OpticalFlow, TargetMovingDownOnTheSimulatedHead) {
 }
 
 TEST(OpticalFlow, UpdateAndEstimateDoNotAllocate) {
+  const fovea::test::SerialOpenCv serial;  // every allocation on this thread, and counted
   const logpolar::Retina retina(320, 240);
   cv::Mat noise(240, 320, CV_8UC1), map_a, map_b;
   cv::RNG(5).fill(noise, cv::RNG::UNIFORM, 0, 256);

@@ -9,8 +9,9 @@
 #include <stdexcept>
 #include <string>
 
-#include "hal/sim/sim_head.hpp"
 #include "allocation_counter.hpp"
+#include "hal/sim/sim_head.hpp"
+#include "serial_opencv.hpp"
 
 // Allocations are counted by tests/support/allocation_counter (linked into this test).
 
@@ -231,6 +232,7 @@ TEST(Zdf, OnTheSimulatedHeadTheMaskFindsTheFixatedTarget) {
 }
 
 TEST(Zdf, ApplyDoesNotAllocateAfterTheFirstFrame) {
+  const fovea::test::SerialOpenCv serial;  // every allocation on this thread, and counted
   const logpolar::Retina retina(320, 240);
   Filter f(retina, Config{.min_neighbours = 1, .close = true});
   const cv::Mat left = edge_map(retina, 170), right = edge_map(retina, 166);
