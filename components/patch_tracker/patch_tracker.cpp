@@ -53,6 +53,9 @@ constexpr double kWarpStep = 0.02;
 // what the smaller target shows; enlarging past 2x would invent detail, and stays limited.)
 constexpr int kMinTemplatePx = 16;
 constexpr int kMaxShrink = 6;
+// The sizes a template can take from a base patch of side `base`, px.
+constexpr int smallest_template(int base) { return std::max(kMinTemplatePx, base / kMaxShrink); }
+constexpr int largest_template(int base) { return std::min(2 * base, kMaxTemplatePx); }
 
 // The finder as re-centring uses it: half resolution (the acquisition's quarter puts the centre
 // 5 px off as the median of generated scenes, this 2 px), around the patch's disparity only,
@@ -434,8 +437,7 @@ int PatchTracker::follow_depth(Eye& eye, const Match& m, double ratio) noexcept 
     if (retake(eye, m) && now == kMaxTemplatePx) eye.size_exact = now;
   }
   const int base = eye.base.cols;
-  const int size = std::clamp(want, std::max(kMinTemplatePx, base / kMaxShrink),
-                              std::min(2 * base, kMaxTemplatePx));
+  const int size = std::clamp(want, smallest_template(base), largest_template(base));
   // A whole step of 4 px past the template's size before it changes: the distance's noise (the
   // disparity's, a few tenths of a pixel) flipped a size near a rounding edge from pair to pair,
   // and the estimate with it (sinusoid.xml at 1 m: gaze RMS 0.154 -> 0.197 deg).
@@ -545,6 +547,15 @@ cv::Point2d PatchTracker::centre_offset(const cv::Mat& image, const cv::Point2d&
          cv::Point2d((image.cols - 1) / 2.0, (image.rows - 1) / 2.0);
 }
 
+void PatchTracker::put_back(const cv::Matx22d warp[2], int size_px) noexcept {
+  for (int i = 0; i < 2; ++i) {
+    if (eyes_[i].tpl[0].cols != size_px || eyes_[i].warp != warp[i]) {
+      eyes_[i].warp = warp[i];
+      set_size(eyes_[i], size_px);
+    }
+  }
+}
+
 bool PatchTracker::redetect(const cv::Mat& left, const cv::Mat& right, const Gaze* gaze,
                             Match found[2], bool depth_step) noexcept {
   // A size step of 1.4 (a target at 2 m stepping to 1.4 m) in either direction, then 2 and 2.8:
@@ -564,23 +575,14 @@ bool PatchTracker::redetect(const cv::Mat& left, const cv::Mat& right, const Gaz
   bool best_same_depth = false;
   Match best[2];
   const double vergence_rad = gaze == nullptr ? 0.0 : vergence_of(*gaze, 0.0);
-  // Both eyes' templates back at `size` as they look where they were predicted.
-  auto as_predicted = [&](int size) {
-    for (int i = 0; i < 2; ++i) {
-      if (eyes_[i].tpl[0].cols != size || eyes_[i].warp != kept_warp[i]) {
-        eyes_[i].warp = kept_warp[i];
-        set_size(eyes_[i], size);
-      }
-    }
-  };
   for (const double k : kScales) {
     const int size = static_cast<int>(std::lround(now * k / 4.0)) * 4;
     const bool far_step = k < 0.5 || k > 2.0;
-    if (k != 1.0 && (size == now || size < std::max(kMinTemplatePx, base / kMaxShrink) ||
-                     size > std::min(2 * base, kMaxTemplatePx) || (far_step && size < 24))) {
+    if (k != 1.0 && (size == now || size < smallest_template(base) ||
+                     size > largest_template(base) || (far_step && size < 24))) {
       continue;
     }
-    as_predicted(size);
+    put_back(kept_warp, size);
     // Each eye's peaks, refined.
     Match again[2][kPeaks];
     int peaks[2] = {0, 0};
@@ -655,7 +657,7 @@ bool PatchTracker::redetect(const cv::Mat& left, const cv::Mat& right, const Gaz
     if (found_here && k == 1.0 && !depth_step && best_same_depth) break;
   }
   if (best_size == 0) {
-    as_predicted(now);
+    put_back(kept_warp, now);
     return false;
   }
   const cv::Point2d centre((left.cols - 1) / 2.0, (left.rows - 1) / 2.0);
@@ -740,8 +742,8 @@ Result PatchTracker::reacquire(const cv::Mat& left, const cv::Mat& right, const 
     if (!(v > kMinVergenceRad)) return r;  // beyond the distances told apart: not the target
     size_exact *= std::tan(v / 2.0) / std::tan(target_vergence_rad_ / 2.0);
     const int base = eyes_[0].base.cols;
-    const int lo = std::max(kMinTemplatePx, base / kMaxShrink);
-    const int hi = std::min(2 * base, kMaxTemplatePx);
+    const int lo = smallest_template(base);
+    const int hi = largest_template(base);
     if (size_exact < lo - 2.0 || size_exact > hi + 2.0) return r;  // a size it cannot be matched at
     size = std::clamp(static_cast<int>(std::lround(size_exact / 4.0)) * 4, lo, hi);
   }
@@ -762,13 +764,8 @@ Result PatchTracker::reacquire(const cv::Mat& left, const cv::Mat& right, const 
                      std::abs(m[0].offset.y - m[1].offset.y) <= config_.max_row_disagreement_px &&
                      std::abs(found_disparity - disparity) <= kCandidateDisparityPx;
   if (!agree) {
-    for (int i = 0; i < 2; ++i) {  // still lost, as it was
-      if (eyes_[i].tpl[0].cols != now || eyes_[i].warp != kept_warp[i]) {
-        eyes_[i].warp = kept_warp[i];
-        set_size(eyes_[i], now);
-      }
-      eyes_[i].last_tl = kept_tl[i];
-    }
+    put_back(kept_warp, now);  // still lost, as it was
+    for (int i = 0; i < 2; ++i) eyes_[i].last_tl = kept_tl[i];
     return r;
   }
   for (int i = 0; i < 2; ++i) {

@@ -255,6 +255,9 @@ class PatchTracker {
   double depth_ratio(const Gaze& gaze, double disparity_px) const noexcept;
   /// Both eyes' turn for this pair (identity without a gaze).
   void set_turns(const Gaze* gaze) noexcept;
+  /// Both eyes' templates back at `size_px` with the warps `warp` (as they were before a search
+  /// tried other sizes and views).
+  void put_back(const cv::Matx22d warp[2], int size_px) noexcept;
   /// Builds eye's template pyramid from its base patch scaled to `size_px` square.
   void set_size(Eye& eye, int size_px) noexcept;
   /// eye's base patch resampled to `size_px` square.

@@ -277,6 +277,17 @@ class PatchTrackerComponent : public Component {
 
   void deactivate() override { held_.release(); }  // the loan goes back before the ports do
 
+  // A seed at a candidate's centre in each eye (the right eye's is the left's moved by its
+  // disparity, on its own row).
+  static Seed centred_on(const finder::Candidate& c) noexcept {
+    Seed seed;
+    seed.left_x_px = c.x_px;
+    seed.left_y_px = c.y_px;
+    seed.right_x_px = c.x_px - c.disparity_px;
+    seed.right_y_px = c.right_y_px;
+    return seed;
+  }
+
   // acquire = finder: the whole pair searched for the nearest large textured object; templates
   // taken where it is in each eye (the right eye's centre is the left's moved by its disparity).
   Result search(const cv::Mat& left, const cv::Mat& right, const msg::Header& hdr,
@@ -300,21 +311,13 @@ class PatchTrackerComponent : public Component {
       // it at its depth is taken before the policy's first (the occluder that hid it, in front).
       for (std::size_t k = 0; k < f.count; ++k) {
         const finder::Candidate& c = f.candidates[k];
-        Seed at;
-        at.left_x_px = c.x_px;
-        at.left_y_px = c.y_px;
-        at.right_x_px = c.x_px - c.disparity_px;
-        at.right_y_px = c.right_y_px;
+        Seed at = centred_on(c);
         at.size_px = static_cast<int>(std::min(64.0, std::max(c.width_px, c.height_px) / 4.0));
         const Result r = tracker_->reacquire(left, right, at, gaze);
         if (r.valid) return r;
       }
     }
-    Seed seed;
-    seed.left_x_px = f.best.x_px;
-    seed.left_y_px = f.best.y_px;
-    seed.right_x_px = f.best.x_px - f.best.disparity_px;
-    seed.right_y_px = f.best.right_y_px;
+    Seed seed = centred_on(f.best);
     const double side = template_fraction_ * std::min(f.best.width_px, f.best.height_px);
     seed.size_px = static_cast<int>(std::clamp(side, 16.0, 128.0));  // Seed's valid sides
     return tracker_->acquire(left, right, seed, gaze);
