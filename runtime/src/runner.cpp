@@ -2,12 +2,14 @@
 #include <atomic>
 #include <cerrno>
 #include <chrono>
+#include <condition_variable>
 #include <cstring>
 #include <ctime>
 #include <deque>
 #include <filesystem>
 #include <iostream>
 #include <mutex>
+#include <set>
 #include <thread>
 
 #include <sys/resource.h>
@@ -670,6 +672,96 @@ struct GraphRunner::Impl {
   // only bounds the watch (and a simulator's wait) when the graph's other processes never come.
   static constexpr auto kDiscoveryLimit = std::chrono::seconds(60);
 
+  // Lockstep across OS processes. Discovery is two-sided: the simulator's process seeing another
+  // process's endpoints (watch_discovery) does not mean that process sees the simulator's, and a
+  // frame sent to a reader that has not matched its writer yet, or an answer from a writer that has
+  // not matched the simulator's reader, is lost: the simulator then waits answer_timeout_s and the
+  // run differs (heads_test caught it, 3 runs in 10 with both cores busy). So every other process
+  // says when all its endpoints are matched, on <clock topic>/ready (a ComponentStatus keyed by
+  // process name: reliable, transient local, so the order the processes start in does not matter),
+  // and the simulator's first frame waits for all of them.
+  std::unique_ptr<dds::WriterPort> ready_writer;  // the other processes'
+  std::unique_ptr<dds::ReaderPort> ready_reader;  // the simulator's process's
+  std::mutex ready_mutex;
+  std::condition_variable ready_changed;
+  std::set<std::string> ready_processes;
+
+  // The graph's processes other than this one that have not said they are ready (ready_mutex held).
+  std::vector<std::string> not_ready_locked() const {
+    std::vector<std::string> out;
+    for (const auto& p : graph.processes) {
+      if (p.name != process && !ready_processes.contains(p.name)) out.push_back(p.name);
+    }
+    return out;
+  }
+
+  // Waits for every other process's ready, up to kDiscoveryLimit from the participant's creation;
+  // returns those still missing.
+  std::vector<std::string> wait_for_other_processes() {
+    std::unique_lock lock(ready_mutex);
+    ready_changed.wait_until(lock, session_created + kDiscoveryLimit,
+                             [this] { return not_ready_locked().empty(); });
+    return not_ready_locked();
+  }
+
+  // The ready topic's writer (a process other than the simulator's) or reader (the simulator's).
+  void open_ready_port(bool writer, std::vector<Diagnostic>& errors) {
+    const std::string topic = graph.resolve_topic(graph.clock.topic) + "/ready";
+    const std::string type(msg::MessageTraits<msg::ComponentStatus>::name);
+    try {
+      if (writer) {
+        ready_writer = std::make_unique<dds::WriterPort>(*session, topic, type, "", *clock);
+        return;
+      }
+      ready_reader = std::make_unique<dds::ReaderPort>(*session, topic, type, "", 0, [this](int) {
+        detail::SampleMeta meta;
+        int slot = -1;
+        while (const void* s = ready_reader->take(false, meta, slot)) {
+          const auto* status = static_cast<const msg::ComponentStatus*>(s);
+          const auto& chars = status->process_name();  // a foreign writer's need not end in '\0'
+          std::string name(chars.data(), strnlen(chars.data(), chars.size()));
+          ready_reader->release(slot);
+          std::lock_guard lock(ready_mutex);
+          ready_processes.insert(std::move(name));
+          ready_changed.notify_all();
+        }
+      });
+      ready_reader->set_active(true);
+    } catch (const std::exception& e) {
+      errors.push_back({graph.dds.where, "DDS: " + topic + ": " + e.what()});
+    }
+  }
+
+  // The simulator's process before its first frame (lockstep): see open_ready_port.
+  void wait_until_discovered_everywhere() {
+    const std::string limit = std::to_string(kDiscoveryLimit.count()) + " s";
+    const char* const anyway =
+        "starting anyway (the simulator then waits for answers that may not come)";
+    if (!watch_discovery({})) {
+      std::cerr << "fovea: graph '" << graph.name << "': after " << limit
+                << " not every endpoint is matched; " << anyway << ":\n";
+      for (const auto& line : discovery_unmatched) std::cerr << "  " << line << "\n";
+      return;
+    }
+    if (!ready_reader) return;
+    for (const auto& p : wait_for_other_processes()) {
+      std::cerr << "fovea: graph '" << graph.name << "': process '" << p << "' has not said within "
+                << limit << " that it sees every endpoint; " << anyway << "\n";
+    }
+  }
+
+  void publish_ready() {
+    auto* sample = static_cast<msg::ComponentStatus*>(ready_writer->loan());
+    if (sample == nullptr) return;
+    *sample = msg::ComponentStatus();
+    copy_name(sample->graph_name(), graph.name);
+    copy_name(sample->process_name(), process);
+    copy_name(sample->component_name(), process);
+    sample->state(msg::STATE_ACTIVE);
+    Loan<msg::ComponentStatus>::stamp(*sample, *ready_writer);
+    ready_writer->publish_loan(sample);
+  }
+
   // Polls the matches until every endpoint is matched, the limit, or a stop; records the result.
   bool watch_discovery(std::stop_token stop) {
     std::vector<std::string> missing = unmatched_endpoints();
@@ -801,6 +893,8 @@ struct GraphRunner::Impl {
   void release() {
     hosts.clear();
     status_writer.reset();
+    ready_writer.reset();
+    ready_reader.reset();
     clock_reader.reset();
     session.reset();
   }
@@ -885,18 +979,19 @@ void GraphRunner::start() {
     if (m.clock_reader && m.writes_clock()) {
       // Lockstep, the simulator's process: its first frame must reach every controller, and their
       // answers the simulator, or it waits answer_timeout_s and the run differs from one where
-      // discovery was quicker. The other processes need not wait: nothing reaches them before the
-      // simulator starts, and a process fed by a replay (fovea replay --lockstep) must be running
-      // before the replay begins.
-      if (!m.watch_discovery({})) {
-        std::cerr << "fovea: graph '" << m.graph.name << "': after " << Impl::kDiscoveryLimit.count()
-                  << " s not every endpoint is matched; starting anyway (the simulator then waits for "
-                     "answers that may not come):\n";
-        for (const auto& line : m.discovery_unmatched) std::cerr << "  " << line << "\n";
-      }
+      // discovery was quicker. So it waits until it sees every endpoint, and every other process
+      // says it does too (the ready topic). The other processes need not wait: nothing reaches
+      // them before the simulator starts, and a process fed by a replay (fovea replay --lockstep)
+      // must be running before the replay begins.
+      if (!m.process.empty()) m.open_ready_port(/*writer=*/false, errors);
+      if (errors.empty()) m.wait_until_discovered_everywhere();
     } else {
-      // Measured only (the report's discovery_s).
-      m.discovery_thread = std::jthread([&m](std::stop_token stop) { m.watch_discovery(stop); });
+      // Measured (the report's discovery_s), and in lockstep across processes said on the ready
+      // topic once reached.
+      if (m.clock_reader && !m.process.empty()) m.open_ready_port(/*writer=*/true, errors);
+      m.discovery_thread = std::jthread([&m](std::stop_token stop) {
+        if (m.watch_discovery(stop) && m.ready_writer) m.publish_ready();
+      });
     }
   }
   if (errors.empty()) {
