@@ -130,6 +130,49 @@ TEST(JointHistory, FindsTheStateOfAStampOrTheNewestBeforeIt) {
   EXPECT_EQ(h.at(0)->pan_deg(), 5.0);
 }
 
+// An image whose own joint state was lost (sent while a link was down) takes the joints between
+// the samples either side, not the newest before it: that one can be from before the outage.
+TEST(JointHistory, InterpolatesTheJointsOfAStampBetweenTheSamplesEitherSide) {
+  using Match = JointHistory::Match;
+  JointHistory h;
+  msg::JointState out;
+  EXPECT_EQ(h.at_time(0, out), Match::none);
+  msg::JointState before, after;
+  before.hdr().stamp_ns(1'000);
+  before.pan_deg(-6.9);
+  before.tilt_deg(-7.3);
+  before.pan_deg_s(-14.0);
+  before.left_vergence_deg(2.0);
+  before.right_vergence_deg(-2.0);
+  after = before;
+  after.hdr().stamp_ns(2'000);
+  after.pan_deg(-9.3);
+  after.tilt_deg(-4.3);
+  after.pan_deg_s(0.0);
+  after.left_vergence_deg(4.0);
+  h.add(before);
+  EXPECT_EQ(h.at_time(1'500, out), Match::newest_before);  // nothing after it yet
+  EXPECT_EQ(out.pan_deg(), -6.9);
+  h.add(after);
+
+  ASSERT_EQ(h.at_time(1'750, out), Match::interpolated);
+  EXPECT_EQ(out.hdr().stamp_ns(), 1'750);
+  EXPECT_NEAR(out.pan_deg(), -6.9 + 0.75 * (-9.3 + 6.9), 1e-12);
+  EXPECT_NEAR(out.tilt_deg(), -7.3 + 0.75 * (-4.3 + 7.3), 1e-12);
+  EXPECT_NEAR(out.pan_deg_s(), -3.5, 1e-12);
+  EXPECT_NEAR(out.left_vergence_deg(), 3.5, 1e-12);
+  EXPECT_EQ(out.right_vergence_deg(), -2.0);
+
+  ASSERT_EQ(h.at_time(2'000, out), Match::exact);
+  EXPECT_EQ(out.pan_deg(), -9.3);
+  ASSERT_EQ(h.at_time(1'000, out), Match::exact);
+  EXPECT_EQ(out.pan_deg(), -6.9);
+  EXPECT_EQ(h.at_time(5'000, out), Match::newest_before);
+  EXPECT_EQ(out.pan_deg(), -9.3);
+  EXPECT_EQ(h.at_time(10, out), Match::oldest);
+  EXPECT_EQ(out.pan_deg(), -6.9);
+}
+
 TEST(StampedRing, GivesTheValueOfAStampOrTheNewestBeforeItAndNoneBeforeAll) {
   StampedRing<int, 4> r;
   EXPECT_EQ(r.at(0), nullptr);

@@ -233,12 +233,15 @@ class PatchTrackerComponent : public Component {
     }
     Gaze gaze;
     const Gaze* gaze_ptr = nullptr;
-    if (const msg::JointState* j = joints_.at(stamp_ns)) {
-      if (j->hdr().stamp_ns() != stamp_ns) unpaired_metric_.set(static_cast<double>(++unpaired_));
-      gaze.left_azimuth_deg = j->pan_deg() + j->left_vergence_deg();
-      gaze.right_azimuth_deg = j->pan_deg() + j->right_vergence_deg();
-      gaze.elevation_deg = j->tilt_deg();
-      gaze.pan_deg = j->pan_deg();
+    msg::JointState j;
+    if (const auto match = joints_.at_time(stamp_ns, j);
+        match != components::JointHistory::Match::none) {
+      if (match != components::JointHistory::Match::exact)
+        unpaired_metric_.set(static_cast<double>(++unpaired_));
+      gaze.left_azimuth_deg = j.pan_deg() + j.left_vergence_deg();
+      gaze.right_azimuth_deg = j.pan_deg() + j.right_vergence_deg();
+      gaze.elevation_deg = j.tilt_deg();
+      gaze.pan_deg = j.pan_deg();
       gaze_ptr = &gaze;
     }
     Result r = tracker_->track(left, right, gaze_ptr);

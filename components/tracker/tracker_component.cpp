@@ -313,7 +313,9 @@ class TrackerComponent : public Component {
     const std::int64_t stamp_ns = t.stamp_ns;
     Observation o;
     o.image_stamp_ns = stamp_ns;
-    o.gaze = gaze_of(joints_.at(stamp_ns));
+    msg::JointState joints;
+    if (joints_.at_time(stamp_ns, joints) != components::JointHistory::Match::none)
+      o.gaze = gaze_of(&joints);
     o.target_valid = t.valid;
     o.centroid_x_px = t.x_px;
     o.centroid_y_px = t.y_px;

@@ -201,12 +201,12 @@ class VergenceComponent : public Component {
     // Without a joint state yet the head is taken to be where the set-point says (it starts at
     // the set-point's reset value, 0): the command then holds it.
     double measured_deg = controller_->setpoint_deg(), version_deg = 0.0, gaze_rate = 0.0;
-    if (const msg::JointState* j = joints_.at(stamp_ns)) {
-      measured_deg = vergence_from_eyes(j->left_vergence_deg(), j->right_vergence_deg());
-      version_deg = (j->left_vergence_deg() + j->right_vergence_deg()) / 2.0;
+    if (msg::JointState j; joints_.at_time(stamp_ns, j) != components::JointHistory::Match::none) {
+      measured_deg = vergence_from_eyes(j.left_vergence_deg(), j.right_vergence_deg());
+      version_deg = (j.left_vergence_deg() + j.right_vergence_deg()) / 2.0;
       gaze_rate =
-          std::hypot(j->pan_deg_s() + (j->left_vergence_deg_s() + j->right_vergence_deg_s()) / 2.0,
-                     j->tilt_deg_s());
+          std::hypot(j.pan_deg_s() + (j.left_vergence_deg_s() + j.right_vergence_deg_s()) / 2.0,
+                     j.tilt_deg_s());
     }
     const bool usable = p.confidence >= min_confidence_ &&
                         gaze_rate <= hold_above_gaze_rate_deg_s_ && !target_off_centre(stamp_ns);
