@@ -139,9 +139,9 @@ TEST(Fixation, GeneratedScenesAreAcquiredFromANonFixatedStart) {
 // finds it again (components/centroid README: guide). Before the guide the scheme acquired none of
 // the 14 scenarios of seed 10 it was run on from a start that was not fixated, and from a fixated
 // one it ran to the joint limits in 7 of 8 (gaze RMS 33-68 deg where measured). Measured, 011:
-// acquired at 0.17 s; re-fixations 0.20 / 0.23 s; rms 0.82 deg; in the fovea 0.99; vergence rms
+// acquired at 0.17 s; re-fixations 0.37 / 0.50 s; rms 0.81 deg; in the fovea 0.99; vergence rms
 // 0.08 deg (the report's log-polar disparity); the mask's centroid published for 211 of 267 images.
-// 023: acquired at 0.17 s; rms 0.43 deg; in the fovea 1.0 (7 frames occluded); the mask's for 216
+// 023: acquired at 0.17 s; rms 0.33 deg; in the fovea 1.0 (7 frames occluded); the mask's for 216
 // of 228. No loss in either.
 TEST(Fixation, TheReportsCentroidSchemeGuidedByThePatchAcquiresAndRefixatesGeneratedScenes) {
   test::TempDir suite;
@@ -158,7 +158,9 @@ TEST(Fixation, TheReportsCentroidSchemeGuidedByThePatchAcquiresAndRefixatesGener
     EXPECT_GE(m["acquire_s"].get<double>(), 0);
     EXPECT_LE(m["acquire_s"].get<double>(), 0.3);
     EXPECT_EQ(m["refixations_failed"].get<double>(), 0);
-    EXPECT_LE(m["refixation_s_max"].get<double>(), 0.35);
+    // 0.20 / 0.23 s until the patch tracker's re-centring took its full-resolution pass, which
+    // moves the guide's point on the target, 0.37 / 0.50 s since (the issue: 0.8 s at the 95th).
+    EXPECT_LE(m["refixation_s_max"].get<double>(), 0.55);
     EXPECT_LE(m["gaze_error_deg_rms_tracking"].get<double>(), 1.0);
     EXPECT_GE(m["target_in_fovea_fraction_tracking"].get<double>(), 0.97);
     EXPECT_LE(m["vergence_error_deg_rms_tracking"].get<double>(), 0.15);

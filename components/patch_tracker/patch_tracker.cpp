@@ -57,19 +57,28 @@ constexpr int kMaxShrink = 6;
 constexpr int smallest_template(int base) { return std::max(kMinTemplatePx, base / kMaxShrink); }
 constexpr int largest_template(int base) { return std::min(2 * base, kMaxTemplatePx); }
 
-// The finder as re-centring uses it: half resolution (the acquisition's quarter puts the centre
-// 5 px off as the median of generated scenes, this 2 px), around the patch's disparity only,
-// and every region a candidate (relief and extent are what the acquisition ranks by; here the
-// region is the one under the patch, whatever its surround).
-finder::Config local_finder_config() {
+// The finder as re-centring uses it: around the patch's disparity only, and every region a
+// candidate (relief and extent are what the acquisition ranks by; here the region is the one under
+// the patch, whatever its surround). Re-centring runs it at `downscale` 2 (the acquisition's
+// quarter resolution puts the centre 5 px off as the median of generated scenes, this 2 px) and 1:
+// block matching fattens a region by up to half a block where its surround is textured, and so
+// moves its centre, by up to 7 px at half resolution and 3 at full (PatchTracker::object_centre).
+finder::Config local_finder_config(int downscale) {
   finder::Config c;
-  c.downscale = 2;
+  c.downscale = downscale;
   c.min_disparity_px = -48;
   c.max_disparity_px = 48;
   c.min_relief_px = 0.0;
   c.max_extent_fraction = 1.0;
   return c;
 }
+// Re-centring takes the full-resolution region's centre when its box spans at least this share of
+// the half-resolution region's, each way (the same object, not a piece of it).
+constexpr double kSameRegionExtent = 0.8;
+// Re-centring's full-resolution pass runs in boxes up to this area, px² (at most 3 ms here, every
+// recentre_every_frames pairs): a box as large as a target 0.6 m away took 20 ms, and the region
+// of so large an object breaks up at full resolution where its texture is weak.
+constexpr int kFineBoxMaxAreaPx = 160 * 160;
 // A region is the patch's when its disparity is within this of the patch's, px.
 constexpr double kRegionDisparityPx = 4.0;
 // A lost target found again at a search's candidate (reacquire()) is matched at the candidate's
@@ -185,7 +194,7 @@ void validate(const Config& c) {
 }
 
 PatchTracker::PatchTracker(const Config& config)
-    : config_(config), local_finder_(local_finder_config()) {
+    : config_(config), local_finder_(local_finder_config(2)), fine_finder_(local_finder_config(1)) {
   validate(config_);
 }
 
@@ -810,38 +819,74 @@ bool PatchTracker::object_centre(const cv::Mat& left, const cv::Mat& right, cons
   const int w = (x1 - x0) / ds * ds, h = (y1 - y0) / ds * ds;
   if (w < 64 || h < 64) return false;
   const cv::Rect window(x0, y0, w, h);
-  const finder::Result found = local_finder_.find(left(window), right(window + cv::Point(dx, dy)));
-  // The reference point in the window's coordinates (from its centre, as the finder's), and its
-  // disparity there (what the whole-pixel shift left).
-  const cv::Point2d ref = at[0] - cv::Point2d(x0 + (w - 1) / 2.0, y0 + (h - 1) / 2.0);
-  const double residual = (at[0].x - at[1].x) + dx;
-  // The region under the patch: at its disparity, its box around the reference point; of several
-  // (a region inside another's box), the one whose centre is nearest.
-  const finder::Candidate* best = nullptr;
-  double nearest = 1e18;
-  for (std::size_t k = 0; k < found.count; ++k) {
-    const finder::Candidate& c = found.candidates[k];
-    if (std::abs(c.disparity_px - residual) > kRegionDisparityPx) continue;
-    if (std::abs(ref.x - c.x_px) > c.width_px / 2 || std::abs(ref.y - c.y_px) > c.height_px / 2) {
-      continue;
+  const double residual = (at[0].x - at[1].x) + dx;  // the patch's disparity in the windows
+  // The region under the patch that `finder` finds in `win` (the left eye's; the right eye's is
+  // shifted by (dx, dy)): at the patch's disparity, its box around the reference point; of
+  // several (a region inside another's box), the one whose centre is nearest. Its centre as an
+  // offset of the reference point, into `out`; `edge`: its box comes within `margin` px of the
+  // window's edge, so the region may go on beyond it.
+  const auto region_in = [&](finder::Finder& finder, const cv::Rect& win, double margin,
+                             finder::Candidate& out, bool& edge) {
+    const finder::Result found = finder.find(left(win), right(win + cv::Point(dx, dy)));
+    // The reference point in the window's coordinates (from its centre, as the finder's).
+    const cv::Point2d ref =
+        at[0] - cv::Point2d(win.x + (win.width - 1) / 2.0, win.y + (win.height - 1) / 2.0);
+    const finder::Candidate* best = nullptr;
+    double nearest = 1e18;
+    for (std::size_t k = 0; k < found.count; ++k) {
+      const finder::Candidate& c = found.candidates[k];
+      if (std::abs(c.disparity_px - residual) > kRegionDisparityPx) continue;
+      if (std::abs(ref.x - c.x_px) > c.width_px / 2 || std::abs(ref.y - c.y_px) > c.height_px / 2)
+        continue;
+      const double e = std::hypot(c.x_px - ref.x, c.y_px - ref.y);
+      if (e < nearest) {
+        nearest = e;
+        best = &c;
+      }
     }
-    const double e = std::hypot(c.x_px - ref.x, c.y_px - ref.y);
-    if (e < nearest) {
-      nearest = e;
-      best = &c;
-    }
-  }
-  if (best == nullptr) return false;
-  // Reaching the window's edge, the region may go on beyond it: its centre is not known.
-  const double margin = ds;
-  if (best->x_px - best->width_px / 2 <= -(w - 1) / 2.0 + margin ||
-      best->x_px + best->width_px / 2 >= (w - 1) / 2.0 - margin ||
-      best->y_px - best->height_px / 2 <= -(h - 1) / 2.0 + margin ||
-      best->y_px + best->height_px / 2 >= (h - 1) / 2.0 - margin) {
+    if (best == nullptr) return false;
+    const double half_w = (win.width - 1) / 2.0, half_h = (win.height - 1) / 2.0;
+    edge = best->x_px - best->width_px / 2 <= -half_w + margin ||
+           best->x_px + best->width_px / 2 >= half_w - margin ||
+           best->y_px - best->height_px / 2 <= -half_h + margin ||
+           best->y_px + best->height_px / 2 >= half_h - margin;
+    out = *best;
+    out.x_px -= ref.x;
+    out.y_px -= ref.y;
+    return true;
+  };
+  finder::Candidate coarse;
+  bool edge = false;
+  if (!region_in(local_finder_, window, ds, coarse, edge)) return false;
+  if (edge) {
     window_half_px_ = std::min(2 * half, 320);
     return false;
   }
-  correction = cv::Point2d(best->x_px, best->y_px) - ref;
+  correction = cv::Point2d(coarse.x_px, coarse.y_px);
+  // The same region at full resolution, in the half-resolution region's box grown by two of its
+  // blocks each way, when it is the same object there: its edges are where block matching
+  // fattened the half-resolution region less. Where the object's texture is weak its
+  // full-resolution region breaks up, and the piece under the patch is not the object (a target
+  // 0.6 m away stayed 3.5 deg off its centre): then the half-resolution centre stands. Fattening
+  // moves a centre by half a block at most, and the two regions' by less than a half-resolution
+  // block together: a piece further off is another segmentation (seed 10's 032 then walked to a
+  // distractor, 19 deg RMS).
+  const double block = static_cast<double>(local_finder_.config().block_px * ds);
+  const cv::Point2d box_centre = at[0] + correction;
+  const cv::Rect box =
+      cv::Rect(static_cast<int>(std::floor(box_centre.x - coarse.width_px / 2 - 2 * block)),
+               static_cast<int>(std::floor(box_centre.y - coarse.height_px / 2 - 2 * block)),
+               static_cast<int>(std::ceil(coarse.width_px + 4 * block)),
+               static_cast<int>(std::ceil(coarse.height_px + 4 * block))) &
+      window;
+  finder::Candidate piece;
+  if (box.width >= 48 && box.height >= 48 && box.area() <= kFineBoxMaxAreaPx &&
+      region_in(fine_finder_, box, 1.0, piece, edge) && !edge &&
+      piece.width_px >= kSameRegionExtent * coarse.width_px &&
+      piece.height_px >= kSameRegionExtent * coarse.height_px &&
+      std::hypot(piece.x_px - coarse.x_px, piece.y_px - coarse.y_px) <= block) {
+    correction = cv::Point2d(piece.x_px, piece.y_px);
+  }
   return true;
 }
 

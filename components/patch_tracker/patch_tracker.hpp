@@ -71,12 +71,12 @@ struct Config {
   /// came nearer or went away) and keeps the size that matches best. 0: the size never changes.
   double rescale_below = 0.9;
   /// Every this many pairs matched in both eyes, find the object the patch lies on (the finder's
-  /// regions of one disparity, at half resolution in a window around the patch: see
-  /// components/finder) and move the tracked point toward the centre of its extent, at most
-  /// `recentre_rate_px` a pair and never off the template. 0: never. A template seeded where the
-  /// acquisition's search put the object (a quarter-resolution region, 0.5 deg off its centre
-  /// as the median of generated scenes, up to 1.7 deg) otherwise keeps the gaze off its centre
-  /// for good.
+  /// regions of one disparity, at half resolution in a window around the patch, then at full
+  /// resolution around that region: see components/finder and object_centre) and move the tracked
+  /// point toward the centre of its extent, at most `recentre_rate_px` a pair and never off the
+  /// template. 0: never. A template seeded where the acquisition's search put the object (a
+  /// quarter-resolution region, 0.5 deg off its centre as the median of generated scenes, up to 1.7
+  /// deg) otherwise keeps the gaze off its centre for good.
   int recentre_every_frames = 6;
   double recentre_rate_px = 1.0;
   /// Warp each eye's template for how the target looks where it is predicted: as an upright patch
@@ -313,7 +313,8 @@ class PatchTracker {
   bool has_centre_ = false;
   int window_half_px_ = 0;  // the extent's window, px each side (0: from the template's size)
   cv::Point2d centre_base_{0.0, 0.0};
-  finder::Finder local_finder_;
+  finder::Finder local_finder_;  // re-centring's, half resolution
+  finder::Finder fine_finder_;   // re-centring's for small windows, full resolution
 };
 
 }  // namespace fovea::patch_tracker

@@ -528,7 +528,9 @@ TEST(PatchTracker, RecentresOnTheObjectsCentreInGeneratedScenes) {
   // head fixating its target exactly, so that the target's centre is at the image centre of both
   // eyes. The template is seeded where the acquisition's search (the finder at its defaults, a
   // quarter resolution) puts the target, as after any acquisition; then the same pair is tracked
-  // with re-centring, and the tracked point ends nearer the target's centre.
+  // with re-centring, and the tracked point ends nearer the target's centre: 1.19 px as the
+  // median here, against 1.90 px from the half-resolution regions alone (before the full-resolution
+  // pass, object_centre) and 5.97 px for the seeds.
   const hal::sim::HeadKinematics kinematics{hal::sim::HeadGeometry{}};
   finder::Config acquisition;
   acquisition.min_disparity_px = -200;
@@ -579,8 +581,8 @@ TEST(PatchTracker, RecentresOnTheObjectsCentreInGeneratedScenes) {
   std::cout << seeded.size() << " scenes: the seed " << seeded_px << " px off the target's centre"
             << " (median; worst " << seeded.back() << "), re-centred " << recentred_px
             << " px (worst " << recentred.back() << ")\n";
-  EXPECT_LT(recentred_px, 3.0);
-  EXPECT_LT(recentred_px, 0.7 * seeded_px);
+  EXPECT_LT(recentred_px, 1.5);
+  EXPECT_LT(recentred_px, 0.3 * seeded_px);
 }
 
 using test::SuiteScene;
