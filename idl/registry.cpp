@@ -14,24 +14,9 @@
 #include "fovea/msg/systemTypeObject.h"
 #include "fovea/msg/visionTypeObject.h"
 
-#include <fastdds/dds/log/Log.hpp>
-
 #include <mutex>
-#include <regex>
 
 namespace fovea::msg {
-
-// Fast DDS 2.9's discovery threads build DynamicTypes from the TypeObjects of the endpoints they
-// discover, and for a struct member marked @key (ComponentStatus's component_name, and Fast DDS's
-// own statistics types) log "[DYN_TYPES Error] Error applying annotation to member. MemberId not
-// found." every time: a bug of its @key handling in dynamic types, fixed upstream in 2024
-// (eProsima/Fast-DDS PR 4694, backported to 2.10 and later, not to Debian's 2.9). Nothing fails:
-// samples match and decode (fovea's tools use fovea's own descriptions of its types). Seen by users
-// as an error in every multi-process run, it is dropped, and only it: every other entry passes.
-void quiet_known_fastdds_errors() {
-  eprosima::fastdds::dds::Log::SetErrorStringFilter(
-      std::regex(R"(^(?!Error applying annotation to member\. MemberId not found\.$)[\s\S]*)"));
-}
 
 // The complete and minimal TypeObjects of every message, in Fast DDS's factory, before any writer
 // or reader exists: endpoints announce them in discovery (their type information is filled from
@@ -40,7 +25,6 @@ void quiet_known_fastdds_errors() {
 void register_type_objects() {
   static std::once_flag once;
   std::call_once(once, [] {
-    quiet_known_fastdds_errors();
     registercommonTypes();
     registerimageTypes();
     registervisionTypes();

@@ -4,13 +4,9 @@
 
 #include <cstring>
 #include <memory>
-#include <mutex>
-#include <string>
-#include <vector>
 
 #include <fastcdr/Cdr.h>
 #include <fastcdr/FastBuffer.h>
-#include <fastdds/dds/log/Log.hpp>
 #include <fastdds/dds/topic/TopicDataType.hpp>
 
 #include "fovea/msg/cdr.hpp"
@@ -86,41 +82,6 @@ TEST(Cdr, RejectsShortBytes) {
   JointState back;
   EXPECT_FALSE(from_cdr(std::span(bytes.data(), bytes.size() - 9), back));
   EXPECT_FALSE(from_cdr(std::span(bytes.data(), 2), back));
-}
-
-// Fast DDS 2.9 logs an error for nothing whenever it builds a DynamicType with a @key member from a
-// TypeObject (registry.cpp). Once fovea registered its types that one entry is dropped, and no
-// other: another DYN_TYPES error, one that starts alike, and a warning all reach a consumer.
-TEST(TypeObjects, TheOneSpuriousFastDdsErrorIsDroppedAndNoOther) {
-  namespace fdds = eprosima::fastdds::dds;
-  struct Capture final : fdds::LogConsumer {
-    std::mutex* mutex;
-    std::vector<std::string>* messages;
-    void Consume(const fdds::Log::Entry& e) override {
-      std::lock_guard lock(*mutex);
-      messages->push_back(e.message);
-    }
-  };
-  static std::mutex mutex;
-  static std::vector<std::string> messages;
-  auto capture = std::make_unique<Capture>();
-  capture->mutex = &mutex;
-  capture->messages = &messages;
-  fdds::Log::ClearConsumers();
-  fdds::Log::RegisterConsumer(std::move(capture));
-  fdds::Log::SetVerbosity(fdds::Log::Warning);
-  register_type_objects();
-  EPROSIMA_LOG_ERROR(DYN_TYPES, "Error applying annotation to member. MemberId not found.");
-  EPROSIMA_LOG_ERROR(DYN_TYPES, "Error applying annotation to member. Annotation not found.");
-  EPROSIMA_LOG_ERROR(RTPS_PDP, "Error applying annotation to member. MemberId not found. (twice)x");
-  EPROSIMA_LOG_WARNING(RTPS_READER, "a warning");
-  fdds::Log::Flush();
-  std::lock_guard lock(mutex);
-  EXPECT_EQ(messages,
-            (std::vector<std::string>{
-                "Error applying annotation to member. Annotation not found.",
-                "Error applying annotation to member. MemberId not found. (twice)x", "a warning"}));
-  fdds::Log::Reset();
 }
 
 }  // namespace

@@ -21,9 +21,6 @@ std::unique_ptr<eprosima::fastdds::dds::TopicDataType> make_type_support(std::st
 /// null DynamicType dereferenced in DynamicType::get_all_members: launch_test's 'steady' process,
 /// killed by SIGSEGV at start-up in CI).
 void register_type_objects();
-/// Drops the one error Fast DDS 2.9 logs for nothing (registry.cpp); register_type_objects() calls
-/// it.
-void quiet_known_fastdds_errors();
 
 /// The IDL names of every message type, in the order of messages.def.
 const std::vector<std::string>& message_names();
