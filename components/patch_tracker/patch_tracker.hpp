@@ -314,7 +314,7 @@ class PatchTracker {
   int window_half_px_ = 0;  // the extent's window, px each side (0: from the template's size)
   cv::Point2d centre_base_{0.0, 0.0};
   finder::Finder local_finder_;  // re-centring's, half resolution
-  finder::Finder fine_finder_;   // re-centring's for small windows, full resolution
+  finder::Finder fine_finder_;   // re-centring's second pass, full resolution, in small boxes
 };
 
 }  // namespace fovea::patch_tracker
