@@ -13,9 +13,11 @@
 #include <future>
 #include <iomanip>
 #include <iostream>
+#include <set>
 #include <sstream>
 #include <thread>
 
+#include "fovea/access.hpp"
 #include "fovea/graph.hpp"
 #include "fovea/loader.hpp"
 #include "fovea/runtime.hpp"
@@ -155,6 +157,35 @@ int check_graph(const CommonOptions& common, const std::string& file, const std:
   std::cout << file << ": graph '" << graph.name << "' is valid: " << graph.processes.size()
             << (graph.processes.size() == 1 ? " process, " : " processes, ") << n
             << (n == 1 ? " component" : " components") << "\n";
+  return 0;
+}
+
+int print_access(const CommonOptions& common, const AccessArgs& a) {
+  PluginRegistry registry;
+  load_plugins(common, registry);
+  GraphSpec graph;
+  std::vector<ResolvedComponent> components;
+  if (!load_graph(registry, a.graph, a.process, a.args, graph, components, a.topic_namespace))
+    return 1;
+  // The whole graph in one OS process ("graph"), then each process as `fovea run --process P`.
+  std::vector<std::string> processes;
+  if (a.process.empty()) processes.push_back("");
+  for (const auto& p : graph.processes) {
+    if (a.process.empty() || p.name == a.process) processes.push_back(p.name);
+  }
+  for (const auto& process : processes) {
+    const ProcessAccess access = process_access(graph, process);
+    auto print = [&](const std::vector<TopicUse>& uses, const char* kind) {
+      std::set<std::string> printed;
+      for (const auto& use : uses) {
+        if (!printed.insert(use.topic).second) continue;
+        std::cout << access.identity << " " << kind << " " << use.topic << "  # " << use.what
+                  << (use.where.file.empty() ? "" : " (" + use.where.str() + ")") << "\n";
+      }
+    };
+    print(access.publish, "publish");
+    print(access.subscribe, "subscribe");
+  }
   return 0;
 }
 

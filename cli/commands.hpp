@@ -77,6 +77,17 @@ struct LaunchArgs {
 int launch_graph(const CommonOptions& common, const LaunchArgs& launch);
 int check_graph(const CommonOptions& common, const std::string& graph, const std::string& process,
                 const std::map<std::string, std::string>& args);
+struct AccessArgs {
+  std::string graph;
+  std::string process;  ///< empty: every process, and the whole graph in one ("graph")
+  std::map<std::string, std::string> args;
+  std::optional<std::string> topic_namespace;
+};
+
+/// fovea access: the DDS topics each identity of a graph publishes and subscribes to, one line
+/// each ("IDENTITY publish|subscribe TOPIC  # why (FILE:LINE)"): what scripts/make-certs --graph
+/// grants, and what a secured process's permissions are checked against (fovea/access.hpp).
+int print_access(const CommonOptions& common, const AccessArgs& access);
 int list_plugins(const CommonOptions& common, const std::string& name);
 
 struct CalibrateArgs {

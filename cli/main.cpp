@@ -65,6 +65,19 @@ int main(int argc, char** argv) {
   check_cmd->add_option("--arg", check_args, "set a graph arg: name=value (repeatable)");
   check_cmd->add_option("--process", check_process, "also check that this process exists");
 
+  fovea::cli::AccessArgs access;
+  std::vector<std::string> access_args;
+  auto* access_cmd = app.add_subcommand(
+      "access",
+      "the DDS topics each process of a graph publishes and subscribes to (what its DDS Security "
+      "permissions must grant; scripts/make-certs --graph)");
+  access_cmd->add_option("graph", access.graph, "graph XML file")->required();
+  access_cmd->add_option("--arg", access_args, "set a graph arg: name=value (repeatable)");
+  access_cmd->add_option("--process", access.process,
+                         "only this process (default: each, and 'graph' for all in one)");
+  access_cmd->add_option("--namespace", access.topic_namespace,
+                         "the graph instance's namespace (fovea run --namespace)");
+
   std::string plugin_name;
   auto* plugins_cmd = app.add_subcommand("plugins", "list the plug-ins, or one plug-in's ports and parameters");
   plugins_cmd->add_option("name", plugin_name, "plug-in name");
@@ -113,7 +126,7 @@ int main(int argc, char** argv) {
   fovea::cli::add_shm_clean_command(app);
 
   // --plugin-path may also follow the subcommand.
-  for (auto* sub : {run_cmd, launch_cmd, check_cmd, plugins_cmd}) sub->fallthrough();
+  for (auto* sub : {run_cmd, launch_cmd, check_cmd, access_cmd, plugins_cmd}) sub->fallthrough();
   CLI11_PARSE(app, argc, argv);
 
   if (*run_cmd) {
@@ -128,6 +141,10 @@ int main(int argc, char** argv) {
     std::map<std::string, std::string> args;
     if (!fovea::cli::parse_args(check_args, args)) return 2;
     return fovea::cli::check_graph(common, check_graph, check_process, args);
+  }
+  if (*access_cmd) {
+    if (!fovea::cli::parse_args(access_args, access.args)) return 2;
+    return fovea::cli::print_access(common, access);
   }
   if (*cal_cmd) return fovea::cli::calibrate(cal);
   if (*status_cmd) return fovea::cli::show_status(status_domain, status_for_s, status_namespace,

@@ -202,7 +202,8 @@ int replay(const ReplayOptions& o) {
   observe::ObserverOptions observer_options;
   observer_options.domain = o.domain;
   observer_options.name = "fovea/replay";
-  observe::Observer observer(observer_options, observe::ObserverSecurity(o.security));
+  // It publishes: the operator identity (scripts/make-certs), not the monitor, which may only read.
+  observe::Observer observer(observer_options, observe::ObserverSecurity(o.security, "operator"));
   for (auto& out : outlets) {
     const auto& md = out.channel->metadata;
     const auto rel = md.find("dds_reliable");
@@ -395,9 +396,10 @@ void add_replay_command(CLI::App& app) {
   r->add_flag("--loop", o->loop, "start again at the end, until SIGINT/SIGTERM");
   r->add_option("--domain", o->domain, "DDS domain id")->check(CLI::Range(0, 232));
   add_discovery_server_option(r);
-  r->add_option("--security", o->security,
-                "DDS Security: join a secured graph as the monitor identity of this folder "
-                "(scripts/make-certs DIR)");
+  r->add_option(
+      "--security", o->security,
+      "DDS Security: join a secured graph as the operator identity of this folder, which may "
+      "publish (scripts/make-certs DIR)");
   r->add_flag("--lockstep", o->lockstep,
               "take a lockstep simulator's place: graph time from the recorded ClockTicks, and "
               "after each image "

@@ -3,6 +3,7 @@ find_package(OpenSSL REQUIRED)  # DDS Security: credentials checked before Fast 
 add_library(fovea_runtime SHARED
   src/params.cpp
   src/graph.cpp
+  src/access.cpp
   src/validate.cpp
   src/loader.cpp
   src/clock.cpp

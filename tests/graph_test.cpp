@@ -1,9 +1,11 @@
 // Every class of graph error is reported at its line, all of them at once.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <fstream>
 #include <regex>
 
+#include "fovea/access.hpp"
 #include "test_util.hpp"
 
 namespace fovea {
@@ -283,6 +285,75 @@ TEST(Graph, QosProfilesAreCheckedByName) {
       diagnostics[0].str(),
       file + ":5: component 'camera': QoS profile 'fast_image' is not a data_writer profile in " +
           profiles + "; data_writer profiles: fast_images");
+}
+
+// What each process's DDS Security permissions must grant (fovea access, scripts/make-certs
+// --graph): the components' bindings and the runtime's own endpoints, namespace in front.
+std::vector<std::string> topics(const std::vector<TopicUse>& uses) {
+  std::vector<std::string> out;
+  for (const auto& u : uses) {
+    if (std::find(out.begin(), out.end(), u.topic) == out.end()) out.push_back(u.topic);
+  }
+  std::sort(out.begin(), out.end());
+  return out;
+}
+
+TEST(Graph, AccessListsEveryTopicEachProcessOpens) {
+  std::vector<Diagnostic> diagnostics;
+  const std::string file = std::string(FOVEA_SOURCE_DIR) + "/config/sim_tracking.xml";
+  GraphSpec g = read_graph(file, {{"clock", "lockstep"}}, diagnostics);
+  ASSERT_TRUE(diagnostics.empty()) << diagnostics.front().str();
+  g.topic_namespace = "h2";
+  EXPECT_EQ(clock_writer_process(g), "head");
+
+  const ProcessAccess head = process_access(g, "head");
+  EXPECT_EQ(head.identity, "head");
+  EXPECT_EQ(topics(head.publish),
+            (std::vector<std::string>{"h2/fovea/clock", "h2/fovea/head/joint_state",
+                                      "h2/fovea/head/stereo", "h2/fovea/sim/ground_truth",
+                                      "h2/fovea/status"}));
+  // The simulator's process reads the other processes' ready handshake.
+  EXPECT_EQ(topics(head.subscribe),
+            (std::vector<std::string>{"h2/fovea/clock", "h2/fovea/clock/ready",
+                                      "h2/fovea/head/joint_command"}));
+  const ProcessAccess vision = process_access(g, "vision");
+  const auto vision_publish = topics(vision.publish);
+  EXPECT_TRUE(
+      std::binary_search(vision_publish.begin(), vision_publish.end(), "h2/fovea/clock/ready"));
+  EXPECT_TRUE(std::binary_search(vision_publish.begin(), vision_publish.end(),
+                                 "h2/fovea/head/joint_command"));
+  EXPECT_FALSE(std::binary_search(vision_publish.begin(), vision_publish.end(),
+                                  "h2/fovea/head/joint_state"));
+  const auto vision_subscribe = topics(vision.subscribe);
+  EXPECT_TRUE(
+      std::binary_search(vision_subscribe.begin(), vision_subscribe.end(), "h2/fovea/clock"));
+  EXPECT_FALSE(
+      std::binary_search(vision_subscribe.begin(), vision_subscribe.end(), "h2/fovea/clock/ready"));
+  // Each binding at its line, the runtime's endpoints at the element that causes them.
+  for (const auto& u : vision.subscribe) {
+    EXPECT_EQ(u.where.file, file) << u.topic;
+    EXPECT_GT(u.where.line, 0) << u.topic << " (" << u.what << ")";
+  }
+
+  // All in one OS process: everything either process opens, and no ready handshake.
+  const ProcessAccess all = process_access(g, "");
+  EXPECT_EQ(all.identity, "graph");
+  auto both = topics(head.publish);
+  for (const auto& t : vision_publish) both.push_back(t);
+  std::sort(both.begin(), both.end());
+  both.erase(std::unique(both.begin(), both.end()), both.end());
+  both.erase(std::find(both.begin(), both.end(), "h2/fovea/clock/ready"));
+  EXPECT_EQ(topics(all.publish), both);
+
+  // On the system clock there is no clock to read; with statistics, Fast DDS's topics are written.
+  g = read_graph(file, {}, diagnostics);
+  g.dds.statistics = true;
+  const auto realtime = process_access(g, "vision");
+  EXPECT_EQ(
+      std::count_if(realtime.subscribe.begin(), realtime.subscribe.end(),
+                    [](const TopicUse& u) { return u.topic.find("clock") != std::string::npos; }),
+      0);
+  EXPECT_EQ(realtime.publish.back().topic, "_fastdds_statistics_*");
 }
 
 }  // namespace

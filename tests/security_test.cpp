@@ -2,8 +2,11 @@
 // secured by one graph argument as two OS processes (head, vision) in lockstep, and participants
 // that do not belong: one without credentials, one whose certificate another CA signed. Neither
 // reads the stereo stream nor moves the head with its JointCommands, while the secured loop keeps
-// tracking as well as lockstep tracks; the graph's own monitor identity reads the stream and its
-// command writer matches the head (so the refusals are the security's doing). Domains 110-111.
+// tracking as well as lockstep tracks; the graph's own monitor identity reads the stream and the
+// operator's command writer matches the head (so the refusals are the security's doing). Each
+// identity's permissions grant what the graph uses and no more (make-certs --graph): the monitor
+// cannot command the head, the vision process's identity cannot write the head's topics, and a
+// process whose permissions leave out a topic it uses does not start. Domains 110-111.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -29,7 +32,9 @@ using test::FoveaProcess;
 
 using test::wait_for;
 
-std::string make_certs() { return std::string(FOVEA_SOURCE_DIR) + "/scripts/make-certs"; }
+std::string make_certs() {
+  return "FOVEA=" + test::fovea_cli() + " " + std::string(FOVEA_SOURCE_DIR) + "/scripts/make-certs";
+}
 std::string tracking_graph() { return std::string(FOVEA_SOURCE_DIR) + "/config/sim_tracking.xml"; }
 
 // What a participant saw of the graph's head: stereo pairs and the pan joint's range.
@@ -108,6 +113,156 @@ TEST(Security, MakeCertsIsIdempotentAndRefusesBadArguments) {
       << bad.output;
 }
 
+std::string read_text(const std::string& path) {
+  std::ifstream in(path);
+  return std::string((std::istreambuf_iterator<char>(in)), {});
+}
+
+// The line of `file` that contains `text` (1-based), or 0.
+int line_of(const std::string& file, const std::string& text) {
+  std::ifstream in(file);
+  std::string line;
+  for (int n = 1; std::getline(in, line); ++n) {
+    if (line.find(text) != std::string::npos) return n;
+  }
+  return 0;
+}
+
+// The <publish> (or <subscribe>) part of a permissions document.
+std::string section(const std::string& xml, const std::string& kind) {
+  const auto begin = xml.find("<" + kind + ">");
+  if (begin == std::string::npos) return "";
+  return xml.substr(begin, xml.find("</" + kind + ">", begin) - begin);
+}
+
+TEST(Security, MakeCertsGrantsEachProcessOfAGraphWhatItUsesAndTheRuntimeChecksIt) {
+  test::TempDir dir;
+  const std::string certs = dir.path() + "/certs";
+  auto r = test::run_command(make_certs() + " " + certs + " --graph " + tracking_graph());
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  // The vision process commands the head and reads its images, and may not write what the head
+  // writes; the head reads its commands only (on the system clock); the monitor publishes nothing.
+  const std::string vision = read_text(certs + "/vision/permissions.xml");
+  EXPECT_NE(section(vision, "publish").find("<topic>fovea/head/joint_command</topic>"),
+            std::string::npos)
+      << vision;
+  EXPECT_EQ(section(vision, "publish").find("fovea/head/joint_state"), std::string::npos) << vision;
+  EXPECT_EQ(section(vision, "publish").find("fovea/head/stereo"), std::string::npos) << vision;
+  EXPECT_NE(section(vision, "subscribe").find("<topic>fovea/head/stereo</topic>"),
+            std::string::npos)
+      << vision;
+  EXPECT_EQ(vision.find("<topic>*</topic>"), std::string::npos) << vision;
+  const std::string head = read_text(certs + "/head/permissions.xml");
+  const std::string head_reads = section(head, "subscribe");
+  EXPECT_NE(head_reads.find("<topic>fovea/head/joint_command</topic>"), std::string::npos) << head;
+  EXPECT_EQ(head_reads.find("<topic>", head_reads.find("<topic>") + 1), std::string::npos) << head;
+  const std::string monitor = read_text(certs + "/monitor/permissions.xml");
+  EXPECT_EQ(section(monitor, "publish"), "") << monitor;
+  EXPECT_NE(section(monitor, "subscribe").find("<topic>*</topic>"), std::string::npos) << monitor;
+  EXPECT_NE(
+      section(read_text(certs + "/operator/permissions.xml"), "publish").find("<topic>*</topic>"),
+      std::string::npos);
+
+  // Again: nothing changes. Other arguments: only what they change is signed anew.
+  r = test::run_command(make_certs() + " " + certs + " --graph " + tracking_graph());
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_EQ(r.output, "");
+  r = test::run_command(make_certs() + " " + certs + " --graph " + tracking_graph() +
+                        " --arg target=centroid");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find(certs + "/vision/permissions.smime"), std::string::npos) << r.output;
+  EXPECT_EQ(r.output.find(certs + "/head/"), std::string::npos) << r.output;
+  r = test::run_command(make_certs() + " " + certs + " --graph " + tracking_graph() +
+                        " --arg nosuch=1");
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.output.find("unknown arg 'nosuch'"), std::string::npos) << r.output;
+
+  // Lockstep needs the clock, which the system clock's permissions do not grant: the process does
+  // not start and says which topic, why and where.
+  ASSERT_EQ(
+      test::run_command(make_certs() + " " + certs + " --graph " + tracking_graph()).exit_code, 0);
+  r = test::run_command(
+      test::fovea_cli() + " run " + tracking_graph() +
+      " --process vision --domain 111 --for 5 --arg clock=lockstep --arg security=" + certs);
+  EXPECT_NE(r.exit_code, 0);
+  const std::string clock_line =
+      "sim_tracking.xml:" + std::to_string(line_of(tracking_graph(), "<clock source=\"topic\""));
+  EXPECT_NE(r.output.find(clock_line +
+                          ": DDS Security: identity 'vision' may not subscribe to 'fovea/clock' "
+                          "(the runtime's graph clock"),
+            std::string::npos)
+      << r.output;
+  EXPECT_NE(r.output.find("the permissions '" + certs +
+                          "/vision/permissions.smime' do not grant 2 topics"),
+            std::string::npos)
+      << r.output;
+  EXPECT_NE(r.output.find("did not start"), std::string::npos) << r.output;
+}
+
+// The runtime's check reads a permissions document as Fast DDS 2.9 does: the first rule whose
+// domains hold the domain and whose topic expressions match the topic decides; when none does the
+// endpoint is refused, whatever the grant's <default> says (Fast DDS 2.9 reads <default> for
+// nothing else: with the check below taken out, its own refusal said "fovea/status topic not found
+// in allow rule" on a domain whose rules did not name it, under <default>ALLOW</default>).
+TEST(Security, PermissionsRulesAreReadInOrderWithTheirDomainsAsFastDdsReadsThem) {
+  test::TempDir dir;
+  const std::string certs = dir.path() + "/certs";
+  ASSERT_EQ(test::run_command(make_certs() + " " + certs + " --process head").exit_code, 0);
+  const std::string xml = read_text(certs + "/head/permissions.xml");
+  const auto rule_begin = xml.find("      <allow_rule>");
+  const std::string deny_default = "<default>DENY</default>";
+  const auto rule_end = xml.find(deny_default);
+  ASSERT_NE(rule_begin, std::string::npos);
+  const std::string rules = R"(      <allow_rule>
+        <domains><id>112</id></domains>
+        <publish><topics><topic>fovea/head/joint_state</topic></topics></publish>
+      </allow_rule>
+      <deny_rule>
+        <domains><id_range><min>100</min><max>111</max></id_range></domains>
+        <publish><topics><topic>fovea/head/joint_?tate</topic></topics></publish>
+      </deny_rule>
+      <allow_rule>
+        <domains><id_range><min>111</min><max>112</max></id_range></domains>
+        <publish><topics><topic>*</topic></topics></publish>
+        <subscribe><topics><topic>fovea/head/*</topic></topics></subscribe>
+      </allow_rule>
+      <default>ALLOW</default>)";
+  std::ofstream(certs + "/head/permissions.xml")
+      << xml.substr(0, rule_begin) + rules + xml.substr(rule_end + deny_default.size());
+  const auto signed_ =
+      test::run_command("openssl smime -sign -text -in " + certs + "/head/permissions.xml -out " +
+                        certs + "/head/permissions.smime -signer " + certs +
+                        "/permissions_ca.pem -inkey " + certs + "/private/permissions_ca.key");
+  ASSERT_EQ(signed_.exit_code, 0) << signed_.output;
+  auto run_head = [&](int domain) {
+    return test::run_command(test::fovea_cli() + " run " + tracking_graph() +
+                             " --process head --domain " + std::to_string(domain) +
+                             " --for 1 --arg security=" + certs);
+  };
+  // 111: the deny rule comes before the rule that allows everything.
+  auto r = run_head(111);
+  EXPECT_NE(r.exit_code, 0);
+  EXPECT_NE(r.output.find(
+                "identity 'head' may not publish 'fovea/head/joint_state' (component 'head' output "
+                "'joint_state') on domain 111"),
+            std::string::npos)
+      << r.output;
+  EXPECT_NE(r.output.find("do not grant 1 topic that"), std::string::npos) << r.output;
+  // 112: the first rule allows the joint states, the third the rest; Fast DDS agrees (the head
+  // runs, every endpoint made).
+  r = run_head(112);
+  EXPECT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_EQ(r.output.find("may not"), std::string::npos) << r.output;
+  EXPECT_EQ(r.output.find("SECURITY"), std::string::npos) << r.output;
+  // 113: no rule holds the domain, and <default>ALLOW</default> does not let anything in.
+  r = run_head(113);
+  EXPECT_NE(r.exit_code, 0);
+  EXPECT_NE(r.output.find("identity 'head' may not subscribe to 'fovea/head/joint_command'"),
+            std::string::npos)
+      << r.output;
+  EXPECT_NE(r.output.find("do not grant 6 topics that"), std::string::npos) << r.output;
+}
+
 TEST(Security, MissingOrForeignCredentialsStopTheStartWithTheFileNamed) {
   test::TempDir dir;
   const std::string certs = dir.path() + "/certs", other = dir.path() + "/other";
@@ -143,7 +298,8 @@ TEST(Security, MissingOrForeignCredentialsStopTheStartWithTheFileNamed) {
 TEST(Security, ParticipantsWithoutValidCredentialsNeitherReadStereoNorMoveTheHead) {
   test::TempDir dir;
   const std::string certs = dir.path() + "/certs", foreign = dir.path() + "/foreign";
-  auto made = test::run_command(make_certs() + " " + certs);
+  auto made = test::run_command(make_certs() + " " + certs + " --graph " + tracking_graph() +
+                                " --arg clock=lockstep");
   ASSERT_EQ(made.exit_code, 0) << made.output;
   made = test::run_command(make_certs() + " " + foreign + " --process intruder");
   ASSERT_EQ(made.exit_code, 0) << made.output;
@@ -166,11 +322,32 @@ TEST(Security, ParticipantsWithoutValidCredentialsNeitherReadStereoNorMoveTheHea
       [&] { return by_monitor.stereo.load() >= 10 && by_monitor.joint_states.load() >= 10; }, 30s))
       << "the secured monitor saw " << by_monitor.stereo.load() << " stereo pairs and "
       << by_monitor.joint_states.load() << " joint states";
-  // The graph's own identity is let in where the others will not be: its command writer matches the
-  // head's reader (vergence's and the tracker's too). Checked while the head surely runs: a
-  // lockstep run of sinusoid.xml may end before the intruders are done (12 s for the whole test).
-  auto allowed = monitor.advertise("fovea/head/joint_command", "fovea::msg::JointCommand");
+  // The graph's own identities are let in where the others will not be: the operator's command
+  // writer matches the head's reader (vergence's and the tracker's too). Checked while the head
+  // surely runs: a lockstep run of sinusoid.xml may end before the intruders are done.
+  observe::Observer operator_({.domain = 110,
+                               .name = "fovea/security-test/operator",
+                               .profiles_file = "",
+                               .discovery_server = ""},
+                              observe::ObserverSecurity(certs, "operator"));
+  auto allowed = operator_.advertise("fovea/head/joint_command", "fovea::msg::JointCommand");
   EXPECT_TRUE(wait_for([&] { return allowed->matched_readers() > 0; }, 15s));
+  // Each identity may do what its permissions grant, nothing more: the monitor reads and cannot
+  // command the head; the vision process's identity cannot write the head's joint states or images.
+  EXPECT_THROW(monitor.advertise("fovea/head/joint_command", "fovea::msg::JointCommand"),
+               std::runtime_error);
+  {
+    observe::Observer as_vision({.domain = 110,
+                                 .name = "fovea/security-test/as-vision",
+                                 .profiles_file = "",
+                                 .discovery_server = ""},
+                                observe::ObserverSecurity(certs, "vision"));
+    EXPECT_THROW(as_vision.advertise("fovea/head/joint_state", "fovea::msg::JointState"),
+                 std::runtime_error);
+    EXPECT_THROW(as_vision.advertise("fovea/head/stereo", "fovea::msg::StereoImage"),
+                 std::runtime_error);
+    EXPECT_NO_THROW(as_vision.advertise("fovea/head/joint_command", "fovea::msg::JointCommand"));
+  }
 
   observe::Observer plain(
       {.domain = 110, .name = "fovea/security-test/plain", .profiles_file = "", .discovery_server = ""});

@@ -9,6 +9,7 @@
 #include <memory>
 #include <mutex>
 #include <string>
+#include <vector>
 
 #include <fastdds/dds/domain/DomainParticipant.hpp>
 #include <fastdds/dds/publisher/DataWriter.hpp>
@@ -18,6 +19,7 @@
 #include <fastdds/dds/topic/Topic.hpp>
 #include <fastdds/dds/topic/TypeSupport.hpp>
 
+#include "fovea/access.hpp"
 #include "fovea/clock.hpp"
 #include "fovea/detail/ports.hpp"
 #include "fovea/msg/validate.hpp"
@@ -86,6 +88,13 @@ std::string use_discovery_servers(eprosima::fastdds::dds::DomainParticipantQos& 
 /// its CA, expired, a key that does not match the certificate), before Fast DDS sees any of it.
 void apply_security(eprosima::fastdds::dds::DomainParticipantQos& qos, const std::string& dir,
                     const std::string& identity);
+
+/// What the permissions of `dir/<access.identity>/` do not grant of `access` on `domain`: one
+/// diagnostic per topic, at the graph line that binds it; or one if the document has no grant for
+/// the identity's certificate or is outside its validity. Fast DDS would refuse such an endpoint
+/// with no more than a log line. Throws as apply_security does for missing or unsigned files.
+std::vector<Diagnostic> check_permissions(const std::string& dir, const ProcessAccess& access,
+                                          int domain);
 
 class WriterPort final : public detail::WriterPort {
  public:

@@ -18,6 +18,7 @@
 
 #include "clocks.hpp"
 #include "dds.hpp"
+#include "fovea/access.hpp"
 #include "fovea/enforce.hpp"
 #include "fovea/runtime.hpp"
 
@@ -762,6 +763,34 @@ struct GraphRunner::Impl {
     ready_writer->publish_loan(sample);
   }
 
+  // The graph's clock (a simulator's ClockTick reader in lockstep, else the system clock) and the
+  // status writer, on the new session.
+  void open_clock_and_status() {
+    if (graph.clock.source != "topic") {
+      clock = std::make_unique<SystemClock>();
+    } else {
+      auto sim = std::make_unique<SimClock>();
+      sim_clock = sim.get();
+      clock = std::move(sim);
+      clock_reader = std::make_unique<dds::ReaderPort>(
+          *session, graph.resolve_topic(graph.clock.topic),
+          std::string(msg::MessageTraits<msg::ClockTick>::name), "", 0, [this](int) {
+            detail::SampleMeta meta;
+            int slot = -1;
+            while (const void* s = clock_reader->take(false, meta, slot)) {
+              sim_clock->advance_to(static_cast<const msg::ClockTick*>(s)->now_ns());
+              clock_reader->release(slot);
+            }
+          });
+      clock_reader->set_active(true);
+    }
+    if (options.status_period_s > 0) {
+      status_writer = std::make_unique<dds::WriterPort>(
+          *session, graph.resolve_topic("fovea/status"),
+          std::string(msg::MessageTraits<msg::ComponentStatus>::name), "", *clock);
+    }
+  }
+
   // Polls the matches until every endpoint is matched, the limit, or a stop; records the result.
   bool watch_discovery(std::stop_token stop) {
     std::vector<std::string> missing = unmatched_endpoints();
@@ -782,13 +811,8 @@ struct GraphRunner::Impl {
 
   // Whether a component of this process writes the graph's clock: the simulator's process.
   bool writes_clock() const {
-    const std::string clock_topic = graph.resolve_topic(graph.clock.topic);
-    for (const auto& h : hosts) {
-      for (const auto& out : h->spec().outputs) {
-        if (out.topic == clock_topic) return true;
-      }
-    }
-    return false;
+    const std::string simulator = clock_writer_process(graph);
+    return !simulator.empty() && (process.empty() || process == simulator);
   }
 
   // Endpoints of this process not yet matched to all the graph's endpoints of their topics: every
@@ -930,32 +954,20 @@ void GraphRunner::start() {
     so.security_identity = security_identity(m.process);
     m.session_created = Steady::now();
     m.session = std::make_unique<dds::Session>(so);
-    if (m.graph.clock.source == "topic") {
-      auto sim = std::make_unique<SimClock>();
-      m.sim_clock = sim.get();
-      m.clock = std::move(sim);
-      m.clock_reader = std::make_unique<dds::ReaderPort>(
-          *m.session, m.graph.resolve_topic(m.graph.clock.topic), std::string(msg::MessageTraits<msg::ClockTick>::name),
-          "", 0,
-          [&m](int) {
-            detail::SampleMeta meta;
-            int slot = -1;
-            while (const void* s = m.clock_reader->take(false, meta, slot)) {
-              m.sim_clock->advance_to(static_cast<const msg::ClockTick*>(s)->now_ns());
-              m.clock_reader->release(slot);
-            }
-          });
-      m.clock_reader->set_active(true);
-    } else {
-      m.clock = std::make_unique<SystemClock>();
+    // DDS Security: what the permissions leave out is named at its graph line before any endpoint
+    // exists (Fast DDS would refuse the endpoint with a log line only).
+    if (!so.security_dir.empty()) {
+      errors =
+          dds::check_permissions(so.security_dir, process_access(m.graph, m.process), so.domain);
+      for (auto& d : errors) {
+        if (d.where.file.empty()) d.where = m.graph.dds.where;
+      }
     }
-    if (m.options.status_period_s > 0) {
-      m.status_writer = std::make_unique<dds::WriterPort>(
-          *m.session, m.graph.resolve_topic("fovea/status"), std::string(msg::MessageTraits<msg::ComponentStatus>::name),
-          "", *m.clock);
-    }
+    if (errors.empty()) m.open_clock_and_status();
   } catch (const std::exception& e) {
     errors.push_back({m.graph.dds.where, std::string("DDS: ") + e.what()});
+  }
+  if (!errors.empty()) {
     m.quiesce();
     m.release();
     throw StartError(std::move(errors));

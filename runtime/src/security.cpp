@@ -9,6 +9,10 @@
 #include <openssl/x509.h>
 #include <openssl/x509_vfy.h>
 
+#include <fnmatch.h>
+
+#include <algorithm>
+#include <ctime>
 #include <filesystem>
 #include <fstream>
 #include <memory>
@@ -16,10 +20,13 @@
 #include <stdexcept>
 #include <string>
 
+#include <tinyxml2.h>
+
 #include <fastdds/rtps/transport/UDPv4TransportDescriptor.h>
 #include <fastdds/rtps/transport/shared_mem/SharedMemTransportDescriptor.h>
 
 #include "dds.hpp"
+#include "fovea/access.hpp"
 
 namespace fovea::dds {
 namespace {
@@ -82,8 +89,9 @@ X509Ptr read_certificate(const std::string& path) {
   return cert;
 }
 
-// An S/MIME document (governance, permissions) whose signature the permissions CA made.
-void check_signed(const std::string& path, X509* ca, const std::string& ca_path) {
+// An S/MIME document (governance, permissions) whose signature the permissions CA made; returns
+// its content (the XML).
+std::string read_signed(const std::string& path, X509* ca, const std::string& ca_path) {
   const std::string text = read_file(path);
   BIO* content = nullptr;
   Pkcs7Ptr p7(SMIME_read_PKCS7(memory_bio(text).get(), &content));
@@ -94,14 +102,102 @@ void check_signed(const std::string& path, X509* ca, const std::string& ca_path)
   }
   StorePtr store(X509_STORE_new());
   X509_STORE_add_cert(store.get(), ca);
-  if (PKCS7_verify(p7.get(), nullptr, store.get(), content, nullptr, PKCS7_TEXT) != 1) {
+  BioPtr out(BIO_new(BIO_s_mem()));
+  if (PKCS7_verify(p7.get(), nullptr, store.get(), content, out.get(), PKCS7_TEXT) != 1) {
     throw std::runtime_error("DDS Security: '" + path + "' is not signed by the permissions CA '" +
                              ca_path + "'" + openssl_error());
   }
+  char* data = nullptr;
+  const long size = BIO_get_mem_data(out.get(), &data);
+  return std::string(data, static_cast<std::size_t>(std::max(size, 0L)));
 }
 
 std::string file_uri(const std::string& path) {
   return "file://" + fs::absolute(path).lexically_normal().string();
+}
+
+// A distinguished name as its set of "type=value" parts, spaces around them dropped: the
+// permissions' <subject_name> may be written "CN=head,O=fovea" or "O=fovea, CN=head".
+std::vector<std::string> name_parts(const std::string& name) {
+  std::vector<std::string> parts;
+  std::size_t start = 0;
+  for (;;) {
+    const std::size_t end = name.find_first_of(",/", start);
+    std::string part =
+        name.substr(start, end == std::string::npos ? std::string::npos : end - start);
+    part.erase(0, part.find_first_not_of(' '));
+    part.erase(part.find_last_not_of(' ') + 1);
+    if (!part.empty()) parts.push_back(std::move(part));
+    if (end == std::string::npos) break;
+    start = end + 1;
+  }
+  std::sort(parts.begin(), parts.end());
+  return parts;
+}
+
+std::string subject_of(X509* cert) {
+  BioPtr out(BIO_new(BIO_s_mem()));
+  X509_NAME_print_ex(out.get(), X509_get_subject_name(cert), 0, XN_FLAG_RFC2253);
+  char* data = nullptr;
+  const long size = BIO_get_mem_data(out.get(), &data);
+  return std::string(data, static_cast<std::size_t>(std::max(size, 0L)));
+}
+
+std::string child_text(const tinyxml2::XMLElement* e, const char* name) {
+  const auto* c = e == nullptr ? nullptr : e->FirstChildElement(name);
+  const char* text = c == nullptr ? nullptr : c->GetText();
+  std::string out = text == nullptr ? "" : text;
+  out.erase(0, out.find_first_not_of(" \t\r\n"));
+  out.erase(out.find_last_not_of(" \t\r\n") + 1);
+  return out;
+}
+
+// DDS Security's dateTime (UTC, "2026-12-24T16:00:00"), as seconds since the epoch; -1 if not one.
+long long utc_seconds(const std::string& text) {
+  std::tm tm{};
+  const char* end = strptime(text.c_str(), "%Y-%m-%dT%H:%M:%S", &tm);
+  if (end == nullptr) return -1;
+  return static_cast<long long>(timegm(&tm));
+}
+
+// Whether a rule's <domains> holds `domain` (<id>, or <id_range> with <min> and an optional <max>).
+bool domains_hold(const tinyxml2::XMLElement* rule, int domain) {
+  const auto* domains = rule->FirstChildElement("domains");
+  if (domains == nullptr) return false;
+  for (const auto* d = domains->FirstChildElement(); d != nullptr; d = d->NextSiblingElement()) {
+    const std::string tag = d->Name();
+    if (tag == "id" && d->GetText() != nullptr && std::atoi(d->GetText()) == domain) return true;
+    if (tag == "id_range") {
+      const std::string min = child_text(d, "min"), max = child_text(d, "max");
+      if (min.empty() || std::atoi(min.c_str()) > domain) continue;
+      if (max.empty() || std::atoi(max.c_str()) >= domain) return true;
+    }
+  }
+  return false;
+}
+
+// Whether a rule's <publish> (or <subscribe>) criteria cover `topic` in the default partition, the
+// only one fovea's endpoints use: topic expressions are fnmatch patterns, as Fast DDS matches them.
+bool criteria_cover(const tinyxml2::XMLElement* rule, const char* kind, const std::string& topic) {
+  for (const auto* c = rule->FirstChildElement(kind); c != nullptr;
+       c = c->NextSiblingElement(kind)) {
+    bool topic_matches = false;
+    if (const auto* topics = c->FirstChildElement("topics")) {
+      for (const auto* t = topics->FirstChildElement("topic"); t != nullptr;
+           t = t->NextSiblingElement("topic")) {
+        const char* expr = t->GetText();
+        topic_matches |= expr != nullptr && fnmatch(expr, topic.c_str(), 0) == 0;
+      }
+    }
+    if (!topic_matches) continue;
+    const auto* partitions = c->FirstChildElement("partitions");
+    if (partitions == nullptr) return true;
+    for (const auto* p = partitions->FirstChildElement("partition"); p != nullptr;
+         p = p->NextSiblingElement("partition")) {
+      if (p->GetText() != nullptr && fnmatch(p->GetText(), "", 0) == 0) return true;
+    }
+  }
+  return false;
 }
 
 }  // namespace
@@ -145,8 +241,8 @@ void apply_security(eprosima::fastdds::dds::DomainParticipantQos& qos, const std
                              "' does not belong to the certificate '" + cert_path + "'");
   }
   const X509Ptr pca = read_certificate(permissions_ca);
-  check_signed(governance, pca.get(), permissions_ca);
-  check_signed(permissions, pca.get(), permissions_ca);
+  read_signed(governance, pca.get(), permissions_ca);
+  read_signed(permissions, pca.get(), permissions_ca);
 
   auto& p = qos.properties().properties();
   p.emplace_back("dds.sec.auth.plugin", "builtin.PKI-DH");
@@ -177,6 +273,79 @@ void apply_security(eprosima::fastdds::dds::DomainParticipantQos& qos, const std
     transport.user_transports.push_back(shm);
     transport.user_transports.push_back(udp);
   }
+}
+
+std::vector<Diagnostic> check_permissions(const std::string& dir, const ProcessAccess& access,
+                                          int domain) {
+  const std::string own = dir + "/" + access.identity;
+  const std::string path = own + "/permissions.smime";
+  const std::string remake =
+      "scripts/make-certs " + dir +
+      " --graph GRAPH (with the --arg values it runs with) grants each process what "
+      "it uses (fovea access GRAPH lists it)";
+  const X509Ptr pca = read_certificate(dir + "/permissions_ca.pem");
+  const X509Ptr cert = read_certificate(own + "/cert.pem");
+  const std::string xml = read_signed(path, pca.get(), dir + "/permissions_ca.pem");
+  const std::string subject = subject_of(cert.get());
+  auto fail = [&](std::string why) {
+    return std::vector<Diagnostic>{{{}, "DDS Security: the permissions '" + path + "' " + why}};
+  };
+
+  tinyxml2::XMLDocument doc;
+  if (doc.Parse(xml.c_str(), xml.size()) != tinyxml2::XML_SUCCESS) {
+    return fail("are not XML: line " + std::to_string(doc.ErrorLineNum()) + ": " + doc.ErrorStr());
+  }
+  const auto* root = doc.RootElement();
+  const auto* permissions = root == nullptr ? nullptr : root->FirstChildElement("permissions");
+  const tinyxml2::XMLElement* grant = nullptr;
+  for (const auto* g = permissions == nullptr ? nullptr : permissions->FirstChildElement("grant");
+       g != nullptr && grant == nullptr; g = g->NextSiblingElement("grant")) {
+    if (name_parts(child_text(g, "subject_name")) == name_parts(subject)) grant = g;
+  }
+  if (grant == nullptr)
+    return fail("have no <grant> whose <subject_name> is '" + subject + "' (" + own +
+                "/cert.pem's)");
+  const auto* validity = grant->FirstChildElement("validity");
+  const long long now = static_cast<long long>(std::time(nullptr));
+  const std::string not_before = child_text(validity, "not_before"),
+                    not_after = child_text(validity, "not_after");
+  if (utc_seconds(not_before) < 0 || utc_seconds(not_after) < 0) {
+    return fail("grant '" + subject + "' has no valid <validity> (not_before '" + not_before +
+                "', not_after '" + not_after + "')");
+  }
+  if (now < utc_seconds(not_before)) return fail("are not valid before " + not_before + " (UTC)");
+  if (now > utc_seconds(not_after)) return fail("expired at " + not_after + " (UTC); " + remake);
+  // Fast DDS 2.9's order (Permissions.cpp, check_create_datawriter and the others): the first rule
+  // whose domains hold the domain and whose criteria cover the topic decides; when none does, the
+  // endpoint is refused: the grant's <default> is not read for endpoints (security_test shows it).
+  auto allowed = [&](const char* kind, const std::string& topic) {
+    for (const auto* rule = grant->FirstChildElement(); rule != nullptr;
+         rule = rule->NextSiblingElement()) {
+      const std::string tag = rule->Name();
+      if (tag != "allow_rule" && tag != "deny_rule") continue;
+      if (domains_hold(rule, domain) && criteria_cover(rule, kind, topic))
+        return tag == "allow_rule";
+    }
+    return false;
+  };
+  std::vector<Diagnostic> out;
+  auto check = [&](const std::vector<TopicUse>& uses, const char* kind, const char* verb) {
+    for (const auto& use : uses) {
+      if (allowed(kind, use.topic)) continue;
+      out.push_back({use.where, "DDS Security: identity '" + access.identity + "' may not " + verb +
+                                    " '" + use.topic + "' (" + use.what + ") on domain " +
+                                    std::to_string(domain)});
+    }
+  };
+  check(access.publish, "publish", "publish");
+  check(access.subscribe, "subscribe", "subscribe to");
+  if (!out.empty()) {
+    out.push_back({{},
+                   "DDS Security: the permissions '" + path + "' do not grant " +
+                       std::to_string(out.size()) + (out.size() == 1 ? " topic" : " topics") +
+                       " that identity '" + access.identity + "' uses; " + remake});
+  }
+  return out;
 }
 
 }  // namespace fovea::dds
