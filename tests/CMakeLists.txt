@@ -69,7 +69,8 @@ if(TEST realtime_loop_test)  # not in a sanitizer build (fovea_add_gtest)
   set_tests_properties(realtime_loop_test PROPERTIES RUN_SERIAL TRUE)
 endif()
 # Issue 12: head and vision of sim_tracking.xml on two hosts (network namespaces joined by a veth
-# pair, UDP between them, scripts/two-hosts), and the link going down during a run. Needs root;
+# pair, UDP between them, scripts/two-hosts), and the network failing during a run (the link down,
+# 90 % of packets dropped). Needs root;
 # skips without. Alone, so that its realtime loops are not slowed by other tests.
 fovea_add_gtest(multihost_test SOURCES multihost_test.cpp LIBS ${test_libs} LABELS loop TIMEOUT 300)
 add_dependencies(multihost_test fovea)

@@ -257,38 +257,41 @@ TEST(MultiHost, HeadAndVisionOnTwoHostsTrackAsInOneProcess) {
   EXPECT_LE(rms_two, 6.0);
 }
 
-// The link between the hosts goes down for a second in the middle of a run (issue 12 section 3):
-// no commands reach the head, whose watchdog stops it (200 ms, the HAL's SafetyGuard); when the
-// link returns, frames and commands flow again without anyone's help and the target is fixated
-// again.
-TEST(MultiHost, TheHeadStopsWhileTheLinkIsDownAndTheLoopResumesWhenItReturns) {
+// The network between the hosts fails for a second in the middle of a run (issue 12 section 3):
+// the link goes down (`cut` "down", `restore` "up"), or drops most packets at random ("loss 90",
+// "clear"). No commands reach the head, whose watchdog stops it (200 ms, the HAL's SafetyGuard);
+// when the network returns, frames and commands flow again without anyone's help and the target
+// is fixated again.
+void survives_an_outage(int pair, int domain, const std::string& cut, const std::string& restore,
+                        const std::string& what) {
   std::string why;
   if (!can_make_hosts(why)) GTEST_SKIP() << why;
-  TwoHosts hosts(161);
+  TwoHosts hosts(pair);
   ASSERT_TRUE(hosts.ok()) << hosts.error();
   test::TempDir dir;
 
-  // Down once 40 pairs crossed (the head's warm-up and about a second of tracking, however long
-  // the start took on a busy machine), for 1 s.
+  // Once 40 pairs crossed (the head's warm-up and about a second of tracking, however long the
+  // start took on a busy machine), for 1 s.
   constexpr double kPairBytes = 2 * 640 * 480 * 3;
   bool went_down = false, came_up = false, head_ended_first = false;
-  const RunResult r = two_hosts(hosts, dir, "loss", 164, {}, [&](Process& head) {
+  const RunResult r = two_hosts(hosts, dir, "loss", domain, {}, [&](Process& head) {
     while (hosts.vision_rx_bytes() < 40 * kPairBytes && head.running()) {
       std::this_thread::sleep_for(std::chrono::milliseconds(20));
     }
     head_ended_first = !head.running();
     if (head_ended_first) return;
-    went_down = hosts.link("down");
+    went_down = hosts.link(cut);
     std::this_thread::sleep_for(std::chrono::seconds(1));
-    came_up = hosts.link("up");
+    came_up = hosts.link(restore);
   });
   if (head_ended_first) {
     GTEST_SKIP() << "the head's scenario ended before 40 pairs crossed the link: the machine is "
                     "too slow for this test";
   }
-  ASSERT_TRUE(went_down && came_up) << "scripts/two-hosts link failed";
+  ASSERT_TRUE(went_down && came_up)
+      << "scripts/two-hosts link " << cut << " / " << restore << " failed";
   ASSERT_TRUE(r.ok) << "the run failed";
-  r.print("two hosts, link down for 1 s");
+  r.print("two hosts, " + what + " for 1 s");
 
   // The head: stopped by its watchdog while no commands came.
   const auto& head = r.head["metrics"];
@@ -355,7 +358,7 @@ TEST(MultiHost, TheHeadStopsWhileTheLinkIsDownAndTheLoopResumesWhenItReturns) {
             << " frames after it, the gaze moving over " << gaze_max - gaze_min
             << " deg in azimuth; target in the fovea " << 100 * before
             << " % of the frames before, " << 100 * last << " % in the last 3 s\n";
-  EXPECT_GE(gap_s, 0.7);  // the link was down for 1 s
+  EXPECT_GE(gap_s, 0.7);  // the network was out for 1 s
   // Frames flowed again: a third of a second of them at least (many more on an idle machine).
   EXPECT_GE(after, 10u);
   EXPECT_GE(gaze_max - gaze_min, 2.0) << "the head did not move after the link returned";
@@ -366,7 +369,36 @@ TEST(MultiHost, TheHeadStopsWhileTheLinkIsDownAndTheLoopResumesWhenItReturns) {
                  << 100 * before
                  << " % of the frames): the machine is too slow to judge re-fixation";
   }
-  EXPECT_GE(last, 0.5 * before) << "the target was not fixated again after the link returned";
+  if (last < 0.5 * before) {
+    // What the head did from the outage on: the evaluator's record, a frame in 6 (gaze and target
+    // azimuth and elevation, in the fovea or not).
+    std::ifstream again(dir.path() + "/loss-vision/run.csv");
+    std::getline(again, line);
+    std::cout << "run.csv from the outage on (t_s, gaze az/el, target az/el, in fovea):\n";
+    const std::size_t gel = column("gaze_elevation_deg"), taz = column("target_azimuth_deg"),
+                      tel = column("target_elevation_deg");
+    for (int n = 0; std::getline(again, line); ++n) {
+      std::vector<double> v;
+      std::stringstream row(line);
+      for (std::string c; std::getline(row, c, ',');) v.push_back(std::atof(c.c_str()));
+      if (v.size() < columns.size() || v[t_col] < frames[gap_at - 1].t_s - 0.2 || n % 6 != 0)
+        continue;
+      std::cout << "  " << v[t_col] << "  " << v[gaze_col] << " " << v[gel] << "  " << v[taz] << " "
+                << v[tel] << "  " << v[fovea_col] << "\n";
+    }
+  }
+  EXPECT_GE(last, 0.5 * before) << "the target was not fixated again after the network returned";
+}
+
+TEST(MultiHost, TheHeadStopsWhileTheLinkIsDownAndTheLoopResumesWhenItReturns) {
+  survives_an_outage(161, 164, "down", "up", "the link down");
+}
+
+// 90 % of the packets each way dropped at random (tc netem, or nftables where the kernel has no
+// netem): a stereo pair is about 1300 UDP packets, so none arrives whole, and the few commands that
+// would are not sent, for want of images to answer.
+TEST(MultiHost, TheHeadStopsUnderHeavyPacketLossAndTheLoopResumesWhenItEnds) {
+  survives_an_outage(162, 165, "loss 90", "clear", "90 % of the packets lost");
 }
 
 }  // namespace

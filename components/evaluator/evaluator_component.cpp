@@ -5,8 +5,9 @@
 
 #include <algorithm>
 #include <array>
-#include <utility>
 #include <cmath>
+#include <limits>
+#include <utility>
 
 #include "evaluator/evaluator.hpp"
 #include "fovea/component.hpp"
@@ -66,12 +67,14 @@ class EvaluatorComponent : public Component {
     // it ends badly.
     if (plots_) evaluator_->stream_csv(ctx.output_dir() + "/run.csv");
     for (const auto& [name, value] : reported(Metrics{})) metrics_.push_back(ctx.metric(name));
+    unmatched_metric_ = ctx.metric("unmatched_ground_truth");
   }
 
   void step(const Trigger&) override {
     while (auto j = joints_in_.take()) {
       JointsAt& slot = joints_[joints_next_++ % joints_.size()];
       slot.stamp_ns = j->hdr().stamp_ns();
+      newest_joints_ns_ = std::max(newest_joints_ns_, slot.stamp_ns);
       slot.joints = {j->pan_deg(), j->tilt_deg(), j->left_vergence_deg(), j->right_vergence_deg()};
     }
     while (auto g = truth_in_.take()) {
@@ -80,12 +83,21 @@ class EvaluatorComponent : public Component {
       if (pending_count_ < pending_.size()) ++pending_count_; else pending_first_ = (pending_first_ + 1) % pending_.size();
     }
     // Ground truth and joint state of one frame carry one stamp; they arrive on two topics in
-    // either order, so unmatched ground truth waits for its joint state.
+    // either order, so unmatched ground truth waits for its joint state, until a later joint state
+    // came: the head writes them in stamp order, so this one was lost (a network dropping packets
+    // at random, multihost_test: the oldest ground truth waited for good, and no frame was
+    // evaluated from then on).
     while (pending_count_ > 0) {
       const msg::HeadGroundTruth& g = pending_[pending_first_];
       const JointsAt* match = nullptr;
       for (const auto& j : joints_) {
         if (j.stamp_ns == g.hdr().stamp_ns()) match = &j;
+      }
+      if (match == nullptr && newest_joints_ns_ > g.hdr().stamp_ns()) {
+        ++unmatched_;
+        pending_first_ = (pending_first_ + 1) % pending_.size();
+        --pending_count_;
+        continue;
       }
       if (match == nullptr) break;
       Sample s;
@@ -110,6 +122,7 @@ class EvaluatorComponent : public Component {
     const Metrics m = evaluator_->metrics();
     const auto values = reported(m);
     for (std::size_t i = 0; i < metrics_.size(); ++i) metrics_[i].set(values[i].second);
+    unmatched_metric_.set(static_cast<double>(unmatched_));
     if (plots_ && m.samples > 0) evaluator_->write_outputs(ctx_->output_dir());
     if (!blends_.empty()) write_blend_sheet();
   }
@@ -208,7 +221,8 @@ class EvaluatorComponent : public Component {
   std::array<msg::HeadGroundTruth, 64> pending_{};
   std::size_t pending_first_ = 0, pending_count_ = 0;
   std::int64_t origin_ns_ = -1;  // the first ground truth's stamp
-  std::uint64_t unmatched_ = 0;
+  std::uint64_t unmatched_ = 0;  // ground truth given up: its joint state never came
+  std::int64_t newest_joints_ns_ = std::numeric_limits<std::int64_t>::min();
   std::int64_t blend_every_ns_ = 0, next_blend_ns_ = 0;
   bool plots_ = true;
   static constexpr std::size_t kSheetImages = 12;
@@ -216,6 +230,7 @@ class EvaluatorComponent : public Component {
   std::uint64_t written_ = 0;    // blend_NNN.png written
   std::uint64_t sheet_stride_ = 1;
   std::vector<Metric> metrics_;
+  Metric unmatched_metric_;
 };
 
 }  // namespace fovea::evaluator
