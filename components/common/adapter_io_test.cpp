@@ -113,9 +113,10 @@ TEST(LogPolarIo, GreyMapsAverageBgrAndReadMonoInPlaceWithoutAllocating) {
   EXPECT_FALSE(maps.read(*sample));
 }
 
-TEST(JointHistory, FindsTheStateOfAStampOrTheNewestBeforeIt) {
+TEST(JointHistory, FindsTheStateOfAStampOrTheNewestBeforeItOrTheOldestKept) {
+  using Match = JointHistory::Match;
   JointHistory h;
-  EXPECT_EQ(h.at(0), nullptr);
+  msg::JointState out;
   std::array<msg::JointState, JointHistory::kCapacity + 5> states{};
   for (std::size_t i = 0; i < states.size(); ++i) {
     states[i].hdr().stamp_ns(static_cast<std::int64_t>(i) * 100);
@@ -123,11 +124,15 @@ TEST(JointHistory, FindsTheStateOfAStampOrTheNewestBeforeIt) {
   }
   for (const auto& s : states) h.add(s);
   EXPECT_EQ(h.latest().pan_deg(), static_cast<double>(states.size() - 1));
-  EXPECT_EQ(h.at(1000)->pan_deg(), 10.0);  // exact stamp
-  EXPECT_EQ(h.at(1050)->pan_deg(), 10.0);  // between frames: the one before
-  EXPECT_EQ(h.at(1e9)->pan_deg(), static_cast<double>(states.size() - 1));
+  ASSERT_EQ(h.at_time(1000, out), Match::exact);
+  EXPECT_EQ(out.pan_deg(), 10.0);
+  ASSERT_EQ(h.at_time(1050, out), Match::interpolated);  // between two states
+  EXPECT_DOUBLE_EQ(out.pan_deg(), 10.5);
+  ASSERT_EQ(h.at_time(1'000'000'000, out), Match::newest_before);
+  EXPECT_EQ(out.pan_deg(), static_cast<double>(states.size() - 1));
   // Older than everything kept (the first 5 were overwritten): the oldest kept.
-  EXPECT_EQ(h.at(0)->pan_deg(), 5.0);
+  ASSERT_EQ(h.at_time(0, out), Match::oldest);
+  EXPECT_EQ(out.pan_deg(), 5.0);
 }
 
 // An image whose own joint state was lost (sent while a link was down) takes the joints between

@@ -74,19 +74,6 @@ class JointHistory {
     return Match::oldest;
   }
 
-  /// The sample stamped `stamp_ns`; else the newest one not after it; else the oldest kept.
-  /// nullptr when empty().
-  const msg::JointState* at(std::int64_t stamp_ns) const noexcept {
-    const msg::JointState* best = nullptr;
-    const std::size_t n = next_ < kCapacity ? next_ : kCapacity;
-    for (std::size_t i = 0; i < n; ++i) {
-      const msg::JointState& s = states_[(next_ - 1 - i) % kCapacity];  // newest first
-      if (s.hdr().stamp_ns() <= stamp_ns) return &s;
-      best = &s;
-    }
-    return best;
-  }
-
  private:
   std::array<msg::JointState, kCapacity> states_{};
   std::size_t next_ = 0;

@@ -79,6 +79,10 @@ constexpr double kSameRegionExtent = 0.8;
 // recentre_every_frames pairs): a box as large as a target 0.6 m away took 20 ms, and the region
 // of so large an object breaks up at full resolution where its texture is weak.
 constexpr int kFineBoxMaxAreaPx = 160 * 160;
+// ... and from this side up: a box the window clipped narrower keeps the half-resolution centre.
+// The fine finder searches disparities of ±48 px (local_finder_config), and in a box narrower than
+// that range few pixels have every candidate inside it.
+constexpr int kFineBoxMinSidePx = 48;
 // A region is the patch's when its disparity is within this of the patch's, px.
 constexpr double kRegionDisparityPx = 4.0;
 // A lost target found again at a search's candidate (reacquire()) is matched at the candidate's
@@ -880,8 +884,8 @@ bool PatchTracker::object_centre(const cv::Mat& left, const cv::Mat& right, cons
                static_cast<int>(std::ceil(coarse.height_px + 4 * block))) &
       window;
   finder::Candidate piece;
-  if (box.width >= 48 && box.height >= 48 && box.area() <= kFineBoxMaxAreaPx &&
-      region_in(fine_finder_, box, 1.0, piece, edge) && !edge &&
+  if (box.width >= kFineBoxMinSidePx && box.height >= kFineBoxMinSidePx &&
+      box.area() <= kFineBoxMaxAreaPx && region_in(fine_finder_, box, 1.0, piece, edge) && !edge &&
       piece.width_px >= kSameRegionExtent * coarse.width_px &&
       piece.height_px >= kSameRegionExtent * coarse.height_px &&
       std::hypot(piece.x_px - coarse.x_px, piece.y_px - coarse.y_px) <= block) {

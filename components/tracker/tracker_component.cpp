@@ -374,17 +374,17 @@ class TrackerComponent : public Component {
   // Sets g's velocities to the joints' mean velocity over [since_ns, until_ns], when the joint
   // states of both ends are kept; otherwise g keeps the velocities measured at the image.
   void mean_gaze_velocity(std::int64_t since_ns, std::int64_t until_ns, Gaze& g) const noexcept {
-    const msg::JointState* a = joints_.at(since_ns);
-    const msg::JointState* b = joints_.at(until_ns);
-    if (a == nullptr || b == nullptr || a->hdr().stamp_ns() != since_ns ||
-        b->hdr().stamp_ns() != until_ns || until_ns <= since_ns) {
+    using Match = components::JointHistory::Match;
+    msg::JointState a, b;
+    if (until_ns <= since_ns || joints_.at_time(since_ns, a) != Match::exact ||
+        joints_.at_time(until_ns, b) != Match::exact) {
       return;
     }
     const double dt_s = static_cast<double>(until_ns - since_ns) * 1e-9;
-    g.pan_velocity_deg_s = (b->pan_deg() - a->pan_deg()) / dt_s;
-    g.tilt_velocity_deg_s = (b->tilt_deg() - a->tilt_deg()) / dt_s;
-    const double version_a = (a->left_vergence_deg() + a->right_vergence_deg()) / 2.0;
-    const double version_b = (b->left_vergence_deg() + b->right_vergence_deg()) / 2.0;
+    g.pan_velocity_deg_s = (b.pan_deg() - a.pan_deg()) / dt_s;
+    g.tilt_velocity_deg_s = (b.tilt_deg() - a.tilt_deg()) / dt_s;
+    const double version_a = (a.left_vergence_deg() + a.right_vergence_deg()) / 2.0;
+    const double version_b = (b.left_vergence_deg() + b.right_vergence_deg()) / 2.0;
     g.version_velocity_deg_s = (version_b - version_a) / dt_s;
   }
 

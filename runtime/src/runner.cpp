@@ -705,35 +705,45 @@ struct GraphRunner::Impl {
     return not_ready_locked();
   }
 
-  // The ready topic's writer (a process other than the simulator's) or reader (the simulator's).
-  void open_ready_port(bool writer, std::vector<Diagnostic>& errors) {
-    const std::string topic = graph.resolve_topic(graph.clock.topic) + "/ready";
-    const std::string type(msg::MessageTraits<msg::ComponentStatus>::name);
+  std::string ready_topic() const { return graph.resolve_topic(graph.clock.topic) + "/ready"; }
+
+  // The ready topic's writer: a process other than the simulator's says it sees every endpoint.
+  void open_ready_writer(std::vector<Diagnostic>& errors) {
     try {
-      if (writer) {
-        ready_writer = std::make_unique<dds::WriterPort>(*session, topic, type, "", *clock);
-        return;
-      }
-      ready_reader = std::make_unique<dds::ReaderPort>(*session, topic, type, "", 0, [this](int) {
-        detail::SampleMeta meta;
-        int slot = -1;
-        while (const void* s = ready_reader->take(false, meta, slot)) {
-          const auto* status = static_cast<const msg::ComponentStatus*>(s);
-          const auto& chars = status->process_name();  // a foreign writer's need not end in '\0'
-          std::string name(chars.data(), strnlen(chars.data(), chars.size()));
-          ready_reader->release(slot);
-          std::lock_guard lock(ready_mutex);
-          ready_processes.insert(std::move(name));
-          ready_changed.notify_all();
-        }
-      });
-      ready_reader->set_active(true);
+      ready_writer = std::make_unique<dds::WriterPort>(
+          *session, ready_topic(), std::string(msg::MessageTraits<msg::ComponentStatus>::name), "",
+          *clock);
     } catch (const std::exception& e) {
-      errors.push_back({graph.dds.where, "DDS: " + topic + ": " + e.what()});
+      errors.push_back({graph.dds.where, "DDS: " + ready_topic() + ": " + e.what()});
     }
   }
 
-  // The simulator's process before its first frame (lockstep): see open_ready_port.
+  // The ready topic's reader: the simulator's process collects which processes are ready.
+  void open_ready_reader(std::vector<Diagnostic>& errors) {
+    try {
+      ready_reader = std::make_unique<dds::ReaderPort>(
+          *session, ready_topic(), std::string(msg::MessageTraits<msg::ComponentStatus>::name), "",
+          0, [this](int) {
+            detail::SampleMeta meta;
+            int slot = -1;
+            while (const void* s = ready_reader->take(false, meta, slot)) {
+              const auto* status = static_cast<const msg::ComponentStatus*>(s);
+              const auto& chars =
+                  status->process_name();  // a foreign writer's need not end in '\0'
+              std::string name(chars.data(), strnlen(chars.data(), chars.size()));
+              ready_reader->release(slot);
+              std::lock_guard lock(ready_mutex);
+              ready_processes.insert(std::move(name));
+              ready_changed.notify_all();
+            }
+          });
+      ready_reader->set_active(true);
+    } catch (const std::exception& e) {
+      errors.push_back({graph.dds.where, "DDS: " + ready_topic() + ": " + e.what()});
+    }
+  }
+
+  // The simulator's process before its first frame (lockstep): see ready_writer.
   void wait_until_discovered_everywhere() {
     const std::string limit = std::to_string(kDiscoveryLimit.count()) + " s";
     const char* const anyway =
@@ -995,12 +1005,12 @@ void GraphRunner::start() {
       // says it does too (the ready topic). The other processes need not wait: nothing reaches
       // them before the simulator starts, and a process fed by a replay (fovea replay --lockstep)
       // must be running before the replay begins.
-      if (!m.process.empty()) m.open_ready_port(/*writer=*/false, errors);
+      if (!m.process.empty()) m.open_ready_reader(errors);
       if (errors.empty()) m.wait_until_discovered_everywhere();
     } else {
       // Measured (the report's discovery_s), and in lockstep across processes said on the ready
       // topic once reached.
-      if (m.clock_reader && !m.process.empty()) m.open_ready_port(/*writer=*/true, errors);
+      if (m.clock_reader && !m.process.empty()) m.open_ready_writer(errors);
       m.discovery_thread = std::jthread([&m](std::stop_token stop) {
         if (m.watch_discovery(stop) && m.ready_writer) m.publish_ready();
       });
