@@ -175,7 +175,9 @@ Session::Session(const SessionOptions& options) : reliable_readers_(options.reli
     // every chart of the monitor has data; PHYSICAL_DATA names the host and process.
     qos.properties().properties().emplace_back("fastdds.statistics", kStatisticsTopics);
   }
-  if (!options.security_dir.empty()) apply_security(qos, options.security_dir, options.security_identity);
+  if (!options.security_dir.empty()) {
+    permissions_ = apply_security(qos, options.security_dir, options.security_identity);
+  }
   participant_ = factory->create_participant(options.domain, qos);
   if (participant_ == nullptr) {
     throw std::runtime_error("cannot create the DDS participant on domain " + std::to_string(options.domain) +

@@ -8,6 +8,7 @@
 #include <map>
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -81,20 +82,32 @@ void announce_identity(eprosima::fastdds::dds::DomainParticipantQos& qos, const 
 /// Throws std::runtime_error naming what is wrong with the text. Returns the servers used ("").
 std::string use_discovery_servers(eprosima::fastdds::dds::DomainParticipantQos& qos,
                                   const std::string& servers, bool super_client);
+
+/// A participant's permissions document as apply_security verified it (signed by the
+/// permissions CA), for check_permissions.
+struct VerifiedPermissions {
+  std::string dir;          ///< the folder of scripts/make-certs
+  std::string path;         ///< dir/<identity>/permissions.smime
+  std::string xml;          ///< its signed content
+  std::string certificate;  ///< dir/<identity>/cert.pem
+  std::string subject;      ///< its subject (RFC 2253)
+};
+
 /// Turns on DDS Security for a participant: Fast DDS's builtin PKI-DH authentication,
 /// Access-Permissions access control and AES-GCM-GMAC encryption, with the CAs and governance of
 /// `dir` and the certificate, key and permissions of `dir/<identity>/` (scripts/make-certs).
 /// Throws std::runtime_error naming the file that is missing or invalid (not PEM, not signed by
 /// its CA, expired, a key that does not match the certificate), before Fast DDS sees any of it.
-void apply_security(eprosima::fastdds::dds::DomainParticipantQos& qos, const std::string& dir,
-                    const std::string& identity);
+/// Returns the permissions document it verified, for check_permissions.
+VerifiedPermissions apply_security(eprosima::fastdds::dds::DomainParticipantQos& qos,
+                                   const std::string& dir, const std::string& identity);
 
-/// What the permissions of `dir/<access.identity>/` do not grant of `access` on `domain`: one
-/// diagnostic per topic, at the graph line that binds it; or one if the document has no grant for
-/// the identity's certificate or is outside its validity. Fast DDS would refuse such an endpoint
-/// with no more than a log line. Throws as apply_security does for missing or unsigned files.
-std::vector<Diagnostic> check_permissions(const std::string& dir, const ProcessAccess& access,
-                                          int domain);
+/// What `verified` (apply_security's) does not grant of `access` on `domain`: one diagnostic per
+/// topic, at the graph line that binds it; or one if the document has no grant for the identity's
+/// certificate or is outside its validity. Fast DDS would refuse such an endpoint with no more
+/// than a log line.
+std::vector<Diagnostic> check_permissions(const VerifiedPermissions& verified,
+                                          const ProcessAccess& access, int domain);
 
 class WriterPort final : public detail::WriterPort {
  public:
@@ -190,6 +203,8 @@ class Session {
   eprosima::fastdds::dds::DataReaderQos reader_qos(const std::string& type, const std::string& profile);
   /// The second mappings of the writers' pools that readers' loans point into.
   PoolPins& pins() { return pins_; }
+  /// With DDS Security, the permissions document the participant was created with; else nullptr.
+  const VerifiedPermissions* permissions() const { return permissions_ ? &*permissions_ : nullptr; }
 
  private:
   std::mutex mutex_;
@@ -200,6 +215,7 @@ class Session {
   eprosima::fastdds::dds::Subscriber* subscriber_ = nullptr;
   std::map<std::string, eprosima::fastdds::dds::TypeSupport> types_;
   std::map<std::string, eprosima::fastdds::dds::Topic*> topics_;
+  std::optional<VerifiedPermissions> permissions_;
 };
 
 }  // namespace fovea::dds

@@ -966,9 +966,8 @@ void GraphRunner::start() {
     m.session = std::make_unique<dds::Session>(so);
     // DDS Security: what the permissions leave out is named at its graph line before any endpoint
     // exists (Fast DDS would refuse the endpoint with a log line only).
-    if (!so.security_dir.empty()) {
-      errors =
-          dds::check_permissions(so.security_dir, process_access(m.graph, m.process), so.domain);
+    if (const dds::VerifiedPermissions* permissions = m.session->permissions()) {
+      errors = dds::check_permissions(*permissions, process_access(m.graph, m.process), so.domain);
       for (auto& d : errors) {
         if (d.where.file.empty()) d.where = m.graph.dds.where;
       }

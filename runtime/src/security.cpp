@@ -202,8 +202,8 @@ bool criteria_cover(const tinyxml2::XMLElement* rule, const char* kind, const st
 
 }  // namespace
 
-void apply_security(eprosima::fastdds::dds::DomainParticipantQos& qos, const std::string& dir,
-                    const std::string& identity) {
+VerifiedPermissions apply_security(eprosima::fastdds::dds::DomainParticipantQos& qos,
+                                   const std::string& dir, const std::string& identity) {
   std::error_code ec;
   if (!fs::is_directory(dir, ec)) {
     throw std::runtime_error("DDS Security: '" + dir + "' is not a folder of credentials" +
@@ -242,7 +242,9 @@ void apply_security(eprosima::fastdds::dds::DomainParticipantQos& qos, const std
   }
   const X509Ptr pca = read_certificate(permissions_ca);
   read_signed(governance, pca.get(), permissions_ca);
-  read_signed(permissions, pca.get(), permissions_ca);
+  VerifiedPermissions verified{dir, permissions,
+                               read_signed(permissions, pca.get(), permissions_ca), cert_path,
+                               subject_of(cert.get())};
 
   auto& p = qos.properties().properties();
   p.emplace_back("dds.sec.auth.plugin", "builtin.PKI-DH");
@@ -273,20 +275,18 @@ void apply_security(eprosima::fastdds::dds::DomainParticipantQos& qos, const std
     transport.user_transports.push_back(shm);
     transport.user_transports.push_back(udp);
   }
+  return verified;
 }
 
-std::vector<Diagnostic> check_permissions(const std::string& dir, const ProcessAccess& access,
-                                          int domain) {
-  const std::string own = dir + "/" + access.identity;
-  const std::string path = own + "/permissions.smime";
+std::vector<Diagnostic> check_permissions(const VerifiedPermissions& verified,
+                                          const ProcessAccess& access, int domain) {
+  const std::string& path = verified.path;
+  const std::string& xml = verified.xml;
+  const std::string& subject = verified.subject;
   const std::string remake =
-      "scripts/make-certs " + dir +
+      "scripts/make-certs " + verified.dir +
       " --graph GRAPH (with the --arg values it runs with) grants each process what "
       "it uses (fovea access GRAPH lists it)";
-  const X509Ptr pca = read_certificate(dir + "/permissions_ca.pem");
-  const X509Ptr cert = read_certificate(own + "/cert.pem");
-  const std::string xml = read_signed(path, pca.get(), dir + "/permissions_ca.pem");
-  const std::string subject = subject_of(cert.get());
   auto fail = [&](std::string why) {
     return std::vector<Diagnostic>{{{}, "DDS Security: the permissions '" + path + "' " + why}};
   };
@@ -303,8 +303,8 @@ std::vector<Diagnostic> check_permissions(const std::string& dir, const ProcessA
     if (name_parts(child_text(g, "subject_name")) == name_parts(subject)) grant = g;
   }
   if (grant == nullptr)
-    return fail("have no <grant> whose <subject_name> is '" + subject + "' (" + own +
-                "/cert.pem's)");
+    return fail("have no <grant> whose <subject_name> is '" + subject + "' (" +
+                verified.certificate + "'s)");
   const auto* validity = grant->FirstChildElement("validity");
   const long long now = static_cast<long long>(std::time(nullptr));
   const std::string not_before = child_text(validity, "not_before"),
