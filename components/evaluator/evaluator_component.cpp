@@ -74,7 +74,6 @@ class EvaluatorComponent : public Component {
     while (auto j = joints_in_.take()) {
       JointsAt& slot = joints_[joints_next_++ % joints_.size()];
       slot.stamp_ns = j->hdr().stamp_ns();
-      newest_joints_ns_ = std::max(newest_joints_ns_, slot.stamp_ns);
       slot.joints = {j->pan_deg(), j->tilt_deg(), j->left_vergence_deg(), j->right_vergence_deg()};
     }
     while (auto g = truth_in_.take()) {
@@ -93,25 +92,14 @@ class EvaluatorComponent : public Component {
       for (const auto& j : joints_) {
         if (j.stamp_ns == g.hdr().stamp_ns()) match = &j;
       }
-      if (match == nullptr && newest_joints_ns_ > g.hdr().stamp_ns()) {
-        ++unmatched_;
-        pending_first_ = (pending_first_ + 1) % pending_.size();
-        --pending_count_;
-        continue;
+      if (match != nullptr) {
+        evaluate(g, *match);
+      } else if (joints_next_ > 0 &&
+                 joints_[(joints_next_ - 1) % joints_.size()].stamp_ns > g.hdr().stamp_ns()) {
+        ++unmatched_;  // the newest joint state is later
+      } else {
+        break;  // its joint state may still come
       }
-      if (match == nullptr) break;
-      Sample s;
-      s.t_s = seconds_since_start(g.hdr().stamp_ns());
-      s.target_m = {g.target_x_m(), g.target_y_m(), g.target_z_m()};
-      s.target_azimuth_deg = g.target_azimuth_deg();
-      s.target_elevation_deg = g.target_elevation_deg();
-      s.fixation_vergence_deg = g.fixation_vergence_deg();
-      s.fixation_joints_deg = {g.fixation_pan_deg(), g.fixation_tilt_deg(), g.fixation_left_vergence_deg(),
-                               g.fixation_right_vergence_deg()};
-      s.joints_deg = match->joints;
-      s.target_jumps = g.target_jumps();
-      s.target_occluded = g.target_occluded();
-      evaluator_->add(s);
       pending_first_ = (pending_first_ + 1) % pending_.size();
       --pending_count_;
     }
@@ -158,6 +146,22 @@ class EvaluatorComponent : public Component {
     std::int64_t stamp_ns = -1;
     hal::PerJoint<double> joints{};
   };
+
+  // One frame: its ground truth and the joints of its stamp.
+  void evaluate(const msg::HeadGroundTruth& g, const JointsAt& joints) {
+    Sample s;
+    s.t_s = seconds_since_start(g.hdr().stamp_ns());
+    s.target_m = {g.target_x_m(), g.target_y_m(), g.target_z_m()};
+    s.target_azimuth_deg = g.target_azimuth_deg();
+    s.target_elevation_deg = g.target_elevation_deg();
+    s.fixation_vergence_deg = g.fixation_vergence_deg();
+    s.fixation_joints_deg = {g.fixation_pan_deg(), g.fixation_tilt_deg(),
+                             g.fixation_left_vergence_deg(), g.fixation_right_vergence_deg()};
+    s.joints_deg = joints.joints;
+    s.target_jumps = g.target_jumps();
+    s.target_occluded = g.target_occluded();
+    evaluator_->add(s);
+  }
 
   // Time since the first ground truth (the scenario's start: lockstep stamps start at 0, realtime
   // ones are the system clock's), for the samples, the plots and the blended images' labels.
@@ -222,7 +226,6 @@ class EvaluatorComponent : public Component {
   std::size_t pending_first_ = 0, pending_count_ = 0;
   std::int64_t origin_ns_ = -1;  // the first ground truth's stamp
   std::uint64_t unmatched_ = 0;  // ground truth given up: its joint state never came
-  std::int64_t newest_joints_ns_ = std::numeric_limits<std::int64_t>::min();
   std::int64_t blend_every_ns_ = 0, next_blend_ns_ = 0;
   bool plots_ = true;
   static constexpr std::size_t kSheetImages = 12;
