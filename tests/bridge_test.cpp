@@ -36,12 +36,7 @@ int free_port() {
   return ntohs(a.sin_port);
 }
 
-std::string read_file(const std::string& path) {
-  std::ifstream in(path);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
+using test::read_file;
 
 json last_json_line(const std::string& text) {
   std::istringstream in(text);

@@ -316,19 +316,28 @@ void survives_an_outage(int pair, int domain, const std::string& cut, const std:
                                     columns.begin());
   };
   const std::size_t t_col = column("t_s"), fovea_col = column("in_fovea"),
-                    gaze_col = column("gaze_azimuth_deg");
-  ASSERT_LT(std::max({t_col, fovea_col, gaze_col}), columns.size()) << line;
+                    gaze_col = column("gaze_azimuth_deg"),
+                    gaze_el_col = column("gaze_elevation_deg"),
+                    target_col = column("target_azimuth_deg"),
+                    target_el_col = column("target_elevation_deg");
+  ASSERT_LT(std::max({t_col, fovea_col, gaze_col, gaze_el_col, target_col, target_el_col}),
+            columns.size())
+      << line;
   struct Frame {
     double t_s;
     bool in_fovea;
-    double gaze_azimuth_deg;
+    double gaze_azimuth_deg, gaze_elevation_deg;
+    double target_azimuth_deg, target_elevation_deg;
   };
   std::vector<Frame> frames;
   while (std::getline(csv, line)) {
     std::vector<double> v;
     std::stringstream row(line);
     for (std::string c; std::getline(row, c, ',');) v.push_back(std::atof(c.c_str()));
-    if (v.size() >= columns.size()) frames.push_back({v[t_col], v[fovea_col] > 0.5, v[gaze_col]});
+    if (v.size() >= columns.size()) {
+      frames.push_back({v[t_col], v[fovea_col] > 0.5, v[gaze_col], v[gaze_el_col], v[target_col],
+                        v[target_el_col]});
+    }
   }
   ASSERT_GT(frames.size(), 10u);
   std::size_t gap_at = 1;  // the first frame after the longest gap
@@ -370,21 +379,13 @@ void survives_an_outage(int pair, int domain, const std::string& cut, const std:
                  << " % of the frames): the machine is too slow to judge re-fixation";
   }
   if (last < 0.5 * before) {
-    // What the head did from the outage on: the evaluator's record, a frame in 6 (gaze and target
-    // azimuth and elevation, in the fovea or not).
-    std::ifstream again(dir.path() + "/loss-vision/run.csv");
-    std::getline(again, line);
+    // What the head did from the outage on: the evaluator's record, a frame in 6.
     std::cout << "run.csv from the outage on (t_s, gaze az/el, target az/el, in fovea):\n";
-    const std::size_t gel = column("gaze_elevation_deg"), taz = column("target_azimuth_deg"),
-                      tel = column("target_elevation_deg");
-    for (int n = 0; std::getline(again, line); ++n) {
-      std::vector<double> v;
-      std::stringstream row(line);
-      for (std::string c; std::getline(row, c, ',');) v.push_back(std::atof(c.c_str()));
-      if (v.size() < columns.size() || v[t_col] < frames[gap_at - 1].t_s - 0.2 || n % 6 != 0)
-        continue;
-      std::cout << "  " << v[t_col] << "  " << v[gaze_col] << " " << v[gel] << "  " << v[taz] << " "
-                << v[tel] << "  " << v[fovea_col] << "\n";
+    for (std::size_t i = gap_at - 1; i < frames.size(); i += 6) {
+      const Frame& f = frames[i];
+      std::cout << "  " << f.t_s << "  " << f.gaze_azimuth_deg << " " << f.gaze_elevation_deg
+                << "  " << f.target_azimuth_deg << " " << f.target_elevation_deg << "  "
+                << f.in_fovea << "\n";
     }
   }
   EXPECT_GE(last, 0.5 * before) << "the target was not fixated again after the network returned";

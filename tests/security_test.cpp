@@ -97,25 +97,17 @@ TEST(Security, MakeCertsIsIdempotentAndRefusesBadArguments) {
   test::TempDir dir;
   const auto first = test::run_command(make_certs() + " " + dir.path() + "/c --process head");
   ASSERT_EQ(first.exit_code, 0) << first.output;
-  std::ifstream cert(dir.path() + "/c/head/cert.pem");
-  const std::string before((std::istreambuf_iterator<char>(cert)), {});
+  const std::string before = test::read_file(dir.path() + "/c/head/cert.pem");
   const auto again =
       test::run_command(make_certs() + " " + dir.path() + "/c --process head --process vision");
   ASSERT_EQ(again.exit_code, 0) << again.output;
-  std::ifstream cert2(dir.path() + "/c/head/cert.pem");
-  EXPECT_EQ(before,
-            std::string((std::istreambuf_iterator<char>(cert2)), {}));  // kept, not made anew
+  EXPECT_EQ(before, test::read_file(dir.path() + "/c/head/cert.pem"));  // kept, not made anew
   EXPECT_EQ(again.output.find("head/cert.pem"), std::string::npos) << again.output;
   EXPECT_NE(again.output.find("vision/cert.pem"), std::string::npos) << again.output;
   const auto bad = test::run_command(make_certs() + " " + dir.path() + "/c --process ../x");
   EXPECT_EQ(bad.exit_code, 1);
   EXPECT_NE(bad.output.find("--process '../x' is not a valid process name"), std::string::npos)
       << bad.output;
-}
-
-std::string read_text(const std::string& path) {
-  std::ifstream in(path);
-  return std::string((std::istreambuf_iterator<char>(in)), {});
 }
 
 // The line of `file` that contains `text` (1-based), or 0.
@@ -142,7 +134,7 @@ TEST(Security, MakeCertsGrantsEachProcessOfAGraphWhatItUsesAndTheRuntimeChecksIt
   ASSERT_EQ(r.exit_code, 0) << r.output;
   // The vision process commands the head and reads its images, and may not write what the head
   // writes; the head reads its commands only (on the system clock); the monitor publishes nothing.
-  const std::string vision = read_text(certs + "/vision/permissions.xml");
+  const std::string vision = test::read_file(certs + "/vision/permissions.xml");
   EXPECT_NE(section(vision, "publish").find("<topic>fovea/head/joint_command</topic>"),
             std::string::npos)
       << vision;
@@ -152,16 +144,16 @@ TEST(Security, MakeCertsGrantsEachProcessOfAGraphWhatItUsesAndTheRuntimeChecksIt
             std::string::npos)
       << vision;
   EXPECT_EQ(vision.find("<topic>*</topic>"), std::string::npos) << vision;
-  const std::string head = read_text(certs + "/head/permissions.xml");
+  const std::string head = test::read_file(certs + "/head/permissions.xml");
   const std::string head_reads = section(head, "subscribe");
   EXPECT_NE(head_reads.find("<topic>fovea/head/joint_command</topic>"), std::string::npos) << head;
   EXPECT_EQ(head_reads.find("<topic>", head_reads.find("<topic>") + 1), std::string::npos) << head;
-  const std::string monitor = read_text(certs + "/monitor/permissions.xml");
+  const std::string monitor = test::read_file(certs + "/monitor/permissions.xml");
   EXPECT_EQ(section(monitor, "publish"), "") << monitor;
   EXPECT_NE(section(monitor, "subscribe").find("<topic>*</topic>"), std::string::npos) << monitor;
-  EXPECT_NE(
-      section(read_text(certs + "/operator/permissions.xml"), "publish").find("<topic>*</topic>"),
-      std::string::npos);
+  EXPECT_NE(section(test::read_file(certs + "/operator/permissions.xml"), "publish")
+                .find("<topic>*</topic>"),
+            std::string::npos);
 
   // Again: nothing changes. Other arguments: only what they change is signed anew.
   r = test::run_command(make_certs() + " " + certs + " --graph " + tracking_graph());
@@ -208,7 +200,7 @@ TEST(Security, PermissionsRulesAreReadInOrderWithTheirDomainsAsFastDdsReadsThem)
   test::TempDir dir;
   const std::string certs = dir.path() + "/certs";
   ASSERT_EQ(test::run_command(make_certs() + " " + certs + " --process head").exit_code, 0);
-  const std::string xml = read_text(certs + "/head/permissions.xml");
+  const std::string xml = test::read_file(certs + "/head/permissions.xml");
   const auto rule_begin = xml.find("      <allow_rule>");
   const std::string deny_default = "<default>DENY</default>";
   const auto rule_end = xml.find(deny_default);

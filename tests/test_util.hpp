@@ -3,18 +3,19 @@
 
 #include <sys/wait.h>
 #include <unistd.h>
-#include <csignal>
-#include <chrono>
-#include <thread>
 #include <array>
+#include <chrono>
+#include <csignal>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
-#include <functional>
 #include <fstream>
+#include <functional>
+#include <iterator>
 #include <map>
 #include <set>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include <nlohmann/json.hpp>
@@ -138,6 +139,12 @@ class TempDir {
  private:
   std::string path_;
 };
+
+/// The whole text of `path`; empty when it cannot be read.
+inline std::string read_file(const std::string& path) {
+  std::ifstream in(path);
+  return std::string(std::istreambuf_iterator<char>(in), {});
+}
 
 /// The JSON document in `path` (a run's report); null when the file is missing or not JSON.
 inline nlohmann::json read_json(const std::string& path) {
