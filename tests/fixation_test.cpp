@@ -86,7 +86,8 @@ TEST(Fixation, GeneratedScenesAreAcquiredFromANonFixatedStart) {
   // 011: two jumps (11.2, 14.1 deg), pursuit 22 deg/s, target at 2.5 m, two distractors (one
   // moving), start 12.2 deg off. Measured (session 7, the seed re-centred on the object, vergence
   // on the patch's disparity): acquired at 0.17 s; re-fixations 0.20 / 0.23 s; rms 0.41 deg (0.74
-  // before re-centring); in the fovea 1.0; vergence rms 0.076 deg; no loss.
+  // before re-centring); in the fovea 1.0; no loss. Vergence rms 0.008 deg (session 17: 0.076 deg
+  // while the vergence's approach just after the acquisition was counted; the evaluator's README).
   {
     const auto r =
         run_tracking({{"scenario", scenario("011.xml")}, {"start_fixated", "false"}}, 193);
@@ -97,7 +98,7 @@ TEST(Fixation, GeneratedScenesAreAcquiredFromANonFixatedStart) {
     EXPECT_LE(m["refixation_s_max"].get<double>(), 0.35);
     EXPECT_LE(m["gaze_error_deg_rms_tracking"].get<double>(), 0.5);
     EXPECT_GE(m["target_in_fovea_fraction_tracking"].get<double>(), 0.99);
-    EXPECT_LE(m["vergence_error_deg_rms_tracking"].get<double>(), 0.12);
+    EXPECT_LE(m["vergence_error_deg_rms_tracking"].get<double>(), 0.03);
     EXPECT_EQ(m["losses"].get<double>(), 0);
   }
   // 023: no jumps, pursuit 8 deg/s, a random walk, two distractors, an occluder in front of the
@@ -119,7 +120,8 @@ TEST(Fixation, GeneratedScenesAreAcquiredFromANonFixatedStart) {
   // then jumps 8.5 and 6.8 deg, with a depth ramp to 2.1 m and an occluder. The whole-image search
   // judges a find at the smaller size by the disparity that size says (before, both jumps were
   // never re-fixated: rms 30.7 deg, 2 losses). Measured: re-fixations 0.25 / 0.33 s; no loss; in
-  // the fovea 0.84 (the depth steps' transients); rms 2.15 deg; vergence rms 0.19 deg.
+  // the fovea 0.84 (the depth steps' transients); rms 2.15 deg; vergence rms 0.043 deg (0.19
+  // with the approach after the acquisition counted).
   {
     const auto r =
         run_tracking({{"scenario", scenario("031.xml")}, {"start_fixated", "false"}}, 188);
@@ -130,7 +132,7 @@ TEST(Fixation, GeneratedScenesAreAcquiredFromANonFixatedStart) {
     EXPECT_EQ(m["losses"].get<double>(), 0);
     EXPECT_GE(m["target_in_fovea_fraction_tracking"].get<double>(), 0.8);
     EXPECT_LE(m["gaze_error_deg_rms_tracking"].get<double>(), 2.6);
-    EXPECT_LE(m["vergence_error_deg_rms_tracking"].get<double>(), 0.3);
+    EXPECT_LE(m["vergence_error_deg_rms_tracking"].get<double>(), 0.1);
   }
 }
 
@@ -140,7 +142,7 @@ TEST(Fixation, GeneratedScenesAreAcquiredFromANonFixatedStart) {
 // the 14 scenarios of seed 10 it was run on from a start that was not fixated, and from a fixated
 // one it ran to the joint limits in 7 of 8 (gaze RMS 33-68 deg where measured). Measured, 011:
 // acquired at 0.17 s; re-fixations 0.37 / 0.50 s; rms 0.81 deg; in the fovea 0.99; vergence rms
-// 0.08 deg (the report's log-polar disparity); the mask's centroid published for 211 of 267 images.
+// 0.005 deg (the report's log-polar disparity; 0.08 with the approach after the acquisition); the mask's centroid published for 211 of 267 images.
 // 023: acquired at 0.17 s; rms 0.33 deg; in the fovea 1.0 (7 frames occluded); the mask's for 216
 // of 228. No loss in either.
 TEST(Fixation, TheReportsCentroidSchemeGuidedByThePatchAcquiresAndRefixatesGeneratedScenes) {
@@ -163,7 +165,7 @@ TEST(Fixation, TheReportsCentroidSchemeGuidedByThePatchAcquiresAndRefixatesGener
     EXPECT_LE(m["refixation_s_max"].get<double>(), 0.55);
     EXPECT_LE(m["gaze_error_deg_rms_tracking"].get<double>(), 1.0);
     EXPECT_GE(m["target_in_fovea_fraction_tracking"].get<double>(), 0.97);
-    EXPECT_LE(m["vergence_error_deg_rms_tracking"].get<double>(), 0.15);
+    EXPECT_LE(m["vergence_error_deg_rms_tracking"].get<double>(), 0.03);
     EXPECT_EQ(m["losses"].get<double>(), 0);
     // The mask's centroid, not the guide, is what the head followed most of the time.
     EXPECT_GE(m["centroid_zdf_frames"].get<double>(),

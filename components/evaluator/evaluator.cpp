@@ -144,7 +144,7 @@ void Score::add(const Record& r) {
                   r.vergence_error_deg,
                   r.in_fovea,
                   t >= gaze_step_s_ && t < gaze_step_s_ + config_.transient_s,
-                  t >= vergence_step_s_ && t < vergence_step_s_ + config_.transient_s};
+                  vergence_transient(t)};
   const double hold = config_.hold_s - 1e-6;
   if (r.in_fovea) {
     if (!in_stretch_) stretch_from_s_ = t;
@@ -183,11 +183,20 @@ void Score::add(const Record& r) {
   held_back_.push_back(f);
   if (t - stretch_from_s_ >= hold) {
     acquired_ = true;
+    acquired_s_ = stretch_from_s_;
     m_.acquire_s = stretch_from_s_ - t_first_;
-    for (const Tracked& h : held_back_) track(h);
+    for (Tracked& h : held_back_) {
+      h.vergence_transient = vergence_transient(h.t_s) || h.vergence_transient;
+      track(h);
+    }
     held_back_.clear();
     held_back_.shrink_to_fit();
   }
+}
+
+bool Score::vergence_transient(double t) const noexcept {
+  const auto within = [&](double t0) { return t >= t0 && t < t0 + config_.transient_s; };
+  return within(vergence_step_s_) || within(acquired_s_);
 }
 
 void Score::end_out_stretch() {

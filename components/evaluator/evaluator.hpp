@@ -33,7 +33,9 @@ struct Config {
   double fovea_radius_deg = 2.0;    ///< target in the fovea: both optical axes within this of it
   double step_threshold_deg = 0.5;  ///< a jump of the fixation vergence between frames is a step
   double hold_s = 0.3;              ///< fixated: the target stays in the fovea this long
-  double transient_s = 0.5;         ///< left out of tracking after each jump (and depth step)
+  /// Left out of tracking after each jump and depth step, s; for vergence also after the
+  /// acquisition (the eyes just on the target, the vergence approaching its depth).
+  double transient_s = 0.5;
   /// The target's distance changing faster than this between two frames is a depth step, m/s:
   /// the eyes sit ahead of and above the pan and tilt axes, so the direction they must look in
   /// jumps with it (1.3 -> 2.4 m: 3.6 deg of tilt), and the gaze metrics leave out its transient as
@@ -134,6 +136,10 @@ class Score {
     double from_s;  // the first frame of the current stretch at or after the jump, or NaN
   };
   void track(const Tracked& f);  // a frame after acquisition
+  // Within transient_s of the last step of the fixation vergence, or of the acquisition: until the
+  // eyes first fixate the target the vergence cannot approach its depth, so that approach is a
+  // transient as a depth step's is.
+  bool vergence_transient(double t) const noexcept;
   void end_out_stretch();
   void close();  // what the end of the run decides
 
@@ -153,6 +159,7 @@ class Score {
   bool in_stretch_ = false;
   double stretch_from_s_ = 0;
   bool acquired_ = false;
+  double acquired_s_ = INFINITY;    // the acquisition's time (the first frame of its stretch)
   std::vector<Tracked> held_back_;  // the current stretch's frames, before acquisition
   std::vector<Jump> pending_;       // jumps not yet re-fixated nor failed
   // Transients: the last jump or depth step, the last step of the fixation vergence.

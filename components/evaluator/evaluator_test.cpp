@@ -89,7 +89,10 @@ void fixation_metrics(const Config& config, const std::vector<Record>& records,
     }
     return false;
   };
+  // The vergence's: each step of the fixation vergence, and the acquisition (the vergence's
+  // approach to the depth of the target it has just fixated).
   std::vector<std::size_t> depth_steps;
+  if (acquired < n) depth_steps.push_back(acquired);
   for (std::size_t i = 1; i < n; ++i) {
     if (std::abs(fixation_vergence[i] - fixation_vergence[i - 1]) > config.step_threshold_deg) {
       depth_steps.push_back(i);
@@ -363,6 +366,22 @@ TEST_F(FixationMetrics, VergenceTrackingLeavesOutDepthStepTransientsAndOcclusion
   EXPECT_NEAR(m.vergence_error_deg_rms_tracking, 0, 1e-9);
   EXPECT_DOUBLE_EQ(m.target_in_fovea_fraction_tracking, 1.0);
   EXPECT_EQ(m.occluded_frames, 6u);
+}
+
+TEST_F(FixationMetrics, VergenceTrackingLeavesOutTheApproachAfterAcquisition) {
+  // The head starts verged 3 deg off the target's depth, and fixates it (each eye within the
+  // fovea) from t = 0.2 s; the vergence closes the rest of its error over the next 0.3 s
+  // (1.2 deg, then 0.4), and holds 0.1 deg from 0.5 s on. Counted from the acquisition, the
+  // approach would make the vergence RMS 0.34 deg; it is a transient, as after a depth step.
+  frames(0, 6, [&](double t) { add(t, 5, 0, -3.0); });
+  frames(6, 12, [&](double t) { add(t, 0, 0, -1.2); });
+  frames(12, 15, [&](double t) { add(t, 0, 0, -0.4); });
+  frames(15, 90, [&](double t) { add(t, 0, 0, 0.1); });
+  const Metrics m = evaluator_.metrics();
+  EXPECT_NEAR(m.acquire_s, 0.2, 1e-9);
+  EXPECT_EQ(m.tracking_samples, 84u);
+  // [0.2, 0.7) s left out: 0.1 deg over the frames from 0.7 s.
+  EXPECT_NEAR(m.vergence_error_deg_rms_tracking, 0.1, 1e-9);
 }
 
 TEST_F(FixationMetrics, TheGazeLeavesOutADepthStepsTransientButNotARampsOrWhatFollows) {
