@@ -571,11 +571,13 @@ void PatchTracker::put_back(const cv::Matx22d warp[2], int size_px) noexcept {
 
 bool PatchTracker::redetect(const cv::Mat& left, const cv::Mat& right, const Gaze* gaze,
                             Match found[2], bool depth_step) noexcept {
-  // A size step of 1.4 (a target at 2 m stepping to 1.4 m) in either direction, then 2 and 2.8:
-  // the coarse search at a size more than about 20 % off does not find the target, and the
-  // suite's depths (0.5-3 m) step by up to 6 (032 of seed 10: 0.68 m to 2.64 m). Past 2 the
-  // template must keep 24 px: a 16 px one matched some corner of another photograph at 0.79.
-  constexpr double kScales[] = {1.0, 1.0 / 1.4, 1.4, 0.5, 2.0, 1.0 / 2.8, 2.8};
+  // A size step of 1.4 (a target at 2 m stepping to 1.4 m) in either direction, then 2, 2.8 and
+  // 4: the coarse search at a size more than about 20 % off does not find the target, and the
+  // suite's depths (0.5-3 m) step by up to 6. Seed 10's 032 (0.68 m to 2.64 m) and seed 13's 019
+  // (0.73 m to 2.84 m) step to a 3.9th, 39 % off 1/2.8: neither was found there, and 019's search
+  // for a new target took a distractor then nearer than it. Past 2 the template must keep 24 px:
+  // a 16 px one matched some corner of another photograph at 0.79.
+  constexpr double kScales[] = {1.0, 1.0 / 1.4, 1.4, 0.5, 2.0, 1.0 / 2.8, 2.8, 0.25, 4.0};
   const cv::Mat* images[2] = {&left, &right};
   const int now = eyes_[0].tpl[0].cols;
   const int base = eyes_[0].base.cols;

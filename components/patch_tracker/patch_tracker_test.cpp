@@ -860,6 +860,53 @@ TEST(PatchTracker, ATargetSteppingNearerIsFoundAtItsNewSizeNotALookAlikeAtTheOld
   EXPECT_EQ(on_target, after - 2);
 }
 
+// Generated scenario 019 of seed 13: the target (messi5, 0.25 m) steps from 0.73 m to 2.84 m at
+// 1.2769 s, its image a 3.9th as large and, with the head held, 9 deg away (the eyes sit above and
+// ahead of the pan and tilt axes); a distractor at 1.27 m is now nearer than it. The whole-image
+// search tried the template down to 1/2.8 of its size, 39 % too large to be found, and the target
+// was lost; the search for a new one then took the distractor (gaze RMS 23.7 deg, in the fovea
+// 17 % of the run). At 1/4 it is found in the pairs after the step. The template is 108 px, as a
+// seed of 0.6 of the target's height (183 px at 0.73 m) is: at a quarter, 28 px (a quarter of a
+// 64 px one is under the 24 px a far step keeps).
+TEST(PatchTracker, ATargetSteppingToAQuarterOfItsSizeIsFoundAtThatSize) {
+  SuiteScene scene(19, 13);
+  PatchTracker t{Config{}};
+  constexpr std::int64_t kStepNs = 1'276'900'000, kEndNs = 1'580'000'000;  // the jump: 1.6016 s
+  hal::PerJoint<double> held{};
+  int after = 0, on_target = 0;
+  for (int k = 0;; ++k) {
+    const std::int64_t t_ns = 500'000'000 + k * 33'333'333LL;
+    if (t_ns > kEndNs) break;
+    hal::PerJoint<double> q = scene.fixating(t_ns);
+    if (t_ns < kStepNs) {
+      held = q;
+    } else {
+      q = held;
+    }
+    const hal::StereoFrame& frame = scene.render(t_ns, q);
+    const Gaze g = gaze_at(q);
+    const Result r = k == 0 ? t.acquire(frame.left, frame.right, Seed{0, 0, 0, 0, 108, false}, &g)
+                            : t.track(frame.left, frame.right, &g);
+    if (t_ns < kStepNs) continue;
+    // From the third pair after the step: both eyes on the target, at its disparity.
+    if (++after < 3) continue;
+    const cv::Point2d left = scene.target_in(true, t_ns, q),
+                      right = scene.target_in(false, t_ns, q);
+    const bool on = r.valid && r.eyes == 2 && std::abs(r.x_px - 0.5 * (left.x + right.x)) < 2.0 &&
+                    std::abs(r.y_px - left.y) < 2.0 &&
+                    std::abs(r.disparity_px - (left.x - right.x)) < 2.0;
+    on_target += on;
+    EXPECT_TRUE(on) << t_ns * 1e-9 << " s: valid " << r.valid << ", eyes " << r.eyes << ", at "
+                    << r.x_px << ", " << r.y_px << " px, disparity " << r.disparity_px
+                    << "; the target at " << 0.5 * (left.x + right.x) << ", " << left.y
+                    << " px, disparity " << left.x - right.x;
+  }
+  ASSERT_LT(scene.truth(1'200'000'000).target.range_m, 0.8) << "the scene no longer shows the case";
+  ASSERT_GT(scene.truth(1'300'000'000).target.range_m, 2.7) << "the scene no longer shows the case";
+  ASSERT_GE(after, 8);
+  EXPECT_EQ(on_target, after - 2);
+}
+
 TEST(PatchTracker, RejectsBadImagesAndParameters) {
   PatchTracker t(Config{});
   const cv::Mat small(40, 40, CV_8UC3, cv::Scalar::all(0));
