@@ -142,9 +142,9 @@ TEST(Fixation, GeneratedScenesAreAcquiredFromANonFixatedStart) {
 // the 14 scenarios of seed 10 it was run on from a start that was not fixated, and from a fixated
 // one it ran to the joint limits in 7 of 8 (gaze RMS 33-68 deg where measured). Measured, 011:
 // acquired at 0.17 s; re-fixations 0.37 / 0.50 s; rms 0.81 deg; in the fovea 0.99; vergence rms
-// 0.005 deg (the report's log-polar disparity; 0.08 with the approach after the acquisition); the mask's centroid published for 211 of 267 images.
-// 023: acquired at 0.17 s; rms 0.33 deg; in the fovea 1.0 (7 frames occluded); the mask's for 216
-// of 228. No loss in either.
+// 0.005 deg (the report's log-polar disparity; 0.08 with the approach after the acquisition); the
+// mask's centroid published for 211 of 267 images. 023: acquired at 0.17 s; rms 0.33 deg; in the
+// fovea 1.0 (7 frames occluded); the mask's for 216 of 228. No loss in either.
 TEST(Fixation, TheReportsCentroidSchemeGuidedByThePatchAcquiresAndRefixatesGeneratedScenes) {
   test::TempDir suite;
   hal::sim::write_suite(suite.path(), 10, 24);
