@@ -815,6 +815,51 @@ TEST(PatchTracker, ANearTargetRecedingFastStaysMatchedInBothEyes) {
   EXPECT_LT(worst_px, 3.0);
 }
 
+// A suite scene played from 0.5 s to `end_ns` with the head fixating its target until `step_ns`
+// (a depth step) and held still from then on; the template is taken at the first pair, `seed_px`
+// square, at the image centre. Of the pairs from the third after the step: how many, and how many
+// found the target in both eyes, within 2 px of its centre and of its disparity (each miss is
+// reported).
+struct AfterStep {
+  int pairs = 0, on_target = 0;
+};
+AfterStep track_through_step(SuiteScene& scene, std::int64_t step_ns, std::int64_t end_ns,
+                             int seed_px) {
+  PatchTracker t{Config{}};
+  hal::PerJoint<double> held{};
+  AfterStep a;
+  int after = 0;
+  for (int k = 0;; ++k) {
+    const std::int64_t t_ns = 500'000'000 + k * 33'333'333LL;
+    if (t_ns > end_ns) break;
+    hal::PerJoint<double> q = scene.fixating(t_ns);
+    if (t_ns < step_ns) {
+      held = q;
+    } else {
+      q = held;
+    }
+    const hal::StereoFrame& frame = scene.render(t_ns, q);
+    const Gaze g = gaze_at(q);
+    const Result r = k == 0
+                         ? t.acquire(frame.left, frame.right, Seed{0, 0, 0, 0, seed_px, false}, &g)
+                         : t.track(frame.left, frame.right, &g);
+    if (t_ns < step_ns) continue;
+    if (++after < 3) continue;
+    const cv::Point2d left = scene.target_in(true, t_ns, q),
+                      right = scene.target_in(false, t_ns, q);
+    const bool on = r.valid && r.eyes == 2 && std::abs(r.x_px - 0.5 * (left.x + right.x)) < 2.0 &&
+                    std::abs(r.y_px - left.y) < 2.0 &&
+                    std::abs(r.disparity_px - (left.x - right.x)) < 2.0;
+    ++a.pairs;
+    a.on_target += on;
+    EXPECT_TRUE(on) << t_ns * 1e-9 << " s: valid " << r.valid << ", eyes " << r.eyes << ", at "
+                    << r.x_px << ", " << r.y_px << " px, disparity " << r.disparity_px
+                    << "; the target at " << 0.5 * (left.x + right.x) << ", " << left.y
+                    << " px, disparity " << left.x - right.x;
+  }
+  return a;
+}
+
 // Suite 029 of seed 10 again: the target has receded to 2.8 m, where the template, taken at
 // 0.53 m, is at its smallest (16 px, for a target now 12 px across), and steps to 1.45 m at
 // 4.2931 s, its image twice as large and 34 px away (the eyes sit ahead of the pan axis). The
@@ -824,40 +869,11 @@ TEST(PatchTracker, ANearTargetRecedingFastStaysMatchedInBothEyes) {
 // every size, and the target, at its new size, matches better.
 TEST(PatchTracker, ATargetSteppingNearerIsFoundAtItsNewSizeNotALookAlikeAtTheOldOne) {
   SuiteScene scene(29);
-  PatchTracker t{Config{}};
-  constexpr std::int64_t kStepNs = 4'293'100'000;
-  hal::PerJoint<double> held{};
-  int after = 0, on_target = 0;
-  for (int k = 0;; ++k) {
-    const std::int64_t t_ns = 500'000'000 + k * 33'333'333LL;
-    if (t_ns > 4'800'000'000) break;
-    hal::PerJoint<double> q = scene.fixating(t_ns);
-    if (t_ns < kStepNs) {
-      held = q;
-    } else {
-      q = held;
-    }
-    const hal::StereoFrame& frame = scene.render(t_ns, q);
-    const Gaze g = gaze_at(q);
-    const Result r = k == 0 ? t.acquire(frame.left, frame.right, Seed{0, 0, 0, 0, 64, false}, &g)
-                            : t.track(frame.left, frame.right, &g);
-    if (t_ns < kStepNs) continue;
-    // From the third pair after the step: both eyes on the target, at its disparity.
-    if (++after < 3) continue;
-    const cv::Point2d left = scene.target_in(true, t_ns, q),
-                      right = scene.target_in(false, t_ns, q);
-    const bool on = r.valid && r.eyes == 2 && std::abs(r.x_px - 0.5 * (left.x + right.x)) < 2.0 &&
-                    std::abs(r.y_px - left.y) < 2.0 &&
-                    std::abs(r.disparity_px - (left.x - right.x)) < 2.0;
-    on_target += on;
-    EXPECT_TRUE(on) << t_ns * 1e-9 << " s: valid " << r.valid << ", eyes " << r.eyes << ", at "
-                    << r.x_px << ", " << r.y_px << " px, disparity " << r.disparity_px
-                    << "; the target at " << 0.5 * (left.x + right.x) << ", " << left.y
-                    << " px, disparity " << left.x - right.x;
-  }
+  const AfterStep a = track_through_step(scene, 4'293'100'000, 4'800'000'000, 64);
   ASSERT_GT(scene.truth(4'200'000'000).target.range_m, 2.7) << "the scene no longer shows the case";
   ASSERT_LT(scene.truth(4'400'000'000).target.range_m, 1.5) << "the scene no longer shows the case";
-  EXPECT_EQ(on_target, after - 2);
+  EXPECT_GT(a.pairs, 0);
+  EXPECT_EQ(a.on_target, a.pairs);
 }
 
 // Generated scenario 019 of seed 13: the target (messi5, 0.25 m) steps from 0.73 m to 2.84 m at
@@ -870,41 +886,12 @@ TEST(PatchTracker, ATargetSteppingNearerIsFoundAtItsNewSizeNotALookAlikeAtTheOld
 // 64 px one is under the 24 px a far step keeps).
 TEST(PatchTracker, ATargetSteppingToAQuarterOfItsSizeIsFoundAtThatSize) {
   SuiteScene scene(19, 13);
-  PatchTracker t{Config{}};
-  constexpr std::int64_t kStepNs = 1'276'900'000, kEndNs = 1'580'000'000;  // the jump: 1.6016 s
-  hal::PerJoint<double> held{};
-  int after = 0, on_target = 0;
-  for (int k = 0;; ++k) {
-    const std::int64_t t_ns = 500'000'000 + k * 33'333'333LL;
-    if (t_ns > kEndNs) break;
-    hal::PerJoint<double> q = scene.fixating(t_ns);
-    if (t_ns < kStepNs) {
-      held = q;
-    } else {
-      q = held;
-    }
-    const hal::StereoFrame& frame = scene.render(t_ns, q);
-    const Gaze g = gaze_at(q);
-    const Result r = k == 0 ? t.acquire(frame.left, frame.right, Seed{0, 0, 0, 0, 108, false}, &g)
-                            : t.track(frame.left, frame.right, &g);
-    if (t_ns < kStepNs) continue;
-    // From the third pair after the step: both eyes on the target, at its disparity.
-    if (++after < 3) continue;
-    const cv::Point2d left = scene.target_in(true, t_ns, q),
-                      right = scene.target_in(false, t_ns, q);
-    const bool on = r.valid && r.eyes == 2 && std::abs(r.x_px - 0.5 * (left.x + right.x)) < 2.0 &&
-                    std::abs(r.y_px - left.y) < 2.0 &&
-                    std::abs(r.disparity_px - (left.x - right.x)) < 2.0;
-    on_target += on;
-    EXPECT_TRUE(on) << t_ns * 1e-9 << " s: valid " << r.valid << ", eyes " << r.eyes << ", at "
-                    << r.x_px << ", " << r.y_px << " px, disparity " << r.disparity_px
-                    << "; the target at " << 0.5 * (left.x + right.x) << ", " << left.y
-                    << " px, disparity " << left.x - right.x;
-  }
+  // Until just before the jump, at 1.6016 s.
+  const AfterStep a = track_through_step(scene, 1'276'900'000, 1'580'000'000, 108);
   ASSERT_LT(scene.truth(1'200'000'000).target.range_m, 0.8) << "the scene no longer shows the case";
   ASSERT_GT(scene.truth(1'300'000'000).target.range_m, 2.7) << "the scene no longer shows the case";
-  ASSERT_GE(after, 8);
-  EXPECT_EQ(on_target, after - 2);
+  ASSERT_GE(a.pairs, 6);
+  EXPECT_EQ(a.on_target, a.pairs);
 }
 
 TEST(PatchTracker, RejectsBadImagesAndParameters) {
