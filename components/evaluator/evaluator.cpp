@@ -143,7 +143,7 @@ void Score::add(const Record& r) {
                   r.gaze_error_deg,
                   r.vergence_error_deg,
                   r.in_fovea,
-                  t >= gaze_step_s_ && t < gaze_step_s_ + config_.transient_s,
+                  within_transient(t, gaze_step_s_),
                   vergence_transient(t)};
   const double hold = config_.hold_s - 1e-6;
   if (r.in_fovea) {
@@ -194,9 +194,12 @@ void Score::add(const Record& r) {
   }
 }
 
+bool Score::within_transient(double t, double t0) const noexcept {
+  return t >= t0 && t < t0 + config_.transient_s;
+}
+
 bool Score::vergence_transient(double t) const noexcept {
-  const auto within = [&](double t0) { return t >= t0 && t < t0 + config_.transient_s; };
-  return within(vergence_step_s_) || within(acquired_s_);
+  return within_transient(t, vergence_step_s_) || within_transient(t, acquired_s_);
 }
 
 void Score::end_out_stretch() {

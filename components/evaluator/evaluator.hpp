@@ -136,6 +136,8 @@ class Score {
     double from_s;  // the first frame of the current stretch at or after the jump, or NaN
   };
   void track(const Tracked& f);  // a frame after acquisition
+  // t within [t0, t0 + transient_s): the transient of a jump, a step or the acquisition at t0.
+  bool within_transient(double t, double t0) const noexcept;
   // Within transient_s of the last step of the fixation vergence, or of the acquisition: until the
   // eyes first fixate the target the vergence cannot approach its depth, so that approach is a
   // transient as a depth step's is.
