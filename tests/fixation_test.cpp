@@ -103,8 +103,8 @@ TEST(Fixation, GeneratedScenesAreAcquiredFromANonFixatedStart) {
   }
   // 023: no jumps, pursuit 8 deg/s, a random walk, two distractors, an occluder in front of the
   // target for 0.22 s, start 9.7 deg off: the occluder does not take the fixation. Measured:
-  // acquired at 0.17 s; rms 0.23 deg (0.29 before re-centring); in the fovea 1.0 (7 frames
-  // occluded); no loss.
+  // acquired at 0.17 s; rms 0.18 deg (sessions 16-18; 0.23 in session 7, 0.29 before re-centring);
+  // in the fovea 1.0 (7 frames occluded); no loss.
   {
     const auto r =
         run_tracking({{"scenario", scenario("023.xml")}, {"start_fixated", "false"}}, 194);
@@ -112,16 +112,33 @@ TEST(Fixation, GeneratedScenesAreAcquiredFromANonFixatedStart) {
     EXPECT_GT(m["occluded_frames"].get<double>(), 0);
     EXPECT_GE(m["acquire_s"].get<double>(), 0);
     EXPECT_LE(m["acquire_s"].get<double>(), 0.3);
-    EXPECT_LE(m["gaze_error_deg_rms_tracking"].get<double>(), 0.3);
+    EXPECT_LE(m["gaze_error_deg_rms_tracking"].get<double>(), 0.25);
     EXPECT_GE(m["target_in_fovea_fraction_tracking"].get<double>(), 0.99);
+    EXPECT_EQ(m["losses"].get<double>(), 0);
+  }
+  // 010: the target steps from 1.8 m to 0.84 m (2.1 times larger: past the largest template the
+  // patch taken at 1.8 m gives), with pursuit, a random walk, distractors and an occluder. A search
+  // of each pair from the first the target is missed in finds it at its candidate, matched at a
+  // reduced resolution (patch_tracker README: loss). Measured: rms 0.36 deg, in the fovea 1.0,
+  // vergence rms 0.11 deg, no loss (before, found only once lost, 12 pairs later, and by the
+  // acquisition's policy: rms 0.84 deg, in the fovea 0.98, vergence rms 1.13 deg).
+  {
+    const auto r =
+        run_tracking({{"scenario", scenario("010.xml")}, {"start_fixated", "false"}}, 187);
+    const auto& m = r["metrics"];
+    EXPECT_GE(m["acquire_s"].get<double>(), 0);
+    EXPECT_LE(m["acquire_s"].get<double>(), 0.3);
+    EXPECT_LE(m["gaze_error_deg_rms_tracking"].get<double>(), 0.45);
+    EXPECT_GE(m["target_in_fovea_fraction_tracking"].get<double>(), 0.99);
+    EXPECT_LE(m["vergence_error_deg_rms_tracking"].get<double>(), 0.2);
     EXPECT_EQ(m["losses"].get<double>(), 0);
   }
   // 031: the target at 0.6 m steps back to 1.3 m (its image halves, its disparity moves 96 px),
   // then jumps 8.5 and 6.8 deg, with a depth ramp to 2.1 m and an occluder. The whole-image search
   // judges a find at the smaller size by the disparity that size says (before, both jumps were
-  // never re-fixated: rms 30.7 deg, 2 losses). Measured: re-fixations 0.25 / 0.33 s; no loss; in
-  // the fovea 0.84 (the depth steps' transients); rms 2.15 deg; vergence rms 0.043 deg (0.19
-  // with the approach after the acquisition counted).
+  // never re-fixated: rms 30.7 deg, 2 losses). Measured: re-fixations 0.30 / 0.33 s; no loss; in
+  // the fovea 1.0; rms 0.89 deg; vergence rms 0.045 deg (0.19 with the approach after the
+  // acquisition counted). (When the bounds were first set: in the fovea 0.84, rms 2.15 deg.)
   {
     const auto r =
         run_tracking({{"scenario", scenario("031.xml")}, {"start_fixated", "false"}}, 188);
@@ -130,8 +147,8 @@ TEST(Fixation, GeneratedScenesAreAcquiredFromANonFixatedStart) {
     EXPECT_EQ(m["refixations_failed"].get<double>(), 0);
     EXPECT_LE(m["refixation_s_max"].get<double>(), 0.5);
     EXPECT_EQ(m["losses"].get<double>(), 0);
-    EXPECT_GE(m["target_in_fovea_fraction_tracking"].get<double>(), 0.8);
-    EXPECT_LE(m["gaze_error_deg_rms_tracking"].get<double>(), 2.6);
+    EXPECT_GE(m["target_in_fovea_fraction_tracking"].get<double>(), 0.95);
+    EXPECT_LE(m["gaze_error_deg_rms_tracking"].get<double>(), 1.2);
     EXPECT_LE(m["vergence_error_deg_rms_tracking"].get<double>(), 0.1);
   }
 }

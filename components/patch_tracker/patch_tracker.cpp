@@ -88,6 +88,15 @@ constexpr double kRegionDisparityPx = 4.0;
 // A lost target found again at a search's candidate (reacquire()) is matched at the candidate's
 // disparity to within this, px: the candidate's is a region's, at a quarter resolution.
 constexpr double kCandidateDisparityPx = 16.0;
+// A lost target grown past the largest template its base gives is matched in the pair at half or
+// a quarter resolution: the coarsest that leaves the template this side, px. Coarse, the template
+// misses less of what the nearer target shows (detail the base never had, the view from nearer):
+// seed 13's 002, stepped from 2.65 m to 0.56 m, scored 0.75 and 0.76 at half resolution (80 px),
+// 0.81 and 0.84 at a quarter (40 px). Found, its templates are taken again at full resolution,
+// at no less than kMinRetakenPx.
+constexpr int kMaxReacquireShrink = 4;
+constexpr int kMinShrunkPx = 32;
+constexpr int kMinRetakenPx = 32;
 
 template <typename T>
 void require_in(const char* name, T value, T lo, T hi, const char* range) {
@@ -197,6 +206,21 @@ void validate(const Config& c) {
   require_in("recentre_rate_px", c.recentre_rate_px, 0.01, 100.0, "[0.01, 100]");
 }
 
+Seed centred_on(const finder::Candidate& c) noexcept {
+  Seed seed;
+  seed.left_x_px = c.x_px;
+  seed.left_y_px = c.y_px;
+  seed.right_x_px = c.x_px - c.disparity_px;
+  seed.right_y_px = c.right_y_px;
+  return seed;
+}
+
+Seed reacquire_seed(const finder::Candidate& c) noexcept {
+  Seed seed = centred_on(c);
+  seed.size_px = static_cast<int>(std::min(64.0, std::max(c.width_px, c.height_px) / 4.0));
+  return seed;
+}
+
 PatchTracker::PatchTracker(const Config& config)
     : config_(config), local_finder_(local_finder_config(2)), fine_finder_(local_finder_config(1)) {
   validate(config_);
@@ -230,12 +254,21 @@ void PatchTracker::viewed_from(Eye& eye, cv::Point tl, cv::Size image) noexcept 
   set_size(eye, p);
 }
 
+cv::Point PatchTracker::square_tl(cv::Point2d centre, int side_px) noexcept {
+  return {static_cast<int>(std::lround(centre.x - (side_px - 1) / 2.0)),
+          static_cast<int>(std::lround(centre.y - (side_px - 1) / 2.0))};
+}
+
+bool PatchTracker::fits(cv::Size image, cv::Point2d centre, int side_px) noexcept {
+  const cv::Point tl = square_tl(centre, side_px);
+  return tl.x >= 0 && tl.y >= 0 && tl.x + side_px <= image.width && tl.y + side_px <= image.height;
+}
+
 bool PatchTracker::take_template(Eye& eye, const cv::Mat& image, cv::Point2d centre,
                                  int size_px) noexcept {
   const int p = size_px;
-  const cv::Point tl(static_cast<int>(std::lround(centre.x - (p - 1) / 2.0)),
-                     static_cast<int>(std::lround(centre.y - (p - 1) / 2.0)));
-  if (tl.x < 0 || tl.y < 0 || tl.x + p > image.cols || tl.y + p > image.rows) return false;
+  if (!fits(image.size(), centre, p)) return false;
+  const cv::Point tl = square_tl(centre, p);
   to_grey(image(cv::Rect(tl.x, tl.y, p, p)), eye.base);
   eye.base_reference = centre - cv::Point2d(tl);
   viewed_from(eye, tl, image.size());
@@ -738,18 +771,20 @@ Result PatchTracker::acquire(const cv::Mat& left, const cv::Mat& right, const Se
 Result PatchTracker::reacquire(const cv::Mat& left, const cv::Mat& right, const Seed& seed,
                                const Gaze* gaze) noexcept {
   Result r;
-  if (!lost() || left.size() != size_ || right.size() != size_ || right.type() != left.type()) {
+  if (!acquired() || missed_ == 0 || left.size() != size_ || right.size() != size_ ||
+      right.type() != left.type()) {
     return r;
   }
   set_turns(gaze);
-  const cv::Mat* images[2] = {&left, &right};
   const int now = eyes_[0].tpl[0].cols;
   const cv::Matx22d kept_warp[2] = {eyes_[0].warp, eyes_[1].warp};
   const cv::Point2d kept_tl[2] = {eyes_[0].last_tl, eyes_[1].last_tl};
   // The size the target has at the candidate's distance: its template's side as its distance was
-  // (size_exact) times the ratio of the distances, the inverse of the vergences'.
+  // (size_exact) times the ratio of the distances, the inverse of the vergences'. Larger than the
+  // largest template the base gives, the pair is matched at half or a quarter resolution.
   const double disparity = seed.left_x_px - seed.right_x_px;
   int size = now;
+  int shrink = 1;
   double size_exact = eyes_[0].size_exact > 0.0 ? eyes_[0].size_exact : now;
   if (gaze != nullptr && std::isfinite(target_vergence_rad_) &&
       target_vergence_rad_ > kMinVergenceRad) {
@@ -759,32 +794,72 @@ Result PatchTracker::reacquire(const cv::Mat& left, const cv::Mat& right, const 
     const int base = eyes_[0].base.cols;
     const int lo = smallest_template(base);
     const int hi = largest_template(base);
-    if (size_exact < lo - 2.0 || size_exact > hi + 2.0) return r;  // a size it cannot be matched at
-    size = std::clamp(static_cast<int>(std::lround(size_exact / 4.0)) * 4, lo, hi);
+    if (size_exact > hi + 2.0) {
+      while (shrink < kMaxReacquireShrink && size_exact / (2 * shrink) >= kMinShrunkPx) shrink *= 2;
+    }
+    // A size it cannot be matched at.
+    if (size_exact < lo - 2.0 || size_exact / shrink > hi + 2.0) return r;
+    size = std::clamp(static_cast<int>(std::lround(size_exact / shrink / 4.0)) * 4, lo, hi);
   }
-  const cv::Point2d centre((left.cols - 1) / 2.0, (left.rows - 1) / 2.0);
-  const cv::Point2d at[2] = {cv::Point2d(seed.left_x_px, seed.left_y_px),
-                             cv::Point2d(seed.right_x_px, seed.right_y_px)};
-  const int radius = std::max(config_.search_px, seed.size_px);
+  const cv::Mat* images[2] = {&left, &right};
+  if (shrink > 1) {
+    for (int i = 0; i < 2; ++i) {
+      cv::resize(*images[i], shrunk_[i], cv::Size(left.cols / shrink, left.rows / shrink), 0, 0,
+                 cv::INTER_AREA);
+      images[i] = &shrunk_[i];
+    }
+  }
+  // Offsets from the image centre scale with the resolution (the centres coincide).
+  const cv::Point2d centre((images[0]->cols - 1) / 2.0, (images[0]->rows - 1) / 2.0);
+  const cv::Point2d at[2] = {cv::Point2d(seed.left_x_px, seed.left_y_px) / shrink,
+                             cv::Point2d(seed.right_x_px, seed.right_y_px) / shrink};
+  const int radius = std::max(config_.search_px, seed.size_px) / shrink;
   Match m[2];
   for (int i = 0; i < 2; ++i) {
     Eye& eye = eyes_[i];
     if (eye.tpl[0].cols != size) set_size(eye, size);
-    look_from(eye, at[i] - (eye.reference - cv::Point2d((size - 1) / 2.0, (size - 1) / 2.0)));
+    // The view where the template's centre is, in full-resolution pixels.
+    look_from(eye, (at[i] - (eye.reference - cv::Point2d((size - 1) / 2.0, (size - 1) / 2.0))) *
+                       static_cast<double>(shrink));
     m[i] = locate(eye, *images[i], centre + at[i] - eye.reference, radius);
+    m[i].offset *= static_cast<double>(shrink);
   }
   const double found_disparity = m[0].offset.x - m[1].offset.x;
-  const bool agree = m[0].valid && m[1].valid &&
-                     std::min(m[0].score, m[1].score) >= config_.redetect_min_score &&
-                     std::abs(m[0].offset.y - m[1].offset.y) <= config_.max_row_disagreement_px &&
-                     std::abs(found_disparity - disparity) <= kCandidateDisparityPx;
+  bool agree = m[0].valid && m[1].valid &&
+               std::min(m[0].score, m[1].score) >= config_.redetect_min_score &&
+               std::abs(m[0].offset.y - m[1].offset.y) <= config_.max_row_disagreement_px &&
+               std::abs(found_disparity - disparity) <= kCandidateDisparityPx;
+  // Found at a reduced resolution: each eye's template taken again at full resolution around the
+  // point found, as large as the largest template, the target's size and the image allow (the
+  // target seen at the resolution it now offers, as when a template outgrows its base).
+  int side = 0;
+  if (agree && shrink > 1) {
+    const cv::Point2d full_centre((left.cols - 1) / 2.0, (left.rows - 1) / 2.0);
+    side = std::min(kMaxTemplatePx, static_cast<int>(size_exact) / 4 * 4);
+    while (side >= kMinRetakenPx && !(fits(left.size(), full_centre + m[0].offset, side) &&
+                                      fits(left.size(), full_centre + m[1].offset, side))) {
+      side -= 4;
+    }
+    agree = side >= kMinRetakenPx;
+    if (agree) {
+      for (int i = 0; i < 2; ++i) {
+        take_template(eyes_[i], i == 0 ? left : right, full_centre + m[i].offset, side);
+      }
+      has_centre_ = false;  // the re-centring's average is in the old base's terms
+      // The reference point is the lost target's, refined while it was smaller: re-centring on
+      // the region under a patch of so near and large an object is noise (seed 10's 020 at
+      // 0.79 m, a 250 px target: measures 20-50 px apart from one to the next, which walked the
+      // gaze 2-3 deg off it in 0.6 s).
+      recentre_ = false;
+    }
+  }
   if (!agree) {
     put_back(kept_warp, now);  // still lost, as it was
     for (int i = 0; i < 2; ++i) eyes_[i].last_tl = kept_tl[i];
     return r;
   }
   for (int i = 0; i < 2; ++i) {
-    eyes_[i].size_exact = size_exact;
+    if (shrink == 1) eyes_[i].size_exact = size_exact;
     remember_gaze(eyes_[i], gaze, i == 0);
   }
   missed_ = 0;
@@ -800,7 +875,7 @@ Result PatchTracker::reacquire(const cv::Mat& left, const cv::Mat& right, const 
   r.x_px = (m[0].offset.x + m[1].offset.x) / 2.0;
   r.y_px = (m[0].offset.y + m[1].offset.y) / 2.0;
   r.disparity_px = found_disparity;
-  r.rescaled = size != now ? 2 : 0;
+  r.rescaled = size != now || shrink > 1 ? 2 : 0;
   return r;
 }
 

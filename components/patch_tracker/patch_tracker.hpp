@@ -126,6 +126,13 @@ struct Seed {
   bool recentre = true;
 };
 
+/// A seed at a search's candidate: its centre in each eye (the right eye's is the left's moved by
+/// its disparity, on its own row); size_px as a Seed's default.
+Seed centred_on(const finder::Candidate& c) noexcept;
+/// The seed PatchTracker::reacquire() is given for a candidate: centred on it, its search radius
+/// a quarter of the candidate's larger extent, at most 64 px.
+Seed reacquire_seed(const finder::Candidate& c) noexcept;
+
 /// Where the fixated patch is in one pair.
 struct Result {
   bool valid = false;  ///< at least one eye matched with score >= min_score
@@ -175,13 +182,15 @@ class PatchTracker {
   Result acquire(const cv::Mat& left, const cv::Mat& right, const Seed& seed,
                  const Gaze* gaze = nullptr) noexcept;
 
-  /// While lost(): whether the lost target is at `seed` (one candidate of a search of this pair:
-  /// its centre in each eye; its size_px the search's radius about it, at least search_px). Each
-  /// eye's template is tried at the size the candidate's disparity gives the target's distance
-  /// (with `gaze`; else at its size), warped for the candidate's place, and must match in both eyes
-  /// at redetect_min_score, on one row, at the candidate's disparity. Then the result is valid and
-  /// redetected, as track()'s, and the target is tracked from there; else it is invalid and the
-  /// target still lost. Not lost: invalid.
+  /// While the target is missed (the last pair did not match it; lost() or not yet): whether it
+  /// is at `seed` (one candidate of a search of this pair: its centre in each eye; its size_px the
+  /// search's radius about it, at least search_px). Each eye's template is tried at the size the
+  /// candidate's disparity gives the target's distance (with `gaze`; else at its size), warped for
+  /// the candidate's place, and must match in both eyes at redetect_min_score, on one row, at the
+  /// candidate's disparity. A size past the largest template the base gives is matched in the pair
+  /// at half or a quarter resolution, and the templates then taken again at full resolution where
+  /// it matched. Then the result is valid and redetected, as track()'s, and the target is tracked
+  /// from there; else it is invalid and the target still missed. Matched in the last pair: invalid.
   Result reacquire(const cv::Mat& left, const cv::Mat& right, const Seed& seed,
                    const Gaze* gaze = nullptr) noexcept;
 
@@ -227,6 +236,10 @@ class PatchTracker {
   /// Takes eye's template of `size_px` centred at `centre` (image coordinates); false if it does
   /// not fit.
   bool take_template(Eye& eye, const cv::Mat& image, cv::Point2d centre, int size_px) noexcept;
+  /// The top-left of a `side_px` square centred at `centre`, as take_template places it; whether
+  /// it lies inside an image of `image`'s size.
+  static cv::Point square_tl(cv::Point2d centre, int side_px) noexcept;
+  static bool fits(cv::Size image, cv::Point2d centre, int side_px) noexcept;
   /// Where the head's motion from the last match to `azimuth_deg`, `elevation_deg` has moved the
   /// last match's top-left (image coordinates).
   cv::Point2d predicted_tl(const Eye& eye, const cv::Mat& image, double azimuth_deg,
@@ -315,6 +328,7 @@ class PatchTracker {
   cv::Point2d centre_base_{0.0, 0.0};
   finder::Finder local_finder_;  // re-centring's, half resolution
   finder::Finder fine_finder_;   // re-centring's second pass, full resolution, in small boxes
+  cv::Mat shrunk_[2];            // reacquire()'s pair at a reduced resolution
 };
 
 }  // namespace fovea::patch_tracker

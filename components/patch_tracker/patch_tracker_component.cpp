@@ -15,7 +15,9 @@
 // search is also published on `candidate`. The head need not start fixated, and a lost target is
 // looked for again instead of replaced by whatever the eyes happen to look at. While a lost target
 // is not yet forgotten (forget_frames), a candidate that looks like it is taken first; the policy's
-// first only when none does.
+// first only when none does. A target missed but not yet lost is looked for at the candidates of
+// a search of each pair, from the first it is missed in (none taken that does not look like it):
+// one that stepped nearer than its template can be matched at is found there at once.
 #include <algorithm>
 #include <cmath>
 #include <optional>
@@ -250,8 +252,13 @@ class PatchTrackerComponent : public Component {
         // The fixation point itself is what to track: not refined toward an object's centre.
         r = tracker_->acquire(left, right, Seed{0.0, 0.0, 0.0, 0.0, patch_px_, false}, gaze_ptr);
       } else {
-        r = search(left, right, image->hdr(), gaze_ptr);
+        r = search(left, right, image->hdr(), gaze_ptr, true);
       }
+    } else if (!r.valid && tracker_->missed() > 0) {
+      // Missed, not yet lost: the search's candidates are tried at once, none taken that does not
+      // look like the target (a target that stepped nearer than its template can be matched at
+      // was otherwise fixated again only once lost, 0.4 s later, and by the policy).
+      r = search(left, right, image->hdr(), gaze_ptr, false);
     }
     if (!image.still_valid()) {
       tracker_->reset();  // the pair was overwritten while read: the template may be torn
@@ -280,21 +287,12 @@ class PatchTrackerComponent : public Component {
 
   void deactivate() override { held_.release(); }  // the loan goes back before the ports do
 
-  // A seed at a candidate's centre in each eye (the right eye's is the left's moved by its
-  // disparity, on its own row).
-  static Seed centred_on(const finder::Candidate& c) noexcept {
-    Seed seed;
-    seed.left_x_px = c.x_px;
-    seed.left_y_px = c.y_px;
-    seed.right_x_px = c.x_px - c.disparity_px;
-    seed.right_y_px = c.right_y_px;
-    return seed;
-  }
-
   // acquire = finder: the whole pair searched for the nearest large textured object; templates
   // taken where it is in each eye (the right eye's centre is the left's moved by its disparity).
-  Result search(const cv::Mat& left, const cv::Mat& right, const msg::Header& hdr,
-                const Gaze* gaze) noexcept {
+  // A missed target is looked for first at each candidate; `policy` false: only that, no new
+  // target taken.
+  Result search(const cv::Mat& left, const cv::Mat& right, const msg::Header& hdr, const Gaze* gaze,
+                bool policy) noexcept {
     // With the eyes' vergence known the pair is searched rectified (finder::Eyes): verged eyes
     // see the background at disparities beyond the fixed range, and vertical disparity in the
     // corners, whose false matches outranked the target (suite 030: the head started verged at
@@ -309,17 +307,16 @@ class PatchTrackerComponent : public Component {
     finder::fill_candidate(c, hdr, f);
     candidate_out_.publish(c);
     if (!f.found) return {};
-    if (tracker_->lost()) {
-      // The lost target's templates are still kept (forget_frames): a candidate that looks like
+    if (tracker_->acquired() && tracker_->missed() > 0) {
+      // The missed target's templates are still kept (forget_frames): a candidate that looks like
       // it at its depth is taken before the policy's first (the occluder that hid it, in front).
       for (std::size_t k = 0; k < f.count; ++k) {
         const finder::Candidate& c = f.candidates[k];
-        Seed at = centred_on(c);
-        at.size_px = static_cast<int>(std::min(64.0, std::max(c.width_px, c.height_px) / 4.0));
-        const Result r = tracker_->reacquire(left, right, at, gaze);
+        const Result r = tracker_->reacquire(left, right, reacquire_seed(c), gaze);
         if (r.valid) return r;
       }
     }
+    if (!policy) return {};
     Seed seed = centred_on(f.best);
     const double side = template_fraction_ * std::min(f.best.width_px, f.best.height_px);
     seed.size_px = static_cast<int>(std::clamp(side, 16.0, 128.0));  // Seed's valid sides

@@ -16,6 +16,7 @@
 #include <numbers>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include <sstream>
 #include <stdexcept>
 #include <string>
 #include <tuple>
@@ -815,35 +816,50 @@ TEST(PatchTracker, ANearTargetRecedingFastStaysMatchedInBothEyes) {
   EXPECT_LT(worst_px, 3.0);
 }
 
-// A suite scene played from 0.5 s to `end_ns` with the head fixating its target until `step_ns`
-// (a depth step) and held still from then on; the template is taken at the first pair, `seed_px`
-// square, at the image centre. Of the pairs from the third after the step: how many, and how many
-// found the target in both eyes, within 2 px of its centre and of its disparity (each miss is
-// reported).
-struct AfterStep {
-  int pairs = 0, on_target = 0;
+// A suite scene played from `start_ns` to `end_ns` with the head fixating its target until
+// `step_ns` (a depth step) and held still from then on; the template is taken at the first pair,
+// `seed_px` square, at the image centre. With `search`, a pair that misses the target is searched
+// and the target looked for at each candidate, as patch_tracker's component does.
+struct StepRun {
+  std::int64_t step_ns = 0, end_ns = 0;
+  int seed_px = 64;
+  std::int64_t start_ns = 500'000'000;
+  finder::Finder* search = nullptr;
 };
-AfterStep track_through_step(SuiteScene& scene, std::int64_t step_ns, std::int64_t end_ns,
-                             int seed_px) {
+// Of the pairs from the third after the step: how many, and how many found the target in both
+// eyes within 2 px of its centre and of its disparity (`report` says how each other one did); and
+// how many pairs after the step track() missed.
+struct AfterStep {
+  int pairs = 0, on_target = 0, missed = 0;
+  std::string report;
+};
+AfterStep track_through_step(SuiteScene& scene, const StepRun& run) {
   PatchTracker t{Config{}};
   hal::PerJoint<double> held{};
   AfterStep a;
   int after = 0;
   for (int k = 0;; ++k) {
-    const std::int64_t t_ns = 500'000'000 + k * 33'333'333LL;
-    if (t_ns > end_ns) break;
+    const std::int64_t t_ns = run.start_ns + k * 33'333'333LL;
+    if (t_ns > run.end_ns) break;
     hal::PerJoint<double> q = scene.fixating(t_ns);
-    if (t_ns < step_ns) {
+    if (t_ns < run.step_ns) {
       held = q;
     } else {
       q = held;
     }
     const hal::StereoFrame& frame = scene.render(t_ns, q);
     const Gaze g = gaze_at(q);
-    const Result r = k == 0
-                         ? t.acquire(frame.left, frame.right, Seed{0, 0, 0, 0, seed_px, false}, &g)
-                         : t.track(frame.left, frame.right, &g);
-    if (t_ns < step_ns) continue;
+    Result r = k == 0 ? t.acquire(frame.left, frame.right, Seed{0, 0, 0, 0, run.seed_px, false}, &g)
+                      : t.track(frame.left, frame.right, &g);
+    if (t_ns >= run.step_ns) a.missed += r.missed > 0;
+    if (run.search != nullptr && !r.valid && t.missed() > 0) {
+      const finder::Result f = run.search->find(
+          frame.left, frame.right, finder::Eyes{g.left_azimuth_deg - g.right_azimuth_deg, 534.0});
+      for (std::size_t c = 0; c < f.count && !r.valid; ++c) {
+        r = t.reacquire(frame.left, frame.right, reacquire_seed(f.candidates[c]), &g);
+      }
+    }
+    if (t_ns < run.step_ns) continue;
     if (++after < 3) continue;
     const cv::Point2d left = scene.target_in(true, t_ns, q),
                       right = scene.target_in(false, t_ns, q);
@@ -852,10 +868,14 @@ AfterStep track_through_step(SuiteScene& scene, std::int64_t step_ns, std::int64
                     std::abs(r.disparity_px - (left.x - right.x)) < 2.0;
     ++a.pairs;
     a.on_target += on;
-    EXPECT_TRUE(on) << t_ns * 1e-9 << " s: valid " << r.valid << ", eyes " << r.eyes << ", at "
-                    << r.x_px << ", " << r.y_px << " px, disparity " << r.disparity_px
-                    << "; the target at " << 0.5 * (left.x + right.x) << ", " << left.y
-                    << " px, disparity " << left.x - right.x;
+    if (!on) {
+      std::ostringstream s;
+      s << t_ns * 1e-9 << " s: valid " << r.valid << ", eyes " << r.eyes << ", at " << r.x_px
+        << ", " << r.y_px << " px, disparity " << r.disparity_px << "; the target at "
+        << 0.5 * (left.x + right.x) << ", " << left.y << " px, disparity " << left.x - right.x
+        << "\n";
+      a.report += s.str();
+    }
   }
   return a;
 }
@@ -869,11 +889,11 @@ AfterStep track_through_step(SuiteScene& scene, std::int64_t step_ns, std::int64
 // every size, and the target, at its new size, matches better.
 TEST(PatchTracker, ATargetSteppingNearerIsFoundAtItsNewSizeNotALookAlikeAtTheOldOne) {
   SuiteScene scene(29);
-  const AfterStep a = track_through_step(scene, 4'293'100'000, 4'800'000'000, 64);
+  const AfterStep a = track_through_step(scene, {4'293'100'000, 4'800'000'000, 64});
   ASSERT_GT(scene.truth(4'200'000'000).target.range_m, 2.7) << "the scene no longer shows the case";
   ASSERT_LT(scene.truth(4'400'000'000).target.range_m, 1.5) << "the scene no longer shows the case";
   EXPECT_GT(a.pairs, 0);
-  EXPECT_EQ(a.on_target, a.pairs);
+  EXPECT_EQ(a.on_target, a.pairs) << a.report;
 }
 
 // Generated scenario 019 of seed 13: the target (messi5, 0.25 m) steps from 0.73 m to 2.84 m at
@@ -887,11 +907,37 @@ TEST(PatchTracker, ATargetSteppingNearerIsFoundAtItsNewSizeNotALookAlikeAtTheOld
 TEST(PatchTracker, ATargetSteppingToAQuarterOfItsSizeIsFoundAtThatSize) {
   SuiteScene scene(19, 13);
   // Until just before the jump, at 1.6016 s.
-  const AfterStep a = track_through_step(scene, 1'276'900'000, 1'580'000'000, 108);
+  const AfterStep a = track_through_step(scene, {1'276'900'000, 1'580'000'000, 108});
   ASSERT_LT(scene.truth(1'200'000'000).target.range_m, 0.8) << "the scene no longer shows the case";
   ASSERT_GT(scene.truth(1'300'000'000).target.range_m, 2.7) << "the scene no longer shows the case";
   ASSERT_GE(a.pairs, 6);
-  EXPECT_EQ(a.on_target, a.pairs);
+  EXPECT_EQ(a.on_target, a.pairs) << a.report;
+}
+
+// Generated scenario 002 of seed 13: the target (starry_night, 0.28 x 0.23 m) is acquired at
+// 0.95 m with an 88 px template (a seed of 0.6 of its height, as the suite run took), steps to
+// 2.65 m at 1.6264 s and from there to 0.56 m at 3.2196 s, 4.7 times larger: the template, 32 px
+// at 2.65 m, then stands for 160 px of it, past the largest its base gives (128), so no size of the
+// whole-image search finds it. In the suite the target was fixated again only once lost, 12 pairs
+// later, as the acquisition policy's new target (gaze RMS 2.35 deg, vergence 4.34 deg). The
+// search's candidate, the target at its new disparity, is matched at a quarter resolution (a
+// 40 px template) in the first pair after the step, and the templates taken again at full
+// resolution there.
+TEST(PatchTracker, ATargetSteppingNearerThanItsTemplateCanGrowIsFoundAtASearchsCandidate) {
+  SuiteScene scene(2, 13);
+  finder::Config fc;
+  fc.max_disparity_px = 224;  // patch_tracker's component's default
+  finder::Finder search(fc);
+  const AfterStep alone = track_through_step(scene, {3'219'600'000, 3'550'000'000, 88});
+  ASSERT_GT(scene.truth(3'200'000'000).target.range_m, 2.6) << "the scene no longer shows the case";
+  ASSERT_LT(scene.truth(3'250'000'000).target.range_m, 0.6) << "the scene no longer shows the case";
+  EXPECT_EQ(alone.on_target, 0) << "the tracker alone finds it: the test no longer shows the case";
+  StepRun run{3'219'600'000, 3'550'000'000, 88};
+  run.search = &search;
+  const AfterStep a = track_through_step(scene, run);
+  EXPECT_EQ(a.missed, 1) << "only the first pair after the step";
+  ASSERT_GE(a.pairs, 7);
+  EXPECT_EQ(a.on_target, a.pairs) << a.report;
 }
 
 TEST(PatchTracker, RejectsBadImagesAndParameters) {
