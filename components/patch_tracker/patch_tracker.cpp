@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
+#include <cstdlib>
 #include <numbers>
 #include <opencv2/core/hal/intrin.hpp>
 #include <opencv2/imgproc.hpp>
@@ -97,6 +98,10 @@ constexpr double kCandidateDisparityPx = 16.0;
 constexpr int kMaxReacquireShrink = 4;
 constexpr int kMinShrunkPx = 32;
 constexpr int kMinRetakenPx = 32;
+// A candidate cut by the image's edge (a target that jumped toward it, one that large) is matched
+// with the part of the template that lies inside the image, if at least half its side each way
+// and this many px are left.
+constexpr int kMinVisiblePx = 24;
 
 template <typename T>
 void require_in(const char* name, T value, T lo, T hi, const char* range) {
@@ -235,6 +240,41 @@ void PatchTracker::reset() noexcept {
   has_centre_ = false;
   window_half_px_ = 0;
   target_vergence_rad_ = std::numeric_limits<double>::quiet_NaN();
+}
+
+PatchTracker::Match PatchTracker::locate_visible(Eye& eye, const cv::Mat& image, cv::Point2d around,
+                                                 int radius_px) noexcept {
+  // The template's columns [x0, x1) and rows [y0, y1) that lie inside the image wherever within
+  // ±radius_px of `around` it is, on multiples of 4 (its half and quarter levels cut alike).
+  const int side = eye.tpl[0].cols;
+  if (!(std::abs(around.x) < 1e6 && std::abs(around.y) < 1e6)) return {};
+  const int ax = static_cast<int>(std::floor(around.x)),
+            ay = static_cast<int>(std::floor(around.y));
+  const int x0 = (std::max(0, radius_px - ax) + 3) / 4 * 4;
+  const int y0 = (std::max(0, radius_px - ay) + 3) / 4 * 4;
+  const int x1 = std::min(side, image.cols - ax - 1 - radius_px) / 4 * 4;
+  const int y1 = std::min(side, image.rows - ay - 1 - radius_px) / 4 * 4;
+  if (x0 == 0 && y0 == 0 && x1 == side && y1 == side) return locate(eye, image, around, radius_px);
+  // Where it may still fit, the whole template first: it is more of the target.
+  const Match whole_match = locate(eye, image, around, radius_px);
+  if (whole_match.valid && whole_match.score >= config_.redetect_min_score) return whole_match;
+  const int min_px = std::max(kMinVisiblePx, side / 2);
+  if (x1 - x0 < min_px || y1 - y0 < min_px) return whole_match;
+  cv::Mat whole[kLevels];
+  for (int l = 0; l < kLevels; ++l) {
+    whole[l] = eye.tpl[l];
+    eye.tpl[l] = whole[l](cv::Rect(x0 >> l, y0 >> l, (x1 - x0) >> l, (y1 - y0) >> l));
+  }
+  const cv::Point2d reference = eye.reference;
+  const cv::Point2d cut(x0, y0);
+  eye.reference = reference - cut;
+  Match m = locate(eye, image, around + cut, radius_px);
+  for (int l = 0; l < kLevels; ++l) eye.tpl[l] = whole[l];
+  eye.reference = reference;
+  m.tl -= cut;  // the whole template's top-left (its reference point is m.offset's either way)
+  const Match& better = m.score > whole_match.score ? m : whole_match;
+  if (better.valid) eye.last_tl = better.tl;
+  return better;
 }
 
 void PatchTracker::to_grey(const cv::Mat& src, cv::Mat& dst) noexcept {
@@ -497,15 +537,16 @@ int PatchTracker::follow_depth(Eye& eye, const Match& m, double ratio) noexcept 
 PatchTracker::Match PatchTracker::locate(Eye& eye, const cv::Mat& image, cv::Point2d around,
                                          int radius_px) noexcept {
   Match m;
-  const int p = eye.tpl[0].cols;  // the template's current size
+  // The template's current size (square but while reacquire() tries a part of it).
+  const int pw = eye.tpl[0].cols, ph = eye.tpl[0].rows;
   const int s = radius_px < 0 ? config_.search_px : radius_px;
   // The search region: the predicted top-left ± search_px, inside the image.
   if (!(std::abs(around.x) < 1e6 && std::abs(around.y) < 1e6)) return m;
   const int px = static_cast<int>(std::lround(around.x));
   const int py = static_cast<int>(std::lround(around.y));
   const int x0 = std::max(0, px - s), y0 = std::max(0, py - s);
-  const int x1 = std::min(image.cols, px + s + p), y1 = std::min(image.rows, py + s + p);
-  if (x1 - x0 < p + 4 || y1 - y0 < p + 4) return m;  // the patch has left the image
+  const int x1 = std::min(image.cols, px + s + pw), y1 = std::min(image.rows, py + s + ph);
+  if (x1 - x0 < pw + 4 || y1 - y0 < ph + 4) return m;  // the patch has left the image
   const cv::Rect roi(x0, y0, x1 - x0, y1 - y0);
   to_grey(image(roi), eye.grey[0]);
   eye.roi_tl = roi.tl();
@@ -821,7 +862,7 @@ Result PatchTracker::reacquire(const cv::Mat& left, const cv::Mat& right, const 
     // The view where the template's centre is, in full-resolution pixels.
     look_from(eye, (at[i] - (eye.reference - cv::Point2d((size - 1) / 2.0, (size - 1) / 2.0))) *
                        static_cast<double>(shrink));
-    m[i] = locate(eye, *images[i], centre + at[i] - eye.reference, radius);
+    m[i] = locate_visible(eye, *images[i], centre + at[i] - eye.reference, radius);
     m[i].offset *= static_cast<double>(shrink);
   }
   const double found_disparity = m[0].offset.x - m[1].offset.x;

@@ -297,6 +297,12 @@ class PatchTracker {
   /// The template searched within ±radius_px (search_px when negative) of `around` (a top-left,
   /// image coordinates).
   Match locate(Eye& eye, const cv::Mat& image, cv::Point2d around, int radius_px = -1) noexcept;
+  /// locate(), and where the template may stick out of the image within ±radius_px of `around`
+  /// and does not match there at redetect_min_score, also with it cut to the part that lies inside
+  /// the image wherever in that window it is (at least half its side and kMinVisiblePx each way):
+  /// a target cut by the image's edge (reacquire()). The better match; its tl is the whole
+  /// template's.
+  Match locate_visible(Eye& eye, const cv::Mat& image, cv::Point2d around, int radius_px) noexcept;
   void to_grey(const cv::Mat& src, cv::Mat& dst) noexcept;
   /// The centre of the object the patch lies on, as an offset of the left eye's reference point
   /// (px): the extent of the finder's region under the patch, in a window around it; false when

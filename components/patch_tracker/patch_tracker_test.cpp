@@ -817,9 +817,9 @@ TEST(PatchTracker, ANearTargetRecedingFastStaysMatchedInBothEyes) {
 }
 
 // A suite scene played from `start_ns` to `end_ns` with the head fixating its target until
-// `step_ns` (a depth step) and held still from then on; the template is taken at the first pair,
-// `seed_px` square, at the image centre. With `search`, a pair that misses the target is searched
-// and the target looked for at each candidate, as patch_tracker's component does.
+// `step_ns` (a depth step, a jump) and held still from then on; the template is taken at the first
+// pair, `seed_px` square, at the image centre. With `search`, a pair that misses the target is
+// searched and the target looked for at each candidate, as patch_tracker's component does.
 struct StepRun {
   std::int64_t step_ns = 0, end_ns = 0;
   int seed_px = 64;
@@ -936,6 +936,30 @@ TEST(PatchTracker, ATargetSteppingNearerThanItsTemplateCanGrowIsFoundAtASearchsC
   run.search = &search;
   const AfterStep a = track_through_step(scene, run);
   EXPECT_EQ(a.missed, 1) << "only the first pair after the step";
+  ASSERT_GE(a.pairs, 7);
+  EXPECT_EQ(a.on_target, a.pairs) << a.report;
+}
+
+// Generated scenario 019 of seed 14: the target (butterfly, 0.32 x 0.36 m at 1.5 m) jumps 19.8 deg
+// up at 6.2619 s, to 201 px above the image centre, and its top is cut by the image's edge: its
+// 92 px template cannot be placed inside the image where it is, and neither the local nor the
+// whole-image search finds it. It was fixated again only once lost, 12 pairs later (re-fixation
+// 0.77 s; gaze RMS 1.36 deg). The search's candidate is matched with the part of the template
+// inside the image, from the first pair after the jump, the head held still.
+TEST(PatchTracker, ATargetCutByTheImagesEdgeIsFoundAtASearchsCandidate) {
+  SuiteScene scene(19, 14);
+  finder::Config fc;
+  fc.max_disparity_px = 224;  // patch_tracker's component's default
+  finder::Finder search(fc);
+  StepRun run{6'261'900'000, 6'600'000'000, 92};
+  run.start_ns = 5'500'000'000;
+  const AfterStep alone = track_through_step(scene, run);
+  const hal::PerJoint<double> before = scene.fixating(6'250'000'000);
+  ASSERT_LT(scene.target_in(true, 6'300'000'000, before).y, -190.0)
+      << "the scene no longer shows the case";
+  EXPECT_EQ(alone.on_target, 0) << "the tracker alone finds it: the test no longer shows the case";
+  run.search = &search;
+  const AfterStep a = track_through_step(scene, run);
   ASSERT_GE(a.pairs, 7);
   EXPECT_EQ(a.on_target, a.pairs) << a.report;
 }
