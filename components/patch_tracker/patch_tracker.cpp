@@ -4,7 +4,6 @@
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
-#include <cstdlib>
 #include <numbers>
 #include <opencv2/core/hal/intrin.hpp>
 #include <opencv2/imgproc.hpp>
@@ -89,6 +88,8 @@ constexpr double kRegionDisparityPx = 4.0;
 // A lost target found again at a search's candidate (reacquire()) is matched at the candidate's
 // disparity to within this, px: the candidate's is a region's, at a quarter resolution.
 constexpr double kCandidateDisparityPx = 16.0;
+// The whole-image search's smallest template at another size than the template's, px.
+constexpr int kMinShrunkSearchPx = 24;
 // A lost target grown past the largest template its base gives is matched in the pair at half or
 // a quarter resolution: the coarsest that leaves the template this side, px. Coarse, the template
 // misses less of what the nearer target shows (detail the base never had, the view from nearer):
@@ -649,8 +650,10 @@ bool PatchTracker::redetect(const cv::Mat& left, const cv::Mat& right, const Gaz
   // 4: the coarse search at a size more than about 20 % off does not find the target, and the
   // suite's depths (0.5-3 m) step by up to 6. Seed 10's 032 (0.68 m to 2.64 m) and seed 13's 019
   // (0.73 m to 2.84 m) step to a 3.9th, 39 % off 1/2.8: neither was found there, and 019's search
-  // for a new target took a distractor then nearer than it. Past 2 the template must keep 24 px:
-  // a 16 px one matched some corner of another photograph at 0.79.
+  // for a new target took a distractor then nearer than it. Shrunk, the template must keep 24 px:
+  // a 16 px one matched some corner of another photograph at 0.79, and seed 10's 027 at half its
+  // 40 px a patch of the background at 0.76, 35 px farther, which took the fixation (a target
+  // that small and farther still is left to the search's candidates, reacquire()).
   constexpr double kScales[] = {1.0, 1.0 / 1.4, 1.4, 0.5, 2.0, 1.0 / 2.8, 2.8, 0.25, 4.0};
   const cv::Mat* images[2] = {&left, &right};
   const int now = eyes_[0].tpl[0].cols;
@@ -666,9 +669,8 @@ bool PatchTracker::redetect(const cv::Mat& left, const cv::Mat& right, const Gaz
   const double vergence_rad = gaze == nullptr ? 0.0 : vergence_of(*gaze, 0.0);
   for (const double k : kScales) {
     const int size = static_cast<int>(std::lround(now * k / 4.0)) * 4;
-    const bool far_step = k < 0.5 || k > 2.0;
     if (k != 1.0 && (size == now || size < smallest_template(base) ||
-                     size > largest_template(base) || (far_step && size < 24))) {
+                     size > largest_template(base) || (k < 1.0 && size < kMinShrunkSearchPx))) {
       continue;
     }
     put_back(kept_warp, size);
@@ -1071,6 +1073,37 @@ Result PatchTracker::track(const cv::Mat& left, const cv::Mat& right, const Gaze
   // at 0.53 m). Suite 029 of seed 10, 0.53 m away and receding at 1.2 m/s, parted them by 16 px
   // in the first pair of its ramp, both eyes matching at 0.95 with the head fixating it exactly,
   // and one eye was dropped there and for the rest of the run.
+  // One eye sure of the target and the other not: the other eye searched again where the sure
+  // one's match and the last disparity put the target, twice as far, with its template at the
+  // sure one's size. One object at one distance has one size in both eyes, but rescale()
+  // changes each eye's alone; and an eye that does not match has no prediction but its own last
+  // match, which the target's motion leaves behind. Seed 11's 015, approaching from 1.2 to 0.6 m,
+  // was hidden from the right eye by the occluder first, then from the left: the right eye found
+  // it again and grew its template from 92 to 128 px with it, the left's stayed at 96 px and
+  // searched where the target had been, so there was no disparity for a second, the vergence held
+  // 11.7 deg short, and the target was lost.
+  if (has_disparity_) {
+    for (int i = 0; i < 2; ++i) {
+      const int o = 1 - i;
+      if (!found[i].valid || found[o].valid || found[i].score < config_.redetect_min_score) {
+        continue;
+      }
+      Eye& other = eyes_[o];
+      if (config_.scale_with_depth && other.tpl[0].cols != eyes_[i].tpl[0].cols) {
+        set_size(other, eyes_[i].tpl[0].cols);
+        other.size_exact = eyes_[i].size_exact;
+      }
+      const cv::Point2d centre((images[o]->cols - 1) / 2.0, (images[o]->rows - 1) / 2.0);
+      const double shift = i == 0 ? -last_disparity_px_ : last_disparity_px_;  // x_l - x_r
+      const cv::Point2d point = centre + found[i].offset + cv::Point2d(shift, 0.0);
+      const Match again = locate(other, *images[o], point - other.reference, 2 * config_.search_px);
+      if (again.valid) {
+        found[o] = again;
+        around[o] = point - other.reference;
+      }
+      break;
+    }
+  }
   if (found[0].valid && found[1].valid) {
     const cv::Point2d moved = (found[0].tl - around[0]) - (found[1].tl - around[1]);
     const double depth_px =

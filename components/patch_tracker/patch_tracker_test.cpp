@@ -316,29 +316,38 @@ TEST(PatchTracker, LosesAPatchThatIsGoneAndTakesANewTemplateLater) {
 // lost is looked for at a search's candidates, and only one that looks like it at its depth is
 // taken: not the nearer occluder that hid it (the nearest, which the acquisition's policy takes),
 // and the target at the size its new distance gives (twice as near: twice the template).
+// A square crop of a photograph pasted centred at `at` px from the image centre in the left eye
+// and `disparity` px further left in the right, in the eyes `in` says.
+struct Pasted {
+  const cv::Mat* photo;
+  int side;
+  cv::Point at;
+  int disparity;
+  enum Eyes { both, left_only, right_only } in = both;
+};
+// A pair of `background` (at disparity 0) with `objects` pasted in order.
+void paste_pair(const cv::Mat& background, std::initializer_list<Pasted> objects, cv::Mat& left,
+                cv::Mat& right) {
+  left = background.clone();
+  right = background.clone();
+  for (const Pasted& o : objects) {
+    cv::Mat crop;
+    cv::resize((*o.photo)(cv::Rect(160, 80, 320, 320)), crop, cv::Size(o.side, o.side), 0, 0,
+               cv::INTER_AREA);
+    const cv::Point tl = cv::Point(320 - o.side / 2, 240 - o.side / 2) + o.at;
+    if (o.in != Pasted::right_only) crop.copyTo(left(cv::Rect(tl, crop.size())));
+    if (o.in != Pasted::left_only) {
+      crop.copyTo(right(cv::Rect(tl - cv::Point(o.disparity, 0), crop.size())));
+    }
+  }
+}
+
 TEST(PatchTracker, ALostTargetIsTakenAgainOnlyAtACandidateThatLooksLikeIt) {
   const cv::Mat building = photo("building.jpg");
   const cv::Mat baboon = photo("baboon.jpg");
   const cv::Mat fruits = photo("fruits.jpg");
-  // Each object a square crop of a photograph, pasted centred at `at` px from the image centre in
-  // the left eye and `disparity` px further left in the right; the background at disparity 0.
-  struct Object {
-    const cv::Mat* photo;
-    int side;
-    cv::Point at;
-    int disparity;
-  };
-  const auto pair = [&](std::initializer_list<Object> objects, cv::Mat& left, cv::Mat& right) {
-    left = building.clone();
-    right = building.clone();
-    for (const Object& o : objects) {
-      cv::Mat crop;
-      cv::resize((*o.photo)(cv::Rect(160, 80, 320, 320)), crop, cv::Size(o.side, o.side), 0, 0,
-                 cv::INTER_AREA);
-      const cv::Point tl = cv::Point(320 - o.side / 2, 240 - o.side / 2) + o.at;
-      crop.copyTo(left(cv::Rect(tl, crop.size())));
-      crop.copyTo(right(cv::Rect(tl - cv::Point(o.disparity, 0), crop.size())));
-    }
+  const auto pair = [&](std::initializer_list<Pasted> objects, cv::Mat& left, cv::Mat& right) {
+    paste_pair(building, objects, left, right);
   };
   Config c;
   c.acquire_at_centre = false;
@@ -375,6 +384,43 @@ TEST(PatchTracker, ALostTargetIsTakenAgainOnlyAtACandidateThatLooksLikeIt) {
   EXPECT_FALSE(next.redetected);
   EXPECT_NEAR(next.x_px, 83.5, 1.0);
   EXPECT_NEAR(next.y_px, 42.5, 1.0);
+}
+
+// Seed 11's suite scenario 015: an occluder hides the target from one eye while the other follows
+// it; when that eye sees it again, the target has moved on further than the search radius from
+// where that eye last matched it. It is searched for where the other eye's match and the last
+// disparity put it, and the disparity is measured again (before, that eye stayed unmatched for a
+// second, and the vergence, without a disparity, fell 11.7 deg behind the approaching target).
+TEST(PatchTracker, AnEyeThatLostTheTargetLooksWhereTheOtherEyeAndTheDisparitySay) {
+  const cv::Mat building = photo("building.jpg");
+  const cv::Mat baboon = photo("baboon.jpg");
+  const cv::Mat fruits = photo("fruits.jpg");
+  Config c;
+  c.acquire_at_centre = false;
+  c.perspective = false;  // pasted photographs, not views
+  cv::Mat left, right;
+  paste_pair(building, {{&baboon, 96, {0, 0}, 20}}, left, right);
+  PatchTracker t(c);
+  ASSERT_TRUE(t.acquire(left, right, Seed{0.5, 0.5, -19.5, 0.5, 48}).valid);
+  ASSERT_TRUE(t.track(left, right).valid);
+  // Moving 12 px right a pair; hidden from the right eye (fruits pasted over it there) for four.
+  for (int k = 1; k <= 6; ++k) {
+    const cv::Point at(12 * k, 0);
+    if (k <= 4) {
+      paste_pair(
+          building,
+          {{&baboon, 96, at, 20}, {&fruits, 128, at - cv::Point(20, 0), 0, Pasted::right_only}},
+          left, right);
+    } else {
+      paste_pair(building, {{&baboon, 96, at, 20}}, left, right);
+    }
+    const Result r = t.track(left, right);
+    ASSERT_TRUE(r.valid) << k;
+    if (k <= 4) continue;
+    EXPECT_EQ(r.eyes, 2) << k;
+    EXPECT_NEAR(r.disparity_px, 20.0, 0.5) << k;
+    EXPECT_NEAR(r.x_px, 12.0 * k - 9.5, 0.5) << k;  // the mean of both eyes' reference points
+  }
 }
 
 // Issue 10: a target that jumps further than the search radius is found again by the
