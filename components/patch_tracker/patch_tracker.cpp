@@ -852,7 +852,8 @@ Result PatchTracker::reacquire(const cv::Mat& left, const cv::Mat& right, const 
       images[i] = &shrunk_[i];
     }
   }
-  // Offsets from the image centre scale with the resolution (the centres coincide).
+  // Offsets from the image centre scale with the resolution (the centres coincide when the
+  // image's sides divide by `shrink`, as 640 x 480's do; else to within a pixel).
   const cv::Point2d centre((images[0]->cols - 1) / 2.0, (images[0]->rows - 1) / 2.0);
   const cv::Point2d at[2] = {cv::Point2d(seed.left_x_px, seed.left_y_px) / shrink,
                              cv::Point2d(seed.right_x_px, seed.right_y_px) / shrink};
@@ -875,10 +876,9 @@ Result PatchTracker::reacquire(const cv::Mat& left, const cv::Mat& right, const 
   // Found at a reduced resolution: each eye's template taken again at full resolution around the
   // point found, as large as the largest template, the target's size and the image allow (the
   // target seen at the resolution it now offers, as when a template outgrows its base).
-  int side = 0;
   if (agree && shrink > 1) {
     const cv::Point2d full_centre((left.cols - 1) / 2.0, (left.rows - 1) / 2.0);
-    side = std::min(kMaxTemplatePx, static_cast<int>(size_exact) / 4 * 4);
+    int side = std::min(kMaxTemplatePx, static_cast<int>(size_exact) / 4 * 4);
     while (side >= kMinRetakenPx && !(fits(left.size(), full_centre + m[0].offset, side) &&
                                       fits(left.size(), full_centre + m[1].offset, side))) {
       side -= 4;
@@ -1065,14 +1065,6 @@ Result PatchTracker::track(const cv::Mat& left, const cv::Mat& right, const Gaze
     look_from(eye, centre_offset(*images[i], around[i], eye.tpl[0].cols));
     found[i] = locate(eye, *images[i], around[i]);
   }
-  // One object moves alike in both eyes from where each eye's prediction put it: when the eyes
-  // disagree by more, one of them matched something else (an occluder crossing one eye's view
-  // first, a look-alike), and the weaker match is dropped rather than averaged in. Alike but for
-  // its disparity: a target moving in depth parts them along x by the change of its disparity,
-  // which is followed up to kMaxDepthRatioStep of its vergence from one pair to the next (22 px
-  // at 0.53 m). Suite 029 of seed 10, 0.53 m away and receding at 1.2 m/s, parted them by 16 px
-  // in the first pair of its ramp, both eyes matching at 0.95 with the head fixating it exactly,
-  // and one eye was dropped there and for the rest of the run.
   // One eye sure of the target and the other not: the other eye searched again where the sure
   // one's match and the last disparity put the target, twice as far, with its template at the
   // sure one's size. One object at one distance has one size in both eyes, but rescale()
@@ -1104,6 +1096,14 @@ Result PatchTracker::track(const cv::Mat& left, const cv::Mat& right, const Gaze
       break;
     }
   }
+  // One object moves alike in both eyes from where each eye's prediction put it: when the eyes
+  // disagree by more, one of them matched something else (an occluder crossing one eye's view
+  // first, a look-alike), and the weaker match is dropped rather than averaged in. Alike but for
+  // its disparity: a target moving in depth parts them along x by the change of its disparity,
+  // which is followed up to kMaxDepthRatioStep of its vergence from one pair to the next (22 px
+  // at 0.53 m). Suite 029 of seed 10, 0.53 m away and receding at 1.2 m/s, parted them by 16 px
+  // in the first pair of its ramp, both eyes matching at 0.95 with the head fixating it exactly,
+  // and one eye was dropped there and for the rest of the run.
   if (found[0].valid && found[1].valid) {
     const cv::Point2d moved = (found[0].tl - around[0]) - (found[1].tl - around[1]);
     const double depth_px =
