@@ -974,11 +974,12 @@ TEST(PatchTracker, ATargetSteppingNearerThanItsTemplateCanGrowIsFoundAtASearchsC
   finder::Config fc;
   fc.max_disparity_px = 224;  // patch_tracker's component's default
   finder::Finder search(fc);
-  const AfterStep alone = track_through_step(scene, {3'219'600'000, 3'550'000'000, 88});
+  StepRun run{3'219'600'000, 3'550'000'000, 88};
+  run.start_ns = 1'200'000'000;  // the target at 0.95 m until 1.6264 s
+  const AfterStep alone = track_through_step(scene, run);
   ASSERT_GT(scene.truth(3'200'000'000).target.range_m, 2.6) << "the scene no longer shows the case";
   ASSERT_LT(scene.truth(3'250'000'000).target.range_m, 0.6) << "the scene no longer shows the case";
   EXPECT_EQ(alone.on_target, 0) << "the tracker alone finds it: the test no longer shows the case";
-  StepRun run{3'219'600'000, 3'550'000'000, 88};
   run.search = &search;
   const AfterStep a = track_through_step(scene, run);
   EXPECT_EQ(a.missed, 1) << "only the first pair after the step";
