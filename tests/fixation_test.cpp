@@ -119,16 +119,21 @@ TEST(Fixation, GeneratedScenesAreAcquiredFromANonFixatedStart) {
   // 010: the target steps from 1.8 m to 0.84 m (2.1 times larger: past the largest template the
   // patch taken at 1.8 m gives), with pursuit, a random walk, distractors and an occluder. A search
   // of each pair from the first the target is missed in finds it at its candidate, matched at a
-  // reduced resolution (patch_tracker README: loss). Measured: rms 0.36 deg, in the fovea 1.0,
-  // vergence rms 0.11 deg, no loss (before, found only once lost, 12 pairs later, and by the
-  // acquisition's policy: rms 0.84 deg, in the fovea 0.98, vergence rms 1.13 deg).
+  // reduced resolution (patch_tracker README: loss). Measured: rms 0.56 deg, in the fovea 1.0,
+  // vergence rms 0.06 deg, no loss (before, found only once lost, 12 pairs later, and by the
+  // acquisition's policy: rms 0.84 deg, in the fovea 0.98, vergence rms 1.13 deg). Session 18's
+  // re-centring, by whole pixels, gave 0.36 deg: moving a quarter of the way a pair, the tracked
+  // point is still 0.15 deg further from the object's centre when the step takes the template
+  // again (not re-centred after), and it stays 0.43 deg off in azimuth, against 0.10 (over five
+  // generated suites the change lowered 66 scenarios' rms and raised 21's: bench/README.md,
+  // session 19).
   {
     const auto r =
         run_tracking({{"scenario", scenario("010.xml")}, {"start_fixated", "false"}}, 187);
     const auto& m = r["metrics"];
     EXPECT_GE(m["acquire_s"].get<double>(), 0);
     EXPECT_LE(m["acquire_s"].get<double>(), 0.3);
-    EXPECT_LE(m["gaze_error_deg_rms_tracking"].get<double>(), 0.45);
+    EXPECT_LE(m["gaze_error_deg_rms_tracking"].get<double>(), 0.6);
     EXPECT_GE(m["target_in_fovea_fraction_tracking"].get<double>(), 0.99);
     EXPECT_LE(m["vergence_error_deg_rms_tracking"].get<double>(), 0.2);
     EXPECT_EQ(m["losses"].get<double>(), 0);

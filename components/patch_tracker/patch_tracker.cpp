@@ -1204,7 +1204,9 @@ Result PatchTracker::track(const cv::Mat& left, const cv::Mat& right, const Gaze
         has_centre_ = true;
       }
     }
-    // Toward the object's centre a little each pair: a step of the estimate would read as a jump.
+    // Toward the object's centre a little each pair, a quarter of the way (at most
+    // recentre_rate_px): a step of the estimate would read as a jump, and steps of a whole pixel
+    // (0.1 deg), as it first went, as bursts of velocity the pursuit followed.
     if (has_centre_) {
       const Eye& eye = eyes_[0];
       const double scale = static_cast<double>(eye.tpl[0].cols) / eye.base.cols;
@@ -1212,8 +1214,9 @@ Result PatchTracker::track(const cv::Mat& left, const cv::Mat& right, const Gaze
                                                    centre_base_.y - eye.base_reference.y);
       const cv::Point2d to_go = cv::Point2d(v(0), v(1)) * scale;
       const double norm = std::hypot(to_go.x, to_go.y);
-      if (norm > 0.5) {
-        const cv::Point2d step = to_go * (std::min(norm, config_.recentre_rate_px) / norm);
+      if (norm > kRecentreSettledPx) {
+        const cv::Point2d step =
+            to_go * (std::min(kRecentreApproach * norm, config_.recentre_rate_px) / norm);
         shift_reference(step);
         sum += 2.0 * step;  // both eyes' reference points moved
       }

@@ -73,10 +73,11 @@ struct Config {
   /// Every this many pairs matched in both eyes, find the object the patch lies on (the finder's
   /// regions of one disparity, at half resolution in a window around the patch, then at full
   /// resolution around that region: see components/finder and object_centre) and move the tracked
-  /// point toward the centre of its extent, at most `recentre_rate_px` a pair and never off the
-  /// template. 0: never. A template seeded where the acquisition's search put the object (a
-  /// quarter-resolution region, 0.5 deg off its centre as the median of generated scenes, up to 1.7
-  /// deg) otherwise keeps the gaze off its centre for good.
+  /// point toward the centre of its extent, a quarter of the way each pair and at most
+  /// `recentre_rate_px`, never off the template. 0: never. A template seeded where the
+  /// acquisition's search put the object (a quarter-resolution region, 0.5 deg off its centre as
+  /// the median of generated scenes, up to 1.7 deg) otherwise keeps the gaze off its centre for
+  /// good.
   int recentre_every_frames = 6;
   double recentre_rate_px = 1.0;
   /// Warp each eye's template for how the target looks where it is predicted: as an upright patch
@@ -329,6 +330,10 @@ class PatchTracker {
   bool recentre_ = false;  // this template's seed is refined (Seed::recentre)
   // The object's centre in the left template's base coordinates (averaged measures).
   static constexpr double kCentreAveraging = 0.25;
+  // The tracked point moves this share of the way to that centre each pair (at most
+  // recentre_rate_px), until it is this near, px.
+  static constexpr double kRecentreApproach = 0.25;
+  static constexpr double kRecentreSettledPx = 0.1;
   bool has_centre_ = false;
   int window_half_px_ = 0;  // the extent's window, px each side (0: from the template's size)
   cv::Point2d centre_base_{0.0, 0.0};

@@ -161,7 +161,9 @@ class PatchTrackerComponent : public Component {
         .default_value(c.recentre_rate_px)
         .unit("px")
         .range(0.01, 100)
-        .doc("the tracked point moves toward the object's centre at most this far a pair");
+        .doc(
+            "the tracked point moves toward the object's centre a quarter of the way a pair, at "
+            "most this far");
     d.param<double>("focal_length_px")
         .default_value(534)
         .unit("px")

@@ -525,7 +525,10 @@ TEST(PatchTracker, TakesItsTemplatesWhereASeedSays) {
 // template seeded 9 px right of and 6 px above the object's centre (as a search's region may be)
 // moves toward the centre within a few dozen pairs. The extent is what correlates at the
 // object's disparity, not its outline: its centre lies 3 px off on the baboon (from any seed),
-// 4 px on the fruits, whose smooth skins correlate short of its edges.
+// 4 px on the fruits, whose smooth skins correlate short of its edges. The point slows down as it
+// nears the centre, never stopping from more than a quarter pixel a pair: it first moved by whole
+// pixels and stopped within 0.5 px, and the pursuit read each such step (0.1 deg) as a burst of
+// velocity.
 TEST(PatchTracker, MovesATemplateSeededOffTheObjectsCentreTowardItsCentre) {
   const struct {
     const char* object;
@@ -549,13 +552,21 @@ TEST(PatchTracker, MovesATemplateSeededOffTheObjectsCentreTowardItsCentre) {
       c.recentre_every_frames = every;
       PatchTracker t(c);
       const Seed seed{cx + 9.0, cy - 6.0, cx + 9.0 - kDisparity, cy - 6.0, 48};
-      ASSERT_TRUE(t.acquire(left, right, seed).valid);
-      Result r;
-      for (int k = 0; k < 60; ++k) r = t.track(left, right);
-      ASSERT_TRUE(r.valid) << scene.object;
+      Result r = t.acquire(left, right, seed);
+      ASSERT_TRUE(r.valid);
+      double last_move_px = 0.0, sharpest_stop_px = 0.0;
+      for (int k = 0; k < 60; ++k) {
+        const Result before = r;
+        r = t.track(left, right);
+        ASSERT_TRUE(r.valid) << scene.object << " " << k;
+        const double move_px = std::hypot(r.x_px - before.x_px, r.y_px - before.y_px);
+        sharpest_stop_px = std::max(sharpest_stop_px, last_move_px - move_px);
+        last_move_px = move_px;
+      }
       if (every > 0) {
         EXPECT_NEAR(r.x_px, mean_x, scene.tolerance_px) << scene.object;
         EXPECT_NEAR(r.y_px, cy, scene.tolerance_px) << scene.object;
+        EXPECT_LE(sharpest_stop_px, 0.3) << scene.object;
       } else {
         EXPECT_NEAR(r.x_px, mean_x + 9.0, 0.2) << scene.object;  // without: where it was seeded
         EXPECT_NEAR(r.y_px, cy - 6.0, 0.2) << scene.object;
