@@ -13,6 +13,11 @@
 namespace fovea::patch_tracker {
 namespace {
 
+// The image's centre, px from its top-left pixel's centre: the origin of every offset here.
+cv::Point2d image_centre(const cv::Mat& image) {
+  return {(image.cols - 1) / 2.0, (image.rows - 1) / 2.0};
+}
+
 // Pyramid levels: full, half and quarter resolution. The coarsest searches the whole region;
 // each finer one this far around twice the peak of the one above.
 constexpr int kLevels = 3;
@@ -332,7 +337,7 @@ cv::Point2d PatchTracker::predicted_tl(const Eye& eye, const cv::Mat& image, dou
   // The patch's reference point seen at angle atan(x / f) off the optical axis; an eye that turned
   // by δ sees it at atan(x / f) − δ (right positive; image y down, elevation up).
   const double f = config_.focal_length_px;
-  const cv::Point2d centre((image.cols - 1) / 2.0, (image.rows - 1) / 2.0);
+  const cv::Point2d centre = image_centre(image);
   const cv::Point2d at = eye.last_tl + eye.reference - centre;
   const double turn_x = (azimuth_deg - eye.azimuth_deg) * kRadPerDeg;
   const double turn_y = (elevation_deg - eye.elevation_deg) * kRadPerDeg;
@@ -589,7 +594,7 @@ PatchTracker::Match PatchTracker::locate(Eye& eye, const cv::Mat& image, cv::Poi
                        f.at<float>(at.y + 1, at.x));
   }
   const cv::Point2d tl(roi.x + peak.x + dx, roi.y + peak.y + dy);
-  const cv::Point2d centre((image.cols - 1) / 2.0, (image.rows - 1) / 2.0);
+  const cv::Point2d centre = image_centre(image);
   m.score = best;
   m.valid = best >= config_.min_score;
   m.offset = tl + eye.reference - centre;
@@ -631,8 +636,7 @@ int PatchTracker::search_whole(Eye& eye, const cv::Mat& image, cv::Point2d tl[kP
 
 cv::Point2d PatchTracker::centre_offset(const cv::Mat& image, const cv::Point2d& tl,
                                         int size_px) noexcept {
-  return tl + cv::Point2d((size_px - 1) / 2.0, (size_px - 1) / 2.0) -
-         cv::Point2d((image.cols - 1) / 2.0, (image.rows - 1) / 2.0);
+  return tl + cv::Point2d((size_px - 1) / 2.0, (size_px - 1) / 2.0) - image_centre(image);
 }
 
 void PatchTracker::put_back(const cv::Matx22d warp[2], int size_px) noexcept {
@@ -751,7 +755,7 @@ bool PatchTracker::redetect(const cv::Mat& left, const cv::Mat& right, const Gaz
     put_back(kept_warp, now);
     return false;
   }
-  const cv::Point2d centre((left.cols - 1) / 2.0, (left.rows - 1) / 2.0);
+  const cv::Point2d centre = image_centre(left);
   for (int i = 0; i < 2; ++i) {
     if (eyes_[i].tpl[0].cols != best_size) set_size(eyes_[i], best_size);
     eyes_[i].size_exact = best_size;
@@ -784,7 +788,7 @@ Result PatchTracker::acquire(const cv::Mat& left, const cv::Mat& right, const Se
   size_ = left.size();
   set_turns(gaze);
   const int size = std::clamp(seed.size_px - seed.size_px % 4, kMinTemplatePx, kMaxTemplatePx);
-  const cv::Point2d centre((left.cols - 1) / 2.0, (left.rows - 1) / 2.0);
+  const cv::Point2d centre = image_centre(left);
   const cv::Point2d at[2] = {centre + cv::Point2d(seed.left_x_px, seed.left_y_px),
                              centre + cv::Point2d(seed.right_x_px, seed.right_y_px)};
   const cv::Mat* images[2] = {&left, &right};
@@ -854,7 +858,7 @@ Result PatchTracker::reacquire(const cv::Mat& left, const cv::Mat& right, const 
   }
   // Offsets from the image centre scale with the resolution (the centres coincide when the
   // image's sides divide by `shrink`, as 640 x 480's do; else to within a pixel).
-  const cv::Point2d centre((images[0]->cols - 1) / 2.0, (images[0]->rows - 1) / 2.0);
+  const cv::Point2d centre = image_centre(*images[0]);
   const cv::Point2d at[2] = {cv::Point2d(seed.left_x_px, seed.left_y_px) / shrink,
                              cv::Point2d(seed.right_x_px, seed.right_y_px) / shrink};
   const int radius = std::max(config_.search_px, seed.size_px) / shrink;
@@ -877,7 +881,7 @@ Result PatchTracker::reacquire(const cv::Mat& left, const cv::Mat& right, const 
   // point found, as large as the largest template, the target's size and the image allow (the
   // target seen at the resolution it now offers, as when a template outgrows its base).
   if (agree && shrink > 1) {
-    const cv::Point2d full_centre((left.cols - 1) / 2.0, (left.rows - 1) / 2.0);
+    const cv::Point2d full_centre = image_centre(left);
     int side = std::min(kMaxTemplatePx, static_cast<int>(size_exact) / 4 * 4);
     while (side >= kMinRetakenPx && !(fits(left.size(), full_centre + m[0].offset, side) &&
                                       fits(left.size(), full_centre + m[1].offset, side))) {
@@ -928,7 +932,7 @@ bool PatchTracker::object_centre(const cv::Mat& left, const cv::Mat& right, cons
   // last window's edge gets a window twice as large). The right eye's is the same window shifted
   // by the patch's disparity (whole pixels), so that the object lies near disparity 0 in it; both
   // are clipped alike, to whole finder pixels.
-  const cv::Point2d centre((left.cols - 1) / 2.0, (left.rows - 1) / 2.0);
+  const cv::Point2d centre = image_centre(left);
   const int half = std::clamp(std::max(eyes_[0].tpl[0].cols * 2, window_half_px_), 48, 320);
   const cv::Point2d at[2] = {centre + l.offset, centre + r.offset};
   const int ax = static_cast<int>(std::lround(at[0].x)),
@@ -1085,7 +1089,7 @@ Result PatchTracker::track(const cv::Mat& left, const cv::Mat& right, const Gaze
         set_size(other, eyes_[i].tpl[0].cols);
         other.size_exact = eyes_[i].size_exact;
       }
-      const cv::Point2d centre((images[o]->cols - 1) / 2.0, (images[o]->rows - 1) / 2.0);
+      const cv::Point2d centre = image_centre(*images[o]);
       const double shift = i == 0 ? -last_disparity_px_ : last_disparity_px_;  // x_l - x_r
       const cv::Point2d point = centre + found[i].offset + cv::Point2d(shift, 0.0);
       const Match again = locate(other, *images[o], point - other.reference, 2 * config_.search_px);
