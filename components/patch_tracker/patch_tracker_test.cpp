@@ -312,10 +312,6 @@ TEST(PatchTracker, LosesAPatchThatIsGoneAndTakesANewTemplateLater) {
   EXPECT_NEAR(r.x_px, 3.0, 0.15);
 }
 
-// Issue 10, seed 11's suite scenario 015 on the system clock: a target hidden long enough to be
-// lost is looked for at a search's candidates, and only one that looks like it at its depth is
-// taken: not the nearer occluder that hid it (the nearest, which the acquisition's policy takes),
-// and the target at the size its new distance gives (twice as near: twice the template).
 // A square crop of a photograph pasted centred at `at` px from the image centre in the left eye
 // and `disparity` px further left in the right, in the eyes `in` says.
 struct Pasted {
@@ -342,6 +338,10 @@ void paste_pair(const cv::Mat& background, std::initializer_list<Pasted> objects
   }
 }
 
+// Issue 10, seed 11's suite scenario 015 on the system clock: a target hidden long enough to be
+// lost is looked for at a search's candidates, and only one that looks like it at its depth is
+// taken: not the nearer occluder that hid it (the nearest, which the acquisition's policy takes),
+// and the target at the size its new distance gives (twice as near: twice the template).
 TEST(PatchTracker, ALostTargetIsTakenAgainOnlyAtACandidateThatLooksLikeIt) {
   const cv::Mat building = photo("building.jpg");
   const cv::Mat baboon = photo("baboon.jpg");
