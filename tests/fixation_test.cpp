@@ -85,9 +85,10 @@ TEST(Fixation, GeneratedScenesAreAcquiredFromANonFixatedStart) {
   const auto scenario = [&](const char* name) { return suite.path() + "/" + name; };
   // 011: two jumps (11.2, 14.1 deg), pursuit 22 deg/s, target at 2.5 m, two distractors (one
   // moving), start 12.2 deg off. Measured (session 7, the seed re-centred on the object, vergence
-  // on the patch's disparity): acquired at 0.17 s; re-fixations 0.20 / 0.23 s; rms 0.41 deg (0.74
-  // before re-centring); in the fovea 1.0; no loss. Vergence rms 0.008 deg (session 17: 0.076 deg
-  // while the vergence's approach just after the acquisition was counted; the evaluator's README).
+  // on the patch's disparity): acquired at 0.17 s; re-fixations 0.20 / 0.23 s; rms 0.36 deg
+  // (session 20, re-centred in space; 0.41 before, 0.74 before re-centring); in the fovea 1.0; no
+  // loss. Vergence rms 0.008 deg (session 17: 0.076 deg while the vergence's approach just after
+  // the acquisition was counted; the evaluator's README).
   {
     const auto r =
         run_tracking({{"scenario", scenario("011.xml")}, {"start_fixated", "false"}}, 193);
@@ -103,7 +104,8 @@ TEST(Fixation, GeneratedScenesAreAcquiredFromANonFixatedStart) {
   }
   // 023: no jumps, pursuit 8 deg/s, a random walk, two distractors, an occluder in front of the
   // target for 0.22 s, start 9.7 deg off: the occluder does not take the fixation. Measured:
-  // acquired at 0.17 s; rms 0.18 deg (sessions 16-18; 0.23 in session 7, 0.29 before re-centring);
+  // acquired at 0.17 s; rms 0.16 deg (session 20; 0.18 in sessions 16-19, 0.23 in session 7, 0.29
+  // before re-centring);
   // in the fovea 1.0 (7 frames occluded); no loss.
   {
     const auto r =
@@ -126,14 +128,16 @@ TEST(Fixation, GeneratedScenesAreAcquiredFromANonFixatedStart) {
   // point is still 0.15 deg further from the object's centre when the step takes the template
   // again (not re-centred after), and it stays 0.43 deg off in azimuth, against 0.10 (over five
   // generated suites the change lowered 66 scenarios' rms and raised 21's: bench/README.md,
-  // session 19).
+  // session 19). Session 20 re-centres in space (finder::ViewGeometry): the card at 0.84 m is
+  // larger on its nearer, upper side, and the centre of its box in the image lies above its own:
+  // 0.36 deg.
   {
     const auto r =
         run_tracking({{"scenario", scenario("010.xml")}, {"start_fixated", "false"}}, 187);
     const auto& m = r["metrics"];
     EXPECT_GE(m["acquire_s"].get<double>(), 0);
     EXPECT_LE(m["acquire_s"].get<double>(), 0.3);
-    EXPECT_LE(m["gaze_error_deg_rms_tracking"].get<double>(), 0.6);
+    EXPECT_LE(m["gaze_error_deg_rms_tracking"].get<double>(), 0.45);
     EXPECT_GE(m["target_in_fovea_fraction_tracking"].get<double>(), 0.99);
     EXPECT_LE(m["vergence_error_deg_rms_tracking"].get<double>(), 0.2);
     EXPECT_EQ(m["losses"].get<double>(), 0);
@@ -142,7 +146,8 @@ TEST(Fixation, GeneratedScenesAreAcquiredFromANonFixatedStart) {
   // then jumps 8.5 and 6.8 deg, with a depth ramp to 2.1 m and an occluder. The whole-image search
   // judges a find at the smaller size by the disparity that size says (before, both jumps were
   // never re-fixated: rms 30.7 deg, 2 losses). Measured: re-fixations 0.30 / 0.33 s; no loss; in
-  // the fovea 1.0; rms 0.89 deg; vergence rms 0.045 deg (0.19 with the approach after the
+  // the fovea 1.0; rms 0.29 deg (0.89 until session 20 re-centred in space: at 0.6 m the gaze sat
+  // above the card's centre); vergence rms 0.067 deg (0.19 with the approach after the
   // acquisition counted). (When the bounds were first set: in the fovea 0.84, rms 2.15 deg.)
   {
     const auto r =
@@ -153,9 +158,32 @@ TEST(Fixation, GeneratedScenesAreAcquiredFromANonFixatedStart) {
     EXPECT_LE(m["refixation_s_max"].get<double>(), 0.5);
     EXPECT_EQ(m["losses"].get<double>(), 0);
     EXPECT_GE(m["target_in_fovea_fraction_tracking"].get<double>(), 0.95);
-    EXPECT_LE(m["gaze_error_deg_rms_tracking"].get<double>(), 1.2);
+    EXPECT_LE(m["gaze_error_deg_rms_tracking"].get<double>(), 0.5);
     EXPECT_LE(m["vergence_error_deg_rms_tracking"].get<double>(), 0.1);
   }
+}
+
+// hal/sim/scenarios/cut_at_start.xml: the head starts looking 26 deg above a large near target
+// (0.35 m at 0.65 m), whose upper third alone is in view. The search's region is that third, cut
+// by the image's edge, and the saccade goes to its centre; once the head has landed the pair is
+// searched again and the template seeded on the whole target (patch_tracker README: cut by the
+// image's edge), centred in space: the card, seen from 15 cm above the point it faces, is larger
+// above, and its box's centre is 12 px (1.3 deg) above its own. Measured: acquired at 0.73 s,
+// rms 0.97 deg, in the fovea 1.0, no loss. With neither (session 19's code) it was never
+// acquired: the gaze stayed on the upper part; seeded again but centred in the image, it was
+// acquired at 0.87 s, rms 1.97 deg, in the fovea 0.72, with a loss.
+TEST(Fixation, ATargetTheImagesEdgeCutsAtTheStartIsSeededAgainOnceInView) {
+  const auto r = run_tracking(
+      {{"scenario", std::string(FOVEA_SOURCE_DIR) + "/hal/sim/scenarios/cut_at_start.xml"},
+       {"start_fixated", "false"}},
+      186);
+  const auto& m = r["metrics"];
+  EXPECT_GE(m["patch_acquisitions"].get<double>(), 2);  // the first seed, and once in view
+  EXPECT_GE(m["acquire_s"].get<double>(), 0);
+  EXPECT_LE(m["acquire_s"].get<double>(), 0.9);
+  EXPECT_LE(m["gaze_error_deg_rms_tracking"].get<double>(), 1.2);
+  EXPECT_GE(m["target_in_fovea_fraction_tracking"].get<double>(), 0.99);
+  EXPECT_EQ(m["losses"].get<double>(), 0);
 }
 
 // The report's scheme on the same generated scenes (--arg target=centroid): pan and tilt follow
@@ -163,10 +191,10 @@ TEST(Fixation, GeneratedScenesAreAcquiredFromANonFixatedStart) {
 // finds it again (components/centroid README: guide). Before the guide the scheme acquired none of
 // the 14 scenarios of seed 10 it was run on from a start that was not fixated, and from a fixated
 // one it ran to the joint limits in 7 of 8 (gaze RMS 33-68 deg where measured). Measured, 011:
-// acquired at 0.17 s; re-fixations 0.37 / 0.50 s; rms 0.81 deg; in the fovea 0.99; vergence rms
-// 0.005 deg (the report's log-polar disparity; 0.08 with the approach after the acquisition); the
-// mask's centroid published for 211 of 267 images. 023: acquired at 0.17 s; rms 0.33 deg; in the
-// fovea 1.0 (7 frames occluded); the mask's for 216 of 228. No loss in either.
+// acquired at 0.17 s; re-fixations 0.20 / 0.20 s; rms 0.73 deg (0.81 before session 20's guide,
+// re-centred in space); in the fovea 0.99; vergence rms 0.004 deg (the report's log-polar
+// disparity; 0.08 with the approach after the acquisition). 023: acquired at 0.17 s; rms 0.45 deg
+// (0.33 before); in the fovea 1.0 (7 frames occluded). No loss in either.
 TEST(Fixation, TheReportsCentroidSchemeGuidedByThePatchAcquiresAndRefixatesGeneratedScenes) {
   test::TempDir suite;
   hal::sim::write_suite(suite.path(), 10, 24);

@@ -184,17 +184,32 @@ Result Finder::find(const cv::Mat& left, const cv::Mat& right, const Eyes& eyes)
     return find(left, right);
   }
   rectified_ = true;
+  depth_known_ = true;
+  view_ = ViewGeometry{};  // the parallel eyes' own views: infinity at 0, centred
   half_vergence_rad_ = eyes.vergence_deg * M_PI / 360.0;
   focal_px_ = eyes.focal_px;
   min_d_ = floor_div(-16, config_.downscale);
   Result r = find_in_range(left, right);
   rectified_ = false;
+  depth_known_ = false;
   min_d_ = config_min_d_;
+  return r;
+}
+
+Result Finder::find(const cv::Mat& left, const cv::Mat& right, const ViewGeometry& view) noexcept {
+  rectified_ = false;
+  depth_known_ = std::isfinite(view.infinity_disparity_px) && std::isfinite(view.centre_x_px) &&
+                 std::isfinite(view.centre_y_px);
+  view_ = view;
+  min_d_ = config_min_d_;
+  Result r = find_in_range(left, right);
+  depth_known_ = false;
   return r;
 }
 
 Result Finder::find(const cv::Mat& left, const cv::Mat& right) noexcept {
   rectified_ = false;
+  depth_known_ = false;
   min_d_ = config_min_d_;
   return find_in_range(left, right);
 }
@@ -451,6 +466,54 @@ void Finder::match() noexcept {
   }
 }
 
+// The box's centre in space: the plane d = a + b x + c y fitted to the region's disparities (a
+// plane in space has disparities linear in the image of parallel eyes) gives the depth of each
+// side's middle, Z ~ 1 / (d - infinity), and the midpoint of two points in space is seen at the
+// depth-weighted mean of their image coordinates, (x1 Z1 + x2 Z2) / (Z1 + Z2), each from the
+// principal point. Left as the box's centre where the fit is degenerate or a side is not nearer
+// than infinity by kMinDepthDisparityPx.
+void Finder::centre_in_space(std::size_t begin, std::size_t end, int x_lo, int x_hi, int y_lo,
+                             int y_hi, double& cx, double& cy) const noexcept {
+  constexpr double kMinDepthDisparityPx = 2.0;
+  const int w = disparity_.cols;
+  double n = 0, sx_ = 0, sy_ = 0, sd = 0, sxx = 0, syy = 0, sxy = 0, sxd = 0, syd = 0;
+  for (std::size_t k = begin; k < end; ++k) {
+    const double x = queue_[k] % w - cx, y = queue_[k] / w - cy;
+    const double d = disparity_.at<std::int16_t>(queue_[k] / w, queue_[k] % w) / 16.0;
+    n += 1;
+    sx_ += x;
+    sy_ += y;
+    sd += d;
+    sxx += x * x;
+    syy += y * y;
+    sxy += x * y;
+    sxd += x * d;
+    syd += y * d;
+  }
+  const cv::Matx33d m(n, sx_, sy_, sx_, sxx, sxy, sy_, sxy, syy);
+  if (n < 3 || !(std::abs(cv::determinant(m)) > 1e-9)) return;
+  const cv::Matx31d abc = m.solve(cv::Matx31d(sd, sxd, syd), cv::DECOMP_LU);  // on the stack
+  const double scale = static_cast<double>(full_w_) / w;  // full-resolution px per map px
+  const double sy_scale = static_cast<double>(full_h_) / disparity_.rows;
+  const auto depth_disparity = [&](double x, double y) {  // at map offsets from (cx, cy)
+    return (abc(0) + abc(1) * x + abc(2) * y) * scale - view_.infinity_disparity_px;
+  };
+  // Full-resolution coordinates from the principal point of map column x, row y, and back.
+  const auto X = [&](double x) {
+    return (x + 0.5) * scale - 0.5 - (full_w_ - 1) / 2.0 + view_.centre_x_px;
+  };
+  const auto Y = [&](double y) {
+    return (y + 0.5) * sy_scale - 0.5 - (full_h_ - 1) / 2.0 + view_.centre_y_px;
+  };
+  const double dl = depth_disparity(x_lo - cx, 0), dr = depth_disparity(x_hi - cx, 0);
+  const double dt = depth_disparity(0, y_lo - cy), db = depth_disparity(0, y_hi - cy);
+  if (!(std::min({dl, dr, dt, db}) >= kMinDepthDisparityPx)) return;
+  const double x = (X(x_lo) / dl + X(x_hi) / dr) / (1 / dl + 1 / dr);
+  const double y = (Y(y_lo) / dt + Y(y_hi) / db) / (1 / dt + 1 / db);
+  if (!view_.verged) cx = (x - view_.centre_x_px + 0.5 + (full_w_ - 1) / 2.0) / scale - 0.5;
+  cy = (y - view_.centre_y_px + 0.5 + (full_h_ - 1) / 2.0) / sy_scale - 0.5;
+}
+
 void Finder::segment(Result& result) noexcept {
   const int w = disparity_.cols, h = disparity_.rows;
   const int ds = config_.downscale;
@@ -536,6 +599,7 @@ void Finder::segment(Result& result) noexcept {
       // Where that centre is off the region (a ring, a bent branch) the region's pixel nearest
       // to it is taken instead, so that a saccade there lands on the object.
       double cx = 0.5 * (x_lo + x_hi), cy = 0.5 * (y_lo + y_hi);
+      if (depth_known_) centre_in_space(begin, tail, x_lo, x_hi, y_lo, y_hi, cx, cy);
       const int ix = static_cast<int>(std::lround(cx)), iy = static_cast<int>(std::lround(cy));
       if (label_[static_cast<std::size_t>(iy) * w + ix] != id) {
         double nearest = 1e18;

@@ -76,6 +76,23 @@ struct Eyes {
   double focal_px = 0.0;      ///< full-resolution px, > 0
 };
 
+/// Where a view is in its eye, so that the disparities of its regions are depths: a point at
+/// distance Z along the eyes' axes has disparity d = infinity_disparity_px + f B / Z (f B unknown,
+/// it cancels). With it, a candidate's centre is the image of its box's centre in space, on the
+/// plane fitted to the region's disparities, not the centre of its box in the image: a near object
+/// seen obliquely is larger on its nearer side (a card 0.65 m away facing a point 15 cm below the
+/// eyes: its box's centre 12 px above its own, 1.3 deg).
+struct ViewGeometry {
+  double infinity_disparity_px = 0.0;  ///< a point at infinity's disparity, full-resolution px
+  /// The view's centre from the eye's principal point, px (a crop's offset in its image).
+  double centre_x_px = 0.0, centre_y_px = 0.0;
+  /// The views are verged eyes' own, not rectified: their horizontal disparity also varies with x
+  /// by the vergence itself (a frontal plane's grows as x², which a plane fit off the middle reads
+  /// as a slant), so only the vertical centre is taken in space. Turning about the vertical axes
+  /// leaves it independent of y: its change along y is the object's slant.
+  bool verged = false;
+};
+
 class Finder {
  public:
   /// Throws std::invalid_argument for a bad config (the parameter is named).
@@ -90,6 +107,9 @@ class Finder {
   /// disparity_px = x_left - x_right, right_y_px). An invalid `eyes` (focal_px <= 0) searches as
   /// find(left, right).
   Result find(const cv::Mat& left, const cv::Mat& right, const Eyes& eyes) noexcept;
+  /// find(left, right) on views whose depths `view` gives (the rectified search knows them: its
+  /// views are the parallel eyes' own): candidates centred in space (ViewGeometry).
+  Result find(const cv::Mat& left, const cv::Mat& right, const ViewGeometry& view) noexcept;
 
   const Config& config() const noexcept { return config_; }
   /// The last low-resolution disparity map (CV_16S, 1/16 px, kInvalid where none), for diagnostics.
@@ -104,11 +124,15 @@ class Finder {
   Result find_in_range(const cv::Mat& left, const cv::Mat& right) noexcept;
   void match() noexcept;
   void segment(Result& result) noexcept;
+  void centre_in_space(std::size_t begin, std::size_t end, int x_lo, int x_hi, int y_lo, int y_hi,
+                       double& cx, double& cy) const noexcept;
 
   Config config_;
   int min_d_ = 0, num_d_ = 1;  // low-resolution disparity range [min_d_, min_d_ + num_d_)
   int config_min_d_ = 0;       // min_d_ of the config's range
   bool rectified_ = false;     // this search's pair is rectified (find with Eyes)
+  bool depth_known_ = false;   // this search's view_ holds (rectified or find with ViewGeometry)
+  ViewGeometry view_;
   double half_vergence_rad_ = 0.0, focal_px_ = 0.0;
   cv::Mat warped_;             // CV_8UC1, w_ x h_: one eye's small view, rectified
   std::array<double, Result::kCapacity> rank_key_{};       // rectified disparities, by candidate

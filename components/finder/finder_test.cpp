@@ -78,6 +78,7 @@ struct Object {
   std::string texture;  // file in opencv-doc's data, or "" for a uniform grey plane
   Eigen::Vector3d centre_m;
   double width_m;
+  double pitch_deg = 0.0;  // turned about its horizontal axis, its top edge toward the eyes
 };
 
 // What the eyes see of a scene, and where an object's centre falls in each eye.
@@ -96,7 +97,8 @@ class Scene {
       p.texture = &textures_[k];
       p.center_m = objects_[k].centre_m;
       p.right_unit = Eigen::Vector3d::UnitX();
-      p.up_unit = Eigen::Vector3d::UnitY();  // base frame: y up
+      const double pitch = objects_[k].pitch_deg * M_PI / 180.0;
+      p.up_unit = Eigen::Vector3d(0, std::cos(pitch), -std::sin(pitch));  // base frame: y up, z on
       p.width_m = objects_[k].width_m;
       p.height_m = objects_[k].width_m * image.rows / image.cols;
       planes_.push_back(p);
@@ -121,6 +123,7 @@ class Scene {
   }
 
   const Object& object(std::size_t k) const { return objects_[k]; }
+  const TexturedPlane& plane(std::size_t k) const { return planes_[k]; }
   double vergence_deg() const {
     return joints_[hal::index(hal::Joint::left_eye)] - joints_[hal::index(hal::Joint::right_eye)];
   }
@@ -241,6 +244,56 @@ TEST(FinderScene, EyesVergedNearFindTheTargetInTheRectifiedPair) {
   EXPECT_NEAR(zero.best.disparity_px, plain.best.disparity_px, 1.0);
 }
 
+TEST(FinderScene, ANearObjectSeenObliquelyIsCentredInSpaceNotInTheImage) {
+  // A card of 0.25 m at 0.6 m, its top turned 25 deg toward the eyes: its upper half is nearer and
+  // larger in the image, so its box's centre lies above its own. With the vergence known (the
+  // rectified search), or a crop's geometry (ViewGeometry), the plane fitted to its disparities
+  // puts the centre back.
+  Scene scene({kBackground, {"fruits.jpg", {0.0, kEyeY - 0.05, 0.6}, 0.25, 25.0}});
+  const TexturedPlane& card = scene.plane(1);
+  cv::Mat left, right;
+  scene.render(card.center_m, left, right);
+  const Truth t = truth(scene, 1);
+  double top = 1e9, bottom = -1e9;  // the box of its image: its corners' projections
+  for (const double sx : {-0.5, 0.5}) {
+    for (const double sy : {-0.5, 0.5}) {
+      const cv::Point2d p = scene.project(
+          card.center_m + sx * card.width_m * card.right_unit + sy * card.height_m * card.up_unit,
+          true);
+      top = std::min(top, p.y);
+      bottom = std::max(bottom, p.y);
+    }
+  }
+  const double box_centre_y = 0.5 * (top + bottom);
+  EXPECT_LT(box_centre_y - t.left.y, -10.0);  // the box's centre is well above the card's (11.9 px)
+  Finder f(Config{.max_disparity_px = 224});
+  const double focal = hal::CameraIntrinsics{}.fx_px;
+  const Result r = f.find(left, right, Eyes{scene.vergence_deg(), focal});
+  print("oblique, rectified", r, t);
+  expect_found(r, t);
+  // Measured: 5.9 px above (the box's centre 11.9 px above; what is left is the region's widening
+  // at its textured edges); the crop below: 4.1 px centred in space, 16.0 px in the image.
+  EXPECT_NEAR(r.best.y_px, t.left.y, 7.0);
+  // A crop of each eye around the card (the right eye's shifted by nothing: the card is at the
+  // fixation point's depth), its geometry known: a point at infinity has disparity -2 f tan(v/2);
+  // the eyes' own views, verged: centred in space vertically.
+  const cv::Rect win(140, 60, 360, 360);
+  const double v = scene.vergence_deg() * M_PI / 180.0;
+  const ViewGeometry view{-2.0 * focal * std::tan(v / 2.0),
+                          win.x + (win.width - 1) / 2.0 - (left.cols - 1) / 2.0,
+                          win.y + (win.height - 1) / 2.0 - (left.rows - 1) / 2.0, true};
+  const Result in_space = f.find(left(win), right(win), view);
+  const Result in_image = f.find(left(win), right(win));
+  ASSERT_TRUE(in_space.found);
+  ASSERT_TRUE(in_image.found);
+  const double y_space = in_space.best.y_px + view.centre_y_px;
+  const double y_image = in_image.best.y_px + view.centre_y_px;
+  std::printf("crop: centred in space y %.1f, in the image %.1f; truth %.1f, box %.1f\n", y_space,
+              y_image, t.left.y, box_centre_y);
+  EXPECT_NEAR(y_space, t.left.y, 7.0);
+  EXPECT_LT(y_image - t.left.y, -10.0);
+}
+
 TEST(FinderScene, IgnoresASmallNearObjectAndAnUntexturedNearPlane) {
   // A 4 cm patch of texture at 0.7 m (about 30 x 30 px, below min_area_px) and a uniform grey
   // plane of 0.3 m at 0.8 m, both nearer than the target at 1.2 m.
@@ -309,6 +362,12 @@ TEST(Finder, FindDoesNotAllocateAfterTheFirstPair) {
   const long rectified = fovea::test::allocation_count();
   for (int k = 0; k < 3; ++k) ASSERT_TRUE(f.find(left, right, eyes).found);
   EXPECT_EQ(fovea::test::allocation_count() - rectified, 0);
+  // Centred in space (the plane fitted to each region's disparities) with a view's geometry.
+  const ViewGeometry view{-60.0, 0.0, 0.0};
+  ASSERT_TRUE(f.find(left, right, view).found);
+  const long in_space = fovea::test::allocation_count();
+  for (int k = 0; k < 3; ++k) ASSERT_TRUE(f.find(left, right, view).found);
+  EXPECT_EQ(fovea::test::allocation_count() - in_space, 0);
 }
 
 // ---- Real stereo: Middlebury's Aloe ------------------------------------------------------------

@@ -927,7 +927,7 @@ Result PatchTracker::reacquire(const cv::Mat& left, const cv::Mat& right, const 
 }
 
 bool PatchTracker::object_centre(const cv::Mat& left, const cv::Mat& right, const Match& l,
-                                 const Match& r, cv::Point2d& correction) {
+                                 const Match& r, const Gaze* gaze, cv::Point2d& correction) {
   // A window around the patch, twice the template each side or more (an object that reached the
   // last window's edge gets a window twice as large). The right eye's is the same window shifted
   // by the patch's disparity (whole pixels), so that the object lies near disparity 0 in it; both
@@ -955,7 +955,21 @@ bool PatchTracker::object_centre(const cv::Mat& left, const cv::Mat& right, cons
   // window's edge, so the region may go on beyond it.
   const auto region_in = [&](finder::Finder& finder, const cv::Rect& win, double margin,
                              finder::Candidate& out, bool& edge) {
-    const finder::Result found = finder.find(left(win), right(win + cv::Point(dx, dy)));
+    // With the vergence known, the windows' disparities are depths (finder::ViewGeometry): the
+    // region is centred in space, not in the image, where a near object seen obliquely is larger
+    // on its nearer side; vertically only (the eyes' own views: ViewGeometry::verged). A point at
+    // infinity has disparity -2 f tan(v / 2) in the eyes' images (near their centres), and dx
+    // more in the windows.
+    finder::Result found;
+    if (gaze != nullptr) {
+      const double v = (gaze->left_azimuth_deg - gaze->right_azimuth_deg) * kRadPerDeg;
+      const finder::ViewGeometry view{dx - 2.0 * config_.focal_length_px * std::tan(v / 2.0),
+                                      win.x + (win.width - 1) / 2.0 - centre.x,
+                                      win.y + (win.height - 1) / 2.0 - centre.y, true};
+      found = finder.find(left(win), right(win + cv::Point(dx, dy)), view);
+    } else {
+      found = finder.find(left(win), right(win + cv::Point(dx, dy)));
+    }
     // The reference point in the window's coordinates (from its centre, as the finder's).
     const cv::Point2d ref =
         at[0] - cv::Point2d(win.x + (win.width - 1) / 2.0, win.y + (win.height - 1) / 2.0);
@@ -1192,7 +1206,7 @@ Result PatchTracker::track(const cv::Mat& left, const cv::Mat& right, const Gaze
       // coordinates of the template as acquired.
       bool measured = false;
       try {
-        measured = object_centre(left, right, found[0], found[1], correction);
+        measured = object_centre(left, right, found[0], found[1], gaze, correction);
       } catch (const cv::Exception&) {  // OpenCV's allocations; this path is noexcept
       }
       if (measured) {

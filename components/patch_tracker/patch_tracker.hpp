@@ -307,9 +307,10 @@ class PatchTracker {
   void to_grey(const cv::Mat& src, cv::Mat& dst) noexcept;
   /// The centre of the object the patch lies on, as an offset of the left eye's reference point
   /// (px): the extent of the finder's region under the patch, in a window around it; false when
-  /// none is there or it reaches the window's edge (the next window is larger).
+  /// none is there or it reaches the window's edge (the next window is larger). With `gaze`, the
+  /// centre of its extent in space (finder::ViewGeometry), else in the image.
   bool object_centre(const cv::Mat& left, const cv::Mat& right, const Match& l, const Match& r,
-                     cv::Point2d& correction);
+                     const Gaze* gaze, cv::Point2d& correction);
   /// Moves both eyes' reference points by `delta` px (image coordinates).
   void shift_reference(const cv::Point2d& delta) noexcept;
 

@@ -261,6 +261,8 @@ class PatchTrackerComponent : public Component {
       // look like the target (a target that stepped nearer than its template can be matched at
       // was otherwise fixated again only once lost, 0.4 s later, and by the policy).
       r = search(left, right, image->hdr(), gaze_ptr, false);
+    } else if (r.valid && !r.acquired && cut_pairs_ > 0) {
+      r = reseed_once_landed(left, right, image->hdr(), gaze_ptr, r);
     }
     if (!image.still_valid()) {
       tracker_->reset();  // the pair was overwritten while read: the template may be torn
@@ -295,6 +297,76 @@ class PatchTrackerComponent : public Component {
   // target taken.
   Result search(const cv::Mat& left, const cv::Mat& right, const msg::Header& hdr, const Gaze* gaze,
                 bool policy) noexcept {
+    const finder::Result f = find(left, right, hdr, gaze);
+    if (!f.found) return {};
+    if (tracker_->acquired() && tracker_->missed() > 0) {
+      // The missed target's templates are still kept (forget_frames): a candidate that looks like
+      // it at its depth is taken before the policy's first (the occluder that hid it, in front).
+      for (std::size_t k = 0; k < f.count; ++k) {
+        const finder::Candidate& c = f.candidates[k];
+        const Result r = tracker_->reacquire(left, right, reacquire_seed(c), gaze);
+        if (r.valid) return r;
+      }
+    }
+    if (!policy) return {};
+    reseeds_ = 0;
+    return acquire_at(left, right, f.best, gaze);
+  }
+
+  // A template seeded at a candidate, as large as template_fraction of it. A candidate the image's
+  // edge cuts (its box reaches the edge) is centred on the part in view, not on the object: the
+  // head saccades there, and once it has landed the pair is searched again and the template
+  // seeded anew on the same object, now in view (reseed_once_landed). Re-centring cannot move it
+  // there: it never takes the tracked point off its template, and the object's centre is beyond
+  // it (suite seed 15's 021: a baboon at 0.7 m, its lower half below the image at the start,
+  // was tracked 5 deg above its centre for the whole run; never in the fovea).
+  Result acquire_at(const cv::Mat& left, const cv::Mat& right, const finder::Candidate& c,
+                    const Gaze* gaze) noexcept {
+    Seed seed = centred_on(c);
+    const double side = template_fraction_ * std::min(c.width_px, c.height_px);
+    seed.size_px = static_cast<int>(std::clamp(side, 16.0, 128.0));  // Seed's valid sides
+    const Result r = tracker_->acquire(left, right, seed, gaze);
+    cut_pairs_ = r.valid && reseeds_ < kMaxReseeds && cut_by_edge(c, left.size()) ? 1 : 0;
+    return r;
+  }
+
+  // While a template seeded on a cut candidate is tracked: once the tracked point is within
+  // kLandedPx of the image centre (the saccade has landed), the candidate of a new search whose
+  // box holds the tracked point in the left eye, at its disparity, seeds the template again, when
+  // its centre is more than kReseedPx away. The estimate then steps there, and the tracker makes
+  // the corrective saccade. Given up after kSettlePairs pairs without landing.
+  Result reseed_once_landed(const cv::Mat& left, const cv::Mat& right, const msg::Header& hdr,
+                            const Gaze* gaze, const Result& r) noexcept {
+    if (++cut_pairs_ > kSettlePairs) cut_pairs_ = 0;
+    if (cut_pairs_ == 0 || std::hypot(r.x_px, r.y_px) > kLandedPx) return r;
+    cut_pairs_ = 0;
+    const finder::Result f = find(left, right, hdr, gaze);
+    const bool both = std::isfinite(r.disparity_px);
+    const double x = r.x_px + (both ? r.disparity_px / 2.0 : 0.0);  // the left eye's point
+    for (std::size_t k = 0; k < f.count; ++k) {
+      const finder::Candidate& c = f.candidates[k];
+      if (std::abs(x - c.x_px) > c.width_px / 2.0 ||
+          std::abs(r.y_px - c.y_px) > c.height_px / 2.0 ||
+          (both && std::abs(c.disparity_px - r.disparity_px) > kReseedDisparityPx)) {
+        continue;
+      }
+      if (std::hypot(c.x_px - x, c.y_px - r.y_px) <= kReseedPx) return r;
+      ++reseeds_;
+      const Result n = acquire_at(left, right, c, gaze);
+      return n.valid ? n : r;
+    }
+    return r;
+  }
+
+  static bool cut_by_edge(const finder::Candidate& c, cv::Size image) noexcept {
+    const double half_w = (image.width - 1) / 2.0 - kEdgePx,
+                 half_h = (image.height - 1) / 2.0 - kEdgePx;
+    return std::abs(c.x_px) + c.width_px / 2.0 >= half_w ||
+           std::abs(c.y_px) + c.height_px / 2.0 >= half_h;
+  }
+
+  finder::Result find(const cv::Mat& left, const cv::Mat& right, const msg::Header& hdr,
+                      const Gaze* gaze) noexcept {
     // With the eyes' vergence known the pair is searched rectified (finder::Eyes): verged eyes
     // see the background at disparities beyond the fixed range, and vertical disparity in the
     // corners, whose false matches outranked the target (suite 030: the head started verged at
@@ -308,21 +380,7 @@ class PatchTrackerComponent : public Component {
     msg::TargetCandidate c;
     finder::fill_candidate(c, hdr, f);
     candidate_out_.publish(c);
-    if (!f.found) return {};
-    if (tracker_->acquired() && tracker_->missed() > 0) {
-      // The missed target's templates are still kept (forget_frames): a candidate that looks like
-      // it at its depth is taken before the policy's first (the occluder that hid it, in front).
-      for (std::size_t k = 0; k < f.count; ++k) {
-        const finder::Candidate& c = f.candidates[k];
-        const Result r = tracker_->reacquire(left, right, reacquire_seed(c), gaze);
-        if (r.valid) return r;
-      }
-    }
-    if (!policy) return {};
-    Seed seed = centred_on(f.best);
-    const double side = template_fraction_ * std::min(f.best.width_px, f.best.height_px);
-    seed.size_px = static_cast<int>(std::clamp(side, 16.0, 128.0));  // Seed's valid sides
-    return tracker_->acquire(left, right, seed, gaze);
+    return f;
   }
 
  private:
@@ -344,6 +402,14 @@ class PatchTrackerComponent : public Component {
   double patch_area_px_ = 0.0;
   std::uint64_t valid_ = 0, acquisitions_ = 0, rescalings_ = 0, rejected_ = 0;
   std::uint64_t redetections_ = 0, unpaired_ = 0;
+  // A box within kEdgePx of the image's edge is cut by it; a template seeded on one is seeded again
+  // at most kMaxReseeds times in a row, each once the head has landed within kLandedPx, given
+  // kSettlePairs pairs to, and only when the object's centre is more than kReseedPx away.
+  static constexpr double kEdgePx = 8.0, kLandedPx = 24.0, kReseedPx = 6.0;
+  static constexpr double kReseedDisparityPx = 8.0;  // the candidate at the tracked point's depth
+  static constexpr int kMaxReseeds = 3, kSettlePairs = 30;
+  int cut_pairs_ = 0;  // pairs since a template was seeded on a cut candidate (0: none is)
+  int reseeds_ = 0;
   Metric valid_metric_, acquired_metric_, rescaled_metric_, score_metric_, rejected_metric_;
   Metric redetected_metric_, unpaired_metric_;
 };
