@@ -50,6 +50,7 @@ void Config::validate() const {
   check_range("tie_disparity_px", tie_disparity_px, 0.25, 64.0);
   check_range("max_extent_fraction", max_extent_fraction, 0.01, 1.0);
   check_range("min_relief_px", min_relief_px, 0.0, 256.0);
+  check_range("min_size_m", min_size_m, 0.0, 10.0);
 }
 
 bool ranks_before(const Candidate& a, const Candidate& b, double tie_disparity_px) noexcept {
@@ -188,6 +189,7 @@ Result Finder::find(const cv::Mat& left, const cv::Mat& right, const Eyes& eyes)
   view_ = ViewGeometry{};  // the parallel eyes' own views: infinity at 0, centred
   half_vergence_rad_ = eyes.vergence_deg * M_PI / 360.0;
   focal_px_ = eyes.focal_px;
+  baseline_m_ = std::isfinite(eyes.baseline_m) && eyes.baseline_m > 0 ? eyes.baseline_m : 0.0;
   min_d_ = floor_div(-16, config_.downscale);
   Result r = find_in_range(left, right);
   rectified_ = false;
@@ -591,6 +593,13 @@ void Finder::segment(Result& result) noexcept {
         relief_px = (d_region - *at) / 16.0 * sx;
       }
       if (relief_px < config_.min_relief_px) continue;
+      // Smaller across than min_size_m in space (rectified, the baseline known): at disparity d the
+      // distance is f B / d, so a side of s px is s B / d m. Beyond infinity (noise) it is kept.
+      if (rectified_ && baseline_m_ > 0 && config_.min_size_m > 0) {
+        const double d_px = d_region / 16.0 * sx;
+        const double side_px = std::sqrt(static_cast<double>(count) * sx * sy);
+        if (d_px > 0.5 && side_px * baseline_m_ / d_px < config_.min_size_m) continue;
+      }
       Candidate c;
       // Low-resolution pixel x covers full-resolution [x sx, (x + 1) sx): its centre is
       // (x + 0.5) sx - 0.5, and the image centre is (W - 1) / 2.

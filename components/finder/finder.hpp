@@ -34,6 +34,11 @@ struct Config {
   /// How much nearer than the matched pixels around it a region must be (the median disparity
   /// difference), full-resolution px, [0, 256]: pieces of the background are not objects.
   double min_relief_px = 8.0;
+  /// Smallest candidate across in space, m, where the search knows its depth (Eyes with a
+  /// baseline): the square root of its area times its distance over the focal length, [0, 10].
+  /// 0: none. The area limit alone lets a small card near the eyes pass, since block matching
+  /// widens a region by up to half a block on each side.
+  double min_size_m = 0.0;
 
   void validate() const;
 };
@@ -74,6 +79,9 @@ bool ranks_before(const Candidate& a, const Candidate& b, double tie_disparity_p
 struct Eyes {
   double vergence_deg = 0.0;  ///< left eye - right eye (positive: converged)
   double focal_px = 0.0;      ///< full-resolution px, > 0
+  /// Between the eyes' optical centres, m: with it a region's size is known in metres
+  /// (Config::min_size_m). 0: unknown.
+  double baseline_m = 0.0;
 };
 
 /// Where a view is in its eye, so that the disparities of its regions are depths: a point at
@@ -133,7 +141,7 @@ class Finder {
   bool rectified_ = false;     // this search's pair is rectified (find with Eyes)
   bool depth_known_ = false;   // this search's view_ holds (rectified or find with ViewGeometry)
   ViewGeometry view_;
-  double half_vergence_rad_ = 0.0, focal_px_ = 0.0;
+  double half_vergence_rad_ = 0.0, focal_px_ = 0.0, baseline_m_ = 0.0;
   cv::Mat warped_;             // CV_8UC1, w_ x h_: one eye's small view, rectified
   std::array<double, Result::kCapacity> rank_key_{};       // rectified disparities, by candidate
   std::array<std::size_t, Result::kCapacity> order_{};     // candidates in the policy's order

@@ -43,6 +43,8 @@ TEST(FinderConfig, RejectsBadParametersByName) {
             "finder: parameter 'min_area_px' = 0 is out of range [1, 1e+07]");
   EXPECT_EQ(message(Config{.max_extent_fraction = 1.5}),
             "finder: parameter 'max_extent_fraction' = 1.5 is out of range [0.01, 1]");
+  EXPECT_EQ(message(Config{.min_size_m = -1}),
+            "finder: parameter 'min_size_m' = -1 is out of range [0, 10]");
   EXPECT_EQ(message(Config{}), "accepted");
 }
 
@@ -315,6 +317,30 @@ TEST(FinderScene, IgnoresASmallNearObjectAndAnUntexturedNearPlane) {
   for (std::size_t k = 0; k < r.count; ++k) {
     EXPECT_GT(std::abs(r.candidates[k].disparity_px - small_px), 10) << k;
     EXPECT_GT(std::abs(r.candidates[k].disparity_px - grey_px), 10) << k;
+  }
+}
+
+TEST(FinderScene, ASmallCardNearTheEyesIsNotTakenWhenSizesInMetresAreKnown) {
+  // A 6 cm card at 0.6 m (about 53 px across, larger than min_area_px once block matching has
+  // widened it) before the target, a 0.25 m baboon at 1.3 m. Nearest first, the card is the
+  // policy's; with the eyes' baseline the search knows it is 6 cm across, under min_size_m.
+  Scene scene({kBackground,
+               {"baboon.jpg", {0.1, kEyeY, 1.3}, 0.25},
+               {"fruits.jpg", {-0.2, kEyeY + 0.05, 0.6}, 0.06}});
+  cv::Mat left, right;
+  scene.render({0.0, kEyeY, 2.0}, left, right);
+  Finder f(Config{.max_disparity_px = 224, .min_size_m = 0.08});
+  const double focal = hal::CameraIntrinsics{}.fx_px;
+  const Truth t = truth(scene, 1), card = truth(scene, 2);
+  const Result unknown = f.find(left, right, Eyes{scene.vergence_deg(), focal});
+  print("small card, baseline unknown", unknown, card);
+  ASSERT_TRUE(unknown.found);
+  EXPECT_NEAR(unknown.best.disparity_px, card.disparity_px, 4.0);  // the card, nearest
+  const Result known = f.find(left, right, Eyes{scene.vergence_deg(), focal, 0.2});
+  print("small card, baseline 0.2 m", known, t);
+  expect_found(known, t);
+  for (std::size_t k = 0; k < known.count; ++k) {
+    EXPECT_GT(std::abs(known.candidates[k].disparity_px - card.disparity_px), 10) << k;
   }
 }
 

@@ -71,6 +71,19 @@ class PatchTrackerComponent : public Component {
         .unit("px^2")
         .range(1, 1e7)
         .doc("the search's smallest object, full-resolution px^2");
+    d.param<double>("finder_min_size_m")
+        .default_value(0.08)
+        .unit("m")
+        .range(0, 10)
+        .doc(
+            "the search's smallest object across in space (needs joint_state and baseline_m): a "
+            "4 cm card 0.64 m away passed the area limit, widened by block matching, and was "
+            "taken for the target; 0 = none");
+    d.param<double>("baseline_m")
+        .default_value(0.2)
+        .unit("m")
+        .range(0.001, 10)
+        .doc("between the eyes' optical centres (the simulated head's 0.2): sizes in metres");
     d.param<int>("finder_max_disparity_px")
         .default_value(224)
         .unit("px")
@@ -197,6 +210,8 @@ class PatchTrackerComponent : public Component {
     tracker_.emplace(c);          // throws naming a bad parameter (an odd patch_px)
     finder::Config fc;
     fc.min_area_px = ctx.param<double>("finder_min_area_px");
+    fc.min_size_m = ctx.param<double>("finder_min_size_m");
+    baseline_m_ = ctx.param<double>("baseline_m");
     fc.max_disparity_px = ctx.param<int>("finder_max_disparity_px");
 
     finder_.emplace(fc);  // throws naming a bad parameter
@@ -372,9 +387,9 @@ class PatchTrackerComponent : public Component {
     // corners, whose false matches outranked the target (suite 030: the head started verged at
     // 14 deg and saccaded 25 deg to a corner of the background).
     const finder::Result f =
-        gaze ? finder_->find(
-                   left, right,
-                   finder::Eyes{gaze->left_azimuth_deg - gaze->right_azimuth_deg, focal_length_px_})
+        gaze ? finder_->find(left, right,
+                             finder::Eyes{gaze->left_azimuth_deg - gaze->right_azimuth_deg,
+                                          focal_length_px_, baseline_m_})
              : finder_->find(left, right);
     searches_metric_.set(static_cast<double>(++searches_));
     msg::TargetCandidate c;
@@ -399,6 +414,7 @@ class PatchTrackerComponent : public Component {
   Output<msg::TargetEstimate> out_;
   std::optional<PatchTracker> tracker_;
   double focal_length_px_ = 534.0;
+  double baseline_m_ = 0.2;
   double patch_area_px_ = 0.0;
   std::uint64_t valid_ = 0, acquisitions_ = 0, rescalings_ = 0, rejected_ = 0;
   std::uint64_t redetections_ = 0, unpaired_ = 0;
