@@ -478,23 +478,24 @@ void Finder::centre_in_space(std::size_t begin, std::size_t end, int x_lo, int x
                              int y_hi, double& cx, double& cy) const noexcept {
   constexpr double kMinDepthDisparityPx = 2.0;
   const int w = disparity_.cols;
-  double n = 0, sx_ = 0, sy_ = 0, sd = 0, sxx = 0, syy = 0, sxy = 0, sxd = 0, syd = 0;
+  // Least squares over the region's pixels, x and y from the box's centre (map px).
+  double n = 0, x1 = 0, y1 = 0, d1 = 0, xx = 0, yy = 0, xy = 0, xd = 0, yd = 0;
   for (std::size_t k = begin; k < end; ++k) {
     const double x = queue_[k] % w - cx, y = queue_[k] / w - cy;
     const double d = disparity_.at<std::int16_t>(queue_[k] / w, queue_[k] % w) / 16.0;
     n += 1;
-    sx_ += x;
-    sy_ += y;
-    sd += d;
-    sxx += x * x;
-    syy += y * y;
-    sxy += x * y;
-    sxd += x * d;
-    syd += y * d;
+    x1 += x;
+    y1 += y;
+    d1 += d;
+    xx += x * x;
+    yy += y * y;
+    xy += x * y;
+    xd += x * d;
+    yd += y * d;
   }
-  const cv::Matx33d m(n, sx_, sy_, sx_, sxx, sxy, sy_, sxy, syy);
+  const cv::Matx33d m(n, x1, y1, x1, xx, xy, y1, xy, yy);
   if (n < 3 || !(std::abs(cv::determinant(m)) > 1e-9)) return;
-  const cv::Matx31d abc = m.solve(cv::Matx31d(sd, sxd, syd), cv::DECOMP_LU);  // on the stack
+  const cv::Matx31d abc = m.solve(cv::Matx31d(d1, xd, yd), cv::DECOMP_LU);  // on the stack
   const double scale = static_cast<double>(full_w_) / w;  // full-resolution px per map px
   const double sy_scale = static_cast<double>(full_h_) / disparity_.rows;
   const auto depth_disparity = [&](double x, double y) {  // at map offsets from (cx, cy)

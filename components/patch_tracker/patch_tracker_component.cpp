@@ -17,7 +17,9 @@
 // is not yet forgotten (forget_frames), a candidate that looks like it is taken first; the policy's
 // first only when none does. A target missed but not yet lost is looked for at the candidates of
 // a search of each pair, from the first it is missed in (none taken that does not look like it):
-// one that stepped nearer than its template can be matched at is found there at once.
+// one that stepped nearer than its template can be matched at is found there at once. A template
+// seeded on a candidate the image's edge cuts is seeded again on the same object once the saccade
+// has landed and the object is in view (acquire_at, reseed_once_landed).
 #include <algorithm>
 #include <cmath>
 #include <optional>
