@@ -960,19 +960,19 @@ bool PatchTracker::object_centre(const cv::Mat& left, const cv::Mat& right, cons
     // on its nearer side; vertically only (the eyes' own views: ViewGeometry::verged). A point at
     // infinity has disparity -2 f tan(v / 2) in the eyes' images (near their centres), and dx
     // more in the windows.
+    const cv::Point2d win_centre(win.x + (win.width - 1) / 2.0, win.y + (win.height - 1) / 2.0);
     finder::Result found;
     if (gaze != nullptr) {
       const double v = (gaze->left_azimuth_deg - gaze->right_azimuth_deg) * kRadPerDeg;
+      const cv::Point2d offset = win_centre - centre;  // from the principal point
       const finder::ViewGeometry view{dx - 2.0 * config_.focal_length_px * std::tan(v / 2.0),
-                                      win.x + (win.width - 1) / 2.0 - centre.x,
-                                      win.y + (win.height - 1) / 2.0 - centre.y, true};
+                                      offset.x, offset.y, true};
       found = finder.find(left(win), right(win + cv::Point(dx, dy)), view);
     } else {
       found = finder.find(left(win), right(win + cv::Point(dx, dy)));
     }
     // The reference point in the window's coordinates (from its centre, as the finder's).
-    const cv::Point2d ref =
-        at[0] - cv::Point2d(win.x + (win.width - 1) / 2.0, win.y + (win.height - 1) / 2.0);
+    const cv::Point2d ref = at[0] - win_centre;
     const finder::Candidate* best = nullptr;
     double nearest = 1e18;
     for (std::size_t k = 0; k < found.count; ++k) {
