@@ -77,10 +77,6 @@ class Bridge {
       }
       wake();
     });
-    for (const auto& info : observer_.topics()) {
-      std::lock_guard lock(mutex_);
-      discovered_[info.name] = info;
-    }
     converter_ = std::thread([this] { convert_loop(); });
   }
 

@@ -45,8 +45,9 @@ std::optional<observe::TopicInfo> find_topic(const observe::Observer& o, const s
 
 TEST(Observe, DiscoveryNamesTypeProcessHostAndComponentOfAGraphsPorts) {
   FoveaProcess cam({"run", pipeline_graph(), "--process", "cam", "--domain", "200", "--for", "60"});
-  observe::Observer observer({.domain = 200, .name = "fovea/observe-test", .profiles_file = "", .discovery_server = ""});
-  std::atomic<int> callbacks{0};
+  std::atomic<int> callbacks{0}, late{0};  // outlive the observer that calls them
+  observe::Observer observer(
+      {.domain = 200, .name = "fovea/observe-test", .profiles_file = "", .discovery_server = ""});
   observer.on_topic([&](const observe::TopicInfo& t) {
     if (t.name == "fovea/test/stereo") callbacks.fetch_add(1);
   });
@@ -65,6 +66,11 @@ TEST(Observe, DiscoveryNamesTypeProcessHostAndComponentOfAGraphsPorts) {
   EXPECT_EQ(t.writers[0].component, "camera");
   EXPECT_TRUE(t.writers[0].reliable);  // fovea's writers offer reliability
   EXPECT_GE(callbacks.load(), 1);
+  // A callback registered after discovery is told at once what discovery has seen.
+  observer.on_topic([&](const observe::TopicInfo& seen) {
+    if (seen.name == "fovea/test/stereo" && !seen.writers.empty()) late.fetch_add(1);
+  });
+  EXPECT_GE(late.load(), 1);
   // The type as the writer announced it (its complete TypeObject) is fovea's own.
   ASSERT_TRUE(t.description) << "no TypeObject announced for " << t.type;
   EXPECT_EQ(t.description->name(), t.type);

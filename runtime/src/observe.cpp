@@ -175,6 +175,9 @@ struct Observer::Impl final : public fdds::DomainParticipantListener {
   fdds::Subscriber* subscriber = nullptr;
   std::shared_ptr<ParticipantLifetime> lifetime;
 
+  // Held while callbacks run, so that each callback sees a topic's changes in order, and a new
+  // callback's replay of what was seen before it is not overtaken by a later change.
+  std::mutex callback_mutex;
   mutable std::mutex mutex;  // discovery state and the callbacks' list
   std::map<rtps::GuidPrefix_t, Participant> participants;
   std::map<std::string, TopicRecord> topics;
@@ -209,6 +212,7 @@ struct Observer::Impl final : public fdds::DomainParticipantListener {
   }
 
   void notify(const std::string& topic) {
+    std::lock_guard in_order(callback_mutex);
     std::vector<std::function<void(const TopicInfo&)>> cbs;
     TopicInfo info;
     {
@@ -553,8 +557,17 @@ std::vector<TopicInfo> Observer::topics() const {
 }
 
 void Observer::on_topic(std::function<void(const TopicInfo&)> callback) {
-  std::lock_guard lock(impl_->mutex);
-  impl_->callbacks.push_back(std::move(callback));
+  std::lock_guard in_order(impl_->callback_mutex);
+  std::vector<TopicInfo> seen;
+  {
+    std::lock_guard lock(impl_->mutex);
+    impl_->callbacks.push_back(callback);
+    for (const auto& [name, t] : impl_->topics) {
+      if (!t.endpoints.empty()) seen.push_back(impl_->info_of(name, t));
+    }
+  }
+  // Discovery runs from the constructor on: what it found before this call is not lost.
+  for (const auto& info : seen) callback(info);
 }
 
 std::unique_ptr<RawReader> Observer::subscribe(const std::string& topic, const std::string& type,

@@ -116,7 +116,9 @@ class Observer {
 
   /// Every topic discovery has seen so far (the observer's own endpoints excluded).
   std::vector<TopicInfo> topics() const;
-  /// Called whenever a topic appears or its description or endpoints change.
+  /// Called at once for every topic seen so far, then whenever a topic appears or its description
+  /// or endpoints change; one call at a time, in the order of the changes. A callback must not
+  /// call on_topic.
   void on_topic(std::function<void(const TopicInfo&)> callback);
   /// Serialized samples of a topic; `type` is the type name the topic carries.
   std::unique_ptr<RawReader> subscribe(const std::string& topic, const std::string& type,
