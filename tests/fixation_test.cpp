@@ -103,10 +103,10 @@ TEST(Fixation, GeneratedScenesAreAcquiredFromANonFixatedStart) {
     EXPECT_EQ(m["losses"].get<double>(), 0);
   }
   // 023: no jumps, pursuit 8 deg/s, a random walk, two distractors, an occluder in front of the
-  // target for 0.22 s, start 9.7 deg off: the occluder does not take the fixation. Measured:
-  // acquired at 0.17 s; rms 0.16 deg (session 20; 0.18 in sessions 16-19, 0.23 in session 7, 0.29
-  // before re-centring);
-  // in the fovea 1.0 (7 frames occluded); no loss.
+  // target for 0.24 s, start 10.6 deg off: the occluder does not take the fixation. Measured:
+  // acquired at 0.17 s; rms 0.17 deg; in the fovea 1.0 (7 frames occluded); no loss. (Until
+  // session 21 the suite's occluder stood in view from the start, and this scene started 9.7 deg
+  // off: rms 0.16 deg in session 20, 0.18 in sessions 16-19, 0.29 before re-centring.)
   {
     const auto r =
         run_tracking({{"scenario", scenario("023.xml")}, {"start_fixated", "false"}}, 194);
@@ -146,9 +146,10 @@ TEST(Fixation, GeneratedScenesAreAcquiredFromANonFixatedStart) {
   // then jumps 8.5 and 6.8 deg, with a depth ramp to 2.1 m and an occluder. The whole-image search
   // judges a find at the smaller size by the disparity that size says (before, both jumps were
   // never re-fixated: rms 30.7 deg, 2 losses). Measured: re-fixations 0.30 / 0.33 s; no loss; in
-  // the fovea 1.0; rms 0.29 deg (0.89 until session 20 re-centred in space: at 0.6 m the gaze sat
-  // above the card's centre); vergence rms 0.067 deg (0.19 with the approach after the
-  // acquisition counted). (When the bounds were first set: in the fovea 0.84, rms 2.15 deg.)
+  // the fovea 1.0; rms 0.27 deg (0.29 with session 20's suite, whose occluder stood in view from
+  // the start; 0.89 until session 20 re-centred in space: at 0.6 m the gaze sat above the card's
+  // centre); vergence rms 0.067 deg (0.19 with the approach after the acquisition counted). (When
+  // the bounds were first set: in the fovea 0.84, rms 2.15 deg.)
   {
     const auto r =
         run_tracking({{"scenario", scenario("031.xml")}, {"start_fixated", "false"}}, 188);

@@ -271,7 +271,10 @@ void add_distractors(Draw& draw, const SuiteOptions& o, SuiteScenario& s) {
 }
 
 // An object nearer than the target, smaller than its view, crossing the line of sight to its
-// centre at t_c by a ramp in azimuth, fast enough to cover it for at most max_occlusion_s.
+// centre at t_c by a ramp in azimuth, fast enough to cover it for at most max_occlusion_s. It is
+// in the scene only while it crosses: before and after, it waits behind the head (azimuth + 180
+// deg), where no camera sees it, and it starts to cross after occluder_clear_s, when the head has
+// acquired the target (SuiteOptions).
 void add_occluder(Draw& draw, const SuiteOptions& o, SuiteScenario& s) {
   const HeadKinematics kinematics(o.geometry);
   const std::vector<std::string> textures = distractor_textures(o, s);
@@ -306,14 +309,16 @@ void add_occluder(Draw& draw, const SuiteOptions& o, SuiteScenario& s) {
     const double cover_s = draw.uniform(0.1, 0.6 * o.max_occlusion_s);
     const double speed = std::max(view_deg / cover_s, 20.0);
     const double sweep = 25 + view_deg, half_s = sweep / speed, side = draw.chance(0.5) ? 1 : -1;
-    if (t_c - half_s < 0.2 || t_c + half_s > s.duration_s) continue;
-    occ.start = {q(on_line.azimuth_deg - side * sweep), q(on_line.elevation_deg),
-                 q(on_line.range_m)};
-    SuiteChange r;
-    r.start_s = q(t_c - half_s);
-    r.end_s = q(t_c + half_s);
-    r.azimuth_deg = q(on_line.azimuth_deg + side * sweep);
-    occ.changes.push_back(r);
+    if (t_c - half_s < o.occluder_clear_s || t_c + half_s > s.duration_s) continue;
+    const double behind = on_line.azimuth_deg + (on_line.azimuth_deg > 0 ? -180 : 180);
+    occ.start = {q(behind), q(on_line.elevation_deg), q(on_line.range_m)};
+    SuiteChange enter, cross, leave;
+    enter.start_s = enter.end_s = cross.start_s = q(t_c - half_s);
+    enter.azimuth_deg = q(on_line.azimuth_deg - side * sweep);
+    cross.end_s = leave.start_s = leave.end_s = q(t_c + half_s);
+    cross.azimuth_deg = q(on_line.azimuth_deg + side * sweep);
+    leave.azimuth_deg = occ.start.azimuth_deg;
+    occ.changes = {enter, cross, leave};
     const double covered = occlusion_s(s, occ, o.geometry);
     // The target moves meanwhile: keep the crossing only if it does cover the centre, briefly.
     if (covered > 0 && covered <= 0.85 * o.max_occlusion_s) {
@@ -489,6 +494,41 @@ double occlusion_s(const SuiteScenario& s, const SuiteObject& occluder,
     covered += hidden;
   }
   return covered * dt_s;
+}
+
+bool seen_while_acquiring(const SuiteScenario& s, const SuiteObject& object, const SuiteOptions& o,
+                          double dt_s) {
+  const HeadKinematics kinematics(o.geometry);
+  PerJoint<double> start{};
+  if (s.has_head) {
+    start[index(Joint::pan)] = s.pan_deg;
+    start[index(Joint::tilt)] = s.tilt_deg;
+    start[index(Joint::left_eye)] = s.version_deg + 0.5 * s.vergence_deg;
+    start[index(Joint::right_eye)] = s.version_deg - 0.5 * s.vergence_deg;
+  }
+  for (double t = 0; t <= o.occluder_clear_s; t += dt_s) {
+    const PerJoint<double> fixating =
+        kinematics.fixation(point_from_direction(nominal_at(s.target, t))).joints_deg;
+    const Eigen::Vector3d centre = point_from_direction(nominal_at(object, t));
+    const double radius_m = 0.5 * std::hypot(object.width_m, object.height_m);
+    for (double along : {0.0, 0.25, 0.5, 0.75, 1.0}) {
+      PerJoint<double> joints{};
+      for (std::size_t j = 0; j < joints.size(); ++j) {
+        joints[j] = start[j] + along * (fixating[j] - start[j]);
+      }
+      for (bool left : {true, false}) {
+        const Eigen::Vector3d c = kinematics.camera_pose(joints, left).inverse() * centre;
+        if (c.z() + radius_m <= 0) continue;  // wholly behind the camera
+        if (c.z() <= radius_m) return true;   // reaching its plane: taken as seen
+        // The object's bounding sphere, projected: its disc against the image's rectangle.
+        const double u = o.view_focal_px * c.x() / c.z() + 0.5 * o.view_width_px;
+        const double v = o.view_focal_px * c.y() / c.z() + 0.5 * o.view_height_px;
+        const double r = o.view_focal_px * radius_m / (c.z() - radius_m);
+        if (u > -r && u < o.view_width_px + r && v > -r && v < o.view_height_px + r) return true;
+      }
+    }
+  }
+  return false;
 }
 
 SuiteScenario make_scenario(std::uint64_t suite_seed, int index, const SuiteOptions& o) {

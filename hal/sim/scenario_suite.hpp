@@ -32,6 +32,12 @@ struct SuiteOptions {
       1.3;  ///< at t = 0, each distractor this much farther than the target
   double occluder_probability = 0.3;
   double max_occlusion_s = 0.3;  ///< the occluder covers the target's centre at most this long
+  /// The occluder is nearer than the target: in the head's view while it acquires, it would be
+  /// the nearest large object there, which by the acquisition policy is the target. It enters the
+  /// scene after this (and leaves it when it has crossed). seen_while_acquiring checks it for a
+  /// camera of `view_*` (the simulator's default).
+  double occluder_clear_s = 1.5;
+  double view_focal_px = 534, view_width_px = 640, view_height_px = 480;
   /// Target direction at every time: |azimuth| and |elevation| at most these (the joints' ranges
   /// with margin: pan +-60, tilt +-30).
   double max_target_azimuth_deg = 35, max_target_elevation_deg = 20;
@@ -108,6 +114,10 @@ std::string generate_scenario(std::uint64_t suite_seed, int index,
 Direction nominal_at(const SuiteObject& object, double t_s);
 /// A bound on the random walks' offset on `field` (4 standard deviations of each walk's end).
 double walk_bound_deg(const SuiteObject& object, int field);
+/// Whether either eye of a head on its way from the start pose to the target, or fixating the
+/// target, sees any of `object` before options.occluder_clear_s (sampled every `dt_s`).
+bool seen_while_acquiring(const SuiteScenario& scenario, const SuiteObject& object,
+                          const SuiteOptions& options, double dt_s = 0.05);
 /// How long (s) `occluder` covers the target's centre as seen from either eye of a head that
 /// fixates the target, sampled every `dt_s`.
 double occlusion_s(const SuiteScenario& scenario, const SuiteObject& occluder,

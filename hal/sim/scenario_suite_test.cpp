@@ -47,7 +47,7 @@ TEST(ScenarioSuite, TextIsTheSameOnEveryPlatform) {
   std::string text;
   for (int i = 0; i < 3; ++i) text += generate_scenario(1, i);
   std::cout << generate_scenario(1, 0);
-  EXPECT_EQ(fnv1a(text), 0x7f1f51f5ce4bb0c9ull) << "fnv1a 0x" << std::hex << fnv1a(text);
+  EXPECT_EQ(fnv1a(text), 0x8c65fc0a4f83d8e5ull) << "fnv1a 0x" << std::hex << fnv1a(text);
 }
 
 TEST(ScenarioSuite, EveryFileIsWellFormedAndHoldsTheModel) {
@@ -169,8 +169,19 @@ TEST(ScenarioSuite, InvariantsOfIssueTen) {
       const double covered = occlusion_s(s, occ, o.geometry);
       EXPECT_GT(covered, 0);
       EXPECT_LE(covered, 0.3);
-      ASSERT_EQ(occ.changes.size(), 1u);
-      const double t_c = 0.5 * (occ.changes[0].start_s + occ.changes[0].end_s);
+      // It enters (a step from behind the head), crosses (a ramp), and leaves.
+      ASSERT_EQ(occ.changes.size(), 3u);
+      EXPECT_TRUE(occ.changes[0].is_step());
+      EXPECT_FALSE(occ.changes[1].is_step());
+      EXPECT_TRUE(occ.changes[2].is_step());
+      EXPECT_EQ(occ.changes[2].azimuth_deg, occ.start.azimuth_deg);
+      EXPECT_GE(occ.changes[0].start_s, o.occluder_clear_s);
+      // No camera sees it while the head acquires; it is seen while it crosses.
+      EXPECT_FALSE(seen_while_acquiring(s, occ, o));
+      SuiteOptions whole_run = o;
+      whole_run.occluder_clear_s = s.duration_s;
+      EXPECT_TRUE(seen_while_acquiring(s, occ, whole_run));
+      const double t_c = 0.5 * (occ.changes[1].start_s + occ.changes[1].end_s);
       const Direction tc = nominal_at(s.target, t_c);
       EXPECT_LT(occ.start.range_m, tc.range_m);
       EXPECT_LT(occ.width_m / occ.start.range_m, s.target.width_m / tc.range_m);
