@@ -164,6 +164,26 @@ TEST(Fixation, GeneratedScenesAreAcquiredFromANonFixatedStart) {
   }
 }
 
+// Seed 17's 022 (fovea experiment scenario-suite --seed 17): pursuit at 31 deg/s, a jump of 10.6
+// deg, three moving distractors, and at 4.07 s a step in depth from 2.9 m to 2.2 m. The pair after
+// the step is searched whole at the sizes a step gives; the target, where it was, matched at 0.87
+// at its old size, and the building behind, 200 px away, at 0.88 with the template at half its
+// size. Until session 21 the better score was taken, the head saccaded to the building and
+// fixated it to the end (rms 14.1 deg, in the fovea 0.55, a loss); a find away from where the
+// target stepped must now match better by 0.05 (patch_tracker README: depth steps). Measured: rms
+// 0.50 deg, in the fovea 0.99, no loss.
+TEST(Fixation, AStepInDepthIsNotTakenForABackgroundLookAlikeElsewhere) {
+  test::TempDir suite;
+  hal::sim::write_suite(suite.path(), 17, 23);
+  const auto r =
+      run_tracking({{"scenario", suite.path() + "/022.xml"}, {"start_fixated", "false"}}, 185);
+  const auto& m = r["metrics"];
+  EXPECT_GE(m["patch_redetections"].get<double>(), 1);  // the step was searched for
+  EXPECT_EQ(m["losses"].get<double>(), 0);
+  EXPECT_LE(m["gaze_error_deg_rms_tracking"].get<double>(), 0.7);
+  EXPECT_GE(m["target_in_fovea_fraction_tracking"].get<double>(), 0.97);
+}
+
 // hal/sim/scenarios/cut_at_start.xml: the head starts looking 26 deg above a large near target
 // (0.35 m at 0.65 m), whose upper third alone is in view. The search's region is that third, cut
 // by the image's edge, and the saccade goes to its centre; once the head has landed the pair is

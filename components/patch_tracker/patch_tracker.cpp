@@ -93,6 +93,9 @@ constexpr double kRegionDisparityPx = 4.0;
 // A lost target found again at a search's candidate (reacquire()) is matched at the candidate's
 // disparity to within this, px: the candidate's is a region's, at a quarter resolution.
 constexpr double kCandidateDisparityPx = 16.0;
+// After a step in depth, how much better a whole-image find away from where the target stepped
+// must match to be taken instead (PatchTracker::redetect).
+constexpr double kStepElsewhereMargin = 0.05;
 // The whole-image search's smallest template at another size than the template's, px.
 constexpr int kMinShrunkSearchPx = 24;
 // A lost target grown past the largest template its base gives is matched in the pair at half or
@@ -670,6 +673,12 @@ bool PatchTracker::redetect(const cv::Mat& left, const cv::Mat& right, const Gaz
   double best_score = -1.0;
   bool best_same_depth = false;
   Match best[2];
+  // After a step in depth, the pair that stepped: where both eyes matched near their prediction.
+  const Match local[2] = {found[0], found[1]};
+  const bool have_local = depth_step && local[0].valid && local[1].valid;
+  int near_size = 0;
+  double near_score = -1.0;
+  Match near[2];
   const double vergence_rad = gaze == nullptr ? 0.0 : vergence_of(*gaze, 0.0);
   for (const double k : kScales) {
     const int size = static_cast<int>(std::lround(now * k / 4.0)) * 4;
@@ -742,6 +751,16 @@ bool PatchTracker::redetect(const cv::Mat& left, const cv::Mat& right, const Gaz
           found_here = true;
           best_same_depth = has_disparity_ && std::abs(change) <= config_.same_depth_disparity_px;
         }
+        if ((agree || confirmed) && have_local && score > near_score &&
+            std::hypot(l.offset.x - local[0].offset.x, l.offset.y - local[0].offset.y) <=
+                config_.search_px &&
+            std::hypot(r.offset.x - local[1].offset.x, r.offset.y - local[1].offset.y) <=
+                config_.search_px) {
+          near_score = score;
+          near_size = size;
+          near[0] = l;
+          near[1] = r;
+        }
       }
     }
     // Found at its own size and the target's depth: no other size is tried. Found at another
@@ -750,6 +769,18 @@ bool PatchTracker::redetect(const cv::Mat& left, const cv::Mat& right, const Gaz
     // 029 of seed 10, 2.8 m to 1.45 m: at its 16 px a patch of the background 180 px below, 22 px
     // farther, matched at 0.85 and took the fixation; the target at 24 px matches at 0.95.
     if (found_here && k == 1.0 && !depth_step && best_same_depth) break;
+  }
+  // A step in depth leaves the target where it was in the image: a find elsewhere is taken over
+  // one there only when it is clearly the better match. Scores at different sizes are not alike:
+  // a smaller template matches more of any scene well. Seed 17's 022, a target stepping from 2.9
+  // to 2.2 m, was matched where it was at 0.87 (at its old size) and 0.83 (1.4 times it); the
+  // background 200 px away at 0.88 with the template at 0.54 of its size, which was fixated from
+  // then on (a loss: 14.1 deg rms).
+  if (near_size != 0 && best_score < near_score + kStepElsewhereMargin) {
+    best_score = near_score;
+    best_size = near_size;
+    best[0] = near[0];
+    best[1] = near[1];
   }
   if (best_size == 0) {
     put_back(kept_warp, now);
