@@ -309,7 +309,7 @@ void add_occluder(Draw& draw, const SuiteOptions& o, SuiteScenario& s) {
     const double cover_s = draw.uniform(0.1, 0.6 * o.max_occlusion_s);
     const double speed = std::max(view_deg / cover_s, 20.0);
     const double sweep = 25 + view_deg, half_s = sweep / speed, side = draw.chance(0.5) ? 1 : -1;
-    if (t_c - half_s < o.occluder_clear_s || t_c + half_s > s.duration_s) continue;
+    if (q(t_c - half_s) < o.occluder_clear_s || t_c + half_s > s.duration_s) continue;
     const double behind = on_line.azimuth_deg + (on_line.azimuth_deg > 0 ? -180 : 180);
     occ.start = {q(behind), q(on_line.elevation_deg), q(on_line.range_m)};
     SuiteChange enter, cross, leave;
