@@ -200,6 +200,15 @@ struct Observer::Impl final : public fdds::DomainParticipantListener {
     return out;
   }
 
+  // Every topic with an endpoint, as the caller (holding `mutex`) sees it now.
+  std::vector<TopicInfo> snapshot() const {
+    std::vector<TopicInfo> out;
+    for (const auto& [name, t] : topics) {
+      if (!t.endpoints.empty()) out.push_back(info_of(name, t));
+    }
+    return out;
+  }
+
   TopicInfo info_of(const std::string& name, const TopicRecord& t) const {
     TopicInfo info;
     info.name = name;
@@ -549,11 +558,7 @@ Observer::~Observer() {
 
 std::vector<TopicInfo> Observer::topics() const {
   std::lock_guard lock(impl_->mutex);
-  std::vector<TopicInfo> out;
-  for (const auto& [name, t] : impl_->topics) {
-    if (!t.endpoints.empty()) out.push_back(impl_->info_of(name, t));
-  }
-  return out;
+  return impl_->snapshot();
 }
 
 void Observer::on_topic(std::function<void(const TopicInfo&)> callback) {
@@ -562,9 +567,7 @@ void Observer::on_topic(std::function<void(const TopicInfo&)> callback) {
   {
     std::lock_guard lock(impl_->mutex);
     impl_->callbacks.push_back(callback);
-    for (const auto& [name, t] : impl_->topics) {
-      if (!t.endpoints.empty()) seen.push_back(impl_->info_of(name, t));
-    }
+    seen = impl_->snapshot();
   }
   // Discovery runs from the constructor on: what it found before this call is not lost.
   for (const auto& info : seen) callback(info);
