@@ -23,6 +23,16 @@ Eigen::Matrix3d rotation_for_tilt(double angle_deg) {
 
 }  // namespace
 
+PerJoint<double> head_joints_deg(double pan_deg, double tilt_deg, double version_deg,
+                                 double vergence_deg) {
+  PerJoint<double> q{};
+  q[index(Joint::pan)] = pan_deg;
+  q[index(Joint::tilt)] = tilt_deg;
+  q[index(Joint::left_eye)] = version_deg + vergence_deg / 2.0;
+  q[index(Joint::right_eye)] = version_deg - vergence_deg / 2.0;
+  return q;
+}
+
 Eigen::Vector3d point_from_direction(const Direction& d) {
   const double az = d.azimuth_deg * kDegToRad;
   const double el = d.elevation_deg * kDegToRad;

@@ -35,6 +35,11 @@ struct Direction {
   double range_m = 0.0;        ///< distance from the base origin
 };
 
+/// A pose given as pan, tilt, version and vergence (a scenario's `<head>`), as joints: each eye
+/// at the version plus or minus half the vergence.
+PerJoint<double> head_joints_deg(double pan_deg, double tilt_deg, double version_deg,
+                                 double vergence_deg);
+
 Eigen::Vector3d point_from_direction(const Direction& direction);
 Direction direction_from_point(const Eigen::Vector3d& point_m);
 

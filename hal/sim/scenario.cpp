@@ -297,11 +297,10 @@ void parse_head(const Reader& r, const tinyxml2::XMLElement* e, Scenario& s) {
   r.only(e, {"pan_deg", "tilt_deg", "version_deg", "vergence_deg"});
   const double version = r.number(e, "version_deg", 0.0);
   const double vergence = r.number(e, "vergence_deg", 0.0);
-  PerJoint<double>& q = s.start_joints_deg;
-  q[index(Joint::pan)] = r.number(e, "pan_deg", 0.0);
-  q[index(Joint::tilt)] = r.number(e, "tilt_deg", 0.0);
-  q[index(Joint::left_eye)] = version + vergence / 2.0;
-  q[index(Joint::right_eye)] = version - vergence / 2.0;
+  const double pan = r.number(e, "pan_deg", 0.0);
+  const double tilt = r.number(e, "tilt_deg", 0.0);
+  s.start_joints_deg = head_joints_deg(pan, tilt, version, vergence);
+  const PerJoint<double>& q = s.start_joints_deg;
   const PerJoint<JointLimits> limits = default_head_limits();
   constexpr std::array<const char*, kJointCount> kWhat{
       "pan_deg", "tilt_deg", "left eye (version_deg + vergence_deg / 2)",

@@ -499,13 +499,10 @@ double occlusion_s(const SuiteScenario& s, const SuiteObject& occluder,
 bool seen_while_acquiring(const SuiteScenario& s, const SuiteObject& object, const SuiteOptions& o,
                           double dt_s) {
   const HeadKinematics kinematics(o.geometry);
-  PerJoint<double> start{};
-  if (s.has_head) {
-    start[index(Joint::pan)] = s.pan_deg;
-    start[index(Joint::tilt)] = s.tilt_deg;
-    start[index(Joint::left_eye)] = s.version_deg + 0.5 * s.vergence_deg;
-    start[index(Joint::right_eye)] = s.version_deg - 0.5 * s.vergence_deg;
-  }
+  // Without a <head> the simulator starts at all joints 0.
+  const PerJoint<double> start =
+      s.has_head ? head_joints_deg(s.pan_deg, s.tilt_deg, s.version_deg, s.vergence_deg)
+                 : PerJoint<double>{};
   for (double t = 0; t <= o.occluder_clear_s; t += dt_s) {
     const PerJoint<double> fixating =
         kinematics.fixation(point_from_direction(nominal_at(s.target, t))).joints_deg;
