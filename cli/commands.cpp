@@ -3,6 +3,7 @@
 #include <signal.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <chrono>
 #include <cstdio>
@@ -110,15 +111,22 @@ void print_plugin(const Plugin& p) {
   ports("inputs", d.inputs(), true);
   ports("outputs", d.outputs(), false);
   std::cout << "  parameters:" << (d.params().empty() ? " (none)" : "") << "\n";
+  // The name column fits the longest name and a space.
+  std::size_t name_width = 22;
+  for (const auto& spec : d.params()) name_width = std::max(name_width, spec.name.size() + 1);
+  const int nw = static_cast<int>(name_width);
   if (!d.params().empty()) {
-    std::cout << "    " << std::left << std::setw(22) << "name" << std::setw(8) << "type" << std::setw(12)
-              << "default" << std::setw(8) << "unit" << std::setw(26) << "valid" << "doc\n";
+    std::cout << "    " << std::left << std::setw(nw) << "name" << std::setw(8) << "type"
+              << std::setw(12) << "default" << std::setw(8) << "unit" << std::setw(26) << "valid"
+              << "doc\n";
   }
   for (const auto& spec : d.params()) {
-    std::cout << "    " << std::left << std::setw(22) << spec.name << std::setw(8) << to_string(spec.type)
-              << std::setw(12) << (spec.default_value ? format_param(*spec.default_value) : "(required)")
+    std::cout << "    " << std::left << std::setw(nw) << spec.name << std::setw(8)
+              << to_string(spec.type) << std::setw(12)
+              << (spec.default_value ? format_param(*spec.default_value) : "(required)")
               << std::setw(8) << (spec.unit.empty() ? "-" : spec.unit) << std::setw(26)
-              << (spec.constraint_text().empty() ? "any" : spec.constraint_text()) << spec.doc << "\n";
+              << (spec.constraint_text().empty() ? "any" : spec.constraint_text()) << spec.doc
+              << "\n";
   }
 }
 

@@ -142,6 +142,39 @@ TEST(Fixation, GeneratedScenesAreAcquiredFromANonFixatedStart) {
     EXPECT_LE(m["vergence_error_deg_rms_tracking"].get<double>(), 0.2);
     EXPECT_EQ(m["losses"].get<double>(), 0);
   }
+  // 017: a 0.22 m card at 2.4 m (home.jpg) whose upper half is blank sky: about 1250 px² of it is
+  // textured, under the core's area limit of 1500 px², until it comes nearer. The patch tracker's
+  // search keeps regions from 1000 px² (its finder_min_size_m leaves out the small near cards
+  // the larger limit was for). Measured: acquired at 0.17 s (1.97 s with 1500 px²); rms 0.31
+  // deg; in the fovea 1.0; the occluder (6 frames) does not take the fixation; no loss.
+  {
+    const auto r =
+        run_tracking({{"scenario", scenario("017.xml")}, {"start_fixated", "false"}}, 214);
+    const auto& m = r["metrics"];
+    EXPECT_GT(m["occluded_frames"].get<double>(), 0);
+    EXPECT_GE(m["acquire_s"].get<double>(), 0);
+    EXPECT_LE(m["acquire_s"].get<double>(), 0.3);
+    EXPECT_LE(m["gaze_error_deg_rms_tracking"].get<double>(), 0.45);
+    EXPECT_GE(m["target_in_fovea_fraction_tracking"].get<double>(), 0.99);
+    EXPECT_EQ(m["losses"].get<double>(), 0);
+  }
+  // 030: a 0.21 m card at 2.2 m, the eyes verged on 0.8 m before a wall at 5.1 m, 15 deg off. At
+  // the left image's edge a 20 x 72 px piece of the wall (1072 px²), its blocks half beyond the
+  // view, matches just nearer than the card: with the area limit at 1000 px² alone the head took
+  // it first and acquired the card at 4.53 s. A region narrower than a block at an edge of either
+  // eye's image is no candidate (finder README: slivers). Measured: acquired at 0.47 s; the jump
+  // re-fixated in 0.20 s; rms 0.13 deg; in the fovea 1.0; no loss.
+  {
+    const auto r =
+        run_tracking({{"scenario", scenario("030.xml")}, {"start_fixated", "false"}}, 215);
+    const auto& m = r["metrics"];
+    EXPECT_GE(m["acquire_s"].get<double>(), 0);
+    EXPECT_LE(m["acquire_s"].get<double>(), 0.7);
+    EXPECT_EQ(m["refixations_failed"].get<double>(), 0);
+    EXPECT_LE(m["gaze_error_deg_rms_tracking"].get<double>(), 0.3);
+    EXPECT_GE(m["target_in_fovea_fraction_tracking"].get<double>(), 0.99);
+    EXPECT_EQ(m["losses"].get<double>(), 0);
+  }
   // 031: the target at 0.6 m steps back to 1.3 m (its image halves, its disparity moves 96 px),
   // then jumps 8.5 and 6.8 deg, with a depth ramp to 2.1 m and an occluder. The whole-image search
   // judges a find at the smaller size by the disparity that size says (before, both jumps were
@@ -181,6 +214,30 @@ TEST(Fixation, AStepInDepthIsNotTakenForABackgroundLookAlikeElsewhere) {
   EXPECT_GE(m["patch_redetections"].get<double>(), 1);  // the step was searched for
   EXPECT_EQ(m["losses"].get<double>(), 0);
   EXPECT_LE(m["gaze_error_deg_rms_tracking"].get<double>(), 0.7);
+  EXPECT_GE(m["target_in_fovea_fraction_tracking"].get<double>(), 0.97);
+}
+
+// Seed 18's 013: a 0.35 m card coming from 2.4 m to 0.77 m, three jumps, two moving distractors
+// before a wall at 7.6 m. At 3.87 s it jumps 18 deg to 27 deg off the head, still in view. The
+// eyes, verged at 15.8 deg, see it there on rows 11 px apart; the search's candidate was matched
+// at 0.96 in both eyes and turned down for that, as not on one row, and 0.17 s later the
+// whole-image search took a look-alike in the wall, at a quarter of the template's size, for the
+// target stepped four times farther (its disparity, -141 px, inside the window the step's
+// prediction then allowed, -110 +- 33 px): the wall was fixated to the end (rms 30.7 deg, in the
+// fovea 0.47, two losses). Now the rows are compared with the candidate's own (patch_tracker
+// README: loss), and at a quarter size the window is +- 16 px. Measured: every jump re-fixated
+// (0.20 s median, 0.27 s max), rms 0.53 deg, in the fovea 1.0, no loss.
+TEST(Fixation, AJumpToWhereVergedEyesSeeTheTargetOnDifferentRowsIsFollowed) {
+  test::TempDir suite;
+  hal::sim::write_suite(suite.path(), 18, 14);
+  const auto r =
+      run_tracking({{"scenario", suite.path() + "/013.xml"}, {"start_fixated", "false"}}, 217);
+  const auto& m = r["metrics"];
+  EXPECT_EQ(m["jumps"].get<double>(), 3);
+  EXPECT_EQ(m["refixations_failed"].get<double>(), 0);
+  EXPECT_LE(m["refixation_s_max"].get<double>(), 0.4);
+  EXPECT_EQ(m["losses"].get<double>(), 0);
+  EXPECT_LE(m["gaze_error_deg_rms_tracking"].get<double>(), 0.75);
   EXPECT_GE(m["target_in_fovea_fraction_tracking"].get<double>(), 0.97);
 }
 

@@ -4,7 +4,7 @@ fovea_add_core(finder
 
 fovea_add_gtest(finder_test
   SOURCES finder_test.cpp
-  LIBS fovea_allocation_counter fovea_finder_core fovea_hal_sim_core
+  LIBS fovea_allocation_counter fovea_finder_core fovea_hal_sim_suite_core
   LABELS vision
   TIMEOUT 120)
 

@@ -51,6 +51,7 @@ void Config::validate() const {
   check_range("max_extent_fraction", max_extent_fraction, 0.01, 1.0);
   check_range("min_relief_px", min_relief_px, 0.0, 256.0);
   check_range("min_size_m", min_size_m, 0.0, 10.0);
+  check_range("min_edge_width_px", min_edge_width_px, 0.0, 1024.0);
 }
 
 bool ranks_before(const Candidate& a, const Candidate& b, double tie_disparity_px) noexcept {
@@ -517,6 +518,39 @@ void Finder::centre_in_space(std::size_t begin, std::size_t end, int x_lo, int x
   cy = (y - view_.centre_y_px + 0.5 + (full_h_ - 1) / 2.0) / sy_scale - 0.5;
 }
 
+// Whether a region's box (map px) reaches within a map px of, or beyond, an edge of either eye's
+// image and is narrower than min_edge_width_px across it. The rectified views hold the eyes'
+// images turned: the box's sides are turned back into each eye (the right's shifted by the
+// region's disparity `d16`, 1/16 map px) before they are compared with the image's edges.
+bool Finder::cut_by_edge(int x_lo, int x_hi, int y_lo, int y_hi, int d16) const noexcept {
+  const double min_side = config_.min_edge_width_px;
+  if (!(min_side > 0)) return false;
+  const int w = disparity_.cols, h = disparity_.rows;
+  const double sx = static_cast<double>(full_w_) / w, sy = static_cast<double>(full_h_) / h;
+  const bool narrow = (x_hi - x_lo + 1) * sx < min_side, low = (y_hi - y_lo + 1) * sy < min_side;
+  if (!narrow && !low) return false;
+  // The box's sides, full-resolution px from the image centre: map px x covers [x sx, (x+1) sx).
+  const double left = x_lo * sx - 0.5 - (full_w_ - 1) / 2.0;
+  const double right = (x_hi + 1) * sx - 0.5 - (full_w_ - 1) / 2.0;
+  const double top = y_lo * sy - 0.5 - (full_h_ - 1) / 2.0;
+  const double bottom = (y_hi + 1) * sy - 0.5 - (full_h_ - 1) / 2.0;
+  const double mid_x = 0.5 * (left + right), mid_y = 0.5 * (top + bottom);
+  const double half_w = full_w_ / 2.0 - sx, half_h = full_h_ / 2.0 - sy;
+  const double shifts[2] = {0.0, d16 / 16.0 * sx};
+  const double turns[2] = {-half_vergence_rad_, half_vergence_rad_};
+  for (int eye = 0; eye < 2; ++eye) {
+    const auto in_eye = [&](double x, double y) {
+      return rectified_ ? turned(x - shifts[eye], y, turns[eye], focal_px_)
+                        : cv::Point2d(x - shifts[eye], y);
+    };
+    if (narrow && (in_eye(left, mid_y).x <= -half_w || in_eye(right, mid_y).x >= half_w)) {
+      return true;
+    }
+    if (low && (in_eye(mid_x, top).y <= -half_h || in_eye(mid_x, bottom).y >= half_h)) return true;
+  }
+  return false;
+}
+
 void Finder::segment(Result& result) noexcept {
   const int w = disparity_.cols, h = disparity_.rows;
   const int ds = config_.downscale;
@@ -601,6 +635,7 @@ void Finder::segment(Result& result) noexcept {
         const double side_px = std::sqrt(static_cast<double>(count) * sx * sy);
         if (d_px > 0.5 && side_px * baseline_m_ / d_px < config_.min_size_m) continue;
       }
+      if (cut_by_edge(x_lo, x_hi, y_lo, y_hi, d_region)) continue;
       Candidate c;
       // Low-resolution pixel x covers full-resolution [x sx, (x + 1) sx): its centre is
       // (x + 0.5) sx - 0.5, and the image centre is (W - 1) / 2.

@@ -39,6 +39,13 @@ struct Config {
   /// 0: none. The area limit alone lets a small card near the eyes pass, since block matching
   /// widens a region by up to half a block on each side.
   double min_size_m = 0.0;
+  /// A region whose box reaches an edge of either eye's image (at its disparity) and is narrower
+  /// than this across that edge is the sliver of something the edge cuts, full-resolution px,
+  /// [0, 1024]; 0: none. Its blocks lie partly beyond the view and can match another depth than
+  /// its own (seed 10's 030: a 20 x 72 px piece of a wall at 5.1 m, at the left edge, read at
+  /// 2.2 m and ranked before the target), and its size and centre are unknown. The default is a
+  /// block (block_px x downscale).
+  double min_edge_width_px = 28.0;
 
   void validate() const;
 };
@@ -132,6 +139,7 @@ class Finder {
   Result find_in_range(const cv::Mat& left, const cv::Mat& right) noexcept;
   void match() noexcept;
   void segment(Result& result) noexcept;
+  bool cut_by_edge(int x_lo, int x_hi, int y_lo, int y_hi, int d16) const noexcept;
   void centre_in_space(std::size_t begin, std::size_t end, int x_lo, int x_hi, int y_lo, int y_hi,
                        double& cx, double& cy) const noexcept;
 

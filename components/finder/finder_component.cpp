@@ -104,6 +104,13 @@ class FinderComponent : public Component {
         .unit("px")
         .range(0, 256)
         .doc("how much nearer than the matched pixels around it a candidate must be");
+    d.param<double>("min_edge_width_px")
+        .default_value(c.min_edge_width_px)
+        .unit("px")
+        .range(0, 1024)
+        .doc(
+            "a region at an edge of either eye's image narrower than this across it is a sliver "
+            "the edge cuts, not a candidate; 0 = none");
   }
 
   void configure(Context& ctx) override {
@@ -123,6 +130,7 @@ class FinderComponent : public Component {
     c.tie_disparity_px = ctx.param<double>("tie_disparity_px");
     c.max_extent_fraction = ctx.param<double>("max_extent_fraction");
     c.min_relief_px = ctx.param<double>("min_relief_px");
+    c.min_edge_width_px = ctx.param<double>("min_edge_width_px");
     finder_.emplace(c);  // throws naming a bad parameter (max <= min, an even block)
     always_ = ctx.param<std::string>("search") == "always";
     lost_frames_ = ctx.param<int>("lost_frames");

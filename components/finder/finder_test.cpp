@@ -14,6 +14,10 @@
 #include "allocation_counter.hpp"
 #include "hal/sim/eye_renderer.hpp"
 #include "hal/sim/head_kinematics.hpp"
+#include "hal/sim/scenario.hpp"
+#include "hal/sim/scenario_suite.hpp"
+#include "hal/sim/sim_head_motors.hpp"
+#include "hal/sim/sim_stereo_camera.hpp"
 #include "serial_opencv.hpp"
 
 namespace fovea::finder {
@@ -45,6 +49,8 @@ TEST(FinderConfig, RejectsBadParametersByName) {
             "finder: parameter 'max_extent_fraction' = 1.5 is out of range [0.01, 1]");
   EXPECT_EQ(message(Config{.min_size_m = -1}),
             "finder: parameter 'min_size_m' = -1 is out of range [0, 10]");
+  EXPECT_EQ(message(Config{.min_edge_width_px = -1}),
+            "finder: parameter 'min_edge_width_px' = -1 is out of range [0, 1024]");
   EXPECT_EQ(message(Config{}), "accepted");
 }
 
@@ -342,6 +348,46 @@ TEST(FinderScene, ASmallCardNearTheEyesIsNotTakenWhenSizesInMetresAreKnown) {
   for (std::size_t k = 0; k < known.count; ++k) {
     EXPECT_GT(std::abs(known.candidates[k].disparity_px - card.disparity_px), 10) << k;
   }
+}
+
+// Seed 10's scenario 030 of the generated suite at t = 0: a 0.21 m card at 2.2 m, the eyes verged
+// on 0.8 m (14 deg) before a 5.1 m wall. At the left image's edge the blocks of a 20 x 72 px piece
+// of the wall, half beyond the view, match at 2.2 m's disparity, just nearer than the card: with
+// an area limit of 1000 px² the policy took it, and the acquisition took 4.5 s instead of 0.5.
+TEST(FinderSuite, ASliverOfTheWallTheImageEdgeCutsIsNotTakenForTheTarget) {
+  const hal::sim::Scenario scenario =
+      hal::sim::parse_scenario(hal::sim::generate_scenario(10, 30), "suite 10/030", kData);
+  const hal::sim::HeadKinematics kinematics{hal::sim::HeadGeometry{}};
+  const hal::sim::SimHeadMotors motors{hal::sim::ServoConfig{}};
+  hal::sim::SimCameraConfig camera_config;
+  camera_config.effects.noise_sigma = 1.0;
+  hal::sim::SimStereoCamera camera(camera_config, kinematics, scenario, motors);
+  const hal::PerJoint<double> joints = scenario.start_joints_deg;
+  hal::StereoFrame frame;
+  camera.render(0, joints, frame);
+  const Eigen::Vector3d target_m = hal::sim::ground_truth(scenario, kinematics, 0, joints).target_m;
+  const Eigen::Vector3d c = kinematics.camera_pose(joints, true).inverse() * target_m;
+  const hal::CameraIntrinsics k;
+  const Truth t{{k.fx_px * c.x() / c.z(), k.fy_px * c.y() / c.z()}, 0.0};
+  const Eyes eyes{
+      joints[hal::index(hal::Joint::left_eye)] - joints[hal::index(hal::Joint::right_eye)], k.fx_px,
+      0.2};
+  const Config patch_tracker{.max_disparity_px = 224, .min_area_px = 1000, .min_size_m = 0.08};
+  Config without = patch_tracker;
+  without.min_edge_width_px = 0;
+  Finder all(without);
+  const Result with_sliver = all.find(frame.left, frame.right, eyes);
+  print("sliver kept", with_sliver, t);
+  ASSERT_TRUE(with_sliver.found);
+  EXPECT_LT(with_sliver.best.x_px, -k.width_px / 2.0 + 20);
+  EXPECT_LT(with_sliver.best.width_px, Config{}.min_edge_width_px);
+  Finder f(patch_tracker);
+  const Result r = f.find(frame.left, frame.right, eyes);
+  print("sliver cut", r, t);
+  ASSERT_TRUE(r.found);
+  EXPECT_NEAR(r.best.x_px, t.left.x, 10.0);
+  EXPECT_NEAR(r.best.y_px, t.left.y, 10.0);
+  EXPECT_EQ(r.count + 1, with_sliver.count);  // the sliver alone is gone
 }
 
 TEST(FinderScene, BackgroundAloneIsNotACandidate) {

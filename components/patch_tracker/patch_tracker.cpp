@@ -75,6 +75,7 @@ finder::Config local_finder_config(int downscale) {
   c.max_disparity_px = 48;
   c.min_relief_px = 0.0;
   c.max_extent_fraction = 1.0;
+  c.min_edge_width_px = 0.0;  // a window's edge is not the view's
   return c;
 }
 // Re-centring takes the full-resolution region's centre when its box spans at least this share of
@@ -712,14 +713,20 @@ bool PatchTracker::redetect(const cv::Mat& left, const cv::Mat& right, const Gaz
     const double exact = eyes_[0].size_exact > 0.0 ? eyes_[0].size_exact : now;
     const double scale = size == now ? 1.0 : size / exact;
     const double expected = config_.focal_length_px * vergence_rad * (scale - 1.0);
-    // At another size the prediction is only as good as the size steps are fine (a fifth of the
-    // size, a fifth of f v s), and the far background, which a shrunk template can match, lies at
-    // about -f v: 30 % of the prediction, 16 px at least, keeps it out (in a run over two hosts a
-    // background look-alike took the fixation after a 1 s outage). Without the vergence, or at
-    // the same size, max_disparity_change_px.
-    const double tolerance = gaze != nullptr && size != now
-                                 ? std::max(16.0, 0.3 * std::abs(expected))
-                                 : config_.max_disparity_change_px;
+    // At another size the prediction is only as good as the size steps are fine: a true scale
+    // within a fifth of the size tried moves the disparity by a fifth of f v s. The far
+    // background, which a shrunk template can match, lies at about -f v: 30 % of the prediction,
+    // 16 px at least, kept it out of steps to a half or less of the distance (in a run over two
+    // hosts a background look-alike took the fixation after a 1 s outage), but not of a step to a
+    // quarter, where 30 % of 0.75 f v reaches -0.98 f v: seed 18's 013, verged on 0.77 m, matched
+    // the background at 7.6 m (-141 px; expected -110 +- 33) at a quarter size and fixated it to
+    // the end; with a fifth of f v s the window is +- 16 px. Without the vergence, or at the same
+    // size, max_disparity_change_px.
+    const double tolerance =
+        gaze != nullptr && size != now
+            ? std::max(16.0, std::min(0.3 * std::abs(expected),
+                                      0.2 * config_.focal_length_px * vergence_rad * scale))
+            : config_.max_disparity_change_px;
     bool found_here = false;
     for (int a = 0; a < peaks[0]; ++a) {
       for (int b = 0; b < peaks[1]; ++b) {
@@ -904,10 +911,15 @@ Result PatchTracker::reacquire(const cv::Mat& left, const cv::Mat& right, const 
     m[i].offset *= static_cast<double>(shrink);
   }
   const double found_disparity = m[0].offset.x - m[1].offset.x;
-  bool agree = m[0].valid && m[1].valid &&
-               std::min(m[0].score, m[1].score) >= config_.redetect_min_score &&
-               std::abs(m[0].offset.y - m[1].offset.y) <= config_.max_row_disagreement_px &&
-               std::abs(found_disparity - disparity) <= kCandidateDisparityPx;
+  // The eyes' rows differ as the candidate's do: verged eyes see an object off to the side and
+  // below at another height in each (seed 18's 013: verged at 15.8 deg, the target 27 deg to the
+  // side, its right-eye match 11 px lower, at 0.96 in both eyes; compared with the same row it
+  // was turned down until a look-alike in the background was taken).
+  const double candidate_rows = seed.right_y_px - seed.left_y_px;
+  bool agree =
+      m[0].valid && m[1].valid && std::min(m[0].score, m[1].score) >= config_.redetect_min_score &&
+      std::abs(m[1].offset.y - m[0].offset.y - candidate_rows) <= config_.max_row_disagreement_px &&
+      std::abs(found_disparity - disparity) <= kCandidateDisparityPx;
   // Found at a reduced resolution: each eye's template taken again at full resolution around the
   // point found, as large as the largest template, the target's size and the image allow (the
   // target seen at the resolution it now offers, as when a template outgrows its base).

@@ -47,7 +47,8 @@ struct Config {
   /// ... and a disparity (left x − right x) this close to the target's last one, px, moved by what
   /// the size found says of its depth step when the eyes' vergence is known (Gaze): f v (s - 1)
   /// for a target s times larger, v the vergence (rad). 2 m to 1.4 m is 21 px at the default
-  /// head; 0.6 m to 1.3 m, 96 px, which the size's prediction takes to within 10.
+  /// head; 0.6 m to 1.3 m, 96 px, which the size's prediction takes to within 10. At another
+  /// size than the template's, with the vergence known, the window is narrower (README: loss).
   double max_disparity_change_px = 48.0;
   /// A whole-image find at the target's last depth (disparity within this of the last one, px, and
   /// rows within a quarter of max_row_disagreement_px) needs only min_score: a target that jumped

@@ -69,10 +69,20 @@ class PatchTrackerComponent : public Component {
         .doc(
             "a template seeded by a search: its side as a fraction of the object's smaller extent");
     d.param<double>("finder_min_area_px")
-        .default_value(finder::Config{}.min_area_px)
+        .default_value(1000.0)
         .unit("px^2")
         .range(1, 1e7)
-        .doc("the search's smallest object, full-resolution px^2");
+        .doc(
+            "the search's smallest object, full-resolution px^2 (below the core's 1500: "
+            "finder_min_size_m leaves out the small near cards that limit kept out)");
+    d.param<double>("finder_min_edge_width_px")
+        .default_value(finder::Config{}.min_edge_width_px)
+        .unit("px")
+        .range(0, 1024)
+        .doc(
+            "the search's narrowest object at an edge of either eye's image, across that edge: "
+            "the blocks of a sliver the edge cuts straddle it, and can match another depth than "
+            "its own; 0 = none");
     d.param<double>("finder_min_size_m")
         .default_value(0.08)
         .unit("m")
@@ -213,6 +223,7 @@ class PatchTrackerComponent : public Component {
     finder::Config fc;
     fc.min_area_px = ctx.param<double>("finder_min_area_px");
     fc.min_size_m = ctx.param<double>("finder_min_size_m");
+    fc.min_edge_width_px = ctx.param<double>("finder_min_edge_width_px");
     baseline_m_ = ctx.param<double>("baseline_m");
     fc.max_disparity_px = ctx.param<int>("finder_max_disparity_px");
 
