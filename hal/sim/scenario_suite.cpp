@@ -266,6 +266,11 @@ void add_distractors(Draw& draw, const SuiteOptions& o, SuiteScenario& s) {
       m.phase_deg = q(draw.uniform(0, 360));
       d.oscillations.push_back(m);
     }
+    // The target's own motion must not take it behind a distractor: only the occluder hides it,
+    // and briefly. Seed 19's 007 stepped its target to a distractor's depth and behind it for
+    // 0.65 s, and 030's passed behind one for 0.56 s; such a distractor is left out (its draws
+    // made, so the rest of the scenario is drawn as before).
+    if (occlusion_s(s, d, o.geometry, 0.01) > 0) continue;
     s.objects.push_back(d);
   }
 }

@@ -152,8 +152,9 @@ TEST(ScenarioSuite, InvariantsOfIssueTen) {
     EXPECT_LE(std::abs(s.version_deg - s.vergence_deg / 2), 25);
     EXPECT_GT(s.vergence_deg, 0);
 
-    // Distractors: farther than 1.3x the target at t = 0, nearer than the background; the
-    // occluder: nearer than the target, smaller than its view, covering its centre <= 0.3 s.
+    // Distractors: farther than 1.3x the target at t = 0, nearer than the background, never
+    // covering its centre; the occluder: nearer than the target, smaller than its view, covering
+    // its centre <= 0.3 s.
     const std::size_t distractors = s.objects.size() - (s.has_occluder ? 1 : 0);
     EXPECT_LE(distractors, 3u);
     with_distractors += distractors > 0;
@@ -161,6 +162,7 @@ TEST(ScenarioSuite, InvariantsOfIssueTen) {
       EXPECT_GE(s.objects[k].start.range_m, 1.3 * s.target.start.range_m);
       EXPECT_LT(s.objects[k].start.range_m, s.background_distance_m);
       EXPECT_NE(s.objects[k].texture, s.target.texture);
+      EXPECT_EQ(occlusion_s(s, s.objects[k], o.geometry, 0.01), 0) << s.name << " " << k;
     }
     if (s.has_occluder) {
       ++with_occluder;
