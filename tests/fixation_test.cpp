@@ -5,6 +5,7 @@
 // whole randomised suite is a benchmark (bench/scenario_suite), not a test.
 #include <gtest/gtest.h>
 
+#include <cstdio>
 #include <filesystem>
 #include <string>
 
@@ -31,6 +32,16 @@ nlohmann::json run_tracking(const std::map<std::string, std::string>& extra, int
             << m["vergence_error_deg_rms_tracking"] << " deg, losses " << m["losses"] << "\n";
   EXPECT_EQ(m["lockstep_timeouts"].get<double>(), 0);
   return r;
+}
+
+// Scenario `index` of the generated suite of `seed` (fovea experiment scenario-suite --seed SEED),
+// from a head that does not start on the target.
+nlohmann::json run_generated(std::uint64_t seed, int index, int domain) {
+  test::TempDir suite;
+  hal::sim::write_suite(suite.path(), seed, index + 1);
+  char name[16];
+  std::snprintf(name, sizeof name, "/%03d.xml", index);
+  return run_tracking({{"scenario", suite.path() + name}, {"start_fixated", "false"}}, domain);
 }
 
 // hal/sim/scenarios/jumps.xml, the head on the target at the start: jumps of 9, 14.5 and 18 deg
@@ -206,10 +217,7 @@ TEST(Fixation, GeneratedScenesAreAcquiredFromANonFixatedStart) {
 // target stepped must now match better by 0.05 (patch_tracker README: depth steps). Measured: rms
 // 0.50 deg, in the fovea 0.99, no loss.
 TEST(Fixation, AStepInDepthIsNotTakenForABackgroundLookAlikeElsewhere) {
-  test::TempDir suite;
-  hal::sim::write_suite(suite.path(), 17, 23);
-  const auto r =
-      run_tracking({{"scenario", suite.path() + "/022.xml"}, {"start_fixated", "false"}}, 185);
+  const auto r = run_generated(17, 22, 185);
   const auto& m = r["metrics"];
   EXPECT_GE(m["patch_redetections"].get<double>(), 1);  // the step was searched for
   EXPECT_EQ(m["losses"].get<double>(), 0);
@@ -228,16 +236,30 @@ TEST(Fixation, AStepInDepthIsNotTakenForABackgroundLookAlikeElsewhere) {
 // README: loss), and at a quarter size the window is +- 16 px. Measured: every jump re-fixated
 // (0.20 s median, 0.27 s max), rms 0.53 deg, in the fovea 1.0, no loss.
 TEST(Fixation, AJumpToWhereVergedEyesSeeTheTargetOnDifferentRowsIsFollowed) {
-  test::TempDir suite;
-  hal::sim::write_suite(suite.path(), 18, 14);
-  const auto r =
-      run_tracking({{"scenario", suite.path() + "/013.xml"}, {"start_fixated", "false"}}, 217);
+  const auto r = run_generated(18, 13, 217);
   const auto& m = r["metrics"];
   EXPECT_EQ(m["jumps"].get<double>(), 3);
   EXPECT_EQ(m["refixations_failed"].get<double>(), 0);
   EXPECT_LE(m["refixation_s_max"].get<double>(), 0.4);
   EXPECT_EQ(m["losses"].get<double>(), 0);
   EXPECT_LE(m["gaze_error_deg_rms_tracking"].get<double>(), 0.75);
+  EXPECT_GE(m["target_in_fovea_fraction_tracking"].get<double>(), 0.97);
+}
+
+// Seed 19's 010: a baboon card moving at 23 deg/s steps from 2.5 m to 0.76 m at 1.28 s, 3.3 times
+// larger, more than its template can grow. The whole-image search found a patch of the wall at
+// 7.8 m at the template's size (0.79, 43 px farther, inside max_disparity_change_px) and the head
+// fixated the wall to the end (rms 39.1 deg, in the fovea 0.17, two losses). A far find is now
+// taken only where a search of the pair has a region nearer than its surround at its disparity
+// (patch_tracker README: loss); the target is found at a candidate instead. Measured: both jumps
+// re-fixated (0.33 s median, 0.43 s max), rms 0.42 deg, in the fovea 1.0, no loss.
+TEST(Fixation, AFarFindOnTheBackgroundIsNotTakenForTheTarget) {
+  const auto r = run_generated(19, 10, 218);
+  const auto& m = r["metrics"];
+  EXPECT_GE(m["patch_far_finds_rejected"].get<double>(), 1);
+  EXPECT_EQ(m["refixations_failed"].get<double>(), 0);
+  EXPECT_EQ(m["losses"].get<double>(), 0);
+  EXPECT_LE(m["gaze_error_deg_rms_tracking"].get<double>(), 0.6);
   EXPECT_GE(m["target_in_fovea_fraction_tracking"].get<double>(), 0.97);
 }
 

@@ -789,6 +789,15 @@ bool PatchTracker::redetect(const cv::Mat& left, const cv::Mat& right, const Gaz
     best[0] = near[0];
     best[1] = near[1];
   }
+  // A find far from where the target last matched must be an object the scene holds there, not a
+  // look-alike in the background (which the search of the pair never makes a candidate): seed
+  // 19's 010 (a target stepping from 2.5 m to 0.76 m took a patch of the wall at 7.8 m, 0.79, for
+  // it) and 027 (while an occluder crossed, a patch of the wall 12 px farther, 0.82).
+  if (best_size != 0 && verifier_ &&
+      std::hypot(best[0].tl.x - kept_tl[0].x, best[0].tl.y - kept_tl[0].y) > config_.search_px &&
+      !verifier_(best[0].offset, best[0].offset.x - best[1].offset.x)) {
+    best_size = 0;
+  }
   if (best_size == 0) {
     put_back(kept_warp, now);
     return false;

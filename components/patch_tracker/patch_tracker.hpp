@@ -1,6 +1,7 @@
 // Foveal patch tracking: the appearance of what the eyes fixate, found again in each new pair.
 #pragma once
 
+#include <functional>
 #include <limits>
 #include <vector>
 
@@ -196,6 +197,14 @@ class PatchTracker {
   Result reacquire(const cv::Mat& left, const cv::Mat& right, const Seed& seed,
                    const Gaze* gaze = nullptr) noexcept;
 
+  /// Whether the scene holds an object at a point of the left image (px from its centre) at a
+  /// disparity (x_left - x_right, px): the adapter answers with a search of the pair (a candidate
+  /// whose box holds the point, at that disparity). Given one, a whole-image find more than
+  /// search_px from where the target last matched is taken only when it answers true: a
+  /// look-alike in the background is no object. It must not throw.
+  using Verifier = std::function<bool(cv::Point2d left_px, double disparity_px)>;
+  void set_verifier(Verifier verifier) { verifier_ = std::move(verifier); }
+
   /// Forgets the templates: the next pair is acquired.
   void reset() noexcept;
   bool acquired() const noexcept { return eyes_[0].acquired; }
@@ -339,6 +348,7 @@ class PatchTracker {
   bool has_centre_ = false;
   int window_half_px_ = 0;  // the extent's window, px each side (0: from the template's size)
   cv::Point2d centre_base_{0.0, 0.0};
+  Verifier verifier_;            // far whole-image finds, checked against the scene (may be empty)
   finder::Finder local_finder_;  // re-centring's, half resolution
   finder::Finder fine_finder_;   // re-centring's second pass, full resolution, in small boxes
   cv::Mat shrunk_[2];            // reacquire()'s pair at a reduced resolution

@@ -220,6 +220,27 @@ class PatchTrackerComponent : public Component {
     first_at_centre_ = ctx.param<std::string>("acquire") == "centre";
     c.acquire_at_centre = false;  // this adapter decides where templates come from
     tracker_.emplace(c);          // throws naming a bad parameter (an odd patch_px)
+    // A far whole-image find is an object when a region of this pair's search, nearer than its
+    // surround, holds it at its disparity (the search is made only then: a few times a run).
+    tracker_->set_verifier([this](cv::Point2d at, double disparity_px) {
+      if (pair_.left == nullptr || !verify_finder_) return true;
+      const Gaze* g = pair_.gaze;
+      const finder::Result f =
+          g ? verify_finder_->find(*pair_.left, *pair_.right,
+                                   finder::Eyes{g->left_azimuth_deg - g->right_azimuth_deg,
+                                                focal_length_px_, baseline_m_})
+            : verify_finder_->find(*pair_.left, *pair_.right);
+      for (std::size_t k = 0; k < f.count; ++k) {
+        const finder::Candidate& c = f.candidates[k];
+        if (std::abs(at.x - c.x_px) <= c.width_px / 2.0 &&
+            std::abs(at.y - c.y_px) <= c.height_px / 2.0 &&
+            std::abs(disparity_px - c.disparity_px) <= kVerifyDisparityPx) {
+          return true;
+        }
+      }
+      verify_rejected_metric_.set(static_cast<double>(++verify_rejected_));
+      return false;
+    });
     finder::Config fc;
     fc.min_area_px = ctx.param<double>("finder_min_area_px");
     fc.min_size_m = ctx.param<double>("finder_min_size_m");
@@ -228,6 +249,12 @@ class PatchTrackerComponent : public Component {
     fc.max_disparity_px = ctx.param<int>("finder_max_disparity_px");
 
     finder_.emplace(fc);  // throws naming a bad parameter
+    // The far finds' check asks only that the point be on an object, not the background: any
+    // size (a 0.25 m card 2.8 m away whose photograph is mostly grass has 500 px² of texture).
+    finder::Config vc = fc;
+    vc.min_area_px = kVerifyMinAreaPx;
+    vc.min_size_m = 0.0;
+    verify_finder_.emplace(vc);
     patch_px_ = c.patch_px;
     joints_in_ = ctx.input<msg::JointState>("joint_state");
     candidate_out_ = ctx.output<msg::TargetCandidate>("candidate");
@@ -244,6 +271,7 @@ class PatchTrackerComponent : public Component {
     redetected_metric_ = ctx.metric(prefix + "_redetections");
     unpaired_metric_ = ctx.metric(prefix + "_unpaired_frames");
     searches_metric_ = ctx.metric(prefix + "_searches");
+    verify_rejected_metric_ = ctx.metric(prefix + "_far_finds_rejected");
   }
 
   void step(const Trigger&) override {
@@ -276,7 +304,9 @@ class PatchTrackerComponent : public Component {
       gaze.pan_deg = j.pan_deg();
       gaze_ptr = &gaze;
     }
+    pair_ = {&left, &right, gaze_ptr};
     Result r = tracker_->track(left, right, gaze_ptr);
+    pair_ = {};
     if (!r.valid && (!tracker_->acquired() || tracker_->lost())) {
       if (first_at_centre_ && acquisitions_ == 0) {
         // The fixation point itself is what to track: not refined toward an object's centre.
@@ -419,6 +449,7 @@ class PatchTrackerComponent : public Component {
   Output<msg::TargetCandidate> candidate_out_;
   Output<msg::Disparity> disparity_out_;
   std::optional<finder::Finder> finder_;
+  std::optional<finder::Finder> verify_finder_;  // far whole-image finds' check
   bool first_at_centre_ = true;
   int patch_px_ = 64;
   double template_fraction_ = 0.6;
@@ -438,6 +469,18 @@ class PatchTrackerComponent : public Component {
   static constexpr double kReseedDisparityPx = 8.0;  // the candidate at the tracked point's depth
   static constexpr int kMaxReseeds = 3, kSettlePairs = 30;
   int cut_pairs_ = 0;  // pairs since a template was seeded on a cut candidate (0: none is)
+  // The pair track() is given, for the verifier (valid during step's call of it).
+  struct Pair {
+    const cv::Mat* left = nullptr;
+    const cv::Mat* right = nullptr;
+    const Gaze* gaze = nullptr;
+  } pair_;
+  // A candidate holds a far find at its disparity to within this, px (a region's median, refined
+  // at its centre; a slanted object's varies across it).
+  static constexpr double kVerifyDisparityPx = 16.0;
+  static constexpr double kVerifyMinAreaPx = 300.0;
+  std::uint64_t verify_rejected_ = 0;
+  Metric verify_rejected_metric_;
   int reseeds_ = 0;
   Metric valid_metric_, acquired_metric_, rescaled_metric_, score_metric_, rejected_metric_;
   Metric redetected_metric_, unpaired_metric_;

@@ -450,6 +450,42 @@ TEST(PatchTracker, FindsATargetThatJumpedAnywhereInTheImage) {
   EXPECT_NEAR(n.x_px, 125.0, 0.2);
 }
 
+// A far find is taken only where the verifier (the adapter's search of the pair) says an object
+// is: refused, the pair is a miss and the templates stay as they were; allowed, it is taken. The
+// verifier is asked with the find's point in the left image and its disparity.
+TEST(PatchTracker, AFarFindIsTakenOnlyWhereTheVerifierSaysAnObjectIs) {
+  const cv::Mat baboon = photo("baboon.jpg");
+  Config c;
+  c.perspective = false;
+  PatchTracker tracker(c);
+  bool allow = false;
+  std::vector<cv::Point3d> asked;  // x, y, disparity
+  tracker.set_verifier([&](cv::Point2d at, double disparity_px) {
+    asked.emplace_back(at.x, at.y, disparity_px);
+    return allow;
+  });
+  ASSERT_TRUE(tracker.track(baboon, baboon).acquired);
+  const cv::Mat jumped = moved(baboon, 121.0, -63.0);
+  const Result refused = tracker.track(jumped, jumped);
+  EXPECT_FALSE(refused.valid);
+  EXPECT_EQ(tracker.missed(), 1);
+  ASSERT_FALSE(asked.empty());
+  EXPECT_NEAR(asked.back().x, 121.0, 0.5);
+  EXPECT_NEAR(asked.back().y, -63.0, 0.5);
+  EXPECT_NEAR(asked.back().z, 0.0, 0.5);
+  allow = true;
+  const Result taken = tracker.track(jumped, jumped);
+  ASSERT_TRUE(taken.valid);
+  EXPECT_TRUE(taken.redetected);
+  EXPECT_NEAR(taken.x_px, 121.0, 0.2);
+  EXPECT_NEAR(taken.y_px, -63.0, 0.2);
+  // A find near where it last matched is not asked about: followed locally from there.
+  const std::size_t before = asked.size();
+  const Result next = tracker.track(moved(baboon, 125.0, -61.0), moved(baboon, 125.0, -61.0));
+  ASSERT_TRUE(next.valid);
+  EXPECT_EQ(asked.size(), before);
+}
+
 // The head's own motion moves the patch in the image: with the gaze of each pair the search starts
 // where the turn has put it (a 10 deg saccade moves it 94 px, three times the search radius).
 TEST(PatchTracker, PredictsThePatchFromTheHeadsOwnMotion) {
