@@ -5,8 +5,8 @@
 // whole randomised suite is a benchmark (bench/scenario_suite), not a test.
 #include <gtest/gtest.h>
 
-#include <cstdio>
 #include <filesystem>
+#include <map>
 #include <string>
 
 #include "graph_runs.hpp"
@@ -34,14 +34,15 @@ nlohmann::json run_tracking(const std::map<std::string, std::string>& extra, int
   return r;
 }
 
-// Scenario `index` of the generated suite of `seed` (fovea experiment scenario-suite --seed SEED),
-// from a head that does not start on the target.
-nlohmann::json run_generated(std::uint64_t seed, int index, int domain) {
-  test::TempDir suite;
-  hal::sim::write_suite(suite.path(), seed, index + 1);
-  char name[16];
-  std::snprintf(name, sizeof name, "/%03d.xml", index);
-  return run_tracking({{"scenario", suite.path() + name}, {"start_fixated", "false"}}, domain);
+// Scenario `index` of the generated suite of `seed` (fovea experiment scenario-suite --seed SEED,
+// its file INDEX.xml), from a head that does not start on the target; `extra` the graph's other
+// arguments.
+nlohmann::json run_generated(std::uint64_t seed, int index, int domain,
+                             std::map<std::string, std::string> extra = {}) {
+  test::TempDir dir;
+  extra["scenario"] = dir.write("scenario.xml", hal::sim::generate_scenario(seed, index));
+  extra["start_fixated"] = "false";
+  return run_tracking(extra, domain);
 }
 
 // hal/sim/scenarios/jumps.xml, the head on the target at the start: jumps of 9, 14.5 and 18 deg
@@ -91,9 +92,6 @@ TEST(Fixation, PursuitThroughACameraFortyMillisecondsLateRepeatsExactly) {
 // elsewhere: the patch tracker's templates come from a search of the pair for the nearest large
 // textured object (components/finder), and the head saccades there.
 TEST(Fixation, GeneratedScenesAreAcquiredFromANonFixatedStart) {
-  test::TempDir suite;
-  hal::sim::write_suite(suite.path(), 10, 32);
-  const auto scenario = [&](const char* name) { return suite.path() + "/" + name; };
   // 011: two jumps (11.2, 14.1 deg), pursuit 22 deg/s, target at 2.5 m, two distractors (one
   // moving), start 12.2 deg off. Measured (session 7, the seed re-centred on the object, vergence
   // on the patch's disparity): acquired at 0.17 s; re-fixations 0.20 / 0.23 s; rms 0.36 deg
@@ -101,8 +99,7 @@ TEST(Fixation, GeneratedScenesAreAcquiredFromANonFixatedStart) {
   // loss. Vergence rms 0.008 deg (session 17: 0.076 deg while the vergence's approach just after
   // the acquisition was counted; the evaluator's README).
   {
-    const auto r =
-        run_tracking({{"scenario", scenario("011.xml")}, {"start_fixated", "false"}}, 193);
+    const auto r = run_generated(10, 11, 193);
     const auto& m = r["metrics"];
     EXPECT_GE(m["acquire_s"].get<double>(), 0);
     EXPECT_LE(m["acquire_s"].get<double>(), 0.3);
@@ -119,8 +116,7 @@ TEST(Fixation, GeneratedScenesAreAcquiredFromANonFixatedStart) {
   // session 21 the suite's occluder stood in view from the start, and this scene started 9.7 deg
   // off: rms 0.16 deg in session 20, 0.18 in sessions 16-19, 0.29 before re-centring.)
   {
-    const auto r =
-        run_tracking({{"scenario", scenario("023.xml")}, {"start_fixated", "false"}}, 194);
+    const auto r = run_generated(10, 23, 194);
     const auto& m = r["metrics"];
     EXPECT_GT(m["occluded_frames"].get<double>(), 0);
     EXPECT_GE(m["acquire_s"].get<double>(), 0);
@@ -143,8 +139,7 @@ TEST(Fixation, GeneratedScenesAreAcquiredFromANonFixatedStart) {
   // larger on its nearer, upper side, and the centre of its box in the image lies above its own:
   // 0.36 deg.
   {
-    const auto r =
-        run_tracking({{"scenario", scenario("010.xml")}, {"start_fixated", "false"}}, 187);
+    const auto r = run_generated(10, 10, 187);
     const auto& m = r["metrics"];
     EXPECT_GE(m["acquire_s"].get<double>(), 0);
     EXPECT_LE(m["acquire_s"].get<double>(), 0.3);
@@ -159,8 +154,7 @@ TEST(Fixation, GeneratedScenesAreAcquiredFromANonFixatedStart) {
   // the larger limit was for). Measured: acquired at 0.17 s (1.97 s with 1500 px²); rms 0.31
   // deg; in the fovea 1.0; the occluder (6 frames) does not take the fixation; no loss.
   {
-    const auto r =
-        run_tracking({{"scenario", scenario("017.xml")}, {"start_fixated", "false"}}, 214);
+    const auto r = run_generated(10, 17, 214);
     const auto& m = r["metrics"];
     EXPECT_GT(m["occluded_frames"].get<double>(), 0);
     EXPECT_GE(m["acquire_s"].get<double>(), 0);
@@ -176,8 +170,7 @@ TEST(Fixation, GeneratedScenesAreAcquiredFromANonFixatedStart) {
   // eye's image is no candidate (finder README: slivers). Measured: acquired at 0.47 s; the jump
   // re-fixated in 0.20 s; rms 0.13 deg; in the fovea 1.0; no loss.
   {
-    const auto r =
-        run_tracking({{"scenario", scenario("030.xml")}, {"start_fixated", "false"}}, 215);
+    const auto r = run_generated(10, 30, 215);
     const auto& m = r["metrics"];
     EXPECT_GE(m["acquire_s"].get<double>(), 0);
     EXPECT_LE(m["acquire_s"].get<double>(), 0.7);
@@ -195,8 +188,7 @@ TEST(Fixation, GeneratedScenesAreAcquiredFromANonFixatedStart) {
   // centre); vergence rms 0.067 deg (0.19 with the approach after the acquisition counted). (When
   // the bounds were first set: in the fovea 0.84, rms 2.15 deg.)
   {
-    const auto r =
-        run_tracking({{"scenario", scenario("031.xml")}, {"start_fixated", "false"}}, 188);
+    const auto r = run_generated(10, 31, 188);
     const auto& m = r["metrics"];
     EXPECT_EQ(m["jumps"].get<double>(), 2);
     EXPECT_EQ(m["refixations_failed"].get<double>(), 0);
@@ -296,16 +288,11 @@ TEST(Fixation, ATargetTheImagesEdgeCutsAtTheStartIsSeededAgainOnceInView) {
 // disparity; 0.08 with the approach after the acquisition). 023: acquired at 0.17 s; rms 0.45 deg
 // (0.33 before); in the fovea 1.0 (7 frames occluded). No loss in either.
 TEST(Fixation, TheReportsCentroidSchemeGuidedByThePatchAcquiresAndRefixatesGeneratedScenes) {
-  test::TempDir suite;
-  hal::sim::write_suite(suite.path(), 10, 24);
-  const auto run = [&](const char* name, int domain) {
-    return run_tracking({{"scenario", suite.path() + "/" + name},
-                         {"start_fixated", "false"},
-                         {"target", "centroid"}},
-                        domain);
+  const auto run = [](int index, int domain) {
+    return run_generated(10, index, domain, {{"target", "centroid"}});
   };
   {
-    const auto r = run("011.xml", 198);
+    const auto r = run(11, 198);
     const auto& m = r["metrics"];
     EXPECT_GE(m["acquire_s"].get<double>(), 0);
     EXPECT_LE(m["acquire_s"].get<double>(), 0.3);
@@ -322,7 +309,7 @@ TEST(Fixation, TheReportsCentroidSchemeGuidedByThePatchAcquiresAndRefixatesGener
               3 * m["centroid_guided_frames"].get<double>());
   }
   {
-    const auto r = run("023.xml", 199);
+    const auto r = run(23, 199);
     const auto& m = r["metrics"];
     EXPECT_GT(m["occluded_frames"].get<double>(), 0);
     EXPECT_GE(m["acquire_s"].get<double>(), 0);

@@ -220,27 +220,6 @@ class PatchTrackerComponent : public Component {
     first_at_centre_ = ctx.param<std::string>("acquire") == "centre";
     c.acquire_at_centre = false;  // this adapter decides where templates come from
     tracker_.emplace(c);          // throws naming a bad parameter (an odd patch_px)
-    // A far whole-image find is an object when a region of this pair's search, nearer than its
-    // surround, holds it at its disparity (the search is made only then: a few times a run).
-    tracker_->set_verifier([this](cv::Point2d at, double disparity_px) {
-      if (pair_.left == nullptr || !verify_finder_) return true;
-      const Gaze* g = pair_.gaze;
-      const finder::Result f =
-          g ? verify_finder_->find(*pair_.left, *pair_.right,
-                                   finder::Eyes{g->left_azimuth_deg - g->right_azimuth_deg,
-                                                focal_length_px_, baseline_m_})
-            : verify_finder_->find(*pair_.left, *pair_.right);
-      for (std::size_t k = 0; k < f.count; ++k) {
-        const finder::Candidate& c = f.candidates[k];
-        if (std::abs(at.x - c.x_px) <= c.width_px / 2.0 &&
-            std::abs(at.y - c.y_px) <= c.height_px / 2.0 &&
-            std::abs(disparity_px - c.disparity_px) <= kVerifyDisparityPx) {
-          return true;
-        }
-      }
-      verify_rejected_metric_.set(static_cast<double>(++verify_rejected_));
-      return false;
-    });
     finder::Config fc;
     fc.min_area_px = ctx.param<double>("finder_min_area_px");
     fc.min_size_m = ctx.param<double>("finder_min_size_m");
@@ -255,6 +234,20 @@ class PatchTrackerComponent : public Component {
     vc.min_area_px = kVerifyMinAreaPx;
     vc.min_size_m = 0.0;
     verify_finder_.emplace(vc);
+    // A far whole-image find is an object when a region of this pair's search, nearer than its
+    // surround, holds it at its disparity (the search is made only then: a few times a run).
+    tracker_->set_verifier([this](cv::Point2d at, double disparity_px) {
+      if (pair_.left == nullptr) return true;
+      const finder::Result f = find_with(*verify_finder_, *pair_.left, *pair_.right, pair_.gaze);
+      for (std::size_t k = 0; k < f.count; ++k) {
+        const finder::Candidate& c = f.candidates[k];
+        if (holds(c, at.x, at.y) && std::abs(disparity_px - c.disparity_px) <= kVerifyDisparityPx) {
+          return true;
+        }
+      }
+      verify_rejected_metric_.set(static_cast<double>(++verify_rejected_));
+      return false;
+    });
     patch_px_ = c.patch_px;
     joints_in_ = ctx.input<msg::JointState>("joint_state");
     candidate_out_ = ctx.output<msg::TargetCandidate>("candidate");
@@ -403,8 +396,7 @@ class PatchTrackerComponent : public Component {
     const double x = r.x_px + (both ? r.disparity_px / 2.0 : 0.0);  // the left eye's point
     for (std::size_t k = 0; k < f.count; ++k) {
       const finder::Candidate& c = f.candidates[k];
-      if (std::abs(x - c.x_px) > c.width_px / 2.0 ||
-          std::abs(r.y_px - c.y_px) > c.height_px / 2.0 ||
+      if (!holds(c, x, r.y_px) ||
           (both && std::abs(c.disparity_px - r.disparity_px) > kReseedDisparityPx)) {
         continue;
       }
@@ -423,17 +415,26 @@ class PatchTrackerComponent : public Component {
            std::abs(c.y_px) + c.height_px / 2.0 >= half_h;
   }
 
+  // `finder` on the pair. With the eyes' vergence known the pair is searched rectified
+  // (finder::Eyes): verged eyes see the background at disparities beyond the fixed range, and
+  // vertical disparity in the corners, whose false matches outranked the target (suite 030: the
+  // head started verged at 14 deg and saccaded 25 deg to a corner of the background).
+  finder::Result find_with(finder::Finder& finder, const cv::Mat& left, const cv::Mat& right,
+                           const Gaze* gaze) const noexcept {
+    return gaze ? finder.find(left, right,
+                              finder::Eyes{gaze->left_azimuth_deg - gaze->right_azimuth_deg,
+                                           focal_length_px_, baseline_m_})
+                : finder.find(left, right);
+  }
+
+  // Whether a candidate's box holds the left image's point (x, y), px from the image centre.
+  static bool holds(const finder::Candidate& c, double x, double y) noexcept {
+    return std::abs(x - c.x_px) <= c.width_px / 2.0 && std::abs(y - c.y_px) <= c.height_px / 2.0;
+  }
+
   finder::Result find(const cv::Mat& left, const cv::Mat& right, const msg::Header& hdr,
                       const Gaze* gaze) noexcept {
-    // With the eyes' vergence known the pair is searched rectified (finder::Eyes): verged eyes
-    // see the background at disparities beyond the fixed range, and vertical disparity in the
-    // corners, whose false matches outranked the target (suite 030: the head started verged at
-    // 14 deg and saccaded 25 deg to a corner of the background).
-    const finder::Result f =
-        gaze ? finder_->find(left, right,
-                             finder::Eyes{gaze->left_azimuth_deg - gaze->right_azimuth_deg,
-                                          focal_length_px_, baseline_m_})
-             : finder_->find(left, right);
+    const finder::Result f = find_with(*finder_, left, right, gaze);
     searches_metric_.set(static_cast<double>(++searches_));
     msg::TargetCandidate c;
     finder::fill_candidate(c, hdr, f);

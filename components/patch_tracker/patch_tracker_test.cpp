@@ -481,7 +481,8 @@ TEST(PatchTracker, AFarFindIsTakenOnlyWhereTheVerifierSaysAnObjectIs) {
   EXPECT_NEAR(taken.y_px, -63.0, 0.2);
   // A find near where it last matched is not asked about: followed locally from there.
   const std::size_t before = asked.size();
-  const Result next = tracker.track(moved(baboon, 125.0, -61.0), moved(baboon, 125.0, -61.0));
+  const cv::Mat moved_on = moved(baboon, 125.0, -61.0);
+  const Result next = tracker.track(moved_on, moved_on);
   ASSERT_TRUE(next.valid);
   EXPECT_EQ(asked.size(), before);
 }
