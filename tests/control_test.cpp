@@ -121,6 +121,43 @@ TEST_F(Control, VergenceCommandsBringTheDisparityToZeroInLockstep) {
   EXPECT_NEAR(metric(r, "vergence_setpoint_deg"), fixation_vergence_deg_, 0.2);
 }
 
+TEST_F(Control, TheDepthRateFeedForwardFollowsAnApproachInLockstep) {
+  // The target comes from 1.5 m to 0.6 m in 1.7 s (0.53 m/s), still moving at the end, the eyes
+  // verged on it at the start: P control lags by rate / kp (16 deg/s at 0.6 m, kp 7 /s: 2.4 deg,
+  // 22 px of disparity); with the rate's fit (rate_window_s) the eyes keep up.
+  const std::string approach = dir_.write(
+      "approach.xml",
+      "<scenario name=\"approach\" duration_s=\"2.0\">\n"
+      "  <background texture=\"building.jpg\" distance_m=\"5\" width_m=\"12\" height_m=\"9\"/>\n"
+      "  <target texture=\"baboon.jpg\" width_m=\"0.3\" height_m=\"0.3\" depth_m=\"1.5\">\n"
+      "    <ramp start_s=\"0.3\" end_s=\"2.0\" depth_m=\"0.6\"/>\n"
+      "  </target>\n</scenario>\n");
+  const hal::sim::HeadKinematics kin{hal::sim::HeadGeometry{}};
+  const hal::sim::Fixation start = kin.fixation({0.0, 0.0, 1.5});
+  double lag_px[2] = {0, 0};
+  for (int with_rate = 0; with_rate < 2; ++with_rate) {
+    auto r = run({{"scenario", approach},
+                  {"tilt_deg", std::to_string(start.joints_deg[hal::index(hal::Joint::tilt)])},
+                  {"vergence_deg", std::to_string(start.vergence_deg)},
+                  {"vergence", "true"},
+                  {"vergence_rate_window_s", with_rate ? "0.2" : "0"},
+                  {"answers", "1"}},
+                 144 + with_rate);
+    EXPECT_EQ(metric(r, "vergence_commands"), metric(r, "head_frames")) << r.dump(2);
+    lag_px[with_rate] = metric(r, "head_disparity_px_last");
+    if (with_rate) {
+      EXPECT_GT(metric(r, "vergence_rate_deg_s"), 8.0) << r.dump(2);
+    }
+  }
+  RecordProperty("p_lag_px", std::to_string(lag_px[0]));
+  RecordProperty("feedforward_lag_px", std::to_string(lag_px[1]));
+  std::printf(
+      "approach to 0.6 m at 0.53 m/s: disparity at the end, P %.1f px, with the rate %.1f px\n",
+      lag_px[0], lag_px[1]);
+  EXPECT_GT(lag_px[0], 10.0);  // nearer than the fixation: positive
+  EXPECT_LT(std::abs(lag_px[1]), 0.3 * lag_px[0]);
+}
+
 TEST_F(Control, TheTrackerTurnsPanAndTiltOntoTheTargetWhileVergenceHoldsIt) {
   // The target 3 degrees right of and 2 above the head's initial gaze, eyes verged at its depth;
   // tracker and vergence both answer every frame.
@@ -161,7 +198,8 @@ TEST(ControlCli, PluginsDocumentsEveryControlComponentsParameters) {
       {"vergence",
        {"focal_length_px", "image_width_px", "kp_per_s", "ki_per_s2", "integral_limit_deg_s",
         "integration_zone_deg", "max_velocity_deg_s", "min_vergence_deg", "max_vergence_deg",
-        "max_lead_deg", "deadband_deg", "min_confidence", "fovea::msg::Disparity"}},
+        "max_lead_deg", "deadband_deg", "rate_window_s", "rate_gate_deg", "rate_min_samples",
+        "max_rate_deg_s", "min_confidence", "fovea::msg::Disparity"}},
       {"zdf",
        {"quality_threshold", "similarity_s0", "profile", "decay_rings", "min_neighbours", "close",
         "fovea::msg::LogPolarMask"}},

@@ -1,6 +1,7 @@
 // Vergence control from disparity (report section 3.3, eq. 3.5).
 #pragma once
 
+#include <array>
 #include <cstdint>
 
 namespace fovea::vergence {
@@ -31,6 +32,20 @@ struct Config {
   double max_lead_deg = 5.0;
   /// Errors below this are treated as zero, deg (keeps the eyes still on matching noise).
   double deadband_deg = 0.0;
+  /// Depth-rate feed-forward: the rate of the target's own vergence (measured vergence + error,
+  /// both of the image's stamp) is the slope of a line fitted to it over this long, s, and is
+  /// added to the velocity command (0 = off). P control alone lags a target coming nearer by
+  /// rate / kp: 4 deg at 0.5 m and 1 m/s with kp 11 /s.
+  double rate_window_s = 0.0;
+  /// A target vergence further than this from its prediction (the newest sample advanced at the
+  /// fitted rate) restarts the fit, deg: a step in depth (or another object under the eyes) is
+  /// not a rate. So do a held frame (no usable disparity) and reset(). An approach at 1 m/s
+  /// curves by about 0.8 deg from one frame to the next at 0.5 m.
+  double rate_gate_deg = 1.0;
+  /// The fitted rate is used only with at least this many samples, spanning half the window.
+  int rate_min_samples = 4;
+  /// The feed-forward is clamped to this, deg/s.
+  double max_rate_deg_s = 60.0;
 };
 
 /// Left and right eye angles, deg (positive turns right).
@@ -45,6 +60,7 @@ struct Command {
   double vergence_velocity_deg_s = 0.0;  ///< velocity command (the set-point's rate)
   EyeAngles eyes;                        ///< set-point split about the version angle
   double error_deg = 0.0;                ///< vergence error seen in this frame
+  double rate_deg_s = 0.0;               ///< depth-rate feed-forward in the velocity (0: none)
   bool saturated = false;                ///< velocity, set-point or lead limit was active
   bool valid = false;                    ///< false for a non-finite disparity (command held)
 };
@@ -65,16 +81,17 @@ inline double vergence_from_eyes(double left_eye_deg, double right_eye_deg) noex
 
 /// PI vergence controller with set-point integration.
 ///
-/// Each frame: e = 2 atan(d / 2f) (d = d_n · width); u = kp e + ki ∫e dt (clamped to
-/// ±max_velocity_deg_s); set-point += u dt (clamped to the limits and to ±max_lead_deg of the
-/// measured vergence). A position servo that follows the set-point makes the loop an integrator,
-/// so P control alone already has zero steady-state error on a depth step.
+/// Each frame: e = 2 atan(d / 2f) (d = d_n · width); u = kp e + ki ∫e dt + r (clamped to
+/// ±max_velocity_deg_s), r the fitted rate of the target's vergence V + e (rate_window_s);
+/// set-point += u dt (clamped to the limits and to ±max_lead_deg of the measured vergence). A
+/// position servo that follows the set-point makes the loop an integrator, so P control alone
+/// already has zero steady-state error on a depth step.
 class Controller {
  public:
   /// Throws std::invalid_argument naming the parameter, its value and the valid range.
   explicit Controller(const Config& config);
 
-  /// Sets the set-point to `vergence_deg` and clears the integrator.
+  /// Sets the set-point to `vergence_deg` and clears the integrator and the rate's fit.
   void reset(double vergence_deg) noexcept;
 
   /// One control step. `normalised_disparity` = disparity_px / image width in [−1, 1] (values
@@ -85,6 +102,9 @@ class Controller {
 
   const Config& config() const noexcept { return config_; }
   double setpoint_deg() const noexcept { return setpoint_deg_; }
+  /// The fitted rate of the target's vergence over the samples so far, deg/s: the feed-forward
+  /// the last update added (0 while the fit is off, too short, or restarted).
+  double rate_deg_s() const noexcept;
   double integral_deg_s() const noexcept { return integral_deg_s_; }
 
  private:
@@ -92,6 +112,22 @@ class Controller {
   double setpoint_deg_ = 0.0;
   double integral_deg_s_ = 0.0;  // ki * ∫e dt, deg/s
   bool initialised_ = false;
+
+  // The target's vergence of the recent frames, for the rate's fit: time (s, from the first
+  // sample's stamp) and angle. A fixed ring, so that update() does not allocate.
+  struct Demand {
+    double t_s = 0.0, vergence_deg = 0.0;
+  };
+  static constexpr int kMaxDemands = 64;  // rate_window_s (<= 1 s) at up to 60 Hz
+  std::array<Demand, kMaxDemands> demands_{};
+  int demands_first_ = 0, demands_count_ = 0;
+  std::int64_t time_ns_ = 0;  // the steps' time so far (sum of dt_ns), for the samples
+  struct Line {
+    bool valid = false;
+    double slope_deg_s = 0.0;
+  };
+  Line fit() const noexcept;
+  void add_demand(double vergence_deg) noexcept;
 };
 
 }  // namespace fovea::vergence

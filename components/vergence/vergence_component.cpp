@@ -97,6 +97,29 @@ class VergenceComponent : public Component {
         .unit("deg")
         .range(0, 10)
         .doc("errors below this count as zero");
+    d.param<double>("rate_window_s")
+        .default_value(c.rate_window_s)
+        .unit("s")
+        .range(0, 1)
+        .doc(
+            "depth-rate feed-forward: the target vergence's slope over this long is added to the "
+            "velocity (0 = off; P alone lags an approach by rate / kp)");
+    d.param<double>("rate_gate_deg")
+        .default_value(c.rate_gate_deg)
+        .unit("deg")
+        .range(0, 180)
+        .doc(
+            "a target vergence this far from the newest sample advanced at the fitted rate "
+            "restarts the fit (a step in depth)");
+    d.param<int>("rate_min_samples")
+        .default_value(c.rate_min_samples)
+        .range(2, 64)
+        .doc("the fitted rate is used only from this many samples (spanning half the window)");
+    d.param<double>("max_rate_deg_s")
+        .default_value(c.max_rate_deg_s)
+        .unit("deg/s")
+        .range(0, 10000)
+        .doc("the depth-rate feed-forward is clamped to this");
     d.param<double>("min_confidence")
         .default_value(0)
         .range(0, 1)
@@ -137,6 +160,10 @@ class VergenceComponent : public Component {
     c.max_vergence_deg = ctx.param<double>("max_vergence_deg");
     c.max_lead_deg = ctx.param<double>("max_lead_deg");
     c.deadband_deg = ctx.param<double>("deadband_deg");
+    c.rate_window_s = ctx.param<double>("rate_window_s");
+    c.rate_gate_deg = ctx.param<double>("rate_gate_deg");
+    c.rate_min_samples = ctx.param<int>("rate_min_samples");
+    c.max_rate_deg_s = ctx.param<double>("max_rate_deg_s");
     min_confidence_ = ctx.param<double>("min_confidence");
     hold_above_gaze_rate_deg_s_ = ctx.param<double>("hold_above_gaze_rate_deg_s");
     hold_off_target_px_ = ctx.param<double>("hold_off_target_px");
@@ -146,6 +173,7 @@ class VergenceComponent : public Component {
     const std::string prefix(ctx.name());
     error_metric_ = ctx.metric(prefix + "_error_deg");
     setpoint_metric_ = ctx.metric(prefix + "_setpoint_deg");
+    rate_metric_ = ctx.metric(prefix + "_rate_deg_s");
     commands_metric_ = ctx.metric(prefix + "_commands");
     wait_for_joints_ = ctx.clock().simulated();
   }
@@ -224,6 +252,7 @@ class VergenceComponent : public Component {
     command_out_.publish(out);
     error_metric_.set(cmd.error_deg);
     setpoint_metric_.set(cmd.vergence_deg);
+    rate_metric_.set(cmd.rate_deg_s);
     commands_metric_.set(static_cast<double>(++commands_));
   }
 
@@ -244,7 +273,7 @@ class VergenceComponent : public Component {
   bool wait_for_joints_ = false;
   std::int64_t last_stamp_ns_ = -1;
   std::uint64_t commands_ = 0;
-  Metric error_metric_, setpoint_metric_, commands_metric_;
+  Metric error_metric_, setpoint_metric_, rate_metric_, commands_metric_;
 };
 
 }  // namespace fovea::vergence

@@ -47,6 +47,19 @@ TEST(VergenceConfig, RejectsOutOfRangeParametersByName) {
   c = Config{};
   c.focal_length_px = std::nan("");
   EXPECT_THROW(Controller{c}, std::invalid_argument);
+  c = Config{};
+  c.rate_window_s = 2.0;
+  try {
+    Controller controller(c);
+    FAIL() << "accepted rate_window_s = 2";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("'rate_window_s' = 2 is out of range [0, 1]"),
+              std::string::npos)
+        << e.what();
+  }
+  c = Config{};
+  c.rate_min_samples = 1;
+  EXPECT_THROW(Controller{c}, std::invalid_argument);
 }
 
 TEST(Vergence, ErrorIsExactForASymmetricFixation) {
@@ -267,6 +280,116 @@ TEST(Vergence, IntegralActionRemovesTheLagOnADepthRamp) {
   };
   EXPECT_NEAR(lag_deg(0.0), 4.0 / Config{}.kp_per_s, 0.15);
   EXPECT_LT(std::abs(lag_deg(4.0)), 0.05);
+}
+
+// A first-order position servo (tau 30 ms) driven at 30 Hz; the disparity of the image taken at
+// frame k is used at frame k+1 with the vergence the head had at that image (as the component
+// pairs a disparity with the joint state of its stamp). Returns the largest and the RMS error
+// from `from_s` on, and the command's last feed-forward.
+struct Tracked {
+  double max_error_deg = 0.0, rms_error_deg = 0.0, final_rate_deg_s = 0.0;
+};
+Tracked follow(Controller& controller, const std::function<double(double)>& target_deg,
+               double from_s, double to_s) {
+  Tracked r;
+  double v = target_deg(0.0);
+  controller.reset(v);
+  double image_target = v, image_vergence = v;  // the previous frame's image
+  const double alpha = 1.0 - std::exp(-(1.0 / 30.0) / 0.030);
+  double sum_squares = 0.0;
+  int frames = 0;
+  for (int k = 1; k / 30.0 <= to_s; ++k) {
+    const double t = k / 30.0;
+    const double d_norm =
+        2.0 * kFocalPx * std::tan((image_target - image_vergence) / 2.0 / kDeg) / kWidthPx;
+    const Command cmd = controller.update(d_norm, image_vergence, 0.0, kFrameNs);
+    image_target = target_deg(t);  // this frame's image, used next frame
+    image_vergence = v;
+    v += alpha * (cmd.vergence_deg - v);
+    if (t >= from_s) {
+      const double error = target_deg(t) - v;
+      r.max_error_deg = std::max(r.max_error_deg, std::abs(error));
+      sum_squares += error * error;
+      ++frames;
+    }
+    r.final_rate_deg_s = cmd.rate_deg_s;
+  }
+  r.rms_error_deg = frames > 0 ? std::sqrt(sum_squares / frames) : 0.0;
+  return r;
+}
+
+TEST(Vergence, DepthRateFeedForwardRemovesTheLagOfAnApproach) {
+  // A target coming from 1.5 m to 0.45 m at 1 m/s: its vergence rate grows from 5 to 56 deg/s.
+  auto approach = [](double t) { return true_vergence_deg(std::max(0.45, 1.5 - 1.0 * t)); };
+  Config p;
+  p.kp_per_s = 11.0;
+  Config ff = p;
+  ff.rate_window_s = 0.2;
+  Controller p_only(p), with_rate(ff);
+  const Tracked a = follow(p_only, approach, 0.3, 1.0);
+  const Tracked b = follow(with_rate, approach, 0.3, 1.0);
+  RecordProperty("p_max_lag_deg", std::to_string(a.max_error_deg));
+  RecordProperty("feedforward_max_lag_deg", std::to_string(b.max_error_deg));
+  std::printf("approach 1.5 -> 0.45 m at 1 m/s: max lag P %.2f deg, with the rate %.2f deg\n",
+              a.max_error_deg, b.max_error_deg);
+  EXPECT_GT(a.max_error_deg, 2.0);  // P alone lags by rate / kp (and more, as the rate grows)
+  EXPECT_LT(b.max_error_deg, 0.3 * a.max_error_deg);
+  EXPECT_GT(b.final_rate_deg_s, 25.0);
+  // The target stops at 0.45 m (1.05 s), from 54 deg/s. The eyes overshoot it by what the
+  // latency lets through (the fit restarts at the stop, by the gate), less than P alone lagged,
+  // and over the approach and the stop the RMS error is a fraction of P's.
+  Controller p_again(p), ff_again(ff);
+  const Tracked a_whole = follow(p_again, approach, 0.3, 1.6);
+  const Tracked b_whole = follow(ff_again, approach, 0.3, 1.6);
+  RecordProperty("p_rms_deg", std::to_string(a_whole.rms_error_deg));
+  RecordProperty("feedforward_rms_deg", std::to_string(b_whole.rms_error_deg));
+  std::printf(
+      "approach and stop (0.3-1.6 s): P max %.2f rms %.2f deg, with the rate max %.2f rms "
+      "%.2f deg\n",
+      a_whole.max_error_deg, a_whole.rms_error_deg, b_whole.max_error_deg, b_whole.rms_error_deg);
+  EXPECT_LT(b_whole.max_error_deg, a_whole.max_error_deg);
+  EXPECT_LT(b_whole.rms_error_deg, 0.75 * a_whole.rms_error_deg);
+  Controller settled(ff);
+  const Tracked stop = follow(settled, approach, 1.6, 2.5);
+  EXPECT_LT(stop.max_error_deg, 0.1);
+  EXPECT_NEAR(stop.final_rate_deg_s, 0.0, 0.5);
+}
+
+TEST(Vergence, AStepInDepthRestartsTheRateFit) {
+  // A step from 1.0 to 0.5 m is no rate: the fit restarts at it, and the response is P's.
+  auto step = [](double t) { return true_vergence_deg(t < 0.2 ? 1.0 : 0.5); };
+  Config p;
+  p.kp_per_s = 11.0;
+  Config ff = p;
+  ff.rate_window_s = 0.2;
+  Controller p_only(p), with_rate(ff);
+  for (const double from : {0.7, 1.0}) {
+    const Tracked a = follow(p_only, step, from, 1.5);
+    const Tracked b = follow(with_rate, step, from, 1.5);
+    EXPECT_LT(b.max_error_deg, a.max_error_deg + 0.05) << "from " << from << " s";
+    EXPECT_LT(std::abs(b.final_rate_deg_s), 0.5);
+  }
+}
+
+TEST(Vergence, AHeldFrameRestartsTheRateFit) {
+  Config c;
+  c.rate_window_s = 0.2;
+  Controller controller(c);
+  controller.reset(10.0);
+  // The target's vergence grows at 6 deg/s and the eyes stay: the fit's slope is that rate.
+  double rate = 0.0;
+  for (int k = 1; k <= 10; ++k) {
+    rate = controller.update(vergence_to_norm(0.2 * k), 10.0, 0.0, kFrameNs).rate_deg_s;
+  }
+  EXPECT_NEAR(rate, 6.0, 0.05);
+  EXPECT_NEAR(controller.rate_deg_s(), 6.0, 0.05);
+  controller.update(std::nan(""), 10.0, 0.0, kFrameNs);  // no usable disparity
+  EXPECT_EQ(controller.rate_deg_s(), 0.0);
+  // rate_min_samples (4) frames later, spanning half the window, the fit is back.
+  for (int k = 1; k <= 3; ++k) {
+    EXPECT_EQ(controller.update(vergence_to_norm(0.2 * k), 10.0, 0.0, kFrameNs).rate_deg_s, 0.0);
+  }
+  EXPECT_NEAR(controller.update(vergence_to_norm(0.8), 10.0, 0.0, kFrameNs).rate_deg_s, 6.0, 0.05);
 }
 
 }  // namespace

@@ -9,6 +9,7 @@
   <arg name="pan_deg" default="0"/>
   <arg name="tilt_deg" default="0"/>
   <arg name="vergence_deg" default="0"/>
+  <arg name="vergence_rate_window_s" default="0"/>
   <arg name="encoding" default="bgr8"/>
   <clock source="topic" topic="fovea/clock"/>
   <process name="head">
@@ -57,6 +58,7 @@
       <output port="command" topic="fovea/head/joint_command"/>
     </component>
     <component name="vergence" plugin="vergence" if="$(arg vergence)">
+      <param name="rate_window_s" value="$(arg vergence_rate_window_s)"/>
       <input port="disparity" topic="fovea/vision/disparity"/>
       <input port="joint_state" topic="fovea/head/joint_state"/>
       <output port="command" topic="fovea/head/joint_command"/>
