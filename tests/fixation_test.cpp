@@ -255,6 +255,21 @@ TEST(Fixation, AFarFindOnTheBackgroundIsNotTakenForTheTarget) {
   EXPECT_GE(m["target_in_fovea_fraction_tracking"].get<double>(), 0.97);
 }
 
+// Seed 20's 027: a 0.37 x 0.40 m card steps from 1.58 m to 0.55 m at 1.94 s, where it covers
+// about 400 x 400 px, more than half the view. The finder took a region that large for the
+// background: the searches after the loss found nothing of it, and from 3.2 s the head fixated
+// another place 43 deg away to the end (rms 36.1 deg, in the fovea 0.21, one loss). What is
+// matched around the card lies farther, so it is now a candidate (components/finder README: an
+// object near enough to fill half the view). Measured: found again and in the fovea from 3.0 s,
+// rms 1.49 deg, in the fovea 0.91, no loss.
+TEST(Fixation, ATargetSteppingSoNearThatItFillsHalfTheViewIsFoundAgain) {
+  const auto r = run_generated(20, 27, 225);
+  const auto& m = r["metrics"];
+  EXPECT_EQ(m["losses"].get<double>(), 0);
+  EXPECT_LE(m["gaze_error_deg_rms_tracking"].get<double>(), 2.0);
+  EXPECT_GE(m["target_in_fovea_fraction_tracking"].get<double>(), 0.85);
+}
+
 // hal/sim/scenarios/cut_at_start.xml: the head starts looking 26 deg above a large near target
 // (0.35 m at 0.65 m), whose upper third alone is in view. The search's region is that third, cut
 // by the image's edge, and the saccade goes to its centre; once the head has landed the pair is

@@ -598,7 +598,7 @@ void Finder::segment(Result& result) noexcept {
       ++result.regions;
       if (static_cast<double>(count) < min_count) continue;
       const double box = (x_hi - x_lo + 1.0) * (y_hi - y_lo + 1.0);
-      if (box >= config_.max_extent_fraction * w * h) continue;  // the background
+      const bool view_sized = box >= config_.max_extent_fraction * w * h;
       // The median disparity: robust to the mismatches a region collects along its edges.
       for (std::size_t k = begin; k < tail; ++k) {
         values_[k - begin] = disparity_.at<std::int16_t>(queue_[k] / w, queue_[k] % w);
@@ -620,13 +620,23 @@ void Finder::segment(Result& result) noexcept {
           if (row[x] >= invalid_below && lab[x] != id) values_[around++] = row[x];
         }
       }
+      // The relief is measured where the surround is a quarter of the region, or, for a region
+      // as large as half the view, where it is as large as the smallest region (an object that
+      // fills the view leaves little around it in view: 035's had 1983 px for 8208).
       double relief_px = 1e9;
-      if (around >= count / 4) {
+      const bool surrounded =
+          around >= count / 4 || (view_sized && static_cast<double>(around) >= min_count);
+      if (surrounded) {
         const auto at = values_.begin() + static_cast<std::ptrdiff_t>(around / 2);
         std::nth_element(values_.begin(), at,
                          values_.begin() + static_cast<std::ptrdiff_t>(around));
         relief_px = (d_region - *at) / 16.0 * sx;
       }
+      // A region as large as half the view is the background, unless what is matched around it
+      // lies farther: an object so near that it fills the view (seed 20's 035, a 0.39 m card at
+      // 0.6 m, 445 x 436 px, cut by the image's top) stands out from the wall behind it. The
+      // background's surround is what lies before it, or its own pieces, and never farther.
+      if (view_sized && !surrounded) continue;
       if (relief_px < config_.min_relief_px) continue;
       // Smaller across than min_size_m in space (rectified, the baseline known): at disparity d the
       // distance is f B / d, so a side of s px is s B / d m. Beyond infinity (noise) it is kept.

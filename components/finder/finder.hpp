@@ -29,7 +29,8 @@ struct Config {
   double tie_disparity_px =
       4.0;  ///< regions this close in disparity are ranked by area, full-res px, [0.25, 64]
   /// A region whose bounding box covers at least this share of the image is background (the far
-  /// plane behind everything) and never a candidate, [0.01, 1].
+  /// plane behind everything) and no candidate, [0.01, 1], unless what is matched around it (at
+  /// least min_area_px of it) lies min_relief_px farther: an object so near it fills the view.
   double max_extent_fraction = 0.5;
   /// How much nearer than the matched pixels around it a region must be (the median disparity
   /// difference), full-resolution px, [0, 256]: pieces of the background are not objects.

@@ -98,7 +98,9 @@ class FinderComponent : public Component {
     d.param<double>("max_extent_fraction")
         .default_value(c.max_extent_fraction)
         .range(0.01, 1)
-        .doc("a region whose bounding box covers this share of the image is background");
+        .doc(
+            "a region whose bounding box covers this share of the image is background, unless "
+            "what is matched around it lies min_relief_px farther (an object filling the view)");
     d.param<double>("min_relief_px")
         .default_value(c.min_relief_px)
         .unit("px")

@@ -350,44 +350,77 @@ TEST(FinderScene, ASmallCardNearTheEyesIsNotTakenWhenSizesInMetresAreKnown) {
   }
 }
 
-// Seed 10's scenario 030 of the generated suite at t = 0: a 0.21 m card at 2.2 m, the eyes verged
-// on 0.8 m (14 deg) before a 5.1 m wall. At the left image's edge the blocks of a 20 x 72 px piece
-// of the wall, half beyond the view, match at 2.2 m's disparity, just nearer than the card: with
-// an area limit of 1000 px² the policy took it, and the acquisition took 4.5 s instead of 0.5.
-TEST(FinderSuite, ASliverOfTheWallTheImageEdgeCutsIsNotTakenForTheTarget) {
-  const hal::sim::Scenario scenario =
-      hal::sim::parse_scenario(hal::sim::generate_scenario(10, 30), "suite 10/030", kData);
+// The patch tracker's acquisition search (components/patch_tracker: finder_min_area_px,
+// finder_min_size_m).
+const Config kPatchTrackerSearch{.max_disparity_px = 224, .min_area_px = 1000, .min_size_m = 0.08};
+
+// A generated suite's scenario as the head sees it at t = 0 (the sim camera's noise on): the pair,
+// the target's centre in the left image, and the eyes' vergence with the sim head's baseline.
+struct SuiteView {
+  hal::StereoFrame frame;
+  Truth truth;
+  Eyes eyes;
+};
+SuiteView suite_view(std::uint64_t seed, int index) {
+  const hal::sim::Scenario scenario = hal::sim::parse_scenario(
+      hal::sim::generate_scenario(seed, index),
+      "suite " + std::to_string(seed) + "/" + std::to_string(index), kData);
   const hal::sim::HeadKinematics kinematics{hal::sim::HeadGeometry{}};
   const hal::sim::SimHeadMotors motors{hal::sim::ServoConfig{}};
   hal::sim::SimCameraConfig camera_config;
   camera_config.effects.noise_sigma = 1.0;
   hal::sim::SimStereoCamera camera(camera_config, kinematics, scenario, motors);
   const hal::PerJoint<double> joints = scenario.start_joints_deg;
-  hal::StereoFrame frame;
-  camera.render(0, joints, frame);
+  SuiteView v;
+  camera.render(0, joints, v.frame);
   const Eigen::Vector3d target_m = hal::sim::ground_truth(scenario, kinematics, 0, joints).target_m;
   const Eigen::Vector3d c = kinematics.camera_pose(joints, true).inverse() * target_m;
   const hal::CameraIntrinsics k;
-  const Truth t{{k.fx_px * c.x() / c.z(), k.fy_px * c.y() / c.z()}, 0.0};
-  const Eyes eyes{
-      joints[hal::index(hal::Joint::left_eye)] - joints[hal::index(hal::Joint::right_eye)], k.fx_px,
-      0.2};
-  const Config patch_tracker{.max_disparity_px = 224, .min_area_px = 1000, .min_size_m = 0.08};
-  Config without = patch_tracker;
+  v.truth = {{k.fx_px * c.x() / c.z(), k.fy_px * c.y() / c.z()}, 0.0};
+  v.eyes = {joints[hal::index(hal::Joint::left_eye)] - joints[hal::index(hal::Joint::right_eye)],
+            k.fx_px, 0.2};
+  return v;
+}
+
+// Seed 10's scenario 030 of the generated suite at t = 0: a 0.21 m card at 2.2 m, the eyes verged
+// on 0.8 m (14 deg) before a 5.1 m wall. At the left image's edge the blocks of a 20 x 72 px piece
+// of the wall, half beyond the view, match at 2.2 m's disparity, just nearer than the card: with
+// an area limit of 1000 px² the policy took it, and the acquisition took 4.5 s instead of 0.5.
+TEST(FinderSuite, ASliverOfTheWallTheImageEdgeCutsIsNotTakenForTheTarget) {
+  const SuiteView v = suite_view(10, 30);
+  const hal::CameraIntrinsics k;
+  Config without = kPatchTrackerSearch;
   without.min_edge_width_px = 0;
   Finder all(without);
-  const Result with_sliver = all.find(frame.left, frame.right, eyes);
-  print("sliver kept", with_sliver, t);
+  const Result with_sliver = all.find(v.frame.left, v.frame.right, v.eyes);
+  print("sliver kept", with_sliver, v.truth);
   ASSERT_TRUE(with_sliver.found);
   EXPECT_LT(with_sliver.best.x_px, -k.width_px / 2.0 + 20);
   EXPECT_LT(with_sliver.best.width_px, Config{}.min_edge_width_px);
-  Finder f(patch_tracker);
-  const Result r = f.find(frame.left, frame.right, eyes);
-  print("sliver cut", r, t);
+  Finder f(kPatchTrackerSearch);
+  const Result r = f.find(v.frame.left, v.frame.right, v.eyes);
+  print("sliver cut", r, v.truth);
   ASSERT_TRUE(r.found);
-  EXPECT_NEAR(r.best.x_px, t.left.x, 10.0);
-  EXPECT_NEAR(r.best.y_px, t.left.y, 10.0);
+  EXPECT_NEAR(r.best.x_px, v.truth.left.x, 10.0);
+  EXPECT_NEAR(r.best.y_px, v.truth.left.y, 10.0);
   EXPECT_EQ(r.count + 1, with_sliver.count);  // the sliver alone is gone
+}
+
+// Seed 20's scenario 035 at t = 0: a 0.39 m card 0.6 m away, 445 x 436 px, cut by the image's
+// top, the eyes verged on 1.6 m before a wall at 6.5 m. Its box covers more than half the view,
+// which made it background, and the head never moved (the scene was never acquired). What is
+// matched around it lies 195 px farther: it stands out, as the background never does.
+TEST(FinderSuite, AnObjectNearEnoughToFillTheViewIsACandidate) {
+  const SuiteView v = suite_view(20, 35);
+  const hal::CameraIntrinsics k;
+  Finder f(kPatchTrackerSearch);
+  const Result r = f.find(v.frame.left, v.frame.right, v.eyes);
+  print("a card filling the view", r, v.truth);
+  ASSERT_TRUE(r.found);
+  EXPECT_GE(r.best.width_px * r.best.height_px, 0.5 * k.width_px * k.height_px);
+  EXPECT_LE(std::abs(v.truth.left.x - r.best.x_px), r.best.width_px / 2);   // its box holds the card's
+  EXPECT_LE(std::abs(v.truth.left.y - r.best.y_px), r.best.height_px / 2);  // centre
+  EXPECT_GT(r.best.disparity_px, 100.0);                              // the card's, not the wall's
 }
 
 TEST(FinderScene, BackgroundAloneIsNotACandidate) {
