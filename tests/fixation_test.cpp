@@ -270,6 +270,23 @@ TEST(Fixation, ATargetSteppingSoNearThatItFillsHalfTheViewIsFoundAgain) {
   EXPECT_GE(m["target_in_fovea_fraction_tracking"].get<double>(), 0.85);
 }
 
+// Seed 20's 020: a 0.39 m card 0.5 m away steps to 2.4 m at 1.70 s. The eyes verge after it;
+// from the pair where they had halved its disparity (-118 px to -64 px), the right eye lost it
+// and was searched where the last disparity put it, 50 px off. Its disparity was never measured
+// again, the vergence held 6.7 deg off, and the scene was never acquired (with session 23's
+// finder; 2.70 s before it, on another path). The eye is now searched where the target's last
+// vergence puts it at the eyes' vergence now (patch_tracker README: one eye). Measured: acquired
+// at 2.73 s, rms 0.53 deg, in the fovea 1.0, no loss.
+TEST(Fixation, AnEyeThatLostTheTargetWhileTheEyesVergedFindsItAgain) {
+  const auto r = run_generated(20, 20, 226);
+  const auto& m = r["metrics"];
+  EXPECT_GE(m["acquire_s"].get<double>(), 0);
+  EXPECT_LE(m["acquire_s"].get<double>(), 3.0);
+  EXPECT_EQ(m["losses"].get<double>(), 0);
+  EXPECT_LE(m["gaze_error_deg_rms_tracking"].get<double>(), 0.8);
+  EXPECT_GE(m["target_in_fovea_fraction_tracking"].get<double>(), 0.95);
+}
+
 // hal/sim/scenarios/cut_at_start.xml: the head starts looking 26 deg above a large near target
 // (0.35 m at 0.65 m), whose upper third alone is in view. The search's region is that third, cut
 // by the image's edge, and the saccade goes to its centre; once the head has landed the pair is

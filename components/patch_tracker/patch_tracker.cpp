@@ -1145,6 +1145,18 @@ Result PatchTracker::track(const cv::Mat& left, const cv::Mat& right, const Gaze
   // searched where the target had been, so there was no disparity for a second, the vergence held
   // 11.7 deg short, and the target was lost.
   if (has_disparity_) {
+    // The disparity the target has now: its vergence when both eyes last matched it, less the
+    // eyes' own since (vergence_of's inverse). The last disparity alone is stale once the eyes
+    // verge on: seed 20's 020, a card that stepped from 0.5 to 2.4 m, was matched in one eye from
+    // the pair where the eyes, verging after it, had halved its disparity (-118 px to -64 px):
+    // the other eye was searched 50 px from it, its disparity was never measured again, and the
+    // vergence, which waits for it, held 6.7 deg off to the end (never acquired).
+    const double expected_px =
+        gaze != nullptr && std::isfinite(target_vergence_rad_)
+            ? config_.focal_length_px *
+                  (target_vergence_rad_ -
+                   (gaze->left_azimuth_deg - gaze->right_azimuth_deg) * kRadPerDeg)
+            : last_disparity_px_;
     for (int i = 0; i < 2; ++i) {
       const int o = 1 - i;
       if (!found[i].valid || found[o].valid || found[i].score < config_.redetect_min_score) {
@@ -1156,7 +1168,7 @@ Result PatchTracker::track(const cv::Mat& left, const cv::Mat& right, const Gaze
         other.size_exact = eyes_[i].size_exact;
       }
       const cv::Point2d centre = image_centre(*images[o]);
-      const double shift = i == 0 ? -last_disparity_px_ : last_disparity_px_;  // x_l - x_r
+      const double shift = i == 0 ? -expected_px : expected_px;  // x_l - x_r
       const cv::Point2d point = centre + found[i].offset + cv::Point2d(shift, 0.0);
       const Match again = locate(other, *images[o], point - other.reference, 2 * config_.search_px);
       if (again.valid) {
