@@ -245,6 +245,7 @@ void PatchTracker::reset() noexcept {
   for (Eye& e : eyes_) e.acquired = false;
   missed_ = 0;
   has_disparity_ = false;
+  disparity_vergence_rad_ = std::numeric_limits<double>::quiet_NaN();
   depth_step_ = false;
   since_recentre_ = 0;
   has_centre_ = false;
@@ -964,6 +965,8 @@ Result PatchTracker::reacquire(const cv::Mat& left, const cv::Mat& right, const 
   missed_ = 0;
   depth_step_ = false;
   last_disparity_px_ = found_disparity;
+  disparity_vergence_rad_ =
+      gaze != nullptr ? vergence_of(*gaze, 0.0) : std::numeric_limits<double>::quiet_NaN();
   has_disparity_ = true;
   if (gaze != nullptr) target_vergence_rad_ = vergence_of(*gaze, found_disparity);
   r.valid = true;
@@ -1145,17 +1148,16 @@ Result PatchTracker::track(const cv::Mat& left, const cv::Mat& right, const Gaze
   // searched where the target had been, so there was no disparity for a second, the vergence held
   // 11.7 deg short, and the target was lost.
   if (has_disparity_) {
-    // The disparity the target has now: its vergence when both eyes last matched it, less the
-    // eyes' own since (vergence_of's inverse). The last disparity alone is stale once the eyes
-    // verge on: seed 20's 020, a card that stepped from 0.5 to 2.4 m, was matched in one eye from
-    // the pair where the eyes, verging after it, had halved its disparity (-118 px to -64 px):
-    // the other eye was searched 50 px from it, its disparity was never measured again, and the
-    // vergence, which waits for it, held 6.7 deg off to the end (never acquired).
+    // The disparity the target has now: the last one, less the eyes' own vergence since (f dv,
+    // vergence_of's terms). The last disparity alone is stale once the eyes verge on: seed 20's
+    // 020, a card that stepped from 0.5 to 2.4 m, was matched in one eye from the pair where the
+    // eyes, verging after it, had halved its disparity (-118 px to -64 px): the other eye was
+    // searched 50 px from it, its disparity was never measured again, and the vergence, which
+    // waits for it, held 6.7 deg off to the end (never acquired).
     const double expected_px =
-        gaze != nullptr && std::isfinite(target_vergence_rad_)
-            ? config_.focal_length_px *
-                  (target_vergence_rad_ -
-                   (gaze->left_azimuth_deg - gaze->right_azimuth_deg) * kRadPerDeg)
+        gaze != nullptr && std::isfinite(disparity_vergence_rad_)
+            ? last_disparity_px_ +
+                  config_.focal_length_px * (disparity_vergence_rad_ - vergence_of(*gaze, 0.0))
             : last_disparity_px_;
     for (int i = 0; i < 2; ++i) {
       const int o = 1 - i;
@@ -1258,6 +1260,8 @@ Result PatchTracker::track(const cv::Mat& left, const cv::Mat& right, const Gaze
       return r;
     }
     last_disparity_px_ = disparity;
+    disparity_vergence_rad_ =
+        gaze != nullptr ? vergence_of(*gaze, 0.0) : std::numeric_limits<double>::quiet_NaN();
     has_disparity_ = true;
     r.disparity_px = last_disparity_px_;  // re-centring below moves both eyes' points alike
     r.weaker_score = std::min(found[0].score, found[1].score);

@@ -329,6 +329,8 @@ class PatchTracker {
   cv::Size size_;
   int missed_ = 0;
   double last_disparity_px_ = 0.0;  // left x - right x of the last match in both eyes
+  // The eyes' vergence, rad, in the pair last_disparity_px_ was measured in; NaN without a gaze.
+  double disparity_vergence_rad_ = std::numeric_limits<double>::quiet_NaN();
   // The target's vergence (the eyes' plus its disparity), rad, at the last match in both eyes with
   // a gaze (Config::scale_with_depth); NaN when not known.
   double target_vergence_rad_ = std::numeric_limits<double>::quiet_NaN();

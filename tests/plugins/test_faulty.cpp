@@ -11,7 +11,7 @@ class Faulty : public Component {
  public:
   static void declare(Declaration& d) {
     d.doc("Test component that throws: from configure, or from every n-th step");
-    d.input<msg::StereoImage>("stereo", "each arrival runs one step");
+    d.input<msg::StereoImage>("stereo", "each sample taken is one step");
     d.param<bool>("fail_configure").default_value(false).doc("throw from configure()");
     d.param<int>("throw_every").default_value(1).range(1, 1000000).doc("throw from every n-th step");
     d.param<int>("abort_after_steps").default_value(0).range(0, 1000000)
@@ -25,7 +25,10 @@ class Faulty : public Component {
     steps_ = ctx.metric("faulty_steps");
   }
   void step(const Trigger&) override {
-    auto s = in_.take();
+    // Steps with a sample only: a notification can come for a sample an earlier step of the same
+    // wake-up already took (the runner steps again while samples are unread), and that step takes
+    // nothing. Counting it made pipeline_test's 20 frames 21 steps under ASan's timing.
+    if (!in_.take()) return;
     steps_.set(static_cast<double>(++n_));
     if (abort_after_ > 0) {
       if (n_ >= abort_after_) std::abort();
