@@ -274,9 +274,9 @@ TEST(Fixation, ATargetSteppingSoNearThatItFillsHalfTheViewIsFoundAgain) {
 // from the pair where they had halved its disparity (-118 px to -64 px), the right eye lost it
 // and was searched where the last disparity put it, 50 px off. Its disparity was never measured
 // again, the vergence held 6.7 deg off, and the scene was never acquired (with session 23's
-// finder; 2.70 s before it, on another path). The eye is now searched where the target's last
-// vergence puts it at the eyes' vergence now (patch_tracker README: one eye). Measured: acquired
-// at 2.73 s, rms 0.53 deg, in the fovea 1.0, no loss.
+// finder; 2.70 s before it, on another path). The eye is now searched at the last disparity less
+// the eyes' own vergence since (patch_tracker README: one eye). Measured: acquired at 2.73 s, rms
+// 0.53 deg, in the fovea 1.0, no loss.
 TEST(Fixation, AnEyeThatLostTheTargetWhileTheEyesVergedFindsItAgain) {
   const auto r = run_generated(20, 20, 226);
   const auto& m = r["metrics"];

@@ -418,9 +418,10 @@ TEST(FinderSuite, AnObjectNearEnoughToFillTheViewIsACandidate) {
   print("a card filling the view", r, v.truth);
   ASSERT_TRUE(r.found);
   EXPECT_GE(r.best.width_px * r.best.height_px, 0.5 * k.width_px * k.height_px);
-  EXPECT_LE(std::abs(v.truth.left.x - r.best.x_px), r.best.width_px / 2);   // its box holds the card's
-  EXPECT_LE(std::abs(v.truth.left.y - r.best.y_px), r.best.height_px / 2);  // centre
-  EXPECT_GT(r.best.disparity_px, 100.0);                              // the card's, not the wall's
+  // Its box holds the card's centre, at the card's disparity, not the wall's.
+  EXPECT_LE(std::abs(v.truth.left.x - r.best.x_px), r.best.width_px / 2);
+  EXPECT_LE(std::abs(v.truth.left.y - r.best.y_px), r.best.height_px / 2);
+  EXPECT_GT(r.best.disparity_px, 100.0);
 }
 
 TEST(FinderScene, BackgroundAloneIsNotACandidate) {

@@ -964,10 +964,7 @@ Result PatchTracker::reacquire(const cv::Mat& left, const cv::Mat& right, const 
   }
   missed_ = 0;
   depth_step_ = false;
-  last_disparity_px_ = found_disparity;
-  disparity_vergence_rad_ =
-      gaze != nullptr ? vergence_of(*gaze, 0.0) : std::numeric_limits<double>::quiet_NaN();
-  has_disparity_ = true;
+  remember_disparity(found_disparity, gaze);
   if (gaze != nullptr) target_vergence_rad_ = vergence_of(*gaze, found_disparity);
   r.valid = true;
   r.redetected = true;
@@ -1097,6 +1094,13 @@ void PatchTracker::shift_reference(const cv::Point2d& delta) noexcept {
 double PatchTracker::vergence_of(const Gaze& gaze, double disparity_px) const noexcept {
   return (gaze.left_azimuth_deg - gaze.right_azimuth_deg) * kRadPerDeg +
          disparity_px / config_.focal_length_px;
+}
+
+void PatchTracker::remember_disparity(double disparity_px, const Gaze* gaze) noexcept {
+  last_disparity_px_ = disparity_px;
+  disparity_vergence_rad_ =
+      gaze != nullptr ? vergence_of(*gaze, 0.0) : std::numeric_limits<double>::quiet_NaN();
+  has_disparity_ = true;
 }
 
 double PatchTracker::depth_ratio(const Gaze& gaze, double disparity_px) const noexcept {
@@ -1259,10 +1263,7 @@ Result PatchTracker::track(const cv::Mat& left, const cv::Mat& right, const Gaze
       r.missed = missed_;  // not a miss, nor a match to act on
       return r;
     }
-    last_disparity_px_ = disparity;
-    disparity_vergence_rad_ =
-        gaze != nullptr ? vergence_of(*gaze, 0.0) : std::numeric_limits<double>::quiet_NaN();
-    has_disparity_ = true;
+    remember_disparity(disparity, gaze);
     r.disparity_px = last_disparity_px_;  // re-centring below moves both eyes' points alike
     r.weaker_score = std::min(found[0].score, found[1].score);
     if (recentre_ && config_.recentre_every_frames > 0 && !r.redetected &&

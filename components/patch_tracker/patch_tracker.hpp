@@ -274,6 +274,9 @@ class PatchTracker {
                                    int size_px) noexcept;
   /// The vergence, rad, of a point at `disparity_px` seen with `gaze`.
   double vergence_of(const Gaze& gaze, double disparity_px) const noexcept;
+  /// A match in both eyes at `disparity_px`, seen with `gaze`: the last disparity, and the eyes'
+  /// vergence it was measured at (NaN without a gaze).
+  void remember_disparity(double disparity_px, const Gaze* gaze) noexcept;
   /// The target's distance before over after a match at `disparity_px` seen with `gaze` (NaN when
   /// either vergence is unknown or too small to tell: kMinVergenceRad).
   double depth_ratio(const Gaze& gaze, double disparity_px) const noexcept;

@@ -50,11 +50,10 @@ Controller::Controller(const Config& c) : config_(c) {
   require_in("max_rate_deg_s", c.max_rate_deg_s, 0.0, 1e4, "[0, 10000]");
 }
 
-Controller::Line Controller::fit() const noexcept {
+std::optional<double> Controller::fitted_slope() const noexcept {
   // The least-squares slope b of V = a + b t over the samples within rate_window_s of the newest
   // one.
-  Line line;
-  if (config_.rate_window_s <= 0.0 || demands_count_ < config_.rate_min_samples) return line;
+  if (config_.rate_window_s <= 0.0 || demands_count_ < config_.rate_min_samples) return {};
   const Demand& newest = demands_[(demands_first_ + demands_count_ - 1) % kMaxDemands];
   int n = 0;
   double st = 0.0, sv = 0.0, stt = 0.0, stv = 0.0, oldest_t = newest.t_s;
@@ -72,26 +71,24 @@ Controller::Line Controller::fit() const noexcept {
   const double det = n * stt - st * st;
   if (n < config_.rate_min_samples || newest.t_s - oldest_t < 0.5 * config_.rate_window_s - 1e-6 ||
       det <= 0.0) {
-    return line;
+    return {};
   }
-  line.valid = true;
-  line.slope_deg_s = (n * stv - st * sv) / det;
-  return line;
+  return (n * stv - st * sv) / det;
 }
 
 double Controller::rate_deg_s() const noexcept {
-  const Line line = fit();
-  return line.valid ? std::clamp(line.slope_deg_s, -config_.max_rate_deg_s, config_.max_rate_deg_s)
-                    : 0.0;
+  const std::optional<double> slope = fitted_slope();
+  return slope ? std::clamp(*slope, -config_.max_rate_deg_s, config_.max_rate_deg_s) : 0.0;
 }
 
 void Controller::add_demand(double vergence_deg) noexcept {
+  if (config_.rate_window_s <= 0.0) return;  // the feed-forward is off: nothing to fit
   const double t_s = static_cast<double>(time_ns_) * 1e-9;
-  if (const Line line = fit(); line.valid) {
+  if (const std::optional<double> slope = fitted_slope()) {
     const Demand& newest = demands_[(demands_first_ + demands_count_ - 1) % kMaxDemands];
     // From the newest sample, not the line: on an approach the rate grows (b v / z^2), and the
     // line's own value lags the curve.
-    const double predicted = newest.vergence_deg + line.slope_deg_s * (t_s - newest.t_s);
+    const double predicted = newest.vergence_deg + *slope * (t_s - newest.t_s);
     if (std::abs(vergence_deg - predicted) > config_.rate_gate_deg) demands_count_ = 0;
   }
   if (demands_count_ == kMaxDemands) {

@@ -3,6 +3,7 @@
 
 #include <array>
 #include <cstdint>
+#include <optional>
 
 namespace fovea::vergence {
 
@@ -122,11 +123,8 @@ class Controller {
   std::array<Demand, kMaxDemands> demands_{};
   int demands_first_ = 0, demands_count_ = 0;
   std::int64_t time_ns_ = 0;  // the steps' time so far (sum of dt_ns), for the samples
-  struct Line {
-    bool valid = false;
-    double slope_deg_s = 0.0;
-  };
-  Line fit() const noexcept;
+  // deg/s; none while the fit is off or too short.
+  std::optional<double> fitted_slope() const noexcept;
   void add_demand(double vergence_deg) noexcept;
 };
 

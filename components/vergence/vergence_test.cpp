@@ -30,17 +30,20 @@ double vergence_to_norm(double error_deg) {
   return 2.0 * kFocalPx * std::tan(error_deg / 2.0 / kDeg) / kWidthPx;
 }
 
+// The controller refuses `c` with a message that contains `message`.
+void expect_rejected(const Config& c, const std::string& message) {
+  try {
+    Controller controller(c);
+    ADD_FAILURE() << "accepted: expected '" << message << "'";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find(message), std::string::npos) << e.what();
+  }
+}
+
 TEST(VergenceConfig, RejectsOutOfRangeParametersByName) {
   Config c;
   c.kp_per_s = -1.0;
-  try {
-    Controller controller(c);
-    FAIL() << "accepted kp_per_s = -1";
-  } catch (const std::invalid_argument& e) {
-    EXPECT_NE(std::string(e.what()).find("'kp_per_s' = -1 is out of range [0, 1000]"),
-              std::string::npos)
-        << e.what();
-  }
+  expect_rejected(c, "'kp_per_s' = -1 is out of range [0, 1000]");
   c = Config{};
   c.max_vergence_deg = -5.0;
   EXPECT_THROW(Controller{c}, std::invalid_argument);
@@ -49,14 +52,7 @@ TEST(VergenceConfig, RejectsOutOfRangeParametersByName) {
   EXPECT_THROW(Controller{c}, std::invalid_argument);
   c = Config{};
   c.rate_window_s = 2.0;
-  try {
-    Controller controller(c);
-    FAIL() << "accepted rate_window_s = 2";
-  } catch (const std::invalid_argument& e) {
-    EXPECT_NE(std::string(e.what()).find("'rate_window_s' = 2 is out of range [0, 1]"),
-              std::string::npos)
-        << e.what();
-  }
+  expect_rejected(c, "'rate_window_s' = 2 is out of range [0, 1]");
   c = Config{};
   c.rate_min_samples = 1;
   EXPECT_THROW(Controller{c}, std::invalid_argument);
